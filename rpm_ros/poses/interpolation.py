@@ -1,0 +1,70 @@
+"""Pose at any time from timestamped odometry (method.md section 6).
+
+Linear in translation and slerp in rotation between the two samples that
+bracket each time; never extrapolated. Shared by the offline mapper, the
+simulator's tests and the pose node.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rpm_ros.errors import PoseError
+from rpm_ros.poses.se3 import apply, quaternion_to_matrix, slerp, transform
+
+
+@dataclass(frozen=True)
+class PoseTrack:
+    """Timestamped body poses: ``stamps`` (n,) [s], ``positions`` (n, 3) [m], ``quaternions`` (n, 4) xyzw."""
+
+    stamps: np.ndarray
+    positions: np.ndarray
+    quaternions: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = len(self.stamps)
+        if self.positions.shape != (n, 3) or self.quaternions.shape != (n, 4):
+            raise PoseError(f"pose track: {n} stamps but positions {self.positions.shape} and quaternions "
+                            f"{self.quaternions.shape}; expected ({n}, 3) and ({n}, 4)")
+        if n and np.any(np.diff(self.stamps) <= 0):
+            bad = int(np.flatnonzero(np.diff(self.stamps) <= 0)[0])
+            raise PoseError(f"pose track: stamps must increase; sample {bad + 1} ({self.stamps[bad + 1]:.6f} s) "
+                            f"is not after sample {bad} ({self.stamps[bad]:.6f} s)")
+
+    def bracket(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Index of the sample at or before each time and the fraction towards the next."""
+        times = np.asarray(times, dtype=np.float64)
+        i = np.clip(np.searchsorted(self.stamps, times, side="right") - 1, 0, len(self.stamps) - 2)
+        u = (times - self.stamps[i]) / (self.stamps[i + 1] - self.stamps[i])
+        return i, u
+
+    def check(self, times: np.ndarray, max_gap: float) -> None:
+        """Raise :class:`PoseError` unless every time is bracketed by samples at most ``max_gap`` [s] apart."""
+        times = np.asarray(times, dtype=np.float64)
+        if len(self.stamps) < 2:
+            raise PoseError(f"pose track: need at least 2 odometry samples, have {len(self.stamps)}")
+        lo, hi = float(times.min()), float(times.max())
+        if lo < self.stamps[0] or hi > self.stamps[-1]:
+            raise PoseError(f"times {lo:.6f}..{hi:.6f} s are not inside the odometry "
+                            f"{self.stamps[0]:.6f}..{self.stamps[-1]:.6f} s (no extrapolation)")
+        i, _ = self.bracket(times)
+        gap = float(np.max(self.stamps[i + 1] - self.stamps[i]))
+        if gap > max_gap:
+            raise PoseError(f"odometry bracket of {gap:.3f} s around {lo:.6f}..{hi:.6f} s exceeds "
+                            f"max_gap {max_gap:.3f} s")
+
+    def at(self, times: np.ndarray, max_gap: float = np.inf) -> np.ndarray:
+        """Body poses (..., 4, 4) at ``times`` [s] (any shape); raises :class:`PoseError` if not bracketed."""
+        times = np.asarray(times, dtype=np.float64)
+        self.check(times, max_gap)
+        i, u = self.bracket(times)
+        p = self.positions[i] + (self.positions[i + 1] - self.positions[i]) * u[..., None]
+        q = slerp(self.quaternions[i], self.quaternions[i + 1], u)
+        return transform(quaternion_to_matrix(q), p)
+
+
+def antenna_positions(body_poses: np.ndarray, body_T_radar: np.ndarray, antennas: np.ndarray) -> np.ndarray:
+    """World positions of antennas: poses (..., 4, 4) x antennas (k, 3) in the radar frame -> (..., k, 3) [m]."""
+    world_T_radar = body_poses @ body_T_radar
+    return apply(world_T_radar[..., None, :, :], antennas)

@@ -1,0 +1,42 @@
+"""Range spectrum of each chirp (method.md section 2, step 1).
+
+Remove the sample mean, apply a Hann window, FFT zero-padded by an
+upsampling factor. With ``centred=True`` the spectrum is referred to the
+middle of the ADC window (a fixed phase ramp over bins), so that neighbouring
+bins of an off-bin tone are in phase and linear interpolation between bins
+does not null a target that falls mid-bin; the back-projection phase must
+then use :attr:`ChirpProfile.centre_sample_freq`.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.fft
+
+from rpm_ros.radar.profile import ChirpProfile
+
+
+def range_spectrum(chirps: np.ndarray, upsample: int = 1, centred: bool = True, workers: int = 2) -> np.ndarray:
+    """Range FFT over the last axis (samples); returns (..., N * upsample) complex64."""
+    n = chirps.shape[-1]
+    x = chirps - chirps.mean(axis=-1, keepdims=True)
+    x = x * np.hanning(n).astype(np.float32)
+    spec = scipy.fft.fft(x.astype(np.complex64, copy=False), n=n * upsample, axis=-1, workers=workers)
+    if centred:
+        spec *= centring_ramp(n, upsample)
+    return spec.astype(np.complex64, copy=False)
+
+
+def centring_ramp(num_samples: int, upsample: int = 1) -> np.ndarray:
+    """Phase ramp ``exp(+j 2 pi k (N-1) / (2 N up))`` moving the time origin to mid-window."""
+    k = np.arange(num_samples * upsample)
+    return np.exp(2j * np.pi * k * (num_samples - 1) / (2.0 * num_samples * upsample)).astype(np.complex64)
+
+
+def bin_ranges(profile: ChirpProfile, upsample: int = 1) -> np.ndarray:
+    """Range of every FFT bin [m] (complex sampling: all bins are positive ranges)."""
+    return np.arange(profile.num_samples * upsample) * profile.range_bin_spacing(upsample)
+
+
+def range_to_bin(profile: ChirpProfile, distance: np.ndarray | float, upsample: int = 1):
+    """Fractional bin of a half two-way path ``d`` [m]: ``2 B d / c`` times ``upsample``."""
+    return np.asarray(distance) / profile.range_bin_spacing(upsample)

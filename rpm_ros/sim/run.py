@@ -1,0 +1,263 @@
+"""``simulate()``: a scene becomes a run folder, as a robot would have recorded it.
+
+Output (``DIR``):
+- ``<radar>/``: an MMWCAS capture per radar (+ ``calib.mat`` with channel mismatch on),
+- ``run/``: rosbag2 (MCAP) with ``/Odometry`` and the raw radar topics,
+- ``params.yaml``: radar extrinsics etc., a ROS 2 parameter file the nodes and the mapper read,
+- ``gt/``: LiDAR ground truth (``map.yaml`` + ``map.pgm``, ``map.npz``, ``trajectory.csv``),
+- ``scene.png``: ground truth with walls and the trajectory.
+"""
+from __future__ import annotations
+
+import csv
+import heapq
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from rpm_ros.errors import ConfigError, SceneError
+from rpm_ros.io import map_files, png
+from rpm_ros.io.bag import RunBagWriter
+from rpm_ros.io.radar_frames import chirp_config_json
+from rpm_ros.poses.se3 import apply, invert, matrix_to_quaternion, rot_z, rpy_to_matrix, transform
+from rpm_ros.radar.antenna import rx_positions, tx_positions, tx_id_of_slot
+from rpm_ros.radar.calibration import calibration_for_errors, write_calibration
+from rpm_ros.radar.capture_writer import CaptureWriter
+from rpm_ros.radar.profile import ChirpProfile
+from rpm_ros.sim import effects as fx
+from rpm_ros.sim.fmcw import synthesize
+from rpm_ros.sim.ground_truth import build_ground_truth
+from rpm_ros.sim.returns import radar_returns
+from rpm_ros.sim.scene import RadarMount, Scene
+from rpm_ros.sim.surfaces import Segments, first_hit, scene_segments, surface_scatterers
+from rpm_ros.sim.trajectory import Path2D, body_poses
+
+RADAR_START_DELAY = 0.05  # first radar frame after the first odometry sample [s]
+BOARD_T0_US = 3_600_000_000  # board clock at the first frame: an hour of uptime [us]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What to simulate: profile, path, time span, radars."""
+
+    profile: ChirpProfile
+    path: Path2D
+    t0: float
+    t_end: float
+    speed: float
+    radars: tuple[RadarMount, ...]
+
+    def arc_length(self, t: np.ndarray) -> np.ndarray:
+        """Distance along the path at times ``t`` [s] (the body rests before and after) [m]."""
+        return np.clip((np.asarray(t) - self.t0) * self.speed, 0.0, self.path.length)
+
+
+def radar_extrinsic(mount: RadarMount) -> np.ndarray:
+    """body_T_radar (4, 4) from the scene's xyz [m] and rpy [deg]."""
+    return transform(rpy_to_matrix(*np.radians(mount.rpy_deg)), mount.xyz)
+
+
+def load_profile(scene: Scene, loops: int | None) -> ChirpProfile:
+    """The scene's chirp profile (default or its *.mmwave.json), with ``loops`` if given."""
+    try:
+        profile = ChirpProfile() if scene.radar_config == "default" else ChirpProfile.from_mmwave_json(scene.radar_config)
+        return profile.with_loops(loops) if loops else profile
+    except ConfigError as exc:
+        raise SceneError(f"{scene.source}: radar_config: {exc}") from None
+
+
+def plan(scene: Scene, duration: float | None = None, loops: int | None = None,
+         radars: list[str] | None = None) -> Plan:
+    """Resolve options against the scene; raises :class:`SceneError` naming a bad option."""
+    path = Path2D(scene.trajectory.waypoints, scene.trajectory.turn_radius, f"{scene.source}: trajectory")
+    full = path.length / scene.trajectory.speed
+    if duration is not None and duration <= 0:
+        raise SceneError(f"--duration must be > 0 s, found {duration}")
+    span = min(full, duration) if duration else full
+    chosen = tuple(scene.radar(n) for n in radars) if radars else scene.radars
+    t0 = scene.trajectory.start_time
+    return Plan(load_profile(scene, loops), path, t0, t0 + span, scene.trajectory.speed, chosen)
+
+
+def check_path_clear(path: Path2D, segments: Segments, source: str) -> None:
+    """Raise :class:`SceneError` if the trajectory crosses a surface."""
+    s = np.linspace(0.0, path.length, max(2, int(path.length / 0.02)))
+    xy, _ = path.at(s)
+    t = first_hit(xy[:-1], xy[1:], segments)
+    crossing = np.flatnonzero(t <= 1.0)
+    if crossing.size:
+        i = int(crossing[0])
+        hit = xy[i] + t[i] * (xy[i + 1] - xy[i])
+        which = _crossed_segment(xy[i], xy[i + 1], segments)
+        raise SceneError(f"{source}: trajectory passes through {segments.label[which]} at "
+                         f"({hit[0]:.2f}, {hit[1]:.2f}) m")
+
+
+def _crossed_segment(p: np.ndarray, q: np.ndarray, segments: Segments) -> int:
+    for k in range(len(segments)):
+        single = Segments(segments.a[k:k + 1], segments.b[k:k + 1], segments.normal[k:k + 1],
+                          segments.two_sided[k:k + 1], segments.material[k:k + 1], segments.is_wall[k:k + 1])
+        if first_hit(p[None], q[None], single)[0] <= 1.0:
+            return k
+    return 0
+
+
+def simulate(scene: Scene, out: str | Path, duration: float | None = None, loops: int | None = None,
+             radars: list[str] | None = None, write_bag: bool = True, progress=None) -> Path:
+    """Write the run folder for ``scene`` into ``out``; returns ``out``."""
+    out = Path(out)
+    p = plan(scene, duration, loops, radars)
+    segments = scene_segments(scene)
+    check_path_clear(p.path, segments, scene.source)
+    out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng([scene.seed, 1])
+    path_xy, _ = p.path.at(np.linspace(0, p.path.length, max(2, int(p.path.length / 0.05))))
+    scatterers = surface_scatterers(segments, rng).concat(fx.clutter_scatterers(segments, path_xy, scene.effects, rng))
+    odom = _odometry(scene, p)
+    _write_trajectory(out / "gt", p, scene)
+    bag = RunBagWriter(out / "run") if write_bag else None
+    try:
+        _record(scene, p, segments, scatterers, odom, out, bag, progress)
+    finally:
+        if bag is not None:
+            bag.close()
+    _write_params(out, scene, p)
+    _write_ground_truth(out / "gt", scene, p, segments)
+    return out
+
+
+def _odometry(scene: Scene, p: Plan) -> list[tuple[float, np.ndarray]]:
+    """FAST-LIO-style odometry: (stamp, camera_init_T_body) at the scan ends, with optional drift."""
+    rate = scene.odometry.rate
+    n = int(np.ceil((p.t_end - p.t0) * rate)) + 2
+    stamps = p.t0 + np.arange(n) / rate
+    s = p.arc_length(stamps)
+    world = body_poses(p.path, s)
+    rel = invert(world[0])[None] @ world
+    drift_yaw = np.radians(scene.odometry.drift_yaw_deg_per_m) * s
+    direction = np.random.default_rng([scene.seed, 2]).normal(size=2)
+    direction /= np.linalg.norm(direction)
+    err = transform(rot_z(drift_yaw), np.c_[scene.odometry.drift_xy_per_m * s[:, None] * direction, np.zeros(n)])
+    return list(zip(stamps.tolist(), err @ rel))
+
+
+def _record(scene, p: Plan, segments, scatterers, odom, out: Path, bag, progress) -> None:
+    profile = p.profile
+    period = profile.frame_period
+    n_frames = int(np.floor((p.t_end - p.t0 - RADAR_START_DELAY - profile.frame_active_time) / period)) + 1
+    n_frames = max(n_frames, 0)
+    events = [(t, 0, i, None) for i, (t, _) in enumerate(odom)]
+    writers, states = {}, {}
+    for k, mount in enumerate(p.radars):
+        stamp_rng = np.random.default_rng([scene.seed, 3, k])
+        true_starts = p.t0 + RADAR_START_DELAY + np.arange(n_frames) * period
+        stamps = true_starts + fx.frame_stamp_errors(n_frames, scene.effects, stamp_rng)
+        states[mount.name] = (k, mount, true_starts, stamps, _mismatch(scene, k, out / mount.name, profile))
+        writers[mount.name] = CaptureWriter(out / mount.name, profile, n_chips=4,
+                                            start_time=float(stamps[0]) if n_frames else p.t0,
+                                            board_t0_us=BOARD_T0_US)
+        if bag is not None:
+            bag.chirp_config(mount.name, p.t0, chirp_config_json(profile, (0, 1, 2, 3)))
+        events += [(float(stamps[i]), 1, i, mount.name) for i in range(n_frames)]
+    heapq.heapify(events)
+    total, done = n_frames * len(p.radars), 0
+    try:
+        while events:
+            t, kind, i, name = heapq.heappop(events)
+            if kind == 0:
+                if bag is not None:
+                    T = odom[i][1]
+                    bag.odometry(t, T[:3, 3], matrix_to_quaternion(T[:3, :3]))
+                continue
+            k, mount, true_starts, stamps, mismatch = states[name]
+            frame = _frame(scene, p, mount, k, i, float(true_starts[i]), segments, scatterers, mismatch)
+            board_us = BOARD_T0_US + int(round((stamps[i] - stamps[0]) * 1e6))
+            iq = writers[name].write(frame, board_time_us=board_us)
+            if bag is not None:
+                bag.radar_frame(name, float(stamps[i]), iq)
+            done += 1
+            if progress:
+                progress(done, total)
+    finally:
+        for w in writers.values():
+            w.close()
+
+
+def _mismatch(scene: Scene, k: int, folder: Path, profile: ChirpProfile):
+    if not scene.effects.channel_mismatch:
+        return None
+    gain, phase, delay = fx.channel_mismatch(np.random.default_rng([scene.seed, 4, k]))
+    folder.mkdir(parents=True, exist_ok=True)
+    write_calibration(folder / "calib.mat", calibration_for_errors(profile, gain, phase, delay))
+    rows = [tx_id_of_slot(s) for s in range(profile.n_tx_slots)]
+    return (gain * np.exp(1j * phase))[rows], delay[rows]
+
+
+def _frame(scene, p: Plan, mount, k: int, i: int, t_start: float, segments, scatterers, mismatch) -> np.ndarray:
+    """One frame of raw ADC for radar ``mount`` starting at true time ``t_start``."""
+    profile = p.profile
+    chirp_t = t_start + profile.chirp_start_times()                      # (L, S)
+    radar_T = body_poses(p.path, p.arc_length(chirp_t)) @ radar_extrinsic(mount)
+    tx = apply(radar_T, tx_positions()[: profile.n_tx_slots])           # (L, S, 3)
+    rx = apply(radar_T[:, :, None], rx_positions())                     # (L, S, 16, 3)
+    mid = radar_T[profile.num_loops // 2, profile.n_tx_slots // 2]
+    ret = radar_returns(mid[:3, 3], mid[:2, 0] / np.linalg.norm(mid[:2, 0]), scatterers, segments,
+                        scene.effects, profile.max_range)
+    gain, delay = mismatch if mismatch is not None else (None, None)
+    frame = synthesize(profile, tx, rx, ret.a, ret.b, ret.amplitude, gain, delay)
+    return fx.add_noise(frame, scene.effects, np.random.default_rng([scene.seed, 5, k, i]))
+
+
+def _write_trajectory(folder: Path, p: Plan, scene: Scene) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    t = np.arange(p.t0, p.t_end + 1e-9, 0.01)
+    world = body_poses(p.path, p.arc_length(t))
+    rel = invert(world[0])[None] @ world
+    q = matrix_to_quaternion(rel[:, :3, :3])
+    with open(folder / "trajectory.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["stamp", "x", "y", "z", "qx", "qy", "qz", "qw"])
+        for row in zip(t, rel[:, 0, 3], rel[:, 1, 3], rel[:, 2, 3], *q.T):
+            w.writerow([f"{row[0]:.6f}"] + [f"{v:.9f}" for v in row[1:]])
+
+
+def _write_params(out: Path, scene: Scene, p: Plan) -> None:
+    params = {"radars": [m.name for m in p.radars], "odometry_topic": "/Odometry", "map_frame": "camera_init"}
+    for m in p.radars:
+        T = radar_extrinsic(m)
+        calib = out / m.name / "calib.mat"
+        params[m.name] = {"extrinsic_T": [float(v) for v in T[:3, 3]],
+                          "extrinsic_R": [float(v) for v in T[:3, :3].reshape(-1)],
+                          "frame_id": m.name,
+                          "capture": m.name,
+                          "calibration": f"{m.name}/calib.mat" if calib.exists() else ""}
+    doc = {"/**": {"ros__parameters": params}}
+    (out / "params.yaml").write_text("# Written by rpm-ros simulate: a ROS 2 parameter file for the rpm_ros nodes\n"
+                                     "# and the offline mapper. Paths are relative to this file.\n"
+                                     + yaml.safe_dump(doc, sort_keys=False))
+
+
+def _write_ground_truth(folder: Path, scene: Scene, p: Plan, segments: Segments) -> None:
+    t = np.arange(p.t0, p.t_end + 1e-9, 1.0 / scene.lidar.rate)
+    world = body_poses(p.path, p.arc_length(t))
+    grid = build_ground_truth(world, segments, scene.lidar.beams, scene.lidar.range)
+    map_files.write_map_server(grid, folder / "map.yaml")
+    map_files.write_npz(grid, folder / "map.npz", hit=0.7, miss=0.4, clamp=np.array([0.12, 0.97]))
+    img = png.grid_image(grid.probability)
+    to_odom = invert(world[0])
+    for k in range(len(segments)):
+        ends = apply(to_odom, np.c_[np.stack([segments.a[k], segments.b[k]]), np.zeros(2)])
+        r, c = _pixel(grid, ends[:, :2])
+        png.draw_polyline(img, r, c, (200, 30, 30))
+    traj = apply(to_odom, world[:, :3, 3])
+    r, c = _pixel(grid, traj[:, :2])
+    png.draw_polyline(img, r, c, (30, 80, 220))
+    png.write_png(folder.parent / "scene.png", png.upscale(img, 3))
+
+
+def _pixel(grid, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    col = (xy[:, 0] - grid.origin[0]) / grid.resolution
+    row = grid.shape[0] - 1 - (xy[:, 1] - grid.origin[1]) / grid.resolution
+    return row, col

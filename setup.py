@@ -1,0 +1,48 @@
+"""rpm_ros: an ament_python package that also installs with plain pip.
+
+On a full ROS 2 install, colcon builds it and rclpy and the message packages
+come from the system. Without a system ROS, ``pip install -e '.[ros]'`` takes
+them from the ``ros-jazzy-*`` wheels (pinned to the Jazzy builds).
+"""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "rpm_ros"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*", "bench"]),
+    package_data={PACKAGE: ["data/scenes/*.yaml"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+    ],
+    python_requires=">=3.10",
+    install_requires=[
+        "numpy>=1.24",
+        "scipy>=1.10",
+        "PyYAML>=6.0",
+        "torch>=2.2,<3",
+        "rosbags>=0.11,<0.12",
+        "pyoctomap>=1.2,<2",
+    ],
+    extras_require={
+        "ros": ["ros-jazzy-rclpy[fastrtps]==7.1.6", "ros-jazzy-common-interfaces==5.3.6"],
+        "test": ["pytest>=7"],
+    },
+    zip_safe=True,
+    maintainer="rpm_ros developers",
+    maintainer_email="rpm-ros@example.com",
+    description="Online occupancy mapping with mmWave SAR for ROS 2 Jazzy",
+    license="BSD-3-Clause",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "rpm-ros = rpm_ros.cli:main",
+        ],
+    },
+)

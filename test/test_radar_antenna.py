@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+from rpm_ros.errors import ConfigError
+from rpm_ros.radar import antenna
+
+# mmwcas.md, "Metric offsets used by the reference" [mm]
+TX_Y_PER_SLOT = [31.25, 23.44, 15.63, 7.81, 0, -7.81, -15.63, -23.44, -31.25, 13.67, 11.72, 9.77]
+TX_Z_PER_SLOT = [0] * 9 + [-1.95, -7.81, -11.72]
+RX_Y_PER_PERMUTED = [60.55, 58.59, 56.64, 54.69, 39.06, 37.11, 35.16, 33.20,
+                     -29.30, -31.25, -33.20, -35.16, -37.11, -39.06, -41.02, -42.97]
+
+
+def test_tx_positions_match_the_reference_offsets():
+    tx = antenna.tx_positions() * 1e3
+    np.testing.assert_allclose(tx[:, 1], TX_Y_PER_SLOT, atol=0.006)
+    np.testing.assert_allclose(tx[:, 2], TX_Z_PER_SLOT, atol=0.006)
+    assert np.all(tx[:, 0] == 0)
+
+
+def test_rx_positions_after_permutation_match_the_reference_offsets():
+    rx = antenna.rx_positions()[list(antenna.RX_PERMUTATION)] * 1e3
+    np.testing.assert_allclose(rx[:, 1], RX_Y_PER_PERMUTED, atol=0.006)
+    np.testing.assert_allclose(rx[:, 2], -66.41, atol=0.006)
+
+
+def test_permutation_sorts_rx_azimuth_into_four_blocks():
+    az = np.array(antenna.RX_AZIMUTH_BY_RAW)[list(antenna.RX_PERMUTATION)]
+    assert az.tolist() == [0, 1, 2, 3, 11, 12, 13, 14, 46, 47, 48, 49, 50, 51, 52, 53]
+
+
+def test_firing_order_slot_azimuths():
+    az = [antenna.TX_AZIMUTH_BY_ID[antenna.tx_id_of_slot(s)] for s in range(12)]
+    assert az == [0, 4, 8, 12, 16, 20, 24, 28, 32, 9, 10, 11]
+
+
+def test_virtual_array_has_86_contiguous_elevation_zero_positions():
+    slots, rx, az = antenna.unique_azimuth_channels()
+    assert az.tolist() == list(range(86))
+    assert np.all(antenna.virtual_elevation_index()[slots, rx] == 0)
+    pos = antenna.virtual_positions()[slots, rx]
+    steps = np.diff(pos[:, 1])
+    np.testing.assert_allclose(steps, -antenna.HALF_WAVELENGTH)  # one grid index per element
+
+
+def test_device_subsets_select_their_own_tx_and_rx():
+    one = antenna.AntennaLayout.devices(1)
+    assert one.selected_rx().tolist() == [0, 1, 2, 3]
+    assert sorted(antenna.tx_id_of_slot(s) for s in one.selected_tx_slots()) == [0, 1, 2]
+    assert len(antenna.AntennaLayout.devices(4).selected_tx_slots()) == 12
+    assert antenna.AntennaLayout.devices(2).recorded_rx().tolist() == list(range(8))
+
+
+def test_bad_subsets_are_rejected_by_name():
+    with pytest.raises(ConfigError, match="antenna.rx"):
+        antenna.AntennaLayout(chips=(0,), rx=(5,))
+    with pytest.raises(ConfigError, match="antenna.chips"):
+        antenna.AntennaLayout(chips=(0, 4))
+    with pytest.raises(ConfigError, match="1..4"):
+        antenna.AntennaLayout.devices(5)

@@ -1,0 +1,47 @@
+import numpy as np
+import pytest
+
+from conftest import tone
+from rpm_ros.radar.capture import Capture
+from rpm_ros.radar.capture_writer import CaptureWriter
+from rpm_ros.radar.range_fft import bin_ranges, range_spectrum, range_to_bin
+
+
+@pytest.mark.parametrize("upsample", [1, 2, 4])
+def test_tone_lands_at_its_range_in_every_channel(tmp_path, small_profile, upsample):
+    """A tone at the beat frequency of 4.2 m, written to a capture and read back, peaks at 4.2 m."""
+    distance = 4.2
+    frame = np.broadcast_to(tone(small_profile, distance, 3000.0), (2, 12, 16, 256))
+    with CaptureWriter(tmp_path, small_profile) as w:
+        w.write(frame)
+    spec = range_spectrum(Capture(tmp_path).frame(0), upsample=upsample)
+    peaks = np.abs(spec).argmax(axis=-1)
+    expected = bin_ranges(small_profile, upsample)[peaks]
+    assert np.all(np.abs(expected - distance) <= small_profile.range_bin_spacing(upsample) / 2 + 1e-9)
+
+
+def test_centred_spectrum_keeps_mid_bin_targets_under_linear_interpolation(small_profile):
+    """method.md: centring the time axis cuts the mean coherent loss of linear interpolation."""
+    losses = {True: [], False: []}
+    for distance in np.linspace(3.0, 3.0 + small_profile.range_resolution, 21):
+        x = tone(small_profile, distance)
+        k = float(range_to_bin(small_profile, distance))
+        for centred in (True, False):
+            s = range_spectrum(x, centred=centred)
+            lo = int(np.floor(k))
+            interp = s[lo] * (1 - (k - lo)) + s[lo + 1] * (k - lo)
+            peak = np.abs(range_spectrum(x, upsample=16, centred=centred)).max()
+            losses[centred].append(20 * np.log10(np.abs(interp) / peak))
+    assert np.mean(losses[True]) > -1.5          # method.md: about -0.9 dB
+    assert np.mean(losses[False]) < -5.0         # method.md: about -7.3 dB (the reference's defect)
+
+
+def test_centred_phase_is_the_phase_at_mid_window(small_profile):
+    """After centring, the peak phase equals 4 pi f_mid d / c (what back-projection removes)."""
+    from rpm_ros.radar.profile import SPEED_OF_LIGHT
+    d = range_to_bin(small_profile, 1.0) * small_profile.range_resolution  # exactly on a bin
+    d = float(np.round(d)) * small_profile.range_resolution
+    s = range_spectrum(tone(small_profile, d), centred=True)
+    k = int(round(float(range_to_bin(small_profile, d))))
+    expected = 4 * np.pi * small_profile.centre_sample_freq * d / SPEED_OF_LIGHT
+    assert np.angle(s[k] * np.exp(-1j * expected)) == pytest.approx(0.0, abs=1e-3)
