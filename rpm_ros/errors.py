@@ -39,3 +39,7 @@ class PoseError(RpmError):
 
 class BagError(RpmError):
     """A rosbag lacks a topic, or a message does not have the expected layout."""
+
+
+class FrameError(RpmError):
+    """A radar frame does not match its radar's configuration (shape, layout, stamp)."""

@@ -16,10 +16,15 @@ from rpm_ros.radar.profile import ChirpProfile
 
 
 def range_spectrum(chirps: np.ndarray, upsample: int = 1, centred: bool = True, workers: int = 2) -> np.ndarray:
-    """Range FFT over the last axis (samples); returns (..., N * upsample) complex64."""
+    """Range FFT over the last axis (samples); returns (..., N * upsample) complex64.
+
+    Normalised by the window's sum, so a tone of amplitude ``a`` [ADC counts]
+    peaks at ``a``: spectrum values are in ADC counts of an equivalent tone.
+    """
     n = chirps.shape[-1]
+    window = np.hanning(n).astype(np.float32)
     x = chirps - chirps.mean(axis=-1, keepdims=True)
-    x = x * np.hanning(n).astype(np.float32)
+    x = x * (window / window.sum())
     spec = scipy.fft.fft(x.astype(np.complex64, copy=False), n=n * upsample, axis=-1, workers=workers)
     if centred:
         spec *= centring_ramp(n, upsample)

@@ -58,8 +58,8 @@ def synthesize(profile: ChirpProfile, tx: np.ndarray, rx: np.ndarray, a: np.ndar
     carrier = profile.first_sample_freq / SPEED_OF_LIGHT            # [turns/m]
     beat = profile.slope / (SPEED_OF_LIGHT * profile.sample_rate)   # [turns/sample per m]
     for loop in range(loops):
-        t = torch.from_numpy(np.asarray(tx[loop], np.float64))           # (S, 3)
-        r = torch.from_numpy(np.asarray(rx[loop], np.float64))           # (S, R, 3)
+        t = torch.from_numpy(np.array(tx[loop], np.float64))             # (S, 3)
+        r = torch.from_numpy(np.array(rx[loop], np.float64))             # (S, R, 3)
         d_tx = torch.cdist(t, a_t)[:, None, :]                            # (S, 1, P)
         d_rx = torch.cdist(r.reshape(-1, 3), b_t).reshape(slots, n_rx, -1)
         path = (d_tx + d_rx + extra).reshape(slots * n_rx, -1)           # (C, P) [m]

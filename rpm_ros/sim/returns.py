@@ -13,12 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rpm_ros.radar.antenna import antenna_pattern as pattern
 from rpm_ros.sim.materials import MATERIALS
 from rpm_ros.sim.scene import Effects
 from rpm_ros.sim.surfaces import Scatterers, Segments, first_hit, visible
 
 _MATS = tuple(MATERIALS.values())
-PATTERN_EXPONENT = 0.75  # one-way amplitude pattern cos(azimuth)^0.75 (about +-60 deg two-way 6 dB width)
+ELEVATION_EXPONENT = 4.0  # one-way elevation amplitude pattern cos(el)^4: about +-25 deg two-way 6 dB
 MULTIPATH_SOURCES = 48   # brightest direct returns that spawn ghosts
 
 
@@ -33,11 +34,6 @@ class Returns:
 
     def __len__(self) -> int:
         return len(self.a)
-
-
-def pattern(cos_azimuth: np.ndarray) -> np.ndarray:
-    """One-way antenna amplitude pattern [1], zero behind the board."""
-    return np.clip(cos_azimuth, 0.0, 1.0) ** PATTERN_EXPONENT
 
 
 def radar_returns(origin: np.ndarray, boresight: np.ndarray, scat: Scatterers, segments: Segments,
@@ -62,7 +58,9 @@ def radar_returns(origin: np.ndarray, boresight: np.ndarray, scat: Scatterers, s
         gain[sel] = _MATS[m].gain(cos_inc[idx][sel])
     grazing = np.abs(rel[idx, 2]) / r[idx]  # clutter below the radar: return grows with grazing angle
     gain[~surf] = np.maximum(grazing[~surf], 0.05)
-    amp = effects.signal_scale * scat.strength[idx] * gain * pattern(cos_az[idx]) ** 2 / r[idx] ** 2
+    cos_el = r_xy[idx] / r[idx]
+    beam = pattern(cos_az[idx]) * cos_el ** ELEVATION_EXPONENT  # one-way, azimuth and elevation
+    amp = effects.signal_scale * scat.strength[idx] * gain * beam ** 2 / r[idx] ** 2
     amplitude = amp * np.exp(1j * scat.phase[idx])
     a = b = scat.xyz[idx]
     direct = Returns(a, b, amplitude, len(idx))

@@ -9,7 +9,6 @@ Output (``DIR``):
 """
 from __future__ import annotations
 
-import csv
 import heapq
 from dataclasses import dataclass
 from pathlib import Path
@@ -116,6 +115,7 @@ def simulate(scene: Scene, out: str | Path, duration: float | None = None, loops
     path_xy, _ = p.path.at(np.linspace(0, p.path.length, max(2, int(p.path.length / 0.05))))
     scatterers = surface_scatterers(segments, rng).concat(fx.clutter_scatterers(segments, path_xy, scene.effects, rng))
     odom = _odometry(scene, p)
+    _write_odometry_csv(out / "odometry.csv", odom)
     _write_trajectory(out / "gt", p, scene)
     bag = RunBagWriter(out / "run") if write_bag else None
     try:
@@ -210,17 +210,20 @@ def _frame(scene, p: Plan, mount, k: int, i: int, t_start: float, segments, scat
     return fx.add_noise(frame, scene.effects, np.random.default_rng([scene.seed, 5, k, i]))
 
 
+def _write_odometry_csv(path: Path, odom) -> None:
+    """The odometry the robot published (what the mapper uses), also without a bag."""
+    from rpm_ros.io.trajectory_csv import write_poses_csv
+    stamps = np.array([t for t, _ in odom])
+    poses = np.array([T for _, T in odom])
+    write_poses_csv(path, stamps, poses)
+
+
 def _write_trajectory(folder: Path, p: Plan, scene: Scene) -> None:
     folder.mkdir(parents=True, exist_ok=True)
+    from rpm_ros.io.trajectory_csv import write_poses_csv
     t = np.arange(p.t0, p.t_end + 1e-9, 0.01)
     world = body_poses(p.path, p.arc_length(t))
-    rel = invert(world[0])[None] @ world
-    q = matrix_to_quaternion(rel[:, :3, :3])
-    with open(folder / "trajectory.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["stamp", "x", "y", "z", "qx", "qy", "qz", "qw"])
-        for row in zip(t, rel[:, 0, 3], rel[:, 1, 3], rel[:, 2, 3], *q.T):
-            w.writerow([f"{row[0]:.6f}"] + [f"{v:.9f}" for v in row[1:]])
+    write_poses_csv(folder / "trajectory.csv", t, invert(world[0])[None] @ world)
 
 
 def _write_params(out: Path, scene: Scene, p: Plan) -> None:

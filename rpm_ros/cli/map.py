@@ -1,0 +1,38 @@
+"""``rpm-ros map INPUT --out DIR``: map a recorded run offline."""
+from __future__ import annotations
+
+import json
+import sys
+
+from rpm_ros.cli.progress import progress_for
+from rpm_ros.config import MapperConfig, SarConfig, load_config
+from rpm_ros.offline import map_run
+
+
+def register(sub) -> None:
+    p = sub.add_parser("map", help="map a run folder (from simulate) or a rosbag2 offline")
+    p.add_argument("input", help="folder from 'rpm-ros simulate', or a rosbag2 folder / .mcap / .db3")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--config", help="mapper config YAML (sections sar, occupancy, pose, export); default: params "
+                                    "file's sections, else built-in defaults")
+    p.add_argument("--params", help="run parameter file (radar extrinsics); default: params.yaml beside the input")
+    p.add_argument("--device", choices=("cpu", "cuda"), help="override sar.device")
+    p.add_argument("--radars", help="comma-separated radar names (default: all)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    config = load_config(args.config) if args.config else None
+    if args.device:
+        base = config or MapperConfig()
+        config = MapperConfig(SarConfig(**{**base.sar.__dict__, "device": args.device}), base.occupancy, base.pose,
+                              base.export)
+    stats = map_run(args.input, args.out, config, args.params, args.radars.split(",") if args.radars else None,
+                    progress=progress_for("map", args.quiet))
+    dropped = len(stats["frames_dropped"])
+    print(json.dumps({"frames_used": stats["frames_used"], "frames_dropped": dropped,
+                      "seconds_per_frame": round(stats["seconds_per_frame"], 3), "out": args.out}), file=sys.stdout)
+    if dropped:
+        print(f"rpm-ros map: dropped {dropped} frames; reasons in {args.out}/stats.json", file=sys.stderr)
+    return 0

@@ -1,0 +1,200 @@
+"""Configuration: frozen dataclasses per section, the one source of truth.
+
+ROS parameter names are ``<section>.<field>`` (``sar.fov_deg``,
+``occupancy.p_hit``); their descriptions, units and valid ranges come from
+the field metadata here, and ``config/*.yaml`` are generated from these
+classes (a test checks they agree). Unknown keys are errors, never ignored.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from rpm_ros.errors import ConfigError
+
+
+def param(default, description: str, lo=None, hi=None, choices=None, unit: str = ""):
+    """A dataclass field carrying its ROS parameter description, unit and range."""
+    return field(default=default, metadata={"description": description, "lo": lo, "hi": hi,
+                                            "choices": choices, "unit": unit})
+
+
+class _Validated:
+    """Sections check their own types and ranges on construction."""
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclass(frozen=True)
+class SarConfig(_Validated):
+    """Incremental SAR back-projection (method.md section 2)."""
+
+    resolution: float = param(0.1, "grid cell size", 0.01, 1.0, unit="m")
+    range_min: float = param(0.2, "back-projection range gate, near end", 0.0, 50.0, unit="m")
+    range_max: float = param(10.0, "back-projection range gate, far end", 0.5, 100.0, unit="m")
+    fov_deg: float = param(90.0, "back-projection azimuth gate, half angle from boresight", 1.0, 90.0, unit="deg")
+    upsample: int = param(2, "range-FFT zero-padding factor", 1, 16)
+    antenna_pattern: bool = param(True, "weight contributions by the antenna pattern at the cell's azimuth")
+    devices: int = param(4, "cascade chips used (1..4, the paper's ablation)", 1, 4)
+    backend: str = param("exact", "back-projection kernel", choices=("exact", "eager"))
+    device: str = param("cpu", "torch device", choices=("cpu", "cuda"))
+    compile: bool = param(True, "torch.compile the kernel (CPU and CUDA)")
+    tile_cells: int = param(64, "map tile edge; the map grows tile by tile", 8, 1024, unit="cells")
+
+
+@dataclass(frozen=True)
+class OccupancyConfig(_Validated):
+    """Rayleigh model, ray casting with transmittance, log-odds (method.md sections 3-5)."""
+
+    sigma_a: float = param(10.0, "Rayleigh scale of the normalised SAR amplitude (chosen by a sweep on the example corridor, see README)", 1e-6, 1e6, unit="ADC counts")
+    min_count_frames: float = param(1.0, "cells with fewer contributions than this many frames' worth stay 0", 0.0, 100.0)
+    fov_deg: float = param(15.0, "occupancy wedge half angle", 0.5, 90.0, unit="deg")
+    ray_step_deg: float = param(0.5, "angle between rays", 0.05, 10.0, unit="deg")
+    range_min: float = param(0.2, "ray start", 0.0, 50.0, unit="m")
+    range_max: float = param(9.9, "ray end", 0.5, 100.0, unit="m")
+    p_hit: float = param(0.7, "inverse sensor model upper clamp (sensor_model.hit)", 0.5, 1.0)
+    p_miss: float = param(0.2, "inverse sensor model lower clamp (sensor_model.miss)", 0.0, 0.5)
+    l_max: float = param(3.5, "log-odds upper clamp (sensor_model.max, about 0.97)", 0.0, 20.0)
+    l_min: float = param(-2.0, "log-odds lower clamp (sensor_model.min, about 0.12)", -20.0, 0.0)
+    transmittance_cut: float = param(0.2, "cells with transmittance below this stay unknown", 0.0, 1.0)
+    near_free: float = param(0.2, "cells this close to the radar are set free", 0.0, 5.0, unit="m")
+    update_weight: float = param(3.0, "log-odds update weight per frame", 0.1, 50.0)
+    delay_frames: int = param(2, "focus delay: update frame t after frames t+1..t+delay", 0, 20)
+
+
+@dataclass(frozen=True)
+class PoseConfig(_Validated):
+    """Pose interpolation (method.md section 6)."""
+
+    max_gap: float = param(0.25, "largest odometry bracket a frame may be posed across", 0.001, 10.0, unit="s")
+    time_offset: float = param(0.0, "added to radar stamps before posing (radar clock to odometry clock)", -10.0, 10.0, unit="s")
+
+
+@dataclass(frozen=True)
+class ExportConfig(_Validated):
+    """The published/saved grid."""
+
+    frame_id: str = param("map", "frame of the published map")
+    occupied: float = param(0.65, "P above this is occupied (100)", 0.5, 1.0)
+    free: float = param(0.25, "P below this is free (0)", 0.0, 0.5)
+    trinary: bool = param(True, "publish 0/100/-1 (Nav2 trinary); false: round(100 P)")
+    grow_step: float = param(8.0, "the grid's bounds grow in steps of this size", 0.5, 1000.0, unit="m")
+
+
+@dataclass(frozen=True)
+class MapperConfig:
+    sar: SarConfig = field(default_factory=SarConfig)
+    occupancy: OccupancyConfig = field(default_factory=OccupancyConfig)
+    pose: PoseConfig = field(default_factory=PoseConfig)
+    export: ExportConfig = field(default_factory=ExportConfig)
+
+    def __post_init__(self) -> None:
+        if self.sar.range_min >= self.sar.range_max:
+            raise ConfigError(f"sar.range_min ({self.sar.range_min}) must be below sar.range_max ({self.sar.range_max})")
+        if self.occupancy.range_min >= self.occupancy.range_max:
+            raise ConfigError("occupancy.range_min must be below occupancy.range_max")
+
+    def to_dict(self) -> dict:
+        """Nested plain dict, the layout of ``config/*.yaml``."""
+        return dataclasses.asdict(self)
+
+    def flat(self) -> dict[str, Any]:
+        """ROS parameter names and values: ``{"sar.fov_deg": 90.0, ...}``."""
+        return {f"{s}.{k}": v for s, sec in self.to_dict().items() for k, v in sec.items()}
+
+
+SECTIONS = {f.name: f.default_factory for f in fields(MapperConfig)}
+
+
+def validate(section) -> None:
+    """Type and range checks of one section; errors name ``section.field``."""
+    name = _section_name(section)
+    for f in fields(section):
+        value, meta = getattr(section, f.name), f.metadata
+        key = f"{name}.{f.name}"
+        expected = type(f.default)
+        if expected is float and isinstance(value, int) and not isinstance(value, bool):
+            object.__setattr__(section, f.name, float(value))
+            value = float(value)
+        if not isinstance(value, expected) or (expected is not bool and isinstance(value, bool)):
+            raise ConfigError(f"{key}: expected {expected.__name__}, found {value!r}")
+        if meta.get("choices") and value not in meta["choices"]:
+            raise ConfigError(f"{key}: expected one of {list(meta['choices'])}, found {value!r}")
+        lo, hi = meta.get("lo"), meta.get("hi")
+        if lo is not None and not lo <= value <= hi:
+            raise ConfigError(f"{key}: expected a value in [{lo}, {hi}]{' ' + meta['unit'] if meta['unit'] else ''}, "
+                              f"found {value}")
+
+
+_SECTION_OF_CLASS = {"SarConfig": "sar", "OccupancyConfig": "occupancy", "PoseConfig": "pose", "ExportConfig": "export"}
+
+
+def _section_name(section) -> str:
+    return _SECTION_OF_CLASS.get(type(section).__name__, type(section).__name__)
+
+
+def from_dict(doc: dict | None, source: str = "<dict>") -> MapperConfig:
+    """Build a config from nested ``{section: {field: value}}``; unknown sections or keys are errors."""
+    doc = doc or {}
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{source}: expected a mapping of sections, found {type(doc).__name__}")
+    sections = {}
+    for name, values in doc.items():
+        if name not in SECTIONS:
+            raise ConfigError(f"{source}: unknown section '{name}' (known: {', '.join(SECTIONS)})")
+        cls = type(SECTIONS[name]())
+        known = {f.name for f in fields(cls)}
+        values = values or {}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ConfigError(f"{source}: unknown key '{name}.{unknown[0]}' (known: {', '.join(sorted(known))})")
+        try:
+            sections[name] = cls(**values)
+        except ConfigError as exc:
+            raise ConfigError(f"{source}: {exc}") from None
+    try:
+        return MapperConfig(**sections)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def from_flat(values: dict[str, Any], source: str = "<parameters>") -> MapperConfig:
+    """Build a config from ROS-style dotted names; unknown names are errors."""
+    nested: dict[str, dict] = {}
+    for key, value in values.items():
+        section, _, name = key.partition(".")
+        if not name:
+            raise ConfigError(f"{source}: parameter '{key}' is not of the form section.name")
+        nested.setdefault(section, {})[name] = value
+    return from_dict(nested, source)
+
+
+def load_config(path: str | Path | None) -> MapperConfig:
+    """A config YAML (nested sections, or a ROS params file whose ``ros__parameters`` hold them)."""
+    if path is None:
+        return MapperConfig()
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text()) or {}
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: config file not found") from None
+    return from_dict(doc, str(path))
+
+
+def describe(cfg_class) -> list[tuple[str, Any, str]]:
+    """(name, default, description with unit and range) of a section class, for ROS parameter declarations."""
+    out = []
+    for f in fields(cfg_class):
+        m = f.metadata
+        text = m["description"] + (f" [{m['unit']}]" if m["unit"] else "")
+        if m.get("lo") is not None:
+            text += f", range [{m['lo']}, {m['hi']}]"
+        if m.get("choices"):
+            text += f", one of {list(m['choices'])}"
+        out.append((f.name, f.default, text))
+    return out

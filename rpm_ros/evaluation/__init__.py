@@ -1,0 +1,1 @@
+"""Judging maps (evaluation.md): obstacle fidelity, and later planning usefulness."""

@@ -1,0 +1,16 @@
+"""From SAR amplitude to the probability of a reflector (method.md section 3)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def rayleigh_cdf(amplitude: np.ndarray, sigma_a: float) -> np.ndarray:
+    """``R = 1 - exp(-A^2 / (2 sigma_a^2))``: how unlikely ``A`` is as Rayleigh-distributed noise [1]."""
+    a = np.asarray(amplitude, dtype=np.float64)
+    return 1.0 - np.exp(-(a * a) / (2.0 * sigma_a * sigma_a))
+
+
+def inverse_sensor_model(r: np.ndarray, p_miss: float, p_hit: float) -> np.ndarray:
+    """Log-odds ``log(R / (1 - R))`` of ``R`` clipped to [p_miss, p_hit] (method.md section 4, step 3)."""
+    p = np.clip(r, p_miss, p_hit)
+    return np.log(p / (1.0 - p))

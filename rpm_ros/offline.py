@@ -1,0 +1,97 @@
+"""The offline mapper: every frame of a recorded run, in stamp order, into one map folder.
+
+``map_run`` reads like a table of contents: open the input, map every frame,
+flush the focus queue, write the results (map_server YAML + PGM, npz,
+pictures, resolved config, stats).
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from rpm_ros.config import MapperConfig
+from rpm_ros.errors import FrameError, PoseError
+from rpm_ros.io import map_files, png
+from rpm_ros.io.run_input import RunInput, open_input
+from rpm_ros.occupancy.grid_map import GridMap
+from rpm_ros.pipeline import Mapper
+from rpm_ros.poses.chirp_poses import chirp_radar_poses
+
+
+def map_run(input_path: str | Path, out: str | Path, config: MapperConfig | None = None,
+            params_path: str | Path | None = None, radars: list[str] | None = None, progress=None) -> dict:
+    """Map ``input_path`` into ``out``; returns the stats written to ``stats.json``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    run = open_input(input_path, params_path, radars)
+    config = config or run.params.config
+    mapper = Mapper(config, run.setups)
+    stats = _map_frames(run, mapper, config, progress)
+    mapper.flush()
+    grid = mapper.grid()
+    _write_results(out, mapper, grid, run, config, stats)
+    return stats
+
+
+def _map_frames(run: RunInput, mapper: Mapper, config: MapperConfig, progress) -> dict:
+    setups = {s.name: s for s in run.setups}
+    frames = list(run.frames())
+    stats = {"frames_used": {n: 0 for n in setups}, "frames_dropped": [], "problems": list(run.problems)}
+    start = time.monotonic()
+    for k, ref in enumerate(frames):
+        setup = setups[ref.radar]
+        try:
+            poses = chirp_radar_poses(run.track, ref.stamp, setup.profile, setup.body_T_radar,
+                                      config.pose.max_gap, config.pose.time_offset)
+            mapper.integrate(ref.radar, ref.load(), poses)
+            stats["frames_used"][ref.radar] += 1
+        except (PoseError, FrameError) as exc:
+            stats["frames_dropped"].append({"radar": ref.radar, "frame": ref.index, "stamp": ref.stamp,
+                                            "reason": str(exc)})
+        if progress:
+            progress(k + 1, len(frames))
+    used = sum(stats["frames_used"].values())
+    stats["seconds"] = time.monotonic() - start
+    stats["seconds_per_frame"] = stats["seconds"] / max(used, 1)
+    return stats
+
+
+def _write_results(out: Path, mapper: Mapper, grid: GridMap, run: RunInput, config: MapperConfig, stats: dict) -> None:
+    map_files.write_map_server(grid, out / "map.yaml", config.export.occupied, config.export.free)
+    amplitude, counts = _sar_window(mapper, grid)
+    logodds = np.log(grid.probability / (1.0 - grid.probability))
+    map_files.write_npz(grid, out / "map.npz", logodds=logodds, sar_amplitude=amplitude, counts=counts)
+    _write_pictures(out, grid, amplitude, run)
+    (out / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+    stats["map"] = {"width": grid.shape[1], "height": grid.shape[0], "origin": list(grid.origin),
+                    "resolution": grid.resolution, "occupied": int(np.sum(grid.probability > config.export.occupied)),
+                    "free": int(np.sum(grid.probability < config.export.free)), "sar_bytes": mapper.sar.sum.nbytes}
+    (out / "stats.json").write_text(json.dumps(stats, indent=2))
+
+
+def _sar_window(mapper: Mapper, grid: GridMap) -> tuple[np.ndarray, np.ndarray]:
+    res = grid.resolution
+    ix0, iy0 = int(round(grid.origin[0] / res)), int(round(grid.origin[1] / res))
+    h, w = grid.shape
+    m = mapper.sar.sum.dense(ix0, iy0, w, h)
+    n = mapper.sar.count.dense(ix0, iy0, w, h)
+    return np.where(n > 0, np.abs(m) / (n + 1.0), 0.0), n
+
+
+def _write_pictures(out: Path, grid: GridMap, amplitude: np.ndarray, run: RunInput) -> None:
+    db = 20 * np.log10(np.maximum(amplitude, 1e-6))
+    top = np.percentile(db[amplitude > 0], 99.5) if np.any(amplitude > 0) else 0.0
+    level = np.flipud(np.clip((db - (top - 40.0)) / 40.0, 0.0, 1.0))
+    sar = (np.stack([level ** 0.8, level, level ** 1.5], axis=-1) * 255).astype(np.uint8)
+    scale = max(1, min(4, 1200 // max(grid.shape)))
+    png.write_png(out / "sar.png", png.upscale(sar, scale))
+    img = png.grid_image(grid.probability)
+    xy = run.track.positions[:, :2]
+    col = (xy[:, 0] - grid.origin[0]) / grid.resolution
+    row = grid.shape[0] - 1 - (xy[:, 1] - grid.origin[1]) / grid.resolution
+    png.draw_polyline(img, row, col, (30, 80, 220))
+    png.write_png(out / "occupancy.png", png.upscale(img, scale))

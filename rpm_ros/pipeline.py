@@ -1,0 +1,139 @@
+"""Frames in, map out: the one path the offline mapper and the ROS nodes share.
+
+``Mapper.integrate`` reads like the method: calibrate, select antennas,
+range FFT, back-project into the SAR map, queue the pose for the focus
+delay, update occupancy for the frame ``delay`` frames back. ``flush`` runs
+the queued updates at the end of a run.
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rpm_ros.config import MapperConfig
+from rpm_ros.errors import FrameError
+from rpm_ros.occupancy.export import to_grid
+from rpm_ros.occupancy.grid_map import GridMap
+from rpm_ros.occupancy.log_odds import LogOddsMap
+from rpm_ros.poses.se3 import apply
+from rpm_ros.radar.antenna import AntennaLayout, rx_positions, tx_positions
+from rpm_ros.radar.calibration import Calibration
+from rpm_ros.radar.profile import ChirpProfile
+from rpm_ros.radar.range_fft import range_spectrum
+from rpm_ros.sar.sar_map import SarMap
+
+
+@dataclass(frozen=True)
+class RadarSetup:
+    """One radar: its chirp profile, extrinsic (body_T_radar), recorded chips and calibration."""
+
+    name: str
+    profile: ChirpProfile
+    body_T_radar: np.ndarray
+    chips: tuple[int, ...] = (0, 1, 2, 3)
+    calibration: Calibration | None = None
+
+    @property
+    def n_rx(self) -> int:
+        return 4 * len(self.chips)
+
+
+@dataclass
+class _Pending:
+    radar: str
+    pose: np.ndarray
+    min_count: float
+
+
+@dataclass
+class MapperStats:
+    frames: dict = field(default_factory=dict)
+    occupancy_updates: int = 0
+
+
+class Mapper:
+    """Incremental SAR + occupancy map for any number of radars."""
+
+    def __init__(self, config: MapperConfig, radars: list[RadarSetup]) -> None:
+        self.config = config
+        self.radars = {r.name: r for r in radars}
+        self.sar = SarMap(config.sar)
+        self.logodds = LogOddsMap(config.occupancy, config.sar.resolution, config.sar.tile_cells)
+        self.queues: dict[str, deque[_Pending]] = {r.name: deque() for r in radars}
+        self.stats = MapperStats({r.name: 0 for r in radars})
+        self._selection = {r.name: self._select(r) for r in radars}
+
+    def _select(self, setup: RadarSetup) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """TX slots, RX (indices into the frame's RX axis) and their raw RX ids for the device subset."""
+        chips = tuple(c for c in range(self.config.sar.devices) if c in setup.chips) or setup.chips[:1]
+        layout = AntennaLayout(chips=chips)
+        slots = layout.selected_tx_slots()
+        slots = slots[slots < setup.profile.n_tx_slots]
+        recorded = AntennaLayout(chips=setup.chips).recorded_rx()
+        raw = layout.selected_rx()
+        return slots, np.searchsorted(recorded, raw), raw
+
+    def check_frame(self, radar: str, frame: np.ndarray) -> None:
+        """Raise :class:`FrameError` unless ``frame`` has the shape the radar's configuration gives."""
+        if radar not in self.radars:
+            raise FrameError(f"frame from unknown radar {radar!r}; configured: {sorted(self.radars)}")
+        p, setup = self.radars[radar].profile, self.radars[radar]
+        expected = (p.num_loops, p.n_tx_slots, setup.n_rx, p.num_samples)
+        if frame.shape != expected:
+            raise FrameError(f"{radar}: frame shape {frame.shape}, the chirp configuration gives {expected} "
+                             "(loops, tx slots, rx, samples)")
+
+    def integrate(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> None:
+        """Add one frame; ``radar_poses``: world_T_radar (loops, slots, 4, 4) at each chirp."""
+        self.check_frame(radar, frame)
+        setup = self.radars[radar]
+        frame = self._calibrated(setup, frame)
+        slots, rx_idx, rx_raw = self._selection[radar]
+        spectrum = range_spectrum(frame[:, slots][:, :, rx_idx], upsample=self.config.sar.upsample)
+        poses = radar_poses[:, slots]
+        tx = apply(poses, tx_positions()[slots])                                   # (L, S, 3)
+        rx = apply(poses[:, :, None], rx_positions()[rx_raw])                     # (L, S, R, 3)
+        tx = np.broadcast_to(tx[:, :, None, :], rx.shape)
+        n = spectrum.shape[0] * spectrum.shape[1] * spectrum.shape[2]
+        mid = radar_poses[radar_poses.shape[0] // 2, radar_poses.shape[1] // 2]
+        self.sar.integrate(spectrum.reshape(n, -1), tx.reshape(n, 3), rx.reshape(n, 3), mid, setup.profile)
+        self.stats.frames[radar] += 1
+        self._queue(radar, _Pending(radar, mid, self.config.occupancy.min_count_frames * n))
+
+    def _calibrated(self, setup: RadarSetup, frame: np.ndarray) -> np.ndarray:
+        if setup.calibration is None:
+            return frame
+        rx = AntennaLayout(chips=setup.chips).recorded_rx()
+        return setup.calibration.apply(frame, setup.profile, rx=rx)
+
+    def _queue(self, radar: str, item: _Pending) -> None:
+        queue = self.queues[radar]
+        queue.append(item)
+        while len(queue) > self.config.occupancy.delay_frames:
+            self._update_occupancy(queue.popleft())
+
+    def _update_occupancy(self, item: _Pending) -> None:
+        sar = self.sar
+        self.logodds.update(lambda ix, iy: sar.normalised_amplitude(ix, iy, item.min_count),
+                            lambda ix, iy: sar.count.get(ix, iy) > item.min_count, item.pose)
+        self.stats.occupancy_updates += 1
+
+    def flush(self) -> None:
+        """Run every queued occupancy update (end of a run): no frame is lost."""
+        for queue in self.queues.values():
+            while queue:
+                self._update_occupancy(queue.popleft())
+
+    def grid(self) -> GridMap:
+        """The occupancy map over the export window."""
+        return to_grid(self.logodds.layer, self.config.sar.resolution, self.config.export)
+
+    def reset(self) -> None:
+        """Forget everything mapped so far."""
+        self.sar.sum.clear()
+        self.sar.count.clear()
+        self.logodds.layer.clear()
+        for q in self.queues.values():
+            q.clear()

@@ -1,0 +1,26 @@
+"""The radar's pose at every chirp of a frame (method.md sections 2 and 6)."""
+from __future__ import annotations
+
+import numpy as np
+
+from rpm_ros.poses.interpolation import PoseTrack
+from rpm_ros.radar.profile import ChirpProfile
+
+
+def chirp_radar_poses(track: PoseTrack, frame_stamp: float, profile: ChirpProfile, body_T_radar: np.ndarray,
+                      max_gap: float, time_offset: float = 0.0) -> np.ndarray:
+    """world_T_radar (loops, slots, 4, 4) at each chirp's start; raises PoseError when not bracketed.
+
+    ``frame_stamp`` [s] is the frame start on the radar clock; ``time_offset``
+    [s] converts it to the odometry clock.
+    """
+    times = frame_stamp + time_offset + profile.chirp_start_times()
+    return track.at(times, max_gap) @ body_T_radar
+
+
+def extrinsic_matrix(extrinsic_T, extrinsic_R) -> np.ndarray:
+    """body_T_radar from FAST-LIO style parameters: translation [3] and row-major rotation [9]."""
+    T = np.eye(4)
+    T[:3, :3] = np.asarray(extrinsic_R, dtype=np.float64).reshape(3, 3)
+    T[:3, 3] = np.asarray(extrinsic_T, dtype=np.float64)
+    return T

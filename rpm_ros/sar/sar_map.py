@@ -1,0 +1,108 @@
+"""The incremental SAR map: a complex sum ``M`` and a contribution count ``Mn`` per cell.
+
+Each frame's chirp-channels are back-projected onto the cells inside the
+SAR gates of the radar's mid-frame pose; the frame's sum is formed on its
+own (float32, frame-local coordinates about the radar's position, so a
+run 1 km from the origin focuses like one at the origin) and then added to
+the float64 map.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from rpm_ros.config import SarConfig
+from rpm_ros.radar.antenna import antenna_pattern
+from rpm_ros.radar.profile import SPEED_OF_LIGHT, ChirpProfile
+from rpm_ros.sar.cells import cell_centres, cells_in_fov
+from rpm_ros.sar.kernels import backproject
+from rpm_ros.sar.tiles import TiledLayer
+
+CELL_BLOCK = 2048      # cells per kernel call (fixed shapes: compiled once)
+CHANNEL_BLOCK = 768    # chirp-channels per kernel call
+
+
+@dataclass(frozen=True)
+class FrameCells:
+    """The cells one frame updated: global indices and their new totals."""
+
+    ix: np.ndarray
+    iy: np.ndarray
+
+
+class SarMap:
+    """``M`` (complex128) and ``Mn`` (float64) on an unbounded tiled grid."""
+
+    def __init__(self, config: SarConfig) -> None:
+        self.config = config
+        self.sum = TiledLayer(config.tile_cells, np.complex128, 0)
+        self.count = TiledLayer(config.tile_cells, np.float64, 0.0)
+        self.device = torch.device(config.device)
+        if self.device.type == "cuda" and not torch.cuda.is_available():
+            from rpm_ros.errors import ConfigError
+            raise ConfigError("sar.device is 'cuda' but torch sees no CUDA device; use sar.device: cpu")
+
+    def integrate(self, spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, radar_pose: np.ndarray,
+                  profile: ChirpProfile) -> FrameCells:
+        """Back-project one frame and add it to the map.
+
+        ``spectrum``: (C, K) complex64 centred range spectra of the selected
+        chirp-channels; ``tx``/``rx``: (C, 3) world antenna positions [m] at
+        each chirp's time; ``radar_pose``: world_T_radar (4, 4) at mid-frame.
+        """
+        cfg = self.config
+        origin = radar_pose[:3, 3].astype(np.float64)
+        yaw = float(np.arctan2(radar_pose[1, 0], radar_pose[0, 0]))
+        ix, iy = cells_in_fov(origin[:2], yaw, cfg.range_min, cfg.range_max, cfg.fov_deg, cfg.resolution)
+        if ix.size == 0:
+            return FrameCells(ix, iy)
+        local = cell_centres(ix, iy, cfg.resolution) - origin[:2]
+        cells = np.c_[local, np.full(len(local), -origin[2])].astype(np.float32)
+        values = self._backproject(spectrum, (tx - origin).astype(np.float32), (rx - origin).astype(np.float32),
+                                   cells, profile)
+        if cfg.antenna_pattern:
+            r = np.linalg.norm(local, axis=1)
+            cos_az = (local @ np.array([np.cos(yaw), np.sin(yaw)])) / np.maximum(r, 1e-12)
+            values = values * antenna_pattern(cos_az) ** 2
+        self.sum.add(ix, iy, values.astype(np.complex128))
+        self.count.add(ix, iy, float(spectrum.shape[0]))
+        return FrameCells(ix, iy)
+
+    def _backproject(self, spectrum, tx, rx, cells, profile: ChirpProfile) -> np.ndarray:
+        dev = self.device
+        upsample = spectrum.shape[1] // profile.num_samples
+        inv_bin = float(1.0 / profile.range_bin_spacing(upsample))
+        turns = float(2.0 * profile.centre_sample_freq / SPEED_OF_LIGHT)
+        n_c, n_q = spectrum.shape[0], len(cells)
+        spec = torch.from_numpy(np.ascontiguousarray(spectrum))
+        sr_all = _pad_rows(spec.real.contiguous(), CHANNEL_BLOCK).to(dev)
+        si_all = _pad_rows(spec.imag.contiguous(), CHANNEL_BLOCK).to(dev)
+        tx_all = _pad_rows(torch.from_numpy(tx), CHANNEL_BLOCK).to(dev)
+        rx_all = _pad_rows(torch.from_numpy(rx), CHANNEL_BLOCK).to(dev)
+        q_all = _pad_rows(torch.from_numpy(cells), CELL_BLOCK).to(dev)
+        re = torch.zeros(q_all.shape[0], dtype=torch.float64, device=dev)
+        im = torch.zeros_like(re)
+        for q0 in range(0, q_all.shape[0], CELL_BLOCK):
+            q = q_all[q0:q0 + CELL_BLOCK]
+            for c0 in range(0, sr_all.shape[0], CHANNEL_BLOCK):
+                sl = slice(c0, c0 + CHANNEL_BLOCK)
+                a, b = backproject(sr_all[sl], si_all[sl], tx_all[sl], rx_all[sl], q, inv_bin, turns,
+                                   compile=self.config.compile and self.config.backend == "exact")
+                re[q0:q0 + CELL_BLOCK] += a.double()
+                im[q0:q0 + CELL_BLOCK] += b.double()
+        return (re[:n_q] + 1j * im[:n_q]).cpu().numpy()
+
+    def normalised_amplitude(self, ix: np.ndarray, iy: np.ndarray, min_count: float) -> np.ndarray:
+        """``A = |M| / (Mn + 1)``, 0 where ``Mn <= min_count`` (method.md section 3)."""
+        m, n = self.sum.get(ix, iy), self.count.get(ix, iy)
+        return np.where(n > min_count, np.abs(m) / (n + 1.0), 0.0)
+
+
+def _pad_rows(t: torch.Tensor, block: int) -> torch.Tensor:
+    """Pad the first axis to a multiple of ``block``; padded spectrum rows are zero and add nothing."""
+    extra = (-t.shape[0]) % block
+    if extra == 0:
+        return t
+    return torch.cat([t, torch.zeros((extra,) + tuple(t.shape[1:]), dtype=t.dtype)], dim=0)

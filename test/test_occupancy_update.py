@@ -1,0 +1,111 @@
+"""Log-odds, clamps, transmittance and the ray traversal against hand-computed values."""
+import numpy as np
+import pytest
+
+from rpm_ros.config import ExportConfig, OccupancyConfig
+from rpm_ros.occupancy.export import export_window, to_grid
+from rpm_ros.occupancy.log_odds import LogOddsMap, exclusive_transmittance
+from rpm_ros.occupancy.raycast import traverse, wedge_angles
+from rpm_ros.occupancy.rayleigh import inverse_sensor_model, rayleigh_cdf
+
+RES = 0.1
+
+
+def test_rayleigh_cdf_and_inverse_sensor_model_by_hand():
+    assert rayleigh_cdf(np.array([0.0]), 1.0)[0] == 0.0
+    assert rayleigh_cdf(np.array([2.0]), 1.0)[0] == pytest.approx(1 - np.exp(-2.0))
+    l = inverse_sensor_model(np.array([0.0, 0.5, 0.99]), 0.2, 0.7)
+    np.testing.assert_allclose(l, [np.log(0.2 / 0.8), 0.0, np.log(0.7 / 0.3)])
+
+
+def test_transmittance_is_the_exclusive_product():
+    t = exclusive_transmittance(np.array([0.5, 0.2, 1.0, 0.3]))
+    np.testing.assert_allclose(t, [1.0, 0.5, 0.4, 0.0])
+
+
+def test_traversal_visits_every_crossed_cell_once_in_order():
+    ix, iy, valid = traverse(np.array([0.05, 0.05]), np.array([np.radians(30.0)]), 0.0, 1.0, RES)
+    cells = list(zip(ix[0][valid[0]], iy[0][valid[0]]))
+    assert cells[0] == (0, 0)
+    assert len(set(cells)) == len(cells)
+    steps = np.abs(np.diff(np.array(cells), axis=0)).sum(axis=1)
+    assert np.all(steps == 1)                      # 4-connected: no cell skipped
+    end = np.array([0.05, 0.05]) + 1.0 * np.array([np.cos(np.radians(30)), np.sin(np.radians(30))])
+    assert cells[-1] == tuple(np.floor(end / RES).astype(int))
+
+
+def test_a_diagonal_one_cell_wall_cannot_be_skipped():
+    """Cells on the diagonal ix == iy form a wall that touches only at corners; every ray must hit it."""
+    origin = np.array([0.95, 0.05])
+    for angle in np.radians(np.linspace(95, 175, 33)):
+        ix, iy, valid = traverse(origin, np.array([angle]), 0.0, 3.0, RES)
+        hit = (ix[0] == iy[0]) & valid[0]
+        assert hit.any(), f"ray at {np.degrees(angle):.1f} deg skipped the diagonal wall"
+
+
+def _wall_update(n_updates: int, weight: float = 1.0):
+    cfg = OccupancyConfig(sigma_a=1.0, update_weight=weight, near_free=0.0, fov_deg=5.0, ray_step_deg=1.0,
+                          range_min=0.2, range_max=5.0)
+    lom = LogOddsMap(cfg, RES, 64)
+    wall_ix = 30                                   # x in [3.0, 3.1)
+
+    def amplitude(ix, iy):
+        return np.where(ix == wall_ix, 100.0, 0.0)
+
+    pose = np.eye(4)                               # at the origin, looking along +x
+    for _ in range(n_updates):
+        lom.update(amplitude, lambda ix, iy: np.ones(ix.shape, bool), pose)
+    return lom, wall_ix
+
+
+def test_a_wall_makes_the_space_before_it_free_and_behind_it_unknown():
+    lom, wall = _wall_update(1)
+    before = lom.layer.get(np.arange(5, wall), np.zeros(wall - 5, int))
+    np.testing.assert_allclose(before, np.log(0.2 / 0.8), rtol=1e-6)   # R = 0 -> p_miss, T = 1
+    assert lom.layer.get(np.array([wall]), np.array([0]))[0] == pytest.approx(np.log(0.7 / 0.3), rel=1e-6)
+    behind = lom.layer.get(np.arange(wall + 1, 48), np.zeros(48 - wall - 1, int))
+    assert np.all(np.isnan(behind))
+
+
+def test_log_odds_accumulate_and_clamp():
+    lom, wall = _wall_update(5)
+    assert lom.layer.get(np.array([10]), np.array([0]))[0] == pytest.approx(-2.0)         # 5 * -1.386 -> l_min
+    assert lom.layer.get(np.array([wall]), np.array([0]))[0] == pytest.approx(3.5)        # 5 * 0.847 -> l_max
+    lom3, _ = _wall_update(2, weight=1.0)
+    assert lom3.layer.get(np.array([wall]), np.array([0]))[0] == pytest.approx(2 * np.log(0.7 / 0.3), rel=1e-6)
+
+
+def test_update_weight_scales_one_update():
+    lom, wall = _wall_update(1, weight=2.0)
+    assert lom.layer.get(np.array([wall]), np.array([0]))[0] == pytest.approx(2 * np.log(0.7 / 0.3), rel=1e-6)
+
+
+def test_cells_near_the_radar_are_set_free():
+    cfg = OccupancyConfig(near_free=0.2)
+    lom = LogOddsMap(cfg, RES, 64)
+    lom.update(lambda ix, iy: np.zeros(ix.shape), lambda ix, iy: np.ones(ix.shape, bool), np.eye(4))
+    assert lom.layer.get(np.array([-1]), np.array([0]))[0] == pytest.approx(-2.0)   # behind the radar, 0.05 m away
+
+
+def test_low_count_cells_are_not_updated():
+    cfg = OccupancyConfig(near_free=0.0)
+    lom = LogOddsMap(cfg, RES, 64)
+    lom.update(lambda ix, iy: np.zeros(ix.shape), lambda ix, iy: np.zeros(ix.shape, bool), np.eye(4))
+    assert not lom.layer.tiles
+
+
+def test_wedge_angles_span_the_half_angle():
+    a = np.degrees(wedge_angles(0.0, 15.0, 0.5))
+    assert len(a) == 61 and a[0] == pytest.approx(-15.0) and a[-1] == pytest.approx(15.0)
+
+
+def test_export_grows_in_large_aligned_steps_and_thresholds_trinary():
+    lom = LogOddsMap(OccupancyConfig(), RES, 16)
+    lom.layer.set(np.array([3, 4, 5]), np.array([2, 2, 2]), np.array([2.0, -2.0, 0.0]))
+    win = export_window(lom.layer, RES, 8.0)
+    assert win == (0, 0, 80, 80)
+    lom.layer.set(np.array([90]), np.array([3]), np.array([1.0]))
+    assert export_window(lom.layer, RES, 8.0) == (0, 0, 160, 80)
+    grid = to_grid(lom.layer, RES, ExportConfig())
+    tri = grid.trinary(0.65, 0.25)
+    assert tri[2, 3] == 100 and tri[2, 4] == 0 and tri[2, 5] == -1 and tri[0, 0] == -1

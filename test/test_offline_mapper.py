@@ -1,0 +1,71 @@
+"""The offline mapper on a small simulated corridor: maps where the walls are, from folders and bags alike."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rpm_ros.cli import main as cli
+from rpm_ros.evaluation.fidelity import fidelity
+from rpm_ros.io.map_files import read_map_server, read_npz
+from rpm_ros.radar.capture import Capture
+
+SCENES = Path(__file__).resolve().parents[1] / "rpm_ros" / "data" / "scenes"
+
+
+@pytest.fixture(scope="module")
+def corridor_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("corridor")
+    assert cli(["simulate", str(SCENES / "corridor.yaml"), "--out", str(out / "sim"), "--duration", "4",
+                "--loops", "4", "--quiet"]) == 0
+    assert cli(["map", str(out / "sim"), "--out", str(out / "map"), "--quiet"]) == 0
+    return out
+
+
+def test_map_folder_holds_every_documented_output(corridor_run):
+    m = corridor_run / "map"
+    for name in ("map.yaml", "map.pgm", "map.npz", "sar.png", "occupancy.png", "config.yaml", "stats.json"):
+        assert (m / name).exists(), name
+    stats = json.loads((m / "stats.json").read_text())
+    frames = {r: len(Capture(corridor_run / "sim" / r)) for r in ("radar0", "radar1")}
+    assert frames["radar0"] == 40                 # 4 s at 10 Hz, the first frame 50 ms after the start
+    assert stats["frames_used"] == frames
+    assert stats["frames_dropped"] == []
+    with np.load(m / "map.npz") as z:
+        for key in ("probability", "logodds", "sar_amplitude", "counts", "origin", "resolution"):
+            assert key in z
+
+
+def test_walls_come_out_where_the_ground_truth_has_them(corridor_run):
+    gt = read_npz(corridor_run / "sim" / "gt" / "map.npz")
+    est = read_map_server(corridor_run / "map" / "map.yaml")
+    metrics = fidelity(gt, est)
+    assert metrics["precision"] > 0.8           # what the radar marks occupied is a wall
+    assert metrics["n_map"] > 60                # ... and it marks a fair share of the 8 m of walls it passed
+
+
+def test_space_behind_the_walls_stays_unknown(corridor_run):
+    est = read_map_server(corridor_run / "map" / "map.yaml")
+    rows, cols = np.nonzero(est.probability == 0.0)   # free cells
+    y = est.centres(rows, cols)[:, 1]
+    behind = np.abs(y) > 1.45                   # beyond the walls at |y| = 1.2 (alcoves reach 1.5 and 1.6)
+    assert behind.sum() <= 0.02 * len(y), f"{behind.sum()} of {len(y)} free cells lie behind walls"
+
+
+def test_bag_input_gives_the_same_map_as_the_folder(corridor_run, tmp_path):
+    assert cli(["map", str(corridor_run / "sim" / "run"), "--params", str(corridor_run / "sim" / "params.yaml"),
+                "--out", str(tmp_path / "bagmap"), "--quiet"]) == 0
+    a = read_npz(corridor_run / "map" / "map.npz")
+    b = read_npz(tmp_path / "bagmap" / "map.npz")
+    assert a.origin == b.origin
+    np.testing.assert_array_equal(np.isnan(a.probability), np.isnan(b.probability))
+    np.testing.assert_allclose(a.probability, b.probability, atol=1e-6, equal_nan=True)
+
+
+def test_evaluate_prints_the_documented_keys(corridor_run, capsys, tmp_path):
+    assert cli(["evaluate", str(corridor_run / "map" / "map.yaml"), "--gt", str(corridor_run / "sim" / "gt" / "map.yaml"),
+                "--json", str(tmp_path / "m.json")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("chamfer", "hausdorff", "fscore", "precision", "recall"):
+        assert key in out
+    assert json.loads((tmp_path / "m.json").read_text()) == out

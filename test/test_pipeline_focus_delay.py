@@ -1,0 +1,60 @@
+"""The two-frame focus delay and the final flush (method.md section 5), on the real Mapper."""
+import numpy as np
+import pytest
+
+from rpm_ros.config import MapperConfig, OccupancyConfig, SarConfig
+from rpm_ros.errors import FrameError
+from rpm_ros.pipeline import Mapper, RadarSetup
+from rpm_ros.poses.se3 import transform
+from rpm_ros.radar.profile import ChirpProfile
+
+PROFILE = ChirpProfile(num_loops=1, num_samples=64, ramp_end_us=20.0)
+
+
+def _mapper(delay=2):
+    cfg = MapperConfig(SarConfig(backend="eager", compile=False, range_max=3.0),
+                       OccupancyConfig(delay_frames=delay, range_max=2.9))
+    mapper = Mapper(cfg, [RadarSetup("radar0", PROFILE, np.eye(4))])
+    seen = []
+    original = mapper._update_occupancy
+    mapper._update_occupancy = lambda item: (seen.append(item.pose[0, 3]), original(item))
+    return mapper, seen
+
+
+def _poses(x):
+    poses = np.broadcast_to(np.eye(4), (1, 12, 4, 4)).copy()
+    poses[..., 0, 3] = x
+    return poses
+
+
+def _frame(seed):
+    rng = np.random.default_rng(seed)
+    return (rng.normal(size=(1, 12, 16, 64)) + 1j * rng.normal(size=(1, 12, 16, 64))).astype(np.complex64)
+
+
+def test_update_for_frame_t_runs_after_frames_t_plus_1_and_t_plus_2():
+    mapper, seen = _mapper()
+    mapper.integrate("radar0", _frame(0), _poses(0.0))
+    mapper.integrate("radar0", _frame(1), _poses(1.0))
+    assert seen == []
+    mapper.integrate("radar0", _frame(2), _poses(2.0))
+    assert seen == [0.0]
+    mapper.integrate("radar0", _frame(3), _poses(3.0))
+    assert seen == [0.0, 1.0]
+
+
+def test_flush_runs_the_queued_updates_so_no_frame_is_lost():
+    mapper, seen = _mapper()
+    for k in range(4):
+        mapper.integrate("radar0", _frame(k), _poses(float(k)))
+    mapper.flush()
+    assert seen == [0.0, 1.0, 2.0, 3.0]
+    assert mapper.stats.occupancy_updates == 4
+
+
+def test_frame_with_the_wrong_layout_is_refused_by_name():
+    mapper, _ = _mapper()
+    with pytest.raises(FrameError, match=r"radar0: frame shape \(1, 12, 8, 64\).*\(1, 12, 16, 64\)"):
+        mapper.integrate("radar0", _frame(0)[:, :, :8], _poses(0.0))
+    with pytest.raises(FrameError, match="unknown radar 'radar9'"):
+        mapper.integrate("radar9", _frame(0), _poses(0.0))

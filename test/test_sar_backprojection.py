@@ -1,0 +1,127 @@
+"""Physics of the incremental back-projection (method.md section 2) on simulated point targets and walls."""
+import numpy as np
+import pytest
+
+from rpm_ros.config import SarConfig
+from rpm_ros.poses.se3 import apply, rot_z, transform
+from rpm_ros.radar.antenna import rx_positions, tx_positions
+from rpm_ros.radar.profile import ChirpProfile
+from rpm_ros.radar.range_fft import range_spectrum
+from rpm_ros.sar.sar_map import SarMap
+from rpm_ros.sim.fmcw import synthesize
+
+PROFILE = ChirpProfile(num_loops=2)
+
+
+def _radar_poses(x0: float, y0: float, t0: float, speed: float = 1.0, yaw: float = np.pi / 2) -> np.ndarray:
+    """world_T_radar at every chirp of a frame starting at t0 [s]: moving along +x, looking along ``yaw``."""
+    t = t0 + PROFILE.chirp_start_times()
+    return transform(rot_z(np.full(t.shape, yaw)), np.stack([x0 + speed * t, np.full(t.shape, y0), np.zeros(t.shape)], -1))
+
+
+def _integrate(sar: SarMap, scatterers: np.ndarray, amplitudes: np.ndarray, n_frames: int, x0=0.0, y0=0.0,
+               noise=0.0, seed=0):
+    rng = np.random.default_rng(seed)
+    for k in range(n_frames):
+        poses = _radar_poses(x0, y0, 0.1 * k)
+        tx = apply(poses, tx_positions())
+        rx = apply(poses[:, :, None], rx_positions())
+        frame = synthesize(PROFILE, tx, rx, scatterers, scatterers, amplitudes)
+        if noise:
+            frame = frame + noise * (rng.standard_normal(frame.shape) + 1j * rng.standard_normal(frame.shape))
+        spec = range_spectrum(frame, upsample=sar.config.upsample).reshape(-1, PROFILE.num_samples * sar.config.upsample)
+        n = spec.shape[0]
+        sar.integrate(spec, np.broadcast_to(tx[:, :, None], rx.shape).reshape(n, 3), rx.reshape(n, 3),
+                      poses[1, 6], PROFILE)
+
+
+def _window(sar: SarMap, x0, y0, x1, y1):
+    r = sar.config.resolution
+    ix0, iy0 = int(np.floor(x0 / r)), int(np.floor(y0 / r))
+    w, h = int(round((x1 - x0) / r)), int(round((y1 - y0) / r))
+    m = sar.sum.dense(ix0, iy0, w, h)
+    n = sar.count.dense(ix0, iy0, w, h)
+    return np.where(n > 0, np.abs(m) / (n + 1), 0.0), (ix0, iy0)
+
+
+def _cfg(**kw):
+    base = dict(resolution=0.1, range_max=6.0, backend="eager", compile=False, antenna_pattern=False)
+    base.update(kw)
+    return SarConfig(**base)
+
+
+def test_point_target_focuses_within_one_cell():
+    """On a grid finer than the point-spread function (2 cm), the peak cell holds the target."""
+    res = 0.02
+    sar = SarMap(_cfg(resolution=res, range_min=3.0, range_max=3.5, fov_deg=15.0))
+    target = np.array([[0.73, 3.18, 0.0]])
+    _integrate(sar, target, np.array([50.0]), n_frames=5)
+    amp, (ix0, iy0) = _window(sar, 0.3, 2.9, 1.2, 3.5)
+    r, c = np.unravel_index(np.argmax(amp), amp.shape)
+    assert abs(ix0 + c - int(np.floor(0.73 / res))) <= 1 and abs(iy0 + r - int(np.floor(3.18 / res))) <= 1
+    assert amp.max() > 50.0 * 10 ** (-1.5 / 20)      # coherent: within 1.5 dB of the target's amplitude
+
+
+def test_range_width_of_a_focused_target_is_close_to_c_over_2b():
+    sar = SarMap(_cfg(resolution=0.01, range_min=2.8, range_max=3.2, fov_deg=6.0, upsample=4))
+    target = np.array([[0.2, 3.0, 0.0]])
+    _integrate(sar, target, np.array([50.0]), n_frames=4)
+    amp, (ix0, iy0) = _window(sar, 0.15, 2.7, 0.25, 3.3)
+    profile = amp.max(axis=1)                      # along y = range direction
+    half = profile >= profile.max() / np.sqrt(2)   # -3 dB
+    width = half.sum() * 0.01
+    res = PROFILE.range_resolution
+    assert 0.8 * res <= width <= 2.0 * res          # Hann window widens the main lobe by about 1.44
+
+
+def test_coherent_gain_grows_with_the_aperture():
+    """|M| of a target grows with the number of contributions n, that of noise with sqrt(n)."""
+    target = np.array([[0.45, 3.05, 0.0]])          # a cell centre, so the cell samples the peak
+    sums = {}
+    for frames in (2, 8):
+        sar = SarMap(_cfg(fov_deg=45.0, range_max=4.5))
+        _integrate(sar, target, np.array([5.0]), frames, noise=20.0, seed=frames)
+        t_sum = np.abs(sar.sum.get(np.array([4]), np.array([30])))[0]
+        ix, iy = np.meshgrid(np.arange(-10, 0), np.arange(30, 40))     # empty cells, away from the target
+        noise = np.abs(sar.sum.get(ix.ravel(), iy.ravel())).mean()
+        sums[frames] = (t_sum, noise)
+    target_gain = sums[8][0] / sums[2][0]
+    noise_gain = sums[8][1] / sums[2][1]
+    assert 3.0 < target_gain < 5.0      # theory: 4
+    assert 1.5 < noise_gain < 2.6       # theory: 2
+
+
+def test_straight_wall_seen_side_on_comes_out_as_a_thin_line():
+    rng = np.random.default_rng(1)
+    x = np.arange(-2.0, 3.0, 0.02)
+    wall = np.c_[x, np.full(x.size, 2.05), np.zeros(x.size)]
+    amps = 3.0 * np.exp(1j * rng.uniform(-np.pi, np.pi, x.size))
+    sar = SarMap(_cfg(fov_deg=60.0, range_max=4.5))
+    _integrate(sar, wall, amps, n_frames=10)
+    amp, (ix0, iy0) = _window(sar, -0.5, 0.5, 1.5, 4.0)
+    rows = np.argmax(amp, axis=0)
+    y_peak = (iy0 + rows + 0.5) * 0.1
+    assert np.all(np.abs(y_peak - 2.05) <= 0.1 + 1e-9)   # the line's cell or a neighbour
+    peak = amp[rows, np.arange(amp.shape[1])]
+    off = amp[np.clip(rows + 4, 0, amp.shape[0] - 1), np.arange(amp.shape[1])]   # 0.4 m behind the line
+    assert np.median(off / peak) < 0.3
+
+
+def test_a_run_1_km_from_the_origin_focuses_like_one_at_the_origin():
+    target = np.array([[0.73, 3.18, 0.0]])
+    maps = []
+    for x0, y0 in ((0.0, 0.0), (1000.0, -700.0)):
+        sar = SarMap(_cfg(fov_deg=60.0, range_max=4.5))
+        _integrate(sar, target + [x0, y0, 0.0], np.array([50.0]), 3, x0=x0, y0=y0)
+        maps.append(_window(sar, x0 - 2, y0 + 1, x0 + 3, y0 + 5)[0])
+    np.testing.assert_allclose(maps[1], maps[0], rtol=0, atol=1e-3 * maps[0].max())
+
+
+def test_compiled_kernel_agrees_with_eager():
+    target = np.array([[0.5, 2.5, 0.0], [-1.0, 4.0, 0.0]])
+    out = []
+    for backend, compile_ in (("eager", False), ("exact", True)):
+        sar = SarMap(_cfg(backend=backend, compile=compile_, fov_deg=60.0, range_max=4.5))
+        _integrate(sar, target, np.array([30.0, 10.0]), 2)
+        out.append(_window(sar, -3, 0, 3, 6)[0])
+    np.testing.assert_allclose(out[1], out[0], rtol=0, atol=2e-3 * out[0].max())

@@ -1,0 +1,45 @@
+"""The synthesised ADC samples obey method.md section 1 (checked against direct numpy evaluation)."""
+import numpy as np
+
+from rpm_ros.radar.antenna import rx_positions, tx_positions
+from rpm_ros.radar.profile import SPEED_OF_LIGHT, ChirpProfile
+from rpm_ros.radar.range_fft import bin_ranges, range_spectrum
+from rpm_ros.sim.fmcw import synthesize
+
+
+def _static_antennas(profile):
+    tx = np.broadcast_to(tx_positions()[None], (profile.num_loops, 12, 3))
+    rx = np.broadcast_to(rx_positions()[None, None], (profile.num_loops, 12, 16, 3))
+    return tx, rx
+
+
+def test_synthesis_matches_the_signal_model_sample_by_sample():
+    p = ChirpProfile(num_loops=2)
+    rng = np.random.default_rng(3)
+    q = np.c_[rng.uniform(1, 8, (20, 2)), np.zeros(20)]
+    amp = rng.normal(size=20) + 1j * rng.normal(size=20)
+    tx = rng.normal(size=(2, 12, 3)) * 0.05
+    rx = rng.normal(size=(2, 12, 16, 3)) * 0.05
+    out = synthesize(p, tx, rx, q, q, amp)
+    m = np.arange(p.num_samples)
+    L = np.linalg.norm(tx[:, :, None, None] - q, axis=-1) + np.linalg.norm(rx[:, :, :, None] - q, axis=-1)
+    f = p.first_sample_freq + p.slope * m / p.sample_rate
+    ref = np.einsum("p,lsrpm->lsrm", amp, np.exp(2j * np.pi * f * L[..., None] / SPEED_OF_LIGHT))
+    assert np.abs(out - ref).max() < 1e-4 * np.abs(ref).max()
+
+
+def test_point_scatterer_peaks_at_its_range_with_the_geometric_phase_in_every_channel():
+    p = ChirpProfile(num_loops=1)
+    q = np.array([[4.0, 1.5, 0.0]])
+    tx, rx = _static_antennas(p)
+    frame = synthesize(p, tx, rx, q, q, np.array([100.0]))
+    spec = range_spectrum(frame, upsample=4)[0]                              # (12, 16, K)
+    d = 0.5 * (np.linalg.norm(tx_positions() - q, axis=1)[:, None] + np.linalg.norm(rx_positions() - q, axis=1)[None])
+    peak = np.abs(spec).argmax(axis=-1)
+    ranges = bin_ranges(p, 4)[peak]
+    assert np.all(np.abs(ranges - d) <= p.range_bin_spacing(4))
+    k = int(np.round(np.median(d) / p.range_bin_spacing(4)))
+    measured = np.angle(spec[..., k] * np.conj(spec[0, 0, k]))
+    expected = 4 * np.pi * p.centre_sample_freq * (d - d[0, 0]) / SPEED_OF_LIGHT
+    err = np.angle(np.exp(1j * (measured - expected)))
+    assert np.abs(err).max() < 0.05  # [rad]; the range gradient across the array is < 2 mm
