@@ -43,6 +43,10 @@ setup(
     entry_points={
         "console_scripts": [
             "rpm-ros = rpm_ros.cli:main",
+            "mmwcas_ingest = rpm_ros.nodes.ingest:main",
+            "pose_interpolator = rpm_ros.nodes.pose:main",
+            "sar_backprojection = rpm_ros.nodes.sar:main",
+            "occupancy_mapper = rpm_ros.nodes.occupancy:main",
         ],
     },
 )

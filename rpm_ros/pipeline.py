@@ -41,10 +41,13 @@ class RadarSetup:
 
 
 @dataclass
-class _Pending:
+class Pending:
+    """A frame's occupancy update waiting for the focus delay: its radar, mid-frame pose and count threshold."""
+
     radar: str
     pose: np.ndarray
     min_count: float
+    contributions: float = 0.0   # chirp-channels the frame added to each cell it touched
 
 
 @dataclass
@@ -61,8 +64,10 @@ class Mapper:
         self.radars = {r.name: r for r in radars}
         self.sar = SarMap(config.sar)
         self.logodds = LogOddsMap(config.occupancy, config.sar.resolution, config.sar.tile_cells)
-        self.queues: dict[str, deque[_Pending]] = {r.name: deque() for r in radars}
+        self.queues: dict[str, deque[Pending]] = {r.name: deque() for r in radars}
         self.stats = MapperStats({r.name: 0 for r in radars})
+        self._amplitudes = self.sar
+        self.last_cells = None
         self._selection = {r.name: self._select(r) for r in radars}
 
     def _select(self, setup: RadarSetup) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -87,6 +92,10 @@ class Mapper:
 
     def integrate(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> None:
         """Add one frame; ``radar_poses``: world_T_radar (loops, slots, 4, 4) at each chirp."""
+        self.queue_update(self.back_project(radar, frame, radar_poses), self.sar)
+
+    def back_project(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> Pending:
+        """The SAR half of :meth:`integrate`: returns the pending occupancy update of this frame."""
         self.check_frame(radar, frame)
         setup = self.radars[radar]
         frame = self._calibrated(setup, frame)
@@ -98,9 +107,10 @@ class Mapper:
         tx = np.broadcast_to(tx[:, :, None, :], rx.shape)
         n = spectrum.shape[0] * spectrum.shape[1] * spectrum.shape[2]
         mid = radar_poses[radar_poses.shape[0] // 2, radar_poses.shape[1] // 2]
-        self.sar.integrate(spectrum.reshape(n, -1), tx.reshape(n, 3), rx.reshape(n, 3), mid, setup.profile)
+        self.last_cells = self.sar.integrate(spectrum.reshape(n, -1), tx.reshape(n, 3), rx.reshape(n, 3), mid,
+                                             setup.profile)
         self.stats.frames[radar] += 1
-        self._queue(radar, _Pending(radar, mid, self.config.occupancy.min_count_frames * n))
+        return Pending(radar, mid, self.config.occupancy.min_count_frames * n, float(n))
 
     def _calibrated(self, setup: RadarSetup, frame: np.ndarray) -> np.ndarray:
         if setup.calibration is None:
@@ -108,16 +118,22 @@ class Mapper:
         rx = AntennaLayout(chips=setup.chips).recorded_rx()
         return setup.calibration.apply(frame, setup.profile, rx=rx)
 
-    def _queue(self, radar: str, item: _Pending) -> None:
-        queue = self.queues[radar]
+    def queue_update(self, item: Pending, amplitudes) -> None:
+        """The occupancy half: queue ``item``, run the update of the frame ``delay`` frames back.
+
+        ``amplitudes`` offers ``normalised_amplitude(ix, iy, min_count)`` and
+        ``count.get(ix, iy)``: the SAR map itself, or a node's copy of it.
+        """
+        self._amplitudes = amplitudes
+        queue = self.queues.setdefault(item.radar, deque())
         queue.append(item)
         while len(queue) > self.config.occupancy.delay_frames:
             self._update_occupancy(queue.popleft())
 
-    def _update_occupancy(self, item: _Pending) -> None:
-        sar = self.sar
-        self.logodds.update(lambda ix, iy: sar.normalised_amplitude(ix, iy, item.min_count),
-                            lambda ix, iy: sar.count.get(ix, iy) > item.min_count, item.pose)
+    def _update_occupancy(self, item: Pending) -> None:
+        src = self._amplitudes
+        self.logodds.update(lambda ix, iy: src.normalised_amplitude(ix, iy, item.min_count),
+                            lambda ix, iy: src.count.get(ix, iy) > item.min_count, item.pose)
         self.stats.occupancy_updates += 1
 
     def flush(self) -> None:

@@ -4,7 +4,6 @@ Layout under ``<node or /**>: ros__parameters:``::
 
     radars: [radar0, radar1]
     odometry_topic: /Odometry
-    map_frame: camera_init
     radar0: {extrinsic_T: [x, y, z], extrinsic_R: [9 numbers, row-major], frame_id: radar0,
              capture: radar0, calibration: radar0/calib.mat}
     sar: {...}  occupancy: {...}  pose: {...}  export: {...}   # optional, see rpm_ros.config
@@ -24,7 +23,9 @@ from rpm_ros.config import SECTIONS, MapperConfig, from_dict
 from rpm_ros.errors import ConfigError
 from rpm_ros.poses.chirp_poses import extrinsic_matrix
 
-_TOP_KEYS = {"radars", "odometry_topic", "map_frame", "use_sim_time"} | set(SECTIONS)
+_TOP_KEYS = {"radars", "odometry_topic", "use_sim_time", "queue_depth", "image_period", "publish_period",
+             "save_dir", "save_on_shutdown", "buffer_seconds", "rate", "loop", "follow", "poll_period",
+             "time_offset", "start_offset"} | set(SECTIONS)
 _RADAR_KEYS = {"extrinsic_T", "extrinsic_R", "frame_id", "capture", "calibration"}
 
 
@@ -41,7 +42,6 @@ class RadarParams:
 class RunParams:
     radars: tuple[RadarParams, ...]
     odometry_topic: str = "/Odometry"
-    map_frame: str = "camera_init"
     config: MapperConfig = field(default_factory=MapperConfig)
     source: str = "<params>"
 
@@ -79,8 +79,7 @@ def parse_params(p: dict, base: Path, source: str) -> RunParams:
                           f"and one entry per radar)")
     radars = tuple(_radar(p.get(n), n, base, source) for n in names)
     config = from_dict({k: p[k] for k in SECTIONS if k in p}, source)
-    return RunParams(radars, str(p.get("odometry_topic", "/Odometry")), str(p.get("map_frame", "camera_init")),
-                     config, source)
+    return RunParams(radars, str(p.get("odometry_topic", "/Odometry")), config, source)
 
 
 def _radar(entry, name: str, base: Path, source: str) -> RadarParams:

@@ -106,3 +106,29 @@ def _pad_rows(t: torch.Tensor, block: int) -> torch.Tensor:
     if extra == 0:
         return t
     return torch.cat([t, torch.zeros((extra,) + tuple(t.shape[1:]), dtype=t.dtype)], dim=0)
+
+
+class AmplitudeCopy:
+    """What the occupancy step reads of a SAR map (``|M|`` and ``Mn`` per cell), kept from update messages.
+
+    Each update carries a cell's totals after a frame; totals only replace
+    older ones (``Mn`` grows with every contribution), so updates may arrive
+    in any order.
+    """
+
+    def __init__(self, tile_cells: int) -> None:
+        self.magnitude = TiledLayer(tile_cells, np.float64, 0.0)
+        self.count = TiledLayer(tile_cells, np.float64, 0.0)
+
+    def apply(self, ix: np.ndarray, iy: np.ndarray, magnitude: np.ndarray, count: np.ndarray) -> None:
+        newer = count > self.count.get(ix, iy)
+        self.magnitude.set(ix[newer], iy[newer], magnitude[newer])
+        self.count.set(ix[newer], iy[newer], count[newer])
+
+    def normalised_amplitude(self, ix: np.ndarray, iy: np.ndarray, min_count: float) -> np.ndarray:
+        n = self.count.get(ix, iy)
+        return np.where(n > min_count, self.magnitude.get(ix, iy) / (n + 1.0), 0.0)
+
+    def clear(self) -> None:
+        self.magnitude.clear()
+        self.count.clear()

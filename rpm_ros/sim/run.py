@@ -227,7 +227,8 @@ def _write_trajectory(folder: Path, p: Plan, scene: Scene) -> None:
 
 
 def _write_params(out: Path, scene: Scene, p: Plan) -> None:
-    params = {"radars": [m.name for m in p.radars], "odometry_topic": "/Odometry", "map_frame": "camera_init"}
+    params = {"radars": [m.name for m in p.radars], "odometry_topic": "/Odometry",
+              "export": {"frame_id": "camera_init"}}
     for m in p.radars:
         T = radar_extrinsic(m)
         calib = out / m.name / "calib.mat"

@@ -1,0 +1,87 @@
+"""Running nodes: one per process (``ros2 run``) or all four in one (``rpm-ros run``).
+
+A MultiThreadedExecutor spins them; Ctrl-C and SIGTERM shut the context
+down, after which the occupancy mapper flushes its queue and saves the map,
+and the executor is shut down before ``rclpy.shutdown()`` (a thread still
+spinning at interpreter exit aborts the process).
+"""
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+
+from rpm_ros.errors import RpmError
+
+
+def spin(nodes: list, context_ok=None) -> None:
+    """Spin ``nodes`` until shutdown; then run their ``shutdown()`` hooks and destroy them."""
+    executor = MultiThreadedExecutor(num_threads=max(4, 2 * len(nodes)))
+    for n in nodes:
+        executor.add_node(n)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for n in nodes:
+            diag = getattr(n, "diag", None)
+            if diag is not None:
+                print(f"[{n.get_fully_qualified_name()}] {diag.summary()}", file=sys.stderr)
+            hook = getattr(n, "shutdown", None)
+            if hook is not None:
+                try:
+                    hook()
+                except Exception as exc:  # a failed save must still be reported, and the others still run
+                    print(f"{n.get_name()}: shutdown failed: {exc}", file=sys.stderr)
+        executor.shutdown()
+        for n in nodes:
+            n.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+def run_nodes(args, classes: list, kwargs_per_class: list[dict] | None = None) -> int:
+    """``rclpy.init``, construct each class, spin; errors in construction become one log line."""
+    rclpy.init(args=args if args is not None else sys.argv)
+    nodes = []
+    try:
+        for k, cls in enumerate(classes):
+            nodes.append(cls(**(kwargs_per_class[k] if kwargs_per_class else {})))
+    except RpmError as exc:
+        print(f"rpm_ros: error: {exc}", file=sys.stderr)
+        for n in nodes:
+            n.destroy_node()
+        rclpy.shutdown()
+        return 2
+    spin(nodes)
+    return 0
+
+
+def build_graph(params_path, ingest: bool = True):
+    """The four nodes for a run parameter file (``rclpy.init`` already called with it); None after an error."""
+    from rclpy.parameter import Parameter
+
+    from rpm_ros.io.params import load_params
+    from rpm_ros.nodes.ingest import MmwcasIngest
+    from rpm_ros.nodes.occupancy import OccupancyMapper
+    from rpm_ros.nodes.pose import PoseInterpolator
+    from rpm_ros.nodes.sar import SarBackprojection
+
+    nodes = []
+    try:
+        run = load_params(params_path)
+        if ingest:
+            for r in run.radars:
+                if r.capture is not None:
+                    nodes.append(MmwcasIngest(namespace=r.name, parameter_overrides=[
+                        Parameter("radar", value=r.name), Parameter("capture_dir", value=str(r.capture.resolve()))]))
+        nodes += [PoseInterpolator(), SarBackprojection(), OccupancyMapper()]
+    except RpmError as exc:
+        print(f"rpm_ros: error: {exc}", file=sys.stderr)
+        for n in nodes:
+            n.destroy_node()
+        rclpy.shutdown()
+        return None
+    return nodes

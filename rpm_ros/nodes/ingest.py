@@ -1,0 +1,120 @@
+"""``mmwcas_ingest``: one MMWCAS capture folder -> raw frames on ``adc_raw`` (+ ``chirp_config``, ``frame_info``).
+
+Replays a finished capture at its recorded pace (``rate``, ``start_offset``,
+``loop``) or follows a capture that is still being written (``follow``),
+publishing each frame once complete. Stamps are the capture's ROS times plus
+``time_offset``. Pacing follows the node's clock, so with ``use_sim_time``
+it keeps step with a played bag's ``/clock``.
+"""
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import Image
+from std_msgs.msg import Header, String
+
+from rpm_ros.nodes.qos import steady_clock
+from rpm_ros.errors import RpmError
+from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, chirp_config_json
+from rpm_ros.nodes import node_keys, qos
+from rpm_ros.nodes.diagnostics import Diagnostics
+from rpm_ros.nodes.messages import image_from_frame, to_time
+from rpm_ros.nodes.parameters import declare_shared
+from rpm_ros.radar.calibration import load_calibration
+from rpm_ros.radar.capture import Capture
+from rpm_ros.radar.capture_writer import to_iq_int16
+
+FRAME_INFO_TOPIC = "frame_info"
+
+
+class MmwcasIngest(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("mmwcas_ingest", **kwargs)
+        self.p = node_keys.declare(self, node_keys.INGEST)
+        declare_shared(self)
+        self.radar = self.p["radar"] or self.get_namespace().strip("/") or "radar0"
+        self.declare_parameter(f"{self.radar}.capture", "")
+        self.declare_parameter(f"{self.radar}.frame_id", self.radar)
+        folder = self.p["capture_dir"] or self.get_parameter(f"{self.radar}.capture").value
+        if not folder:
+            raise RpmError(f"{self.get_fully_qualified_name()}: set capture_dir (or {self.radar}.capture)")
+        self.folder = Path(folder)
+        self.frame_id = self.get_parameter(f"{self.radar}.frame_id").value
+        self.calibration = load_calibration(self.p["calibration"]) if self.p["calibration"] else None
+        self.pub = self.create_publisher(Image, ADC_TOPIC, qos.RAW_FRAMES)
+        self.info_pub = self.create_publisher(Header, FRAME_INFO_TOPIC, qos.UPDATES)
+        self.config_pub = self.create_publisher(String, CONFIG_TOPIC, qos.LATCHED)
+        self.diag = Diagnostics(self)
+        self.capture = self._open()
+        self.config_pub.publish(String(data=chirp_config_json(self.capture.profile, self.capture.chips)))
+        self.next = self._first_index()
+        self.t_clock0 = None
+        self.timer = self.create_timer(self.p["poll_period"], self._tick, clock=steady_clock())
+        self.get_logger().info(f"{self.radar}: {len(self.capture)} frames in {self.folder} "
+                               f"({'following' if self.p['follow'] else 'replay x' + str(self.p['rate'])})")
+
+    def _open(self) -> Capture:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            start = self.p["start_time"] if self.p["start_time"] >= 0 else None
+            return Capture(self.folder, start_time=start)
+
+    def _first_index(self) -> int:
+        ts = self.capture.timestamps
+        if len(ts) == 0:
+            return 0
+        return int(np.searchsorted(ts, ts[0] + self.p["start_offset"] - 1e-9))
+
+    def _tick(self) -> None:
+        if self.p["follow"]:
+            self._refresh()
+        now = self.get_clock().now().nanoseconds * 1e-9
+        while self.next < len(self.capture):
+            stamp = float(self.capture.timestamps[self.next]) + self.p["time_offset"]
+            if not self.p["follow"] and not self._due(stamp, now):
+                return
+            self._publish(self.next, stamp)
+            self.next += 1
+        if self.next >= len(self.capture) and self.p["loop"] and not self.p["follow"]:
+            self.next, self.t_clock0 = self._first_index(), None
+
+    def _due(self, stamp: float, now: float) -> bool:
+        if self.get_parameter("use_sim_time").value:
+            return now >= stamp
+        first = float(self.capture.timestamps[self._first_index()]) + self.p["time_offset"]
+        if self.t_clock0 is None:
+            self.t_clock0 = now
+        return now - self.t_clock0 >= (stamp - first) / max(self.p["rate"], 1e-6)
+
+    def _refresh(self) -> None:
+        try:
+            fresh = self._open()
+        except RpmError as exc:
+            self.diag.drop("capture", f"{self.folder}: {exc}")
+            return
+        if len(fresh) > len(self.capture):
+            self.capture = fresh
+
+    def _publish(self, i: int, stamp: float) -> None:
+        try:
+            frame = self.capture.frame_iq(i)
+            if self.calibration is not None:
+                z = self.capture.frame(i)
+                frame = to_iq_int16(self.calibration.apply(z, self.capture.profile,
+                                                           rx=np.arange(self.capture.num_rx)))
+        except (RpmError, OSError, ValueError) as exc:
+            self.diag.drop("read", f"{self.folder} frame {i}: {exc}")
+            return
+        msg = image_from_frame(frame, stamp, self.frame_id)
+        self.pub.publish(msg)
+        self.info_pub.publish(msg.header)
+        self.diag.count("published")
+
+
+def main(args=None) -> None:
+    from rpm_ros.nodes.graph import run_nodes
+    run_nodes(args, [MmwcasIngest])

@@ -1,0 +1,174 @@
+"""``occupancy_mapper``: SAR updates -> focus delay -> occupancy -> ``map`` (nav_msgs/OccupancyGrid).
+
+Keeps a copy of ``|M|`` and ``Mn`` from ``<radar>/sar_update``, takes each
+frame's mid pose from ``<radar>/chirp_poses``, queues it for the two-frame
+focus delay and runs the core's occupancy update. Publishes ``map``
+(reliable, transient local, depth 1; trinary by default) and
+``map_metadata`` every ``publish_period`` when the map changed and someone
+listens (the first map is always published, latched). Services
+``~/save_map`` and ``~/reset`` (std_srvs/Trigger). On shutdown the queue is
+flushed and the map saved. ``map_updates`` is published only where
+map_msgs is importable.
+"""
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+from pathlib import Path
+
+import numpy as np
+from geometry_msgs.msg import PoseArray
+from nav_msgs.msg import MapMetaData, OccupancyGrid
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from rpm_ros.nodes.qos import steady_clock
+from rpm_ros.errors import RpmError
+from rpm_ros.io.radar_frames import CONFIG_TOPIC, parse_chirp_config
+from rpm_ros.io import map_files
+from rpm_ros.nodes import node_keys, qos
+from rpm_ros.nodes.diagnostics import Diagnostics
+from rpm_ros.nodes.messages import occupancy_grid, poses_from_msg, sar_update_from_msg, stamp_key
+from rpm_ros.nodes.parameters import check_unknown, declare_sections, declare_shared
+from rpm_ros.nodes.pose import POSES_TOPIC
+from rpm_ros.nodes.sar import UPDATE_TOPIC
+from rpm_ros.occupancy.export import occupancy_grid_data
+from rpm_ros.pipeline import Mapper, Pending
+from rpm_ros.sar.sar_map import AmplitudeCopy
+
+try:  # map_msgs is not part of the pip-installed ROS 2; a full install has it
+    from map_msgs.msg import OccupancyGridUpdate
+except ImportError:
+    OccupancyGridUpdate = None
+
+
+class OccupancyMapper(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("occupancy_mapper", **kwargs)
+        self.p = node_keys.declare(self, node_keys.OCCUPANCY)
+        radars, _ = declare_shared(self)
+        check_unknown(self, radars)
+        self.config = declare_sections(self, ("sar", "occupancy", "export"))
+        self.mapper = Mapper(self.config, [])
+        self.copy = AmplitudeCopy(self.config.sar.tile_cells)
+        self.mid_poses: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
+        self.changed, self.published_once, self.saved = False, False, False
+        self.diag = Diagnostics(self)
+        group = MutuallyExclusiveCallbackGroup()
+        self.map_pub = self.create_publisher(OccupancyGrid, "map", qos.LATCHED)
+        self.meta_pub = self.create_publisher(MapMetaData, "map_metadata", qos.LATCHED)
+        self.update_pub = self.create_publisher(OccupancyGridUpdate, "map_updates", 10) if OccupancyGridUpdate else None
+        self.slots: dict[str, int] = {}
+        for r in radars:
+            self.create_subscription(String, f"{r}/{CONFIG_TOPIC}", lambda m, r=r: self._on_config(r, m), qos.LATCHED,
+                                     callback_group=group)
+            self.create_subscription(PoseArray, f"{r}/{POSES_TOPIC}", lambda m, r=r: self._on_poses(r, m), qos.UPDATES,
+                                     callback_group=group)
+            self.create_subscription(PointCloud2, f"{r}/{UPDATE_TOPIC}", lambda m, r=r: self._on_update(r, m),
+                                     qos.UPDATES, callback_group=group)
+        self.create_service(Trigger, "~/save_map", self._save_srv, callback_group=group)
+        self.create_service(Trigger, "~/reset", self._reset_srv, callback_group=group)
+        self.create_timer(self.p["publish_period"], self._publish, callback_group=group, clock=steady_clock())
+        self.get_logger().info(f"occupancy for radars {radars}; map in frame '{self.config.export.frame_id}', "
+                               f"saving to {self.p['save_dir']}")
+
+    def _on_config(self, radar: str, msg: String) -> None:
+        try:
+            self.slots[radar] = parse_chirp_config(msg.data, f"{radar}/{CONFIG_TOPIC}")[0].n_tx_slots
+        except RpmError as exc:
+            self.diag.drop("config", str(exc))
+
+    def _on_poses(self, radar: str, msg: PoseArray) -> None:
+        poses = poses_from_msg(msg)
+        table = self.mid_poses[radar]
+        table[stamp_key(msg.header.stamp)] = poses
+        while len(table) > 100:
+            table.popitem(last=False)
+
+    def _on_update(self, radar: str, msg: PointCloud2) -> None:
+        try:
+            rec = sar_update_from_msg(msg)
+        except ValueError as exc:
+            self.diag.drop("bad_update", f"{radar}/{UPDATE_TOPIC}: {exc}")
+            return
+        poses = self.mid_poses[radar].pop(stamp_key(msg.header.stamp), None)
+        if poses is None:
+            self.diag.drop("no_pose", f"{radar} update {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} "
+                                      "has no chirp poses")
+            return
+        self.copy.apply(rec["ix"].astype(np.int64), rec["iy"].astype(np.int64), rec["magnitude"], rec["count"])
+        contributions = float(rec["frame_count"][0]) if len(rec) else 0.0
+        if radar not in self.slots:
+            self.diag.drop("no_config", f"{radar}: update before its chirp_config")
+            return
+        mid = mid_pose(poses, self.slots[radar])
+        self.mapper.queue_update(Pending(radar, mid, self.config.occupancy.min_count_frames * contributions,
+                                         contributions), self.copy)
+        self.changed = True
+        self.diag.count("updates")
+
+    def grid_message(self):
+        grid = self.mapper.grid()
+        return grid, *occupancy_grid(grid, occupancy_grid_data(grid, self.config.export), self.get_clock().now().to_msg())
+
+    def _publish(self, force: bool = False) -> None:
+        if not force and not self.changed and self.published_once:
+            return
+        if not force and self.published_once and self.map_pub.get_subscription_count() == 0:
+            return
+        _, msg, info = self.grid_message()
+        self.map_pub.publish(msg)
+        self.meta_pub.publish(info)
+        self.changed, self.published_once = False, True
+
+    def save(self, folder: str | None = None) -> Path:
+        """Flush the focus queue and write YAML + PGM + npz into ``folder`` (default ``save_dir``).
+
+        Flushing runs the pending updates now rather than after their two
+        later frames: a map saved mid-run holds every frame seen so far.
+        """
+        self.mapper.flush()
+        out = Path(folder or self.p["save_dir"])
+        out.mkdir(parents=True, exist_ok=True)
+        grid = self.mapper.grid()
+        map_files.write_map_server(grid, out / "map.yaml", self.config.export.occupied, self.config.export.free)
+        map_files.write_npz(grid, out / "map.npz")
+        self.saved = True
+        if self.context.ok():
+            self._publish(force=True)
+        return out / "map.yaml"
+
+    def _save_srv(self, request, response):
+        try:
+            path = self.save()
+            response.success, response.message = True, f"saved {path}"
+        except OSError as exc:
+            response.success, response.message = False, f"could not save: {exc}"
+        return response
+
+    def _reset_srv(self, request, response):
+        self.mapper.reset()
+        self.copy.clear()
+        self.changed = True
+        response.success, response.message = True, "map cleared"
+        return response
+
+    def shutdown(self) -> None:
+        """Flush and save if configured; called once on Ctrl-C or SIGTERM."""
+        if self.p["save_on_shutdown"]:
+            path = self.save()
+            self.get_logger().info(f"map saved to {path}")
+
+
+def mid_pose(poses: np.ndarray, slots: int) -> np.ndarray:
+    """The mid-frame pose the core uses: loop L//2, slot S//2 of the (L*S) chirp poses in firing order."""
+    loops = len(poses) // slots
+    return poses[(loops // 2) * slots + slots // 2]
+
+
+def main(args=None) -> None:
+    from rpm_ros.nodes.graph import run_nodes
+    run_nodes(args, [OccupancyMapper])

@@ -1,0 +1,129 @@
+"""``sar_backprojection``: raw frames + chirp poses -> incremental SAR map, for any number of radars.
+
+Matches ``<radar>/adc_raw`` with ``<radar>/chirp_poses`` by stamp, back-projects
+with the core's Mapper (CPU or CUDA by ``sar.device``), and publishes
+``<radar>/sar_update`` (sensor_msgs/PointCloud2: ix, iy int32; magnitude
+``|M|``, count ``Mn`` and the frame's contribution count, float64): every cell
+the frame touched with its new totals, lossless. ``sar_image`` is a picture
+of the amplitude for RViz. Frames wait in a bounded queue; when it is full
+the oldest whole frame is dropped and counted, so the node never falls
+behind without bound.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from collections import OrderedDict
+
+import numpy as np
+from geometry_msgs.msg import PoseArray
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import Image, PointCloud2
+from std_msgs.msg import String
+
+from rpm_ros.nodes.qos import steady_clock
+from rpm_ros.errors import RpmError
+from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, frame_from_image, parse_chirp_config
+from rpm_ros.nodes import node_keys, qos
+from rpm_ros.nodes.diagnostics import Diagnostics
+from rpm_ros.nodes.messages import from_time, poses_from_msg, sar_update_msg, stamp_key
+from rpm_ros.nodes.parameters import check_unknown, declare_radar, declare_sections, declare_shared
+from rpm_ros.nodes.pose import POSES_TOPIC
+from rpm_ros.pipeline import Mapper, RadarSetup
+
+UPDATE_TOPIC = "sar_update"
+
+
+class SarBackprojection(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("sar_backprojection", **kwargs)
+        self.p = node_keys.declare(self, node_keys.SAR)
+        radars, _ = declare_shared(self)
+        check_unknown(self, radars)
+        self.config = declare_sections(self, ("sar", "occupancy"))
+        self.extrinsics = {r: declare_radar(self, r).body_T_radar for r in radars}
+        self.radar_names = radars
+        self.mapper: Mapper | None = None
+        self.setups: dict[str, RadarSetup] = {}
+        self.frames: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
+        self.poses: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
+        self.work: list[tuple[float, str, tuple]] = []
+        self.lock = threading.Lock()
+        self.diag = Diagnostics(self)
+        receive = ReentrantCallbackGroup()
+        self.pubs = {r: self.create_publisher(PointCloud2, f"{r}/{UPDATE_TOPIC}", qos.UPDATES) for r in radars}
+        for r in radars:
+            self.create_subscription(String, f"{r}/{CONFIG_TOPIC}", lambda m, r=r: self._on_config(r, m), qos.LATCHED,
+                                     callback_group=receive)
+            self.create_subscription(Image, f"{r}/{ADC_TOPIC}", lambda m, r=r: self._on_frame(r, m), qos.RAW_FRAMES,
+                                     callback_group=receive)
+            self.create_subscription(PoseArray, f"{r}/{POSES_TOPIC}", lambda m, r=r: self._on_poses(r, m), qos.UPDATES,
+                                     callback_group=receive)
+        self.timer = self.create_timer(0.005, self._process, callback_group=MutuallyExclusiveCallbackGroup(), clock=steady_clock())
+        self.get_logger().info(f"back-projecting radars {radars} on {self.config.sar.device} "
+                               f"({self.config.sar.backend})")
+
+    def _on_config(self, radar: str, msg: String) -> None:
+        try:
+            profile, chips = parse_chirp_config(msg.data, f"{radar}/{CONFIG_TOPIC}")
+        except RpmError as exc:
+            self.diag.drop("config", str(exc))
+            return
+        with self.lock:
+            self.setups[radar] = RadarSetup(radar, profile, self.extrinsics[radar], chips)
+            if set(self.setups) == set(self.radar_names) and self.mapper is None:
+                self.mapper = Mapper(self.config, list(self.setups.values()))
+
+    def _on_frame(self, radar: str, msg: Image) -> None:
+        self._store(self.frames[radar], radar, stamp_key(msg.header.stamp), msg)
+
+    def _on_poses(self, radar: str, msg: PoseArray) -> None:
+        self._store(self.poses[radar], radar, stamp_key(msg.header.stamp), msg)
+
+    def _store(self, table: OrderedDict, radar: str, key, msg) -> None:
+        with self.lock:
+            table[key] = msg
+            while len(table) > 3 * self.p["queue_depth"] + 10:
+                old, _ = table.popitem(last=False)
+                self.diag.drop("unmatched", f"{radar} frame {old[0]}.{old[1]:09d}: no matching frame or poses")
+            if key in self.frames[radar] and key in self.poses[radar]:
+                self.work.append((key, radar, (self.frames[radar].pop(key), self.poses[radar].pop(key))))
+                self.work.sort(key=lambda w: (w[0], w[1]))
+                while len(self.work) > self.p["queue_depth"]:
+                    k, r, _ = self.work.pop(0)
+                    self.diag.drop("overload", f"{r} frame {k[0]}.{k[1]:09d}: back-projection queue full "
+                                               f"(queue_depth {self.p['queue_depth']})")
+            self.diag.set("queue_depth", len(self.work))
+
+    def _process(self) -> None:
+        with self.lock:
+            if not self.work or self.mapper is None:
+                return
+            key, radar, (frame_msg, pose_msg) = self.work.pop(0)
+            setup = self.setups[radar]
+        start = time.monotonic()
+        try:
+            frame = frame_from_image(frame_msg.height, frame_msg.width, frame_msg.encoding, frame_msg.step,
+                                     frame_msg.data, setup.profile, setup.n_rx, f"{radar}/{ADC_TOPIC}")
+            poses = poses_from_msg(pose_msg)
+            p = setup.profile
+            if len(poses) != p.num_loops * p.n_tx_slots:
+                raise RpmError(f"{radar}/{POSES_TOPIC}: {len(poses)} poses, expected {p.num_loops * p.n_tx_slots}")
+            pending = self.mapper.back_project(radar, frame, poses.reshape(p.num_loops, p.n_tx_slots, 4, 4))
+        except RpmError as exc:
+            self.diag.drop("bad_frame", str(exc))
+            return
+        cells = self.mapper.last_cells
+        mag = np.abs(self.mapper.sar.sum.get(cells.ix, cells.iy))
+        cnt = self.mapper.sar.count.get(cells.ix, cells.iy)
+        self.pubs[radar].publish(sar_update_msg(cells.ix, cells.iy, mag, cnt, pending.contributions, frame_msg.header.stamp,
+                                                pose_msg.header.frame_id))
+        self.diag.count("processed")
+        self.diag.set("seconds_per_frame", time.monotonic() - start)
+        self.diag.set("latency_s", self.get_clock().now().nanoseconds * 1e-9 - from_time(frame_msg.header.stamp))
+
+
+def main(args=None) -> None:
+    from rpm_ros.nodes.graph import run_nodes
+    run_nodes(args, [SarBackprojection])

@@ -1,0 +1,84 @@
+"""The four nodes over a real rclpy / Fast DDS graph: a simulated run played with /clock becomes a Nav2-ready map."""
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ros_helpers import BIN, GraphProbe, nav2_checks, start, stop
+from rpm_ros.cli import main as cli
+from rpm_ros.io.map_files import read_map_server, read_npz
+
+SCENES = Path(__file__).resolve().parents[1] / "rpm_ros" / "data" / "scenes"
+FRAMES = 30
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("graph")
+    assert cli(["simulate", str(SCENES / "corridor.yaml"), "--out", str(out / "sim"), "--duration", "3",
+                "--loops", "4", "--radars", "radar0", "--quiet"]) == 0
+    assert cli(["map", str(out / "sim"), "--out", str(out / "offline"), "--quiet"]) == 0
+    return out
+
+
+def _play(run: Path, log: Path):
+    return start([str(BIN / "rpm-ros"), "play", str(run / "sim" / "run"), "--clock", "--rate", "0.5",
+                  "--topics", "/Odometry"], log, run)
+
+
+def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path):
+    player = _play(run, saved.parent / f"{saved.name}_play.log")
+    assert player.wait(120) == 0
+    assert probe.spin_until(lambda: probe.count("/sar_backprojection", "processed") >= FRAMES, 240), probe.counts
+    assert probe.spin_until(lambda: probe.count("/occupancy_mapper", "updates") >= FRAMES, 60), probe.counts
+    result = probe.call_trigger("/occupancy_mapper/save_map")
+    assert result.success, result.message
+    msg = probe.late_join_map()
+    assert msg is not None, "no map for a late-joining subscriber with Nav2's static-layer QoS"
+    assert nav2_checks(msg) == []
+    offline = read_npz(run / "offline" / "map.npz")
+    assert (msg.info.width, msg.info.height) == (offline.shape[1], offline.shape[0])
+    assert (msg.info.origin.position.x, msg.info.origin.position.y) == offline.origin
+    data = np.frombuffer(bytes(msg.data), np.int8).reshape(msg.info.height, msg.info.width)
+    np.testing.assert_array_equal(data, offline.trinary(0.65, 0.25))
+    for p in procs:
+        assert stop(p, signal.SIGINT) == 0
+    back = read_map_server(saved / "map.yaml")
+    np.testing.assert_array_equal(np.nan_to_num(back.probability, nan=-1), np.nan_to_num(
+        np.where(data == 100, 1.0, np.where(data == 0, 0.0, np.nan)), nan=-1))
+    for name in ("pose_interpolator", "sar_backprojection", "occupancy_mapper"):
+        assert probe.count(f"/{name}", "dropped_pose") == 0
+
+
+def test_four_nodes_in_one_process_build_the_offline_map(run):
+    saved = run / "saved_one"
+    probe = GraphProbe()
+    try:
+        graph = start([str(BIN / "rpm-ros"), "run", "--params", str(run / "sim" / "params.yaml"), "--use-sim-time",
+                       "--ros-args", "-p", "queue_depth:=500", "-p", f"save_dir:={saved}"], run / "one.log", run)
+        time.sleep(3)
+        _check_graph(run, probe, [graph], saved)
+    finally:
+        probe.close()
+
+
+def test_four_nodes_as_separate_processes_build_the_offline_map(run):
+    saved = run / "saved_many"
+    params = str(run / "sim" / "params.yaml")
+    common = ["--ros-args", "--params-file", params, "-p", "use_sim_time:=true"]
+    probe = GraphProbe()
+    procs = []
+    try:
+        procs.append(start([str(BIN / "mmwcas_ingest")] + common + ["-r", "__ns:=/radar0", "-p",
+                            f"capture_dir:={run / 'sim' / 'radar0'}"], run / "ingest.log", run))
+        procs.append(start([str(BIN / "pose_interpolator")] + common, run / "pose.log", run))
+        procs.append(start([str(BIN / "sar_backprojection")] + common + ["-p", "queue_depth:=500"], run / "sar.log", run))
+        procs.append(start([str(BIN / "occupancy_mapper")] + common + ["-p", f"save_dir:={saved}"], run / "occ.log", run))
+        time.sleep(4)
+        _check_graph(run, probe, procs, saved)
+    finally:
+        for p in procs:
+            stop(p, signal.SIGKILL, 5)
+        probe.close()
