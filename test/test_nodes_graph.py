@@ -28,7 +28,7 @@ def _play(run: Path, log: Path):
                   "--topics", "/Odometry"], log, run)
 
 
-def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path):
+def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path, sig=signal.SIGINT):
     player = _play(run, saved.parent / f"{saved.name}_play.log")
     assert player.wait(120) == 0
     assert probe.spin_until(lambda: probe.count("/sar_backprojection", "processed") >= FRAMES, 240), probe.counts
@@ -44,8 +44,8 @@ def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path):
     data = np.frombuffer(bytes(msg.data), np.int8).reshape(msg.info.height, msg.info.width)
     np.testing.assert_array_equal(data, offline.trinary(0.65, 0.25))
     for p in procs:
-        assert stop(p, signal.SIGINT) == 0
-    back = read_map_server(saved / "map.yaml")
+        assert stop(p, sig) == 0          # a clean exit on Ctrl-C or SIGTERM, which saves the map
+    back = read_map_server(saved / "map.yaml")    # written on shutdown, read back with map_server's rules
     np.testing.assert_array_equal(np.nan_to_num(back.probability, nan=-1), np.nan_to_num(
         np.where(data == 100, 1.0, np.where(data == 0, 0.0, np.nan)), nan=-1))
     for name in ("pose_interpolator", "sar_backprojection", "occupancy_mapper"):
@@ -77,7 +77,7 @@ def test_four_nodes_as_separate_processes_build_the_offline_map(run):
         procs.append(start([str(BIN / "sar_backprojection")] + common + ["-p", "queue_depth:=500"], run / "sar.log", run))
         procs.append(start([str(BIN / "occupancy_mapper")] + common + ["-p", f"save_dir:={saved}"], run / "occ.log", run))
         time.sleep(4)
-        _check_graph(run, probe, procs, saved)
+        _check_graph(run, probe, procs, saved, sig=signal.SIGTERM)
     finally:
         for p in procs:
             stop(p, signal.SIGKILL, 5)

@@ -19,13 +19,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from rpm_ros import node_params
 from rpm_ros.config import SECTIONS, MapperConfig, from_dict
 from rpm_ros.errors import ConfigError
 from rpm_ros.poses.chirp_poses import extrinsic_matrix
 
-_TOP_KEYS = {"radars", "odometry_topic", "use_sim_time", "queue_depth", "image_period", "publish_period",
-             "save_dir", "save_on_shutdown", "buffer_seconds", "rate", "loop", "follow", "poll_period",
-             "time_offset", "start_offset"} | set(SECTIONS)
+_TOP_KEYS = {"radars", "odometry_topic", "use_sim_time"} | set(SECTIONS) | node_params.ALL
 _RADAR_KEYS = {"extrinsic_T", "extrinsic_R", "frame_id", "capture", "calibration"}
 
 

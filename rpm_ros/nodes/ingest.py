@@ -20,10 +20,11 @@ from std_msgs.msg import Header, String
 from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.errors import RpmError
 from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, chirp_config_json
-from rpm_ros.nodes import node_keys, qos
+from rpm_ros import node_params as node_keys
+from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.messages import image_from_frame, to_time
-from rpm_ros.nodes.parameters import declare_shared
+from rpm_ros.nodes.parameters import declare_shared, declare_table
 from rpm_ros.radar.calibration import load_calibration
 from rpm_ros.radar.capture import Capture
 from rpm_ros.radar.capture_writer import to_iq_int16
@@ -34,7 +35,7 @@ FRAME_INFO_TOPIC = "frame_info"
 class MmwcasIngest(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("mmwcas_ingest", **kwargs)
-        self.p = node_keys.declare(self, node_keys.INGEST)
+        self.p = declare_table(self, node_keys.INGEST)
         declare_shared(self)
         self.radar = self.p["radar"] or self.get_namespace().strip("/") or "radar0"
         self.declare_parameter(f"{self.radar}.capture", "")

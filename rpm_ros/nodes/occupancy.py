@@ -29,10 +29,11 @@ from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.errors import RpmError
 from rpm_ros.io.radar_frames import CONFIG_TOPIC, parse_chirp_config
 from rpm_ros.io import map_files
-from rpm_ros.nodes import node_keys, qos
+from rpm_ros import node_params as node_keys
+from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.messages import occupancy_grid, poses_from_msg, sar_update_from_msg, stamp_key
-from rpm_ros.nodes.parameters import check_unknown, declare_sections, declare_shared
+from rpm_ros.nodes.parameters import check_unknown, declare_table, declare_sections, declare_shared
 from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.nodes.sar import UPDATE_TOPIC
 from rpm_ros.occupancy.export import occupancy_grid_data
@@ -48,7 +49,7 @@ except ImportError:
 class OccupancyMapper(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("occupancy_mapper", **kwargs)
-        self.p = node_keys.declare(self, node_keys.OCCUPANCY)
+        self.p = declare_table(self, node_keys.OCCUPANCY)
         radars, _ = declare_shared(self)
         check_unknown(self, radars)
         self.config = declare_sections(self, ("sar", "occupancy", "export"))

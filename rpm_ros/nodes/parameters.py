@@ -84,8 +84,8 @@ def all_known_keys(radars: list[str]) -> set[str]:
     keys = set(SHARED) | KNOWN_NODE_KEYS | {f"{r}.{k}" for r in radars for k in RADAR_KEYS}
     for name, factory in SECTIONS.items():
         keys |= {f"{name}.{f.name}" for f in fields(type(factory()))}
-    from rpm_ros.nodes import node_keys
-    return keys | node_keys.ALL
+    from rpm_ros import node_params
+    return keys | node_params.ALL
 
 
 def check_unknown(node: Node, radars: list[str]) -> None:
@@ -94,3 +94,12 @@ def check_unknown(node: Node, radars: list[str]) -> None:
     if unknown:
         raise ConfigError(f"node {node.get_fully_qualified_name()}: unknown parameter(s) {', '.join(unknown)}; "
                           "see config/*.yaml for the known names")
+
+
+def declare_table(node: Node, table: dict) -> dict:
+    """Declare a node-specific table of :mod:`rpm_ros.node_params` and return the values."""
+    out = {}
+    for key, (default, text) in table.items():
+        node.declare_parameter(key, default, ParameterDescriptor(description=text))
+        out[key] = node.get_parameter(key).value
+    return out

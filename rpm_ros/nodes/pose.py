@@ -20,11 +20,12 @@ from std_msgs.msg import Header, String
 
 from rpm_ros.errors import PoseError, RpmError
 from rpm_ros.io.radar_frames import CONFIG_TOPIC, parse_chirp_config
-from rpm_ros.nodes import node_keys, qos
+from rpm_ros import node_params as node_keys
+from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.ingest import FRAME_INFO_TOPIC
 from rpm_ros.nodes.messages import from_time, poses_to_msg
-from rpm_ros.nodes.parameters import check_unknown, declare_radar, declare_sections, declare_shared
+from rpm_ros.nodes.parameters import check_unknown, declare_table, declare_radar, declare_sections, declare_shared
 from rpm_ros.poses.chirp_poses import chirp_radar_poses
 from rpm_ros.poses.interpolation import PoseTrack
 
@@ -35,7 +36,7 @@ MAX_PENDING = 50
 class PoseInterpolator(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("pose_interpolator", **kwargs)
-        self.p = node_keys.declare(self, node_keys.POSE)
+        self.p = declare_table(self, node_keys.POSE)
         radars, odom_topic = declare_shared(self)
         check_unknown(self, radars)
         self.config = declare_sections(self, ("pose",)).pose

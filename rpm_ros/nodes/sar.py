@@ -25,10 +25,11 @@ from std_msgs.msg import String
 from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.errors import RpmError
 from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, frame_from_image, parse_chirp_config
-from rpm_ros.nodes import node_keys, qos
+from rpm_ros import node_params as node_keys
+from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.messages import from_time, poses_from_msg, sar_update_msg, stamp_key
-from rpm_ros.nodes.parameters import check_unknown, declare_radar, declare_sections, declare_shared
+from rpm_ros.nodes.parameters import check_unknown, declare_table, declare_radar, declare_sections, declare_shared
 from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.pipeline import Mapper, RadarSetup
 
@@ -38,7 +39,7 @@ UPDATE_TOPIC = "sar_update"
 class SarBackprojection(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("sar_backprojection", **kwargs)
-        self.p = node_keys.declare(self, node_keys.SAR)
+        self.p = declare_table(self, node_keys.SAR)
         radars, _ = declare_shared(self)
         check_unknown(self, radars)
         self.config = declare_sections(self, ("sar", "occupancy"))

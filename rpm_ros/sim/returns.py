@@ -31,6 +31,7 @@ class Returns:
     b: np.ndarray
     amplitude: np.ndarray
     n_direct: int
+    segment: np.ndarray | None = None   # surface segment of each direct return (-1: clutter)
 
     def __len__(self) -> int:
         return len(self.a)
@@ -63,13 +64,14 @@ def radar_returns(origin: np.ndarray, boresight: np.ndarray, scat: Scatterers, s
     amp = effects.signal_scale * scat.strength[idx] * gain * beam ** 2 / r[idx] ** 2
     amplitude = amp * np.exp(1j * scat.phase[idx])
     a = b = scat.xyz[idx]
-    direct = Returns(a, b, amplitude, len(idx))
+    direct = Returns(a, b, amplitude, len(idx), scat.segment[idx])
     if not effects.multipath or len(idx) == 0:
         return direct
-    return _with_ghosts(direct, origin, segments, effects, max_range)
+    return _with_ghosts(direct, origin, boresight, segments, effects, max_range)
 
 
-def _with_ghosts(direct: Returns, origin: np.ndarray, segments: Segments, effects: Effects, max_range: float) -> Returns:
+def _with_ghosts(direct: Returns, origin: np.ndarray, boresight: np.ndarray, segments: Segments, effects: Effects,
+                 max_range: float) -> Returns:
     walls = np.flatnonzero(segments.is_wall)
     if len(walls) == 0:
         return direct
@@ -92,7 +94,12 @@ def _with_ghosts(direct: Returns, origin: np.ndarray, segments: Segments, effect
         return direct
     bounce = origin[:2] + t[p_idx, w_idx][:, None] * d[p_idx, w_idx]
     clear = first_hit(np.broadcast_to(origin[:2], bounce.shape), bounce, segments, exclude=walls[w_idx]) >= 1 - 1e-6
-    clear &= first_hit(bounce, q[p_idx, :2], segments, exclude=walls[w_idx]) >= 1 - 1e-6
+    # the bounced wave lights the source's object from the wall side: its own outline does not block it
+    labels = np.array(segments.label + ("",))
+    own = labels[direct.segment[top][p_idx]]
+    mask = (labels[None, :-1] == own[:, None]) & (direct.segment[top][p_idx] >= 0)[:, None]
+    mask[np.arange(len(w_idx)), walls[w_idx]] = True
+    clear &= first_hit(bounce, q[p_idx, :2], segments, exclude=mask) >= 1 - 1e-6
     p_idx, w_idx = p_idx[clear], w_idx[clear]
     img = np.c_[image[p_idx, w_idx], q[p_idx, 2]]
     r_direct = np.linalg.norm(q[p_idx] - origin, axis=1)
@@ -100,9 +107,13 @@ def _with_ghosts(direct: Returns, origin: np.ndarray, segments: Segments, effect
     keep = r_image < max_range
     p_idx, w_idx, img, r_direct, r_image = p_idx[keep], w_idx[keep], img[keep], r_direct[keep], r_image[keep]
     spec = np.array([_MATS[m].specular * _MATS[m].reflectivity for m in segments.material[walls[w_idx]]])
-    base = direct.amplitude[top][p_idx] * effects.multipath_gain * spec
+    # the bounced leg leaves the board towards the image: weight it by the pattern there instead
+    cos_direct = (q[p_idx, :2] - origin[:2]) @ boresight / np.maximum(np.linalg.norm(q[p_idx, :2] - origin[:2], axis=1), 1e-9)
+    cos_image = (img[:, :2] - origin[:2]) @ boresight / np.maximum(np.linalg.norm(img[:, :2] - origin[:2], axis=1), 1e-9)
+    leg = pattern(cos_image) / np.maximum(pattern(cos_direct), 1e-6)
+    base = direct.amplitude[top][p_idx] * effects.multipath_gain * spec * leg
     one = base * r_direct / r_image                      # TX -> wall -> q -> RX, and the reverse
-    two = one * effects.multipath_gain * spec * r_direct / r_image   # double bounce
+    two = one * effects.multipath_gain * spec * leg * r_direct / r_image   # double bounce
     src = q[p_idx]
     a = np.concatenate([direct.a, img, src, img])
     b = np.concatenate([direct.b, src, img, img])

@@ -126,9 +126,10 @@ def _empty() -> Scatterers:
 
 
 def first_hit(origins: np.ndarray, ends: np.ndarray, segments: Segments, exclude: np.ndarray | None = None) -> np.ndarray:
-    """Fraction along each ray ``origin -> end`` (R, 2) where it first crosses a segment; 1 + inf-safe if none.
+    """Fraction along each ray ``origin -> end`` (R, 2) where it first crosses a segment; inf if none.
 
-    ``exclude`` (R,): a segment index per ray to ignore (the scatterer's own surface), or -1.
+    ``exclude``: a segment index per ray to ignore (R,) (the scatterer's own surface, -1 for none),
+    or a mask (R, S) of segments to ignore per ray.
     """
     if len(segments) == 0:
         return np.full(len(origins), np.inf)
@@ -143,7 +144,8 @@ def first_hit(origins: np.ndarray, ends: np.ndarray, segments: Segments, exclude
         u = (qp[..., 0] * r[..., 1] - qp[..., 1] * r[..., 0]) / denom
     hit = (np.abs(denom) > 1e-12) & (t > 1e-9) & (u >= 0.0) & (u <= 1.0)
     if exclude is not None:
-        hit &= np.arange(len(segments))[None, :] != exclude[:, None]
+        exclude = np.asarray(exclude)
+        hit &= ~exclude if exclude.ndim == 2 else np.arange(len(segments))[None, :] != exclude[:, None]
     t = np.where(hit, t, np.inf)
     return t.min(axis=1)
 

@@ -1,0 +1,76 @@
+"""Simulator speed: the example corridor, 10 s, radar0 only, at 64 and 8 chirp loops (issue targets:
+under 5 minutes and under 1 minute on 2 cores), plus the factorised FMCW synthesis against a direct
+evaluation of the signal model in this process (the reference).
+
+    .venv/bin/python bench/simulate.py [--loops 64 8] [--duration 10]
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rpm_ros.radar.profile import SPEED_OF_LIGHT, ChirpProfile
+from rpm_ros.sim.fmcw import synthesize
+from rpm_ros.sim.run import simulate
+from rpm_ros.sim.scene import load_scene
+
+SCENE = Path(__file__).resolve().parents[1] / "rpm_ros" / "data" / "scenes" / "corridor.yaml"
+TARGETS = {64: 300.0, 8: 60.0}
+
+
+def direct(profile, tx, rx, q, amp):
+    """The signal model evaluated sample by sample (numpy, complex128): the reference."""
+    m = np.arange(profile.num_samples)
+    f = profile.first_sample_freq + profile.slope * m / profile.sample_rate
+    out = np.zeros(rx.shape[:3] + (profile.num_samples,), complex)
+    for l in range(rx.shape[0]):
+        L = np.linalg.norm(tx[l][:, None, None] - q, axis=-1) + np.linalg.norm(rx[l][:, :, None] - q, axis=-1)
+        out[l] = np.einsum("p,srpm->srm", amp, np.exp(2j * np.pi * f * L[..., None] / SPEED_OF_LIGHT))
+    return out
+
+
+def synthesis_ratio() -> None:
+    p = ChirpProfile(num_loops=2)
+    rng = np.random.default_rng(0)
+    q = np.c_[rng.uniform(1, 8, (800, 2)), np.zeros(800)]
+    amp = rng.normal(size=800) + 1j * rng.normal(size=800)
+    tx, rx = rng.normal(size=(2, 12, 3)) * 0.05, rng.normal(size=(2, 12, 16, 3)) * 0.05
+    t0 = time.perf_counter()
+    ref = direct(p, tx, rx, q, amp)
+    t_ref = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    fast = synthesize(p, tx, rx, q, q, amp)
+    t_fast = time.perf_counter() - t0
+    err = np.abs(fast - ref).max() / np.abs(ref).max()
+    print(f"synthesis, 2 loops x 800 scatterers: direct {t_ref:.2f} s, factorised {t_fast:.3f} s, "
+          f"ratio {t_ref / t_fast:.1f}x, max error {err:.1e} of peak")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--loops", type=int, nargs="+", default=[64, 8])
+    ap.add_argument("--duration", type=float, default=10.0)
+    args = ap.parse_args()
+    synthesis_ratio()
+    scene = load_scene(SCENE)
+    figures = []
+    for loops in args.loops:
+        out = Path(tempfile.mkdtemp(prefix=f"rpm_sim_{loops}_"))
+        t0 = time.perf_counter()
+        simulate(scene, out, duration=args.duration, loops=loops, radars=["radar0"])
+        elapsed = time.perf_counter() - t0
+        target = TARGETS.get(loops)
+        figures.append(f"loops{loops}_s={elapsed:.1f}")
+        print(f"corridor {args.duration:g} s, radar0, {loops} loops: {elapsed:.1f} s"
+              + (f" (target {target:.0f} s: {'met' if elapsed <= target else 'MISSED'})" if target else ""))
+        shutil.rmtree(out)
+    print(" ".join(figures))
+
+
+if __name__ == "__main__":
+    main()

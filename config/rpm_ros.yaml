@@ -1,0 +1,97 @@
+# rpm_ros parameters for all four nodes (generated from rpm_ros/config.py and rpm_ros/node_params.py:
+#   python -m rpm_ros.node_params config/rpm_ros.yaml). Units: m, s, deg, ADC counts.
+# Extrinsics follow FAST-LIO: the radar's pose in the body (IMU) frame, extrinsic_R row-major.
+# The example mounts are the paper's: two boards facing left (+y) and right (-y).
+/**:
+  ros__parameters:
+    radars:
+    - radar0
+    - radar1
+    odometry_topic: /Odometry
+    radar0:
+      extrinsic_T:
+      - 0.0
+      - 0.12
+      - 0.0
+      extrinsic_R:
+      - 0.0
+      - -1.0
+      - 0.0
+      - 1.0
+      - 0.0
+      - 0.0
+      - 0.0
+      - 0.0
+      - 1.0
+      frame_id: radar0
+      capture: ''
+      calibration: ''
+    radar1:
+      extrinsic_T:
+      - 0.0
+      - -0.12
+      - 0.0
+      extrinsic_R:
+      - 0.0
+      - 1.0
+      - 0.0
+      - -1.0
+      - 0.0
+      - 0.0
+      - 0.0
+      - 0.0
+      - 1.0
+      frame_id: radar1
+      capture: ''
+      calibration: ''
+    capture_dir: ''
+    rate: 1.0
+    start_offset: 0.0
+    loop: false
+    follow: false
+    poll_period: 0.02
+    calibration: ''
+    time_offset: 0.0
+    start_time: -1.0
+    buffer_seconds: 30.0
+    queue_depth: 4
+    image_period: 1.0
+    publish_period: 1.0
+    save_dir: rpm_maps
+    save_on_shutdown: true
+    sar:
+      resolution: 0.1
+      range_min: 0.2
+      range_max: 10.0
+      fov_deg: 90.0
+      upsample: 2
+      antenna_pattern: true
+      devices: 4
+      backend: exact
+      device: cpu
+      compile: true
+      tile_cells: 64
+    occupancy:
+      sigma_a: 10.0
+      min_count_frames: 1.0
+      fov_deg: 15.0
+      ray_step_deg: 0.5
+      range_min: 0.2
+      range_max: 9.9
+      p_hit: 0.7
+      p_miss: 0.2
+      l_max: 3.5
+      l_min: -2.0
+      transmittance_cut: 0.2
+      near_free: 0.2
+      update_weight: 3.0
+      delay_frames: 2
+    pose:
+      max_gap: 0.25
+      time_offset: 0.0
+    export:
+      frame_id: map
+      occupied: 0.65
+      free: 0.25
+      trinary: true
+      grow_step: 8.0

@@ -1,0 +1,64 @@
+"""Shipped parameter files agree with the dataclasses; unknown keys are errors everywhere."""
+from pathlib import Path
+
+import pytest
+import yaml
+
+from rpm_ros import node_params
+from rpm_ros.config import MapperConfig, from_dict, from_flat, load_config
+from rpm_ros.errors import ConfigError
+from rpm_ros.io.params import load_params
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_shipped_parameter_file_is_generated_from_the_dataclasses():
+    shipped = yaml.safe_load((ROOT / "config" / "rpm_ros.yaml").read_text())
+    assert shipped == node_params.parameter_document()
+
+
+def test_shipped_parameter_file_loads_with_every_default():
+    run = load_params(ROOT / "config" / "rpm_ros.yaml")
+    assert run.config == MapperConfig()
+    assert [r.name for r in run.radars] == ["radar0", "radar1"]
+
+
+def test_unknown_key_in_a_config_is_an_error():
+    with pytest.raises(ConfigError, match=r"unknown key 'sar.fov_degs'"):
+        from_dict({"sar": {"fov_degs": 45}})
+    with pytest.raises(ConfigError, match=r"unknown section 'occupancy_map'"):
+        from_dict({"occupancy_map": {}})
+
+
+def test_out_of_range_values_name_the_parameter_and_unit():
+    with pytest.raises(ConfigError, match=r"occupancy.p_hit: expected a value in \[0.5, 1.0\], found 0.3"):
+        from_flat({"occupancy.p_hit": 0.3})
+    with pytest.raises(ConfigError, match=r"sar.range_max: expected a value in \[0.5, 100.0\] m, found 0.1"):
+        from_flat({"sar.range_max": 0.1})
+    with pytest.raises(ConfigError, match=r"sar.device: expected one of \['cpu', 'cuda'\]"):
+        from_flat({"sar.device": "tpu"})
+
+
+def test_unknown_key_in_a_run_parameter_file_is_an_error(tmp_path):
+    doc = node_params.parameter_document()
+    doc["/**"]["ros__parameters"]["publish_periode"] = 2.0
+    path = tmp_path / "p.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(ConfigError, match="unknown parameter 'publish_periode'"):
+        load_params(path)
+
+
+def test_radar_without_extrinsic_is_named(tmp_path):
+    doc = node_params.parameter_document()
+    del doc["/**"]["ros__parameters"]["radar1"]
+    path = tmp_path / "p.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(ConfigError, match="radar 'radar1' has no extrinsic"):
+        load_params(path)
+
+
+def test_config_yaml_written_by_the_mapper_reads_back(tmp_path):
+    cfg = MapperConfig()
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(cfg.to_dict()))
+    assert load_config(path) == cfg

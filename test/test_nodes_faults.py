@@ -1,0 +1,130 @@
+"""Each node keeps running through bad input, logs what it dropped and why, and never loses the map."""
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from std_msgs.msg import Header, String
+
+from rpm_ros.errors import ConfigError
+from rpm_ros.io.radar_frames import chirp_config_json
+from rpm_ros.nodes.messages import image_from_frame, poses_to_msg, to_time
+from rpm_ros.radar.profile import ChirpProfile
+
+PROFILE = ChirpProfile(num_loops=1, num_samples=64, ramp_end_us=20.0)
+EXTRINSIC = [Parameter("radars", value=["radar0"]), Parameter("radar0.extrinsic_T", value=[0.0, 0.0, 0.0]),
+             Parameter("radar0.extrinsic_R", value=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0])]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+def _capture(pub):
+    sent = []
+    pub.publish = sent.append
+    return sent
+
+
+def _odom(t, x):
+    from nav_msgs.msg import Odometry
+    m = Odometry()
+    m.header.stamp, m.header.frame_id = to_time(t), "camera_init"
+    m.pose.pose.position.x, m.pose.pose.orientation.w = float(x), 1.0
+    return m
+
+
+def _pose_node(**overrides):
+    from rpm_ros.nodes.pose import PoseInterpolator
+    node = PoseInterpolator(parameter_overrides=EXTRINSIC + [Parameter(k, value=v) for k, v in overrides.items()])
+    node._on_config("radar0", String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
+    return node, _capture(node.pubs["radar0"])
+
+
+def _frame_info(t):
+    h = Header()
+    h.stamp, h.frame_id = to_time(t), "radar0"
+    return h
+
+
+def test_a_radar_with_no_extrinsic_is_refused_by_name():
+    from rpm_ros.nodes.pose import PoseInterpolator
+    with pytest.raises(ConfigError, match="radar 'radar0' has no extrinsic.*radar0.extrinsic_T"):
+        PoseInterpolator(parameter_overrides=[Parameter("radars", value=["radar0"])])
+
+
+def test_an_unknown_parameter_is_refused_by_name():
+    from rpm_ros.nodes.sar import SarBackprojection
+    with pytest.raises(ConfigError, match="unknown parameter.*sar.fov_degs"):
+        SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("sar.fov_degs", value=45.0)])
+
+
+def test_frames_wait_for_late_odometry_instead_of_extrapolating():
+    node, sent = _pose_node()
+    node._on_odom(_odom(0.0, 0.0))
+    node._on_odom(_odom(0.1, 0.1))
+    node._on_frame("radar0", _frame_info(0.08))     # its last chirp is at 0.08 + 0.5 ms < 0.1: posed now
+    assert len(sent) == 1
+    node._on_frame("radar0", _frame_info(0.15))     # no odometry after 0.15 yet
+    assert len(sent) == 1
+    node._on_odom(_odom(0.2, 0.2))                  # late odometry arrives
+    assert len(sent) == 2
+    x = [p.position.x for p in sent[1].poses]
+    np.testing.assert_allclose(x[0], 0.15, atol=1e-9)
+    node.destroy_node()
+
+
+def test_an_odometry_gap_drops_the_frames_inside_it_and_the_node_goes_on():
+    node, sent = _pose_node()
+    for t in (0.0, 0.1, 0.6, 0.7):
+        node._on_odom(_odom(t, t))
+    node._on_frame("radar0", _frame_info(0.3))      # bracket 0.1 .. 0.6 is wider than pose.max_gap 0.25
+    node._on_frame("radar0", _frame_info(0.62))
+    assert [m.header.stamp.nanosec for m in sent] == [to_time(0.62).nanosec]
+    assert node.diag.counts.get("dropped_pose") == 1
+    node.destroy_node()
+
+
+def test_a_jump_back_in_time_resets_the_buffer():
+    node, sent = _pose_node()
+    for t in (10.0, 10.1, 10.2):
+        node._on_odom(_odom(t, t))
+    node._on_odom(_odom(2.0, 2.0))                   # the bag looped
+    assert [o[0] for o in node.odom] == [2.0]
+    node._on_odom(_odom(2.1, 2.1))
+    node._on_frame("radar0", _frame_info(2.05))
+    assert len(sent) == 1
+    node.destroy_node()
+
+
+def test_mislabelled_or_truncated_frames_are_dropped_and_good_ones_still_mapped():
+    from rpm_ros.nodes.sar import SarBackprojection
+    node = SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("sar.compile", value=False),
+                                                              Parameter("sar.range_max", value=2.0)])
+    node._on_config("radar0", String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
+    sent = _capture(node.pubs["radar0"])
+    rng = np.random.default_rng(0)
+    good = rng.integers(-100, 100, (1, 12, 16, 64, 2)).astype(np.int16)
+    poses = poses_to_msg(np.broadcast_to(np.eye(4), (12, 4, 4)), to_time(1.0), "camera_init")
+
+    def feed(img, t):
+        img.header.stamp = to_time(t)
+        poses.header.stamp = to_time(t)
+        node._on_frame("radar0", img)
+        node._on_poses("radar0", poses)
+        node._process()
+
+    wrong_rows = image_from_frame(good[:, :, :8], 1.0, "radar0")              # 8 RX instead of 16
+    feed(wrong_rows, 1.0)
+    bad_encoding = image_from_frame(good, 1.1, "radar0")
+    bad_encoding.encoding = "mono16"
+    feed(bad_encoding, 1.1)
+    truncated = image_from_frame(good, 1.2, "radar0")
+    truncated.data = truncated.data[:-100]
+    feed(truncated, 1.2)
+    assert sent == [] and node.diag.counts["dropped_bad_frame"] == 3
+    feed(image_from_frame(good, 1.3, "radar0"), 1.3)
+    assert len(sent) == 1 and sent[0].width > 0
+    node.destroy_node()
