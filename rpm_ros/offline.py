@@ -23,11 +23,12 @@ from rpm_ros.poses.chirp_poses import chirp_radar_poses
 
 
 def map_run(input_path: str | Path, out: str | Path, config: MapperConfig | None = None,
-            params_path: str | Path | None = None, radars: list[str] | None = None, progress=None) -> dict:
+            params_path: str | Path | None = None, radars: list[str] | None = None, progress=None,
+            poses: str = "lio", allow_pickle: bool = False) -> dict:
     """Map ``input_path`` into ``out``; returns the stats written to ``stats.json``."""
     out = Path(out)
+    run = open_input(input_path, params_path, radars, poses, allow_pickle)
     out.mkdir(parents=True, exist_ok=True)
-    run = open_input(input_path, params_path, radars)
     config = config or run.params.config
     mapper = Mapper(config, run.setups)
     stats = _map_frames(run, mapper, config, progress)
@@ -45,8 +46,11 @@ def _map_frames(run: RunInput, mapper: Mapper, config: MapperConfig, progress) -
     for k, ref in enumerate(frames):
         setup = setups[ref.radar]
         try:
-            poses = chirp_radar_poses(run.track, ref.stamp, setup.profile, setup.body_T_radar,
-                                      config.pose.max_gap, config.pose.time_offset)
+            if run.frame_poses is not None:
+                poses = run.frame_poses(ref)
+            else:
+                poses = chirp_radar_poses(run.track, ref.stamp, setup.profile, setup.body_T_radar,
+                                          config.pose.max_gap, config.pose.time_offset)
             mapper.integrate(ref.radar, ref.load(), poses)
             stats["frames_used"][ref.radar] += 1
         except (PoseError, FrameError) as exc:

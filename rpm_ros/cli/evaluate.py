@@ -13,6 +13,8 @@ def register(sub) -> None:
     p.add_argument("map", help="map_server YAML (or .npz) to evaluate")
     p.add_argument("--gt", required=True, help="ground truth map_server YAML (or .npz)")
     p.add_argument("--json", help="also write the metrics to this file")
+    p.add_argument("--allow-pickle", action="store_true", help="allow a dataset's map/lidar.pkl ground truth")
+    p.add_argument("--gt-axis-order", choices=("xy", "yx"), help="axis order of a pickled ground truth grid")
     p.set_defaults(run=run)
 
 
@@ -22,7 +24,14 @@ def read_map(path: str):
 
 
 def run(args) -> int:
-    metrics = fidelity(read_map(args.gt), read_map(args.map))
+    if Path(args.gt).suffix == ".pkl":
+        from rpm_ros.io.dataset import read_lidar_pickle
+        gt, order = read_lidar_pickle(Path(args.gt), args.allow_pickle, args.gt_axis_order)
+    else:
+        gt, order = read_map(args.gt), None
+    metrics = fidelity(gt, read_map(args.map))
+    if order:
+        metrics["gt_axis_order"] = order
     text = json.dumps(metrics, indent=2)
     print(text)
     if args.json:

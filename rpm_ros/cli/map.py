@@ -18,6 +18,9 @@ def register(sub) -> None:
     p.add_argument("--params", help="run parameter file (radar extrinsics); default: params.yaml beside the input")
     p.add_argument("--device", choices=("cpu", "cuda"), help="override sar.device")
     p.add_argument("--radars", help="comma-separated radar names (default: all)")
+    p.add_argument("--poses", choices=("lio", "pickle"), default="lio",
+                   help="dataset sequences: interpolate pose/pose_imu_lio.txt (default) or read pose/pose_radarN.pkl")
+    p.add_argument("--allow-pickle", action="store_true", help="allow loading pickles (they can execute code)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(run=run)
 
@@ -29,7 +32,7 @@ def run(args) -> int:
         config = MapperConfig(SarConfig(**{**base.sar.__dict__, "device": args.device}), base.occupancy, base.pose,
                               base.export)
     stats = map_run(args.input, args.out, config, args.params, args.radars.split(",") if args.radars else None,
-                    progress=progress_for("map", args.quiet))
+                    progress=progress_for("map", args.quiet), poses=args.poses, allow_pickle=args.allow_pickle)
     dropped = len(stats["frames_dropped"])
     print(json.dumps({"frames_used": stats["frames_used"], "frames_dropped": dropped,
                       "seconds_per_frame": round(stats["seconds_per_frame"], 3), "out": args.out}), file=sys.stdout)

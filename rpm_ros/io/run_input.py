@@ -14,7 +14,8 @@ from typing import Callable, Iterator
 import numpy as np
 
 from rpm_ros.errors import BagError, ConfigError
-from rpm_ros.io.params import RunParams, load_params
+from rpm_ros.io.dataset import is_sequence, open_sequence_radars, read_lio_trajectory, read_pose_pickle
+from rpm_ros.io.params import RadarParams, RunParams, load_params
 from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, frame_from_image, parse_chirp_config
 from rpm_ros.io.trajectory_csv import read_poses_csv
 from rpm_ros.pipeline import RadarSetup
@@ -40,18 +41,22 @@ class RunInput:
     frames: Callable[[], Iterator[FrameRef]]
     params: RunParams
     problems: list[str]
+    frame_poses: Callable[[FrameRef], np.ndarray] | None = None   # per-chirp world_T_radar, when given directly
 
 
-def open_input(path: str | Path, params_path: str | Path | None = None, radars: list[str] | None = None) -> RunInput:
-    """A simulate folder (``params.yaml`` and capture folders inside) or a rosbag2 folder/file."""
+def open_input(path: str | Path, params_path: str | Path | None = None, radars: list[str] | None = None,
+               poses: str = "lio", allow_pickle: bool = False) -> RunInput:
+    """A simulate folder, a dataset sequence folder, or a rosbag2 folder/file (with a params file)."""
     path = Path(path)
+    if is_sequence(path):
+        return _open_sequence(path, radars, poses, allow_pickle)
     if (path / "params.yaml").exists() and params_path is None and not _is_bag(path):
         return _open_sim_folder(path, radars)
     if _is_bag(path):
         params_path = params_path or _sibling_params(path)
         return _open_bag(path, load_params(params_path), radars)
-    raise ConfigError(f"{path}: neither a folder from 'rpm-ros simulate' (params.yaml, radar captures) nor a "
-                      "rosbag2 (metadata.yaml, *.mcap or *.db3)")
+    raise ConfigError(f"{path}: neither a folder from 'rpm-ros simulate' (params.yaml, radar captures), nor a dataset "
+                      "sequence (radar0/, stamp/radar_start.txt), nor a rosbag2 (metadata.yaml, *.mcap or *.db3)")
 
 
 def _is_bag(path: Path) -> bool:
@@ -82,13 +87,34 @@ def _open_sim_folder(folder: Path, radars: list[str] | None) -> RunInput:
         captures[rp.name] = cap
     odometry = folder / "odometry.csv"
     track = read_poses_csv(odometry) if odometry.exists() else _odometry_from_bag(folder / "run", params.odometry_topic)
+    return RunInput(setups, track, _merged(captures), params, problems)
 
+
+def _merged(captures: dict) -> Callable[[], Iterator[FrameRef]]:
     def frames() -> Iterator[FrameRef]:
         streams = [[FrameRef(float(c.timestamps[i]), name, i, (lambda c=c, i=i: c.frame(i))) for i in range(len(c))]
                    for name, c in captures.items()]
         yield from heapq.merge(*streams, key=lambda f: (f.stamp, f.radar))
+    return frames
 
-    return RunInput(setups, track, frames, params, problems)
+
+def _open_sequence(folder: Path, radars: list[str] | None, poses: str, allow_pickle: bool) -> RunInput:
+    if poses not in ("lio", "pickle"):
+        raise ConfigError(f"poses must be 'lio' or 'pickle', found {poses!r}")
+    seq = open_sequence_radars(folder, radars)
+    setups = [RadarSetup(r.name, r.capture.profile, r.body_T_radar, r.capture.chips, r.calibration) for r in seq]
+    params = RunParams(tuple(RadarParams(r.name, r.body_T_radar, r.name, folder / r.name, None) for r in seq),
+                       source=str(folder))
+    problems = [p for r in seq for p in r.capture.problems]
+    track = read_lio_trajectory(folder / "pose" / "pose_imu_lio.txt") if poses == "lio" else None
+    frame_poses = None
+    if poses == "pickle":
+        tables = {r.name: read_pose_pickle(folder / "pose" / f"pose_{r.name}.pkl", len(r.capture), allow_pickle)[0]
+                  for r in seq}
+        frame_poses = lambda ref: tables[ref.radar][ref.index]  # noqa: E731
+        origin = np.concatenate([t[:, 0, 0, :3, 3] for t in tables.values()])
+        track = PoseTrack(np.arange(len(origin), dtype=float), origin, np.tile([0.0, 0.0, 0.0, 1.0], (len(origin), 1)))
+    return RunInput(setups, track, _merged({r.name: r.capture for r in seq}), params, problems, frame_poses)
 
 
 def _odometry_from_bag(bag: Path, topic: str) -> PoseTrack:

@@ -11,6 +11,7 @@ behind without bound.
 """
 from __future__ import annotations
 
+import array
 import threading
 import time
 from collections import OrderedDict
@@ -42,7 +43,7 @@ class SarBackprojection(Node):
         self.p = declare_table(self, node_keys.SAR)
         radars, _ = declare_shared(self)
         check_unknown(self, radars)
-        self.config = declare_sections(self, ("sar", "occupancy"))
+        self.config = declare_sections(self, ("sar", "occupancy", "export"))
         self.extrinsics = {r: declare_radar(self, r).body_T_radar for r in radars}
         self.radar_names = radars
         self.mapper: Mapper | None = None
@@ -61,7 +62,12 @@ class SarBackprojection(Node):
                                      callback_group=receive)
             self.create_subscription(PoseArray, f"{r}/{POSES_TOPIC}", lambda m, r=r: self._on_poses(r, m), qos.UPDATES,
                                      callback_group=receive)
-        self.timer = self.create_timer(0.005, self._process, callback_group=MutuallyExclusiveCallbackGroup(), clock=steady_clock())
+        self.work_group = MutuallyExclusiveCallbackGroup()
+        self.timer = self.create_timer(0.005, self._process, callback_group=self.work_group, clock=steady_clock())
+        self.image_pub = self.create_publisher(Image, "sar_image", qos.LATCHED)
+        if self.p["image_period"] > 0:
+            self.create_timer(self.p["image_period"], self._publish_image, callback_group=self.work_group,
+                              clock=steady_clock())
         self.get_logger().info(f"back-projecting radars {radars} on {self.config.sar.device} "
                                f"({self.config.sar.backend})")
 
@@ -123,6 +129,26 @@ class SarBackprojection(Node):
         self.diag.count("processed")
         self.diag.set("seconds_per_frame", time.monotonic() - start)
         self.diag.set("latency_s", self.get_clock().now().nanoseconds * 1e-9 - from_time(frame_msg.header.stamp))
+
+
+    def _publish_image(self) -> None:
+        """The SAR amplitude in dB (40 dB span, mono8, top row = max y) for RViz."""
+        if self.mapper is None or self.image_pub.get_subscription_count() == 0:
+            return
+        b = self.mapper.sar.count.bounds()
+        if b is None:
+            return
+        w, h = b[2] - b[0], b[3] - b[1]
+        m, n = self.mapper.sar.sum.dense(b[0], b[1], w, h), self.mapper.sar.count.dense(b[0], b[1], w, h)
+        amp = np.where(n > 0, np.abs(m) / (n + 1.0), 0.0)
+        db = 20 * np.log10(np.maximum(amp, 1e-6))
+        top = db.max() if amp.any() else 0.0
+        img = np.flipud(np.clip((db - top + 40.0) / 40.0 * 255, 0, 255).astype(np.uint8))
+        msg = Image(height=h, width=w, encoding="mono8", is_bigendian=0, step=w)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.config.export.frame_id
+        msg.data = array.array("B", img.tobytes())
+        self.image_pub.publish(msg)
 
 
 def main(args=None) -> None:
