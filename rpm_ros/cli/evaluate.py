@@ -15,6 +15,10 @@ def register(sub) -> None:
     p.add_argument("--json", help="also write the metrics to this file")
     p.add_argument("--allow-pickle", action="store_true", help="allow a dataset's map/lidar.pkl ground truth")
     p.add_argument("--gt-axis-order", choices=("xy", "yx"), help="axis order of a pickled ground truth grid")
+    p.add_argument("--pairs", type=int, default=200, help="start/goal pairs for the planning metrics (0: skip)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the start/goal generator")
+    p.add_argument("--robot-radius", type=float, default=0.2, help="obstacle inflation radius [m]")
+    p.add_argument("--png", help="write example paths over both maps to this PNG")
     p.set_defaults(run=run)
 
 
@@ -29,7 +33,15 @@ def run(args) -> int:
         gt, order = read_lidar_pickle(Path(args.gt), args.allow_pickle, args.gt_axis_order)
     else:
         gt, order = read_map(args.gt), None
-    metrics = fidelity(gt, read_map(args.map))
+    est = read_map(args.map)
+    metrics = fidelity(gt, est)
+    if args.pairs > 0:
+        from rpm_ros.evaluation.planning import planning_metrics
+        plan = planning_metrics(gt, est, args.pairs, args.seed, args.robot_radius)
+        examples = plan.pop("_examples")
+        metrics.update(plan)
+        if args.png:
+            _paths_png(args.png, gt, est, examples)
     if order:
         metrics["gt_axis_order"] = order
     text = json.dumps(metrics, indent=2)
@@ -37,3 +49,25 @@ def run(args) -> int:
     if args.json:
         Path(args.json).write_text(text)
     return 0
+
+
+def _paths_png(path: str, gt, est, examples) -> None:
+    """Ground truth (left) and radar map (right) with paths planned on each (blue: on the radar map, red: on GT)."""
+    import numpy as np
+
+    from rpm_ros.evaluation.planning import common_window
+    from rpm_ros.io import png
+
+    g, e = common_window(gt, est)
+    panels = []
+    for grid in (g, e):
+        img = png.grid_image(grid)
+        h = img.shape[0]
+        for on_radar, on_gt in examples:
+            for cells, colour in ((on_radar, (40, 90, 230)), (on_gt, (220, 40, 40))):
+                if cells:
+                    rc = np.array(cells)
+                    png.draw_polyline(img, h - 1 - rc[:, 0], rc[:, 1], colour)
+        panels.append(img)
+    gap = np.full((panels[0].shape[0], 4, 3), 255, np.uint8)
+    png.write_png(path, png.upscale(np.concatenate([panels[0], gap, panels[1]], axis=1), 3))

@@ -1,0 +1,125 @@
+"""Usefulness for planning (evaluation.md section 2): A* on both maps, RoL and LoR.
+
+Start/goal pairs come from a seeded generator among cells free in both maps
+after inflation (start != goal). A* runs on the 8-connected grid (steps 1
+and sqrt 2, Euclidean heuristic) after inflating occupied cells by a true
+disk of the robot radius; unknown cells are not traversable. RoL: the share
+of paths planned on the radar map that stay on free cells of the ground
+truth. LoR: the share of paths planned on the ground truth that stay on free
+cells of the radar map. A pair with no path counts as a failure.
+"""
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+from scipy.ndimage import binary_dilation
+
+from rpm_ros.errors import ConfigError
+from rpm_ros.occupancy.grid_map import GridMap
+
+_STEPS = [(-1, -1, math.sqrt(2)), (-1, 0, 1.0), (-1, 1, math.sqrt(2)), (0, -1, 1.0),
+          (0, 1, 1.0), (1, -1, math.sqrt(2)), (1, 0, 1.0), (1, 1, math.sqrt(2))]
+
+
+def common_window(a: GridMap, b: GridMap) -> tuple[np.ndarray, np.ndarray]:
+    """Both maps' probabilities on the union of their extents (NaN outside a map); cells must align."""
+    if abs(a.resolution - b.resolution) > 1e-9:
+        raise ConfigError(f"maps have resolutions {a.resolution} and {b.resolution}; planning needs one grid")
+    r = a.resolution
+    offs = []
+    for g in (a, b):
+        o = np.array(g.origin) / r
+        if np.any(np.abs(o - np.round(o)) > 1e-6):
+            raise ConfigError(f"map origin {g.origin} is not on the {r} m lattice; cells of the two maps do not align")
+        offs.append(np.round(o).astype(int))
+    lo = np.minimum(offs[0], offs[1])
+    hi = np.maximum(offs[0] + np.array(a.shape[::-1]), offs[1] + np.array(b.shape[::-1]))
+    out = []
+    for g, o in zip((a, b), offs):
+        full = np.full((hi[1] - lo[1], hi[0] - lo[0]), np.nan)
+        c0, r0 = o - lo
+        full[r0:r0 + g.shape[0], c0:c0 + g.shape[1]] = g.probability
+        out.append(full)
+    return out[0], out[1]
+
+
+def traversable(prob: np.ndarray, radius_cells: float, occupied: float = 0.6, free: float = 0.4) -> np.ndarray:
+    """Free cells not within ``radius_cells`` of an occupied cell (true disk); unknown is not traversable."""
+    occ = np.nan_to_num(prob, nan=0.0) > occupied
+    k = int(math.floor(radius_cells))
+    yy, xx = np.mgrid[-k:k + 1, -k:k + 1]
+    disk = (xx * xx + yy * yy) <= radius_cells * radius_cells
+    blocked = binary_dilation(occ, structure=disk) if k > 0 else occ
+    return (np.nan_to_num(prob, nan=1.0) < free) & ~blocked
+
+
+def astar(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> list[tuple[int, int]] | None:
+    """Shortest 8-connected path of cells (row, col) from start to goal over ``free``, or None."""
+    h, w = free.shape
+    gr, gc = goal
+    best = {start: 0.0}
+    parent = {start: None}
+    heap = [(math.hypot(start[0] - gr, start[1] - gc), 0.0, start)]
+    while heap:
+        _, g, cell = heapq.heappop(heap)
+        if cell == goal:
+            path = []
+            while cell is not None:
+                path.append(cell)
+                cell = parent[cell]
+            return path[::-1]
+        if g > best.get(cell, math.inf):
+            continue
+        r, c = cell
+        for dr, dc, cost in _STEPS:
+            nr, nc = r + dr, c + dc
+            if 0 <= nr < h and 0 <= nc < w and free[nr, nc]:
+                ng = g + cost
+                if ng < best.get((nr, nc), math.inf):
+                    best[(nr, nc)] = ng
+                    parent[(nr, nc)] = cell
+                    heapq.heappush(heap, (ng + math.hypot(nr - gr, nc - gc), ng, (nr, nc)))
+    return None
+
+
+def sample_pairs(candidates: np.ndarray, n: int, seed: int) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """``n`` start/goal pairs of distinct cells among ``candidates`` (bool grid), reproducibly."""
+    cells = np.argwhere(candidates)
+    if len(cells) < 2:
+        return []
+    rng = np.random.default_rng(seed)
+    pairs = []
+    for _ in range(n):
+        i, j = rng.choice(len(cells), size=2, replace=False)
+        pairs.append((tuple(int(v) for v in cells[i]), tuple(int(v) for v in cells[j])))
+    return pairs
+
+
+def planning_metrics(gt: GridMap, est: GridMap, pairs: int = 200, seed: int = 0, robot_radius: float = 0.2) -> dict:
+    """RoL, LoR and the counts behind them."""
+    g, e = common_window(gt, est)
+    radius = robot_radius / gt.resolution
+    g_trav, e_trav = traversable(g, radius), traversable(e, radius)
+    g_free = np.nan_to_num(g, nan=1.0) < 0.4
+    e_free = np.nan_to_num(e, nan=1.0) < 0.4
+    chosen = sample_pairs(g_trav & e_trav, pairs, seed)
+    rol_ok = lor_ok = no_path_radar = no_path_gt = 0
+    examples = []
+    for s, t in chosen:
+        on_radar = astar(e_trav, s, t)
+        on_gt = astar(g_trav, s, t)
+        if on_radar is None:
+            no_path_radar += 1
+        elif all(g_free[c] for c in on_radar):
+            rol_ok += 1
+        if on_gt is None:
+            no_path_gt += 1
+        elif all(e_free[c] for c in on_gt):
+            lor_ok += 1
+        if len(examples) < 5:
+            examples.append((on_radar, on_gt))
+    n = max(len(chosen), 1)
+    return {"rol": rol_ok / n, "lor": lor_ok / n, "pairs": len(chosen), "no_path_radar": no_path_radar,
+            "no_path_gt": no_path_gt, "seed": seed, "robot_radius": robot_radius, "_examples": examples}
