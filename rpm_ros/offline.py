@@ -14,7 +14,7 @@ import numpy as np
 import yaml
 
 from rpm_ros.config import MapperConfig
-from rpm_ros.errors import FrameError, PoseError
+from rpm_ros.errors import ConfigError, FrameError, PoseError
 from rpm_ros.io import map_files, png
 from rpm_ros.io.run_input import RunInput, open_input
 from rpm_ros.occupancy.grid_map import GridMap
@@ -24,13 +24,19 @@ from rpm_ros.poses.chirp_poses import chirp_radar_poses
 
 def map_run(input_path: str | Path, out: str | Path, config: MapperConfig | None = None,
             params_path: str | Path | None = None, radars: list[str] | None = None, progress=None,
-            poses: str = "lio", allow_pickle: bool = False) -> dict:
+            poses: str = "lio", allow_pickle: bool = False, method: str = "sar") -> dict:
     """Map ``input_path`` into ``out``; returns the stats written to ``stats.json``."""
     out = Path(out)
     run = open_input(input_path, params_path, radars, poses, allow_pickle)
     out.mkdir(parents=True, exist_ok=True)
     config = config or run.params.config
-    mapper = Mapper(config, run.setups)
+    if method == "sar":
+        mapper = Mapper(config, run.setups)
+    elif method == "ra":
+        from rpm_ros.baselines.range_azimuth import RangeAzimuthMapper
+        mapper = RangeAzimuthMapper(config, run.setups)
+    else:
+        raise ConfigError(f"--method must be 'sar' or 'ra' (CFAR is not implemented yet), found {method!r}")
     stats = _map_frames(run, mapper, config, progress)
     mapper.flush()
     grid = mapper.grid()
@@ -73,11 +79,14 @@ def _write_results(out: Path, mapper: Mapper, grid: GridMap, run: RunInput, conf
     (out / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
     stats["map"] = {"width": grid.shape[1], "height": grid.shape[0], "origin": list(grid.origin),
                     "resolution": grid.resolution, "occupied": int(np.sum(grid.probability > config.export.occupied)),
-                    "free": int(np.sum(grid.probability < config.export.free)), "sar_bytes": mapper.sar.sum.nbytes}
+                    "free": int(np.sum(grid.probability < config.export.free)),
+                    "sar_bytes": mapper.sar.sum.nbytes if hasattr(mapper, "sar") else 0}
     (out / "stats.json").write_text(json.dumps(stats, indent=2))
 
 
 def _sar_window(mapper: Mapper, grid: GridMap) -> tuple[np.ndarray, np.ndarray]:
+    if not hasattr(mapper, "sar"):
+        return np.zeros(grid.shape), np.zeros(grid.shape)
     res = grid.resolution
     ix0, iy0 = int(round(grid.origin[0] / res)), int(round(grid.origin[1] / res))
     h, w = grid.shape

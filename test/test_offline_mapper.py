@@ -69,3 +69,19 @@ def test_evaluate_prints_the_documented_keys(corridor_run, capsys, tmp_path):
     for key in ("chamfer", "hausdorff", "fscore", "precision", "recall"):
         assert key in out
     assert json.loads((tmp_path / "m.json").read_text()) == out
+
+
+def test_range_azimuth_baseline_maps_the_same_run(corridor_run, tmp_path):
+    assert cli(["map", str(corridor_run / "sim"), "--out", str(tmp_path / "ra"), "--method", "ra", "--sigma-a", "40",
+                "--quiet"]) == 0
+    gt = read_npz(corridor_run / "sim" / "gt" / "map.npz")
+    metrics = fidelity(gt, read_map_server(tmp_path / "ra" / "map.yaml"))
+    assert metrics["n_map"] > 30 and metrics["precision"] > 0.5
+
+
+def test_evaluate_reports_planning_metrics(corridor_run, capsys, tmp_path):
+    assert cli(["evaluate", str(corridor_run / "map" / "map.yaml"), "--gt", str(corridor_run / "sim" / "gt" / "map.yaml"),
+                "--pairs", "40", "--png", str(tmp_path / "paths.png")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert 0.0 <= out["rol"] <= 1.0 and 0.0 <= out["lor"] <= 1.0 and out["pairs"] == 40
+    assert (tmp_path / "paths.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

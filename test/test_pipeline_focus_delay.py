@@ -58,3 +58,11 @@ def test_frame_with_the_wrong_layout_is_refused_by_name():
         mapper.integrate("radar0", _frame(0)[:, :, :8], _poses(0.0))
     with pytest.raises(FrameError, match="unknown radar 'radar9'"):
         mapper.integrate("radar9", _frame(0), _poses(0.0))
+
+
+@pytest.mark.parametrize("devices, contributions", [(1, 3 * 4), (2, 6 * 8), (4, 12 * 16)])
+def test_device_subsets_use_their_own_tx_and_rx(devices, contributions):
+    cfg = MapperConfig(SarConfig(backend="eager", compile=False, range_max=3.0, devices=devices))
+    mapper = Mapper(cfg, [RadarSetup("radar0", PROFILE, np.eye(4))])
+    pending = mapper.back_project("radar0", _frame(0), _poses(0.0))
+    assert pending.contributions == contributions * PROFILE.num_loops

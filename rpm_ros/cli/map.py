@@ -5,7 +5,7 @@ import json
 import sys
 
 from rpm_ros.cli.progress import progress_for
-from rpm_ros.config import MapperConfig, SarConfig, load_config
+from rpm_ros.config import MapperConfig, OccupancyConfig, SarConfig, load_config
 from rpm_ros.offline import map_run
 
 
@@ -18,6 +18,9 @@ def register(sub) -> None:
     p.add_argument("--params", help="run parameter file (radar extrinsics); default: params.yaml beside the input")
     p.add_argument("--device", choices=("cpu", "cuda"), help="override sar.device")
     p.add_argument("--radars", help="comma-separated radar names (default: all)")
+    p.add_argument("--method", choices=("sar", "ra"), default="sar", help="SAR (the method) or the range-azimuth baseline")
+    p.add_argument("--devices", type=int, choices=(1, 2, 3, 4), help="cascade chips used (the paper's ablation)")
+    p.add_argument("--sigma-a", type=float, help="override occupancy.sigma_a [ADC counts]")
     p.add_argument("--poses", choices=("lio", "pickle"), default="lio",
                    help="dataset sequences: interpolate pose/pose_imu_lio.txt (default) or read pose/pose_radarN.pkl")
     p.add_argument("--allow-pickle", action="store_true", help="allow loading pickles (they can execute code)")
@@ -27,12 +30,15 @@ def register(sub) -> None:
 
 def run(args) -> int:
     config = load_config(args.config) if args.config else None
-    if args.device:
+    sar_over = {k: v for k, v in (("device", args.device), ("devices", args.devices)) if v is not None}
+    if sar_over or args.sigma_a is not None:
         base = config or MapperConfig()
-        config = MapperConfig(SarConfig(**{**base.sar.__dict__, "device": args.device}), base.occupancy, base.pose,
+        occ = {**base.occupancy.__dict__, **({"sigma_a": args.sigma_a} if args.sigma_a is not None else {})}
+        config = MapperConfig(SarConfig(**{**base.sar.__dict__, **sar_over}), OccupancyConfig(**occ), base.pose,
                               base.export)
     stats = map_run(args.input, args.out, config, args.params, args.radars.split(",") if args.radars else None,
-                    progress=progress_for("map", args.quiet), poses=args.poses, allow_pickle=args.allow_pickle)
+                    progress=progress_for("map", args.quiet), poses=args.poses, allow_pickle=args.allow_pickle,
+                    method=args.method)
     dropped = len(stats["frames_dropped"])
     print(json.dumps({"frames_used": stats["frames_used"], "frames_dropped": dropped,
                       "seconds_per_frame": round(stats["seconds_per_frame"], 3), "out": args.out}), file=sys.stdout)

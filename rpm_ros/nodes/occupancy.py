@@ -121,6 +121,12 @@ class OccupancyMapper(Node):
         if not force and self.published_once and self.map_pub.get_subscription_count() == 0:
             return
         _, msg, info = self.grid_message()
+        window = (info.width, info.height, info.origin.position.x, info.origin.position.y)
+        if self.update_pub is not None and self.published_once and window == getattr(self, "_window", None):
+            update = OccupancyGridUpdate(header=msg.header, x=0, y=0, width=info.width, height=info.height,
+                                         data=msg.data)
+            self.update_pub.publish(update)   # same bounds: a costmap may take the update instead of a new map
+        self._window = window
         self.map_pub.publish(msg)
         self.meta_pub.publish(info)
         self.changed, self.published_once = False, True
