@@ -12,8 +12,6 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from rpm_ros.errors import ConfigError
 
 
@@ -178,12 +176,10 @@ def load_config(path: str | Path | None) -> MapperConfig:
     """A config YAML (nested sections, or a ROS params file whose ``ros__parameters`` hold them)."""
     if path is None:
         return MapperConfig()
+    from rpm_ros.io.files import read_yaml
+
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text()) or {}
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: config file not found") from None
-    return from_dict(doc, str(path))
+    return from_dict(read_yaml(path, ConfigError, "config file") or {}, str(path))
 
 
 def describe(cfg_class) -> list[tuple[str, Any, str]]:

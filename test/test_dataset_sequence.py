@@ -107,9 +107,10 @@ def test_pose_pickle_with_the_wrong_frame_count_is_named(sim, tmp_path):
         map_run(seq, tmp_path / "m", poses="pickle", allow_pickle=True)
 
 
-def test_convert_writes_a_bag_that_maps_like_the_sequence(sim, tmp_path):
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_convert_writes_a_bag_that_maps_like_the_sequence(sim, tmp_path, storage):
     seq = _sequence(sim, tmp_path / "seq")
-    assert cli(["convert", str(seq), "--out", str(tmp_path / "bag"), "--quiet"]) == 0
+    assert cli(["convert", str(seq), "--out", str(tmp_path / "bag"), "--storage", storage, "--quiet"]) == 0
     assert (tmp_path / "bag" / "metadata.yaml").exists()
     assert cli(["map", str(tmp_path / "bag"), "--out", str(tmp_path / "map"), "--quiet"]) == 0
     _same_map(sim / "simmap", tmp_path / "map")

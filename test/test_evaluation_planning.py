@@ -4,7 +4,6 @@ import math
 import numpy as np
 import pytest
 
-from rpm_ros.evaluation.fidelity import point_metrics
 from rpm_ros.evaluation.planning import astar, planning_metrics, traversable
 from rpm_ros.occupancy.grid_map import GridMap
 

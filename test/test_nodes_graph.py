@@ -1,6 +1,5 @@
 """The four nodes over a real rclpy / Fast DDS graph: a simulated run played with /clock becomes a Nav2-ready map."""
 import signal
-import time
 from pathlib import Path
 
 import numpy as np
@@ -25,10 +24,11 @@ def run(tmp_path_factory):
 
 def _play(run: Path, log: Path):
     return start([str(BIN / "rpm-ros"), "play", str(run / "sim" / "run"), "--clock", "--rate", "0.5",
-                  "--topics", "/Odometry"], log, run)
+                  "--topics", "/Odometry", "--wait-subscribers", "60"], log, run)
 
 
 def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path, sig=signal.SIGINT):
+    assert probe.wait_for_graph(["radar0"]), "the four nodes did not discover each other"
     player = _play(run, saved.parent / f"{saved.name}_play.log")
     assert player.wait(120) == 0
     assert probe.spin_until(lambda: probe.count("/sar_backprojection", "processed") >= FRAMES, 240), probe.counts
@@ -58,7 +58,6 @@ def test_four_nodes_in_one_process_build_the_offline_map(run):
     try:
         graph = start([str(BIN / "rpm-ros"), "run", "--params", str(run / "sim" / "params.yaml"), "--use-sim-time",
                        "--ros-args", "-p", "queue_depth:=500", "-p", f"save_dir:={saved}"], run / "one.log", run)
-        time.sleep(3)
         _check_graph(run, probe, [graph], saved)
     finally:
         probe.close()
@@ -76,7 +75,6 @@ def test_four_nodes_as_separate_processes_build_the_offline_map(run):
         procs.append(start([str(BIN / "pose_interpolator")] + common, run / "pose.log", run))
         procs.append(start([str(BIN / "sar_backprojection")] + common + ["-p", "queue_depth:=500"], run / "sar.log", run))
         procs.append(start([str(BIN / "occupancy_mapper")] + common + ["-p", f"save_dir:={saved}"], run / "occ.log", run))
-        time.sleep(4)
         _check_graph(run, probe, procs, saved, sig=signal.SIGTERM)
     finally:
         for p in procs:

@@ -5,7 +5,6 @@ import pytest
 from rpm_ros.config import MapperConfig, OccupancyConfig, SarConfig
 from rpm_ros.errors import FrameError
 from rpm_ros.pipeline import Mapper, RadarSetup
-from rpm_ros.poses.se3 import transform
 from rpm_ros.radar.profile import ChirpProfile
 
 PROFILE = ChirpProfile(num_loops=1, num_samples=64, ramp_end_us=20.0)

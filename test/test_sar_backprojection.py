@@ -1,6 +1,5 @@
 """Physics of the incremental back-projection (method.md section 2) on simulated point targets and walls."""
 import numpy as np
-import pytest
 
 from rpm_ros.config import SarConfig
 from rpm_ros.poses.se3 import apply, rot_z, transform

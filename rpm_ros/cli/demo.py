@@ -72,8 +72,10 @@ def _ros_graph(out: Path, frames: int):
                    "--ros-args", "-p", f"queue_depth:={frames + 10}", "-p", f"save_dir:={saved}"], out / "graph.log", out)
     probe = GraphProbe()
     try:
-        time.sleep(3)
-        player = start([str(BIN / "rpm-ros"), "play", str(out / "sim" / "run"), "--clock", "--topics", "/Odometry"],
+        if not probe.wait_for_graph(["radar0", "radar1"]):
+            raise RuntimeError(f"the nodes did not come up; see {out / 'graph.log'}")
+        player = start([str(BIN / "rpm-ros"), "play", str(out / "sim" / "run"), "--clock", "--topics", "/Odometry",
+                        "--wait-subscribers", "60"],
                        out / "play.log", out)
         if player.wait(600) != 0:
             raise RuntimeError(f"rpm-ros play failed, see {out / 'play.log'}")

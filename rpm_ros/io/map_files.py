@@ -13,6 +13,7 @@ import numpy as np
 import yaml
 
 from rpm_ros.errors import ConfigError
+from rpm_ros.io.files import read_yaml
 from rpm_ros.occupancy.grid_map import FREE, OCCUPIED, GridMap
 
 PIXEL_FREE, PIXEL_OCCUPIED, PIXEL_UNKNOWN = 254, 0, 205
@@ -39,10 +40,7 @@ def write_map_server(grid: GridMap, yaml_path: str | Path, occupied: float = 0.6
 def read_map_server(yaml_path: str | Path) -> GridMap:
     """Read a map_server map with its trinary rules: P = 1 occupied, 0 free, NaN unknown."""
     yaml_path = Path(yaml_path)
-    try:
-        doc = yaml.safe_load(yaml_path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{yaml_path}: map file not found") from None
+    doc = read_yaml(yaml_path, ConfigError, "map file")
     for key in ("image", "resolution", "origin"):
         if not isinstance(doc, dict) or key not in doc:
             raise ConfigError(f"{yaml_path}: map YAML lacks '{key}'")

@@ -17,11 +17,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from rpm_ros import node_params
 from rpm_ros.config import SECTIONS, MapperConfig, from_dict
 from rpm_ros.errors import ConfigError
+from rpm_ros.io.files import read_yaml
 from rpm_ros.poses.chirp_poses import extrinsic_matrix
 
 _TOP_KEYS = {"radars", "odometry_topic", "use_sim_time"} | set(SECTIONS) | node_params.ALL
@@ -55,10 +55,7 @@ class RunParams:
 def load_params(path: str | Path) -> RunParams:
     """Read and validate a run parameter file; paths inside are relative to it."""
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: parameter file not found") from None
+    doc = read_yaml(path, ConfigError, "parameter file")
     if not isinstance(doc, dict) or not doc:
         raise ConfigError(f"{path}: expected '<node>: ros__parameters: ...', found {type(doc).__name__}")
     node = doc.get("/**") or next(iter(doc.values()))

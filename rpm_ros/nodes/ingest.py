@@ -12,7 +12,6 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header, String
@@ -23,7 +22,7 @@ from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, chirp_config_json
 from rpm_ros import node_params as node_keys
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
-from rpm_ros.nodes.messages import image_from_frame, to_time
+from rpm_ros.nodes.messages import image_from_frame
 from rpm_ros.nodes.parameters import declare_shared, declare_table
 from rpm_ros.radar.calibration import load_calibration
 from rpm_ros.radar.capture import Capture

@@ -12,7 +12,6 @@ map_msgs is importable.
 """
 from __future__ import annotations
 
-import time
 from collections import OrderedDict
 from pathlib import Path
 

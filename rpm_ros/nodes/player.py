@@ -31,8 +31,12 @@ def _qos(conn) -> QoSProfile:
 
 
 def play(bag: str, rate: float = 1.0, clock: bool = True, topics: list[str] | None = None,
-         start_delay: float = 1.0, node=None) -> int:
-    """Publish the bag; returns the number of messages sent. Creates its own node unless given one."""
+         start_delay: float = 1.0, node=None, wait_subscribers: float = 0.0) -> int:
+    """Publish the bag; returns the number of messages sent. Creates its own node unless given one.
+
+    ``wait_subscribers`` [s]: first wait up to this long until every topic has a subscriber
+    (volatile messages sent before discovery completes are lost).
+    """
     own = node is None
     if own:
         rclpy.init()
@@ -47,7 +51,10 @@ def play(bag: str, rate: float = 1.0, clock: bool = True, topics: list[str] | No
                 if c.topic not in pubs:
                     pubs[c.topic] = node.create_publisher(_msg_class(c.msgtype), c.topic, _qos(c))
             clock_pub = node.create_publisher(Clock, "/clock", 10) if clock else None
-            time.sleep(start_delay)  # let subscribers match before the first message
+            deadline = time.monotonic() + wait_subscribers
+            while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):
+                time.sleep(0.1)
+            time.sleep(start_delay)  # let the matched subscriptions settle before the first message
             t_wall0, t_bag0, sent = time.monotonic(), None, 0
             for conn, t_ns, raw in reader.messages(connections=conns):
                 t = t_ns * 1e-9

@@ -58,6 +58,16 @@ class GraphProbe:
                 return True
         return False
 
+    def wait_for_graph(self, radars: list[str], timeout: float = 120.0) -> bool:
+        """Wait until the topics between the four nodes have both their ends (discovery is slow under load)."""
+        def ready() -> bool:
+            n = self.node
+            return n.count_subscribers("/Odometry") >= 1 and all(
+                n.count_publishers(f"/{r}/adc_raw") >= 1 and n.count_subscribers(f"/{r}/adc_raw") >= 1
+                and n.count_subscribers(f"/{r}/chirp_poses") >= 2 and n.count_subscribers(f"/{r}/sar_update") >= 1
+                for r in radars)
+        return self.spin_until(ready, timeout)
+
     def count(self, node: str, key: str) -> int:
         return int(self.counts.get(node, {}).get(key, 0))
 

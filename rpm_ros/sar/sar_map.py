@@ -75,7 +75,7 @@ class SarMap:
         upsample = spectrum.shape[1] // profile.num_samples
         inv_bin = float(1.0 / profile.range_bin_spacing(upsample))
         turns = float(2.0 * profile.centre_sample_freq / SPEED_OF_LIGHT)
-        n_c, n_q = spectrum.shape[0], len(cells)
+        n_q = len(cells)
         spec = torch.from_numpy(np.ascontiguousarray(spectrum))
         sr_all = _pad_rows(spec.real.contiguous(), CHANNEL_BLOCK).to(dev)
         si_all = _pad_rows(spec.imag.contiguous(), CHANNEL_BLOCK).to(dev)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from rpm_ros.sim.scene import Effects
-from rpm_ros.sim.surfaces import Scatterers, Segments, first_hit
+from rpm_ros.sim.surfaces import Scatterers, Segments
 
 _KEEP_CLEAR = 0.3  # clutter objects keep this far from surfaces and the path [m]
 

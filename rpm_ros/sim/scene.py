@@ -11,9 +11,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from rpm_ros.errors import SceneError
+from rpm_ros.io.files import read_yaml
 from rpm_ros.sim.materials import MATERIALS
 
 
@@ -170,12 +170,7 @@ class _Reader:
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene file."""
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise SceneError(f"{path}: scene file not found") from None
-    except yaml.YAMLError as exc:
-        raise SceneError(f"{path}: not valid YAML ({exc})") from None
+    doc = read_yaml(path, SceneError, "scene file")
     scene = parse_scene(doc, source=str(path))
     if scene.radar_config != "default" and not Path(scene.radar_config).is_absolute():
         resolved = (path.parent / scene.radar_config).resolve()
