@@ -128,3 +128,37 @@ def test_mislabelled_or_truncated_frames_are_dropped_and_good_ones_still_mapped(
     feed(image_from_frame(good, 1.3, "radar0"), 1.3)
     assert len(sent) == 1 and sent[0].width > 0
     node.destroy_node()
+
+
+def test_ingest_follows_a_capture_that_is_still_being_written(tmp_path):
+    from rpm_ros.nodes.ingest import MmwcasIngest
+    from rpm_ros.radar.capture_writer import CaptureWriter
+    rng = np.random.default_rng(1)
+    writer = CaptureWriter(tmp_path, PROFILE, n_chips=1, start_time=50.0)
+    writer.write(rng.integers(-9, 9, (1, 12, 4, 64, 2)).astype(np.int16))
+    node = MmwcasIngest(parameter_overrides=[Parameter("capture_dir", value=str(tmp_path)),
+                                             Parameter("follow", value=True), Parameter("radar", value="radar0")])
+    sent = _capture(node.pub)
+    node._tick()
+    assert len(sent) == 1
+    for _ in range(2):
+        writer.write(rng.integers(-9, 9, (1, 12, 4, 64, 2)).astype(np.int16))
+    node._tick()
+    assert [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in sent] == pytest.approx([50.0, 50.1, 50.2])
+    writer.close()
+    node.destroy_node()
+
+
+def test_an_overloaded_back_projection_drops_whole_frames_and_counts_them():
+    from rpm_ros.nodes.sar import SarBackprojection
+    node = SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("queue_depth", value=2),
+                                                              Parameter("sar.compile", value=False)])
+    node._on_config("radar0", String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
+    good = np.zeros((1, 12, 16, 64, 2), np.int16)
+    for k in range(5):                                   # five frames arrive before any is processed
+        t = 1.0 + 0.1 * k
+        node._on_frame("radar0", image_from_frame(good, t, "radar0"))
+        node._on_poses("radar0", poses_to_msg(np.broadcast_to(np.eye(4), (12, 4, 4)), to_time(t), "camera_init"))
+    assert len(node.work) == 2 and node.diag.counts["dropped_overload"] == 3
+    assert [w[0] for w in node.work] == [(1, to_time(1.3).nanosec), (1, to_time(1.4).nanosec)]   # the newest stay
+    node.destroy_node()

@@ -22,14 +22,15 @@ def run(tmp_path_factory):
     return out
 
 
-def _play(run: Path, log: Path):
+def _play(run: Path, log: Path, topics: str = "/Odometry"):
     return start([str(BIN / "rpm-ros"), "play", str(run / "sim" / "run"), "--clock", "--rate", "0.5",
-                  "--topics", "/Odometry", "--wait-subscribers", "60"], log, run)
+                  "--topics", topics, "--wait-subscribers", "60"], log, run)
 
 
-def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path, sig=signal.SIGINT):
-    assert probe.wait_for_graph(["radar0"]), "the four nodes did not discover each other"
-    player = _play(run, saved.parent / f"{saved.name}_play.log")
+def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path, sig=signal.SIGINT, topics="/Odometry"):
+    if topics == "/Odometry":
+        assert probe.wait_for_graph(["radar0"]), "the four nodes did not discover each other"
+    player = _play(run, saved.parent / f"{saved.name}_play.log", topics)
     assert player.wait(120) == 0
     assert probe.spin_until(lambda: probe.count("/sar_backprojection", "processed") >= FRAMES, 240), probe.counts
     assert probe.spin_until(lambda: probe.count("/occupancy_mapper", "updates") >= FRAMES, 60), probe.counts
@@ -79,4 +80,20 @@ def test_four_nodes_as_separate_processes_build_the_offline_map(run):
     finally:
         for p in procs:
             stop(p, signal.SIGKILL, 5)
+        probe.close()
+
+
+def test_a_recorded_bag_replayed_through_the_nodes_builds_the_offline_map(run):
+    """No ingest: the bag's raw frames, chirp configuration and frame headers drive the graph."""
+    saved = run / "saved_bag"
+    probe = GraphProbe()
+    try:
+        graph = start([str(BIN / "rpm-ros"), "run", "--params", str(run / "sim" / "params.yaml"), "--use-sim-time",
+                       "--no-ingest", "--ros-args", "-p", "queue_depth:=500", "-p", f"save_dir:={saved}"],
+                      run / "bag.log", run)
+        assert probe.spin_until(lambda: probe.node.count_subscribers("/radar0/adc_raw") >= 1
+                                and probe.node.count_subscribers("/radar0/frame_info") >= 1, 120)
+        _check_graph(run, probe, [graph], saved,
+                     topics="/Odometry,/radar0/adc_raw,/radar0/chirp_config,/radar0/frame_info")
+    finally:
         probe.close()

@@ -78,9 +78,12 @@ class RunBagWriter:
         self._write(f"/{radar}/{radar_frames.CONFIG_TOPIC}", "std_msgs/msg/String", t, msg, latched=True, depth=1)
 
     def radar_frame(self, radar: str, t: float, frame_iq: np.ndarray, frame_id: str | None = None) -> None:
+        """The frame on ``/<radar>/adc_raw`` and its header on ``/<radar>/frame_info`` (what the ingest node sends)."""
         fields = radar_frames.image_fields(frame_iq)
-        msg = self._types["sensor_msgs/msg/Image"](header=header(t, frame_id or radar), **fields)
+        head = header(t, frame_id or radar)
+        msg = self._types["sensor_msgs/msg/Image"](header=head, **fields)
         self._write(f"/{radar}/{radar_frames.ADC_TOPIC}", "sensor_msgs/msg/Image", t, msg, depth=2)
+        self._write(f"/{radar}/{radar_frames.INFO_TOPIC}", "std_msgs/msg/Header", t, head, depth=20)
 
     def _write(self, topic, msgtype, t, msg, latched=False, depth=10) -> None:
         conn = self._conn(topic, msgtype, latched, depth)

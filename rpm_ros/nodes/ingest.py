@@ -18,7 +18,7 @@ from std_msgs.msg import Header, String
 
 from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.errors import RpmError
-from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, chirp_config_json
+from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, INFO_TOPIC, chirp_config_json
 from rpm_ros import node_params as node_keys
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
@@ -28,7 +28,7 @@ from rpm_ros.radar.calibration import load_calibration
 from rpm_ros.radar.capture import Capture
 from rpm_ros.radar.capture_writer import to_iq_int16
 
-FRAME_INFO_TOPIC = "frame_info"
+FRAME_INFO_TOPIC = INFO_TOPIC
 
 
 class MmwcasIngest(Node):
