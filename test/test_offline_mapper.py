@@ -85,3 +85,14 @@ def test_evaluate_reports_planning_metrics(corridor_run, capsys, tmp_path):
     out = json.loads(capsys.readouterr().out)
     assert 0.0 <= out["rol"] <= 1.0 and 0.0 <= out["lor"] <= 1.0 and out["pairs"] == 40
     assert (tmp_path / "paths.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_tune_sweeps_a_parameter_and_reports_each_value(corridor_run, tmp_path, capsys):
+    assert cli(["tune", str(corridor_run / "sim"), "--param", "occupancy.sigma_a", "--values", "2,40",
+                "--gt", str(corridor_run / "sim" / "gt" / "map.yaml"), "--out", str(tmp_path / "t"),
+                "--pairs", "0", "--quiet"]) == 0
+    rows = json.loads((tmp_path / "t" / "tune.json").read_text())["rows"]
+    assert [r["value"] for r in rows] == [2.0, 40.0]
+    assert rows[1]["precision"] > rows[0]["precision"]      # a larger sigma_a marks fewer noise cells occupied
+    with pytest.raises(SystemExit):
+        cli(["tune"])
