@@ -72,7 +72,7 @@
       compile: true
       tile_cells: 64
     occupancy:
-      sigma_a: 10.0
+      sigma_a: 3.0
       min_count_frames: 1.0
       fov_deg: 15.0
       ray_step_deg: 0.5

@@ -49,7 +49,7 @@ class SarConfig(_Validated):
 class OccupancyConfig(_Validated):
     """Rayleigh model, ray casting with transmittance, log-odds (method.md sections 3-5)."""
 
-    sigma_a: float = param(10.0, "Rayleigh scale of the normalised SAR amplitude (chosen by a sweep on the example corridor, see README)", 1e-6, 1e6, unit="ADC counts")
+    sigma_a: float = param(3.0, "Rayleigh scale of the normalised SAR amplitude (the largest value that kept walls opaque on a long corridor run, see README)", 1e-6, 1e6, unit="ADC counts")
     min_count_frames: float = param(1.0, "cells with fewer contributions than this many frames' worth stay 0", 0.0, 100.0)
     fov_deg: float = param(15.0, "occupancy wedge half angle", 0.5, 90.0, unit="deg")
     ray_step_deg: float = param(0.5, "angle between rays", 0.05, 10.0, unit="deg")
