@@ -17,16 +17,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from rpm_ros.nodes.graph import build_graph, spin
-    import rclpy
+    from rpm_ros.nodes.graph import run_graph
 
-    params = Path(args.params).resolve()
-    ros_args = ["rpm-ros", "--ros-args", "--params-file", str(params)]
-    if args.use_sim_time:
-        ros_args += ["-p", "use_sim_time:=true"]
-    rclpy.init(args=ros_args + list(args.ros_args))
-    nodes = build_graph(params, ingest=not args.no_ingest)
-    if nodes is None:
-        return 2
-    spin(nodes)
-    return 0
+    return run_graph(Path(args.params).resolve(), ingest=not args.no_ingest, use_sim_time=args.use_sim_time,
+                     ros_args=list(args.ros_args))

@@ -85,3 +85,16 @@ def build_graph(params_path, ingest: bool = True):
         rclpy.shutdown()
         return None
     return nodes
+
+
+def run_graph(params_path, ingest: bool = True, use_sim_time: bool = False, ros_args: list[str] | None = None) -> int:
+    """``rpm-ros run``: init rclpy with the parameter file, build the four nodes, spin until shutdown."""
+    args = ["rpm-ros", "--ros-args", "--params-file", str(params_path)]
+    if use_sim_time:
+        args += ["-p", "use_sim_time:=true"]
+    rclpy.init(args=args + list(ros_args or []))
+    nodes = build_graph(params_path, ingest=ingest)
+    if nodes is None:
+        return 2
+    spin(nodes)
+    return 0
