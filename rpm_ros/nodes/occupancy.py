@@ -32,7 +32,7 @@ from rpm_ros import node_params as node_keys
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.messages import occupancy_grid, poses_from_msg, sar_update_from_msg, stamp_key
-from rpm_ros.nodes.parameters import check_unknown, declare_table, declare_sections, declare_shared
+from rpm_ros.nodes.parameters import declare_node
 from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.nodes.sar import UPDATE_TOPIC
 from rpm_ros.occupancy.export import occupancy_grid_data
@@ -48,10 +48,7 @@ except ImportError:
 class OccupancyMapper(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("occupancy_mapper", **kwargs)
-        self.p = declare_table(self, node_keys.OCCUPANCY)
-        radars, _ = declare_shared(self)
-        check_unknown(self, radars)
-        self.config = declare_sections(self, ("sar", "occupancy", "export"))
+        self.p, radars, _, self.config = declare_node(self, node_keys.OCCUPANCY, ("sar", "occupancy", "export"))
         self.mapper = Mapper(self.config, [])
         self.copy = AmplitudeCopy(self.config.sar.tile_cells)
         self.mid_poses: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}

@@ -103,3 +103,14 @@ def declare_table(node: Node, table: dict) -> dict:
         node.declare_parameter(key, default, ParameterDescriptor(description=text))
         out[key] = node.get_parameter(key).value
     return out
+
+
+def declare_node(node: Node, table: dict, sections: tuple[str, ...]):
+    """The set-up every mapping node shares: its own table, the shared keys, the unknown-key check, the sections.
+
+    Returns (own values, radar names, odometry topic, MapperConfig).
+    """
+    own = declare_table(node, table)
+    radars, odometry_topic = declare_shared(node)
+    check_unknown(node, radars)
+    return own, radars, odometry_topic, declare_sections(node, sections)

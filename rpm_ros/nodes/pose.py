@@ -25,7 +25,7 @@ from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.ingest import FRAME_INFO_TOPIC
 from rpm_ros.nodes.messages import from_time, poses_to_msg
-from rpm_ros.nodes.parameters import check_unknown, declare_table, declare_radar, declare_sections, declare_shared
+from rpm_ros.nodes.parameters import declare_node, declare_radar
 from rpm_ros.poses.chirp_poses import chirp_radar_poses
 from rpm_ros.poses.interpolation import PoseTrack
 
@@ -36,10 +36,8 @@ MAX_PENDING = 50
 class PoseInterpolator(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("pose_interpolator", **kwargs)
-        self.p = declare_table(self, node_keys.POSE)
-        radars, odom_topic = declare_shared(self)
-        check_unknown(self, radars)
-        self.config = declare_sections(self, ("pose",)).pose
+        self.p, radars, odom_topic, config = declare_node(self, node_keys.POSE, ("pose",))
+        self.config = config.pose
         self.extrinsics = {r: declare_radar(self, r).body_T_radar for r in radars}
         self.profiles: dict[str, object] = {}
         self.pending: deque[tuple[float, str, Header]] = deque()

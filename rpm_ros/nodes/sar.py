@@ -30,7 +30,7 @@ from rpm_ros import node_params as node_keys
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.messages import from_time, poses_from_msg, sar_update_msg, stamp_key
-from rpm_ros.nodes.parameters import check_unknown, declare_table, declare_radar, declare_sections, declare_shared
+from rpm_ros.nodes.parameters import declare_node, declare_radar
 from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.pipeline import Mapper, RadarSetup
 
@@ -40,10 +40,7 @@ UPDATE_TOPIC = "sar_update"
 class SarBackprojection(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("sar_backprojection", **kwargs)
-        self.p = declare_table(self, node_keys.SAR)
-        radars, _ = declare_shared(self)
-        check_unknown(self, radars)
-        self.config = declare_sections(self, ("sar", "occupancy", "export"))
+        self.p, radars, _, self.config = declare_node(self, node_keys.SAR, ("sar", "occupancy", "export"))
         self.extrinsics = {r: declare_radar(self, r).body_T_radar for r in radars}
         self.radar_names = radars
         self.mapper: Mapper | None = None
