@@ -32,7 +32,8 @@ setup(
     ],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]==7.1.6", "ros-jazzy-common-interfaces==5.3.6"],
-        "test": ["pytest>=7"],
+        # openradar (import mmwave) is the independent CFAR the tests agree with; importing it needs scikit-learn
+        "test": ["pytest>=7", "openradar>=1.0,<2", "scikit-learn>=1.3"],
     },
     zip_safe=True,
     maintainer="rpm_ros developers",

@@ -83,6 +83,7 @@
       l_max: 3.5
       l_min: -2.0
       transmittance_cut: 0.2
+      wide_occlusion: true
       near_free: 0.2
       update_weight: 3.0
       delay_frames: 2

@@ -60,6 +60,7 @@ class OccupancyConfig(_Validated):
     l_max: float = param(3.5, "log-odds upper clamp (sensor_model.max, about 0.97)", 0.0, 20.0)
     l_min: float = param(-2.0, "log-odds lower clamp (sensor_model.min, about 0.12)", -20.0, 0.0)
     transmittance_cut: float = param(0.2, "cells with transmittance below this stay unknown", 0.0, 1.0)
+    wide_occlusion: bool = param(True, "a ray's opacity at a cell is the largest R of the cell and its two neighbours across the ray, so one speckle-faded wall cell does not let rays through")
     near_free: float = param(0.2, "cells this close to the radar are set free", 0.0, 5.0, unit="m")
     update_weight: float = param(3.0, "log-odds update weight per frame (3 beat 1 by 0.005 F on the corridor)", 0.1, 50.0)
     delay_frames: int = param(2, "focus delay: update frame t after frames t+1..t+delay", 0, 20)

@@ -24,8 +24,12 @@ from rpm_ros.poses.chirp_poses import chirp_radar_poses
 
 def map_run(input_path: str | Path, out: str | Path, config: MapperConfig | None = None,
             params_path: str | Path | None = None, radars: list[str] | None = None, progress=None,
-            poses: str = "lio", allow_pickle: bool = False, method: str = "sar") -> dict:
-    """Map ``input_path`` into ``out``; returns the stats written to ``stats.json``."""
+            poses: str = "lio", allow_pickle: bool = False, method: str = "sar", recorder=None) -> dict:
+    """Map ``input_path`` into ``out``; returns the stats written to ``stats.json``.
+
+    ``recorder``: an :class:`~rpm_ros.occupancy.replay.UpdateRecorder` that keeps
+    what every occupancy update read (SAR and RA), for replays and estimates.
+    """
     out = Path(out)
     run = open_input(input_path, params_path, radars, poses, allow_pickle)
     out.mkdir(parents=True, exist_ok=True)
@@ -35,13 +39,56 @@ def map_run(input_path: str | Path, out: str | Path, config: MapperConfig | None
     elif method == "ra":
         from rpm_ros.baselines.range_azimuth import RangeAzimuthMapper
         mapper = RangeAzimuthMapper(config, run.setups)
+    elif method == "cfar":
+        from rpm_ros.baselines.cfar_mapper import CfarMapper
+        mapper = CfarMapper(config, run.setups)
     else:
-        raise ConfigError(f"--method must be 'sar' or 'ra' (CFAR is not implemented yet), found {method!r}")
+        raise ConfigError(f"--method must be 'sar', 'ra' or 'cfar', found {method!r}")
+    if recorder is not None:
+        if not hasattr(mapper, "recorder"):
+            raise ConfigError(f"method {method!r} has no Rayleigh occupancy update to record")
+        mapper.recorder = recorder
     stats = _map_frames(run, mapper, config, progress)
     mapper.flush()
     grid = mapper.grid()
     _write_results(out, mapper, grid, run, config, stats)
     return stats
+
+
+def map_run_estimating_sigma(input_path: str | Path, out: str | Path, config: MapperConfig | None = None,
+                             method: str = "sar", progress=None, **kwargs) -> dict:
+    """``sigma_a`` from the data: map once recording the updates (into ``out/recorded``), estimate
+    ``sigma_a`` from the rays' peaks, replay the updates with it into ``out``; returns the stats with
+    the estimate under ``sigma_a_estimate``.
+    """
+    from dataclasses import replace
+
+    from rpm_ros.occupancy.export import to_grid
+    from rpm_ros.occupancy.replay import UpdateRecorder, replay
+    from rpm_ros.occupancy.sigma_estimate import estimate_sigma_a
+
+    out = Path(out)
+    config = config or open_input(input_path, kwargs.get("params_path"), kwargs.get("radars"), kwargs.get("poses", "lio"),
+                                  kwargs.get("allow_pickle", False)).params.config
+    recorder = UpdateRecorder()
+    stats = map_run(input_path, out / "recorded", config, method=method, recorder=recorder, progress=progress, **kwargs)
+    estimate = estimate_sigma_a(recorder.ray_peaks(config.occupancy, config.sar.resolution))
+    tuned = replace(config, occupancy=replace(config.occupancy, sigma_a=estimate["sigma_a"]))
+    logodds = replay(recorder, config.occupancy, tuned.occupancy, config.sar.resolution, config.sar.tile_cells)
+    write_replayed(out, to_grid(logodds.layer, config.sar.resolution, config.export), tuned)
+    stats = {**stats, "sigma_a_estimate": estimate}
+    (out / "stats.json").write_text(json.dumps(stats, indent=2))
+    return stats
+
+
+def write_replayed(out: str | Path, grid: GridMap, config: MapperConfig) -> None:
+    """A replayed map's folder: map_server YAML + PGM, npz and the resolved config."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    map_files.write_map_server(grid, out / "map.yaml", config.export.occupied, config.export.free)
+    map_files.write_npz(grid, out / "map.npz")
+    png.write_png(out / "occupancy.png", png.upscale(png.grid_image(grid.probability), 2))
+    (out / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
 
 
 def _map_frames(run: RunInput, mapper: Mapper, config: MapperConfig, progress) -> dict:
@@ -76,6 +123,11 @@ def _write_results(out: Path, mapper: Mapper, grid: GridMap, run: RunInput, conf
     logodds = np.log(grid.probability / (1.0 - grid.probability))
     map_files.write_npz(grid, out / "map.npz", logodds=logodds, sar_amplitude=amplitude, counts=counts)
     _write_pictures(out, grid, amplitude, run)
+    if hasattr(mapper, "points"):
+        from rpm_ros.baselines.cfar_mapper import POINT_FIELDS
+        points = mapper.points()
+        np.savez_compressed(out / "points.npz", **{f: points[:, i] for i, f in enumerate(POINT_FIELDS)})
+        stats["points"] = len(points)
     (out / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
     stats["map"] = {"width": grid.shape[1], "height": grid.shape[0], "origin": list(grid.origin),
                     "resolution": grid.resolution, "occupied": int(np.sum(grid.probability > config.export.occupied)),

@@ -69,6 +69,7 @@ class Mapper:
         self._amplitudes = self.sar
         self.last_cells = None
         self._selection = {r.name: self._select(r) for r in radars}
+        self.recorder = None   # an occupancy.replay.UpdateRecorder keeps what every update reads
 
     def _select(self, setup: RadarSetup) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """TX slots, RX (indices into the frame's RX axis) and their raw RX ids for the device subset."""
@@ -132,8 +133,11 @@ class Mapper:
 
     def _update_occupancy(self, item: Pending) -> None:
         src = self._amplitudes
-        self.logodds.update(lambda ix, iy: src.normalised_amplitude(ix, iy, item.min_count),
-                            lambda ix, iy: src.count.get(ix, iy) > item.min_count, item.pose)
+        amplitude_of = lambda ix, iy: src.normalised_amplitude(ix, iy, item.min_count)  # noqa: E731
+        count_ok_of = lambda ix, iy: src.count.get(ix, iy) > item.min_count  # noqa: E731
+        if self.recorder is not None:
+            amplitude_of, count_ok_of = self.recorder.wrap(item.pose, amplitude_of, count_ok_of)
+        self.logodds.update(amplitude_of, count_ok_of, item.pose)
         self.stats.occupancy_updates += 1
 
     def flush(self) -> None:

@@ -60,3 +60,15 @@ def test_a_closed_gap_fails_exactly_the_pairs_that_must_cross_it():
 def test_pairs_are_reproducible_from_the_seed():
     gt = _corridor(gap=True)
     assert planning_metrics(gt, gt, 20, seed=1)["_examples"] == planning_metrics(gt, gt, 20, seed=1)["_examples"]
+
+
+def test_false_free_counts_the_free_cells_the_ground_truth_does_not_hold_free():
+    gt = _corridor(gap=True)
+    leaky = gt.probability.copy()
+    outside = np.full((20, 10), 0.1)                  # 200 free cells beyond the room, unknown in the ground truth
+    est = GridMap(np.concatenate([leaky, outside], axis=1), (0.0, 0.0), 0.1)
+    gt_grid = GridMap(np.concatenate([gt.probability, np.full((20, 10), np.nan)], axis=1), (0.0, 0.0), 0.1)
+    free_inside = int(np.sum(gt.probability < 0.4))
+    m = planning_metrics(gt_grid, est, pairs=10, seed=1)
+    assert m["false_free"] == pytest.approx(200 / (200 + free_inside))
+    assert planning_metrics(gt, gt, pairs=10)["false_free"] == 0.0

@@ -109,3 +109,25 @@ def test_export_grows_in_large_aligned_steps_and_thresholds_trinary():
     grid = to_grid(lom.layer, RES, ExportConfig())
     tri = grid.trinary(0.65, 0.25)
     assert tri[2, 3] == 100 and tri[2, 4] == 0 and tri[2, 5] == -1 and tri[0, 0] == -1
+
+
+def _faded_wall_map(wide: bool) -> LogOddsMap:
+    """One update of a wall at x in [3.0, 3.1) whose cell on the ray axis (iy = 0) is speckle-faded."""
+    cfg = OccupancyConfig(sigma_a=10.0, near_free=0.0, fov_deg=3.0, ray_step_deg=0.5, range_min=0.2, range_max=5.0,
+                          update_weight=1.0, wide_occlusion=wide)
+    lom = LogOddsMap(cfg, RES, 64)
+    # R = 0.90 on the wall (21.5 counts at sigma_a 10), 0.005 on the faded cell, 0 elsewhere
+    lom.update(lambda ix, iy: np.where(ix == 30, np.where(iy == 0, 1.0, 21.5), 0.0),
+               lambda ix, iy: np.ones(ix.shape, bool), np.eye(4))
+    return lom
+
+
+def test_a_speckle_faded_wall_cell_lets_rays_through_unless_occlusion_is_widened():
+    behind = (np.arange(31, 45), np.zeros(14, int))
+    narrow, wide = _faded_wall_map(False), _faded_wall_map(True)
+    assert np.all(narrow.layer.get(*behind) < 0)            # the leak: free space marked behind the wall
+    assert np.all(np.isnan(wide.layer.get(*behind)))        # widened: opacity 0.90 from the neighbours, T < 0.2
+    before = (np.arange(5, 30), np.zeros(25, int))
+    np.testing.assert_array_equal(wide.layer.get(*before), narrow.layer.get(*before))   # nothing widened along a ray
+    faded = (np.array([30]), np.array([0]))
+    assert wide.layer.get(*faded)[0] == pytest.approx(narrow.layer.get(*faded)[0])  # the cell keeps its own R

@@ -81,6 +81,61 @@ def test_range_azimuth_baseline_maps_the_same_run(corridor_run, tmp_path):
     assert metrics["n_map"] > 30 and metrics["precision"] > 0.5
 
 
+def test_cfar_baseline_maps_the_same_run_and_writes_its_point_cloud(corridor_run, tmp_path):
+    assert cli(["map", str(corridor_run / "sim"), "--out", str(tmp_path / "cfar"), "--method", "cfar", "--quiet"]) == 0
+    gt = read_npz(corridor_run / "sim" / "gt" / "map.npz")
+    metrics = fidelity(gt, read_map_server(tmp_path / "cfar" / "map.yaml"))
+    assert metrics["n_map"] > 30 and metrics["recall"] > 0.5
+    points = np.load(tmp_path / "cfar" / "points.npz")
+    assert set(points) == {"x", "y", "z", "snr", "doppler", "stamp_index"}
+    assert len(points["x"]) == json.loads((tmp_path / "cfar" / "stats.json").read_text())["points"] > 100
+    assert np.all(np.abs(points["z"]) <= 0.5 + 1e-9)                # the height band
+
+
+def test_replayed_sweep_gives_exactly_the_maps_of_full_runs(corridor_run, tmp_path):
+    assert cli(["tune", str(corridor_run / "sim"), "--values", "5,20", "--gt", str(corridor_run / "sim" / "gt" / "map.yaml"),
+                "--out", str(tmp_path / "t"), "--pairs", "0", "--quiet"]) == 0
+    for value in ("5", "20"):
+        assert cli(["map", str(corridor_run / "sim"), "--out", str(tmp_path / value), "--sigma-a", value,
+                    "--quiet"]) == 0
+        full = read_npz(tmp_path / value / "map.npz")
+        replayed = read_npz(tmp_path / "t" / f"occupancy.sigma_a={value}" / "map.npz")
+        assert full.origin == replayed.origin
+        np.testing.assert_array_equal(full.probability, replayed.probability)
+    summary = json.loads((tmp_path / "t" / "tune.json").read_text())
+    assert summary["sigma_a_estimate"]["sigma_a"] > 0
+
+
+def test_sigma_auto_maps_with_the_estimate_and_equals_a_full_run_at_that_value(corridor_run, tmp_path):
+    import yaml
+
+    assert cli(["map", str(corridor_run / "sim"), "--out", str(tmp_path / "auto"), "--sigma-a", "auto", "--quiet"]) == 0
+    estimate = json.loads((tmp_path / "auto" / "stats.json").read_text())["sigma_a_estimate"]
+    used = yaml.safe_load((tmp_path / "auto" / "config.yaml").read_text())["occupancy"]["sigma_a"]
+    assert used == estimate["sigma_a"] > 0 and (tmp_path / "auto" / "recorded" / "sar.png").is_file()
+    assert cli(["map", str(corridor_run / "sim"), "--out", str(tmp_path / "full"), "--sigma-a", repr(used),
+                "--quiet"]) == 0
+    np.testing.assert_array_equal(read_npz(tmp_path / "auto" / "map.npz").probability,
+                                  read_npz(tmp_path / "full" / "map.npz").probability)
+    assert cli(["map", str(corridor_run / "sim"), "--out", str(tmp_path / "x"), "--sigma-a", "loud"]) == 2
+
+
+def test_compare_tabulates_every_method_and_draws_each_scene(corridor_run, tmp_path, capsys):
+    assert cli(["compare", str(corridor_run / "sim"), "--out", str(tmp_path / "c"), "--pairs", "20",
+                "--quiet"]) == 0
+    summary = json.loads((tmp_path / "c" / "compare.json").read_text())
+    assert [(r["scene"], r["method"]) for r in summary["rows"]] == [("sim", m) for m in ("sar", "ra", "cfar")]
+    assert set(summary["sar_beats_baselines"]["sim"]) == {"chamfer", "rol"}
+    text = (tmp_path / "c" / "compare.md").read_text()
+    assert text.count("| sim | cfar |") == 2 and "RoL" in text and "CD [m]" in text
+    assert (tmp_path / "c" / "sim" / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for method in ("sar", "ra", "cfar"):
+        assert (tmp_path / "c" / "sim" / method / "map.yaml").is_file()
+    capsys.readouterr()
+    assert cli(["compare", str(corridor_run / "sim"), "--out", str(tmp_path / "d"), "--methods", "sar,lidar"]) == 2
+    assert "sar,lidar" in capsys.readouterr().err
+
+
 def test_evaluate_reports_planning_metrics(corridor_run, capsys, tmp_path):
     assert cli(["evaluate", str(corridor_run / "map" / "map.yaml"), "--gt", str(corridor_run / "sim" / "gt" / "map.yaml"),
                 "--pairs", "40", "--png", str(tmp_path / "paths.png")]) == 0

@@ -70,6 +70,7 @@ class RangeAzimuthMapper:
         self.radars = {r.name: r for r in radars}
         self.logodds = LogOddsMap(config.occupancy, config.sar.resolution, config.sar.tile_cells)
         self.stats = MapperStats({r.name: 0 for r in radars})
+        self.recorder = None   # an occupancy.replay.UpdateRecorder keeps what every update reads
 
     def integrate(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> None:
         """Image the frame and update occupancy from the radar's mid-frame pose."""
@@ -97,6 +98,8 @@ class RangeAzimuthMapper:
             r, _, front = polar(ix, iy)
             return front & (r < image.amplitude.shape[0] * image.range_bin)
 
+        if self.recorder is not None:
+            amplitude_of, count_ok_of = self.recorder.wrap(pose, amplitude_of, count_ok_of)
         self.logodds.update(amplitude_of, count_ok_of, pose)
         self.stats.frames[radar] += 1
         self.stats.occupancy_updates += 1

@@ -6,7 +6,9 @@ import sys
 
 from rpm_ros.cli.progress import progress_for
 from rpm_ros.config import MapperConfig, OccupancyConfig, SarConfig, load_config
-from rpm_ros.offline import map_run
+from rpm_ros.errors import ConfigError
+from rpm_ros.io.run_input import open_input
+from rpm_ros.offline import map_run, map_run_estimating_sigma
 
 
 def register(sub) -> None:
@@ -18,9 +20,11 @@ def register(sub) -> None:
     p.add_argument("--params", help="run parameter file (radar extrinsics); default: params.yaml beside the input")
     p.add_argument("--device", choices=("cpu", "cuda"), help="override sar.device")
     p.add_argument("--radars", help="comma-separated radar names (default: all)")
-    p.add_argument("--method", choices=("sar", "ra"), default="sar", help="SAR (the method) or the range-azimuth baseline")
+    p.add_argument("--method", choices=("sar", "ra", "cfar"), default="sar",
+                   help="SAR (the method), or the range-azimuth or CFAR + OctoMap baseline (method.md section 8)")
     p.add_argument("--devices", type=int, choices=(1, 2, 3, 4), help="cascade chips used (the paper's ablation)")
-    p.add_argument("--sigma-a", type=float, help="override occupancy.sigma_a [ADC counts]")
+    p.add_argument("--sigma-a", help="override occupancy.sigma_a [ADC counts], or 'auto': estimate it from the run "
+                                     "(map once, then replay the updates with the estimate; sar and ra)")
     p.add_argument("--poses", choices=("lio", "pickle"), default="lio",
                    help="dataset sequences: interpolate pose/pose_imu_lio.txt (default) or read pose/pose_radarN.pkl")
     p.add_argument("--allow-pickle", action="store_true", help="allow loading pickles (they can execute code)")
@@ -31,17 +35,39 @@ def register(sub) -> None:
 def run(args) -> int:
     config = load_config(args.config) if args.config else None
     sar_over = {k: v for k, v in (("device", args.device), ("devices", args.devices)) if v is not None}
-    if sar_over or args.sigma_a is not None:
-        base = config or MapperConfig()
-        occ = {**base.occupancy.__dict__, **({"sigma_a": args.sigma_a} if args.sigma_a is not None else {})}
+    auto = args.sigma_a == "auto"
+    sigma = None if args.sigma_a is None or auto else _sigma(args.sigma_a)
+    if auto and args.method == "cfar":
+        raise ConfigError("--sigma-a auto: the cfar method has no sigma_a (it maps CFAR points into OctoMap)")
+    if sar_over or sigma is not None or auto:
+        base = config or open_input(args.input, args.params, _radars(args), args.poses, args.allow_pickle).params.config
+        occ = {**base.occupancy.__dict__, **({"sigma_a": sigma} if sigma is not None else {})}
         config = MapperConfig(SarConfig(**{**base.sar.__dict__, **sar_over}), OccupancyConfig(**occ), base.pose,
                               base.export)
-    stats = map_run(args.input, args.out, config, args.params, args.radars.split(",") if args.radars else None,
-                    progress=progress_for("map", args.quiet), poses=args.poses, allow_pickle=args.allow_pickle,
-                    method=args.method)
+    mapper = map_run_estimating_sigma if auto else map_run
+    stats = mapper(args.input, args.out, config, params_path=args.params, radars=_radars(args),
+                   progress=progress_for("map", args.quiet), poses=args.poses, allow_pickle=args.allow_pickle,
+                   method=args.method)
+    if auto:
+        print(f"rpm-ros map: sigma_a estimated from the run: {stats['sigma_a_estimate']['sigma_a']:.3g} ADC counts "
+              f"(the first pass, with the configured value, is in {args.out}/recorded)", file=sys.stderr)
     dropped = len(stats["frames_dropped"])
     print(json.dumps({"frames_used": stats["frames_used"], "frames_dropped": dropped,
                       "seconds_per_frame": round(stats["seconds_per_frame"], 3), "out": args.out}), file=sys.stdout)
     if dropped:
         print(f"rpm-ros map: dropped {dropped} frames; reasons in {args.out}/stats.json", file=sys.stderr)
     return 0
+
+
+def _radars(args) -> list[str] | None:
+    return args.radars.split(",") if args.radars else None
+
+
+def _sigma(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ConfigError(f"--sigma-a must be a number of ADC counts or 'auto', found {text!r}") from None
+    if not value > 0:
+        raise ConfigError(f"--sigma-a must be > 0 ADC counts, found {value}")
+    return value

@@ -1,32 +1,42 @@
 """``rpm-ros tune INPUT --param occupancy.sigma_a --values 2,5,10 --gt GT.yaml --out DIR``: a parameter sweep.
 
-Maps the run once per value (the whole pipeline: occupancy updates depend on
-the SAR map at their own time) and reports fidelity and planning metrics per
-value, as JSON and as a Markdown table.
+For occupancy settings that do not change which cells an update reads
+(``sigma_a``, the clamps, the cut, the update weight, the near range) the run
+is mapped once, recording what every update read, and each value is a
+replay of those updates (:mod:`rpm_ros.occupancy.replay`): the same map a
+full run would give, in seconds. Other parameters map the run once per
+value. Reports fidelity and planning metrics per value (JSON and Markdown)
+and the estimate of ``sigma_a`` from the data (no ground truth) of
+:mod:`rpm_ros.occupancy.sigma_estimate` beside the sweep. Without ``--gt``
+only the estimate is made.
 """
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from rpm_ros.cli.progress import progress_for
-from rpm_ros.config import from_flat
+from rpm_ros.config import MapperConfig, from_flat
 from rpm_ros.errors import ConfigError
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.evaluation.planning import planning_metrics
 from rpm_ros.io.map_files import read_map_server
 from rpm_ros.io.run_input import open_input
-from rpm_ros.offline import map_run
+from rpm_ros.occupancy.export import to_grid
+from rpm_ros.occupancy.replay import REPLAYABLE, UpdateRecorder, replay
+from rpm_ros.occupancy.sigma_estimate import estimate_sigma_a
+from rpm_ros.offline import map_run, write_replayed
 
 
 def register(sub) -> None:
-    p = sub.add_parser("tune", help="sweep one mapper parameter and report the metrics per value")
+    p = sub.add_parser("tune", help="sweep one mapper parameter and report the metrics per value; estimate sigma_a")
     p.add_argument("input", help="run folder or bag (as for 'rpm-ros map')")
     p.add_argument("--param", default="occupancy.sigma_a", help="dotted parameter name (default occupancy.sigma_a)")
-    p.add_argument("--values", required=True, help="comma-separated values")
-    p.add_argument("--gt", required=True, help="ground truth map (map_server YAML or .npz)")
+    p.add_argument("--values", help="comma-separated values (needs --gt)")
+    p.add_argument("--gt", help="ground truth map (map_server YAML or .npz); without it only sigma_a is estimated")
     p.add_argument("--out", required=True, help="output folder (one map per value, tune.json, tune.md)")
-    p.add_argument("--method", choices=("sar", "ra"), default="sar")
+    p.add_argument("--method", choices=("sar", "ra", "cfar"), default="sar")
     p.add_argument("--pairs", type=int, default=100, help="planning pairs per value (0: skip planning)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(run=run)
@@ -35,29 +45,68 @@ def register(sub) -> None:
 def run(args) -> int:
     from rpm_ros.cli.evaluate import read_map
 
-    base = open_input(args.input).params.config.flat()
+    base_config = open_input(args.input).params.config
+    base = base_config.flat()
     if args.param not in base:
         raise ConfigError(f"--param {args.param!r} is not a mapper parameter (known: {', '.join(sorted(base))})")
-    kind = type(base[args.param])
-    gt = read_map(args.gt)
-    rows = []
-    for text in args.values.split(","):
-        value = kind(text) if kind is not bool else text.lower() in ("1", "true", "yes")
-        config = from_flat({**base, args.param: value}, "--param/--values")
-        out = Path(args.out) / f"{args.param}={text}"
-        map_run(args.input, out, config, method=args.method, progress=progress_for(f"{args.param}={text}", args.quiet))
-        est = read_map_server(out / "map.yaml")
-        row = {"value": value, **fidelity(gt, est)}
-        if args.pairs:
-            plan = planning_metrics(gt, est, args.pairs)
-            plan.pop("_examples")
-            row.update({k: plan[k] for k in ("rol", "lor")})
-        rows.append(row)
-    Path(args.out).mkdir(parents=True, exist_ok=True)
-    (Path(args.out) / "tune.json").write_text(json.dumps({"param": args.param, "rows": rows}, indent=2))
-    keys = [k for k in ("fscore", "precision", "recall", "chamfer", "hausdorff", "rol", "lor") if k in rows[0]]
-    table = [f"| {args.param} | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
-    table += [f"| {r['value']} | " + " | ".join(f"{r[k]:.3f}" for k in keys) + " |" for r in rows]
-    (Path(args.out) / "tune.md").write_text("\n".join(table) + "\n")
-    print("\n".join(table))
+    if bool(args.values) != bool(args.gt):
+        raise ConfigError("--values and --gt go together (a sweep is judged against ground truth); "
+                          "give neither to only estimate sigma_a")
+    out = Path(args.out)
+    section, _, name = args.param.partition(".")
+    replayable = args.method != "cfar" and section == "occupancy" and name in REPLAYABLE
+    recorder = UpdateRecorder() if args.method != "cfar" else None
+    if recorder is not None and (replayable or not args.values):
+        map_run(args.input, out / "recorded", base_config, method=args.method, recorder=recorder,
+                progress=progress_for("recording", args.quiet))
+    summary = {"param": args.param, "rows": []}
+    if recorder is not None and recorder.updates:
+        summary["sigma_a_estimate"] = estimate_sigma_a(recorder.ray_peaks(base_config.occupancy,
+                                                                          base_config.sar.resolution))
+        print(f"rpm-ros tune: label-free sigma_a estimate {summary['sigma_a_estimate']['sigma_a']:.3g} ADC counts",
+              file=sys.stderr)
+    if args.values:
+        gt = read_map(args.gt)
+        kind = type(base[args.param])
+        for text in args.values.split(","):
+            value = kind(text) if kind is not bool else text.lower() in ("1", "true", "yes")
+            config = from_flat({**base, args.param: value}, "--param/--values")
+            folder = out / f"{args.param}={text}"
+            if replayable:
+                _replayed(recorder, base_config, config, folder)
+            else:
+                map_run(args.input, folder, config, method=args.method,
+                        progress=progress_for(f"{args.param}={text}", args.quiet))
+            est = read_map_server(folder / "map.yaml")
+            row = {"value": value, **fidelity(gt, est)}
+            if args.pairs:
+                plan = planning_metrics(gt, est, args.pairs)
+                plan.pop("_examples")
+                row.update({k: plan[k] for k in ("rol", "lor", "false_free")})
+            summary["rows"].append(row)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "tune.json").write_text(json.dumps(summary, indent=2))
+    text = _table(summary)
+    (out / "tune.md").write_text(text)
+    print(text)
     return 0
+
+
+def _replayed(recorder: UpdateRecorder, recorded_with: MapperConfig, config: MapperConfig, folder: Path) -> None:
+    logodds = replay(recorder, recorded_with.occupancy, config.occupancy, config.sar.resolution, config.sar.tile_cells)
+    write_replayed(folder, to_grid(logodds.layer, config.sar.resolution, config.export), config)
+
+
+def _table(summary: dict) -> str:
+    rows, lines = summary["rows"], []
+    if rows:
+        keys = [k for k in ("fscore", "precision", "recall", "chamfer", "hausdorff", "rol", "lor",
+                                         "false_free") if k in rows[0]]
+        lines = [f"| {summary['param']} | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
+        lines += [f"| {r['value']} | " + " | ".join(f"{r[k]:.3f}" for k in keys) + " |" for r in rows]
+    est = summary.get("sigma_a_estimate")
+    if est:
+        lines.append(f"\nsigma_a estimate (no ground truth): {est['sigma_a']:.3g} ADC counts: the Rayleigh CDF is 1/2 "
+                     f"{est['dynamic_range_db']:g} dB below the median ray peak {est['median_ray_peak']:.3g} "
+                     f"({est['rays']} rays)")
+    return "\n".join(lines) + "\n"

@@ -122,4 +122,15 @@ def planning_metrics(gt: GridMap, est: GridMap, pairs: int = 200, seed: int = 0,
             examples.append((on_radar, on_gt))
     n = max(len(chosen), 1)
     return {"rol": rol_ok / n, "lor": lor_ok / n, "pairs": len(chosen), "no_path_radar": no_path_radar,
-            "no_path_gt": no_path_gt, "seed": seed, "robot_radius": robot_radius, "_examples": examples}
+            "no_path_gt": no_path_gt, "seed": seed, "robot_radius": robot_radius,
+            "false_free": false_free_share(g, e), "_examples": examples}
+
+
+def false_free_share(gt_prob: np.ndarray, est_prob: np.ndarray) -> float:
+    """Share of the map's free cells (P < 0.4) that the ground truth does not hold free: leaks through walls.
+
+    Both arrays on one window (see :func:`common_window`); NaN is unknown.
+    """
+    est_free = np.nan_to_num(est_prob, nan=1.0) < 0.4
+    gt_free = np.nan_to_num(gt_prob, nan=1.0) < 0.4
+    return float(np.sum(est_free & ~gt_free) / max(np.sum(est_free), 1))

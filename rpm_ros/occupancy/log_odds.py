@@ -1,7 +1,8 @@
 """The log-odds map and its update from one radar pose (method.md section 4).
 
 For each ray of the wedge: ``R`` of every traversed cell, the exclusive
-transmittance ``T_i = prod_{j<i} (1 - R_j)``, the inverse sensor model
+transmittance ``T_i = prod_{j<i} (1 - R_j)`` (with ``wide_occlusion``, ``R_j``
+widened to the cell's neighbours across the ray), the inverse sensor model
 ``l = logit(clip(R, p_miss, p_hit)) * T`` where ``T >= cut``. A cell that
 several rays cross gets the mean of their ``l``; the map adds
 ``update_weight`` times that and clamps to [l_min, l_max]. Cells whose SAR
@@ -24,6 +25,45 @@ def exclusive_transmittance(r: np.ndarray) -> np.ndarray:
     return np.concatenate([np.ones(r.shape[:-1] + (1,)), keep[..., :-1]], axis=-1)
 
 
+def wedge_cells(radar_pose: np.ndarray, cfg: OccupancyConfig, resolution: float):
+    """The rays of one update: (angles (rays,) [rad], ix, iy, valid (rays, M)) from world_T_radar (4x4)."""
+    yaw = float(np.arctan2(radar_pose[1, 0], radar_pose[0, 0]))
+    angles = wedge_angles(yaw, cfg.fov_deg, cfg.ray_step_deg)
+    ix, iy, valid = traverse(radar_pose[:2, 3], angles, cfg.range_min, cfg.range_max, resolution)
+    return angles, ix, iy, valid
+
+
+def widened(r: np.ndarray, ix: np.ndarray, iy: np.ndarray, read: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Opacity along each ray: the largest ``R`` of the cell and its two neighbours across the ray.
+
+    ``r``, ``ix``, ``iy``, ``read`` (rays, M); ``angles`` (rays,) [rad]. The
+    neighbours are the cells one step either side, perpendicular to the ray
+    (rounded to the grid), with the ``R`` this update gave them; a neighbour
+    this update did not read adds nothing. Along the ray nothing is widened,
+    so the cell in front of a wall stays as transparent as it was.
+    """
+    key = _cell_key(ix[read], iy[read])
+    cells, first = np.unique(key, return_index=True)
+    known = r[read][first]
+
+    def r_at(jx: np.ndarray, jy: np.ndarray) -> np.ndarray:
+        if len(cells) == 0:
+            return np.zeros(jx.shape)
+        k = _cell_key(jx, jy)
+        pos = np.minimum(np.searchsorted(cells, k), len(cells) - 1)
+        return np.where(cells[pos] == k, known[pos], 0.0)
+
+    px = np.rint(-np.sin(angles)).astype(np.int64)[:, None]
+    py = np.rint(np.cos(angles)).astype(np.int64)[:, None]
+    across = np.maximum(r_at(ix + px, iy + py), r_at(ix - px, iy - py))
+    return np.where(read, np.maximum(r, across), r)
+
+
+def _cell_key(ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+    """One int64 per cell index pair (|index| < 2**31)."""
+    return (np.asarray(ix, np.int64) << 32) + (np.asarray(iy, np.int64) & 0xFFFFFFFF)
+
+
 class LogOddsMap:
     """Log-odds ``L`` on an unbounded tiled grid; NaN = never updated."""
 
@@ -39,14 +79,12 @@ class LogOddsMap:
         """
         cfg, res = self.config, self.resolution
         origin = radar_pose[:2, 3]
-        yaw = float(np.arctan2(radar_pose[1, 0], radar_pose[0, 0]))
-        ix, iy, valid = traverse(origin, wedge_angles(yaw, cfg.fov_deg, cfg.ray_step_deg),
-                                 cfg.range_min, cfg.range_max, res)
+        angles, ix, iy, valid = wedge_cells(radar_pose, cfg, res)
         counted = np.zeros(ix.shape, bool)
         counted[valid] = count_ok_of(ix[valid], iy[valid])
         r = np.zeros(ix.shape)
         r[counted] = rayleigh_cdf(amplitude_of(ix[counted], iy[counted]), cfg.sigma_a)
-        t = exclusive_transmittance(r)
+        t = exclusive_transmittance(widened(r, ix, iy, counted, angles) if cfg.wide_occlusion else r)
         l = inverse_sensor_model(r, cfg.p_miss, cfg.p_hit) * t
         use = counted & (t >= cfg.transmittance_cut)
         changed = self._add_mean(ix[use], iy[use], l[use])

@@ -12,11 +12,10 @@ from __future__ import annotations
 import numpy as np
 
 from rpm_ros.occupancy.grid_map import GridMap
+from rpm_ros.occupancy.octomap_grid import RESOLUTION, insert_scan, new_octree, project
 from rpm_ros.poses.se3 import apply, invert
 from rpm_ros.sim.surfaces import Segments, first_hit
 
-HIT, MISS, CLAMP_MIN, CLAMP_MAX = 0.7, 0.4, 0.12, 0.97
-RESOLUTION = 0.1
 SCAN_Z = 0.05  # scan plane height in the odometry frame: the centre of voxel layer [0, 0.1) m
 
 
@@ -32,13 +31,7 @@ def lidar_scan(origin: np.ndarray, segments: Segments, beams: int, max_range: fl
 def build_ground_truth(world_poses: np.ndarray, segments: Segments, beams: int, max_range: float,
                        margin: float = 1.0) -> GridMap:
     """Occupancy grid (odometry frame) from LiDAR scans at body poses ``world_poses`` (n, 4, 4)."""
-    import pyoctomap  # the real OctoMap library
-
-    tree = pyoctomap.OcTree(RESOLUTION)
-    tree.setProbHit(HIT)
-    tree.setProbMiss(MISS)
-    tree.setClampingThresMin(CLAMP_MIN)
-    tree.setClampingThresMax(CLAMP_MAX)
+    tree = new_octree(RESOLUTION)
     odom_T_world = invert(world_poses[0])
     for pose in world_poses:
         origin_w = pose[:2, 3]
@@ -46,28 +39,5 @@ def build_ground_truth(world_poses: np.ndarray, segments: Segments, beams: int, 
         ends = apply(odom_T_world, np.c_[ends_w, np.zeros(len(ends_w))])
         sensor = apply(odom_T_world, np.array([*origin_w, 0.0]))
         ends[:, 2], sensor[2] = SCAN_Z, SCAN_Z
-        tree.insertPointCloud(np.ascontiguousarray(ends), np.ascontiguousarray(sensor), float(max_range))
-    tree.updateInnerOccupancy()
-    return _slice(tree, margin)
-
-
-def _slice(tree, margin: float) -> GridMap:
-    cells = []
-    for leaf in tree.begin_leafs():
-        x, y, z = leaf.getCoordinate()
-        size = leaf.getSize()
-        if abs(z - SCAN_Z) < size / 2:
-            cells.append((x, y, size, leaf.current_node.getOccupancy()))
-    if not cells:
-        return GridMap(np.full((1, 1), np.nan), (0.0, 0.0), RESOLUTION, "camera_init")
-    arr = np.array(cells)
-    lo = np.floor((arr[:, :2] - arr[:, 2:3] / 2).min(axis=0) / RESOLUTION - margin / RESOLUTION) * RESOLUTION
-    hi = np.ceil((arr[:, :2] + arr[:, 2:3] / 2).max(axis=0) / RESOLUTION + margin / RESOLUTION) * RESOLUTION
-    w, h = np.rint((hi - lo) / RESOLUTION).astype(int)
-    prob = np.full((h, w), np.nan)
-    for x, y, size, p in cells:
-        n = int(round(size / RESOLUTION))
-        c0 = int(round((x - size / 2 - lo[0]) / RESOLUTION))
-        r0 = int(round((y - size / 2 - lo[1]) / RESOLUTION))
-        prob[r0:r0 + n, c0:c0 + n] = p
-    return GridMap(prob, (float(lo[0]), float(lo[1])), RESOLUTION, "camera_init")
+        insert_scan(tree, ends, sensor, max_range)
+    return project(tree, SCAN_Z, SCAN_Z, RESOLUTION, margin)

@@ -1,0 +1,174 @@
+"""Real-time factor and peak memory of the whole mapper: offline, and through the ROS node graph.
+
+Simulates a run of a shipped scene (default: 4 s of the corridor at the paper's 64 loops, both
+radars), then maps it with one radar and with two, each in a fresh child process: the offline mapper
+(`rpm_ros.offline.map_run`) and, where rclpy is installed, the four nodes (`rpm-ros run`) fed by
+`rpm-ros play` with a queue deep enough that no frame is dropped. Prints, per configuration, the
+seconds of processing, the real-time factor (processing time / recorded time: below 1 keeps up) and
+the peak resident memory of the process that mapped (the real-time factor is the steady state: the
+clock starts after the first two frames, which carry torch.compile's one-off compilation); the ratio of each against the offline one-radar
+run (the reference, in this same invocation). Last line: key=value figures.
+
+    .venv/bin/python bench/pipeline.py [--duration 4] [--loops 64] [--out DIR] [--no-graph]
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import os
+import resource
+import shutil
+import signal
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+WARM = 2  # frames before the steady-state clock starts (torch.compile, first allocations)
+
+
+def _offline_child(sim: str, out: str, radars: list[str], queue) -> None:
+    from rpm_ros.offline import map_run
+
+    start = time.monotonic()
+    marks = {}
+
+    def progress(done: int, total: int) -> None:
+        marks.setdefault(done, time.monotonic())
+
+    stats = map_run(sim, out, radars=radars, progress=progress)
+    end = time.monotonic()
+    frames = sum(stats["frames_used"].values())
+    queue.put({"seconds": end - start, "frames": frames, "steady_per_frame": (end - marks[WARM]) / (frames - WARM),
+               "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0})
+
+
+def offline(sim: Path, out: Path, radars: list[str]) -> dict:
+    """The offline mapper on ``radars`` in a fresh process: seconds, frames, peak RSS [MB]."""
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_offline_child, args=(str(sim), str(out), radars, queue))
+    proc.start()
+    result = queue.get()
+    proc.join()
+    return result
+
+
+def graph(sim: Path, out: Path, radars: list[str]) -> dict | None:
+    """The four nodes in one process, fed by ``rpm-ros play`` (sim time); None without rclpy."""
+    try:
+        from rpm_ros.nodes.probe import BIN, GraphProbe, start, stop
+    except ImportError:
+        return None
+    from rpm_ros.radar.capture import Capture
+
+    frames = sum(len(Capture(sim / r)) for r in radars)
+    out.mkdir(parents=True, exist_ok=True)
+    params = ["-p", f"queue_depth:={frames + 10}", "-p", f"save_dir:={out}"]
+    proc = start([str(BIN / "rpm-ros"), "run", "--params", str(_params_for(sim, radars)), "--use-sim-time",
+                  "--ros-args", *params], out / "graph.log", out)
+    probe = GraphProbe()
+    try:
+        if not probe.wait_for_graph(radars):
+            raise RuntimeError(f"the nodes did not come up; see {out / 'graph.log'}")
+        started = time.monotonic()
+        warm = None
+        player = start([str(BIN / "rpm-ros"), "play", str(sim / "run"), "--clock", "--wait-subscribers", "60",
+                        "--topics", "/Odometry"], out / "play.log", out)
+        if not probe.spin_until(lambda: probe.count("/sar_backprojection", "processed") >= WARM, 3600):
+            raise RuntimeError(f"the graph processed no frames; see {out / 'graph.log'}")
+        warm = time.monotonic()
+        if not probe.spin_until(lambda: probe.count("/sar_backprojection", "processed") >= frames, 3600):
+            raise RuntimeError(f"the graph processed {probe.count('/sar_backprojection', 'processed')} of {frames} "
+                               f"frames; see {out / 'graph.log'}")
+        seconds = time.monotonic() - started
+        steady = (time.monotonic() - warm) / (frames - WARM)
+        player.wait(60)
+        peak = _peak_rss_mb(proc.pid)
+        return {"seconds": seconds, "frames": frames, "steady_per_frame": steady, "peak_rss_mb": peak}
+    finally:
+        probe.close()
+        stop(proc, signal.SIGINT)
+
+
+def _params_for(sim: Path, radars: list[str]) -> Path:
+    """A copy of the run's parameter file naming only ``radars`` (beside it: its paths are relative)."""
+    import yaml
+
+    doc = yaml.safe_load((sim / "params.yaml").read_text())
+    section = doc["/**"]["ros__parameters"]
+    for name in set(section["radars"]) - set(radars):
+        section.pop(name, None)
+    section["radars"] = list(radars)
+    path = sim / f"params_{'_'.join(radars)}.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+def _peak_rss_mb(pid: int) -> float:
+    """VmHWM of a running process [MB] (Linux)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scene", default=str(REPO / "rpm_ros" / "data" / "scenes" / "corridor.yaml"))
+    ap.add_argument("--duration", type=float, default=4.0, help="recorded seconds to simulate")
+    ap.add_argument("--loops", type=int, default=64, help="chirp loops per frame (paper: 64)")
+    ap.add_argument("--out", help="work folder (default: a temporary one, removed afterwards)")
+    ap.add_argument("--no-graph", action="store_true", help="skip the ROS node graph")
+    args = ap.parse_args()
+
+    from rpm_ros.sim.run import simulate
+    from rpm_ros.sim.scene import load_scene
+
+    work = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="rpm_bench_"))
+    sim = work / "sim"
+    if not (sim / "params.yaml").is_file():
+        print(f"simulating {args.duration:g} s of {Path(args.scene).stem} at {args.loops} loops into {sim} ...",
+              file=sys.stderr, flush=True)
+        simulate(load_scene(args.scene), sim, duration=args.duration, loops=args.loops)
+    scene = load_scene(args.scene)
+    names = [r.name for r in scene.radars]
+    rows = []
+    for radars in ([names[0]], names[:2]):
+        for kind in ("offline", "graph"):
+            if kind == "graph" and args.no_graph:
+                continue
+            folder = work / f"{kind}_{len(radars)}"
+            shutil.rmtree(folder, ignore_errors=True)
+            res = offline(sim, folder, radars) if kind == "offline" else graph(sim, folder, radars)
+            if res is None:
+                print("graph: rclpy is not installed; skipped", file=sys.stderr)
+                continue
+            recorded = res["frames"] / len(radars) * scene_frame_period(sim, radars[0])
+            res.update(kind=kind, radars=len(radars), recorded_s=recorded,
+                       rtf=res["steady_per_frame"] * res["frames"] / recorded)
+            rows.append(res)
+            print(f"{kind:8s} {len(radars)} radar(s): {res['frames']} frames in {res['seconds']:.1f} s "
+                  f"({res['steady_per_frame']:.3f} s/frame after the first {WARM}) for {recorded:.1f} s recorded: "
+                  f"real-time factor {res['rtf']:.2f}, peak RSS {res['peak_rss_mb']:.0f} MB", flush=True)
+    ref = rows[0]
+    for r in rows:
+        print(f"  {r['kind']} x{r['radars']}: {r['rtf'] / ref['rtf']:.2f}x the reference's real-time factor, "
+              f"{r['peak_rss_mb'] / ref['peak_rss_mb']:.2f}x its memory")
+    if not args.out:
+        shutil.rmtree(work, ignore_errors=True)
+    figures = " ".join(f"{r['kind']}{r['radars']}_rtf={r['rtf']:.3f} {r['kind']}{r['radars']}_peak_mb={r['peak_rss_mb']:.0f}"
+                       for r in rows)
+    print(f"loops={args.loops} cpus={os.cpu_count()} {figures}")
+    return 0
+
+
+def scene_frame_period(sim: Path, radar: str) -> float:
+    """Frame period [s] of a simulated radar's capture."""
+    from rpm_ros.radar.capture import Capture
+    return Capture(sim / radar).profile.frame_period
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,75 @@
+"""The CFAR baseline with the Mapper's interface: each frame's point cloud goes into OctoMap.
+
+Per frame: calibrate, build the static-world point cloud
+(:mod:`rpm_ros.baselines.point_cloud`), move it into the odometry frame with
+the mid-frame radar pose, and insert it into OctoMap (ray casting from the
+radar, max range 10 m). The grid is the OctoMap projected over the height
+band around the radars. No SAR, so no focus delay.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from rpm_ros.baselines.cfar import CfarConfig
+from rpm_ros.baselines.point_cloud import frame_point_cloud
+from rpm_ros.occupancy.grid_map import GridMap
+from rpm_ros.occupancy.octomap_grid import insert_scan, new_octree, project
+from rpm_ros.poses.se3 import apply
+from rpm_ros.radar.antenna import AntennaLayout
+
+POINT_FIELDS = ("x", "y", "z", "snr", "doppler", "stamp_index")
+
+
+class CfarMapper:
+    """CFAR point clouds of any number of radars, fused in one OctoMap."""
+
+    def __init__(self, config, radars, cfar: CfarConfig | None = None) -> None:
+        from rpm_ros.pipeline import MapperStats
+
+        self.config = config
+        self.cfar = cfar or CfarConfig()
+        self.radars = {r.name: r for r in radars}
+        self.tree = new_octree(config.sar.resolution)
+        self.stats = MapperStats({r.name: 0 for r in radars})
+        self._points: list[np.ndarray] = []
+        self._heights: list[float] = []
+
+    def integrate(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> None:
+        """Detect, filter and insert one frame; ``radar_poses``: world_T_radar (loops, slots, 4, 4)."""
+        setup = self.radars[radar]
+        rx = AntennaLayout(chips=setup.chips).recorded_rx()
+        if setup.calibration is not None:
+            frame = setup.calibration.apply(frame, setup.profile, rx=rx)
+        mid = radar_poses[radar_poses.shape[0] // 2, radar_poses.shape[1] // 2]
+        cloud = frame_point_cloud(frame, setup.profile, rx, radar_velocity(radar_poses, setup.profile), self.cfar)
+        world = apply(mid, cloud.xyz)
+        insert_scan(self.tree, world, mid[:3, 3], self.cfar.max_range)
+        index = np.full(len(cloud), self.stats.frames[radar], dtype=float)
+        self._points.append(np.column_stack([world, cloud.snr, cloud.doppler, index]))
+        self._heights.append(float(mid[2, 3]))
+        self.stats.frames[radar] += 1
+        self.stats.occupancy_updates += 1
+
+    def flush(self) -> None:
+        """Nothing is queued: CFAR has no focus delay."""
+
+    def points(self) -> np.ndarray:
+        """Every inserted point so far, (n, 6) with columns :data:`POINT_FIELDS`, odometry frame [m, dB, m/s]."""
+        return np.concatenate(self._points) if self._points else np.zeros((0, len(POINT_FIELDS)))
+
+    def grid(self) -> GridMap:
+        """OctoMap projected over the height band of the radars."""
+        lo = min(self._heights, default=0.0) + self.cfar.z_min
+        hi = max(self._heights, default=0.0) + self.cfar.z_max
+        return project(self.tree, lo, hi, self.config.sar.resolution)
+
+
+def radar_velocity(radar_poses: np.ndarray, profile) -> np.ndarray:
+    """The radar's mean velocity over the frame [m/s] in its own mid-frame axes, from the per-chirp poses."""
+    loops = radar_poses.shape[0]
+    if loops < 2:
+        return np.zeros(3)
+    elapsed = (loops - 1) * profile.n_tx_slots * profile.chirp_interval
+    v_world = (radar_poses[-1, 0, :3, 3] - radar_poses[0, 0, :3, 3]) / elapsed
+    mid = radar_poses[loops // 2, radar_poses.shape[1] // 2]
+    return mid[:3, :3].T @ v_world

@@ -1,0 +1,184 @@
+"""``rpm-ros compare SCENE.yaml... --out DIR``: the paper's comparison of SAR, RA and CFAR maps.
+
+For each scene (a scene YAML, simulated into ``DIR/<name>/sim`` unless that
+folder already holds a run, or a folder written by ``rpm-ros simulate``):
+map it with each method into ``DIR/<name>/<method>`` (SAR and RA with their
+own ``sigma_a`` estimated from the run unless ``--sigma-a`` gives one: their
+amplitudes have different scales), evaluate each map
+against the run's LiDAR ground truth (fidelity and planning), and draw
+``DIR/<name>/compare.png`` (ground truth, then one panel per method, left to
+right). Writes the paper's two tables to ``DIR/compare.md`` and everything
+to ``DIR/compare.json``, with a verdict per scene: does SAR beat both
+baselines on Chamfer distance and on RoL?
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from rpm_ros.cli.progress import progress_for
+from rpm_ros.config import from_flat
+from rpm_ros.errors import ConfigError
+from rpm_ros.evaluation.fidelity import fidelity
+from rpm_ros.evaluation.planning import common_window, planning_metrics
+from rpm_ros.io import png
+from rpm_ros.io.map_files import read_map_server
+from rpm_ros.io.run_input import open_input
+from rpm_ros.offline import map_run, map_run_estimating_sigma
+
+METHODS = ("sar", "ra", "cfar")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("compare", help="map scenes with SAR, RA and CFAR and tabulate the paper's metrics")
+    p.add_argument("scenes", nargs="+", help="scene YAMLs (simulated into OUT/<name>/sim) or simulated run folders")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--methods", default=",".join(METHODS), help="comma-separated subset of sar,ra,cfar")
+    p.add_argument("--loops", type=int, help="chirp loops per frame when simulating (default: the scene's, 64)")
+    p.add_argument("--duration", type=float, help="simulate only the first S seconds [s]")
+    p.add_argument("--sigma-a", default="auto",
+                   help="sigma_a for sar and ra [ADC counts], or 'auto' (default): each method's own estimate from "
+                        "the run (the two methods' amplitudes have different scales)")
+    p.add_argument("--set", action="append", default=[], metavar="PARAM=VALUE",
+                   help="override a mapper parameter for every method, e.g. occupancy.sigma_a=10 (repeatable)")
+    p.add_argument("--pairs", type=int, default=200, help="planning start/goal pairs per map")
+    p.add_argument("--seed", type=int, default=0, help="seed of the start/goal generator")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    methods = [m for m in args.methods.split(",") if m]
+    unknown = sorted(set(methods) - set(METHODS))
+    if unknown or not methods:
+        raise ConfigError(f"--methods must be a comma-separated subset of {','.join(METHODS)}, found {args.methods!r}")
+    out = Path(args.out)
+    rows, figures = [], {}
+    for scene_arg in args.scenes:
+        name, sim = _run_folder(scene_arg, out, args)
+        config = _config(sim, args.set)
+        gt = read_map_server(sim / "gt" / "map.yaml")
+        maps = {}
+        for method in methods:
+            folder = out / name / method
+            progress = progress_for(f"{name} {method}", args.quiet)
+            if method != "cfar" and args.sigma_a == "auto":
+                stats = map_run_estimating_sigma(sim, folder, config, method=method, progress=progress)
+                sigma = stats["sigma_a_estimate"]["sigma_a"]
+            else:
+                method_config = config if method == "cfar" or args.sigma_a == "auto" else _with_sigma(config, args.sigma_a)
+                stats = map_run(sim, folder, method_config, method=method, progress=progress)
+                sigma = None if method == "cfar" else method_config.occupancy.sigma_a
+            maps[method] = read_map_server(folder / "map.yaml")
+            plan = planning_metrics(gt, maps[method], args.pairs, args.seed)
+            plan.pop("_examples")
+            rows.append({"scene": name, "method": method, "sigma_a": sigma, **fidelity(gt, maps[method]), **plan,
+                         "seconds_per_frame": stats["seconds_per_frame"]})
+        figures[name] = _figure(out / name / "compare.png", gt, [maps[m] for m in methods])
+    verdicts = _verdicts(rows) if "sar" in methods else {}
+    summary = {"methods": methods, "loops": args.loops, "duration": args.duration, "set": args.set,
+               "sigma_a": args.sigma_a,
+               "pairs": args.pairs, "seed": args.seed, "rows": rows, "sar_beats_baselines": verdicts}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "compare.json").write_text(json.dumps(summary, indent=2))
+    text = tables(rows, verdicts)
+    (out / "compare.md").write_text(text)
+    print(text)
+    return 0
+
+
+def _run_folder(scene_arg: str, out: Path, args) -> tuple[str, Path]:
+    """(scene name, simulated run folder), simulating the scene when its folder does not hold a run yet."""
+    path = Path(scene_arg)
+    if path.is_dir():
+        if not (path / "params.yaml").is_file() or not (path / "gt" / "map.yaml").is_file():
+            raise ConfigError(f"{path}: not a folder written by 'rpm-ros simulate' (needs params.yaml and gt/map.yaml)")
+        return path.name, path
+    from rpm_ros.sim.run import simulate
+    from rpm_ros.sim.scene import load_scene
+
+    scene = load_scene(path)
+    sim = out / scene.name / "sim"
+    if (sim / "params.yaml").is_file() and (sim / "gt" / "map.yaml").is_file():
+        print(f"rpm-ros compare: {scene.name}: reusing the run in {sim}", file=sys.stderr)
+    else:
+        simulate(scene, sim, duration=args.duration, loops=args.loops, progress=progress_for(f"{scene.name} simulate",
+                                                                                          args.quiet))
+    return scene.name, sim
+
+
+def _config(sim: Path, overrides: list[str]):
+    """The run's mapper configuration with ``--set`` overrides applied."""
+    flat = open_input(sim).params.config.flat()
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        if not sep or key not in flat:
+            raise ConfigError(f"--set {item!r}: expected PARAM=VALUE with PARAM one of {', '.join(sorted(flat))}")
+        kind = type(flat[key])
+        flat[key] = text.lower() in ("1", "true", "yes") if kind is bool else kind(text)
+    return from_flat(flat, "--set")
+
+
+def _with_sigma(config, text: str):
+    from dataclasses import replace
+
+    try:
+        sigma = float(text)
+    except ValueError:
+        raise ConfigError(f"--sigma-a must be a number of ADC counts or 'auto', found {text!r}") from None
+    return replace(config, occupancy=replace(config.occupancy, sigma_a=sigma))
+
+
+def _verdicts(rows: list[dict]) -> dict:
+    """Per scene: SAR's Chamfer distance below, and its RoL above, both baselines'."""
+    out = {}
+    for scene in dict.fromkeys(r["scene"] for r in rows):
+        by = {r["method"]: r for r in rows if r["scene"] == scene}
+        others = [m for m in by if m != "sar"]
+        out[scene] = {"chamfer": all(by["sar"]["chamfer"] < by[m]["chamfer"] for m in others),
+                      "rol": all(by["sar"]["rol"] > by[m]["rol"] for m in others)}
+    return out
+
+
+def tables(rows: list[dict], verdicts: dict) -> str:
+    """The paper's two tables (fidelity; planning) as Markdown."""
+    fid = ["| scene | method | sigma_a | CD [m] | HD [m] | F-score | precision | recall |",
+           "|---|---|---|---|---|---|---|---|"]
+    fid += [f"| {r['scene']} | {r['method']} | {'-' if r['sigma_a'] is None else format(r['sigma_a'], '.3g')} | "
+            f"{r['chamfer']:.3f} | {r['hausdorff']:.2f} | {r['fscore']:.3f} | {r['precision']:.3f} | {r['recall']:.3f} |"
+            for r in rows]
+    plan = ["| scene | method | RoL | LoR | pairs | no path (radar map) | free cells not free in GT |",
+            "|---|---|---|---|---|---|---|"]
+    plan += [f"| {r['scene']} | {r['method']} | {r['rol']:.3f} | {r['lor']:.3f} | {r['pairs']} | "
+             f"{r['no_path_radar']} | {r['false_free']:.3f} |" for r in rows]
+    text = "Obstacle fidelity\n\n" + "\n".join(fid) + "\n\nPlanning\n\n" + "\n".join(plan) + "\n"
+    if verdicts:
+        lines = [f"- {s}: SAR best on CD: {'yes' if v['chamfer'] else 'NO'}; on RoL: {'yes' if v['rol'] else 'NO'}"
+                 for s, v in verdicts.items()]
+        text += "\nSAR against both baselines\n\n" + "\n".join(lines) + "\n"
+    return text
+
+
+def _figure(path: Path, gt, maps: list) -> Path:
+    """Ground truth and each map side by side over the ground truth's extent (grey: unknown)."""
+    panels = [png.grid_image(gt.probability)]
+    for grid in maps:
+        panels.append(png.grid_image(_crop_to(gt, grid)))
+    gap = np.full((panels[0].shape[0], 6, 3), 255, np.uint8)
+    strip = panels[0]
+    for p in panels[1:]:
+        strip = np.concatenate([strip, gap, p], axis=1)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return png.write_png(path, png.upscale(strip, max(1, min(3, 2400 // strip.shape[1]))))
+
+
+def _crop_to(ref, grid) -> np.ndarray:
+    """``grid``'s probabilities on ``ref``'s cells (NaN where ``grid`` has none); cells must align."""
+    r = ref.resolution
+    union_lo = np.minimum(np.round(np.array(ref.origin) / r), np.round(np.array(grid.origin) / r)).astype(int)
+    _, b = common_window(ref, grid)
+    c0, r0 = np.round(np.array(ref.origin) / r).astype(int) - union_lo
+    return b[r0:r0 + ref.shape[0], c0:c0 + ref.shape[1]]
