@@ -24,6 +24,11 @@ def spin(nodes: list, context_ok=None) -> None:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # the signal handler shut the context down while the executor built its wait set: rclpy raises
+        # RCLError ("the given context is not valid") instead of ExternalShutdownException; a normal stop
     finally:
         for n in nodes:
             diag = getattr(n, "diag", None)
