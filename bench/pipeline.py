@@ -158,8 +158,8 @@ def main() -> int:
               f"{r['peak_rss_mb'] / ref['peak_rss_mb']:.2f}x its memory")
     if not args.out:
         shutil.rmtree(work, ignore_errors=True)
-    figures = " ".join(f"{r['kind']}{r['radars']}_rtf={r['rtf']:.3f} {r['kind']}{r['radars']}_peak_mb={r['peak_rss_mb']:.0f}"
-                       for r in rows)
+    figures = " ".join(f"{r['kind']}{r['radars']}_rtf={r['rtf']:.3f} "
+                       f"{r['kind']}{r['radars']}_peak_mb={r['peak_rss_mb']:.0f}" for r in rows)
     print(f"loops={args.loops} cpus={os.cpu_count()} {figures}")
     return 0
 

@@ -68,8 +68,9 @@ def map_run_estimating_sigma(input_path: str | Path, out: str | Path, config: Ma
     from rpm_ros.occupancy.sigma_estimate import estimate_sigma_a
 
     out = Path(out)
-    config = config or open_input(input_path, kwargs.get("params_path"), kwargs.get("radars"), kwargs.get("poses", "lio"),
-                                  kwargs.get("allow_pickle", False)).params.config
+    if config is None:
+        config = open_input(input_path, kwargs.get("params_path"), kwargs.get("radars"), kwargs.get("poses", "lio"),
+                            kwargs.get("allow_pickle", False)).params.config
     recorder = UpdateRecorder()
     stats = map_run(input_path, out / "recorded", config, method=method, recorder=recorder, progress=progress, **kwargs)
     estimate = estimate_sigma_a(recorder.ray_peaks(config.occupancy, config.sar.resolution))

@@ -93,8 +93,9 @@ def test_cfar_baseline_maps_the_same_run_and_writes_its_point_cloud(corridor_run
 
 
 def test_replayed_sweep_gives_exactly_the_maps_of_full_runs(corridor_run, tmp_path):
-    assert cli(["tune", str(corridor_run / "sim"), "--values", "5,20", "--gt", str(corridor_run / "sim" / "gt" / "map.yaml"),
-                "--out", str(tmp_path / "t"), "--pairs", "0", "--quiet"]) == 0
+    gt = str(corridor_run / "sim" / "gt" / "map.yaml")
+    assert cli(["tune", str(corridor_run / "sim"), "--values", "5,20", "--gt", gt, "--out", str(tmp_path / "t"),
+                "--pairs", "0", "--quiet"]) == 0
     for value in ("5", "20"):
         assert cli(["map", str(corridor_run / "sim"), "--out", str(tmp_path / value), "--sigma-a", value,
                     "--quiet"]) == 0
@@ -109,7 +110,8 @@ def test_replayed_sweep_gives_exactly_the_maps_of_full_runs(corridor_run, tmp_pa
 def test_sigma_auto_maps_with_the_estimate_and_equals_a_full_run_at_that_value(corridor_run, tmp_path):
     import yaml
 
-    assert cli(["map", str(corridor_run / "sim"), "--out", str(tmp_path / "auto"), "--sigma-a", "auto", "--quiet"]) == 0
+    assert cli(["map", str(corridor_run / "sim"), "--out", str(tmp_path / "auto"), "--sigma-a", "auto",
+                "--quiet"]) == 0
     estimate = json.loads((tmp_path / "auto" / "stats.json").read_text())["sigma_a_estimate"]
     used = yaml.safe_load((tmp_path / "auto" / "config.yaml").read_text())["occupancy"]["sigma_a"]
     assert used == estimate["sigma_a"] > 0 and (tmp_path / "auto" / "recorded" / "sar.png").is_file()
@@ -125,7 +127,7 @@ def test_compare_tabulates_every_method_and_draws_each_scene(corridor_run, tmp_p
                 "--quiet"]) == 0
     summary = json.loads((tmp_path / "c" / "compare.json").read_text())
     assert [(r["scene"], r["method"]) for r in summary["rows"]] == [("sim", m) for m in ("sar", "ra", "cfar")]
-    assert set(summary["sar_beats_baselines"]["sim"]) == {"chamfer", "rol"}
+    assert set(summary["sar_beats_baselines"]["sim"]) == {"chamfer", "rol", "values"}
     text = (tmp_path / "c" / "compare.md").read_text()
     assert text.count("| sim | cfar |") == 2 and "RoL" in text and "CD [m]" in text
     assert (tmp_path / "c" / "sim" / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

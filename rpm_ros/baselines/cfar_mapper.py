@@ -61,7 +61,7 @@ class CfarMapper:
         """OctoMap projected over the height band of the radars."""
         lo = min(self._heights, default=0.0) + self.cfar.z_min
         hi = max(self._heights, default=0.0) + self.cfar.z_max
-        return project(self.tree, lo, hi, self.config.sar.resolution)
+        return project(self.tree, lo, hi, self.config.sar.resolution, frame=self.config.export.frame_id)
 
 
 def radar_velocity(radar_poses: np.ndarray, profile) -> np.ndarray:

@@ -7,7 +7,7 @@ own ``sigma_a`` estimated from the run unless ``--sigma-a`` gives one: their
 amplitudes have different scales), evaluate each map
 against the run's LiDAR ground truth (fidelity and planning), and draw
 ``DIR/<name>/compare.png`` (ground truth, then one panel per method, left to
-right). Writes the paper's two tables to ``DIR/compare.md`` and everything
+right, or top to bottom for maps wider than tall). Writes the paper's two tables to ``DIR/compare.md`` and everything
 to ``DIR/compare.json``, with a verdict per scene: does SAR beat both
 baselines on Chamfer distance and on RoL?
 """
@@ -69,7 +69,8 @@ def run(args) -> int:
                 stats = map_run_estimating_sigma(sim, folder, config, method=method, progress=progress)
                 sigma = stats["sigma_a_estimate"]["sigma_a"]
             else:
-                method_config = config if method == "cfar" or args.sigma_a == "auto" else _with_sigma(config, args.sigma_a)
+                keep = method == "cfar" or args.sigma_a == "auto"
+                method_config = config if keep else _with_sigma(config, args.sigma_a)
                 stats = map_run(sim, folder, method_config, method=method, progress=progress)
                 sigma = None if method == "cfar" else method_config.occupancy.sigma_a
             maps[method] = read_map_server(folder / "map.yaml")
@@ -133,14 +134,23 @@ def _with_sigma(config, text: str):
 
 
 def _verdicts(rows: list[dict]) -> dict:
-    """Per scene: SAR's Chamfer distance below, and its RoL above, both baselines'."""
+    """Per scene: is SAR's Chamfer distance below, and its RoL above, both baselines'? With the values."""
     out = {}
     for scene in dict.fromkeys(r["scene"] for r in rows):
         by = {r["method"]: r for r in rows if r["scene"] == scene}
         others = [m for m in by if m != "sar"]
         out[scene] = {"chamfer": all(by["sar"]["chamfer"] < by[m]["chamfer"] for m in others),
-                      "rol": all(by["sar"]["rol"] > by[m]["rol"] for m in others)}
+                      "rol": all(by["sar"]["rol"] > by[m]["rol"] for m in others),
+                      "values": {m: {"chamfer": by[m]["chamfer"], "rol": by[m]["rol"]} for m in by}}
     return out
+
+
+def _verdict_line(scene: str, v: dict) -> str:
+    parts = []
+    for key, name, fmt in (("chamfer", "CD", "{:.3f} m"), ("rol", "RoL", "{:.3f}")):
+        vals = ", ".join(f"{m} " + fmt.format(x[key]) for m, x in v["values"].items())
+        parts.append(f"on {name}: {'yes' if v[key] else 'no'} ({vals})")
+    return f"- {scene}: SAR best " + "; ".join(parts)
 
 
 def tables(rows: list[dict], verdicts: dict) -> str:
@@ -148,7 +158,8 @@ def tables(rows: list[dict], verdicts: dict) -> str:
     fid = ["| scene | method | sigma_a | CD [m] | HD [m] | F-score | precision | recall |",
            "|---|---|---|---|---|---|---|---|"]
     fid += [f"| {r['scene']} | {r['method']} | {'-' if r['sigma_a'] is None else format(r['sigma_a'], '.3g')} | "
-            f"{r['chamfer']:.3f} | {r['hausdorff']:.2f} | {r['fscore']:.3f} | {r['precision']:.3f} | {r['recall']:.3f} |"
+            f"{r['chamfer']:.3f} | {r['hausdorff']:.2f} | {r['fscore']:.3f} | {r['precision']:.3f} | "
+            f"{r['recall']:.3f} |"
             for r in rows]
     plan = ["| scene | method | RoL | LoR | pairs | no path (radar map) | free cells not free in GT |",
             "|---|---|---|---|---|---|---|"]
@@ -156,23 +167,22 @@ def tables(rows: list[dict], verdicts: dict) -> str:
              f"{r['no_path_radar']} | {r['false_free']:.3f} |" for r in rows]
     text = "Obstacle fidelity\n\n" + "\n".join(fid) + "\n\nPlanning\n\n" + "\n".join(plan) + "\n"
     if verdicts:
-        lines = [f"- {s}: SAR best on CD: {'yes' if v['chamfer'] else 'NO'}; on RoL: {'yes' if v['rol'] else 'NO'}"
-                 for s, v in verdicts.items()]
+        lines = [_verdict_line(s, v) for s, v in verdicts.items()]
         text += "\nSAR against both baselines\n\n" + "\n".join(lines) + "\n"
     return text
 
 
 def _figure(path: Path, gt, maps: list) -> Path:
-    """Ground truth and each map side by side over the ground truth's extent (grey: unknown)."""
-    panels = [png.grid_image(gt.probability)]
-    for grid in maps:
-        panels.append(png.grid_image(_crop_to(gt, grid)))
-    gap = np.full((panels[0].shape[0], 6, 3), 255, np.uint8)
+    """Ground truth and each map over the ground truth's extent (grey: unknown), side by side, or one
+    under the other for maps wider than tall."""
+    panels = [png.grid_image(gt.probability)] + [png.grid_image(_crop_to(gt, grid)) for grid in maps]
+    axis = 0 if gt.shape[1] > gt.shape[0] else 1
+    gap_shape = (6, panels[0].shape[1], 3) if axis == 0 else (panels[0].shape[0], 6, 3)
     strip = panels[0]
     for p in panels[1:]:
-        strip = np.concatenate([strip, gap, p], axis=1)
+        strip = np.concatenate([strip, np.full(gap_shape, 255, np.uint8), p], axis=axis)
     path.parent.mkdir(parents=True, exist_ok=True)
-    return png.write_png(path, png.upscale(strip, max(1, min(3, 2400 // strip.shape[1]))))
+    return png.write_png(path, png.upscale(strip, max(1, min(3, 1600 // max(strip.shape[:2])))))
 
 
 def _crop_to(ref, grid) -> np.ndarray:

@@ -63,7 +63,8 @@ def run(args) -> int:
     if recorder is not None and recorder.updates:
         summary["sigma_a_estimate"] = estimate_sigma_a(recorder.ray_peaks(base_config.occupancy,
                                                                           base_config.sar.resolution))
-        print(f"rpm-ros tune: label-free sigma_a estimate {summary['sigma_a_estimate']['sigma_a']:.3g} ADC counts",
+        print(f"rpm-ros tune: sigma_a estimated from the data (no ground truth): "
+              f"{summary['sigma_a_estimate']['sigma_a']:.3g} ADC counts",
               file=sys.stderr)
     if args.values:
         gt = read_map(args.gt)

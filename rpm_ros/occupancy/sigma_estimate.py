@@ -43,5 +43,6 @@ def sigma_a_from_peaks(peaks: np.ndarray, dynamic_range_db: float = DYNAMIC_RANG
 def estimate_sigma_a(peaks: np.ndarray, dynamic_range_db: float = DYNAMIC_RANGE_DB) -> dict:
     """The estimate and what it rests on: ``sigma_a``, the median ray peak, the number of rays."""
     peaks = np.asarray(peaks, dtype=np.float64)
-    return {"sigma_a": sigma_a_from_peaks(peaks, dynamic_range_db), "median_ray_peak": float(np.median(peaks[peaks > 0])),
-            "dynamic_range_db": dynamic_range_db, "rays": int(np.sum(peaks > 0))}
+    return {"sigma_a": sigma_a_from_peaks(peaks, dynamic_range_db),
+            "median_ray_peak": float(np.median(peaks[peaks > 0])), "dynamic_range_db": dynamic_range_db,
+            "rays": int(np.sum(peaks > 0))}
