@@ -6,8 +6,8 @@ radars), then maps it with one radar and with two, each in a fresh child process
 `rpm-ros play` with a queue deep enough that no frame is dropped. Prints, per configuration, the
 seconds of processing, the real-time factor (processing time / recorded time: below 1 keeps up) and
 the peak resident memory of the process that mapped (the real-time factor is the steady state: the
-clock starts after the first two frames, which carry torch.compile's one-off compilation); the ratio of each against the offline one-radar
-run (the reference, in this same invocation). Last line: key=value figures.
+clock starts after the first two frames, which carry torch.compile's one-off compilation); the
+ratio of each against the offline one-radar run (the reference, in this same invocation). Last line: key=value figures.
 
     .venv/bin/python bench/pipeline.py [--duration 4] [--loops 64] [--out DIR] [--no-graph]
 """
