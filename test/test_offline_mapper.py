@@ -168,3 +168,10 @@ def test_walls_stay_opaque_over_a_long_run(tmp_path):
     y = est.centres(rows, cols)[:, 1]
     assert len(y) > 1000                                   # radar0 sees the corridor's left half as free
     assert np.mean(np.abs(y) > 1.65) <= 0.02, f"{np.sum(np.abs(y) > 1.65)} of {len(y)} free cells behind walls"
+
+
+def test_compare_refuses_to_reuse_a_run_made_with_other_loops(corridor_run, tmp_path, capsys):
+    (tmp_path / "corridor").mkdir()
+    (tmp_path / "corridor" / "sim").symlink_to(corridor_run / "sim")
+    assert cli(["compare", str(SCENES / "corridor.yaml"), "--out", str(tmp_path), "--loops", "8", "--quiet"]) == 2
+    assert "at 4 chirp loops, --loops asks for 8" in capsys.readouterr().err

@@ -104,11 +104,24 @@ def _run_folder(scene_arg: str, out: Path, args) -> tuple[str, Path]:
     scene = load_scene(path)
     sim = out / scene.name / "sim"
     if (sim / "params.yaml").is_file() and (sim / "gt" / "map.yaml").is_file():
+        _check_reused(sim, scene, args.loops)
         print(f"rpm-ros compare: {scene.name}: reusing the run in {sim}", file=sys.stderr)
     else:
         simulate(scene, sim, duration=args.duration, loops=args.loops, progress=progress_for(f"{scene.name} simulate",
                                                                                           args.quiet))
     return scene.name, sim
+
+
+def _check_reused(sim: Path, scene, loops: int | None) -> None:
+    """Refuse to reuse a run simulated with other chirp loops than ``--loops`` asks for."""
+    if loops is None:
+        return
+    from rpm_ros.radar.capture import Capture
+
+    found = Capture(sim / scene.radars[0].name).profile.num_loops
+    if found != loops:
+        raise ConfigError(f"{sim} holds a run of {scene.name} at {found} chirp loops, --loops asks for {loops}: "
+                          "remove that folder, or give the loops it was made with")
 
 
 def _config(sim: Path, overrides: list[str]):
