@@ -155,6 +155,8 @@ def test_tune_sweeps_a_parameter_and_reports_each_value(corridor_run, tmp_path, 
     assert rows[1]["precision"] > rows[0]["precision"]      # a larger sigma_a marks fewer noise cells occupied
     with pytest.raises(SystemExit):
         cli(["tune"])
+    assert cli(["tune", str(corridor_run / "sim"), "--out", str(tmp_path / "c"), "--method", "cfar"]) == 2
+    assert cli(["tune", str(corridor_run / "sim"), "--out", str(tmp_path / "c"), "--values", "1,2"]) == 2  # no --gt
 
 
 def test_walls_stay_opaque_over_a_long_run(tmp_path):

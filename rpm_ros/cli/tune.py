@@ -52,6 +52,9 @@ def run(args) -> int:
     if bool(args.values) != bool(args.gt):
         raise ConfigError("--values and --gt go together (a sweep is judged against ground truth); "
                           "give neither to only estimate sigma_a")
+    if args.method == "cfar" and not args.values:
+        raise ConfigError("--method cfar has no sigma_a to estimate (it maps CFAR points into OctoMap); "
+                          "give --values and --gt to sweep a parameter")
     out = Path(args.out)
     section, _, name = args.param.partition(".")
     replayable = args.method != "cfar" and section == "occupancy" and name in REPLAYABLE
