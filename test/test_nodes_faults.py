@@ -162,18 +162,3 @@ def test_an_overloaded_back_projection_drops_whole_frames_and_counts_them():
     assert len(node.work) == 2 and node.diag.counts["dropped_overload"] == 3
     assert [w[0] for w in node.work] == [(1, to_time(1.3).nanosec), (1, to_time(1.4).nanosec)]   # the newest stay
     node.destroy_node()
-
-
-def test_a_frame_whose_poses_never_come_is_reported_once_newer_frames_pair():
-    from rpm_ros.nodes.sar import STALE_S, SarBackprojection
-    node = SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("sar.compile", value=False)])
-    node._on_config("radar0", String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
-    good = np.zeros((1, 12, 16, 64, 2), np.int16)
-    node._on_frame("radar0", image_from_frame(good, 1.0, "radar0"))          # its poses are lost
-    late = 1.0 + STALE_S + 0.5
-    node._on_frame("radar0", image_from_frame(good, late, "radar0"))
-    assert "dropped_unmatched" not in node.diag.counts                      # nothing newer has paired yet
-    node._on_poses("radar0", poses_to_msg(np.broadcast_to(np.eye(4), (12, 4, 4)), to_time(late), "camera_init"))
-    assert node.diag.counts["dropped_unmatched"] == 1
-    assert [w[0] for w in node.work] == [(int(late), to_time(late).nanosec)] and not node.frames["radar0"]
-    node.destroy_node()

@@ -34,7 +34,6 @@ from rpm_ros.nodes.parameters import declare_node, declare_radar
 from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.pipeline import Mapper, RadarSetup
 
-STALE_S = 2  # [s] of stamps after which an unmatched frame or pose set is reported lost
 UPDATE_TOPIC = "sar_update"
 
 
@@ -86,16 +85,6 @@ class SarBackprojection(Node):
     def _on_poses(self, radar: str, msg: PoseArray) -> None:
         self._store(self.poses[radar], radar, stamp_key(msg.header.stamp), msg)
 
-    def _drop_stale(self, radar: str, matched) -> None:
-        """Frames or poses more than STALE_S older than a matched pair will not find their partner: report them."""
-        limit = (matched[0] - STALE_S, matched[1])
-        for name, table in (("frame", self.frames[radar]), ("poses", self.poses[radar])):
-            for old in [k for k in table if k < limit]:
-                del table[old]
-                partner = "poses" if name == "frame" else "frame"
-                self.diag.drop("unmatched", f"{radar} {name} {old[0]}.{old[1]:09d}: its {partner} never arrived "
-                                            f"(lost in transport or dropped upstream)")
-
     def _store(self, table: OrderedDict, radar: str, key, msg) -> None:
         with self.lock:
             table[key] = msg
@@ -104,7 +93,6 @@ class SarBackprojection(Node):
                 self.diag.drop("unmatched", f"{radar} frame {old[0]}.{old[1]:09d}: no matching frame or poses")
             if key in self.frames[radar] and key in self.poses[radar]:
                 self.work.append((key, radar, (self.frames[radar].pop(key), self.poses[radar].pop(key))))
-                self._drop_stale(radar, key)
                 self.work.sort(key=lambda w: (w[0], w[1]))
                 while len(self.work) > self.p["queue_depth"]:
                     k, r, _ = self.work.pop(0)
