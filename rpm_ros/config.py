@@ -107,6 +107,11 @@ class MapperConfig:
         return {f"{s}.{k}": v for s, sec in self.to_dict().items() for k, v in sec.items()}
 
 
+def typed_value(example: Any, text: str) -> Any:
+    """``text`` as a value of ``example``'s type (bools: 1/true/yes are true, anything else false)."""
+    return text.lower() in ("1", "true", "yes") if isinstance(example, bool) else type(example)(text)
+
+
 SECTIONS = {f.name: f.default_factory for f in fields(MapperConfig)}
 
 

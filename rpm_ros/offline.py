@@ -63,8 +63,7 @@ def map_run_estimating_sigma(input_path: str | Path, out: str | Path, config: Ma
     """
     from dataclasses import replace
 
-    from rpm_ros.occupancy.export import to_grid
-    from rpm_ros.occupancy.replay import UpdateRecorder, replay
+    from rpm_ros.occupancy.replay import UpdateRecorder
     from rpm_ros.occupancy.sigma_estimate import estimate_sigma_a
 
     out = Path(out)
@@ -75,15 +74,21 @@ def map_run_estimating_sigma(input_path: str | Path, out: str | Path, config: Ma
     stats = map_run(input_path, out / "recorded", config, method=method, recorder=recorder, progress=progress, **kwargs)
     estimate = estimate_sigma_a(recorder.ray_peaks(config.occupancy, config.sar.resolution))
     tuned = replace(config, occupancy=replace(config.occupancy, sigma_a=estimate["sigma_a"]))
-    logodds = replay(recorder, config.occupancy, tuned.occupancy, config.sar.resolution, config.sar.tile_cells)
-    write_replayed(out, to_grid(logodds.layer, config.sar.resolution, config.export), tuned)
+    write_replayed(out, recorder, config, tuned)
     stats = {**stats, "sigma_a_estimate": estimate}
     (out / "stats.json").write_text(json.dumps(stats, indent=2))
     return stats
 
 
-def write_replayed(out: str | Path, grid: GridMap, config: MapperConfig) -> None:
-    """A replayed map's folder: map_server YAML + PGM, npz and the resolved config."""
+def write_replayed(out: str | Path, recorder, recorded_with: MapperConfig, config: MapperConfig) -> None:
+    """Replay ``recorder``'s updates (recorded with ``recorded_with``) with ``config``'s occupancy settings
+    into a map folder: map_server YAML + PGM, npz, picture and the resolved config."""
+    from rpm_ros.occupancy.export import to_grid
+    from rpm_ros.occupancy.replay import replay
+
+    logodds = replay(recorder, recorded_with.occupancy, config.occupancy, config.sar.resolution,
+                     config.sar.tile_cells)
+    grid = to_grid(logodds.layer, config.sar.resolution, config.export)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     map_files.write_map_server(grid, out / "map.yaml", config.export.occupied, config.export.free)

@@ -19,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from rpm_ros.cli.map import parse_sigma_a
 from rpm_ros.cli.progress import progress_for
-from rpm_ros.config import from_flat
+from rpm_ros.config import from_flat, typed_value
 from rpm_ros.errors import ConfigError
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.evaluation.planning import common_window, planning_metrics
@@ -55,6 +56,7 @@ def run(args) -> int:
     unknown = sorted(set(methods) - set(METHODS))
     if unknown or not methods:
         raise ConfigError(f"--methods must be a comma-separated subset of {','.join(METHODS)}, found {args.methods!r}")
+    fixed_sigma = None if args.sigma_a == "auto" else parse_sigma_a(args.sigma_a)
     out = Path(args.out)
     rows, figures = [], {}
     for scene_arg in args.scenes:
@@ -65,12 +67,11 @@ def run(args) -> int:
         for method in methods:
             folder = out / name / method
             progress = progress_for(f"{name} {method}", args.quiet)
-            if method != "cfar" and args.sigma_a == "auto":
+            if method != "cfar" and fixed_sigma is None:
                 stats = map_run_estimating_sigma(sim, folder, config, method=method, progress=progress)
                 sigma = stats["sigma_a_estimate"]["sigma_a"]
             else:
-                keep = method == "cfar" or args.sigma_a == "auto"
-                method_config = config if keep else _with_sigma(config, args.sigma_a)
+                method_config = config if method == "cfar" else _with_sigma(config, fixed_sigma)
                 stats = map_run(sim, folder, method_config, method=method, progress=progress)
                 sigma = None if method == "cfar" else method_config.occupancy.sigma_a
             maps[method] = read_map_server(folder / "map.yaml")
@@ -131,18 +132,13 @@ def _config(sim: Path, overrides: list[str]):
         key, sep, text = item.partition("=")
         if not sep or key not in flat:
             raise ConfigError(f"--set {item!r}: expected PARAM=VALUE with PARAM one of {', '.join(sorted(flat))}")
-        kind = type(flat[key])
-        flat[key] = text.lower() in ("1", "true", "yes") if kind is bool else kind(text)
+        flat[key] = typed_value(flat[key], text)
     return from_flat(flat, "--set")
 
 
-def _with_sigma(config, text: str):
+def _with_sigma(config, sigma: float):
     from dataclasses import replace
 
-    try:
-        sigma = float(text)
-    except ValueError:
-        raise ConfigError(f"--sigma-a must be a number of ADC counts or 'auto', found {text!r}") from None
     return replace(config, occupancy=replace(config.occupancy, sigma_a=sigma))
 
 

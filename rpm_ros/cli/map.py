@@ -36,7 +36,7 @@ def run(args) -> int:
     config = load_config(args.config) if args.config else None
     sar_over = {k: v for k, v in (("device", args.device), ("devices", args.devices)) if v is not None}
     auto = args.sigma_a == "auto"
-    sigma = None if args.sigma_a is None or auto else _sigma(args.sigma_a)
+    sigma = None if args.sigma_a is None or auto else parse_sigma_a(args.sigma_a)
     if auto and args.method == "cfar":
         raise ConfigError("--sigma-a auto: the cfar method has no sigma_a (it maps CFAR points into OctoMap)")
     if sar_over or sigma is not None or auto:
@@ -63,7 +63,8 @@ def _radars(args) -> list[str] | None:
     return args.radars.split(",") if args.radars else None
 
 
-def _sigma(text: str) -> float:
+def parse_sigma_a(text: str) -> float:
+    """A ``--sigma-a`` number [ADC counts]; raises with what was found."""
     try:
         value = float(text)
     except ValueError:

@@ -17,14 +17,13 @@ import sys
 from pathlib import Path
 
 from rpm_ros.cli.progress import progress_for
-from rpm_ros.config import MapperConfig, from_flat
+from rpm_ros.config import from_flat, typed_value
 from rpm_ros.errors import ConfigError
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.evaluation.planning import planning_metrics
 from rpm_ros.io.map_files import read_map_server
 from rpm_ros.io.run_input import open_input
-from rpm_ros.occupancy.export import to_grid
-from rpm_ros.occupancy.replay import REPLAYABLE, UpdateRecorder, replay
+from rpm_ros.occupancy.replay import REPLAYABLE, UpdateRecorder
 from rpm_ros.occupancy.sigma_estimate import estimate_sigma_a
 from rpm_ros.offline import map_run, write_replayed
 
@@ -71,13 +70,12 @@ def run(args) -> int:
               file=sys.stderr)
     if args.values:
         gt = read_map(args.gt)
-        kind = type(base[args.param])
         for text in args.values.split(","):
-            value = kind(text) if kind is not bool else text.lower() in ("1", "true", "yes")
+            value = typed_value(base[args.param], text)
             config = from_flat({**base, args.param: value}, "--param/--values")
             folder = out / f"{args.param}={text}"
             if replayable:
-                _replayed(recorder, base_config, config, folder)
+                write_replayed(folder, recorder, base_config, config)
             else:
                 map_run(args.input, folder, config, method=args.method,
                         progress=progress_for(f"{args.param}={text}", args.quiet))
@@ -94,11 +92,6 @@ def run(args) -> int:
     (out / "tune.md").write_text(text)
     print(text)
     return 0
-
-
-def _replayed(recorder: UpdateRecorder, recorded_with: MapperConfig, config: MapperConfig, folder: Path) -> None:
-    logodds = replay(recorder, recorded_with.occupancy, config.occupancy, config.sar.resolution, config.sar.tile_cells)
-    write_replayed(folder, to_grid(logodds.layer, config.sar.resolution, config.export), config)
 
 
 def _table(summary: dict) -> str:
