@@ -69,7 +69,7 @@ def main() -> None:
     reference = exact_float64(spec.astype(np.complex128), txf, rxf,
                               np.c_[cell_centres(ix[sub], iy[sub], 0.1), np.zeros(400)], profile, upsample)
     results = {}
-    for name, backend, compiled in (("eager", "eager", False), ("exact", "exact", True)):
+    for name, backend, compiled in (("eager", "eager", False), ("torch", "torch", True), ("exact", "exact", True)):
         sar = SarMap(SarConfig(backend=backend, compile=compiled, device=args.device, antenna_pattern=False))
         sar.integrate(spec, txf, rxf, mid, profile)                       # warm-up (and compile)
         times = []
@@ -85,11 +85,12 @@ def main() -> None:
         got = sar.sum.get(ix[sub], iy[sub]) / 1.0
         ser = 10 * np.log10(np.sum(np.abs(reference) ** 2) / np.sum(np.abs(got - reference) ** 2))
         results[name] = (min(times), ser)
-        print(f"{name:>6}: {min(times):7.3f} s/frame  {updates / min(times) / 1e6:8.1f} M updates/s  "
+        print(f"{name:>6} ({sar.kernel}): {min(times):7.3f} s/frame  {updates / min(times) / 1e6:8.1f} M updates/s  "
               f"{1 / min(times):6.2f} frames/s  SER {ser:5.1f} dB")
     eager_t = results["eager"][0]
     exact_t, exact_ser = results["exact"]
-    print(f"ratio exact/eager: {eager_t / exact_t:.1f}x")
+    for name, (t, _) in results.items():
+        print(f"ratio {name}/eager: {eager_t / t:.1f}x")
     print(f"exact_cpu_updates_per_s={updates / exact_t:.3g} ratio_vs_eager={eager_t / exact_t:.2f} "
           f"fast_fps=none fast_ser_db=none exact_ser_db={exact_ser:.1f}")
 

@@ -39,7 +39,7 @@ class SarConfig(_Validated):
     upsample: int = param(2, "range-FFT zero-padding factor", 1, 16)
     antenna_pattern: bool = param(True, "weight contributions by the antenna pattern at the cell's azimuth")
     devices: int = param(4, "cascade chips used (1..4, the paper's ablation)", 1, 4)
-    backend: str = param("exact", "back-projection kernel", choices=("exact", "eager"))
+    backend: str = param("exact", "back-projection kernel: exact (the C kernel on the CPU, torch.compile on CUDA), torch (torch.compile), eager (plain torch reference)", choices=("exact", "torch", "eager"))
     device: str = param("cpu", "torch device", choices=("cpu", "cuda"))
     compile: bool = param(True, "torch.compile the kernel (CPU and CUDA)")
     tile_cells: int = param(64, "map tile edge; the map grows tile by tile", 8, 1024, unit="cells")

@@ -20,14 +20,17 @@ INGEST = {
 SAR = {
     "queue_depth": (4, "frames waiting for back-projection; beyond this whole frames are dropped"),
     "image_period": (1.0, "period of the SAR picture for RViz [s] (0: never)"),
+    "match_timeout": (10.0, "a raw frame or chirp poses still without its partner after this long is dropped [s, wall]"),
 }
 OCCUPANCY = {
     "publish_period": (1.0, "map publishing period [s]"),
     "save_dir": ("rpm_maps", "folder for ~/save_map and the map saved on shutdown"),
     "save_on_shutdown": (True, "save the map when the node stops"),
+    "update_queue_depth": (50, "SAR updates waiting for the occupancy step; beyond this the oldest are dropped"),
 }
 POSE = {
     "buffer_seconds": (30.0, "odometry kept for interpolation [s]"),
+    "odometry_timeout": (10.0, "a frame still without odometry newer than its last chirp after this long is dropped [s, wall]"),
 }
 ALL = set(INGEST) | set(SAR) | set(OCCUPANCY) | set(POSE)
 

@@ -1,4 +1,6 @@
 """Each node keeps running through bad input, logs what it dropped and why, and never loses the map."""
+import time
+
 import numpy as np
 import pytest
 import rclpy
@@ -161,4 +163,41 @@ def test_an_overloaded_back_projection_drops_whole_frames_and_counts_them():
         node._on_poses("radar0", poses_to_msg(np.broadcast_to(np.eye(4), (12, 4, 4)), to_time(t), "camera_init"))
     assert len(node.work) == 2 and node.diag.counts["dropped_overload"] == 3
     assert [w[0] for w in node.work] == [(1, to_time(1.3).nanosec), (1, to_time(1.4).nanosec)]   # the newest stay
+    node.destroy_node()
+
+
+def test_a_frame_whose_odometry_never_comes_is_dropped_after_the_timeout_and_logged():
+    node, sent = _pose_node(odometry_timeout=0.05)
+    node._on_odom(_odom(0.0, 0.0))
+    node._on_odom(_odom(0.1, 0.1))
+    node._on_frame("radar0", _frame_info(0.15))     # odometry stops at 0.1 s
+    node._expire()
+    assert len(node.pending) == 1                   # not yet: it may still come
+    time.sleep(0.06)
+    node._expire()
+    assert sent == [] and len(node.pending) == 0 and node.diag.counts["dropped_no_odometry"] == 1
+    node.destroy_node()
+
+
+def test_frames_a_radar_never_announced_are_counted_as_missing():
+    node, sent = _pose_node()
+    for t in (0.1, 0.2, 0.5, 0.6):                  # frame period 0.1 s: 0.3 and 0.4 were lost
+        node._on_frame("radar0", _frame_info(t))
+    assert node.diag.counts["frames_missing"] == 2
+    node.destroy_node()
+
+
+def test_a_raw_frame_whose_poses_never_come_is_dropped_after_the_timeout():
+    from rpm_ros.nodes.sar import SarBackprojection
+    node = SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("match_timeout", value=0.05),
+                                                              Parameter("sar.compile", value=False)])
+    node._on_config("radar0", String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
+    node._on_frame("radar0", image_from_frame(np.zeros((1, 12, 16, 64, 2), np.int16), 1.0, "radar0"))
+    node._on_poses("radar0", poses_to_msg(np.broadcast_to(np.eye(4), (12, 4, 4)), to_time(2.0), "camera_init"))
+    node._expire()
+    assert len(node.frames["radar0"]) == 1 and len(node.poses["radar0"]) == 1
+    time.sleep(0.06)
+    node._expire()
+    assert not node.frames["radar0"] and not node.poses["radar0"] and node.diag.counts["dropped_unmatched"] == 2
+    assert node.work == []
     node.destroy_node()

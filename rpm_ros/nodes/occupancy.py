@@ -9,16 +9,23 @@ listens (the first map is always published, latched). Services
 ``~/save_map`` and ``~/reset`` (std_srvs/Trigger). On shutdown the queue is
 flushed and the map saved. ``map_updates`` is published only where
 map_msgs is importable.
+
+Each subscription has its own callback group (in order, never starved by the work) and only queues; the occupancy
+updates, publishing and the services run in one mutually exclusive group.
+When more than ``update_queue_depth`` updates wait, the oldest is dropped
+and counted.
 """
 from __future__ import annotations
 
-from collections import OrderedDict
+import threading
+from collections import OrderedDict, deque
 from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
@@ -54,6 +61,8 @@ class OccupancyMapper(Node):
         self.mid_poses: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
         self.changed, self.published_once, self.saved = False, False, False
         self.diag = Diagnostics(self)
+        self.lock = threading.Lock()
+        self.work: deque = deque()
         group = MutuallyExclusiveCallbackGroup()
         self.map_pub = self.create_publisher(OccupancyGrid, "map", qos.LATCHED)
         self.meta_pub = self.create_publisher(MapMetaData, "map_metadata", qos.LATCHED)
@@ -61,11 +70,12 @@ class OccupancyMapper(Node):
         self.slots: dict[str, int] = {}
         for r in radars:
             self.create_subscription(String, f"{r}/{CONFIG_TOPIC}", lambda m, r=r: self._on_config(r, m), qos.LATCHED,
-                                     callback_group=group)
+                                     callback_group=Serial())
             self.create_subscription(PoseArray, f"{r}/{POSES_TOPIC}", lambda m, r=r: self._on_poses(r, m), qos.UPDATES,
-                                     callback_group=group)
+                                     callback_group=Serial())
             self.create_subscription(PointCloud2, f"{r}/{UPDATE_TOPIC}", lambda m, r=r: self._on_update(r, m),
-                                     qos.UPDATES, callback_group=group)
+                                     qos.UPDATES, callback_group=Serial())
+        self.create_timer(0.005, self._process, callback_group=group, clock=steady_clock())
         self.create_service(Trigger, "~/save_map", self._save_srv, callback_group=group)
         self.create_service(Trigger, "~/reset", self._reset_srv, callback_group=group)
         self.create_timer(self.p["publish_period"], self._publish, callback_group=group, clock=steady_clock())
@@ -74,34 +84,54 @@ class OccupancyMapper(Node):
 
     def _on_config(self, radar: str, msg: String) -> None:
         try:
-            self.slots[radar] = parse_chirp_config(msg.data, f"{radar}/{CONFIG_TOPIC}")[0].n_tx_slots
+            slots = parse_chirp_config(msg.data, f"{radar}/{CONFIG_TOPIC}")[0].n_tx_slots
         except RpmError as exc:
             self.diag.drop("config", str(exc))
+            return
+        with self.lock:
+            self.slots[radar] = slots
 
     def _on_poses(self, radar: str, msg: PoseArray) -> None:
-        poses = poses_from_msg(msg)
-        table = self.mid_poses[radar]
-        table[stamp_key(msg.header.stamp)] = poses
-        while len(table) > 100:
-            table.popitem(last=False)
+        with self.lock:
+            table = self.mid_poses[radar]
+            table[stamp_key(msg.header.stamp)] = msg
+            while len(table) > 100 + self.p["update_queue_depth"]:
+                table.popitem(last=False)
 
     def _on_update(self, radar: str, msg: PointCloud2) -> None:
+        with self.lock:
+            self.work.append((radar, msg))
+            while len(self.work) > self.p["update_queue_depth"]:
+                r, old = self.work.popleft()
+                self.diag.drop("overload", f"{r} update {old.header.stamp.sec}.{old.header.stamp.nanosec:09d}: "
+                                           f"occupancy queue full (update_queue_depth {self.p['update_queue_depth']})")
+
+    def _process(self) -> None:
+        with self.lock:
+            if not self.work:
+                return
+            radar, msg = self.work.popleft()
+            pose_msg = self.mid_poses[radar].pop(stamp_key(msg.header.stamp), None)
+            slots = self.slots.get(radar)
+        self._apply(radar, msg, pose_msg, slots)
+
+    def _apply(self, radar: str, msg: PointCloud2, pose_msg, slots) -> None:
         try:
             rec = sar_update_from_msg(msg)
         except ValueError as exc:
             self.diag.drop("bad_update", f"{radar}/{UPDATE_TOPIC}: {exc}")
             return
-        poses = self.mid_poses[radar].pop(stamp_key(msg.header.stamp), None)
+        poses = poses_from_msg(pose_msg) if pose_msg is not None else None
         if poses is None:
             self.diag.drop("no_pose", f"{radar} update {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} "
                                       "has no chirp poses")
             return
         self.copy.apply(rec["ix"].astype(np.int64), rec["iy"].astype(np.int64), rec["magnitude"], rec["count"])
         contributions = float(rec["frame_count"][0]) if len(rec) else 0.0
-        if radar not in self.slots:
+        if slots is None:
             self.diag.drop("no_config", f"{radar}: update before its chirp_config")
             return
-        mid = mid_pose(poses, self.slots[radar])
+        mid = mid_pose(poses, slots)
         self.mapper.queue_update(Pending(radar, mid, self.config.occupancy.min_count_frames * contributions,
                                          contributions), self.copy)
         self.changed = True
@@ -160,7 +190,9 @@ class OccupancyMapper(Node):
         return response
 
     def shutdown(self) -> None:
-        """Flush and save if configured; called once on Ctrl-C or SIGTERM."""
+        """Apply the queued updates, flush and save if configured; called once on Ctrl-C or SIGTERM."""
+        while self.work:
+            self._process()
         if self.p["save_on_shutdown"]:
             path = self.save()
             self.get_logger().info(f"map saved to {path}")

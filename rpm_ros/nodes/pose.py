@@ -5,16 +5,26 @@ Subscribes to odometry (``/Odometry``, FAST-LIO frames) and each radar's
 ``<radar>/chirp_poses`` (geometry_msgs/PoseArray, loops x slots poses in
 firing order, stamped with the frame). A frame waits for odometry newer
 than its last chirp (no extrapolation); frames whose odometry bracket is too
-wide or missing are dropped with a warning; a jump back in time (a bag
-loop) resets the buffer.
+wide, or still without newer odometry after ``odometry_timeout`` (wall
+time), are dropped with a warning; frames a radar never announced (a stamp
+gap of more than one frame period) are counted and logged; a jump back in
+time (a bag loop) resets the buffer.
+
+Each subscription has its own mutually exclusive callback group (its
+messages stay in order) and the callbacks share a lock: a busy stream cannot
+starve another (with all of them in the node's one group, one radar's
+``frame_info`` was starved until its history overflowed).
 """
 from __future__ import annotations
 
+import threading
+import time
 from collections import deque
 
 import numpy as np
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Odometry
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.node import Node
 from std_msgs.msg import Header, String
 
@@ -40,30 +50,44 @@ class PoseInterpolator(Node):
         self.config = config.pose
         self.extrinsics = {r: declare_radar(self, r).body_T_radar for r in radars}
         self.profiles: dict[str, object] = {}
-        self.pending: deque[tuple[float, str, Header]] = deque()
+        self.pending: deque[tuple[float, str, Header, float]] = deque()   # stamp, radar, header, arrival (wall)
+        self.last_frame: dict[str, float] = {}
+        self.lock = threading.Lock()
         self.odom: deque[tuple[float, np.ndarray, np.ndarray]] = deque()
         self.frame_id = "camera_init"
         self.diag = Diagnostics(self)
         self.pubs = {r: self.create_publisher(PoseArray, f"{r}/{POSES_TOPIC}", qos.UPDATES) for r in radars}
-        self.create_subscription(Odometry, odom_topic, self._on_odom, qos.ODOMETRY)
+        self.create_subscription(Odometry, odom_topic, self._on_odom, qos.ODOMETRY, callback_group=Serial())
         for r in radars:
-            self.create_subscription(String, f"{r}/{CONFIG_TOPIC}", lambda m, r=r: self._on_config(r, m), qos.LATCHED)
-            self.create_subscription(Header, f"{r}/{FRAME_INFO_TOPIC}", lambda m, r=r: self._on_frame(r, m), qos.UPDATES)
+            self.create_subscription(String, f"{r}/{CONFIG_TOPIC}", lambda m, r=r: self._on_config(r, m), qos.LATCHED,
+                                     callback_group=Serial())
+            self.create_subscription(Header, f"{r}/{FRAME_INFO_TOPIC}", lambda m, r=r: self._on_frame(r, m), qos.UPDATES,
+                                     callback_group=Serial())
+        self.create_timer(1.0, self._expire, callback_group=Serial(), clock=qos.steady_clock())
         self.get_logger().info(f"interpolating {odom_topic} for radars {radars}")
 
     def _on_config(self, radar: str, msg: String) -> None:
         try:
-            self.profiles[radar] = parse_chirp_config(msg.data, f"{radar}/{CONFIG_TOPIC}")[0]
+            profile = parse_chirp_config(msg.data, f"{radar}/{CONFIG_TOPIC}")[0]
         except RpmError as exc:
             self.diag.drop("config", str(exc))
+            return
+        with self.lock:
+            self.profiles[radar] = profile
 
     def _on_odom(self, msg: Odometry) -> None:
+        with self.lock:
+            self._add_odom(msg)
+
+    def _add_odom(self, msg: Odometry) -> None:
         t = from_time(msg.header.stamp)
+        self.diag.count("odometry")
         if self.odom and t <= self.odom[-1][0]:
             if t < self.odom[-1][0] - 0.5:
                 self.get_logger().warning(f"odometry jumped back {self.odom[-1][0] - t:.2f} s (bag loop?): reset")
                 self.odom.clear()
                 self.pending.clear()
+                self.last_frame.clear()
             else:
                 self.diag.drop("odometry", f"odometry stamp {t:.6f} not after {self.odom[-1][0]:.6f}")
                 return
@@ -75,24 +99,53 @@ class PoseInterpolator(Node):
         self._release()
 
     def _on_frame(self, radar: str, header: Header) -> None:
-        self.pending.append((from_time(header.stamp), radar, header))
-        if len(self.pending) > MAX_PENDING:
-            t, r, _ = self.pending.popleft()
-            self.diag.drop("no_odometry", f"{r} frame {t:.6f}: no odometry newer than it arrived in time")
-        self._release()
+        with self.lock:
+            t = from_time(header.stamp)
+            self.diag.count(f"frames_{radar}")
+            self._check_gap(radar, t)
+            self.pending.append((t, radar, header, time.monotonic()))
+            if len(self.pending) > MAX_PENDING:
+                t, r, _, _ = self.pending.popleft()
+                self.diag.drop("no_odometry", f"{r} frame {t:.6f}: {MAX_PENDING} newer frames wait for odometry")
+            self._release()
+
+    def _check_gap(self, radar: str, t: float) -> None:
+        """Count frames missing between this radar's previous announced stamp and ``t`` (lost in transport?)."""
+        last, profile = self.last_frame.get(radar), self.profiles.get(radar)
+        self.last_frame[radar] = t if last is None else max(last, t)
+        if last is None or profile is None or t <= last:
+            return
+        missing = int(round((t - last) / profile.frame_period)) - 1
+        if missing > 0:
+            self.diag.count("frames_missing", missing)
+            self.get_logger().warning(f"{radar}/{FRAME_INFO_TOPIC}: {missing} frame(s) between {last:.3f} and "
+                                      f"{t:.3f} s never announced (frame period {profile.frame_period:.3f} s)",
+                                      throttle_duration_sec=2.0)
+
+    def _expire(self) -> None:
+        """Drop frames that waited ``odometry_timeout`` [s, wall] for odometry newer than their last chirp."""
+        with self.lock:
+            now, newest = time.monotonic(), (self.odom[-1][0] if self.odom else None)
+            for item in [x for x in self.pending if now - x[3] > self.p["odometry_timeout"]]:
+                self.pending.remove(item)
+                have = f"newest odometry {newest:.3f} s" if newest is not None else "no odometry yet"
+                self.diag.drop("no_odometry", f"{item[1]} frame {item[0]:.3f} s: no odometry after its last chirp "
+                                              f"within {self.p['odometry_timeout']:g} s ({have})")
+            self.diag.set("waiting_for_odometry", len(self.pending))
 
     def _release(self) -> None:
         if len(self.odom) < 2:
             return
         newest = self.odom[-1][0]
-        ready = sorted(x for x in self.pending if self._last_chirp(x) is not None and self._last_chirp(x) <= newest)
+        ready = sorted((x for x in self.pending if self._last_chirp(x) is not None and self._last_chirp(x) <= newest),
+                       key=lambda x: (x[0], x[1]))
         if not ready:
             return
         track = PoseTrack(np.array([o[0] for o in self.odom]), np.array([o[1] for o in self.odom]),
                           np.array([o[2] for o in self.odom]))
         for item in ready:
             self.pending.remove(item)
-            t, radar, header = item
+            t, radar, header, _ = item
             try:
                 poses = chirp_radar_poses(track, t, self.profiles[radar], self.extrinsics[radar],
                                           self.config.max_gap, self.config.time_offset)

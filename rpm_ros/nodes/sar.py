@@ -7,7 +7,8 @@ with the core's Mapper (CPU or CUDA by ``sar.device``), and publishes
 the frame touched with its new totals, lossless. ``sar_image`` is a picture
 of the amplitude for RViz. Frames wait in a bounded queue; when it is full
 the oldest whole frame is dropped and counted, so the node never falls
-behind without bound.
+behind without bound. A raw frame or chirp poses still without its partner
+after ``match_timeout`` (wall time) is dropped and logged.
 """
 from __future__ import annotations
 
@@ -18,7 +19,8 @@ from collections import OrderedDict
 
 import numpy as np
 from geometry_msgs.msg import PoseArray
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.node import Node
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import String
@@ -50,15 +52,15 @@ class SarBackprojection(Node):
         self.work: list[tuple[float, str, tuple]] = []
         self.lock = threading.Lock()
         self.diag = Diagnostics(self)
-        receive = ReentrantCallbackGroup()
         self.pubs = {r: self.create_publisher(PointCloud2, f"{r}/{UPDATE_TOPIC}", qos.UPDATES) for r in radars}
         for r in radars:
             self.create_subscription(String, f"{r}/{CONFIG_TOPIC}", lambda m, r=r: self._on_config(r, m), qos.LATCHED,
-                                     callback_group=receive)
+                                     callback_group=Serial())
             self.create_subscription(Image, f"{r}/{ADC_TOPIC}", lambda m, r=r: self._on_frame(r, m), qos.RAW_FRAMES,
-                                     callback_group=receive)
+                                     callback_group=Serial())
             self.create_subscription(PoseArray, f"{r}/{POSES_TOPIC}", lambda m, r=r: self._on_poses(r, m), qos.UPDATES,
-                                     callback_group=receive)
+                                     callback_group=Serial())
+        self.create_timer(1.0, self._expire, callback_group=Serial(), clock=steady_clock())
         self.work_group = MutuallyExclusiveCallbackGroup()
         self.timer = self.create_timer(0.005, self._process, callback_group=self.work_group, clock=steady_clock())
         self.image_pub = self.create_publisher(Image, "sar_image", qos.LATCHED)
@@ -87,18 +89,31 @@ class SarBackprojection(Node):
 
     def _store(self, table: OrderedDict, radar: str, key, msg) -> None:
         with self.lock:
-            table[key] = msg
+            self.diag.count("frames_received" if table is self.frames[radar] else "poses_received")
+            table[key] = (msg, time.monotonic())
             while len(table) > 3 * self.p["queue_depth"] + 10:
                 old, _ = table.popitem(last=False)
                 self.diag.drop("unmatched", f"{radar} frame {old[0]}.{old[1]:09d}: no matching frame or poses")
             if key in self.frames[radar] and key in self.poses[radar]:
-                self.work.append((key, radar, (self.frames[radar].pop(key), self.poses[radar].pop(key))))
+                self.work.append((key, radar, (self.frames[radar].pop(key)[0], self.poses[radar].pop(key)[0])))
                 self.work.sort(key=lambda w: (w[0], w[1]))
                 while len(self.work) > self.p["queue_depth"]:
                     k, r, _ = self.work.pop(0)
                     self.diag.drop("overload", f"{r} frame {k[0]}.{k[1]:09d}: back-projection queue full "
                                                f"(queue_depth {self.p['queue_depth']})")
             self.diag.set("queue_depth", len(self.work))
+
+    def _expire(self) -> None:
+        """Drop raw frames and chirp poses that waited ``match_timeout`` [s, wall] for their partner."""
+        now, limit = time.monotonic(), self.p["match_timeout"]
+        with self.lock:
+            for r in self.radar_names:
+                for table, have, missing in ((self.frames[r], "raw frame", "chirp poses"),
+                                             (self.poses[r], "chirp poses", "raw frame")):
+                    for key in [k for k, (_, t) in table.items() if now - t > limit]:
+                        del table[key]
+                        self.diag.drop("unmatched", f"{r} frame {key[0]}.{key[1]:09d}: {have} received, no {missing} "
+                                                    f"within {limit:g} s")
 
     def _process(self) -> None:
         with self.lock:

@@ -17,6 +17,7 @@ from rpm_ros.config import SarConfig
 from rpm_ros.radar.antenna import antenna_pattern
 from rpm_ros.radar.profile import SPEED_OF_LIGHT, ChirpProfile
 from rpm_ros.sar.cells import cell_centres, cells_in_fov
+from rpm_ros.sar import native
 from rpm_ros.sar.kernels import backproject
 from rpm_ros.sar.tiles import TiledLayer
 
@@ -43,6 +44,20 @@ class SarMap:
         if self.device.type == "cuda" and not torch.cuda.is_available():
             from rpm_ros.errors import ConfigError
             raise ConfigError("sar.device is 'cuda' but torch sees no CUDA device; use sar.device: cpu")
+        self.kernel = self._choose_kernel()
+
+    def _choose_kernel(self) -> str:
+        """``native`` (the C kernel), ``compiled`` (torch.compile) or ``eager``, from backend and device."""
+        cfg = self.config
+        if cfg.backend == "eager":
+            return "eager"
+        if cfg.backend == "exact" and self.device.type == "cpu":
+            if native.available():
+                return "native"
+            import warnings
+            warnings.warn(f"sar.backend exact: the C kernel is unavailable ({native.build_error()}); "
+                          "using torch.compile, about 3x slower", RuntimeWarning, stacklevel=3)
+        return "compiled" if cfg.compile else "eager"
 
     def integrate(self, spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, radar_pose: np.ndarray,
                   profile: ChirpProfile) -> FrameCells:
@@ -75,6 +90,8 @@ class SarMap:
         upsample = spectrum.shape[1] // profile.num_samples
         inv_bin = float(1.0 / profile.range_bin_spacing(upsample))
         turns = float(2.0 * profile.centre_sample_freq / SPEED_OF_LIGHT)
+        if self.kernel == "native":
+            return native.backproject(spectrum, tx, rx, cells, inv_bin, turns, threads=torch.get_num_threads())
         n_q = len(cells)
         spec = torch.from_numpy(np.ascontiguousarray(spectrum))
         sr_all = _pad_rows(spec.real.contiguous(), CHANNEL_BLOCK).to(dev)
@@ -89,7 +106,7 @@ class SarMap:
             for c0 in range(0, sr_all.shape[0], CHANNEL_BLOCK):
                 sl = slice(c0, c0 + CHANNEL_BLOCK)
                 a, b = backproject(sr_all[sl], si_all[sl], tx_all[sl], rx_all[sl], q, inv_bin, turns,
-                                   compile=self.config.compile and self.config.backend == "exact")
+                                   compile=self.kernel == "compiled")
                 re[q0:q0 + CELL_BLOCK] += a.double()
                 im[q0:q0 + CELL_BLOCK] += b.double()
         return (re[:n_q] + 1j * im[:n_q]).cpu().numpy()
