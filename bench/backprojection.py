@@ -53,6 +53,9 @@ def main() -> None:
     ap.add_argument("--loops", type=int, default=64)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--kernels", default="eager,torch,exact,grouped", help="comma-separated sar.backend values to time")
+    ap.add_argument("--group-loops", type=int, default=SarConfig().group_loops)
+    ap.add_argument("--doppler-oversample", type=int, default=SarConfig().doppler_oversample)
     args = ap.parse_args()
     profile = ChirpProfile(num_loops=args.loops)
     raw, tx, rx, mid = frame(profile)
@@ -69,8 +72,12 @@ def main() -> None:
     reference = exact_float64(spec.astype(np.complex128), txf, rxf,
                               np.c_[cell_centres(ix[sub], iy[sub], 0.1), np.zeros(400)], profile, upsample)
     results = {}
-    for name, backend, compiled in (("eager", "eager", False), ("torch", "torch", True), ("exact", "exact", True)):
-        sar = SarMap(SarConfig(backend=backend, compile=compiled, device=args.device, antenna_pattern=False))
+    kernels = ["eager"] + [k for k in args.kernels.split(",") if k != "eager"]      # eager: the reference
+    if args.device != "cpu":
+        kernels = [k for k in kernels if k != "grouped"]                            # grouped: CPU only
+    for name, backend, compiled in [(b, b, b != "eager") for b in kernels]:
+        sar = SarMap(SarConfig(backend=backend, compile=compiled, device=args.device, antenna_pattern=False,
+                               group_loops=args.group_loops, doppler_oversample=args.doppler_oversample))
         sar.integrate(spec, txf, rxf, mid, profile)                       # warm-up (and compile)
         times = []
         for _ in range(args.repeat):
@@ -82,17 +89,19 @@ def main() -> None:
             if args.device == "cuda":
                 torch.cuda.synchronize()
             times.append(time.perf_counter() - t0)
-        got = sar.sum.get(ix[sub], iy[sub]) / 1.0
+        got = sar.sum.get(ix[sub], iy[sub])
         ser = 10 * np.log10(np.sum(np.abs(reference) ** 2) / np.sum(np.abs(got - reference) ** 2))
         results[name] = (min(times), ser)
         print(f"{name:>6} ({sar.kernel}): {min(times):7.3f} s/frame  {updates / min(times) / 1e6:8.1f} M updates/s  "
               f"{1 / min(times):6.2f} frames/s  SER {ser:5.1f} dB")
     eager_t = results["eager"][0]
-    exact_t, exact_ser = results["exact"]
+    exact_t, exact_ser = results.get("exact", (float("nan"), float("nan")))
+    fast = results.get("grouped")
     for name, (t, _) in results.items():
         print(f"ratio {name}/eager: {eager_t / t:.1f}x")
+    fast_fps, fast_ser = (f"{1 / fast[0]:.2f}", f"{fast[1]:.1f}") if fast else ("none", "none")
     print(f"exact_cpu_updates_per_s={updates / exact_t:.3g} ratio_vs_eager={eager_t / exact_t:.2f} "
-          f"fast_fps=none fast_ser_db=none exact_ser_db={exact_ser:.1f}")
+          f"fast_fps={fast_fps} fast_ser_db={fast_ser} exact_ser_db={exact_ser:.1f}")
 
 
 if __name__ == "__main__":

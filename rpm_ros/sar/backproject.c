@@ -110,3 +110,115 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
         }
     }
 }
+
+/* ---- Grouped back-projection (sar.backend: grouped), the accelerated mode -------------------------------
+ *
+ * The L loops of each virtual channel v (one TX slot, one RX) are taken in groups of G. Within a group
+ * the radar moves on a straight line at constant speed, so a cell's bistatic range grows linearly,
+ * d_m = d_mid + (m - (G-1)/2) delta (m = 0..G-1), with d_mid and delta from the exact geometry at the
+ * group's first and last loop. The group's contribution to the cell,
+ *     sum_m S_m(k(d_m)) exp(-j 2 pi tau d_m)  ~=  exp(-j 2 pi tau d_mid) X(k(d_mid), tau delta),
+ *     X(k, nu) = sum_m S_m(k) exp(-j 2 pi nu (m - (G-1)/2))   (the group's centred slow-time DFT),
+ * is one bilinear lookup in the group's range-Doppler plane X, tabulated by rpm_group_dft on a grid of
+ * nu. Centring the DFT on the group's middle takes the linear phase ramp out of X, so linear
+ * interpolation in nu is accurate on a coarse grid. The range is read at the group's middle (within a
+ * group the range migrates by a fraction of a bin: 16 loops at 1 m/s move 9 mm, the bin is 30 mm).
+ */
+
+/* X[(vg * n_kb + kk) * n_nu + n] = sum_m S[(start[g] + m) * V + v, k_lo + kk] W[(g * G_max + m) * n_nu + n]
+ * for vg = v * n_groups + g in [vg_begin, vg_end). S: (L * V, K, 2); W: (n_groups, G_max, n_nu, 2). */
+void rpm_group_dft(const float *spec, int64_t n_virtual, int64_t n_bins, const int32_t *group_start,
+                   const int32_t *group_len, int64_t n_groups, int64_t g_max, const float *twiddle, int64_t n_nu,
+                   int64_t k_lo,
+                   int64_t n_kb, int64_t vg_begin, int64_t vg_end, float *x) {
+    for (int64_t vg = vg_begin; vg < vg_end; vg++) {
+        const int64_t v = vg / n_groups, g = vg % n_groups;
+        float *xp = x + 2 * vg * n_kb * n_nu;
+        const float *w0 = twiddle + 2 * g * g_max * n_nu;
+        const float *col = spec + 2 * (group_start[g] * n_virtual + v) * n_bins + 2 * k_lo;
+        const int64_t stride = 2 * n_virtual * n_bins;     /* one loop further in S */
+        for (int64_t kk = 0; kk < n_kb; kk++) {           /* one row of X stays in L1 over the group */
+            float *out = xp + 2 * kk * n_nu;
+            for (int64_t n = 0; n < 2 * n_nu; n++) out[n] = 0.0f;
+            for (int m = 0; m < group_len[g]; m++) {
+                const float sr = col[m * stride + 2 * kk], si = col[m * stride + 2 * kk + 1];
+                const float *w = w0 + 2 * m * n_nu;
+                for (int64_t n = 0; n < n_nu; n++) {
+                    const float wr = w[2 * n], wi = w[2 * n + 1];
+                    out[2 * n] += sr * wr - si * wi;
+                    out[2 * n + 1] += sr * wi + si * wr;
+                }
+            }
+        }
+    }
+}
+
+/* out[q] += sum over (v, g) of exp(-j 2 pi tau d_mid) X_vg(k(d_mid) - k_lo, (frac(tau delta) - nu0) / dnu).
+ * ends: (V * n_groups, 4, 3) float32 positions tx_a, rx_a, tx_b, rx_b; inv_span[g] = 1 / (len - 1) (0 if 1). */
+void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int64_t n_kb, int64_t n_nu,
+                             const float *ends, const float *inv_span, const float *cells, int64_t q_begin,
+                             int64_t q_end, float inv_bin, float turns_per_m, float k_lo, float nu0, float inv_dnu,
+                             double *out) {
+    float idxf[TILE], fk[TILE], fn[TILE], cs[TILE], sn[TILE], acc[2 * TILE], cx[TILE], cy[TILE], cz[TILE];
+    int32_t idx[TILE];
+    const float last_k = (float)(n_kb - 2), last_n = (float)(n_nu - 2);
+    for (int64_t q0 = q_begin; q0 < q_end; q0 += TILE) {
+        const int n = (int)((q_end - q0) < TILE ? (q_end - q0) : TILE);
+        for (int j = 0; j < n; j++) {
+            cx[j] = cells[3 * (q0 + j)]; cy[j] = cells[3 * (q0 + j) + 1]; cz[j] = cells[3 * (q0 + j) + 2];
+        }
+        for (int j = 0; j < 2 * n; j++) acc[j] = 0.0f;
+        for (int64_t vg = 0; vg < n_vg; vg++) {
+            const float *e = ends + 12 * vg;
+            const float span = inv_span[vg % n_groups];
+            for (int j = 0; j < n; j++) {
+                float dd[4];
+                for (int a = 0; a < 4; a++) {
+                    const float ex = cx[j] - e[3 * a], ey = cy[j] - e[3 * a + 1], ez = cz[j] - e[3 * a + 2];
+                    dd[a] = sqrtf(ex * ex + ey * ey + ez * ez);
+                }
+                const float da = 0.5f * (dd[0] + dd[1]), db = 0.5f * (dd[2] + dd[3]);
+                const float k = 0.5f * (da + db) * inv_bin - k_lo;
+                const float k0 = floorf(k);
+                float nu = (db - da) * span * turns_per_m;
+                nu = (nu - rintf(nu) - nu0) * inv_dnu;
+                const float n0 = floorf(nu);
+                const float valid = (k0 >= 0.0f && k0 <= last_k && n0 >= 0.0f && n0 <= last_n) ? 1.0f : 0.0f;
+                idxf[j] = valid != 0.0f ? k0 * (float)n_nu + n0 : 0.0f;
+                fk[j] = k - k0;
+                fn[j] = nu - n0;
+                const float t = 0.5f * (da + db) * turns_per_m;
+                const float u = t - rintf(t);
+                const float h = (u > 0.25f) ? 0.5f : ((u < -0.25f) ? -0.5f : 0.0f);
+                float s, co;
+                sincos_quarter(h - u, &s, &co);
+                const float sign = (h != 0.0f) ? -1.0f : 1.0f;
+                sn[j] = -sign * s * valid;
+                cs[j] = sign * co * valid;
+            }
+            for (int j = 0; j < n; j++) idx[j] = (int32_t)idxf[j];
+            const float *plane = x + 2 * vg * n_kb * n_nu;
+            for (int j = 0; j < n; j++) {
+                const float *p = plane + 2 * idx[j];          /* (re, im) at nu_n and nu_n+1, range bin k */
+                const float *p2 = p + 2 * n_nu;                 /* the same at range bin k + 1 */
+                float sr, si;
+#ifdef __AVX2__
+                const __m128 lo = _mm_loadu_ps(p), hi = _mm_loadu_ps(p2);
+                const __m128 c = _mm_fmadd_ps(_mm_set1_ps(fk[j]), _mm_sub_ps(hi, lo), lo);
+                const __m128 r = _mm_fmadd_ps(_mm_set1_ps(fn[j]), _mm_sub_ps(_mm_movehl_ps(c, c), c), c);
+                sr = _mm_cvtss_f32(r);
+                si = _mm_cvtss_f32(_mm_shuffle_ps(r, r, 1));
+#else
+                const float a = fn[j], b = fk[j];
+                const float r0 = p[0] + a * (p[2] - p[0]), i0 = p[1] + a * (p[3] - p[1]);
+                const float r1 = p2[0] + a * (p2[2] - p2[0]), i1 = p2[1] + a * (p2[3] - p2[1]);
+                sr = r0 + b * (r1 - r0);
+                si = i0 + b * (i1 - i0);
+#endif
+                acc[2 * j] += sr * cs[j] + si * sn[j];
+                acc[2 * j + 1] += si * cs[j] - sr * sn[j];
+            }
+        }
+        for (int j = 0; j < 2 * n; j++) out[2 * q0 + j] += acc[j];
+    }
+}

@@ -66,6 +66,11 @@ def _build() -> ctypes.CDLL:
     ptr, i64, f32 = ctypes.c_void_p, ctypes.c_int64, ctypes.c_float
     f.argtypes = [ptr, i64, i64, ptr, ptr, ptr, i64, i64, f32, f32, ptr]
     f.restype = None
+    dll.rpm_group_dft.argtypes = [ptr, i64, i64, ptr, ptr, i64, i64, ptr, i64, i64, i64, i64, i64, ptr]
+    dll.rpm_group_dft.restype = None
+    dll.rpm_backproject_grouped.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr, ptr, i64, i64, f32, f32, f32, f32,
+                                            f32, ptr]
+    dll.rpm_backproject_grouped.restype = None
     return dll
 
 
@@ -99,6 +104,25 @@ def _pool(threads: int) -> ThreadPoolExecutor:
         return pool
 
 
+def _split(n: int, parts: int, unit: int = 1) -> list[int]:
+    """Bounds cutting ``range(n)`` into ``parts`` pieces of whole ``unit``s."""
+    units = -(-n // unit)
+    parts = max(1, min(parts, units))
+    return [min(n, (units * k // parts) * unit) for k in range(parts + 1)]
+
+
+def _run_parts(bounds: list[int], fn) -> None:
+    if len(bounds) == 2:
+        fn(bounds[0], bounds[1])
+    else:
+        list(_pool(len(bounds) - 1).map(lambda k: fn(bounds[k], bounds[k + 1]), range(len(bounds) - 1)))
+
+
+def _by_range(cells: np.ndarray) -> np.ndarray:
+    """Cell order by distance from the frame origin: a tile of cells then reads a narrow band of bins."""
+    return np.argsort(np.einsum("ij,ij->i", cells, cells), kind="stable")
+
+
 def backproject(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, cells: np.ndarray, inv_bin: float,
                 turns_per_m: float, threads: int = 1) -> np.ndarray:
     """Sum over chirp-channels of the back-projected spectrum at each cell (complex128, (Q,)).
@@ -114,17 +138,73 @@ def backproject(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, cells: np.
     tx, rx, cells = (np.ascontiguousarray(a, np.float32) for a in (tx, rx, cells))
     n_c, n_k = spec.shape
     n_q = len(cells)
+    # tiles of cells at similar range read a narrow band of every spectrum row: it stays in cache
+    order = _by_range(cells)
+    cells = np.ascontiguousarray(cells[order])
     out = np.zeros((n_q, 2), np.float64)
-    tiles = -(-n_q // TILE)
-    parts = max(1, min(threads, tiles))
-    bounds = [min(n_q, (tiles * k // parts) * TILE) for k in range(parts + 1)]
+    _run_parts(_split(n_q, threads, TILE), lambda a, b: dll.rpm_backproject(
+        spec.ctypes.data, n_c, n_k, tx.ctypes.data, rx.ctypes.data, cells.ctypes.data, a, b, inv_bin, turns_per_m,
+        out.ctypes.data))
+    result = np.empty(n_q, np.complex128)
+    result[order] = out[:, 0] + 1j * out[:, 1]
+    return result
 
-    def run(k: int) -> None:
-        dll.rpm_backproject(spec.ctypes.data, n_c, n_k, tx.ctypes.data, rx.ctypes.data, cells.ctypes.data,
-                            bounds[k], bounds[k + 1], inv_bin, turns_per_m, out.ctypes.data)
 
-    if parts == 1:
-        run(0)
+def backproject_grouped(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, cells: np.ndarray, inv_bin: float,
+                        turns_per_m: float, loops: int, group: int, oversample: int = 4,
+                        threads: int = 1) -> np.ndarray:
+    """The accelerated back-projection (``backproject.c``, grouped): as :func:`backproject`, approximately.
+
+    The chirp-channels must be ordered loop-major, ``(loops, V)`` with ``V`` virtual channels per loop.
+    ``group``: loops per group (one range-Doppler lookup per cell, virtual channel and group);
+    ``oversample``: slow-time DFT points per unit of ``1/group`` in Doppler [turns per loop].
+    """
+    dll = _library()
+    if dll is None:
+        raise OSError(_state["error"])
+    spec = np.ascontiguousarray(spectrum, np.complex64)
+    n_c, n_k = spec.shape
+    if n_c % loops:
+        raise ValueError(f"{n_c} chirp-channels are not {loops} loops of equal size")
+    n_v, group = n_c // loops, max(1, min(group, loops))
+    starts = np.arange(0, loops, group, dtype=np.int32)
+    lens = np.minimum(group, loops - starts).astype(np.int32)
+    n_g = len(starts)
+    txv, rxv = (np.asarray(a, np.float64).reshape(loops, n_v, 3) for a in (tx, rx))
+    last = starts + lens - 1
+    inv_span = np.where(lens > 1, 1.0 / np.maximum(lens - 1, 1), 0.0)
+    ends = np.stack([txv[starts], rxv[starts], txv[last], rxv[last]], axis=2)          # (G, V, 4, 3)
+    ends = np.ascontiguousarray(ends.transpose(1, 0, 2, 3), np.float32)                 # (V, G, 4, 3)
+    # Doppler grid: |delta| per loop is at most the antennas' mean displacement per loop
+    step = 0.5 * (np.linalg.norm(txv[last] - txv[starts], axis=-1) + np.linalg.norm(rxv[last] - rxv[starts], axis=-1))
+    nu_max = float((step * inv_span[:, None]).max()) * turns_per_m
+    dnu = 1.0 / (oversample * group)
+    if nu_max + 2 * dnu >= 0.5:
+        nu0, n_nu = -0.5, int(round(1.0 / dnu)) + 1
     else:
-        list(_pool(parts).map(run, range(parts)))
-    return out[:, 0] + 1j * out[:, 1]
+        nu0 = -(nu_max + 2 * dnu)
+        n_nu = int(np.ceil(-2 * nu0 / dnu)) + 2
+    nus = nu0 + dnu * np.arange(n_nu)
+    centred = np.arange(group)[None, :] - 0.5 * (lens[:, None] - 1)                     # (G groups, group)
+    twiddle = np.ascontiguousarray(np.exp(-2j * np.pi * centred[:, :, None] * nus), np.complex64)
+    # range band of the bins any cell can read
+    cells = np.ascontiguousarray(cells, np.float32)
+    r = np.sqrt(np.einsum("ij,ij->i", cells, cells))
+    reach = float(max(np.abs(txv).max(), np.abs(rxv).max()) * np.sqrt(3.0))
+    k_lo = int(max(0, np.floor((r.min() - reach) * inv_bin) - 1))
+    k_hi = int(min(n_k - 1, np.ceil((r.max() + reach) * inv_bin) + 2))
+    n_kb = max(2, k_hi - k_lo + 1)
+    x = np.empty((n_v * n_g, n_kb, n_nu, 2), np.float32)
+    _run_parts(_split(n_v * n_g, threads), lambda a, b: dll.rpm_group_dft(
+        spec.ctypes.data, n_v, n_k, starts.ctypes.data, lens.ctypes.data, n_g, group, twiddle.ctypes.data, n_nu, k_lo,
+        n_kb, a, b, x.ctypes.data))
+    order = _by_range(cells)
+    cells = np.ascontiguousarray(cells[order])
+    span = np.ascontiguousarray(inv_span, np.float32)
+    out = np.zeros((len(cells), 2), np.float64)
+    _run_parts(_split(len(cells), threads, TILE), lambda a, b: dll.rpm_backproject_grouped(
+        x.ctypes.data, n_v * n_g, n_g, n_kb, n_nu, ends.ctypes.data, span.ctypes.data, cells.ctypes.data, a, b,
+        inv_bin, turns_per_m, float(k_lo), nu0, 1.0 / dnu, out.ctypes.data))
+    result = np.empty(len(cells), np.complex128)
+    result[order] = out[:, 0] + 1j * out[:, 1]
+    return result

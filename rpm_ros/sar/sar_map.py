@@ -51,6 +51,14 @@ class SarMap:
         cfg = self.config
         if cfg.backend == "eager":
             return "eager"
+        if cfg.backend == "grouped":
+            from rpm_ros.errors import ConfigError
+            if self.device.type != "cpu":
+                raise ConfigError("sar.backend 'grouped' runs on the CPU; on CUDA use sar.backend: exact")
+            if not native.available():
+                raise ConfigError(f"sar.backend 'grouped' needs the C kernel, which could not be built: "
+                                  f"{native.build_error()}")
+            return "grouped"
         if cfg.backend == "exact" and self.device.type == "cpu":
             if native.available():
                 return "native"
@@ -61,7 +69,7 @@ class SarMap:
 
     def integrate(self, spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, radar_pose: np.ndarray,
                   profile: ChirpProfile) -> FrameCells:
-        """Back-project one frame and add it to the map.
+        """Back-project one frame and add it to the map (chirp-channels loop-major: loops, then slots, then RX).
 
         ``spectrum``: (C, K) complex64 centred range spectra of the selected
         chirp-channels; ``tx``/``rx``: (C, 3) world antenna positions [m] at
@@ -92,6 +100,10 @@ class SarMap:
         turns = float(2.0 * profile.centre_sample_freq / SPEED_OF_LIGHT)
         if self.kernel == "native":
             return native.backproject(spectrum, tx, rx, cells, inv_bin, turns, threads=torch.get_num_threads())
+        if self.kernel == "grouped":
+            return native.backproject_grouped(spectrum, tx, rx, cells, inv_bin, turns, profile.num_loops,
+                                              self.config.group_loops, self.config.doppler_oversample,
+                                              threads=torch.get_num_threads())
         n_q = len(cells)
         spec = torch.from_numpy(np.ascontiguousarray(spectrum))
         sr_all = _pad_rows(spec.real.contiguous(), CHANNEL_BLOCK).to(dev)
