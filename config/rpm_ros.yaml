@@ -54,11 +54,14 @@
     time_offset: 0.0
     start_time: -1.0
     buffer_seconds: 30.0
+    odometry_timeout: 10.0
     queue_depth: 4
     image_period: 1.0
+    match_timeout: 10.0
     publish_period: 1.0
     save_dir: rpm_maps
     save_on_shutdown: true
+    update_queue_depth: 50
     sar:
       resolution: 0.1
       range_min: 0.2
@@ -68,6 +71,8 @@
       antenna_pattern: true
       devices: 4
       backend: exact
+      group_loops: 16
+      doppler_oversample: 4
       device: cpu
       compile: true
       tile_cells: 64

@@ -17,6 +17,7 @@ from rpm_ros.errors import FrameError
 from rpm_ros.occupancy.export import to_grid
 from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.occupancy.log_odds import LogOddsMap
+from rpm_ros.poses.chirp_poses import mid_frame_pose
 from rpm_ros.poses.se3 import apply
 from rpm_ros.radar.antenna import AntennaLayout, rx_positions, tx_positions
 from rpm_ros.radar.calibration import Calibration
@@ -38,6 +39,12 @@ class RadarSetup:
     @property
     def n_rx(self) -> int:
         return 4 * len(self.chips)
+
+    def calibrated(self, frame: np.ndarray) -> np.ndarray:
+        """``frame`` (loops, slots, rx, samples) with the board's calibration applied; unchanged without one."""
+        if self.calibration is None:
+            return frame
+        return self.calibration.apply(frame, self.profile, rx=AntennaLayout(chips=self.chips).recorded_rx())
 
 
 @dataclass
@@ -99,7 +106,7 @@ class Mapper:
         """The SAR half of :meth:`integrate`: returns the pending occupancy update of this frame."""
         self.check_frame(radar, frame)
         setup = self.radars[radar]
-        frame = self._calibrated(setup, frame)
+        frame = setup.calibrated(frame)
         slots, rx_idx, rx_raw = self._selection[radar]
         spectrum = range_spectrum(frame[:, slots][:, :, rx_idx], upsample=self.config.sar.upsample)
         poses = radar_poses[:, slots]
@@ -107,17 +114,11 @@ class Mapper:
         rx = apply(poses[:, :, None], rx_positions()[rx_raw])                     # (L, S, R, 3)
         tx = np.broadcast_to(tx[:, :, None, :], rx.shape)
         n = spectrum.shape[0] * spectrum.shape[1] * spectrum.shape[2]
-        mid = radar_poses[radar_poses.shape[0] // 2, radar_poses.shape[1] // 2]
+        mid = mid_frame_pose(radar_poses)
         self.last_cells = self.sar.integrate(spectrum.reshape(n, -1), tx.reshape(n, 3), rx.reshape(n, 3), mid,
                                              setup.profile)
         self.stats.frames[radar] += 1
         return Pending(radar, mid, self.config.occupancy.min_count_frames * n, float(n))
-
-    def _calibrated(self, setup: RadarSetup, frame: np.ndarray) -> np.ndarray:
-        if setup.calibration is None:
-            return frame
-        rx = AntennaLayout(chips=setup.chips).recorded_rx()
-        return setup.calibration.apply(frame, setup.profile, rx=rx)
 
     def queue_update(self, item: Pending, amplitudes) -> None:
         """The occupancy half: queue ``item``, run the update of the frame ``delay`` frames back.

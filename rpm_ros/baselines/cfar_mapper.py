@@ -14,6 +14,7 @@ from rpm_ros.baselines.cfar import CfarConfig
 from rpm_ros.baselines.point_cloud import frame_point_cloud
 from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.occupancy.octomap_grid import insert_scan, new_octree, project
+from rpm_ros.poses.chirp_poses import mid_frame_pose
 from rpm_ros.poses.se3 import apply
 from rpm_ros.radar.antenna import AntennaLayout
 
@@ -38,10 +39,8 @@ class CfarMapper:
         """Detect, filter and insert one frame; ``radar_poses``: world_T_radar (loops, slots, 4, 4)."""
         setup = self.radars[radar]
         rx = AntennaLayout(chips=setup.chips).recorded_rx()
-        if setup.calibration is not None:
-            frame = setup.calibration.apply(frame, setup.profile, rx=rx)
-        mid = radar_poses[radar_poses.shape[0] // 2, radar_poses.shape[1] // 2]
-        cloud = frame_point_cloud(frame, setup.profile, rx, radar_velocity(radar_poses, setup.profile), self.cfar)
+        mid = mid_frame_pose(radar_poses)
+        cloud = frame_point_cloud(setup.calibrated(frame), setup.profile, rx, radar_velocity(radar_poses, setup.profile), self.cfar)
         world = apply(mid, cloud.xyz)
         insert_scan(self.tree, world, mid[:3, 3], self.cfar.max_range)
         index = np.full(len(cloud), self.stats.frames[radar], dtype=float)
@@ -71,5 +70,4 @@ def radar_velocity(radar_poses: np.ndarray, profile) -> np.ndarray:
         return np.zeros(3)
     elapsed = (loops - 1) * profile.n_tx_slots * profile.chirp_interval
     v_world = (radar_poses[-1, 0, :3, 3] - radar_poses[0, 0, :3, 3]) / elapsed
-    mid = radar_poses[loops // 2, radar_poses.shape[1] // 2]
-    return mid[:3, :3].T @ v_world
+    return mid_frame_pose(radar_poses)[:3, :3].T @ v_world

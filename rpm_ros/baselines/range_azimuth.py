@@ -19,6 +19,7 @@ import numpy as np
 import scipy.fft
 
 from rpm_ros.radar.antenna import unique_azimuth_channels
+from rpm_ros.poses.chirp_poses import mid_frame_pose
 from rpm_ros.radar.profile import ChirpProfile
 from rpm_ros.radar.range_fft import range_spectrum
 
@@ -77,10 +78,8 @@ class RangeAzimuthMapper:
         from rpm_ros.radar.antenna import AntennaLayout
 
         setup = self.radars[radar]
-        if setup.calibration is not None:
-            frame = setup.calibration.apply(frame, setup.profile, rx=AntennaLayout(chips=setup.chips).recorded_rx())
-        image = range_azimuth(frame, setup.profile, AntennaLayout(chips=setup.chips).recorded_rx())
-        pose = radar_poses[radar_poses.shape[0] // 2, radar_poses.shape[1] // 2]
+        image = range_azimuth(setup.calibrated(frame), setup.profile, AntennaLayout(chips=setup.chips).recorded_rx())
+        pose = mid_frame_pose(radar_poses)
         res = self.config.sar.resolution
         inv = np.linalg.inv(pose)
 

@@ -44,6 +44,7 @@ from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.nodes.sar import UPDATE_TOPIC
 from rpm_ros.occupancy.export import occupancy_grid_data
 from rpm_ros.pipeline import Mapper, Pending
+from rpm_ros.poses.chirp_poses import mid_frame_pose
 from rpm_ros.sar.sar_map import AmplitudeCopy
 
 try:  # map_msgs is not part of the pip-installed ROS 2; a full install has it
@@ -199,9 +200,8 @@ class OccupancyMapper(Node):
 
 
 def mid_pose(poses: np.ndarray, slots: int) -> np.ndarray:
-    """The mid-frame pose the core uses: loop L//2, slot S//2 of the (L*S) chirp poses in firing order."""
-    loops = len(poses) // slots
-    return poses[(loops // 2) * slots + slots // 2]
+    """The mid-frame pose the core uses, from the (L*S, 4, 4) chirp poses in firing order."""
+    return mid_frame_pose(poses.reshape(-1, slots, 4, 4))
 
 
 def main(args=None) -> None:

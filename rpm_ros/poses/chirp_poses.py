@@ -24,3 +24,8 @@ def extrinsic_matrix(extrinsic_T, extrinsic_R) -> np.ndarray:
     T[:3, :3] = np.asarray(extrinsic_R, dtype=np.float64).reshape(3, 3)
     T[:3, 3] = np.asarray(extrinsic_T, dtype=np.float64)
     return T
+
+
+def mid_frame_pose(radar_poses: np.ndarray) -> np.ndarray:
+    """The frame's reference pose: loop ``L // 2``, TX slot ``S // 2`` of world_T_radar (L, S, 4, 4)."""
+    return radar_poses[radar_poses.shape[0] // 2, radar_poses.shape[1] // 2]

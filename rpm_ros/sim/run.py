@@ -20,6 +20,7 @@ from rpm_ros.errors import ConfigError, SceneError
 from rpm_ros.io import map_files, png
 from rpm_ros.io.bag import RunBagWriter
 from rpm_ros.io.radar_frames import chirp_config_json
+from rpm_ros.poses.chirp_poses import mid_frame_pose
 from rpm_ros.poses.se3 import apply, invert, matrix_to_quaternion, rot_z, rpy_to_matrix, transform
 from rpm_ros.radar.antenna import rx_positions, tx_positions, tx_id_of_slot
 from rpm_ros.radar.calibration import calibration_for_errors, write_calibration
@@ -202,7 +203,7 @@ def _frame(scene, p: Plan, mount, k: int, i: int, t_start: float, segments, scat
     radar_T = body_poses(p.path, p.arc_length(chirp_t)) @ radar_extrinsic(mount)
     tx = apply(radar_T, tx_positions()[: profile.n_tx_slots])           # (L, S, 3)
     rx = apply(radar_T[:, :, None], rx_positions())                     # (L, S, 16, 3)
-    mid = radar_T[profile.num_loops // 2, profile.n_tx_slots // 2]
+    mid = mid_frame_pose(radar_T)
     ret = radar_returns(mid[:3, 3], mid[:2, 0] / np.linalg.norm(mid[:2, 0]), scatterers, segments,
                         scene.effects, profile.max_range)
     gain, delay = mismatch if mismatch is not None else (None, None)
