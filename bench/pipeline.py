@@ -7,9 +7,11 @@ radars), then maps it with one radar and with two, each in a fresh child process
 seconds of processing, the real-time factor (processing time / recorded time: below 1 keeps up) and
 the peak resident memory of the process that mapped (the real-time factor is the steady state: the
 clock starts after the first two frames, which carry torch.compile's one-off compilation); the
-ratio of each against the offline one-radar run (the reference, in this same invocation). Last line: key=value figures.
+ratio of each against the offline one-radar run of the first backend (the reference, in this same
+invocation). Each ``--backends`` value (sar.backend: exact, grouped, ...) runs all four. Last line:
+key=value figures.
 
-    .venv/bin/python bench/pipeline.py [--duration 4] [--loops 64] [--out DIR] [--no-graph]
+    .venv/bin/python bench/pipeline.py [--duration 4] [--loops 64] [--backends exact,grouped] [--out DIR] [--no-graph]
 """
 from __future__ import annotations
 
@@ -28,7 +30,10 @@ REPO = Path(__file__).resolve().parents[1]
 WARM = 2  # frames before the steady-state clock starts (torch.compile, first allocations)
 
 
-def _offline_child(sim: str, out: str, radars: list[str], queue) -> None:
+def _offline_child(sim: str, out: str, radars: list[str], backend: str, queue) -> None:
+    from dataclasses import replace
+
+    from rpm_ros.io.run_input import open_input
     from rpm_ros.offline import map_run
 
     start = time.monotonic()
@@ -37,25 +42,27 @@ def _offline_child(sim: str, out: str, radars: list[str], queue) -> None:
     def progress(done: int, total: int) -> None:
         marks.setdefault(done, time.monotonic())
 
-    stats = map_run(sim, out, radars=radars, progress=progress)
+    config = open_input(sim, None, radars).params.config
+    config = replace(config, sar=replace(config.sar, backend=backend))
+    stats = map_run(sim, out, config=config, radars=radars, progress=progress)
     end = time.monotonic()
     frames = sum(stats["frames_used"].values())
     queue.put({"seconds": end - start, "frames": frames, "steady_per_frame": (end - marks[WARM]) / (frames - WARM),
                "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0})
 
 
-def offline(sim: Path, out: Path, radars: list[str]) -> dict:
+def offline(sim: Path, out: Path, radars: list[str], backend: str) -> dict:
     """The offline mapper on ``radars`` in a fresh process: seconds, frames, peak RSS [MB]."""
     ctx = multiprocessing.get_context("spawn")
     queue = ctx.Queue()
-    proc = ctx.Process(target=_offline_child, args=(str(sim), str(out), radars, queue))
+    proc = ctx.Process(target=_offline_child, args=(str(sim), str(out), radars, backend, queue))
     proc.start()
     result = queue.get()
     proc.join()
     return result
 
 
-def graph(sim: Path, out: Path, radars: list[str]) -> dict | None:
+def graph(sim: Path, out: Path, radars: list[str], backend: str) -> dict | None:
     """The four nodes in one process, fed by ``rpm-ros play`` (sim time); None without rclpy."""
     try:
         from rpm_ros.nodes.probe import BIN, GraphProbe, start, stop
@@ -65,7 +72,7 @@ def graph(sim: Path, out: Path, radars: list[str]) -> dict | None:
 
     frames = sum(len(Capture(sim / r)) for r in radars)
     out.mkdir(parents=True, exist_ok=True)
-    params = ["-p", f"queue_depth:={frames + 10}", "-p", f"save_dir:={out}"]
+    params = ["-p", f"queue_depth:={frames + 10}", "-p", f"save_dir:={out}", "-p", f"sar.backend:={backend}"]
     proc = start([str(BIN / "rpm-ros"), "run", "--params", str(_params_for(sim, radars)), "--use-sim-time",
                   "--ros-args", *params], out / "graph.log", out)
     probe = GraphProbe()
@@ -121,6 +128,7 @@ def main() -> int:
     ap.add_argument("--loops", type=int, default=64, help="chirp loops per frame (paper: 64)")
     ap.add_argument("--out", help="work folder (default: a temporary one, removed afterwards)")
     ap.add_argument("--no-graph", action="store_true", help="skip the ROS node graph")
+    ap.add_argument("--backends", default="exact,grouped", help="sar.backend values to run (the first is the reference)")
     args = ap.parse_args()
 
     from rpm_ros.sim.run import simulate
@@ -135,31 +143,32 @@ def main() -> int:
     scene = load_scene(args.scene)
     names = [r.name for r in scene.radars]
     rows = []
-    for radars in ([names[0]], names[:2]):
-        for kind in ("offline", "graph"):
-            if kind == "graph" and args.no_graph:
-                continue
-            folder = work / f"{kind}_{len(radars)}"
-            shutil.rmtree(folder, ignore_errors=True)
-            res = offline(sim, folder, radars) if kind == "offline" else graph(sim, folder, radars)
-            if res is None:
-                print("graph: rclpy is not installed; skipped", file=sys.stderr)
-                continue
-            recorded = res["frames"] / len(radars) * scene_frame_period(sim, radars[0])
-            res.update(kind=kind, radars=len(radars), recorded_s=recorded,
-                       rtf=res["steady_per_frame"] * res["frames"] / recorded)
-            rows.append(res)
-            print(f"{kind:8s} {len(radars)} radar(s): {res['frames']} frames in {res['seconds']:.1f} s "
-                  f"({res['steady_per_frame']:.3f} s/frame after the first {WARM}) for {recorded:.1f} s recorded: "
-                  f"real-time factor {res['rtf']:.2f}, peak RSS {res['peak_rss_mb']:.0f} MB", flush=True)
+    for backend in args.backends.split(","):
+        for radars in ([names[0]], names[:2]):
+            for kind in ("offline", "graph"):
+                if kind == "graph" and args.no_graph:
+                    continue
+                folder = work / f"{backend}_{kind}_{len(radars)}"
+                shutil.rmtree(folder, ignore_errors=True)
+                res = (offline if kind == "offline" else graph)(sim, folder, radars, backend)
+                if res is None:
+                    print("graph: rclpy is not installed; skipped", file=sys.stderr)
+                    continue
+                recorded = res["frames"] / len(radars) * scene_frame_period(sim, radars[0])
+                res.update(kind=kind, backend=backend, radars=len(radars), recorded_s=recorded,
+                           rtf=res["steady_per_frame"] * res["frames"] / recorded)
+                rows.append(res)
+                print(f"{backend:8s} {kind:8s} {len(radars)} radar(s): {res['frames']} frames in {res['seconds']:.1f} s "
+                      f"({res['steady_per_frame']:.3f} s/frame after the first {WARM}) for {recorded:.1f} s recorded: "
+                      f"real-time factor {res['rtf']:.2f}, peak RSS {res['peak_rss_mb']:.0f} MB", flush=True)
     ref = rows[0]
     for r in rows:
-        print(f"  {r['kind']} x{r['radars']}: {r['rtf'] / ref['rtf']:.2f}x the reference's real-time factor, "
+        print(f"  {r['backend']} {r['kind']} x{r['radars']}: {r['rtf'] / ref['rtf']:.2f}x the reference's real-time factor, "
               f"{r['peak_rss_mb'] / ref['peak_rss_mb']:.2f}x its memory")
     if not args.out:
         shutil.rmtree(work, ignore_errors=True)
-    figures = " ".join(f"{r['kind']}{r['radars']}_rtf={r['rtf']:.3f} "
-                       f"{r['kind']}{r['radars']}_peak_mb={r['peak_rss_mb']:.0f}" for r in rows)
+    figures = " ".join(f"{r['backend']}_{r['kind']}{r['radars']}_rtf={r['rtf']:.3f} "
+                       f"{r['backend']}_{r['kind']}{r['radars']}_peak_mb={r['peak_rss_mb']:.0f}" for r in rows)
     print(f"loops={args.loops} cpus={os.cpu_count()} {figures}")
     return 0
 

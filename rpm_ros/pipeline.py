@@ -108,7 +108,9 @@ class Mapper:
         setup = self.radars[radar]
         frame = setup.calibrated(frame)
         slots, rx_idx, rx_raw = self._selection[radar]
-        spectrum = range_spectrum(frame[:, slots][:, :, rx_idx], upsample=self.config.sar.upsample)
+        if not (np.array_equal(slots, np.arange(frame.shape[1])) and np.array_equal(rx_idx, np.arange(frame.shape[2]))):
+            frame = frame[:, slots][:, :, rx_idx]                             # a subset (the device ablation)
+        spectrum = range_spectrum(frame, upsample=self.config.sar.upsample)
         poses = radar_poses[:, slots]
         tx = apply(poses, tx_positions()[slots])                                   # (L, S, 3)
         rx = apply(poses[:, :, None], rx_positions()[rx_raw])                     # (L, S, R, 3)

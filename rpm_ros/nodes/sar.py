@@ -50,6 +50,7 @@ class SarBackprojection(Node):
         self.frames: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
         self.poses: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
         self.work: list[tuple[float, str, tuple]] = []
+        self.load: float | None = None
         self.lock = threading.Lock()
         self.diag = Diagnostics(self)
         self.pubs = {r: self.create_publisher(PointCloud2, f"{r}/{UPDATE_TOPIC}", qos.UPDATES) for r in radars}
@@ -139,9 +140,21 @@ class SarBackprojection(Node):
         self.pubs[radar].publish(sar_update_msg(cells.ix, cells.iy, mag, cnt, pending.contributions, frame_msg.header.stamp,
                                                 pose_msg.header.frame_id))
         self.diag.count("processed")
-        self.diag.set("seconds_per_frame", time.monotonic() - start)
+        self._check_rate(time.monotonic() - start)
         self.diag.set("latency_s", self.get_clock().now().nanoseconds * 1e-9 - from_time(frame_msg.header.stamp))
 
+
+    def _check_rate(self, seconds: float) -> None:
+        """Say so when back-projection is slower than the radars deliver frames (frames will be dropped)."""
+        self.diag.set("seconds_per_frame", seconds)
+        self.load = seconds if self.load is None else 0.9 * self.load + 0.1 * seconds     # [s per frame], smoothed
+        rate = sum(1.0 / s.profile.frame_period for s in self.setups.values())      # frames/s arriving
+        self.diag.set("load", self.load * rate)
+        if self.load * rate > 1.0:
+            self.get_logger().warning(
+                f"falling behind: {self.load:.2f} s per frame, the radars deliver {rate:.1f} frames/s; whole frames "
+                f"are dropped when {self.p['queue_depth']} wait (sar.backend '{self.config.sar.backend}'; "
+                "'grouped' is the accelerated mode)", throttle_duration_sec=10.0)
 
     def _publish_image(self) -> None:
         """The SAR amplitude in dB (40 dB span, mono8, top row = max y) for RViz."""

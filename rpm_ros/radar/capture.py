@@ -126,8 +126,7 @@ class Capture:
 
     def frame(self, i: int) -> np.ndarray:
         """Frame ``i`` as complex64, shape (loops, slots, rx, samples)."""
-        iq = self.frame_iq(i).astype(np.float32)
-        return (iq[..., 0] + 1j * iq[..., 1]).astype(np.complex64)
+        return self.frame_iq(i).astype(np.float32).view(np.complex64)[..., 0]   # (I, Q) pairs read as complex
 
     def summary(self) -> dict:
         """A JSON-ready description (what ``rpm-ros capture-info`` prints)."""

@@ -23,9 +23,12 @@ def range_spectrum(chirps: np.ndarray, upsample: int = 1, centred: bool = True, 
     """
     n = chirps.shape[-1]
     window = np.hanning(n).astype(np.float32)
-    x = chirps - chirps.mean(axis=-1, keepdims=True)
-    x = x * (window / window.sum())
-    spec = scipy.fft.fft(x.astype(np.complex64, copy=False), n=n * upsample, axis=-1, workers=workers)
+    padded = np.zeros(chirps.shape[:-1] + (n * upsample,), np.complex64)
+    x = padded[..., :n]                      # in place: the mean removed, windowed, zero-padded
+    x[...] = chirps
+    x -= x.mean(axis=-1, keepdims=True)
+    x *= window / window.sum()
+    spec = scipy.fft.fft(padded, axis=-1, workers=workers, overwrite_x=True)
     if centred:
         spec *= centring_ramp(n, upsample)
     return spec.astype(np.complex64, copy=False)

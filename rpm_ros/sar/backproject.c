@@ -125,12 +125,15 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
  * group the range migrates by a fraction of a bin: 16 loops at 1 m/s move 9 mm, the bin is 30 mm).
  */
 
-/* X[(vg * n_kb + kk) * n_nu + n] = sum_m S[(start[g] + m) * V + v, k_lo + kk] W[(g * G_max + m) * n_nu + n]
- * for vg = v * n_groups + g in [vg_begin, vg_end). S: (L * V, K, 2); W: (n_groups, G_max, n_nu, 2). */
-void rpm_group_dft(const float *spec, int64_t n_virtual, int64_t n_bins, const int32_t *group_start,
-                   const int32_t *group_len, int64_t n_groups, int64_t g_max, const float *twiddle, int64_t n_nu,
-                   int64_t k_lo,
-                   int64_t n_kb, int64_t vg_begin, int64_t vg_end, float *x) {
+/* X[(vg * n_kb + kk) * n_nu + n] = sum_m S[(start[g] + m) * V + v, k_lo + kk] W[g, m, n]
+ * for vg = v * n_groups + g in [vg_begin, vg_end). S: (L * V, K, 2) interleaved; W: (n_groups, G_max, 2, n_nu),
+ * real and imaginary parts apart (the sums over nu vectorise); X: (n_vg, n_kb, n_nu, 2) interleaved. */
+#define MAX_NU 1024
+int rpm_group_dft(const float *spec, int64_t n_virtual, int64_t n_bins, const int32_t *group_start,
+                  const int32_t *group_len, int64_t n_groups, int64_t g_max, const float *twiddle, int64_t n_nu,
+                  int64_t k_lo, int64_t n_kb, int64_t vg_begin, int64_t vg_end, float *x) {
+    if (n_nu > MAX_NU) return -1;
+    float acc_r[MAX_NU], acc_i[MAX_NU];
     for (int64_t vg = vg_begin; vg < vg_end; vg++) {
         const int64_t v = vg / n_groups, g = vg % n_groups;
         float *xp = x + 2 * vg * n_kb * n_nu;
@@ -138,18 +141,56 @@ void rpm_group_dft(const float *spec, int64_t n_virtual, int64_t n_bins, const i
         const float *col = spec + 2 * (group_start[g] * n_virtual + v) * n_bins + 2 * k_lo;
         const int64_t stride = 2 * n_virtual * n_bins;     /* one loop further in S */
         for (int64_t kk = 0; kk < n_kb; kk++) {           /* one row of X stays in L1 over the group */
-            float *out = xp + 2 * kk * n_nu;
-            for (int64_t n = 0; n < 2 * n_nu; n++) out[n] = 0.0f;
+            for (int64_t n = 0; n < n_nu; n++) { acc_r[n] = 0.0f; acc_i[n] = 0.0f; }
             for (int m = 0; m < group_len[g]; m++) {
                 const float sr = col[m * stride + 2 * kk], si = col[m * stride + 2 * kk + 1];
-                const float *w = w0 + 2 * m * n_nu;
+                const float *wr = w0 + 2 * m * n_nu, *wi = wr + n_nu;
                 for (int64_t n = 0; n < n_nu; n++) {
-                    const float wr = w[2 * n], wi = w[2 * n + 1];
-                    out[2 * n] += sr * wr - si * wi;
-                    out[2 * n + 1] += sr * wi + si * wr;
+                    acc_r[n] += sr * wr[n] - si * wi[n];
+                    acc_i[n] += sr * wi[n] + si * wr[n];
                 }
             }
+            float *out = xp + 2 * kk * n_nu;
+            for (int64_t n = 0; n < n_nu; n++) { out[2 * n] = acc_r[n]; out[2 * n + 1] = acc_i[n]; }
         }
+    }
+    return 0;
+}
+
+/* acc[2j], acc[2j+1] += X(idx[j] + fn[j] along nu, + fk[j] along range) * (cs[j] - i sn[j]). */
+static inline void lookup(const float *plane, int64_t n_nu, const int32_t *idx, const float *fk, const float *fn,
+                          const float *cs, const float *sn, float *acc, int n) {
+    int j = 0;
+#ifdef __AVX2__
+    const __m256i pairs = _mm256_setr_epi32(0, 0, 1, 1, 2, 2, 3, 3);
+    const double *p00 = (const double *)plane, *p10 = p00 + n_nu;    /* complex values as 64-bit lanes */
+    for (; j + 4 <= n; j += 4) {
+        const __m128i vi = _mm_loadu_si128((const __m128i *)(idx + j));
+        const __m256 a00 = _mm256_castpd_ps(_mm256_i32gather_pd(p00, vi, 8));
+        const __m256 a01 = _mm256_castpd_ps(_mm256_i32gather_pd(p00 + 1, vi, 8));
+        const __m256 a10 = _mm256_castpd_ps(_mm256_i32gather_pd(p10, vi, 8));
+        const __m256 a11 = _mm256_castpd_ps(_mm256_i32gather_pd(p10 + 1, vi, 8));
+        const __m256 wn = _mm256_permutevar8x32_ps(_mm256_castps128_ps256(_mm_loadu_ps(fn + j)), pairs);
+        const __m256 wk = _mm256_permutevar8x32_ps(_mm256_castps128_ps256(_mm_loadu_ps(fk + j)), pairs);
+        const __m256 co = _mm256_permutevar8x32_ps(_mm256_castps128_ps256(_mm_loadu_ps(cs + j)), pairs);
+        const __m256 si = _mm256_permutevar8x32_ps(_mm256_castps128_ps256(_mm_loadu_ps(sn + j)), pairs);
+        const __m256 r0 = _mm256_fmadd_ps(wn, _mm256_sub_ps(a01, a00), a00);
+        const __m256 r1 = _mm256_fmadd_ps(wn, _mm256_sub_ps(a11, a10), a10);
+        const __m256 s = _mm256_fmadd_ps(wk, _mm256_sub_ps(r1, r0), r0);                 /* (sr, si) */
+        const __m256 t = _mm256_mul_ps(_mm256_permute_ps(s, 0xB1), si);
+        const __m256 r = _mm256_fmsubadd_ps(s, co, t);
+        _mm256_storeu_ps(acc + 2 * j, _mm256_add_ps(_mm256_loadu_ps(acc + 2 * j), r));
+    }
+#endif
+    for (; j < n; j++) {
+        const float *p = plane + 2 * idx[j];          /* (re, im) at nu_n and nu_n+1, range bin k */
+        const float *p2 = p + 2 * n_nu;                 /* the same at range bin k + 1 */
+        const float a = fn[j], b = fk[j];
+        const float r0 = p[0] + a * (p[2] - p[0]), i0 = p[1] + a * (p[3] - p[1]);
+        const float r1 = p2[0] + a * (p2[2] - p2[0]), i1 = p2[1] + a * (p2[3] - p2[1]);
+        const float sr = r0 + b * (r1 - r0), si = i0 + b * (i1 - i0);
+        acc[2 * j] += sr * cs[j] + si * sn[j];
+        acc[2 * j + 1] += si * cs[j] - sr * sn[j];
     }
 }
 
@@ -197,27 +238,7 @@ void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int
                 cs[j] = sign * co * valid;
             }
             for (int j = 0; j < n; j++) idx[j] = (int32_t)idxf[j];
-            const float *plane = x + 2 * vg * n_kb * n_nu;
-            for (int j = 0; j < n; j++) {
-                const float *p = plane + 2 * idx[j];          /* (re, im) at nu_n and nu_n+1, range bin k */
-                const float *p2 = p + 2 * n_nu;                 /* the same at range bin k + 1 */
-                float sr, si;
-#ifdef __AVX2__
-                const __m128 lo = _mm_loadu_ps(p), hi = _mm_loadu_ps(p2);
-                const __m128 c = _mm_fmadd_ps(_mm_set1_ps(fk[j]), _mm_sub_ps(hi, lo), lo);
-                const __m128 r = _mm_fmadd_ps(_mm_set1_ps(fn[j]), _mm_sub_ps(_mm_movehl_ps(c, c), c), c);
-                sr = _mm_cvtss_f32(r);
-                si = _mm_cvtss_f32(_mm_shuffle_ps(r, r, 1));
-#else
-                const float a = fn[j], b = fk[j];
-                const float r0 = p[0] + a * (p[2] - p[0]), i0 = p[1] + a * (p[3] - p[1]);
-                const float r1 = p2[0] + a * (p2[2] - p2[0]), i1 = p2[1] + a * (p2[3] - p2[1]);
-                sr = r0 + b * (r1 - r0);
-                si = i0 + b * (i1 - i0);
-#endif
-                acc[2 * j] += sr * cs[j] + si * sn[j];
-                acc[2 * j + 1] += si * cs[j] - sr * sn[j];
-            }
+            lookup(x + 2 * vg * n_kb * n_nu, n_nu, idx, fk, fn, cs, sn, acc, n);
         }
         for (int j = 0; j < 2 * n; j++) out[2 * q0 + j] += acc[j];
     }

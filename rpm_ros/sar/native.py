@@ -67,7 +67,7 @@ def _build() -> ctypes.CDLL:
     f.argtypes = [ptr, i64, i64, ptr, ptr, ptr, i64, i64, f32, f32, ptr]
     f.restype = None
     dll.rpm_group_dft.argtypes = [ptr, i64, i64, ptr, ptr, i64, i64, ptr, i64, i64, i64, i64, i64, ptr]
-    dll.rpm_group_dft.restype = None
+    dll.rpm_group_dft.restype = ctypes.c_int
     dll.rpm_backproject_grouped.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr, ptr, i64, i64, f32, f32, f32, f32,
                                             f32, ptr]
     dll.rpm_backproject_grouped.restype = None
@@ -116,6 +116,18 @@ def _run_parts(bounds: list[int], fn) -> None:
         fn(bounds[0], bounds[1])
     else:
         list(_pool(len(bounds) - 1).map(lambda k: fn(bounds[k], bounds[k + 1]), range(len(bounds) - 1)))
+
+
+_local = threading.local()
+
+
+def _scratch(shape: tuple[int, ...]) -> np.ndarray:
+    """A float32 work array of ``shape``, reused by this thread's next call (fresh pages cost ~20 ms per 85 MB)."""
+    size = int(np.prod(shape))
+    buf = getattr(_local, "buf", None)
+    if buf is None or buf.size < size:
+        buf = _local.buf = np.empty(size, np.float32)
+    return buf[:size].reshape(shape)
 
 
 def _by_range(cells: np.ndarray) -> np.ndarray:
@@ -186,7 +198,8 @@ def backproject_grouped(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, ce
         n_nu = int(np.ceil(-2 * nu0 / dnu)) + 2
     nus = nu0 + dnu * np.arange(n_nu)
     centred = np.arange(group)[None, :] - 0.5 * (lens[:, None] - 1)                     # (G groups, group)
-    twiddle = np.ascontiguousarray(np.exp(-2j * np.pi * centred[:, :, None] * nus), np.complex64)
+    w = np.exp(-2j * np.pi * centred[:, :, None] * nus)                                  # (G groups, group, n_nu)
+    twiddle = np.ascontiguousarray(np.stack([w.real, w.imag], axis=2), np.float32)       # real, imag apart
     # range band of the bins any cell can read
     cells = np.ascontiguousarray(cells, np.float32)
     r = np.sqrt(np.einsum("ij,ij->i", cells, cells))
@@ -194,7 +207,9 @@ def backproject_grouped(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, ce
     k_lo = int(max(0, np.floor((r.min() - reach) * inv_bin) - 1))
     k_hi = int(min(n_k - 1, np.ceil((r.max() + reach) * inv_bin) + 2))
     n_kb = max(2, k_hi - k_lo + 1)
-    x = np.empty((n_v * n_g, n_kb, n_nu, 2), np.float32)
+    x = _scratch((n_v * n_g, n_kb, n_nu, 2))
+    if n_nu > 1024:
+        raise ValueError(f"grouped back-projection: {n_nu} Doppler points (at most 1024); lower doppler_oversample")
     _run_parts(_split(n_v * n_g, threads), lambda a, b: dll.rpm_group_dft(
         spec.ctypes.data, n_v, n_k, starts.ctypes.data, lens.ctypes.data, n_g, group, twiddle.ctypes.data, n_nu, k_lo,
         n_kb, a, b, x.ctypes.data))
