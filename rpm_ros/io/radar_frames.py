@@ -61,4 +61,4 @@ def frame_from_image(height: int, width: int, encoding: str, step: int, data, pr
     if raw.size != rows * profile.num_samples * 2:
         raise BagError(f"{where}: data holds {raw.size * 2} bytes, expected {rows * step} (height x step)")
     iq = raw.reshape(profile.num_loops, profile.n_tx_slots, n_rx, profile.num_samples, 2).astype(np.float32)
-    return (iq[..., 0] + 1j * iq[..., 1]).astype(np.complex64)
+    return iq.view(np.complex64)[..., 0]            # (I, Q) pairs read as complex, no complex128 temporary

@@ -34,7 +34,9 @@ def image_from_frame(frame_iq: np.ndarray, stamp: float, frame_id: str) -> Image
     f = radar_frames.image_fields(frame_iq)
     msg = Image(height=f["height"], width=f["width"], encoding=f["encoding"], is_bigendian=0, step=f["step"])
     msg.header.stamp, msg.header.frame_id = to_time(stamp), frame_id
-    msg.data = array.array("B", f["data"].tobytes())
+    data = array.array("B")
+    data.frombytes(f["data"])             # one copy, straight from the contiguous array
+    msg.data = data
     return msg
 
 
