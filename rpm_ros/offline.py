@@ -120,6 +120,9 @@ def _map_frames(run: RunInput, mapper: Mapper, config: MapperConfig, progress) -
     used = sum(stats["frames_used"].values())
     stats["seconds"] = time.monotonic() - start
     stats["seconds_per_frame"] = stats["seconds"] / max(used, 1)
+    sar = getattr(mapper, "sar", None)
+    if sar is not None:
+        stats["kernel"] = sar.kernel       # native (C), grouped, compiled (torch.compile) or eager
     return stats
 
 

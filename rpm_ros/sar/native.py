@@ -53,7 +53,11 @@ def _build() -> ctypes.CDLL:
                          + _cpu_tag().encode()).hexdigest()[:16]
     lib = cache_dir() / f"backproject-{key}.so"
     if not lib.exists():
-        lib.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            lib.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OSError(f"cannot create the kernel cache folder {lib.parent} ({exc.strerror}); "
+                          "set RPM_ROS_CACHE to a writable folder") from exc
         with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
             part = Path(tmp) / lib.name
             done = subprocess.run([compiler, *FLAGS, "-o", str(part), str(SOURCE), "-lm"], capture_output=True,
