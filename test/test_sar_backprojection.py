@@ -1,5 +1,6 @@
 """Physics of the incremental back-projection (method.md section 2) on simulated point targets and walls."""
 import numpy as np
+import pytest
 
 from rpm_ros.config import SarConfig
 from rpm_ros.poses.se3 import apply, rot_z, transform
@@ -154,3 +155,13 @@ def test_c_kernel_matches_float64_back_projection_over_every_phase_and_bin():
         err = np.abs(got - reference).max() / np.abs(reference).max()
         ser = 10 * np.log10(np.sum(np.abs(reference) ** 2) / np.sum(np.abs(got - reference) ** 2))
         assert err < 1e-3 and ser > 60, f"threads {threads}: relative error {err:.2e}, SER {ser:.1f} dB"
+
+
+def test_without_the_c_kernel_exact_falls_back_to_torch_with_a_warning_and_grouped_says_why(monkeypatch):
+    from rpm_ros.errors import ConfigError
+    from rpm_ros.sar import native
+    monkeypatch.setattr(native, "_state", {"error": "no C compiler found (set CC, or install gcc)"})
+    with pytest.warns(RuntimeWarning, match="C kernel is unavailable.*no C compiler"):
+        assert SarMap(_cfg(backend="exact", compile=True)).kernel == "compiled"
+    with pytest.raises(ConfigError, match="grouped.*no C compiler"):
+        SarMap(_cfg(backend="grouped"))
