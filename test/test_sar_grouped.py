@@ -39,3 +39,43 @@ def test_grouped_back_projection_maps_within_0_02_fscore_and_0_05_m_chamfer_of_e
     ser = 10 * np.log10(np.sum(ea ** 2) / np.sum((fa - ea) ** 2))
     assert ser > 25, f"grouped SAR amplitude vs exact: {ser:.1f} dB"
     print(f"exact {exact}\ngrouped {fast}\ngrouped vs exact {same}\nSAR amplitude SER {ser:.1f} dB")
+
+
+def _moving_frame(speed: float, loops: int):
+    """A simulated frame of three point targets seen by a radar moving at ``speed`` [m/s] along x."""
+    from rpm_ros.poses.se3 import apply, rot_z, transform
+    from rpm_ros.radar.antenna import rx_positions, tx_positions
+    from rpm_ros.radar.profile import ChirpProfile
+    from rpm_ros.radar.range_fft import range_spectrum
+    from rpm_ros.sim.fmcw import synthesize
+    profile = ChirpProfile(num_loops=loops)
+    t = profile.chirp_start_times()
+    poses = transform(rot_z(np.full(t.shape, np.pi / 2)), np.stack([speed * t, 0 * t, 0 * t], -1))
+    targets = np.array([[0.4, 1.0, 0.0], [-1.5, 3.0, 0.0], [2.2, 0.8, 0.0]])   # the last one near the motion axis
+    tx, rx = apply(poses, tx_positions()), apply(poses[:, :, None], rx_positions())
+    raw = synthesize(profile, tx, rx, targets, targets, np.array([20.0, 20.0, 40.0]))
+    spec = range_spectrum(raw, upsample=2).reshape(-1, profile.num_samples * 2)
+    n = spec.shape[0]
+    origin = poses[loops // 2, 6][:3, 3]
+    tx = (np.broadcast_to(tx[:, :, None], rx.shape).reshape(n, 3) - origin).astype(np.float32)
+    rx = (rx.reshape(n, 3) - origin).astype(np.float32)
+    g = np.mgrid[-2.5:2.5:0.1, 0.5:6.5:0.1].reshape(2, -1).T
+    cells = np.c_[g, np.zeros(len(g))].astype(np.float32) - origin.astype(np.float32)
+    return profile, spec, tx, rx, cells
+
+
+def test_grouped_kernel_matches_exact_for_uneven_groups_and_fast_motion():
+    """20 loops in groups of 8 (8, 8, 4); at 3 m/s the per-loop phase step of the target near the motion axis
+    passes half a turn (0.8 turns per loop), where a
+    Doppler axis folded modulo one turn would flip the sign of even groups."""
+    from rpm_ros.radar.profile import SPEED_OF_LIGHT
+    from rpm_ros.sar import native
+    for speed in (1.0, 3.0):
+        profile, spec, tx, rx, cells = _moving_frame(speed, 20)
+        inv_bin = 1 / profile.range_bin_spacing(2)
+        turns = 2 * profile.centre_sample_freq / SPEED_OF_LIGHT
+        exact = native.backproject(spec, tx, rx, cells, inv_bin, turns, threads=2)
+        fast = native.backproject_grouped(spec, tx, rx, cells, inv_bin, turns, loops=20, group=8, oversample=4,
+                                          threads=2)
+        ser = 10 * np.log10(np.sum(np.abs(exact) ** 2) / np.sum(np.abs(fast - exact) ** 2))
+        assert ser > 25, f"{speed} m/s: grouped against exact {ser:.1f} dB"

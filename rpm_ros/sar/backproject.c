@@ -194,7 +194,7 @@ static inline void lookup(const float *plane, int64_t n_nu, const int32_t *idx, 
     }
 }
 
-/* out[q] += sum over (v, g) of exp(-j 2 pi tau d_mid) X_vg(k(d_mid) - k_lo, (frac(tau delta) - nu0) / dnu).
+/* out[q] += sum over (v, g) of exp(-j 2 pi tau d_mid) X_vg(k(d_mid) - k_lo, (tau delta - nu0) / dnu).
  * ends: (V * n_groups, 4, 3) float32 positions tx_a, rx_a, tx_b, rx_b; inv_span[g] = 1 / (len - 1) (0 if 1). */
 void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int64_t n_kb, int64_t n_nu,
                              const float *ends, const float *inv_span, const float *cells, int64_t q_begin,
@@ -221,8 +221,7 @@ void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int
                 const float da = 0.5f * (dd[0] + dd[1]), db = 0.5f * (dd[2] + dd[3]);
                 const float k = 0.5f * (da + db) * inv_bin - k_lo;
                 const float k0 = floorf(k);
-                float nu = (db - da) * span * turns_per_m;
-                nu = (nu - rintf(nu) - nu0) * inv_dnu;
+                const float nu = ((db - da) * span * turns_per_m - nu0) * inv_dnu;   /* grid units */
                 const float n0 = floorf(nu);
                 const float valid = (k0 >= 0.0f && k0 <= last_k && n0 >= 0.0f && n0 <= last_n) ? 1.0f : 0.0f;
                 idxf[j] = valid != 0.0f ? k0 * (float)n_nu + n0 : 0.0f;

@@ -194,12 +194,10 @@ def backproject_grouped(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, ce
     # Doppler grid: |delta| per loop is at most the antennas' mean displacement per loop
     step = 0.5 * (np.linalg.norm(txv[last] - txv[starts], axis=-1) + np.linalg.norm(rxv[last] - rxv[starts], axis=-1))
     nu_max = float((step * inv_span[:, None]).max()) * turns_per_m
+    # (not reduced modulo one turn: the centred DFT changes sign over one turn when the group is even)
     dnu = 1.0 / (oversample * group)
-    if nu_max + 2 * dnu >= 0.5:
-        nu0, n_nu = -0.5, int(round(1.0 / dnu)) + 1
-    else:
-        nu0 = -(nu_max + 2 * dnu)
-        n_nu = int(np.ceil(-2 * nu0 / dnu)) + 2
+    nu0 = -(nu_max + 2 * dnu)
+    n_nu = int(np.ceil(-2 * nu0 / dnu)) + 2
     nus = nu0 + dnu * np.arange(n_nu)
     centred = np.arange(group)[None, :] - 0.5 * (lens[:, None] - 1)                     # (G groups, group)
     w = np.exp(-2j * np.pi * centred[:, :, None] * nus)                                  # (G groups, group, n_nu)
