@@ -150,7 +150,7 @@ class SarBackprojection(Node):
         self.load = seconds if self.load is None else 0.9 * self.load + 0.1 * seconds     # [s per frame], smoothed
         rate = sum(1.0 / s.profile.frame_period for s in self.setups.values())      # frames/s arriving
         self.diag.set("load", self.load * rate)
-        if self.load * rate > 1.0:
+        if self.load * rate > 1.0 and self.diag.counts.get("processed", 0) > 3:    # past the first frames' set-up
             self.get_logger().warning(
                 f"falling behind: {self.load:.2f} s per frame, the radars deliver {rate:.1f} frames/s; whole frames "
                 f"are dropped when {self.p['queue_depth']} wait (sar.backend '{self.config.sar.backend}'; "

@@ -22,7 +22,7 @@
 #define TILE 256
 #define CHANNEL_BLOCK 512
 
-/* sin(2 pi v), cos(2 pi v) for |v| <= 1/4 (Taylor to x^11 / x^12: error below 3e-8 of full scale). */
+/* sin(2 pi v), cos(2 pi v) for |v| <= 1/4 (Taylor to x^11 / x^12: error below 6e-8 of full scale). */
 static inline void sincos_quarter(float v, float *s, float *c) {
     const float x = 6.28318530717958647692f * v;
     const float x2 = x * x;
@@ -121,7 +121,8 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
  *     X(k, nu) = sum_m S_m(k) exp(-j 2 pi nu (m - (G-1)/2))   (the group's centred slow-time DFT),
  * is one bilinear lookup in the group's range-Doppler plane X, tabulated by rpm_group_dft on a grid of
  * nu. Centring the DFT on the group's middle takes the linear phase ramp out of X, so linear
- * interpolation in nu is accurate on a coarse grid. The range is read at the group's middle (within a
+ * interpolation in nu is accurate on a coarse grid. The grid is not folded modulo one turn: for an even
+ * group the centred DFT changes sign over one turn. The range is read at the group's middle (within a
  * group the range migrates by a fraction of a bin: 16 loops at 1 m/s move 9 mm, the bin is 30 mm).
  */
 
