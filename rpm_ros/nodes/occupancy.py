@@ -17,6 +17,7 @@ and counted.
 """
 from __future__ import annotations
 
+import sys
 import threading
 from collections import OrderedDict, deque
 from pathlib import Path
@@ -196,7 +197,10 @@ class OccupancyMapper(Node):
             self._process()
         if self.p["save_on_shutdown"]:
             path = self.save()
-            self.get_logger().info(f"map saved to {path}")
+            if self.context.ok():
+                self.get_logger().info(f"map saved to {path}")
+            else:   # after Ctrl-C the context is gone and /rosout with it: the log would fail
+                print(f"[{self.get_fully_qualified_name()}] map saved to {path}", file=sys.stderr)
 
 
 def mid_pose(poses: np.ndarray, slots: int) -> np.ndarray:
