@@ -16,6 +16,7 @@ from dataclasses import asdict
 import numpy as np
 
 from rpm_ros.errors import BagError
+from rpm_ros.radar.capture import complex_from_iq
 from rpm_ros.radar.profile import ChirpProfile
 
 ENCODING = "16SC2"
@@ -60,5 +61,4 @@ def frame_from_image(height: int, width: int, encoding: str, step: int, data, pr
     raw = np.frombuffer(data, dtype="<i2")
     if raw.size != rows * profile.num_samples * 2:
         raise BagError(f"{where}: data holds {raw.size * 2} bytes, expected {rows * step} (height x step)")
-    iq = raw.reshape(profile.num_loops, profile.n_tx_slots, n_rx, profile.num_samples, 2).astype(np.float32)
-    return iq.view(np.complex64)[..., 0]            # (I, Q) pairs read as complex, no complex128 temporary
+    return complex_from_iq(raw.reshape(profile.num_loops, profile.n_tx_slots, n_rx, profile.num_samples, 2))

@@ -126,7 +126,7 @@ class Capture:
 
     def frame(self, i: int) -> np.ndarray:
         """Frame ``i`` as complex64, shape (loops, slots, rx, samples)."""
-        return self.frame_iq(i).astype(np.float32).view(np.complex64)[..., 0]   # (I, Q) pairs read as complex
+        return complex_from_iq(self.frame_iq(i))
 
     def summary(self) -> dict:
         """A JSON-ready description (what ``rpm-ros capture-info`` prints)."""
@@ -243,3 +243,8 @@ class Capture:
             return read_start_time(path)
         self.problems.append(f"{self.folder}: no {START_TIME_FILE} and no start time given; stamps start at 0 s")
         return 0.0
+
+
+def complex_from_iq(iq: np.ndarray) -> np.ndarray:
+    """int16 I/Q pairs (..., 2) as complex64 (...): one float32 copy read as complex, no complex128 temporary."""
+    return iq.astype(np.float32).view(np.complex64)[..., 0]
