@@ -26,6 +26,7 @@ import numpy as np
 SOURCE = Path(__file__).with_name("backproject.c")
 FLAGS = ["-O3", "-march=native", "-fno-math-errno", "-fno-trapping-math", "-fPIC", "-shared"]
 TILE = 256                      # cells per tile in backproject.c: thread chunks are whole tiles
+MAX_NU = 1024                   # Doppler points per group plane, MAX_NU in backproject.c
 
 _lock = threading.Lock()
 _state: dict = {}
@@ -134,9 +135,25 @@ def _scratch(shape: tuple[int, ...]) -> np.ndarray:
     return buf[:size].reshape(shape)
 
 
-def _by_range(cells: np.ndarray) -> np.ndarray:
-    """Cell order by distance from the frame origin: a tile of cells then reads a narrow band of bins."""
-    return np.argsort(np.einsum("ij,ij->i", cells, cells), kind="stable")
+def _over_cells(cells: np.ndarray, ranges: np.ndarray, threads: int, kernel) -> np.ndarray:
+    """Run ``kernel(sorted_cells_ptr, begin, end, out_ptr)`` over tiles of cells split between threads.
+
+    Cells go in order of ``ranges`` [m] (distance from the frame origin): a tile of cells then reads a
+    narrow band of every spectrum row, which stays in cache. Returns the (Q,) complex128 sums in the
+    callers' cell order.
+    """
+    order = np.argsort(ranges, kind="stable")
+    ordered = np.ascontiguousarray(cells[order])
+    out = np.zeros((len(cells), 2), np.float64)
+    _run_parts(_split(len(cells), threads, TILE), lambda a, b: kernel(ordered.ctypes.data, a, b, out.ctypes.data))
+    result = np.empty(len(cells), np.complex128)
+    result[order] = out[:, 0] + 1j * out[:, 1]
+    return result
+
+
+def _ranges(cells: np.ndarray) -> np.ndarray:
+    """Distance of each frame-local cell from the frame origin [m]."""
+    return np.sqrt(np.einsum("ij,ij->i", cells, cells))
 
 
 def backproject(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, cells: np.ndarray, inv_bin: float,
@@ -153,17 +170,8 @@ def backproject(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, cells: np.
     spec = np.ascontiguousarray(spectrum, np.complex64)
     tx, rx, cells = (np.ascontiguousarray(a, np.float32) for a in (tx, rx, cells))
     n_c, n_k = spec.shape
-    n_q = len(cells)
-    # tiles of cells at similar range read a narrow band of every spectrum row: it stays in cache
-    order = _by_range(cells)
-    cells = np.ascontiguousarray(cells[order])
-    out = np.zeros((n_q, 2), np.float64)
-    _run_parts(_split(n_q, threads, TILE), lambda a, b: dll.rpm_backproject(
-        spec.ctypes.data, n_c, n_k, tx.ctypes.data, rx.ctypes.data, cells.ctypes.data, a, b, inv_bin, turns_per_m,
-        out.ctypes.data))
-    result = np.empty(n_q, np.complex128)
-    result[order] = out[:, 0] + 1j * out[:, 1]
-    return result
+    return _over_cells(cells, _ranges(cells), threads, lambda q, a, b, out: dll.rpm_backproject(
+        spec.ctypes.data, n_c, n_k, tx.ctypes.data, rx.ctypes.data, q, a, b, inv_bin, turns_per_m, out))
 
 
 def backproject_grouped(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, cells: np.ndarray, inv_bin: float,
@@ -198,30 +206,25 @@ def backproject_grouped(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, ce
     dnu = 1.0 / (oversample * group)
     nu0 = -(nu_max + 2 * dnu)
     n_nu = int(np.ceil(-2 * nu0 / dnu)) + 2
+    if n_nu > MAX_NU:
+        raise ValueError(f"grouped back-projection: {n_nu} Doppler points (at most {MAX_NU}); "
+                         "lower doppler_oversample or group_loops")
     nus = nu0 + dnu * np.arange(n_nu)
     centred = np.arange(group)[None, :] - 0.5 * (lens[:, None] - 1)                     # (G groups, group)
     w = np.exp(-2j * np.pi * centred[:, :, None] * nus)                                  # (G groups, group, n_nu)
     twiddle = np.ascontiguousarray(np.stack([w.real, w.imag], axis=2), np.float32)       # real, imag apart
     # range band of the bins any cell can read
     cells = np.ascontiguousarray(cells, np.float32)
-    r = np.sqrt(np.einsum("ij,ij->i", cells, cells))
+    r = _ranges(cells)
     reach = float(max(np.abs(txv).max(), np.abs(rxv).max()) * np.sqrt(3.0))
     k_lo = int(max(0, np.floor((r.min() - reach) * inv_bin) - 1))
     k_hi = int(min(n_k - 1, np.ceil((r.max() + reach) * inv_bin) + 2))
     n_kb = max(2, k_hi - k_lo + 1)
     x = _scratch((n_v * n_g, n_kb, n_nu, 2))
-    if n_nu > 1024:
-        raise ValueError(f"grouped back-projection: {n_nu} Doppler points (at most 1024); lower doppler_oversample")
     _run_parts(_split(n_v * n_g, threads), lambda a, b: dll.rpm_group_dft(
         spec.ctypes.data, n_v, n_k, starts.ctypes.data, lens.ctypes.data, n_g, group, twiddle.ctypes.data, n_nu, k_lo,
         n_kb, a, b, x.ctypes.data))
-    order = _by_range(cells)
-    cells = np.ascontiguousarray(cells[order])
     span = np.ascontiguousarray(inv_span, np.float32)
-    out = np.zeros((len(cells), 2), np.float64)
-    _run_parts(_split(len(cells), threads, TILE), lambda a, b: dll.rpm_backproject_grouped(
-        x.ctypes.data, n_v * n_g, n_g, n_kb, n_nu, ends.ctypes.data, span.ctypes.data, cells.ctypes.data, a, b,
-        inv_bin, turns_per_m, float(k_lo), nu0, 1.0 / dnu, out.ctypes.data))
-    result = np.empty(len(cells), np.complex128)
-    result[order] = out[:, 0] + 1j * out[:, 1]
-    return result
+    return _over_cells(cells, r, threads, lambda q, a, b, out: dll.rpm_backproject_grouped(
+        x.ctypes.data, n_v * n_g, n_g, n_kb, n_nu, ends.ctypes.data, span.ctypes.data, q, a, b,
+        inv_bin, turns_per_m, float(k_lo), nu0, 1.0 / dnu, out))
