@@ -75,8 +75,8 @@ def main() -> None:
     kernels = ["eager"] + [k for k in args.kernels.split(",") if k != "eager"]      # eager: the reference
     if args.device != "cpu":
         kernels = [k for k in kernels if k != "grouped"]                            # grouped: CPU only
-    for name, backend, compiled in [(b, b, b != "eager") for b in kernels]:
-        sar = SarMap(SarConfig(backend=backend, compile=compiled, device=args.device, antenna_pattern=False,
+    for name in kernels:
+        sar = SarMap(SarConfig(backend=name, compile=name != "eager", device=args.device, antenna_pattern=False,
                                group_loops=args.group_loops, doppler_oversample=args.doppler_oversample))
         sar.integrate(spec, txf, rxf, mid, profile)                       # warm-up (and compile)
         times = []

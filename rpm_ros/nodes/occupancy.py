@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import MapMetaData, OccupancyGrid
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
@@ -65,7 +64,7 @@ class OccupancyMapper(Node):
         self.diag = Diagnostics(self)
         self.lock = threading.Lock()
         self.work: deque = deque()
-        group = MutuallyExclusiveCallbackGroup()
+        group = Serial()
         self.map_pub = self.create_publisher(OccupancyGrid, "map", qos.LATCHED)
         self.meta_pub = self.create_publisher(MapMetaData, "map_metadata", qos.LATCHED)
         self.update_pub = self.create_publisher(OccupancyGridUpdate, "map_updates", 10) if OccupancyGridUpdate else None
@@ -123,8 +122,7 @@ class OccupancyMapper(Node):
         except ValueError as exc:
             self.diag.drop("bad_update", f"{radar}/{UPDATE_TOPIC}: {exc}")
             return
-        poses = poses_from_msg(pose_msg) if pose_msg is not None else None
-        if poses is None:
+        if pose_msg is None:
             self.diag.drop("no_pose", f"{radar} update {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} "
                                       "has no chirp poses")
             return
@@ -133,7 +131,7 @@ class OccupancyMapper(Node):
         if slots is None:
             self.diag.drop("no_config", f"{radar}: update before its chirp_config")
             return
-        mid = mid_pose(poses, slots)
+        mid = mid_pose(poses_from_msg(pose_msg), slots)
         self.mapper.queue_update(Pending(radar, mid, self.config.occupancy.min_count_frames * contributions,
                                          contributions), self.copy)
         self.changed = True

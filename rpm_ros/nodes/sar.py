@@ -19,7 +19,6 @@ from collections import OrderedDict
 
 import numpy as np
 from geometry_msgs.msg import PoseArray
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.node import Node
 from sensor_msgs.msg import Image, PointCloud2
@@ -62,7 +61,7 @@ class SarBackprojection(Node):
             self.create_subscription(PoseArray, f"{r}/{POSES_TOPIC}", lambda m, r=r: self._on_poses(r, m), qos.UPDATES,
                                      callback_group=Serial())
         self.create_timer(1.0, self._expire, callback_group=Serial(), clock=steady_clock())
-        self.work_group = MutuallyExclusiveCallbackGroup()
+        self.work_group = Serial()
         self.timer = self.create_timer(0.005, self._process, callback_group=self.work_group, clock=steady_clock())
         self.image_pub = self.create_publisher(Image, "sar_image", qos.LATCHED)
         if self.p["image_period"] > 0:
@@ -142,7 +141,6 @@ class SarBackprojection(Node):
         self.diag.count("processed")
         self._check_rate(time.monotonic() - start)
         self.diag.set("latency_s", self.get_clock().now().nanoseconds * 1e-9 - from_time(frame_msg.header.stamp))
-
 
     def _check_rate(self, seconds: float) -> None:
         """Say so when back-projection is slower than the radars deliver frames (frames will be dropped)."""
