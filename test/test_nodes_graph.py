@@ -56,11 +56,14 @@ def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path, sig=sig
 def test_four_nodes_in_one_process_build_the_offline_map(run):
     saved = run / "saved_one"
     probe = GraphProbe()
+    graph = None
     try:
         graph = start([str(BIN / "rpm-ros"), "run", "--params", str(run / "sim" / "params.yaml"), "--use-sim-time",
                        "--ros-args", "-p", "queue_depth:=500", "-p", f"save_dir:={saved}"], run / "one.log", run)
         _check_graph(run, probe, [graph], saved)
     finally:
+        if graph is not None:      # after a failed check the graph still runs: it would feed the next test
+            stop(graph, signal.SIGKILL, 5)
         probe.close()
 
 
@@ -87,6 +90,7 @@ def test_a_recorded_bag_replayed_through_the_nodes_builds_the_offline_map(run):
     """No ingest: the bag's raw frames, chirp configuration and frame headers drive the graph."""
     saved = run / "saved_bag"
     probe = GraphProbe()
+    graph = None
     try:
         graph = start([str(BIN / "rpm-ros"), "run", "--params", str(run / "sim" / "params.yaml"), "--use-sim-time",
                        "--no-ingest", "--ros-args", "-p", "queue_depth:=500", "-p", f"save_dir:={saved}"],
@@ -96,4 +100,6 @@ def test_a_recorded_bag_replayed_through_the_nodes_builds_the_offline_map(run):
         _check_graph(run, probe, [graph], saved,
                      topics="/Odometry,/radar0/adc_raw,/radar0/chirp_config,/radar0/frame_info")
     finally:
+        if graph is not None:
+            stop(graph, signal.SIGKILL, 5)
         probe.close()
