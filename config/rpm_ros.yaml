@@ -88,7 +88,9 @@
       l_max: 3.5
       l_min: -2.0
       transmittance_cut: 0.2
+      clear_open_rays: false
       wide_occlusion: true
+      occlusion_cells: 1
       near_free: 0.2
       update_weight: 3.0
       delay_frames: 2

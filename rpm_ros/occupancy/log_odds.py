@@ -3,7 +3,9 @@
 For each ray of the wedge: ``R`` of every traversed cell, the exclusive
 transmittance ``T_i = prod_{j<i} (1 - R_j)`` (with ``wide_occlusion``, ``R_j``
 widened to the cell's neighbours across the ray), the inverse sensor model
-``l = logit(clip(R, p_miss, p_hit)) * T`` where ``T >= cut``. A cell that
+``l = logit(clip(R, p_miss, p_hit)) * T`` where ``T >= cut`` (a ray that
+nothing absorbs only up to its last return, unless ``clear_open_rays``: see
+:func:`backed_by_a_return`). A cell that
 several rays cross gets the mean of their ``l``; the map adds
 ``update_weight`` times that and clamps to [l_min, l_max]. Cells whose SAR
 count is too low are not updated. Cells within ``near_free`` of the radar
@@ -33,14 +35,16 @@ def wedge_cells(radar_pose: np.ndarray, cfg: OccupancyConfig, resolution: float)
     return angles, ix, iy, valid
 
 
-def widened(r: np.ndarray, ix: np.ndarray, iy: np.ndarray, read: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Opacity along each ray: the largest ``R`` of the cell and its two neighbours across the ray.
+def widened(r: np.ndarray, ix: np.ndarray, iy: np.ndarray, read: np.ndarray, angles: np.ndarray,
+            cells_across: int = 1) -> np.ndarray:
+    """Opacity along each ray: the largest ``R`` of the cell and its neighbours across the ray.
 
     ``r``, ``ix``, ``iy``, ``read`` (rays, M); ``angles`` (rays,) [rad]. The
-    neighbours are the cells one step either side, perpendicular to the ray
-    (rounded to the grid), with the ``R`` this update gave them; a neighbour
-    this update did not read adds nothing. Along the ray nothing is widened,
-    so the cell in front of a wall stays as transparent as it was.
+    neighbours are the cells 1 to ``cells_across`` steps either side,
+    perpendicular to the ray (rounded to the grid), with the ``R`` this update
+    gave them; a neighbour this update did not read adds nothing. Along the
+    ray nothing is widened, so the cell in front of a wall stays as
+    transparent as it was.
     """
     key = _cell_key(ix[read], iy[read])
     cells, first = np.unique(key, return_index=True)
@@ -53,10 +57,31 @@ def widened(r: np.ndarray, ix: np.ndarray, iy: np.ndarray, read: np.ndarray, ang
         pos = np.minimum(np.searchsorted(cells, k), len(cells) - 1)
         return np.where(cells[pos] == k, known[pos], 0.0)
 
-    px = np.rint(-np.sin(angles)).astype(np.int64)[:, None]
-    py = np.rint(np.cos(angles)).astype(np.int64)[:, None]
-    across = np.maximum(r_at(ix + px, iy + py), r_at(ix - px, iy - py))
-    return np.where(read, np.maximum(r, across), r)
+    out = r.copy()
+    for step in range(1, cells_across + 1):
+        px = np.rint(-step * np.sin(angles)).astype(np.int64)[:, None]
+        py = np.rint(step * np.cos(angles)).astype(np.int64)[:, None]
+        across = np.maximum(r_at(ix + px, iy + py), r_at(ix - px, iy - py))
+        out = np.where(read, np.maximum(out, across), out)
+    return out
+
+
+def backed_by_a_return(r: np.ndarray, t: np.ndarray, read: np.ndarray, cut: float) -> np.ndarray:
+    """Cells (rays, M) whose free evidence a return stands behind.
+
+    A ray that something absorbs (``T`` below ``cut`` within range) keeps all
+    its cells. A ray that nothing absorbs keeps its cells up to its last
+    return, the last cell the sensor model calls occupied (``R > 0.5``), and
+    none without one: such a ray may have crossed an obstacle the radar does
+    not see (a smooth wall at grazing incidence returns almost nothing), so
+    its far part says nothing about free space.
+    """
+    absorbed = np.any(read & (t < cut), axis=1)
+    hits = read & (r > 0.5)
+    m = r.shape[1]
+    last_hit = np.where(hits.any(axis=1), m - 1 - np.argmax(hits[:, ::-1], axis=1), -1)
+    limit = np.where(absorbed, m - 1, last_hit)
+    return np.arange(m)[None, :] <= limit[:, None]
 
 
 def _cell_key(ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
@@ -84,9 +109,11 @@ class LogOddsMap:
         counted[valid] = count_ok_of(ix[valid], iy[valid])
         r = np.zeros(ix.shape)
         r[counted] = rayleigh_cdf(amplitude_of(ix[counted], iy[counted]), cfg.sigma_a)
-        t = exclusive_transmittance(widened(r, ix, iy, counted, angles) if cfg.wide_occlusion else r)
+        t = exclusive_transmittance(widened(r, ix, iy, counted, angles, cfg.occlusion_cells) if cfg.wide_occlusion else r)
         l = inverse_sensor_model(r, cfg.p_miss, cfg.p_hit) * t
         use = counted & (t >= cfg.transmittance_cut)
+        if not cfg.clear_open_rays:
+            use &= backed_by_a_return(r, t, counted, cfg.transmittance_cut)
         changed = self._add_mean(ix[use], iy[use], l[use])
         return changed + self._set_near_free(origin)
 

@@ -20,6 +20,7 @@ from rpm_ros.errors import ConfigError
 from rpm_ros.occupancy.log_odds import LogOddsMap, wedge_cells
 
 REPLAYABLE = ("sigma_a", "p_hit", "p_miss", "l_max", "l_min", "transmittance_cut", "wide_occlusion",
+              "clear_open_rays", "occlusion_cells",
               "update_weight", "near_free")
 READ_SETTINGS = ("fov_deg", "ray_step_deg", "range_min", "range_max", "min_count_frames", "delay_frames")
 
