@@ -77,6 +77,7 @@ class Mapper:
         self.last_cells = None
         self._selection = {r.name: self._select(r) for r in radars}
         self.recorder = None   # an occupancy.replay.UpdateRecorder keeps what every update reads
+        self._spectra: dict[str, np.ndarray] = {}   # each radar's range-spectrum buffer, reused frame to frame
 
     def _select(self, setup: RadarSetup) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """TX slots, RX (indices into the frame's RX axis) and their raw RX ids for the device subset."""
@@ -110,7 +111,8 @@ class Mapper:
         slots, rx_idx, rx_raw = self._selection[radar]
         if not (np.array_equal(slots, np.arange(frame.shape[1])) and np.array_equal(rx_idx, np.arange(frame.shape[2]))):
             frame = frame[:, slots][:, :, rx_idx]                             # a subset (the device ablation)
-        spectrum = range_spectrum(frame, upsample=self.config.sar.upsample)
+        spectrum = self._spectra[radar] = range_spectrum(frame, upsample=self.config.sar.upsample,
+                                                         out=self._spectra.get(radar))   # reused: 50 MB
         poses = radar_poses[:, slots]
         tx = apply(poses, tx_positions()[slots])                                   # (L, S, 3)
         rx = apply(poses[:, :, None], rx_positions()[rx_raw])                     # (L, S, R, 3)

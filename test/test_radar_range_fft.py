@@ -45,3 +45,21 @@ def test_centred_phase_is_the_phase_at_mid_window(small_profile):
     k = int(round(float(range_to_bin(small_profile, d))))
     expected = 4 * np.pi * small_profile.centre_sample_freq * d / SPEED_OF_LIGHT
     assert np.angle(s[k] * np.exp(-1j * expected)) == pytest.approx(0.0, abs=1e-3)
+
+
+@pytest.mark.parametrize("upsample,centred", [(1, True), (2, True), (4, False)])
+def test_c_preparation_gives_the_numpy_spectrum(upsample, centred):
+    """The fused C mean/window/padding/centring against the plain numpy arithmetic, on noise plus an offset."""
+    from rpm_ros.radar.range_fft import range_spectrum_numpy
+    from rpm_ros.sar import native
+    if not native.available():
+        pytest.fail(f"the C kernels did not build: {native.build_error()}")
+    rng = np.random.default_rng(4)
+    x = (rng.normal(size=(3, 5, 7, 96)) + 1j * rng.normal(size=(3, 5, 7, 96)) + (40 - 25j)).astype(np.complex64)
+    fast = range_spectrum(x, upsample=upsample, centred=centred)
+    plain = range_spectrum_numpy(x, upsample=upsample, centred=centred)
+    assert fast.shape == plain.shape == (3, 5, 7, 96 * upsample) and fast.dtype == np.complex64
+    np.testing.assert_allclose(fast, plain, rtol=0, atol=1e-5 * np.abs(plain).max())
+    reused = np.full(fast.shape, np.nan, np.complex64)
+    assert range_spectrum(x, upsample=upsample, centred=centred, out=reused) is reused
+    np.testing.assert_array_equal(reused, fast)

@@ -246,5 +246,6 @@ class Capture:
 
 
 def complex_from_iq(iq: np.ndarray) -> np.ndarray:
-    """int16 I/Q pairs (..., 2) as complex64 (...): one float32 copy read as complex, no complex128 temporary."""
-    return iq.astype(np.float32).view(np.complex64)[..., 0]
+    """int16 I/Q pairs (..., 2) as C-contiguous complex64 (...): one float32 copy read as complex, no complex128
+    temporary."""
+    return iq.astype(np.float32, order="C").view(np.complex64)[..., 0]

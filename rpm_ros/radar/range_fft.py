@@ -9,35 +9,74 @@ then use :attr:`ChirpProfile.centre_sample_freq`.
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.fft
 
 from rpm_ros.radar.profile import ChirpProfile
 
 
-def range_spectrum(chirps: np.ndarray, upsample: int = 1, centred: bool = True, workers: int = 2) -> np.ndarray:
+def range_spectrum(chirps: np.ndarray, upsample: int = 1, centred: bool = True, workers: int = 2,
+                   out: np.ndarray | None = None) -> np.ndarray:
     """Range FFT over the last axis (samples); returns (..., N * upsample) complex64.
 
     Normalised by the window's sum, so a tone of amplitude ``a`` [ADC counts]
     peaks at ``a``: spectrum values are in ADC counts of an equivalent tone.
+    ``out``: a complex64 array of the result's shape to compute into (and
+    return), saving a fresh 50 MB per full frame; otherwise a new one. The
+    mean, window, padding and centring run in C (``sar/backproject.c``) where
+    it is built, in numpy otherwise (:func:`range_spectrum_numpy`, the same
+    arithmetic).
     """
+    from rpm_ros.sar import native
+
     n = chirps.shape[-1]
-    window = np.hanning(n).astype(np.float32)
+    shape = chirps.shape[:-1] + (n * upsample,)
+    if out is None or out.shape != shape or out.dtype != np.complex64 or not out.flags.c_contiguous:
+        out = np.empty(shape, np.complex64)
+    if not native.available():
+        out[...] = range_spectrum_numpy(chirps, upsample, centred, workers)
+        return out
+    native.range_prep(chirps, scaled_window(n), out, threads=workers)
+    spec = scipy.fft.fft(out, axis=-1, workers=workers, overwrite_x=True)
+    if not np.shares_memory(spec, out):
+        out[...] = spec
+    if centred:
+        native.rows_times(out, centring_ramp(n, upsample), threads=workers)
+    return out
+
+
+def range_spectrum_numpy(chirps: np.ndarray, upsample: int = 1, centred: bool = True, workers: int = 2) -> np.ndarray:
+    """:func:`range_spectrum` in numpy: remove the mean, window, zero-pad, FFT, centre."""
+    n = chirps.shape[-1]
     padded = np.zeros(chirps.shape[:-1] + (n * upsample,), np.complex64)
     x = padded[..., :n]                      # in place: the mean removed, windowed, zero-padded
     x[...] = chirps
     x -= x.mean(axis=-1, keepdims=True)
-    x *= window / window.sum()
+    x *= scaled_window(n)
     spec = scipy.fft.fft(padded, axis=-1, workers=workers, overwrite_x=True)
     if centred:
         spec *= centring_ramp(n, upsample)
     return spec.astype(np.complex64, copy=False)
 
 
+@functools.lru_cache(maxsize=8)
+def scaled_window(num_samples: int) -> np.ndarray:
+    """The Hann window divided by its sum (float32, read-only)."""
+    window = np.hanning(num_samples).astype(np.float32)
+    window /= window.sum()
+    window.setflags(write=False)
+    return window
+
+
+@functools.lru_cache(maxsize=8)
 def centring_ramp(num_samples: int, upsample: int = 1) -> np.ndarray:
     """Phase ramp ``exp(+j 2 pi k (N-1) / (2 N up))`` moving the time origin to mid-window."""
     k = np.arange(num_samples * upsample)
-    return np.exp(2j * np.pi * k * (num_samples - 1) / (2.0 * num_samples * upsample)).astype(np.complex64)
+    ramp = np.exp(2j * np.pi * k * (num_samples - 1) / (2.0 * num_samples * upsample)).astype(np.complex64)
+    ramp.setflags(write=False)
+    return ramp
 
 
 def bin_ranges(profile: ChirpProfile, upsample: int = 1) -> np.ndarray:

@@ -243,3 +243,35 @@ void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int
         for (int j = 0; j < 2 * n; j++) out[2 * q0 + j] += acc[j];
     }
 }
+
+/* ---- Range-FFT preparation and centring (rpm_ros/radar/range_fft.py), fused ---------------------------
+ *
+ * rpm_range_prep: for rows [r_begin, r_end) of x (rows, n), out[r, :n] = (x[r] - mean(x[r])) w and
+ * out[r, n:m] = 0 (the zero padding of the FFT). rpm_rows_times: x[r, :] *= ramp for rows [r_begin,
+ * r_end) of x (rows, m). Complex values interleaved (re, im) in float32. */
+void rpm_range_prep(const float *x, int64_t r_begin, int64_t r_end, int64_t n, int64_t m, const float *w,
+                    float *out) {
+    for (int64_t r = r_begin; r < r_end; r++) {
+        const float *xr = x + 2 * r * n;
+        float *o = out + 2 * r * m;
+        double sr = 0.0, si = 0.0;
+        for (int64_t j = 0; j < n; j++) { sr += xr[2 * j]; si += xr[2 * j + 1]; }
+        const float mr = (float)(sr / (double)n), mi = (float)(si / (double)n);
+        for (int64_t j = 0; j < n; j++) {
+            o[2 * j] = (xr[2 * j] - mr) * w[j];
+            o[2 * j + 1] = (xr[2 * j + 1] - mi) * w[j];
+        }
+        for (int64_t j = 2 * n; j < 2 * m; j++) o[j] = 0.0f;
+    }
+}
+
+void rpm_rows_times(float *x, int64_t r_begin, int64_t r_end, int64_t m, const float *ramp) {
+    for (int64_t r = r_begin; r < r_end; r++) {
+        float *xr = x + 2 * r * m;
+        for (int64_t k = 0; k < m; k++) {
+            const float a = xr[2 * k], b = xr[2 * k + 1], c = ramp[2 * k], d = ramp[2 * k + 1];
+            xr[2 * k] = a * c - b * d;
+            xr[2 * k + 1] = a * d + b * c;
+        }
+    }
+}

@@ -76,6 +76,10 @@ def _build() -> ctypes.CDLL:
     dll.rpm_backproject_grouped.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr, ptr, i64, i64, f32, f32, f32, f32,
                                             f32, ptr]
     dll.rpm_backproject_grouped.restype = None
+    dll.rpm_range_prep.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr]
+    dll.rpm_range_prep.restype = None
+    dll.rpm_rows_times.argtypes = [ptr, i64, i64, i64, ptr]
+    dll.rpm_rows_times.restype = None
     return dll
 
 
@@ -154,6 +158,36 @@ def _over_cells(cells: np.ndarray, ranges: np.ndarray, threads: int, kernel) -> 
 def _ranges(cells: np.ndarray) -> np.ndarray:
     """Distance of each frame-local cell from the frame origin [m]."""
     return np.sqrt(np.einsum("ij,ij->i", cells, cells))
+
+
+def range_prep(chirps: np.ndarray, window: np.ndarray, out: np.ndarray, threads: int = 1) -> None:
+    """``out[..., :N] = (chirps - mean) * window``, ``out[..., N:] = 0`` (``backproject.c``, rpm_range_prep).
+
+    ``chirps`` (..., N) and ``out`` (..., M >= N) complex64, ``out`` C-contiguous; ``window`` (N,) float32.
+    """
+    dll = _library()
+    if dll is None:
+        raise OSError(_state["error"])
+    x = np.ascontiguousarray(chirps, np.complex64)
+    w = np.ascontiguousarray(window, np.float32)
+    n, m = x.shape[-1], out.shape[-1]
+    rows = x.size // n
+    if out.dtype != np.complex64 or not out.flags.c_contiguous or out.size != rows * m or m < n or w.size != n:
+        raise ValueError(f"range_prep: out {out.shape} {out.dtype} does not hold {rows} rows of >= {n} complex64")
+    _run_parts(_split(rows, threads), lambda a, b: dll.rpm_range_prep(x.ctypes.data, a, b, n, m, w.ctypes.data,
+                                                                       out.ctypes.data))
+
+
+def rows_times(x: np.ndarray, ramp: np.ndarray, threads: int = 1) -> None:
+    """``x *= ramp`` in place over the last axis (``backproject.c``, rpm_rows_times); complex64, contiguous."""
+    dll = _library()
+    if dll is None:
+        raise OSError(_state["error"])
+    r = np.ascontiguousarray(ramp, np.complex64)
+    m = x.shape[-1]
+    if x.dtype != np.complex64 or not x.flags.c_contiguous or r.size != m:
+        raise ValueError(f"rows_times: x {x.shape} {x.dtype} and ramp {r.shape} do not match")
+    _run_parts(_split(x.size // m, threads), lambda a, b: dll.rpm_rows_times(x.ctypes.data, a, b, m, r.ctypes.data))
 
 
 def backproject(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, cells: np.ndarray, inv_bin: float,
