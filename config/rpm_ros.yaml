@@ -88,7 +88,8 @@
       l_max: 3.5
       l_min: -2.0
       transmittance_cut: 0.2
-      clear_open_rays: false
+      free_needs_return: true
+      seen_sigma_a: 60.0
       wide_occlusion: true
       occlusion_cells: 1
       near_free: 0.2

@@ -23,7 +23,8 @@ from rpm_ros.radar.antenna import AntennaLayout, rx_positions, tx_positions
 from rpm_ros.radar.calibration import Calibration
 from rpm_ros.radar.profile import ChirpProfile
 from rpm_ros.radar.range_fft import range_spectrum
-from rpm_ros.sar.sar_map import SarMap
+from rpm_ros.sar.recent_frames import RecentFrames
+from rpm_ros.sar.sar_map import FrameCells, SarMap
 
 
 @dataclass(frozen=True)
@@ -55,6 +56,7 @@ class Pending:
     pose: np.ndarray
     min_count: float
     contributions: float = 0.0   # chirp-channels the frame added to each cell it touched
+    cells: FrameCells | None = None   # the frame's own contribution, for the radar's recent image
 
 
 @dataclass
@@ -77,6 +79,7 @@ class Mapper:
         self.last_cells = None
         self._selection = {r.name: self._select(r) for r in radars}
         self.recorder = None   # an occupancy.replay.UpdateRecorder keeps what every update reads
+        self.recent: dict[str, RecentFrames] = {}    # each radar's frames waiting for their update (the focus delay)
         self._spectra: dict[str, np.ndarray] = {}   # each radar's range-spectrum buffer, reused frame to frame
 
     def _select(self, setup: RadarSetup) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -122,7 +125,7 @@ class Mapper:
         self.last_cells = self.sar.integrate(spectrum.reshape(n, -1), tx.reshape(n, 3), rx.reshape(n, 3), mid,
                                              setup.profile)
         self.stats.frames[radar] += 1
-        return Pending(radar, mid, self.config.occupancy.min_count_frames * n, float(n))
+        return Pending(radar, mid, self.config.occupancy.min_count_frames * n, float(n), self.last_cells)
 
     def queue_update(self, item: Pending, amplitudes) -> None:
         """The occupancy half: queue ``item``, run the update of the frame ``delay`` frames back.
@@ -132,17 +135,28 @@ class Mapper:
         """
         self._amplitudes = amplitudes
         queue = self.queues.setdefault(item.radar, deque())
+        if item.cells is not None:
+            self._recent(item.radar).add(item.cells)
         queue.append(item)
         while len(queue) > self.config.occupancy.delay_frames:
             self._update_occupancy(queue.popleft())
 
+    def _recent(self, radar: str) -> RecentFrames:
+        if radar not in self.recent:
+            self.recent[radar] = RecentFrames(self.config.sar.tile_cells)
+        return self.recent[radar]
+
     def _update_occupancy(self, item: Pending) -> None:
+        """The update of ``item``'s frame: the map's amplitudes; its radar's recent image says what it sees."""
         src = self._amplitudes
         amplitude_of = lambda ix, iy: src.normalised_amplitude(ix, iy, item.min_count)  # noqa: E731
         count_ok_of = lambda ix, iy: src.count.get(ix, iy) > item.min_count  # noqa: E731
+        seen_of = self._recent(item.radar).normalised_amplitude if item.cells is not None else None
         if self.recorder is not None:
-            amplitude_of, count_ok_of = self.recorder.wrap(item.pose, amplitude_of, count_ok_of)
-        self.logodds.update(amplitude_of, count_ok_of, item.pose)
+            amplitude_of, count_ok_of, seen_of = self.recorder.wrap(item.pose, amplitude_of, count_ok_of, seen_of)
+        self.logodds.update(amplitude_of, count_ok_of, item.pose, seen_of)
+        if item.cells is not None:
+            self._recent(item.radar).remove(item.cells)
         self.stats.occupancy_updates += 1
 
     def flush(self) -> None:
@@ -160,5 +174,6 @@ class Mapper:
         self.sar.sum.clear()
         self.sar.count.clear()
         self.logodds.layer.clear()
+        self.recent.clear()
         for q in self.queues.values():
             q.clear()

@@ -31,5 +31,6 @@ def test_recorder_gives_each_rays_strongest_echo():
     lom = LogOddsMap(cfg, 0.1, 64)
     amplitude = lambda ix, iy: np.where(ix == 30, 25.0, np.where(ix == 40, 60.0, 1.0))   # noqa: E731
     counted = lambda ix, iy: np.ones(ix.shape, bool)                                    # noqa: E731
-    lom.update(*recorder.wrap(np.eye(4), amplitude, counted), np.eye(4))
+    amplitude_of, count_ok_of, _ = recorder.wrap(np.eye(4), amplitude, counted)
+    lom.update(amplitude_of, count_ok_of, np.eye(4))
     np.testing.assert_array_equal(recorder.ray_peaks(cfg, 0.1), [60.0] * 5)   # every ray reads all cells to 5 m

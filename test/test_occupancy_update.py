@@ -114,7 +114,7 @@ def test_export_grows_in_large_aligned_steps_and_thresholds_trinary():
 def _faded_wall_map(wide: bool) -> LogOddsMap:
     """One update of a wall at x in [3.0, 3.1) whose cell on the ray axis (iy = 0) is speckle-faded."""
     cfg = OccupancyConfig(sigma_a=10.0, near_free=0.0, fov_deg=3.0, ray_step_deg=0.5, range_min=0.2, range_max=5.0,
-                          update_weight=1.0, wide_occlusion=wide, clear_open_rays=True)
+                          update_weight=1.0, wide_occlusion=wide, free_needs_return=False)
     lom = LogOddsMap(cfg, RES, 64)
     # R = 0.90 on the wall (21.5 counts at sigma_a 10), 0.005 on the faded cell, 0 elsewhere
     lom.update(lambda ix, iy: np.where(ix == 30, np.where(iy == 0, 1.0, 21.5), 0.0),
@@ -133,32 +133,32 @@ def test_a_speckle_faded_wall_cell_lets_rays_through_unless_occlusion_is_widened
     assert wide.layer.get(*faded)[0] == pytest.approx(narrow.layer.get(*faded)[0])  # the cell keeps its own R
 
 
-def _open_ray_map(clear_open_rays: bool, wall_amplitude: float) -> LogOddsMap:
+def _open_ray_map(free_needs_return: bool, wall_amplitude: float) -> LogOddsMap:
     """One update along +x (one ray) with a return of ``wall_amplitude`` at x in [3.0, 3.1) and nothing else."""
     cfg = OccupancyConfig(sigma_a=1.0, near_free=0.0, fov_deg=0.5, ray_step_deg=1.0, range_min=0.2, range_max=5.0,
-                          update_weight=1.0, clear_open_rays=clear_open_rays)
+                          update_weight=1.0, free_needs_return=free_needs_return)
     lom = LogOddsMap(cfg, RES, 64)
     lom.update(lambda ix, iy: np.where(ix == 30, wall_amplitude, 0.0), lambda ix, iy: np.ones(ix.shape, bool),
                np.eye(4))
     return lom
 
 
-def test_a_ray_without_any_return_clears_nothing_unless_open_rays_clear():
+def test_a_ray_without_any_return_clears_nothing_unless_free_space_needs_no_return():
     """No return within range: the ray may have crossed an obstacle the radar does not see."""
-    assert not _open_ray_map(False, 0.0).layer.tiles
-    cleared = _open_ray_map(True, 0.0).layer.get(np.arange(2, 50), np.zeros(48, int))
+    assert not _open_ray_map(True, 0.0).layer.tiles
+    cleared = _open_ray_map(False, 0.0).layer.get(np.arange(2, 50), np.zeros(48, int))
     np.testing.assert_allclose(cleared, np.log(0.2 / 0.8), rtol=1e-6)      # method.md as written: all free
 
 
 def test_a_ray_that_nothing_absorbs_clears_only_up_to_its_last_return():
     # amplitude 1.354 at sigma_a 1: R = 1 - exp(-1.354**2 / 2) = 0.60 > 0.5, a return; T behind it 0.40 > cut 0.2
     r = 1.0 - np.exp(-1.354 ** 2 / 2)
-    lom = _open_ray_map(False, 1.354)
+    lom = _open_ray_map(True, 1.354)
     before = lom.layer.get(np.arange(2, 30), np.zeros(28, int))
     np.testing.assert_allclose(before, np.log(0.2 / 0.8), rtol=1e-6)
     assert lom.layer.get(np.array([30]), np.array([0]))[0] == pytest.approx(np.log(r / (1 - r)), rel=1e-4)
     assert np.all(np.isnan(lom.layer.get(np.arange(31, 50), np.zeros(19, int))))     # behind: unknown
-    behind = _open_ray_map(True, 1.354).layer.get(np.arange(31, 50), np.zeros(19, int))
+    behind = _open_ray_map(False, 1.354).layer.get(np.arange(31, 50), np.zeros(19, int))
     np.testing.assert_allclose(behind, np.log(0.2 / 0.8) * (1 - r), rtol=1e-4)    # cleared, weighted by T = 1 - R
 
 
@@ -166,7 +166,7 @@ def test_a_wider_occlusion_closes_a_wider_speckle_hole():
     """A wall at x in [3.0, 3.1) (R = 0.90) with a hole three cells wide (iy = -1..1) around the +x axis."""
     def axis_behind(cells_across: int) -> np.ndarray:
         cfg = OccupancyConfig(sigma_a=10.0, near_free=0.0, fov_deg=6.0, ray_step_deg=0.5, range_min=0.2,
-                              range_max=5.0, update_weight=1.0, clear_open_rays=True, occlusion_cells=cells_across)
+                              range_max=5.0, update_weight=1.0, free_needs_return=False, occlusion_cells=cells_across)
         lom = LogOddsMap(cfg, RES, 64)
         lom.update(lambda ix, iy: np.where(ix == 30, np.where(np.abs(iy) <= 1, 1.0, 21.5), 0.0),
                    lambda ix, iy: np.ones(ix.shape, bool), np.eye(4))
@@ -174,3 +174,27 @@ def test_a_wider_occlusion_closes_a_wider_speckle_hole():
 
     assert np.all(axis_behind(1) < 0)               # the neighbours one cell across are in the hole too
     assert np.all(np.isnan(axis_behind(2)))         # two cells across reach the wall either side
+
+
+def _seen_map(seen_amplitude) -> LogOddsMap:
+    """One ray along +x. The map has a wall at x in [8.0, 8.1) (known from its far side) and nothing at 3 m,
+    where an obstacle the radar cannot see stands; ``seen_amplitude`` is what the radar sees from here."""
+    cfg = OccupancyConfig(sigma_a=1.0, near_free=0.0, fov_deg=0.5, ray_step_deg=1.0, range_min=0.2, range_max=9.5,
+                          update_weight=1.0)
+    lom = LogOddsMap(cfg, RES, 64)
+    lom.update(lambda ix, iy: np.where(ix == 80, 100.0, 0.0), lambda ix, iy: np.ones(ix.shape, bool), np.eye(4),
+               None if seen_amplitude is None else (lambda ix, iy: seen_amplitude(ix)))
+    return lom
+
+
+def test_a_wall_the_radar_does_not_see_from_here_backs_no_free_space():
+    cleared = _seen_map(None).layer.get(np.arange(2, 80), np.zeros(78, int))
+    assert np.all(cleared < 0)                                        # the map's own wall backs the whole ray
+    unseen = _seen_map(lambda ix: np.zeros(ix.shape)).layer                 # seen from here: nothing
+    assert np.all(np.isnan(unseen.get(np.arange(2, 80), np.zeros(78, int))))     # so no free evidence
+    wall = (np.array([80]), np.array([0]))
+    assert unseen.get(*wall)[0] == pytest.approx(np.log(0.7 / 0.3), rel=1e-6)    # occupied evidence as before
+    seen_at_3m = _seen_map(lambda ix: np.where(ix == 30, 100.0, 0.0)).layer
+    assert np.all(seen_at_3m.get(np.arange(2, 30), np.zeros(28, int)) < 0)       # up to the return seen from here
+    assert np.all(np.isnan(seen_at_3m.get(np.arange(31, 80), np.zeros(49, int))))  # behind it: unknown
+    assert seen_at_3m.get(*wall)[0] == pytest.approx(np.log(0.7 / 0.3), rel=1e-6)

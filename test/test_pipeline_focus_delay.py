@@ -65,3 +65,35 @@ def test_device_subsets_use_their_own_tx_and_rx(devices, contributions):
     mapper = Mapper(cfg, [RadarSetup("radar0", PROFILE, np.eye(4))])
     pending = mapper.back_project("radar0", _frame(0), _poses(0.0))
     assert pending.contributions == contributions * PROFILE.num_loops
+
+
+def test_the_update_sees_the_recent_image_of_exactly_its_frame_and_the_two_after_it():
+    """What backs a ray's free evidence at update t: frames t, t+1, t+2 of that radar, summed coherently."""
+    from rpm_ros.occupancy.replay import UpdateRecorder
+    mapper, _ = _mapper()
+    mapper.recorder = UpdateRecorder()
+    contributions = []
+    for k in range(4):
+        mapper.integrate("radar0", _frame(k), _poses(0.1 * k))
+        contributions.append(mapper.last_cells)
+    mapper.flush()
+    rec = mapper.recorder.updates
+    assert len(rec) == 4
+
+    def expected(frames, ix, iy):
+        total, n = np.zeros(len(ix), complex), np.zeros(len(ix))
+        for c in frames:
+            lookup = {(a, b): v for a, b, v in zip(c.ix, c.iy, c.values)}
+            for j, key in enumerate(zip(ix, iy)):
+                if key in lookup:
+                    total[j] += lookup[key]
+                    n[j] += c.n
+        return np.where(n > 0.5, np.abs(total) / (n + 1.0), 0.0)
+
+    from rpm_ros.occupancy.log_odds import wedge_cells
+    for t, frames in [(0, contributions[0:3]), (1, contributions[1:4]), (3, contributions[3:4])]:
+        _, ix, iy, valid = wedge_cells(rec[t].pose, mapper.config.occupancy, mapper.config.sar.resolution)
+        read = np.zeros(ix.shape, bool)
+        read[valid] = rec[t].counted
+        np.testing.assert_allclose(rec[t].seen, expected(frames, ix[read], iy[read]), rtol=1e-9, atol=1e-12)
+    assert not mapper.recent["radar0"].count.tiles           # every frame taken out after its update

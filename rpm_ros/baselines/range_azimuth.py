@@ -98,7 +98,7 @@ class RangeAzimuthMapper:
             return front & (r < image.amplitude.shape[0] * image.range_bin)
 
         if self.recorder is not None:
-            amplitude_of, count_ok_of = self.recorder.wrap(pose, amplitude_of, count_ok_of)
+            amplitude_of, count_ok_of, _ = self.recorder.wrap(pose, amplitude_of, count_ok_of)
         self.logodds.update(amplitude_of, count_ok_of, pose)
         self.stats.frames[radar] += 1
         self.stats.occupancy_updates += 1

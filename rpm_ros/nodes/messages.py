@@ -13,7 +13,8 @@ from rpm_ros.io import radar_frames
 from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.poses.se3 import matrix_to_quaternion, quaternion_to_matrix, transform
 
-UPDATE_DTYPE = np.dtype([("ix", "<i4"), ("iy", "<i4"), ("magnitude", "<f8"), ("count", "<f8"), ("frame_count", "<f8")])
+UPDATE_DTYPE = np.dtype([("ix", "<i4"), ("iy", "<i4"), ("magnitude", "<f8"), ("count", "<f8"), ("frame_count", "<f8"),
+                         ("frame_re", "<f8"), ("frame_im", "<f8")])
 
 
 def to_time(t: float) -> Time:
@@ -61,10 +62,13 @@ def poses_from_msg(msg: PoseArray) -> np.ndarray:
     return transform(quaternion_to_matrix(q), pos)
 
 
-def sar_update_msg(ix, iy, magnitude, count, frame_count: float, stamp: Time, frame_id: str) -> PointCloud2:
-    """Updated SAR cells (totals after the frame), lossless: int32 indices, float64 values."""
+def sar_update_msg(ix, iy, magnitude, count, frame_count: float, frame_values, stamp: Time,
+                   frame_id: str) -> PointCloud2:
+    """Updated SAR cells, lossless (int32 indices, float64 values): ``|M|`` and ``Mn`` after the frame, and
+    the frame's own complex contribution ``frame_values`` (for the radar's recent image)."""
     rec = np.zeros(len(ix), UPDATE_DTYPE)
     rec["ix"], rec["iy"], rec["magnitude"], rec["count"], rec["frame_count"] = ix, iy, magnitude, count, frame_count
+    rec["frame_re"], rec["frame_im"] = np.real(frame_values), np.imag(frame_values)
     msg = PointCloud2(height=1, width=len(rec), is_bigendian=False, point_step=UPDATE_DTYPE.itemsize,
                       row_step=UPDATE_DTYPE.itemsize * len(rec), is_dense=True)
     msg.fields = [PointField(name=n, offset=UPDATE_DTYPE.fields[n][1],

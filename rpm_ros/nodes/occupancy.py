@@ -45,7 +45,7 @@ from rpm_ros.nodes.sar import UPDATE_TOPIC
 from rpm_ros.occupancy.export import occupancy_grid_data
 from rpm_ros.pipeline import Mapper, Pending
 from rpm_ros.poses.chirp_poses import mid_frame_pose
-from rpm_ros.sar.sar_map import AmplitudeCopy
+from rpm_ros.sar.sar_map import AmplitudeCopy, FrameCells
 
 try:  # map_msgs is not part of the pip-installed ROS 2; a full install has it
     from map_msgs.msg import OccupancyGridUpdate
@@ -126,14 +126,16 @@ class OccupancyMapper(Node):
             self.diag.drop("no_pose", f"{radar} update {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} "
                                       "has no chirp poses")
             return
-        self.copy.apply(rec["ix"].astype(np.int64), rec["iy"].astype(np.int64), rec["magnitude"], rec["count"])
+        ix, iy = rec["ix"].astype(np.int64), rec["iy"].astype(np.int64)
+        self.copy.apply(ix, iy, rec["magnitude"], rec["count"])
         contributions = float(rec["frame_count"][0]) if len(rec) else 0.0
+        frame = FrameCells(ix, iy, rec["frame_re"] + 1j * rec["frame_im"], contributions)
         if slots is None:
             self.diag.drop("no_config", f"{radar}: update before its chirp_config")
             return
         mid = mid_pose(poses_from_msg(pose_msg), slots)
         self.mapper.queue_update(Pending(radar, mid, self.config.occupancy.min_count_frames * contributions,
-                                         contributions), self.copy)
+                                         contributions, frame), self.copy)
         self.changed = True
         self.diag.count("updates")
 

@@ -136,8 +136,8 @@ class SarBackprojection(Node):
         cells = self.mapper.last_cells
         mag = np.abs(self.mapper.sar.sum.get(cells.ix, cells.iy))
         cnt = self.mapper.sar.count.get(cells.ix, cells.iy)
-        self.pubs[radar].publish(sar_update_msg(cells.ix, cells.iy, mag, cnt, pending.contributions, frame_msg.header.stamp,
-                                                pose_msg.header.frame_id))
+        self.pubs[radar].publish(sar_update_msg(cells.ix, cells.iy, mag, cnt, pending.contributions, cells.values,
+                                                frame_msg.header.stamp, pose_msg.header.frame_id))
         self.diag.count("processed")
         self._check_rate(time.monotonic() - start)
         self.diag.set("latency_s", self.get_clock().now().nanoseconds * 1e-9 - from_time(frame_msg.header.stamp))

@@ -3,9 +3,9 @@
 For each ray of the wedge: ``R`` of every traversed cell, the exclusive
 transmittance ``T_i = prod_{j<i} (1 - R_j)`` (with ``wide_occlusion``, ``R_j``
 widened to the cell's neighbours across the ray), the inverse sensor model
-``l = logit(clip(R, p_miss, p_hit)) * T`` where ``T >= cut`` (a ray that
-nothing absorbs only up to its last return, unless ``clear_open_rays``: see
-:func:`backed_by_a_return`). A cell that
+``l = logit(clip(R, p_miss, p_hit)) * T`` where ``T >= cut``; with
+``free_needs_return``, free evidence (``R <= 1/2``) only where a return the
+radar sees from this pose stands behind it (:func:`backed_by_a_return`). A cell that
 several rays cross gets the mean of their ``l``; the map adds
 ``update_weight`` times that and clamps to [l_min, l_max]. Cells whose SAR
 count is too low are not updated. Cells within ``near_free`` of the radar
@@ -69,18 +69,19 @@ def widened(r: np.ndarray, ix: np.ndarray, iy: np.ndarray, read: np.ndarray, ang
 def backed_by_a_return(r: np.ndarray, t: np.ndarray, read: np.ndarray, cut: float) -> np.ndarray:
     """Cells (rays, M) whose free evidence a return stands behind.
 
-    A ray that something absorbs (``T`` below ``cut`` within range) keeps all
-    its cells. A ray that nothing absorbs keeps its cells up to its last
-    return, the last cell the sensor model calls occupied (``R > 0.5``), and
-    none without one: such a ray may have crossed an obstacle the radar does
-    not see (a smooth wall at grazing incidence returns almost nothing), so
-    its far part says nothing about free space.
+    ``r``, ``t``: the ``R`` and transmittance of what the radar sees from this
+    pose. A ray that this absorbs (``t`` below ``cut``) keeps its cells in
+    front of the absorption. A ray that nothing absorbs keeps its cells up to
+    its last return, the last cell the sensor model calls occupied
+    (``R > 0.5``), and none without one: such a ray may have crossed an
+    obstacle the radar does not see (a smooth wall at grazing incidence
+    returns almost nothing), so its far part says nothing about free space.
     """
-    absorbed = np.any(read & (t < cut), axis=1)
+    hidden = read & (t < cut)
     hits = read & (r > 0.5)
     m = r.shape[1]
     last_hit = np.where(hits.any(axis=1), m - 1 - np.argmax(hits[:, ::-1], axis=1), -1)
-    limit = np.where(absorbed, m - 1, last_hit)
+    limit = np.where(hidden.any(axis=1), np.argmax(hidden, axis=1) - 1, last_hit)
     return np.arange(m)[None, :] <= limit[:, None]
 
 
@@ -96,11 +97,14 @@ class LogOddsMap:
         self.config, self.resolution = config, resolution
         self.layer = TiledLayer(tile_cells, np.float32, np.nan)
 
-    def update(self, amplitude_of, count_ok_of, radar_pose: np.ndarray) -> int:
+    def update(self, amplitude_of, count_ok_of, radar_pose: np.ndarray, seen_of=None) -> int:
         """One update from ``radar_pose`` (world_T_radar, 4x4); returns the number of cells changed.
 
         ``amplitude_of(ix, iy)``: normalised SAR amplitude; ``count_ok_of(ix, iy)``:
-        whether the SAR count is high enough for the amplitude to mean anything.
+        whether the SAR count is high enough for the amplitude to mean anything;
+        ``seen_of(ix, iy)``: the amplitude of what this radar sees from this pose
+        (its recent frames, :mod:`rpm_ros.sar.recent_frames`), whose returns back
+        the rays' free evidence; None: the map's own amplitudes do.
         """
         cfg, res = self.config, self.resolution
         origin = radar_pose[:2, 3]
@@ -112,8 +116,15 @@ class LogOddsMap:
         t = exclusive_transmittance(widened(r, ix, iy, counted, angles, cfg.occlusion_cells) if cfg.wide_occlusion else r)
         l = inverse_sensor_model(r, cfg.p_miss, cfg.p_hit) * t
         use = counted & (t >= cfg.transmittance_cut)
-        if not cfg.clear_open_rays:
-            use &= backed_by_a_return(r, t, counted, cfg.transmittance_cut)
+        seen_r, seen_t = r, t
+        if seen_of is not None:                  # read even when unused: a recorded run replays either way
+            seen_r = np.zeros(ix.shape)
+            seen_r[counted] = rayleigh_cdf(seen_of(ix[counted], iy[counted]), cfg.seen_sigma_a)
+        if cfg.free_needs_return:
+            if seen_of is not None:
+                seen_t = exclusive_transmittance(widened(seen_r, ix, iy, counted, angles, cfg.occlusion_cells)
+                                                 if cfg.wide_occlusion else seen_r)
+            use &= backed_by_a_return(seen_r, seen_t, counted, cfg.transmittance_cut) | (r > 0.5)   # limits free evidence only
         changed = self._add_mean(ix[use], iy[use], l[use])
         return changed + self._set_near_free(origin)
 

@@ -20,7 +20,7 @@ from rpm_ros.errors import ConfigError
 from rpm_ros.occupancy.log_odds import LogOddsMap, wedge_cells
 
 REPLAYABLE = ("sigma_a", "p_hit", "p_miss", "l_max", "l_min", "transmittance_cut", "wide_occlusion",
-              "clear_open_rays", "occlusion_cells",
+              "free_needs_return", "occlusion_cells", "seen_sigma_a",
               "update_weight", "near_free")
 READ_SETTINGS = ("fov_deg", "ray_step_deg", "range_min", "range_max", "min_count_frames", "delay_frames")
 
@@ -32,6 +32,7 @@ class RecordedUpdate:
     pose: np.ndarray
     counted: np.ndarray | None = None
     amplitudes: np.ndarray | None = None
+    seen: np.ndarray | None = None      # amplitudes of the radar's recent image (None: the update had none)
 
 
 @dataclass
@@ -40,10 +41,14 @@ class UpdateRecorder:
 
     updates: list[RecordedUpdate] = field(default_factory=list)
 
-    def wrap(self, pose: np.ndarray, amplitude_of, count_ok_of):
-        """The two lookups of :meth:`LogOddsMap.update`, recording into a new :class:`RecordedUpdate`."""
+    def wrap(self, pose: np.ndarray, amplitude_of, count_ok_of, seen_of=None):
+        """The lookups of :meth:`LogOddsMap.update`, recording into a new :class:`RecordedUpdate`."""
         rec = RecordedUpdate(np.array(pose))
         self.updates.append(rec)
+
+        def seen(ix, iy):
+            rec.seen = np.asarray(seen_of(ix, iy), dtype=np.float64)
+            return rec.seen
 
         def amplitudes(ix, iy):
             rec.amplitudes = np.asarray(amplitude_of(ix, iy), dtype=np.float64)
@@ -53,7 +58,7 @@ class UpdateRecorder:
             rec.counted = np.asarray(count_ok_of(ix, iy), dtype=bool)
             return rec.counted
 
-        return amplitudes, counted
+        return amplitudes, counted, (seen if seen_of is not None else None)
 
     def ray_peaks(self, config: OccupancyConfig, resolution: float) -> np.ndarray:
         """The strongest amplitude each ray of each update read [ADC counts] (0: it read none)."""
@@ -84,5 +89,6 @@ def replay(recorder: UpdateRecorder, recorded_with: OccupancyConfig, config: Occ
                 raise ConfigError("replayed update reads other cells than the recorded one: settings differ")
             return rec.counted
 
-        logodds.update(lambda ix, iy, rec=rec: rec.amplitudes, counted, rec.pose)
+        seen = (lambda ix, iy, rec=rec: rec.seen) if rec.seen is not None else None
+        logodds.update(lambda ix, iy, rec=rec: rec.amplitudes, counted, rec.pose, seen)
     return logodds

@@ -27,10 +27,16 @@ CHANNEL_BLOCK = 768    # chirp-channels per kernel call
 
 @dataclass(frozen=True)
 class FrameCells:
-    """The cells one frame updated: global indices and their new totals."""
+    """The cells one frame updated: global indices, and the frame's own contribution to each.
+
+    ``values``: what the frame added to ``M`` (complex128, per cell); ``n``:
+    what it added to ``Mn`` (chirp-channels, the same for every cell).
+    """
 
     ix: np.ndarray
     iy: np.ndarray
+    values: np.ndarray | None = None
+    n: float = 0.0
 
 
 class SarMap:
@@ -80,7 +86,7 @@ class SarMap:
         yaw = float(np.arctan2(radar_pose[1, 0], radar_pose[0, 0]))
         ix, iy = cells_in_fov(origin[:2], yaw, cfg.range_min, cfg.range_max, cfg.fov_deg, cfg.resolution)
         if ix.size == 0:
-            return FrameCells(ix, iy)
+            return FrameCells(ix, iy, np.zeros(0, np.complex128), 0.0)
         local = cell_centres(ix, iy, cfg.resolution) - origin[:2]
         cells = np.c_[local, np.full(len(local), -origin[2])].astype(np.float32)
         values = self._backproject(spectrum, (tx - origin).astype(np.float32), (rx - origin).astype(np.float32),
@@ -89,9 +95,10 @@ class SarMap:
             r = np.linalg.norm(local, axis=1)
             cos_az = (local @ np.array([np.cos(yaw), np.sin(yaw)])) / np.maximum(r, 1e-12)
             values = values * antenna_pattern(cos_az) ** 2
-        self.sum.add(ix, iy, values.astype(np.complex128))
+        values = values.astype(np.complex128)
+        self.sum.add(ix, iy, values)
         self.count.add(ix, iy, float(spectrum.shape[0]))
-        return FrameCells(ix, iy)
+        return FrameCells(ix, iy, values, float(spectrum.shape[0]))
 
     def _backproject(self, spectrum, tx, rx, cells, profile: ChirpProfile) -> np.ndarray:
         dev = self.device

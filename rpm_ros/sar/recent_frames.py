@@ -1,0 +1,43 @@
+"""The SAR image of one radar's last few frames: what it sees from where it is now.
+
+The map ``M`` sums every view of a cell, from whichever side the radar saw
+it. An occupancy ray from pose t can cross an obstacle the radar does not
+see from there (a smooth wall at grazing incidence, a speckle null in a
+wall) and meet, metres on, a wall that the map knows only from its other
+side: transmittance then stops the ray there, and everything between is
+marked free. The recent image holds the frames t .. t + delay of one radar,
+the same frames the focus delay waits for, so its returns are returns seen
+from pose t's side. The occupancy update asks it which returns back a ray's
+free evidence (:func:`rpm_ros.occupancy.log_odds.backed_by_a_return`).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from rpm_ros.sar.tiles import TiledLayer
+
+
+class RecentFrames:
+    """Sum and count of the frames added and not yet removed (a short aperture, sliding)."""
+
+    def __init__(self, tile_cells: int) -> None:
+        self.sum = TiledLayer(tile_cells, np.complex128, 0)
+        self.count = TiledLayer(tile_cells, np.float64, 0.0)
+
+    def add(self, cells) -> None:
+        """Add one frame's contribution: ``cells`` has ``ix``, ``iy``, ``values`` (complex) and ``n``."""
+        self.sum.add(cells.ix, cells.iy, cells.values)
+        self.count.add(cells.ix, cells.iy, cells.n)
+
+    def remove(self, cells) -> None:
+        """Take out a frame added before (its update is done)."""
+        self.sum.add(cells.ix, cells.iy, -np.asarray(cells.values))
+        self.count.add(cells.ix, cells.iy, -cells.n)
+        for key in [k for k, c in self.count.tiles.items() if not np.any(c > 0.5)]:
+            del self.count.tiles[key]            # nothing left in the tile: memory stays bounded
+            self.sum.tiles.pop(key, None)
+
+    def normalised_amplitude(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+        """``|M_recent| / (Mn_recent + 1)`` [ADC counts], 0 where no recent frame contributed."""
+        n = self.count.get(ix, iy)
+        return np.where(n > 0.5, np.abs(self.sum.get(ix, iy)) / (n + 1.0), 0.0)
