@@ -180,3 +180,22 @@ def test_capture_info_turns_errors_into_one_line(tmp_path, capsys):
     assert cli_main(["capture-info", str(tmp_path / "nope")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("rpm-ros capture-info: error:") and "nope" in err and "\n" not in err
+
+
+def test_a_frame_read_in_c_equals_the_int16_samples_read_in_numpy(tmp_path, small_profile):
+    """Capture.frame (C, straight from the memory map) against frame_iq converted by numpy, two chips."""
+    from rpm_ros.radar.capture import complex_from_iq
+    from rpm_ros.sar import native
+    if not native.available():
+        pytest.fail(f"the C kernels did not build: {native.build_error()}")
+    rng = np.random.default_rng(7)
+    frame = (rng.integers(-3000, 3000, (2, 12, 8, 256)) + 1j * rng.integers(-3000, 3000, (2, 12, 8, 256)))
+    with CaptureWriter(tmp_path, small_profile, n_chips=2) as w:
+        w.write(frame.astype(np.complex64))
+        w.write((2 * frame).astype(np.complex64))
+    cap = Capture(tmp_path)
+    for i in range(2):
+        fast = cap.frame(i)
+        assert fast.flags.c_contiguous and fast.dtype == np.complex64
+        np.testing.assert_array_equal(fast, complex_from_iq(cap.frame_iq(i)))
+    np.testing.assert_array_equal(cap.frame(1), 2 * frame)

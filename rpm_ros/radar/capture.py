@@ -110,6 +110,10 @@ class Capture:
 
     def frame_iq(self, i: int) -> np.ndarray:
         """Frame ``i`` as int16 I/Q, shape (loops, slots, rx, samples, 2)."""
+        return np.concatenate(self._chip_words(i), axis=3).transpose(0, 1, 3, 2, 4)
+
+    def _chip_words(self, i: int) -> list[np.ndarray]:
+        """Frame ``i`` of each recorded chip, memory-mapped: (loops, slots, samples, 4 rx, 2) int16 each."""
         if not -len(self) <= i < len(self):
             raise IndexError(f"{self.folder}: frame {i} out of range, the capture has {len(self)} frames")
         k, j = self._locations[i]
@@ -122,11 +126,23 @@ class Capture:
             start = int(seg.index.offsets[j]) // 2
             words = seg.mmap[start:start + p.frame_bytes_per_chip // 2]
             per_chip.append(words.reshape(p.num_loops, p.n_tx_slots, p.num_samples, 4, 2))
-        return np.concatenate(per_chip, axis=3).transpose(0, 1, 3, 2, 4)
+        return per_chip
 
     def frame(self, i: int) -> np.ndarray:
-        """Frame ``i`` as complex64, shape (loops, slots, rx, samples)."""
-        return complex_from_iq(self.frame_iq(i))
+        """Frame ``i`` as C-contiguous complex64, shape (loops, slots, rx, samples).
+
+        Each chip's samples go straight from the memory map into their place (C, ``sar/backproject.c``)
+        where the kernels are built; otherwise through :meth:`frame_iq`.
+        """
+        from rpm_ros.sar import native
+
+        if not native.available():
+            return complex_from_iq(self.frame_iq(i))
+        chips = self._chip_words(i)
+        out = np.empty(self.frame_shape, np.complex64)
+        for k, words in enumerate(chips):
+            native.iq_to_complex(words.transpose(0, 1, 3, 2, 4), out[:, :, 4 * k:4 * k + 4], threads=2)
+        return out
 
     def summary(self) -> dict:
         """A JSON-ready description (what ``rpm-ros capture-info`` prints)."""

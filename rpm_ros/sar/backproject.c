@@ -130,10 +130,52 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
  * for vg = v * n_groups + g in [vg_begin, vg_end). S: (L * V, K, 2) interleaved; W: (n_groups, G_max, 2, n_nu),
  * real and imaginary parts apart (the sums over nu vectorise); X: (n_vg, n_kb, n_nu, 2) interleaved. */
 #define MAX_NU 1024
+#ifdef __AVX2__
+/* Q range bins kk0..kk0+Q-1 of one (v, g): the Doppler points in blocks of 8 stay in registers over the
+ * group's loops (4 FMAs per twiddle pair loaded and per spectrum value broadcast). n_nu % 8 == 0. */
+static inline void group_dft_bins(const float *col, int64_t stride, int len, const float *w0, int64_t n_nu,
+                                  int64_t kk0, const int Q, float *xp) {
+    for (int64_t nb = 0; nb < n_nu; nb += 8) {
+        __m256 ar[4], ai[4];
+        for (int q = 0; q < Q; q++) { ar[q] = _mm256_setzero_ps(); ai[q] = _mm256_setzero_ps(); }
+        for (int m = 0; m < len; m++) {
+            const float *wr = w0 + 2 * m * n_nu + nb;
+            const __m256 vr = _mm256_loadu_ps(wr), vi = _mm256_loadu_ps(wr + n_nu);
+            const float *sp = col + m * stride + 2 * kk0;
+            for (int q = 0; q < Q; q++) {
+                const __m256 sr = _mm256_broadcast_ss(sp + 2 * q), si = _mm256_broadcast_ss(sp + 2 * q + 1);
+                ar[q] = _mm256_fnmadd_ps(si, vi, _mm256_fmadd_ps(sr, vr, ar[q]));
+                ai[q] = _mm256_fmadd_ps(si, vr, _mm256_fmadd_ps(sr, vi, ai[q]));
+            }
+        }
+        for (int q = 0; q < Q; q++) {                    /* (re, im) interleaved, Doppler points in order */
+            const __m256 lo = _mm256_unpacklo_ps(ar[q], ai[q]), hi = _mm256_unpackhi_ps(ar[q], ai[q]);
+            float *out = xp + 2 * (kk0 + q) * n_nu + 2 * nb;
+            _mm256_storeu_ps(out, _mm256_permute2f128_ps(lo, hi, 0x20));
+            _mm256_storeu_ps(out + 8, _mm256_permute2f128_ps(lo, hi, 0x31));
+        }
+    }
+}
+#endif
+
 int rpm_group_dft(const float *spec, int64_t n_virtual, int64_t n_bins, const int32_t *group_start,
                   const int32_t *group_len, int64_t n_groups, int64_t g_max, const float *twiddle, int64_t n_nu,
                   int64_t k_lo, int64_t n_kb, int64_t vg_begin, int64_t vg_end, float *x) {
     if (n_nu > MAX_NU) return -1;
+#ifdef __AVX2__
+    if (n_nu % 8 == 0) {
+        for (int64_t vg = vg_begin; vg < vg_end; vg++) {
+            const int64_t v = vg / n_groups, g = vg % n_groups;
+            const float *col = spec + 2 * (group_start[g] * n_virtual + v) * n_bins + 2 * k_lo;
+            const float *w0 = twiddle + 2 * g * g_max * n_nu;
+            float *xp = x + 2 * vg * n_kb * n_nu;
+            int64_t kk = 0;
+            for (; kk + 4 <= n_kb; kk += 4) group_dft_bins(col, 2 * n_virtual * n_bins, group_len[g], w0, n_nu, kk, 4, xp);
+            for (; kk < n_kb; kk++) group_dft_bins(col, 2 * n_virtual * n_bins, group_len[g], w0, n_nu, kk, 1, xp);
+        }
+        return 0;
+    }
+#endif
     float acc_r[MAX_NU], acc_i[MAX_NU];
     for (int64_t vg = vg_begin; vg < vg_end; vg++) {
         const int64_t v = vg / n_groups, g = vg % n_groups;
@@ -274,4 +316,22 @@ void rpm_rows_times(float *x, int64_t r_begin, int64_t r_end, int64_t m, const f
             xr[2 * k + 1] = a * d + b * c;
         }
     }
+}
+
+/* int16 I/Q pairs to complex float32 (rpm_ros/radar/capture.py), for a strided 4-D source:
+ * dst[a, b, c, n] = (src[a, b, c, n, 0], src[a, b, c, n, 1]). ss: source strides of a, b, c, n in int16
+ * elements (I and Q adjacent); ds: destination strides of a, b, c in floats (n contiguous pairs). */
+void rpm_iq_to_complex(const int16_t *src, int64_t na, int64_t nb, int64_t nc, int64_t nn, const int64_t *ss,
+                       float *dst, const int64_t *ds, int64_t a_begin, int64_t a_end) {
+    for (int64_t a = a_begin; a < a_end; a++)
+        for (int64_t b = 0; b < nb; b++)
+            for (int64_t c = 0; c < nc; c++) {
+                const int16_t *s = src + a * ss[0] + b * ss[1] + c * ss[2];
+                float *d = dst + a * ds[0] + b * ds[1] + c * ds[2];
+                for (int64_t n = 0; n < nn; n++) {
+                    d[2 * n] = (float)s[n * ss[3]];
+                    d[2 * n + 1] = (float)s[n * ss[3] + 1];
+                }
+            }
+    (void)na;
 }

@@ -80,6 +80,8 @@ def _build() -> ctypes.CDLL:
     dll.rpm_range_prep.restype = None
     dll.rpm_rows_times.argtypes = [ptr, i64, i64, i64, ptr]
     dll.rpm_rows_times.restype = None
+    dll.rpm_iq_to_complex.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr, ptr, i64, i64]
+    dll.rpm_iq_to_complex.restype = None
     return dll
 
 
@@ -158,6 +160,26 @@ def _over_cells(cells: np.ndarray, ranges: np.ndarray, threads: int, kernel) -> 
 def _ranges(cells: np.ndarray) -> np.ndarray:
     """Distance of each frame-local cell from the frame origin [m]."""
     return np.sqrt(np.einsum("ij,ij->i", cells, cells))
+
+
+def iq_to_complex(iq: np.ndarray, out: np.ndarray, threads: int = 1) -> None:
+    """``out[...] = iq[..., 0] + 1j iq[..., 1]`` (``backproject.c``, rpm_iq_to_complex).
+
+    ``iq``: int16 (A, B, C, N, 2), any strides with I and Q adjacent; ``out``: complex64 (A, B, C, N), any
+    strides with the samples contiguous (a slice of a larger frame, for instance).
+    """
+    dll = _library()
+    if dll is None:
+        raise OSError(_state["error"])
+    if iq.dtype != np.int16 or iq.ndim != 5 or iq.shape[-1] != 2 or iq.strides[-1] != 2:
+        raise ValueError(f"iq_to_complex: expected int16 (A, B, C, N, 2) with I, Q adjacent, found {iq.dtype} {iq.shape}")
+    if out.dtype != np.complex64 or out.shape != iq.shape[:-1] or out.strides[-1] != 8:
+        raise ValueError(f"iq_to_complex: out {out.dtype} {out.shape} does not match {iq.shape[:-1]} complex64")
+    ss = np.array([st // 2 for st in iq.strides[:4]], np.int64)
+    ds = np.array([st // 4 for st in out.strides[:3]], np.int64)
+    a, b, c, n = out.shape
+    _run_parts(_split(a, threads), lambda lo, hi: dll.rpm_iq_to_complex(
+        iq.ctypes.data, a, b, c, n, ss.ctypes.data, out.ctypes.data, ds.ctypes.data, lo, hi))
 
 
 def range_prep(chirps: np.ndarray, window: np.ndarray, out: np.ndarray, threads: int = 1) -> None:
@@ -239,7 +261,7 @@ def backproject_grouped(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, ce
     # (not reduced modulo one turn: the centred DFT changes sign over one turn when the group is even)
     dnu = 1.0 / (oversample * group)
     nu0 = -(nu_max + 2 * dnu)
-    n_nu = int(np.ceil(-2 * nu0 / dnu)) + 2
+    n_nu = -(-(int(np.ceil(-2 * nu0 / dnu)) + 2) // 8) * 8       # a multiple of 8: the DFT's vector blocks
     if n_nu > MAX_NU:
         raise ValueError(f"grouped back-projection: {n_nu} Doppler points (at most {MAX_NU}); "
                          "lower doppler_oversample or group_loops")
