@@ -70,6 +70,8 @@
       upsample: 2
       antenna_pattern: true
       devices: 4
+      tx_slots: ''
+      rx: ''
       backend: exact
       group_loops: 16
       doppler_oversample: 4

@@ -39,12 +39,26 @@ class SarConfig(_Validated):
     upsample: int = param(2, "range-FFT zero-padding factor", 1, 16)
     antenna_pattern: bool = param(True, "weight contributions by the antenna pattern at the cell's azimuth")
     devices: int = param(4, "cascade chips used (1..4, the paper's ablation)", 1, 4)
+    tx_slots: str = param("", "TX slots used, comma-separated (0..11, firing order), of the chips in use; empty: all of theirs")
+    rx: str = param("", "RX channels used, comma-separated raw indices (0..15), of the chips in use; empty: all of theirs")
     backend: str = param("exact", "back-projection kernel: exact (the C kernel on the CPU, torch.compile on CUDA), grouped (accelerated, CPU: one range-Doppler lookup per group of loops), torch (torch.compile), eager (plain torch reference)", choices=("exact", "grouped", "torch", "eager"))
     group_loops: int = param(16, "grouped backend: chirp loops per group (error grows steeply past 32)", 1, 256)
     doppler_oversample: int = param(4, "grouped backend: slow-time DFT grid points per 1/group_loops turn per loop", 2, 32)
     device: str = param("cpu", "torch device", choices=("cpu", "cuda"))
     compile: bool = param(True, "torch.compile the kernel (CPU and CUDA)")
     tile_cells: int = param(64, "map tile edge; the map grows tile by tile", 8, 1024, unit="cells")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        self.tx_slot_subset(), self.rx_subset()          # malformed lists are errors now, not at the first frame
+
+    def tx_slot_subset(self) -> tuple[int, ...] | None:
+        """``tx_slots`` as a tuple, or None (all)."""
+        return int_list(self.tx_slots, "sar.tx_slots", 0, 11)
+
+    def rx_subset(self) -> tuple[int, ...] | None:
+        """``rx`` as a tuple, or None (all)."""
+        return int_list(self.rx, "sar.rx", 0, 15)
 
 
 @dataclass(frozen=True)
@@ -138,6 +152,19 @@ def validate(section) -> None:
         if lo is not None and not lo <= value <= hi:
             raise ConfigError(f"{key}: expected a value in [{lo}, {hi}]{' ' + meta['unit'] if meta['unit'] else ''}, "
                               f"found {value}")
+
+
+def int_list(text: str, key: str, lo: int, hi: int) -> tuple[int, ...] | None:
+    """``"0, 3,5"`` as ``(0, 3, 5)``; None for an empty text; errors name ``key``."""
+    if not text.strip():
+        return None
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise ConfigError(f"{key}: expected comma-separated integers, found {text!r}") from None
+    if any(not lo <= v <= hi for v in values) or len(set(values)) != len(values):
+        raise ConfigError(f"{key}: expected distinct integers in [{lo}, {hi}], found {text!r}")
+    return values
 
 
 _SECTION_OF_CLASS = {"SarConfig": "sar", "OccupancyConfig": "occupancy", "PoseConfig": "pose", "ExportConfig": "export"}

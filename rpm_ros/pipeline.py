@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rpm_ros.config import MapperConfig
-from rpm_ros.errors import FrameError
+from rpm_ros.errors import ConfigError, FrameError
 from rpm_ros.occupancy.export import to_grid
 from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.occupancy.log_odds import LogOddsMap
@@ -84,8 +84,12 @@ class Mapper:
 
     def _select(self, setup: RadarSetup) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """TX slots, RX (indices into the frame's RX axis) and their raw RX ids for the device subset."""
-        chips = tuple(c for c in range(self.config.sar.devices) if c in setup.chips) or setup.chips[:1]
-        layout = AntennaLayout(chips=chips)
+        sar = self.config.sar
+        chips = tuple(c for c in range(sar.devices) if c in setup.chips) or setup.chips[:1]
+        try:
+            layout = AntennaLayout(chips=chips, tx_slots=sar.tx_slot_subset(), rx=sar.rx_subset())
+        except ConfigError as exc:
+            raise ConfigError(f"{setup.name}: sar.tx_slots / sar.rx do not fit its chips {list(chips)}: {exc}") from exc
         slots = layout.selected_tx_slots()
         slots = slots[slots < setup.profile.n_tx_slots]
         recorded = AntennaLayout(chips=setup.chips).recorded_rx()
