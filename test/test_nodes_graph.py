@@ -56,11 +56,17 @@ def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path, sig=sig
 def test_four_nodes_in_one_process_build_the_offline_map(run):
     saved = run / "saved_one"
     probe = GraphProbe()
+    from rpm_ros.nodes import qos
+    from sensor_msgs.msg import Image
+    raw = []                       # the SAR node takes the frames in process; a subscriber outside still gets them
+    probe.node.create_subscription(Image, "/radar0/adc_raw", lambda m: raw.append(m.header.stamp), qos.RAW_FRAMES)
     graph = None
     try:
         graph = start([str(BIN / "rpm-ros"), "run", "--params", str(run / "sim" / "params.yaml"), "--use-sim-time",
                        "--ros-args", "-p", "queue_depth:=500", "-p", f"save_dir:={saved}"], run / "one.log", run)
         _check_graph(run, probe, [graph], saved)
+        assert raw, "no raw frame reached a subscriber outside the graph's process"
+        assert "taken in process" in (run / "one.log").read_text()
     finally:
         if graph is not None:      # after a failed check the graph still runs: it would feed the next test
             stop(graph, signal.SIGKILL, 5)

@@ -83,6 +83,7 @@ def build_graph(params_path, ingest: bool = True):
                     nodes.append(MmwcasIngest(namespace=r.name, parameter_overrides=[
                         Parameter("radar", value=r.name), Parameter("capture_dir", value=str(r.capture.resolve()))]))
         nodes += [PoseInterpolator(), SarBackprojection(), OccupancyMapper()]
+        link_in_process(nodes)
     except RpmError as exc:
         print(f"rpm_ros: error: {exc}", file=sys.stderr)
         for n in nodes:
@@ -90,6 +91,27 @@ def build_graph(params_path, ingest: bool = True):
         rclpy.shutdown()
         return None
     return nodes
+
+
+def link_in_process(nodes: list) -> None:
+    """Hand each ingest node's raw frames straight to the SAR node where both name the same topic.
+
+    Topics are compared by their resolved names, so remapping keeps working: a frame goes in process only
+    where DDS would have delivered it. The ingest node still publishes when anything else subscribes.
+    """
+    from rpm_ros.nodes.ingest import MmwcasIngest
+    from rpm_ros.nodes.sar import SarBackprojection
+
+    sar = next((n for n in nodes if isinstance(n, SarBackprojection)), None)
+    if sar is None:
+        return
+    for ingest in (n for n in nodes if isinstance(n, MmwcasIngest)):
+        for radar, sub in list(sar.frame_subs.items()):
+            topic = sub.topic_name
+            if topic == ingest.pub.topic_name:
+                ingest.in_process.append(sar.take_frames_in_process(radar))
+                sar.get_logger().info(f"{radar}: raw frames from {ingest.get_fully_qualified_name()} taken in "
+                                      f"process ({topic} is still published to any other subscriber)")
 
 
 def run_graph(params_path, ingest: bool = True, use_sim_time: bool = False, ros_args: list[str] | None = None) -> int:

@@ -46,6 +46,7 @@ class MmwcasIngest(Node):
         self.frame_id = self.get_parameter(f"{self.radar}.frame_id").value
         self.calibration = load_calibration(self.p["calibration"]) if self.p["calibration"] else None
         self.pub = self.create_publisher(Image, ADC_TOPIC, qos.RAW_FRAMES)
+        self.in_process = []    # consumers in this process that take frames without DDS (graph.link_in_process)
         self.info_pub = self.create_publisher(Header, FRAME_INFO_TOPIC, qos.UPDATES)
         self.config_pub = self.create_publisher(String, CONFIG_TOPIC, qos.LATCHED)
         self.diag = Diagnostics(self)
@@ -110,7 +111,10 @@ class MmwcasIngest(Node):
             self.diag.drop("read", f"{self.folder} frame {i}: {exc}")
             return
         msg = image_from_frame(frame, stamp, self.frame_id)
-        self.pub.publish(msg)
+        for sink in self.in_process:
+            sink(msg)
+        if not self.in_process or self.pub.get_subscription_count() > 0:    # others (a recorder) still get them
+            self.pub.publish(msg)
         self.info_pub.publish(msg.header)
         self.diag.count("published")
 

@@ -59,11 +59,15 @@ class GraphProbe:
         return False
 
     def wait_for_graph(self, radars: list[str], timeout: float = 120.0) -> bool:
-        """Wait until the topics between the four nodes have both their ends (discovery is slow under load)."""
+        """Wait until the topics between the four nodes have both their ends (discovery is slow under load).
+
+        Raw frames need only their publisher: in one process the SAR node takes them without DDS (it is
+        there when ``chirp_poses`` has its two subscribers, SAR and occupancy).
+        """
         def ready() -> bool:
             n = self.node
             return n.count_subscribers("/Odometry") >= 1 and all(
-                n.count_publishers(f"/{r}/adc_raw") >= 1 and n.count_subscribers(f"/{r}/adc_raw") >= 1
+                n.count_publishers(f"/{r}/adc_raw") >= 1
                 and n.count_subscribers(f"/{r}/chirp_poses") >= 2 and n.count_subscribers(f"/{r}/sar_update") >= 1
                 for r in radars)
         return self.spin_until(ready, timeout)

@@ -53,11 +53,12 @@ class SarBackprojection(Node):
         self.lock = threading.Lock()
         self.diag = Diagnostics(self)
         self.pubs = {r: self.create_publisher(PointCloud2, f"{r}/{UPDATE_TOPIC}", qos.UPDATES) for r in radars}
+        self.frame_subs = {}
         for r in radars:
             self.create_subscription(String, f"{r}/{CONFIG_TOPIC}", lambda m, r=r: self._on_config(r, m), qos.LATCHED,
                                      callback_group=Serial())
-            self.create_subscription(Image, f"{r}/{ADC_TOPIC}", lambda m, r=r: self._on_frame(r, m), qos.RAW_FRAMES,
-                                     callback_group=Serial())
+            self.frame_subs[r] = self.create_subscription(Image, f"{r}/{ADC_TOPIC}", lambda m, r=r: self._on_frame(r, m),
+                                                          qos.RAW_FRAMES, callback_group=Serial())
             self.create_subscription(PoseArray, f"{r}/{POSES_TOPIC}", lambda m, r=r: self._on_poses(r, m), qos.UPDATES,
                                      callback_group=Serial())
         self.create_timer(1.0, self._expire, callback_group=Serial(), clock=steady_clock())
@@ -83,6 +84,15 @@ class SarBackprojection(Node):
 
     def _on_frame(self, radar: str, msg: Image) -> None:
         self._store(self.frames[radar], radar, stamp_key(msg.header.stamp), msg)
+
+    def take_frames_in_process(self, radar: str):
+        """Stop subscribing to ``radar``'s raw frames; return the callable a node in this process hands them to.
+
+        A 12.6 MB frame through DDS costs a serialisation, a copy per fragment and a deserialisation: in one
+        process (``rpm-ros run``) the ingest node calls this directly instead (:func:`link_in_process`).
+        """
+        self.destroy_subscription(self.frame_subs.pop(radar))
+        return lambda msg: self._on_frame(radar, msg)
 
     def _on_poses(self, radar: str, msg: PoseArray) -> None:
         self._store(self.poses[radar], radar, stamp_key(msg.header.stamp), msg)
