@@ -105,6 +105,7 @@ def test_mislabelled_or_truncated_frames_are_dropped_and_good_ones_still_mapped(
     from rpm_ros.nodes.sar import SarBackprojection
     node = SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("sar.compile", value=False),
                                                               Parameter("sar.range_max", value=2.0)])
+    node.worker.stop()                               # the test drives node._process itself
     node._on_config("radar0", String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
     sent = _capture(node.pubs["radar0"])
     rng = np.random.default_rng(0)
@@ -155,6 +156,7 @@ def test_an_overloaded_back_projection_drops_whole_frames_and_counts_them():
     from rpm_ros.nodes.sar import SarBackprojection
     node = SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("queue_depth", value=2),
                                                               Parameter("sar.compile", value=False)])
+    node.worker.stop()                               # the test drives node._process itself
     node._on_config("radar0", String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
     good = np.zeros((1, 12, 16, 64, 2), np.int16)
     for k in range(5):                                   # five frames arrive before any is processed
@@ -191,6 +193,7 @@ def test_a_raw_frame_whose_poses_never_come_is_dropped_after_the_timeout():
     from rpm_ros.nodes.sar import SarBackprojection
     node = SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("match_timeout", value=0.05),
                                                               Parameter("sar.compile", value=False)])
+    node.worker.stop()                               # the test drives node._process itself
     node._on_config("radar0", String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
     node._on_frame("radar0", image_from_frame(np.zeros((1, 12, 16, 64, 2), np.int16), 1.0, "radar0"))
     node._on_poses("radar0", poses_to_msg(np.broadcast_to(np.eye(4), (12, 4, 4)), to_time(2.0), "camera_init"))

@@ -38,6 +38,7 @@ from rpm_ros.io import map_files
 from rpm_ros import node_params as node_keys
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
+from rpm_ros.nodes.worker import Worker
 from rpm_ros.nodes.messages import occupancy_grid, poses_from_msg, sar_update_from_msg, stamp_key
 from rpm_ros.nodes.parameters import declare_node
 from rpm_ros.nodes.pose import POSES_TOPIC
@@ -76,7 +77,9 @@ class OccupancyMapper(Node):
                                      callback_group=Serial())
             self.create_subscription(PointCloud2, f"{r}/{UPDATE_TOPIC}", lambda m, r=r: self._on_update(r, m),
                                      qos.UPDATES, callback_group=Serial())
-        self.create_timer(0.005, self._process, callback_group=group, clock=steady_clock())
+        self.map_lock = threading.RLock()   # the worker applies updates; publishing, saving and resetting read them
+        self.worker = Worker("occupancy_mapper", self._process,
+                             lambda exc: self.get_logger().error(f"occupancy update failed: {exc!r}"))
         self.create_service(Trigger, "~/save_map", self._save_srv, callback_group=group)
         self.create_service(Trigger, "~/reset", self._reset_srv, callback_group=group)
         self.create_timer(self.p["publish_period"], self._publish, callback_group=group, clock=steady_clock())
@@ -106,15 +109,24 @@ class OccupancyMapper(Node):
                 r, old = self.work.popleft()
                 self.diag.drop("overload", f"{r} update {old.header.stamp.sec}.{old.header.stamp.nanosec:09d}: "
                                            f"occupancy queue full (update_queue_depth {self.p['update_queue_depth']})")
+        self.worker.notify()
 
-    def _process(self) -> None:
+    def _take(self):
+        """The oldest waiting update with its chirp poses and slot count, or None."""
         with self.lock:
             if not self.work:
-                return
+                return None
             radar, msg = self.work.popleft()
-            pose_msg = self.mid_poses[radar].pop(stamp_key(msg.header.stamp), None)
-            slots = self.slots.get(radar)
-        self._apply(radar, msg, pose_msg, slots)
+            return radar, msg, self.mid_poses[radar].pop(stamp_key(msg.header.stamp), None), self.slots.get(radar)
+
+    def _process(self) -> bool:
+        """Apply the oldest waiting update (in the worker thread); False when none waits."""
+        item = self._take()
+        if item is None:
+            return False
+        with self.map_lock:
+            self._apply(*item)
+        return True
 
     def _apply(self, radar: str, msg: PointCloud2, pose_msg, slots) -> None:
         try:
@@ -148,16 +160,17 @@ class OccupancyMapper(Node):
             return
         if not force and self.published_once and self.map_pub.get_subscription_count() == 0:
             return
-        _, msg, info = self.grid_message()
-        window = (info.width, info.height, info.origin.position.x, info.origin.position.y)
-        if self.update_pub is not None and self.published_once and window == getattr(self, "_window", None):
-            update = OccupancyGridUpdate(header=msg.header, x=0, y=0, width=info.width, height=info.height,
-                                         data=msg.data)
-            self.update_pub.publish(update)   # same bounds: a costmap may take the update instead of a new map
-        self._window = window
-        self.map_pub.publish(msg)
-        self.meta_pub.publish(info)
-        self.changed, self.published_once = False, True
+        with self.map_lock:
+            _, msg, info = self.grid_message()
+            window = (info.width, info.height, info.origin.position.x, info.origin.position.y)
+            if self.update_pub is not None and self.published_once and window == getattr(self, "_window", None):
+                update = OccupancyGridUpdate(header=msg.header, x=0, y=0, width=info.width, height=info.height,
+                                             data=msg.data)
+                self.update_pub.publish(update)   # same bounds: a costmap may take the update instead of a new map
+            self._window = window
+            self.map_pub.publish(msg)
+            self.meta_pub.publish(info)
+            self.changed, self.published_once = False, True
 
     def save(self, folder: str | None = None) -> Path:
         """Flush the focus queue and write YAML + PGM + npz into ``folder`` (default ``save_dir``).
@@ -165,10 +178,11 @@ class OccupancyMapper(Node):
         Flushing runs the pending updates now rather than after their two
         later frames: a map saved mid-run holds every frame seen so far.
         """
-        self.mapper.flush()
+        with self.map_lock:
+            self.mapper.flush()
+            grid = self.mapper.grid()
         out = Path(folder or self.p["save_dir"])
         out.mkdir(parents=True, exist_ok=True)
-        grid = self.mapper.grid()
         map_files.write_map_server(grid, out / "map.yaml", self.config.export.occupied, self.config.export.free)
         map_files.write_npz(grid, out / "map.npz")
         self.saved = True
@@ -185,16 +199,18 @@ class OccupancyMapper(Node):
         return response
 
     def _reset_srv(self, request, response):
-        self.mapper.reset()
-        self.copy.clear()
+        with self.map_lock:
+            self.mapper.reset()
+            self.copy.clear()
         self.changed = True
         response.success, response.message = True, "map cleared"
         return response
 
     def shutdown(self) -> None:
         """Apply the queued updates, flush and save if configured; called once on Ctrl-C or SIGTERM."""
-        while self.work:
-            self._process()
+        self.worker.stop()
+        while (item := self._take()) is not None:
+            self._apply(*item)
         if self.p["save_on_shutdown"]:
             path = self.save()
             if self.context.ok():

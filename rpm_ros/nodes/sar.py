@@ -30,6 +30,7 @@ from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, frame_from_image, p
 from rpm_ros import node_params as node_keys
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
+from rpm_ros.nodes.worker import Worker
 from rpm_ros.nodes.messages import from_time, poses_from_msg, sar_update_msg, stamp_key
 from rpm_ros.nodes.parameters import declare_node, declare_radar
 from rpm_ros.nodes.pose import POSES_TOPIC
@@ -63,7 +64,9 @@ class SarBackprojection(Node):
                                      callback_group=Serial())
         self.create_timer(1.0, self._expire, callback_group=Serial(), clock=steady_clock())
         self.work_group = Serial()
-        self.timer = self.create_timer(0.005, self._process, callback_group=self.work_group, clock=steady_clock())
+        self.map_lock = threading.Lock()    # the worker writes the SAR map, the image timer reads it
+        self.worker = Worker("sar_backprojection", self._process,
+                             lambda exc: self.get_logger().error(f"back-projection failed: {exc!r}"))
         self.image_pub = self.create_publisher(Image, "sar_image", qos.LATCHED)
         if self.p["image_period"] > 0:
             self.create_timer(self.p["image_period"], self._publish_image, callback_group=self.work_group,
@@ -81,6 +84,7 @@ class SarBackprojection(Node):
             self.setups[radar] = RadarSetup(radar, profile, self.extrinsics[radar], chips)
             if set(self.setups) == set(self.radar_names) and self.mapper is None:
                 self.mapper = Mapper(self.config, list(self.setups.values()))
+        self.worker.notify()
 
     def _on_frame(self, radar: str, msg: Image) -> None:
         self._store(self.frames[radar], radar, stamp_key(msg.header.stamp), msg)
@@ -112,6 +116,7 @@ class SarBackprojection(Node):
                     self.diag.drop("overload", f"{r} frame {k[0]}.{k[1]:09d}: back-projection queue full "
                                                f"(queue_depth {self.p['queue_depth']})")
             self.diag.set("queue_depth", len(self.work))
+        self.worker.notify()
 
     def _expire(self) -> None:
         """Drop raw frames and chirp poses that waited ``match_timeout`` [s, wall] for their partner."""
@@ -125,12 +130,22 @@ class SarBackprojection(Node):
                         self.diag.drop("unmatched", f"{r} frame {key[0]}.{key[1]:09d}: {have} received, no {missing} "
                                                     f"within {limit:g} s")
 
-    def _process(self) -> None:
+    def _process(self) -> bool:
+        """Back-project the oldest waiting frame (in the worker thread); False when none waits."""
         with self.lock:
             if not self.work or self.mapper is None:
-                return
+                return False
             key, radar, (frame_msg, pose_msg) = self.work.pop(0)
             setup = self.setups[radar]
+        with self.map_lock:
+            self._back_project(radar, setup, frame_msg, pose_msg)
+        return True
+
+    def shutdown(self) -> None:
+        """Let the frame in progress finish (Ctrl-C, SIGTERM)."""
+        self.worker.stop()
+
+    def _back_project(self, radar: str, setup: RadarSetup, frame_msg: Image, pose_msg: PoseArray) -> None:
         start = time.monotonic()
         try:
             frame = frame_from_image(frame_msg.height, frame_msg.width, frame_msg.encoding, frame_msg.step,
@@ -168,11 +183,12 @@ class SarBackprojection(Node):
         """The SAR amplitude in dB (40 dB span, mono8, top row = max y) for RViz."""
         if self.mapper is None or self.image_pub.get_subscription_count() == 0:
             return
-        b = self.mapper.sar.count.bounds()
-        if b is None:
-            return
-        w, h = b[2] - b[0], b[3] - b[1]
-        m, n = self.mapper.sar.sum.dense(b[0], b[1], w, h), self.mapper.sar.count.dense(b[0], b[1], w, h)
+        with self.map_lock:
+            b = self.mapper.sar.count.bounds()
+            if b is None:
+                return
+            w, h = b[2] - b[0], b[3] - b[1]
+            m, n = self.mapper.sar.sum.dense(b[0], b[1], w, h), self.mapper.sar.count.dense(b[0], b[1], w, h)
         amp = np.where(n > 0, np.abs(m) / (n + 1.0), 0.0)
         db = 20 * np.log10(np.maximum(amp, 1e-6))
         top = db.max() if amp.any() else 0.0

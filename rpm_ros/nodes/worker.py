@@ -1,0 +1,52 @@
+"""A node's heavy work in a thread of its own, woken when work arrives.
+
+rclpy's executors poll in Python. With a long callback (a back-projection,
+0.1 s) in the executor, entities that wait for its callback group stay ready,
+and the executor's own thread keeps waking on them, holding the GIL that the
+callback's Python parts need: measured in one process, the executor thread
+at 100 % of a core and the SAR node at 0.7 s a frame against 0.1 s offline.
+A plain thread that sleeps on a condition until it is signalled costs
+nothing while idle and keeps the executor free for messages.
+"""
+from __future__ import annotations
+
+import threading
+
+
+class Worker:
+    """Calls ``step()`` until it returns False each time :meth:`notify` is called (and every ``period`` s)."""
+
+    def __init__(self, name: str, step, on_error, period: float = 0.5) -> None:
+        self._step, self._on_error, self._period = step, on_error, period
+        self._cond = threading.Condition()
+        self._pending, self._stopping = False, False
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def notify(self) -> None:
+        """There is work: wake the thread (cheap; may be called from any thread)."""
+        with self._cond:
+            self._pending = True
+            self._cond.notify()
+
+    def stop(self, timeout: float = 30.0) -> None:
+        """Let the step in progress finish, then end the thread."""
+        with self._cond:
+            self._stopping = True
+            self._cond.notify()
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                if not self._pending and not self._stopping:
+                    self._cond.wait(self._period)      # the period is a safety net: work always notifies
+                if self._stopping:
+                    return
+                self._pending = False
+            try:
+                while not self._stopping and self._step():
+                    pass
+            except Exception as exc:  # a bug in one step must not end the node's work silently
+                self._on_error(exc)
