@@ -113,20 +113,25 @@ class LogOddsMap:
         counted[valid] = count_ok_of(ix[valid], iy[valid])
         r = np.zeros(ix.shape)
         r[counted] = rayleigh_cdf(amplitude_of(ix[counted], iy[counted]), cfg.sigma_a)
-        t = exclusive_transmittance(widened(r, ix, iy, counted, angles, cfg.occlusion_cells) if cfg.wide_occlusion else r)
+        t = self._transmittance(r, ix, iy, counted, angles)
         l = inverse_sensor_model(r, cfg.p_miss, cfg.p_hit) * t
         use = counted & (t >= cfg.transmittance_cut)
-        seen_r, seen_t = r, t
+        seen_r = None
         if seen_of is not None:                  # read even when unused: a recorded run replays either way
             seen_r = np.zeros(ix.shape)
             seen_r[counted] = rayleigh_cdf(seen_of(ix[counted], iy[counted]), cfg.seen_sigma_a)
-        if cfg.free_needs_return:
-            if seen_of is not None:
-                seen_t = exclusive_transmittance(widened(seen_r, ix, iy, counted, angles, cfg.occlusion_cells)
-                                                 if cfg.wide_occlusion else seen_r)
-            use &= backed_by_a_return(seen_r, seen_t, counted, cfg.transmittance_cut) | (r > 0.5)   # limits free evidence only
+        if cfg.free_needs_return:                # free evidence (R <= 1/2) only where a return backs it
+            seen_r, seen_t = (r, t) if seen_r is None else (seen_r, self._transmittance(seen_r, ix, iy, counted, angles))
+            use &= (r > 0.5) | backed_by_a_return(seen_r, seen_t, counted, cfg.transmittance_cut)
         changed = self._add_mean(ix[use], iy[use], l[use])
         return changed + self._set_near_free(origin)
+
+    def _transmittance(self, r: np.ndarray, ix: np.ndarray, iy: np.ndarray, read: np.ndarray,
+                       angles: np.ndarray) -> np.ndarray:
+        """Exclusive transmittance along each ray of ``R`` (rays, M), widened across the rays if configured."""
+        cfg = self.config
+        return exclusive_transmittance(widened(r, ix, iy, read, angles, cfg.occlusion_cells) if cfg.wide_occlusion
+                                       else r)
 
     def _add_mean(self, ix: np.ndarray, iy: np.ndarray, l: np.ndarray) -> int:
         if ix.size == 0:
