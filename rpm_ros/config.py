@@ -49,7 +49,7 @@ class SarConfig(_Validated):
     tile_cells: int = param(64, "map tile edge; the map grows tile by tile", 8, 1024, unit="cells")
 
     def __post_init__(self) -> None:
-        validate(self)
+        super().__post_init__()
         self.tx_slot_subset(), self.rx_subset()          # malformed lists are errors now, not at the first frame
 
     def tx_slot_subset(self) -> tuple[int, ...] | None:

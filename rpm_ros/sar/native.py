@@ -95,6 +95,14 @@ def _library():
         return _state.get("dll")
 
 
+def _loaded() -> ctypes.CDLL:
+    """The built library, or OSError saying why it could not be built."""
+    dll = _library()
+    if dll is None:
+        raise OSError(_state["error"])
+    return dll
+
+
 def available() -> bool:
     """True when the C kernel is built (or could be built now)."""
     return _library() is not None
@@ -168,9 +176,7 @@ def iq_to_complex(iq: np.ndarray, out: np.ndarray, threads: int = 1) -> None:
     ``iq``: int16 (A, B, C, N, 2), any strides with I and Q adjacent; ``out``: complex64 (A, B, C, N), any
     strides with the samples contiguous (a slice of a larger frame, for instance).
     """
-    dll = _library()
-    if dll is None:
-        raise OSError(_state["error"])
+    dll = _loaded()
     if iq.dtype != np.int16 or iq.ndim != 5 or iq.shape[-1] != 2 or iq.strides[-1] != 2:
         raise ValueError(f"iq_to_complex: expected int16 (A, B, C, N, 2) with I, Q adjacent, found {iq.dtype} {iq.shape}")
     if out.dtype != np.complex64 or out.shape != iq.shape[:-1] or out.strides[-1] != 8:
@@ -187,9 +193,7 @@ def range_prep(chirps: np.ndarray, window: np.ndarray, out: np.ndarray, threads:
 
     ``chirps`` (..., N) and ``out`` (..., M >= N) complex64, ``out`` C-contiguous; ``window`` (N,) float32.
     """
-    dll = _library()
-    if dll is None:
-        raise OSError(_state["error"])
+    dll = _loaded()
     x = np.ascontiguousarray(chirps, np.complex64)
     w = np.ascontiguousarray(window, np.float32)
     n, m = x.shape[-1], out.shape[-1]
@@ -202,9 +206,7 @@ def range_prep(chirps: np.ndarray, window: np.ndarray, out: np.ndarray, threads:
 
 def rows_times(x: np.ndarray, ramp: np.ndarray, threads: int = 1) -> None:
     """``x *= ramp`` in place over the last axis (``backproject.c``, rpm_rows_times); complex64, contiguous."""
-    dll = _library()
-    if dll is None:
-        raise OSError(_state["error"])
+    dll = _loaded()
     r = np.ascontiguousarray(ramp, np.complex64)
     m = x.shape[-1]
     if x.dtype != np.complex64 or not x.flags.c_contiguous or r.size != m:
@@ -220,9 +222,7 @@ def backproject(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, cells: np.
     positions [m]; ``inv_bin`` [1/m]: range bins per metre; ``turns_per_m``: phase turns per metre of
     bistatic range (2 f / c).
     """
-    dll = _library()
-    if dll is None:
-        raise OSError(_state["error"])
+    dll = _loaded()
     spec = np.ascontiguousarray(spectrum, np.complex64)
     tx, rx, cells = (np.ascontiguousarray(a, np.float32) for a in (tx, rx, cells))
     n_c, n_k = spec.shape
@@ -239,9 +239,7 @@ def backproject_grouped(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, ce
     ``group``: loops per group (one range-Doppler lookup per cell, virtual channel and group);
     ``oversample``: slow-time DFT points per unit of ``1/group`` in Doppler [turns per loop].
     """
-    dll = _library()
-    if dll is None:
-        raise OSError(_state["error"])
+    dll = _loaded()
     spec = np.ascontiguousarray(spectrum, np.complex64)
     n_c, n_k = spec.shape
     if n_c % loops:
