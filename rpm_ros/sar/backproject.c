@@ -169,9 +169,10 @@ int rpm_group_dft(const float *spec, int64_t n_virtual, int64_t n_bins, const in
             const float *col = spec + 2 * (group_start[g] * n_virtual + v) * n_bins + 2 * k_lo;
             const float *w0 = twiddle + 2 * g * g_max * n_nu;
             float *xp = x + 2 * vg * n_kb * n_nu;
+            const int64_t stride = 2 * n_virtual * n_bins;     /* one loop further in S */
             int64_t kk = 0;
-            for (; kk + 4 <= n_kb; kk += 4) group_dft_bins(col, 2 * n_virtual * n_bins, group_len[g], w0, n_nu, kk, 4, xp);
-            for (; kk < n_kb; kk++) group_dft_bins(col, 2 * n_virtual * n_bins, group_len[g], w0, n_nu, kk, 1, xp);
+            for (; kk + 4 <= n_kb; kk += 4) group_dft_bins(col, stride, group_len[g], w0, n_nu, kk, 4, xp);
+            for (; kk < n_kb; kk++) group_dft_bins(col, stride, group_len[g], w0, n_nu, kk, 1, xp);
         }
         return 0;
     }
@@ -321,8 +322,8 @@ void rpm_rows_times(float *x, int64_t r_begin, int64_t r_end, int64_t m, const f
 /* int16 I/Q pairs to complex float32 (rpm_ros/radar/capture.py), for a strided 4-D source:
  * dst[a, b, c, n] = (src[a, b, c, n, 0], src[a, b, c, n, 1]). ss: source strides of a, b, c, n in int16
  * elements (I and Q adjacent); ds: destination strides of a, b, c in floats (n contiguous pairs). */
-void rpm_iq_to_complex(const int16_t *src, int64_t na, int64_t nb, int64_t nc, int64_t nn, const int64_t *ss,
-                       float *dst, const int64_t *ds, int64_t a_begin, int64_t a_end) {
+void rpm_iq_to_complex(const int16_t *src, int64_t nb, int64_t nc, int64_t nn, const int64_t *ss, float *dst,
+                       const int64_t *ds, int64_t a_begin, int64_t a_end) {
     for (int64_t a = a_begin; a < a_end; a++)
         for (int64_t b = 0; b < nb; b++)
             for (int64_t c = 0; c < nc; c++) {
@@ -333,5 +334,4 @@ void rpm_iq_to_complex(const int16_t *src, int64_t na, int64_t nb, int64_t nc, i
                     d[2 * n + 1] = (float)s[n * ss[3] + 1];
                 }
             }
-    (void)na;
 }

@@ -80,7 +80,7 @@ def _build() -> ctypes.CDLL:
     dll.rpm_range_prep.restype = None
     dll.rpm_rows_times.argtypes = [ptr, i64, i64, i64, ptr]
     dll.rpm_rows_times.restype = None
-    dll.rpm_iq_to_complex.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr, ptr, i64, i64]
+    dll.rpm_iq_to_complex.argtypes = [ptr, i64, i64, i64, ptr, ptr, ptr, i64, i64]
     dll.rpm_iq_to_complex.restype = None
     return dll
 
@@ -185,7 +185,7 @@ def iq_to_complex(iq: np.ndarray, out: np.ndarray, threads: int = 1) -> None:
     ds = np.array([st // 4 for st in out.strides[:3]], np.int64)
     a, b, c, n = out.shape
     _run_parts(_split(a, threads), lambda lo, hi: dll.rpm_iq_to_complex(
-        iq.ctypes.data, a, b, c, n, ss.ctypes.data, out.ctypes.data, ds.ctypes.data, lo, hi))
+        iq.ctypes.data, b, c, n, ss.ctypes.data, out.ctypes.data, ds.ctypes.data, lo, hi))
 
 
 def range_prep(chirps: np.ndarray, window: np.ndarray, out: np.ndarray, threads: int = 1) -> None:
