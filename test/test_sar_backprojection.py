@@ -129,13 +129,13 @@ def test_compiled_and_c_kernels_agree_with_eager():
     np.testing.assert_allclose(out[2], out[0], rtol=0, atol=2e-3 * out[0].max())
 
 
-def test_c_kernel_matches_float64_back_projection_over_every_phase_and_bin():
-    """Random geometry spanning many phase turns and range bins, odd cell counts (the kernel's scalar tail),
-    cells past the last bin pair (contribute nothing), against float64 numpy."""
+def test_c_kernel_matches_float64_back_projection_over_every_phase_and_bin(c_kernel_target):
+    """Random geometry spanning many phase turns and range bins, odd cell counts (the kernel's scalar tail
+    holds the farthest cells), with and without cells past the last bin pair (they contribute nothing),
+    against float64 numpy; for each of the kernel's code paths (AVX-512, AVX2, scalar)."""
     from rpm_ros.sar import native
     rng = np.random.default_rng(3)
-    n_c, n_k, n_q = 37, 64, 1031
-    spec = (rng.standard_normal((n_c, n_k)) + 1j * rng.standard_normal((n_c, n_k))).astype(np.complex64)
+    n_c, n_q = 37, 1031
     tx, rx = (rng.uniform(-0.1, 0.1, (n_c, 3)).astype(np.float32) for _ in range(2))
     cells = np.c_[rng.uniform(-2.5, 2.5, (n_q, 2)), rng.uniform(-0.3, 0.3, n_q)].astype(np.float32)
     inv_bin, turns = 1 / 0.04, 2 * 77.0e9 / 299_792_458.0
@@ -143,18 +143,21 @@ def test_c_kernel_matches_float64_back_projection_over_every_phase_and_bin():
                + np.linalg.norm(rx[:, None].astype(float) - cells[None], axis=-1))
     k = d * inv_bin
     k0 = np.floor(k).astype(int)
-    valid = k0 <= n_k - 2
-    k0c = np.where(valid, k0, 0)
     rows = np.arange(n_c)[:, None]
-    s = spec[rows, k0c] + (k - k0) * (spec[rows, k0c + 1] - spec[rows, k0c])
-    reference = (np.where(valid, s, 0) * np.exp(-2j * np.pi * turns * d)).sum(0)
-    assert 0.05 < (~valid).mean() < 0.5                      # some cells lie past the spectrum
-    for threads in (1, 3):
-        got = native.backproject(spec, tx, rx, cells, inv_bin, turns, threads=threads)
-        # float32 geometry: 1 ulp of a 3 m range is 2.4e-7 m, 1.2e-4 turns of phase
-        err = np.abs(got - reference).max() / np.abs(reference).max()
-        ser = 10 * np.log10(np.sum(np.abs(reference) ** 2) / np.sum(np.abs(got - reference) ** 2))
-        assert err < 1e-3 and ser > 60, f"threads {threads}: relative error {err:.2e}, SER {ser:.1f} dB"
+    for n_k, past_the_spectrum in ((64, (0.05, 0.5)), (128, (0.0, 0.0))):
+        spec = (rng.standard_normal((n_c, n_k)) + 1j * rng.standard_normal((n_c, n_k))).astype(np.complex64)
+        valid = k0 <= n_k - 2
+        k0c = np.where(valid, k0, 0)
+        s = spec[rows, k0c] + (k - k0) * (spec[rows, k0c + 1] - spec[rows, k0c])
+        reference = (np.where(valid, s, 0) * np.exp(-2j * np.pi * turns * d)).sum(0)
+        assert past_the_spectrum[0] <= (~valid).mean() <= past_the_spectrum[1]
+        for threads in (1, 3):
+            got = native.backproject(spec, tx, rx, cells, inv_bin, turns, threads=threads)
+            # float32 geometry: 1 ulp of a 3 m range is 2.4e-7 m, 1.2e-4 turns of phase
+            err = np.abs(got - reference).max() / np.abs(reference).max()
+            ser = 10 * np.log10(np.sum(np.abs(reference) ** 2) / np.sum(np.abs(got - reference) ** 2))
+            assert err < 1e-3 and ser > 60, \
+                f"{c_kernel_target}, {n_k} bins, threads {threads}: relative error {err:.2e}, SER {ser:.1f} dB"
 
 
 def test_without_the_c_kernel_exact_falls_back_to_torch_with_a_warning_and_grouped_says_why(monkeypatch):

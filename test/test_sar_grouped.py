@@ -64,7 +64,7 @@ def _moving_frame(speed: float, loops: int):
     return profile, spec, tx, rx, cells
 
 
-def test_grouped_kernel_matches_exact_for_uneven_groups_and_fast_motion():
+def test_grouped_kernel_matches_exact_for_uneven_groups_and_fast_motion(c_kernel_target):
     """20 loops in groups of 8 (8, 8, 4); at 3 m/s the per-loop phase step of the target near the motion axis
     passes half a turn (0.8 turns per loop), where a
     Doppler axis folded modulo one turn would flip the sign of even groups."""
@@ -78,4 +78,4 @@ def test_grouped_kernel_matches_exact_for_uneven_groups_and_fast_motion():
         fast = native.backproject_grouped(spec, tx, rx, cells, inv_bin, turns, loops=20, group=8, oversample=4,
                                           threads=2)
         ser = 10 * np.log10(np.sum(np.abs(exact) ** 2) / np.sum(np.abs(fast - exact) ** 2))
-        assert ser > 25, f"{speed} m/s: grouped against exact {ser:.1f} dB"
+        assert ser > 25, f"{c_kernel_target}, {speed} m/s: grouped against exact {ser:.1f} dB"

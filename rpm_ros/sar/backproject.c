@@ -1,4 +1,4 @@
-/* Exact back-projection on the CPU (method.md section 2, step 2), written for the compiler's vectoriser.
+/* Exact back-projection on the CPU (method.md section 2, step 2), written for SIMD (AVX-512 or AVX2).
  *
  * Same arithmetic as rpm_ros/sar/kernels.py::_kernel, in frame-local float32 coordinates:
  *   d = (|p_tx - q| + |p_rx - q|) / 2                      bistatic range [m]
@@ -8,8 +8,9 @@
  *   M[q] += s * exp(-j 2 pi u)
  *
  * Cells are processed in tiles of TILE; inside a tile the chirp-channels are the outer loop. Pass 1 is
- * pure arithmetic over the tile (two square roots and a polynomial sine/cosine of u: it vectorises);
- * pass 2 gathers the spectrum and accumulates. A tile's accumulators and one spectrum row stay in L1.
+ * pure arithmetic over the tile, VW cells per vector (two square roots and a polynomial sine/cosine of
+ * u); pass 2 loads each cell's bin pair (16 bytes), transposes eight cells' pairs into planes and
+ * accumulates. A tile's accumulators and one spectrum row stay in L1.
  * Each channel block's float sums are added to double accumulators, so the error does not grow with
  * the number of chirp-channels.
  */
@@ -22,42 +23,155 @@
 #define TILE 256
 #define CHANNEL_BLOCK 512
 
-/* sin(2 pi v), cos(2 pi v) for |v| <= 1/4 (Taylor to x^11 / x^12: error below 6e-8 of full scale). */
-static inline void sincos_quarter(float v, float *s, float *c) {
-    const float x = 6.28318530717958647692f * v;
-    const float x2 = x * x;
-    *s = x * (1.0f + x2 * (-1.6666667163e-1f + x2 * (8.3333337680e-3f + x2 * (-1.9841270114e-4f
-             + x2 * (2.7557318845e-6f + x2 * (-2.5052108385e-8f))))));
-    *c = 1.0f + x2 * (-0.5f + x2 * (4.1666667908e-2f + x2 * (-1.3888889225e-3f + x2 * (2.4801587642e-5f
-             + x2 * (-2.7557319225e-7f + x2 * 2.0876756988e-9f)))));
+/* sin(2 pi u), cos(2 pi u) for |u| <= 1/2: u = h - v with h in {0, +-1/2} and |v| <= 1/4, then minimax
+ * polynomials in w = v^2 (error below 1.4e-6 of full scale; float32 phase rounding is larger). */
+#define SIN_1 6.283168792724609f
+#define SIN_3 -41.3378791809082f
+#define SIN_5 81.3677749633789f
+#define SIN_7 -71.26982116699219f
+#define COS_0 0.9999999403953552f
+#define COS_2 -19.739179611206055f
+#define COS_4 64.9352798461914f
+#define COS_6 -85.260009765625f
+#define COS_8 56.41584014892578f
+
+static inline void sincos_turns(float u, float *sin_out, float *cos_out) {
+    const int far = fabsf(u) > 0.25f;
+    const float v = (far ? copysignf(0.5f, u) : 0.0f) - u, w = v * v;
+    const float s = v * (SIN_1 + w * (SIN_3 + w * (SIN_5 + w * SIN_7)));
+    const float c = COS_0 + w * (COS_2 + w * (COS_4 + w * (COS_6 + w * COS_8)));
+    *sin_out = far ? s : -s;                 /* h = 0: (sin, cos)(2 pi u) = (-s, c); h = +-1/2: (s, -c) */
+    *cos_out = far ? -c : c;
 }
 
-/* Pass 2 for one chirp-channel: acc[2j], acc[2j+1] += S(idx[j] + frac[j]) * (cs[j] - i sn[j]). */
+/* A few vector operations on VW float lanes: 16 with AVX-512, 8 with AVX2 (the geometry passes are
+ * written once over these). Masks are __mmask16 or all-ones lanes. */
+#if defined(__AVX512F__)
+#define VW 16
+typedef __m512 vf;
+typedef __mmask16 vmask;
+#define v_set(x) _mm512_set1_ps(x)
+#define v_load(p) _mm512_loadu_ps(p)
+#define v_store(p, x) _mm512_storeu_ps(p, x)
+#define v_add _mm512_add_ps
+#define v_sub _mm512_sub_ps
+#define v_mul _mm512_mul_ps
+#define v_fma _mm512_fmadd_ps
+#define v_fnma _mm512_fnmadd_ps
+#define v_max _mm512_max_ps
+#define v_and(a, b) _mm512_castsi512_ps(_mm512_and_si512(_mm512_castps_si512(a), _mm512_castps_si512(b)))
+#define v_or(a, b) _mm512_castsi512_ps(_mm512_or_si512(_mm512_castps_si512(a), _mm512_castps_si512(b)))
+#define v_xor(a, b) _mm512_castsi512_ps(_mm512_xor_si512(_mm512_castps_si512(a), _mm512_castps_si512(b)))
+#define v_andnot(a, b) _mm512_castsi512_ps(_mm512_andnot_si512(_mm512_castps_si512(a), _mm512_castps_si512(b)))
+#define v_floor(x) _mm512_roundscale_ps(x, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC)
+#define v_rint(x) _mm512_roundscale_ps(x, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC)
+#define v_le(a, b) _mm512_cmp_ps_mask(a, b, _CMP_LE_OQ)
+#define v_gt(a, b) _mm512_cmp_ps_mask(a, b, _CMP_GT_OQ)
+#define v_keep(m, x) _mm512_maskz_mov_ps(m, x)                       /* x where m, else 0 */
+#define v_mand(a, b) ((vmask)((a) & (b)))
+#define v_store_int(p, x) _mm512_storeu_si512((void *)(p), _mm512_cvttps_epi32(x))
+#define v_rsqrt(x) _mm512_rsqrt14_ps(x)
+#elif defined(__AVX2__)
+#define VW 8
+typedef __m256 vf;
+typedef __m256 vmask;
+#define v_set(x) _mm256_set1_ps(x)
+#define v_load(p) _mm256_loadu_ps(p)
+#define v_store(p, x) _mm256_storeu_ps(p, x)
+#define v_add _mm256_add_ps
+#define v_sub _mm256_sub_ps
+#define v_mul _mm256_mul_ps
+#define v_fma _mm256_fmadd_ps
+#define v_fnma _mm256_fnmadd_ps
+#define v_max _mm256_max_ps
+#define v_and _mm256_and_ps
+#define v_or _mm256_or_ps
+#define v_xor _mm256_xor_ps
+#define v_andnot _mm256_andnot_ps
+#define v_floor(x) _mm256_round_ps(x, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC)
+#define v_rint(x) _mm256_round_ps(x, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC)
+#define v_le(a, b) _mm256_cmp_ps(a, b, _CMP_LE_OQ)
+#define v_gt(a, b) _mm256_cmp_ps(a, b, _CMP_GT_OQ)
+#define v_keep(m, x) _mm256_and_ps(m, x)
+#define v_mand _mm256_and_ps
+#define v_store_int(p, x) _mm256_storeu_si256((__m256i *)(p), _mm256_cvttps_epi32(x))
+#endif
+
+#ifdef VW
+/* sqrt(x) for x >= 0: with AVX-512 a 14-bit reciprocal square root and one Newton step (about 2 ulp),
+ * where the square-root unit would be the kernels' bottleneck; with AVX2 the exact vsqrtps. */
+static inline vf v_sqrt(vf x) {
+#ifdef v_rsqrt
+    x = v_max(x, v_set(1e-30f));                                /* rsqrt(0) = inf would give 0 * inf */
+    const vf y = v_rsqrt(x);
+    const vf r = v_mul(x, y);                                   /* sqrt(x) (1 + e), |e| < 2^-14 */
+    return v_fma(r, v_fnma(v_mul(r, y), v_set(0.5f), v_set(0.5f)), r);    /* r (3 - x y^2) / 2 */
+#else
+    return _mm256_sqrt_ps(x);
+#endif
+}
+
+/* sincos_turns on VW lanes. */
+static inline void v_sincos_turns(vf u, vf *sin_out, vf *cos_out) {
+    const vf sign = v_set(-0.0f);
+    const vmask far = v_gt(v_andnot(sign, u), v_set(0.25f));
+    const vf v = v_sub(v_keep(far, v_or(v_set(0.5f), v_and(sign, u))), u), w = v_mul(v, v);
+    vf s = v_fma(w, v_set(SIN_7), v_set(SIN_5));
+    s = v_fma(w, s, v_set(SIN_3));
+    s = v_mul(v, v_fma(w, s, v_set(SIN_1)));
+    vf c = v_fma(w, v_set(COS_8), v_set(COS_6));
+    c = v_fma(w, c, v_set(COS_4));
+    c = v_fma(w, c, v_set(COS_2));
+    c = v_fma(w, c, v_set(COS_0));
+    const vf flip = v_keep(far, sign);
+    *sin_out = v_xor(s, v_xor(flip, sign));
+    *cos_out = v_xor(c, flip);
+}
+#endif
+
+#ifdef __AVX2__
+/* Eight cells' complex pairs (p[0], p[1]) at p = base + 2 q[j]: 16-byte loads transposed into planes,
+ * re0 = Re p[0], im0 = Im p[0], re1 = Re p[1], im1 = Im p[1] (cell j in lane j). */
+static inline void load_pairs8(const float *base, const int32_t *q, __m256 *re0, __m256 *im0, __m256 *re1,
+                               __m256 *im1) {
+    const __m256 p04 = _mm256_loadu2_m128(base + 2 * q[4], base + 2 * q[0]);
+    const __m256 p15 = _mm256_loadu2_m128(base + 2 * q[5], base + 2 * q[1]);
+    const __m256 p26 = _mm256_loadu2_m128(base + 2 * q[6], base + 2 * q[2]);
+    const __m256 p37 = _mm256_loadu2_m128(base + 2 * q[7], base + 2 * q[3]);
+    const __m256 t0 = _mm256_unpacklo_ps(p04, p15), t1 = _mm256_unpackhi_ps(p04, p15);
+    const __m256 t2 = _mm256_unpacklo_ps(p26, p37), t3 = _mm256_unpackhi_ps(p26, p37);
+    *re0 = _mm256_shuffle_ps(t0, t2, 0x44); *im0 = _mm256_shuffle_ps(t0, t2, 0xEE);
+    *re1 = _mm256_shuffle_ps(t1, t3, 0x44); *im1 = _mm256_shuffle_ps(t1, t3, 0xEE);
+}
+
+/* (ar, ai) += (sr + i si) (c - i s) for eight cells. */
+static inline void rotate_add8(__m256 sr, __m256 si, const float *cs, const float *sn, float *ar, float *ai) {
+    const __m256 c = _mm256_loadu_ps(cs), s = _mm256_loadu_ps(sn);
+    _mm256_storeu_ps(ar, _mm256_fmadd_ps(si, s, _mm256_fmadd_ps(sr, c, _mm256_loadu_ps(ar))));
+    _mm256_storeu_ps(ai, _mm256_fnmadd_ps(sr, s, _mm256_fmadd_ps(si, c, _mm256_loadu_ps(ai))));
+}
+#endif
+
+/* Pass 2 for one chirp-channel: (ar[j], ai[j]) += S(idx[j] + frac[j]) (cs[j] - i sn[j]); each cell's bin
+ * pair is one 16-byte load. */
 static inline void accumulate(const float *row, const int32_t *idx, const float *frac, const float *cs,
-                              const float *sn, float *acc, int n) {
+                              const float *sn, float *ar, float *ai, int n) {
     int j = 0;
 #ifdef __AVX2__
-    /* four cells at a time: each complex bin pair is one 64-bit gather lane, (re, im) interleaved */
-    const __m256i pairs = _mm256_setr_epi32(0, 0, 1, 1, 2, 2, 3, 3);
-    for (; j + 4 <= n; j += 4) {
-        const __m128i vi = _mm_loadu_si128((const __m128i *)(idx + j));
-        const __m256 a = _mm256_castpd_ps(_mm256_i32gather_pd((const double *)row, vi, 8));
-        const __m256 b = _mm256_castpd_ps(_mm256_i32gather_pd((const double *)row + 1, vi, 8));
-        const __m256 f = _mm256_permutevar8x32_ps(_mm256_castps128_ps256(_mm_loadu_ps(frac + j)), pairs);
-        const __m256 co = _mm256_permutevar8x32_ps(_mm256_castps128_ps256(_mm_loadu_ps(cs + j)), pairs);
-        const __m256 si = _mm256_permutevar8x32_ps(_mm256_castps128_ps256(_mm_loadu_ps(sn + j)), pairs);
-        const __m256 s = _mm256_fmadd_ps(f, _mm256_sub_ps(b, a), a);               /* (sr, si) */
-        const __m256 t = _mm256_mul_ps(_mm256_permute_ps(s, 0xB1), si);           /* (si sn, sr sn) */
-        const __m256 r = _mm256_fmsubadd_ps(s, co, t);   /* (sr cs + si sn, si cs - sr sn) */
-        _mm256_storeu_ps(acc + 2 * j, _mm256_add_ps(_mm256_loadu_ps(acc + 2 * j), r));
+    for (; j + 8 <= n; j += 8) {
+        __m256 r0, i0, r1, i1;
+        load_pairs8(row, idx + j, &r0, &i0, &r1, &i1);
+        const __m256 f = _mm256_loadu_ps(frac + j);
+        rotate_add8(_mm256_fmadd_ps(f, _mm256_sub_ps(r1, r0), r0), _mm256_fmadd_ps(f, _mm256_sub_ps(i1, i0), i0),
+                    cs + j, sn + j, ar + j, ai + j);
     }
 #endif
     for (; j < n; j++) {
         const float *p = row + 2 * idx[j];
         const float sr = p[0] + frac[j] * (p[2] - p[0]);
         const float si = p[1] + frac[j] * (p[3] - p[1]);
-        acc[2 * j] += sr * cs[j] + si * sn[j];
-        acc[2 * j + 1] += si * cs[j] - sr * sn[j];
+        ar[j] += sr * cs[j] + si * sn[j];
+        ai[j] += si * cs[j] - sr * sn[j];
     }
 }
 
@@ -66,7 +180,7 @@ static inline void accumulate(const float *row, const int32_t *idx, const float 
 void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, const float *tx, const float *rx,
                      const float *cells, int64_t q_begin, int64_t q_end, float inv_bin, float turns_per_m,
                      double *out) {
-    float idxf[TILE], frac[TILE], cs[TILE], sn[TILE], acc[2 * TILE], cx[TILE], cy[TILE], cz[TILE];
+    float frac[TILE], cs[TILE], sn[TILE], acc[2 * TILE], cx[TILE], cy[TILE], cz[TILE];
     int32_t idx[TILE];
     const float last_pair = (float)(n_bins - 2);
     for (int64_t q0 = q_begin; q0 < q_end; q0 += TILE) {
@@ -76,37 +190,51 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
         }
         for (int64_t c0 = 0; c0 < n_channels; c0 += CHANNEL_BLOCK) {
             const int64_t c1 = (c0 + CHANNEL_BLOCK < n_channels) ? c0 + CHANNEL_BLOCK : n_channels;
-            for (int j = 0; j < 2 * n; j++) acc[j] = 0.0f;
+            for (int j = 0; j < n; j++) { acc[j] = 0.0f; acc[TILE + j] = 0.0f; }    /* real, imaginary */
             for (int64_t c = c0; c < c1; c++) {
                 const float tx0 = tx[3 * c], tx1 = tx[3 * c + 1], tx2 = tx[3 * c + 2];
                 const float rx0 = rx[3 * c], rx1 = rx[3 * c + 1], rx2 = rx[3 * c + 2];
                 /* pass 1: geometry, bin and phase (no memory access but the tile's cells) */
-                for (int j = 0; j < n; j++) {
+                int j = 0;
+#ifdef VW
+                const vf t0 = v_set(tx0), t1 = v_set(tx1), t2 = v_set(tx2);
+                const vf r0 = v_set(rx0), r1 = v_set(rx1), r2 = v_set(rx2);
+                for (; j + VW <= n; j += VW) {
+                    const vf x = v_load(cx + j), y = v_load(cy + j), z = v_load(cz + j);
+                    const vf ax = v_sub(x, t0), ay = v_sub(y, t1), az = v_sub(z, t2);
+                    const vf bx = v_sub(x, r0), by = v_sub(y, r1), bz = v_sub(z, r2);
+                    const vf da = v_sqrt(v_fma(az, az, v_fma(ay, ay, v_mul(ax, ax))));
+                    const vf db = v_sqrt(v_fma(bz, bz, v_fma(by, by, v_mul(bx, bx))));
+                    const vf d = v_mul(v_set(0.5f), v_add(da, db));
+                    const vf k = v_mul(d, v_set(inv_bin)), k0 = v_floor(k);
+                    const vmask valid = v_le(k0, v_set(last_pair));
+                    v_store_int(idx + j, v_keep(valid, k0));
+                    v_store(frac + j, v_sub(k, k0));
+                    const vf t = v_mul(d, v_set(turns_per_m));
+                    vf s, co;
+                    v_sincos_turns(v_sub(t, v_rint(t)), &s, &co);
+                    v_store(sn + j, v_keep(valid, s));
+                    v_store(cs + j, v_keep(valid, co));
+                }
+#endif
+                for (; j < n; j++) {
                     const float ax = cx[j] - tx0, ay = cy[j] - tx1, az = cz[j] - tx2;
                     const float bx = cx[j] - rx0, by = cy[j] - rx1, bz = cz[j] - rx2;
                     const float d = 0.5f * (sqrtf(ax * ax + ay * ay + az * az) + sqrtf(bx * bx + by * by + bz * bz));
-                    const float k = d * inv_bin;
-                    const float k0 = floorf(k);
+                    const float k = d * inv_bin, k0 = floorf(k);
                     const float valid = (k0 <= last_pair) ? 1.0f : 0.0f;
-                    idxf[j] = (k0 <= last_pair) ? k0 : 0.0f;
+                    idx[j] = (int32_t)(k0 <= last_pair ? k0 : 0.0f);
                     frac[j] = k - k0;
                     const float t = d * turns_per_m;
-                    const float u = t - rintf(t);                       /* [-1/2, 1/2] */
-                    const float h = (u > 0.25f) ? 0.5f : ((u < -0.25f) ? -0.5f : 0.0f);
-                    const float v = h - u;                              /* u = h - v, |v| <= 1/4 */
                     float s, co;
-                    sincos_quarter(v, &s, &co);
-                    /* sin(2 pi (h - v)), cos(2 pi (h - v)): h = 0 gives (-s, co); h = +-1/2 gives (s, -co) */
-                    const float sign = (h != 0.0f) ? -1.0f : 1.0f;
-                    sn[j] = -sign * s * valid;
-                    cs[j] = sign * co * valid;
+                    sincos_turns(t - rintf(t), &s, &co);
+                    sn[j] = s * valid;
+                    cs[j] = co * valid;
                 }
-                for (int j = 0; j < n; j++) idx[j] = (int32_t)idxf[j];
-                /* pass 2: gather, interpolate, rotate by exp(-j 2 pi u), accumulate */
-                const float *row = spec + 2 * n_bins * c;
-                accumulate(row, idx, frac, cs, sn, acc, n);
+                /* pass 2: load, interpolate, rotate by exp(-j 2 pi u), accumulate */
+                accumulate(spec + 2 * n_bins * c, idx, frac, cs, sn, acc, acc + TILE, n);
             }
-            for (int j = 0; j < 2 * n; j++) out[2 * q0 + j] += acc[j];
+            for (int j = 0; j < n; j++) { out[2 * (q0 + j)] += acc[j]; out[2 * (q0 + j) + 1] += acc[TILE + j]; }
         }
     }
 }
@@ -201,29 +329,23 @@ int rpm_group_dft(const float *spec, int64_t n_virtual, int64_t n_bins, const in
     return 0;
 }
 
-/* acc[2j], acc[2j+1] += X(idx[j] + fn[j] along nu, + fk[j] along range) * (cs[j] - i sn[j]). */
+/* (ar[j], ai[j]) += X(idx[j] + fn[j] along nu, + fk[j] along range) (cs[j] - i sn[j]); the two Doppler
+ * neighbours at each of the two range bins are one 16-byte load. */
 static inline void lookup(const float *plane, int64_t n_nu, const int32_t *idx, const float *fk, const float *fn,
-                          const float *cs, const float *sn, float *acc, int n) {
+                          const float *cs, const float *sn, float *ar, float *ai, int n) {
     int j = 0;
 #ifdef __AVX2__
-    const __m256i pairs = _mm256_setr_epi32(0, 0, 1, 1, 2, 2, 3, 3);
-    const double *p00 = (const double *)plane, *p10 = p00 + n_nu;    /* complex values as 64-bit lanes */
-    for (; j + 4 <= n; j += 4) {
-        const __m128i vi = _mm_loadu_si128((const __m128i *)(idx + j));
-        const __m256 a00 = _mm256_castpd_ps(_mm256_i32gather_pd(p00, vi, 8));
-        const __m256 a01 = _mm256_castpd_ps(_mm256_i32gather_pd(p00 + 1, vi, 8));
-        const __m256 a10 = _mm256_castpd_ps(_mm256_i32gather_pd(p10, vi, 8));
-        const __m256 a11 = _mm256_castpd_ps(_mm256_i32gather_pd(p10 + 1, vi, 8));
-        const __m256 wn = _mm256_permutevar8x32_ps(_mm256_castps128_ps256(_mm_loadu_ps(fn + j)), pairs);
-        const __m256 wk = _mm256_permutevar8x32_ps(_mm256_castps128_ps256(_mm_loadu_ps(fk + j)), pairs);
-        const __m256 co = _mm256_permutevar8x32_ps(_mm256_castps128_ps256(_mm_loadu_ps(cs + j)), pairs);
-        const __m256 si = _mm256_permutevar8x32_ps(_mm256_castps128_ps256(_mm_loadu_ps(sn + j)), pairs);
-        const __m256 r0 = _mm256_fmadd_ps(wn, _mm256_sub_ps(a01, a00), a00);
-        const __m256 r1 = _mm256_fmadd_ps(wn, _mm256_sub_ps(a11, a10), a10);
-        const __m256 s = _mm256_fmadd_ps(wk, _mm256_sub_ps(r1, r0), r0);                 /* (sr, si) */
-        const __m256 t = _mm256_mul_ps(_mm256_permute_ps(s, 0xB1), si);
-        const __m256 r = _mm256_fmsubadd_ps(s, co, t);
-        _mm256_storeu_ps(acc + 2 * j, _mm256_add_ps(_mm256_loadu_ps(acc + 2 * j), r));
+    for (; j + 8 <= n; j += 8) {
+        __m256 r00, i00, r01, i01, r10, i10, r11, i11;
+        load_pairs8(plane, idx + j, &r00, &i00, &r01, &i01);
+        load_pairs8(plane + 2 * n_nu, idx + j, &r10, &i10, &r11, &i11);
+        const __m256 a = _mm256_loadu_ps(fn + j), b = _mm256_loadu_ps(fk + j);
+        const __m256 r0 = _mm256_fmadd_ps(a, _mm256_sub_ps(r01, r00), r00);
+        const __m256 i0 = _mm256_fmadd_ps(a, _mm256_sub_ps(i01, i00), i00);
+        const __m256 r1 = _mm256_fmadd_ps(a, _mm256_sub_ps(r11, r10), r10);
+        const __m256 i1 = _mm256_fmadd_ps(a, _mm256_sub_ps(i11, i10), i10);
+        rotate_add8(_mm256_fmadd_ps(b, _mm256_sub_ps(r1, r0), r0), _mm256_fmadd_ps(b, _mm256_sub_ps(i1, i0), i0),
+                    cs + j, sn + j, ar + j, ai + j);
     }
 #endif
     for (; j < n; j++) {
@@ -233,8 +355,8 @@ static inline void lookup(const float *plane, int64_t n_nu, const int32_t *idx, 
         const float r0 = p[0] + a * (p[2] - p[0]), i0 = p[1] + a * (p[3] - p[1]);
         const float r1 = p2[0] + a * (p2[2] - p2[0]), i1 = p2[1] + a * (p2[3] - p2[1]);
         const float sr = r0 + b * (r1 - r0), si = i0 + b * (i1 - i0);
-        acc[2 * j] += sr * cs[j] + si * sn[j];
-        acc[2 * j + 1] += si * cs[j] - sr * sn[j];
+        ar[j] += sr * cs[j] + si * sn[j];
+        ai[j] += si * cs[j] - sr * sn[j];
     }
 }
 
@@ -244,7 +366,7 @@ void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int
                              const float *ends, const float *inv_span, const float *cells, int64_t q_begin,
                              int64_t q_end, float inv_bin, float turns_per_m, float k_lo, float nu0, float inv_dnu,
                              double *out) {
-    float idxf[TILE], fk[TILE], fn[TILE], cs[TILE], sn[TILE], acc[2 * TILE], cx[TILE], cy[TILE], cz[TILE];
+    float fk[TILE], fn[TILE], cs[TILE], sn[TILE], acc[2 * TILE], cx[TILE], cy[TILE], cz[TILE];
     int32_t idx[TILE];
     const float last_k = (float)(n_kb - 2), last_n = (float)(n_nu - 2);
     for (int64_t q0 = q_begin; q0 < q_end; q0 += TILE) {
@@ -252,11 +374,38 @@ void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int
         for (int j = 0; j < n; j++) {
             cx[j] = cells[3 * (q0 + j)]; cy[j] = cells[3 * (q0 + j) + 1]; cz[j] = cells[3 * (q0 + j) + 2];
         }
-        for (int j = 0; j < 2 * n; j++) acc[j] = 0.0f;
+        for (int j = 0; j < n; j++) { acc[j] = 0.0f; acc[TILE + j] = 0.0f; }      /* real, imaginary */
         for (int64_t vg = 0; vg < n_vg; vg++) {
             const float *e = ends + 12 * vg;
             const float span = inv_span[vg % n_groups];
-            for (int j = 0; j < n; j++) {
+            int j = 0;
+#ifdef VW
+            for (; j + VW <= n; j += VW) {
+                const vf x = v_load(cx + j), y = v_load(cy + j), z = v_load(cz + j);
+                vf dd[4];
+                for (int a = 0; a < 4; a++) {
+                    const vf ex = v_sub(x, v_set(e[3 * a])), ey = v_sub(y, v_set(e[3 * a + 1]));
+                    const vf ez = v_sub(z, v_set(e[3 * a + 2]));
+                    dd[a] = v_sqrt(v_fma(ez, ez, v_fma(ey, ey, v_mul(ex, ex))));
+                }
+                const vf da = v_mul(v_set(0.5f), v_add(dd[0], dd[1])), db = v_mul(v_set(0.5f), v_add(dd[2], dd[3]));
+                const vf mid = v_mul(v_set(0.5f), v_add(da, db));
+                const vf k = v_sub(v_mul(mid, v_set(inv_bin)), v_set(k_lo)), k0 = v_floor(k);
+                const vf nu = v_mul(v_sub(v_mul(v_sub(db, da), v_set(span * turns_per_m)), v_set(nu0)), v_set(inv_dnu));
+                const vf n0 = v_floor(nu);
+                const vmask valid = v_mand(v_mand(v_le(v_set(0.0f), k0), v_le(k0, v_set(last_k))),
+                                           v_mand(v_le(v_set(0.0f), n0), v_le(n0, v_set(last_n))));
+                v_store_int(idx + j, v_keep(valid, v_fma(k0, v_set((float)n_nu), n0)));
+                v_store(fk + j, v_sub(k, k0));
+                v_store(fn + j, v_sub(nu, n0));
+                const vf t = v_mul(mid, v_set(turns_per_m));
+                vf s, co;
+                v_sincos_turns(v_sub(t, v_rint(t)), &s, &co);
+                v_store(sn + j, v_keep(valid, s));
+                v_store(cs + j, v_keep(valid, co));
+            }
+#endif
+            for (; j < n; j++) {
                 float dd[4];
                 for (int a = 0; a < 4; a++) {
                     const float ex = cx[j] - e[3 * a], ey = cy[j] - e[3 * a + 1], ez = cz[j] - e[3 * a + 2];
@@ -265,25 +414,21 @@ void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int
                 const float da = 0.5f * (dd[0] + dd[1]), db = 0.5f * (dd[2] + dd[3]);
                 const float k = 0.5f * (da + db) * inv_bin - k_lo;
                 const float k0 = floorf(k);
-                const float nu = ((db - da) * span * turns_per_m - nu0) * inv_dnu;   /* grid units */
+                const float nu = ((db - da) * (span * turns_per_m) - nu0) * inv_dnu;   /* grid units */
                 const float n0 = floorf(nu);
                 const float valid = (k0 >= 0.0f && k0 <= last_k && n0 >= 0.0f && n0 <= last_n) ? 1.0f : 0.0f;
-                idxf[j] = valid != 0.0f ? k0 * (float)n_nu + n0 : 0.0f;
+                idx[j] = (int32_t)(valid != 0.0f ? k0 * (float)n_nu + n0 : 0.0f);
                 fk[j] = k - k0;
                 fn[j] = nu - n0;
                 const float t = 0.5f * (da + db) * turns_per_m;
-                const float u = t - rintf(t);
-                const float h = (u > 0.25f) ? 0.5f : ((u < -0.25f) ? -0.5f : 0.0f);
                 float s, co;
-                sincos_quarter(h - u, &s, &co);
-                const float sign = (h != 0.0f) ? -1.0f : 1.0f;
-                sn[j] = -sign * s * valid;
-                cs[j] = sign * co * valid;
+                sincos_turns(t - rintf(t), &s, &co);
+                sn[j] = s * valid;
+                cs[j] = co * valid;
             }
-            for (int j = 0; j < n; j++) idx[j] = (int32_t)idxf[j];
-            lookup(x + 2 * vg * n_kb * n_nu, n_nu, idx, fk, fn, cs, sn, acc, n);
+            lookup(x + 2 * vg * n_kb * n_nu, n_nu, idx, fk, fn, cs, sn, acc, acc + TILE, n);
         }
-        for (int j = 0; j < 2 * n; j++) out[2 * q0 + j] += acc[j];
+        for (int j = 0; j < n; j++) { out[2 * (q0 + j)] += acc[j]; out[2 * (q0 + j) + 1] += acc[TILE + j]; }
     }
 }
 

@@ -3,7 +3,9 @@
 torch.compile on the CPU already needs a C compiler; this kernel uses the same one, through ctypes
 (no build step at install time, nothing added to the dependencies). The shared library is cached
 in ``$RPM_ROS_CACHE`` (default ``~/.cache/rpm_ros``) under a name that hashes the source, the
-flags and the CPU, so an edited kernel or another machine rebuilds it. Cells are split between
+flags and the CPU, so an edited kernel or another machine rebuilds it. It is built for the CPU it
+runs on (``-march=native``: AVX-512, else AVX2, else scalar code); ``$RPM_ROS_KERNEL_FLAGS`` replaces
+that target, for example ``-march=x86-64-v3`` for AVX2 on a CPU that has AVX-512. Cells are split between
 ``torch.get_num_threads()`` threads; ctypes releases the GIL while the kernel runs.
 
 :func:`available` tells whether the kernel could be built; :func:`build_error` says why not.
@@ -24,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 SOURCE = Path(__file__).with_name("backproject.c")
-FLAGS = ["-O3", "-march=native", "-fno-math-errno", "-fno-trapping-math", "-fPIC", "-shared"]
+FLAGS = ["-O3", "-fno-math-errno", "-fno-trapping-math", "-fPIC", "-shared"]
+TARGET = "-march=native"        # default of $RPM_ROS_KERNEL_FLAGS
 TILE = 256                      # cells per tile in backproject.c: thread chunks are whole tiles
 MAX_NU = 1024                   # Doppler points per group plane, MAX_NU in backproject.c
 
@@ -50,7 +53,8 @@ def _build() -> ctypes.CDLL:
     compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         raise OSError("no C compiler found (set CC, or install gcc)")
-    key = hashlib.sha256(SOURCE.read_bytes() + " ".join(FLAGS).encode() + compiler.encode()
+    flags = FLAGS + (os.environ.get("RPM_ROS_KERNEL_FLAGS") or TARGET).split()
+    key = hashlib.sha256(SOURCE.read_bytes() + " ".join(flags).encode() + compiler.encode()
                          + _cpu_tag().encode()).hexdigest()[:16]
     lib = cache_dir() / f"backproject-{key}.so"
     if not lib.exists():
@@ -61,7 +65,7 @@ def _build() -> ctypes.CDLL:
                           "set RPM_ROS_CACHE to a writable folder") from exc
         with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
             part = Path(tmp) / lib.name
-            done = subprocess.run([compiler, *FLAGS, "-o", str(part), str(SOURCE), "-lm"], capture_output=True,
+            done = subprocess.run([compiler, *flags, "-o", str(part), str(SOURCE), "-lm"], capture_output=True,
                                   text=True)
             if done.returncode != 0:
                 raise OSError(f"{compiler} could not build {SOURCE}: {done.stderr.strip()[-500:]}")
