@@ -1,4 +1,4 @@
-"""``rpm-ros run --params FILE``: the four nodes in one process (MultiThreadedExecutor)."""
+"""``rpm-ros run --params FILE``: the four nodes in one process (SingleThreadedExecutor; the work runs in worker threads)."""
 from __future__ import annotations
 
 import argparse

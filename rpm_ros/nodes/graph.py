@@ -1,6 +1,12 @@
 """Running nodes: one per process (``ros2 run``) or all four in one (``rpm-ros run``).
 
-A MultiThreadedExecutor spins them; Ctrl-C and SIGTERM shut the context
+A SingleThreadedExecutor spins them: the back-projection and the occupancy
+updates run in the nodes' worker threads (``nodes/worker.py``), so callbacks
+are short. rclpy's MultiThreadedExecutor kept its main thread at 100 % of a
+core here (its wait loop comes back at once while a dispatched callback has
+not yet taken its message or timer), half of these 2 cores; with the
+single-threaded one the graph's steady frame time fell from 0.26 to 0.16 s
+(grouped, one radar). Ctrl-C and SIGTERM shut the context
 down, after which the occupancy mapper flushes its queue and saves the map,
 and the executor is shut down before ``rclpy.shutdown()`` (a thread still
 spinning at interpreter exit aborts the process).
@@ -10,14 +16,14 @@ from __future__ import annotations
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from rpm_ros.errors import RpmError
 
 
 def spin(nodes: list, context_ok=None) -> None:
     """Spin ``nodes`` until shutdown; then run their ``shutdown()`` hooks and destroy them."""
-    executor = MultiThreadedExecutor(num_threads=max(4, 2 * len(nodes)))
+    executor = SingleThreadedExecutor()
     for n in nodes:
         executor.add_node(n)
     try:
