@@ -127,6 +127,14 @@ static inline void v_sincos_turns(vf u, vf *sin_out, vf *cos_out) {
     *sin_out = v_xor(s, v_xor(flip, sign));
     *cos_out = v_xor(c, flip);
 }
+
+/* sn, cs = sin, cos(2 pi t) for a phase of t turns (any size: reduced to [-1/2, 1/2]), 0 where not valid. */
+static inline void store_rotation(vf t, vmask valid, float *sn, float *cs) {
+    vf s, c;
+    v_sincos_turns(v_sub(t, v_rint(t)), &s, &c);
+    v_store(sn, v_keep(valid, s));
+    v_store(cs, v_keep(valid, c));
+}
 #endif
 
 #ifdef __AVX2__
@@ -210,11 +218,7 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
                     const vmask valid = v_le(k0, v_set(last_pair));
                     v_store_int(idx + j, v_keep(valid, k0));
                     v_store(frac + j, v_sub(k, k0));
-                    const vf t = v_mul(d, v_set(turns_per_m));
-                    vf s, co;
-                    v_sincos_turns(v_sub(t, v_rint(t)), &s, &co);
-                    v_store(sn + j, v_keep(valid, s));
-                    v_store(cs + j, v_keep(valid, co));
+                    store_rotation(v_mul(d, v_set(turns_per_m)), valid, sn + j, cs + j);
                 }
 #endif
                 for (; j < n; j++) {
@@ -398,11 +402,7 @@ void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int
                 v_store_int(idx + j, v_keep(valid, v_fma(k0, v_set((float)n_nu), n0)));
                 v_store(fk + j, v_sub(k, k0));
                 v_store(fn + j, v_sub(nu, n0));
-                const vf t = v_mul(mid, v_set(turns_per_m));
-                vf s, co;
-                v_sincos_turns(v_sub(t, v_rint(t)), &s, &co);
-                v_store(sn + j, v_keep(valid, s));
-                v_store(cs + j, v_keep(valid, co));
+                store_rotation(v_mul(mid, v_set(turns_per_m)), valid, sn + j, cs + j);
             }
 #endif
             for (; j < n; j++) {
