@@ -263,11 +263,37 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
  * real and imaginary parts apart (the sums over nu vectorise); X: (n_vg, n_kb, n_nu, 2) interleaved. */
 #define MAX_NU 1024
 #ifdef __AVX2__
-/* Q range bins kk0..kk0+Q-1 of one (v, g): the Doppler points in blocks of 8 stay in registers over the
- * group's loops (4 FMAs per twiddle pair loaded and per spectrum value broadcast). n_nu % 8 == 0. */
+/* Q range bins kk0..kk0+Q-1 of one (v, g): the Doppler points in blocks of 16 (AVX-512) or 8 stay in
+ * registers over the group's loops (4 FMAs per twiddle pair loaded and per spectrum value broadcast). n_nu % 8 == 0. */
 static inline void group_dft_bins(const float *col, int64_t stride, int len, const float *w0, int64_t n_nu,
                                   int64_t kk0, const int Q, float *xp) {
-    for (int64_t nb = 0; nb < n_nu; nb += 8) {
+    int64_t nb = 0;
+#ifdef __AVX512F__
+    /* blocks of 16 Doppler points in 512-bit registers first */
+    const __m512i first = _mm512_setr_epi32(0, 1, 2, 3, 16, 17, 18, 19, 4, 5, 6, 7, 20, 21, 22, 23);
+    const __m512i second = _mm512_setr_epi32(8, 9, 10, 11, 24, 25, 26, 27, 12, 13, 14, 15, 28, 29, 30, 31);
+    for (; nb + 16 <= n_nu; nb += 16) {
+        __m512 ar[4], ai[4];
+        for (int q = 0; q < Q; q++) { ar[q] = _mm512_setzero_ps(); ai[q] = _mm512_setzero_ps(); }
+        for (int m = 0; m < len; m++) {
+            const float *wr = w0 + 2 * m * n_nu + nb;
+            const __m512 vr = _mm512_loadu_ps(wr), vi = _mm512_loadu_ps(wr + n_nu);
+            const float *sp = col + m * stride + 2 * kk0;
+            for (int q = 0; q < Q; q++) {
+                const __m512 sr = _mm512_set1_ps(sp[2 * q]), si = _mm512_set1_ps(sp[2 * q + 1]);
+                ar[q] = _mm512_fnmadd_ps(si, vi, _mm512_fmadd_ps(sr, vr, ar[q]));
+                ai[q] = _mm512_fmadd_ps(si, vr, _mm512_fmadd_ps(sr, vi, ai[q]));
+            }
+        }
+        for (int q = 0; q < Q; q++) {                    /* (re, im) interleaved, Doppler points in order */
+            const __m512 lo = _mm512_unpacklo_ps(ar[q], ai[q]), hi = _mm512_unpackhi_ps(ar[q], ai[q]);
+            float *out = xp + 2 * (kk0 + q) * n_nu + 2 * nb;
+            _mm512_storeu_ps(out, _mm512_permutex2var_ps(lo, first, hi));
+            _mm512_storeu_ps(out + 16, _mm512_permutex2var_ps(lo, second, hi));
+        }
+    }
+#endif
+    for (; nb < n_nu; nb += 8) {
         __m256 ar[4], ai[4];
         for (int q = 0; q < Q; q++) { ar[q] = _mm256_setzero_ps(); ai[q] = _mm256_setzero_ps(); }
         for (int m = 0; m < len; m++) {
