@@ -5,7 +5,7 @@ updates run in the nodes' worker threads (``nodes/worker.py``), so callbacks
 are short. rclpy's MultiThreadedExecutor kept its main thread at 100 % of a
 core here (its wait loop comes back at once while a dispatched callback has
 not yet taken its message or timer), half of these 2 cores; with the
-single-threaded one the graph's steady frame time fell from 0.26 to 0.16 s
+single-threaded one the graph's steady frame time fell from 0.26 to 0.16-0.21 s
 (grouped, one radar). Ctrl-C and SIGTERM shut the context
 down, after which the occupancy mapper flushes its queue and saves the map,
 and the executor is shut down before ``rclpy.shutdown()`` (a thread still
