@@ -61,4 +61,14 @@ def frame_from_image(height: int, width: int, encoding: str, step: int, data, pr
     raw = np.frombuffer(data, dtype="<i2")
     if raw.size != rows * profile.num_samples * 2:
         raise BagError(f"{where}: data holds {raw.size * 2} bytes, expected {rows * step} (height x step)")
-    return complex_from_iq(raw.reshape(profile.num_loops, profile.n_tx_slots, n_rx, profile.num_samples, 2))
+    return frame_from_iq(raw.reshape(profile.num_loops, profile.n_tx_slots, n_rx, profile.num_samples, 2), profile,
+                         n_rx, where)
+
+
+def frame_from_iq(iq: np.ndarray, profile: ChirpProfile, n_rx: int, where: str) -> np.ndarray:
+    """Complex64 frame (loops, slots, rx, samples) from int16 I/Q (..., 2); :class:`BagError` on another shape."""
+    expected = (profile.num_loops, profile.n_tx_slots, n_rx, profile.num_samples, 2)
+    if iq.shape != expected:
+        raise BagError(f"{where}: a frame of shape {iq.shape}, the chirp configuration expects {expected} "
+                       "(loops, tx slots, rx, samples, I/Q)")
+    return complex_from_iq(iq)

@@ -22,7 +22,7 @@ from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, INFO_TOPIC, chirp_c
 from rpm_ros import node_params as node_keys
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
-from rpm_ros.nodes.messages import image_from_frame
+from rpm_ros.nodes.messages import InProcessFrame, image_from_frame, to_time
 from rpm_ros.nodes.parameters import declare_shared, declare_table
 from rpm_ros.radar.calibration import load_calibration
 from rpm_ros.radar.capture import Capture
@@ -110,12 +110,15 @@ class MmwcasIngest(Node):
         except (RpmError, OSError, ValueError) as exc:
             self.diag.drop("read", f"{self.folder} frame {i}: {exc}")
             return
-        msg = image_from_frame(frame, stamp, self.frame_id)
-        for sink in self.in_process:
-            sink(msg)
+        header = Header(stamp=to_time(stamp), frame_id=self.frame_id)
+        if self.in_process:
+            frame.setflags(write=False)                                      # shared by every sink
+            handed = InProcessFrame(header, frame)
+            for sink in self.in_process:
+                sink(handed)
         if not self.in_process or self.pub.get_subscription_count() > 0:    # others (a recorder) still get them
-            self.pub.publish(msg)
-        self.info_pub.publish(msg.header)
+            self.pub.publish(image_from_frame(frame, stamp, self.frame_id))
+        self.info_pub.publish(header)
         self.diag.count("published")
 
 

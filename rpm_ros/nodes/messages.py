@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 import array
+from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseArray
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 from sensor_msgs.msg import Image, PointCloud2, PointField
+from std_msgs.msg import Header
 
 from rpm_ros.io import radar_frames
 from rpm_ros.occupancy.grid_map import GridMap
@@ -29,6 +31,15 @@ def from_time(msg: Time) -> float:
 def stamp_key(msg: Time) -> tuple[int, int]:
     """An exact key for matching messages of the same frame."""
     return (msg.sec, msg.nanosec)
+
+
+@dataclass(frozen=True)
+class InProcessFrame:
+    """A raw frame handed from the ingest to the SAR node in one process (``graph.link_in_process``): the
+    header and the int16 I/Q array (loops, slots, rx, samples, 2) an ``adc_raw`` Image would carry, without
+    building the 12.6 MB message (its copy and its construction cost 10-45 ms a frame here)."""
+    header: Header
+    iq: np.ndarray
 
 
 def image_from_frame(frame_iq: np.ndarray, stamp: float, frame_id: str) -> Image:

@@ -26,12 +26,12 @@ from std_msgs.msg import String
 
 from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.errors import RpmError
-from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, frame_from_image, parse_chirp_config
+from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, frame_from_image, frame_from_iq, parse_chirp_config
 from rpm_ros import node_params as node_keys
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.worker import Worker
-from rpm_ros.nodes.messages import from_time, poses_from_msg, sar_update_msg, stamp_key
+from rpm_ros.nodes.messages import InProcessFrame, from_time, poses_from_msg, sar_update_msg, stamp_key
 from rpm_ros.nodes.parameters import declare_node, declare_radar
 from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.pipeline import Mapper, RadarSetup
@@ -86,14 +86,15 @@ class SarBackprojection(Node):
                 self.mapper = Mapper(self.config, list(self.setups.values()))
         self.worker.notify()
 
-    def _on_frame(self, radar: str, msg: Image) -> None:
+    def _on_frame(self, radar: str, msg: Image | InProcessFrame) -> None:
         self._store(self.frames[radar], radar, stamp_key(msg.header.stamp), msg)
 
     def take_frames_in_process(self, radar: str):
         """Stop subscribing to ``radar``'s raw frames; return the callable a node in this process hands them to.
 
         A 12.6 MB frame through DDS costs a serialisation, a copy per fragment and a deserialisation: in one
-        process (``rpm-ros run``) the ingest node calls this directly instead (:func:`link_in_process`).
+        process (``rpm-ros run``) the ingest node calls this directly instead (:func:`link_in_process`),
+        with an :class:`InProcessFrame` (the Image's header and int16 samples, no message built).
         """
         self.destroy_subscription(self.frame_subs.pop(radar))
         return lambda msg: self._on_frame(radar, msg)
@@ -148,8 +149,11 @@ class SarBackprojection(Node):
     def _back_project(self, radar: str, setup: RadarSetup, frame_msg: Image, pose_msg: PoseArray) -> None:
         start = time.monotonic()
         try:
-            frame = frame_from_image(frame_msg.height, frame_msg.width, frame_msg.encoding, frame_msg.step,
-                                     frame_msg.data, setup.profile, setup.n_rx, f"{radar}/{ADC_TOPIC}")
+            if isinstance(frame_msg, InProcessFrame):
+                frame = frame_from_iq(frame_msg.iq, setup.profile, setup.n_rx, f"{radar}/{ADC_TOPIC} (in process)")
+            else:
+                frame = frame_from_image(frame_msg.height, frame_msg.width, frame_msg.encoding, frame_msg.step,
+                                         frame_msg.data, setup.profile, setup.n_rx, f"{radar}/{ADC_TOPIC}")
             poses = poses_from_msg(pose_msg)
             p = setup.profile
             if len(poses) != p.num_loops * p.n_tx_slots:
