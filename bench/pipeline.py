@@ -8,10 +8,12 @@ seconds of processing, the real-time factor (processing time / recorded time: be
 the peak resident memory of the process that mapped (the real-time factor is the steady state: the
 clock starts after the first two frames, which carry torch.compile's one-off compilation); the
 ratio of each against the offline one-radar run of the first backend (the reference, in this same
-invocation). Each ``--backends`` value (sar.backend: exact, grouped, ...) runs all four. Last line:
+invocation). Each ``--backends`` value (sar.backend: exact, grouped, ...) runs all four; a value may
+add other ``sar`` settings after ``+`` (``grouped+upsample=1``: the real-time setting). Last line:
 key=value figures.
 
-    .venv/bin/python bench/pipeline.py [--duration 4] [--loops 64] [--backends exact,grouped] [--out DIR] [--no-graph]
+    .venv/bin/python bench/pipeline.py [--duration 4] [--loops 64] [--backends exact,grouped,grouped+upsample=1]
+        [--out DIR] [--no-graph]
 """
 from __future__ import annotations
 
@@ -30,6 +32,23 @@ REPO = Path(__file__).resolve().parents[1]
 WARM = 2  # frames before the steady-state clock starts (torch.compile, first allocations)
 
 
+def sar_settings(spec: str) -> dict:
+    """``grouped+upsample=1`` -> {"backend": "grouped", "upsample": 1}, typed like SarConfig's fields."""
+    from dataclasses import fields
+
+    from rpm_ros.config import SarConfig, typed_value
+
+    backend, *extra = spec.split("+")
+    defaults = {f.name: f.default for f in fields(SarConfig)}
+    settings = {"backend": backend}
+    for item in extra:
+        key, _, value = item.partition("=")
+        if key not in defaults or not value:
+            raise SystemExit(f"--backends: {item!r} is not KEY=VALUE with KEY a sar setting ({', '.join(defaults)})")
+        settings[key] = typed_value(defaults[key], value)
+    return settings
+
+
 def _offline_child(sim: str, out: str, radars: list[str], backend: str, queue) -> None:
     from dataclasses import replace
 
@@ -43,7 +62,7 @@ def _offline_child(sim: str, out: str, radars: list[str], backend: str, queue) -
         marks.setdefault(done, time.monotonic())
 
     config = open_input(sim, None, radars).params.config
-    config = replace(config, sar=replace(config.sar, backend=backend))
+    config = replace(config, sar=replace(config.sar, **sar_settings(backend)))
     stats = map_run(sim, out, config=config, radars=radars, progress=progress)
     end = time.monotonic()
     frames = sum(stats["frames_used"].values())
@@ -72,7 +91,9 @@ def graph(sim: Path, out: Path, radars: list[str], backend: str) -> dict | None:
 
     frames = sum(len(Capture(sim / r)) for r in radars)
     out.mkdir(parents=True, exist_ok=True)
-    params = ["-p", f"queue_depth:={frames + 10}", "-p", f"save_dir:={out}", "-p", f"sar.backend:={backend}"]
+    params = ["-p", f"queue_depth:={frames + 10}", "-p", f"save_dir:={out}"]
+    for key, value in sar_settings(backend).items():
+        params += ["-p", f"sar.{key}:={value}"]
     proc = start([str(BIN / "rpm-ros"), "run", "--params", str(_params_for(sim, radars)), "--use-sim-time",
                   "--ros-args", *params], out / "graph.log", out)
     probe = GraphProbe()
@@ -144,6 +165,7 @@ def main() -> int:
     names = [r.name for r in scene.radars]
     rows = []
     for backend in args.backends.split(","):
+        sar_settings(backend)                                   # a bad value fails before any run
         for radars in ([names[0]], names[:2]):
             for kind in ("offline", "graph"):
                 if kind == "graph" and args.no_graph:
@@ -167,8 +189,9 @@ def main() -> int:
               f"{r['peak_rss_mb'] / ref['peak_rss_mb']:.2f}x its memory")
     if not args.out:
         shutil.rmtree(work, ignore_errors=True)
-    figures = " ".join(f"{r['backend']}_{r['kind']}{r['radars']}_rtf={r['rtf']:.3f} "
-                       f"{r['backend']}_{r['kind']}{r['radars']}_peak_mb={r['peak_rss_mb']:.0f}" for r in rows)
+    name = lambda r: r["backend"].replace("+", "_").replace("=", "")  # noqa: E731  (key=value safe)
+    figures = " ".join(f"{name(r)}_{r['kind']}{r['radars']}_rtf={r['rtf']:.3f} "
+                       f"{name(r)}_{r['kind']}{r['radars']}_peak_mb={r['peak_rss_mb']:.0f}" for r in rows)
     print(f"loops={args.loops} cpus={os.cpu_count()} {figures}")
     return 0
 

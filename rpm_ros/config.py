@@ -36,7 +36,7 @@ class SarConfig(_Validated):
     range_min: float = param(0.2, "back-projection range gate, near end", 0.0, 50.0, unit="m")
     range_max: float = param(10.0, "back-projection range gate, far end", 0.5, 100.0, unit="m")
     fov_deg: float = param(90.0, "back-projection azimuth gate, half angle from boresight", 1.0, 90.0, unit="deg")
-    upsample: int = param(2, "range-FFT zero-padding factor", 1, 16)
+    upsample: int = param(2, "range-FFT zero-padding factor (1 with backend grouped: the real-time setting)", 1, 16)
     antenna_pattern: bool = param(True, "weight contributions by the antenna pattern at the cell's azimuth")
     devices: int = param(4, "cascade chips used (1..4, the paper's ablation)", 1, 4)
     tx_slots: str = param("", "TX slots used, comma-separated (0..11, firing order), of the chips in use; empty: all of theirs")

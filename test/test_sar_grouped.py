@@ -11,10 +11,10 @@ from rpm_ros.io.map_files import read_map_server, read_npz
 SCENES = Path(__file__).resolve().parents[1] / "rpm_ros" / "data" / "scenes"
 
 
-def _map(sim: Path, out: Path, backend: str) -> dict:
-    config = {"sar": {"backend": backend, "group_loops": 16}}
-    (out.parent / f"{backend}.yaml").write_text(yaml.safe_dump(config))
-    assert cli(["map", str(sim), "--out", str(out), "--config", str(out.parent / f"{backend}.yaml"),
+def _map(sim: Path, out: Path, backend: str, **sar) -> dict:
+    config = {"sar": {"backend": backend, "group_loops": 16, **sar}}
+    (out.parent / f"{out.name}.yaml").write_text(yaml.safe_dump(config))
+    assert cli(["map", str(sim), "--out", str(out), "--config", str(out.parent / f"{out.name}.yaml"),
                 "--sigma-a", "10", "--quiet"]) == 0
     gt = read_npz(sim / "gt" / "map.npz")
     return fidelity(gt, read_map_server(out / "map.yaml"))
@@ -38,7 +38,17 @@ def test_grouped_back_projection_maps_within_0_02_fscore_and_0_05_m_chamfer_of_e
     assert ea.shape == fa.shape
     ser = 10 * np.log10(np.sum(ea ** 2) / np.sum((fa - ea) ** 2))
     assert ser > 25, f"grouped SAR amplitude vs exact: {ser:.1f} dB"
-    print(f"exact {exact}\ngrouped {fast}\ngrouped vs exact {same}\nSAR amplitude SER {ser:.1f} dB")
+    # the real-time setting (README): grouped on the range spectrum without zero padding, against exact with it
+    # (this short run's Chamfer is mostly the unseen far corridor, so it moves with the map's extent by a cell:
+    # no worse than exact by 0.05 m, and cell by cell the same walls)
+    quick = _map(tmp_path / "sim", tmp_path / "grouped_up1", "grouped", upsample=1)
+    assert abs(quick["fscore"] - exact["fscore"]) <= 0.02, (quick, exact)
+    assert quick["chamfer"] <= exact["chamfer"] + 0.05, (quick, exact)
+    same_quick = fidelity(read_map_server(tmp_path / "exact" / "map.yaml"),
+                          read_map_server(tmp_path / "grouped_up1" / "map.yaml"))
+    assert same_quick["fscore"] >= 0.9, same_quick
+    print(f"exact {exact}\ngrouped {fast}\ngrouped, upsample 1 {quick}\ngrouped vs exact {same}\n"
+          f"SAR amplitude SER {ser:.1f} dB")
 
 
 def _moving_frame(speed: float, loops: int):
