@@ -9,7 +9,7 @@ from std_msgs.msg import Header, String
 
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.radar_frames import chirp_config_json
-from rpm_ros.nodes.messages import image_from_frame, poses_to_msg, to_time
+from rpm_ros.nodes.messages import InProcessFrame, image_from_frame, poses_to_msg, to_time
 from rpm_ros.radar.profile import ChirpProfile
 
 PROFILE = ChirpProfile(num_loops=1, num_samples=64, ramp_end_us=20.0)
@@ -130,6 +130,14 @@ def test_mislabelled_or_truncated_frames_are_dropped_and_good_ones_still_mapped(
     assert sent == [] and node.diag.counts["dropped_bad_frame"] == 3
     feed(image_from_frame(good, 1.3, "radar0"), 1.3)
     assert len(sent) == 1 and sent[0].width > 0
+    # the same from the ingest in the same process (no Image built): a wrong shape is dropped by name
+    said, drop = [], node.diag.drop
+    node.diag.drop = lambda reason, message: (said.append(message), drop(reason, message))
+    feed(InProcessFrame(Header(frame_id="radar0"), good[:, :, :8]), 1.4)
+    assert len(sent) == 1 and node.diag.counts["dropped_bad_frame"] == 4
+    assert "radar0/adc_raw (in process): a frame of shape (1, 12, 8, 64, 2)" in said[-1], said
+    feed(InProcessFrame(Header(frame_id="radar0"), good), 1.5)
+    assert len(sent) == 2 and sent[1].width > 0
     node.destroy_node()
 
 
