@@ -160,6 +160,14 @@ static inline void rotate_add8(__m256 sr, __m256 si, const float *cs, const floa
 }
 #endif
 
+/* out[2j], out[2j + 1] += ar[j], ai[j] (a tile's float sums into its double accumulators); ar, ai := 0. */
+static inline void add_tile(double *out, float *ar, float *ai, int n) {
+    for (int j = 0; j < n; j++) {
+        out[2 * j] += ar[j]; out[2 * j + 1] += ai[j];
+        ar[j] = 0.0f; ai[j] = 0.0f;
+    }
+}
+
 /* Pass 2 for one chirp-channel: (ar[j], ai[j]) += S(idx[j] + frac[j]) (cs[j] - i sn[j]); each cell's bin
  * pair is one 16-byte load. */
 static inline void accumulate(const float *row, const int32_t *idx, const float *frac, const float *cs,
@@ -188,7 +196,7 @@ static inline void accumulate(const float *row, const int32_t *idx, const float 
 void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, const float *tx, const float *rx,
                      const float *cells, int64_t q_begin, int64_t q_end, float inv_bin, float turns_per_m,
                      double *out) {
-    float frac[TILE], cs[TILE], sn[TILE], acc[2 * TILE], cx[TILE], cy[TILE], cz[TILE];
+    float frac[TILE], cs[TILE], sn[TILE], ar[TILE] = {0}, ai[TILE] = {0}, cx[TILE], cy[TILE], cz[TILE];
     int32_t idx[TILE];
     const float last_pair = (float)(n_bins - 2);
     for (int64_t q0 = q_begin; q0 < q_end; q0 += TILE) {
@@ -198,7 +206,6 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
         }
         for (int64_t c0 = 0; c0 < n_channels; c0 += CHANNEL_BLOCK) {
             const int64_t c1 = (c0 + CHANNEL_BLOCK < n_channels) ? c0 + CHANNEL_BLOCK : n_channels;
-            for (int j = 0; j < n; j++) { acc[j] = 0.0f; acc[TILE + j] = 0.0f; }    /* real, imaginary */
             for (int64_t c = c0; c < c1; c++) {
                 const float tx0 = tx[3 * c], tx1 = tx[3 * c + 1], tx2 = tx[3 * c + 2];
                 const float rx0 = rx[3 * c], rx1 = rx[3 * c + 1], rx2 = rx[3 * c + 2];
@@ -236,9 +243,9 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
                     cs[j] = co * valid;
                 }
                 /* pass 2: load, interpolate, rotate by exp(-j 2 pi u), accumulate */
-                accumulate(spec + 2 * n_bins * c, idx, frac, cs, sn, acc, acc + TILE, n);
+                accumulate(spec + 2 * n_bins * c, idx, frac, cs, sn, ar, ai, n);
             }
-            for (int j = 0; j < n; j++) { out[2 * (q0 + j)] += acc[j]; out[2 * (q0 + j) + 1] += acc[TILE + j]; }
+            add_tile(out + 2 * q0, ar, ai, n);
         }
     }
 }
@@ -396,7 +403,7 @@ void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int
                              const float *ends, const float *inv_span, const float *cells, int64_t q_begin,
                              int64_t q_end, float inv_bin, float turns_per_m, float k_lo, float nu0, float inv_dnu,
                              double *out) {
-    float fk[TILE], fn[TILE], cs[TILE], sn[TILE], acc[2 * TILE], cx[TILE], cy[TILE], cz[TILE];
+    float fk[TILE], fn[TILE], cs[TILE], sn[TILE], ar[TILE] = {0}, ai[TILE] = {0}, cx[TILE], cy[TILE], cz[TILE];
     int32_t idx[TILE];
     const float last_k = (float)(n_kb - 2), last_n = (float)(n_nu - 2);
     for (int64_t q0 = q_begin; q0 < q_end; q0 += TILE) {
@@ -404,7 +411,6 @@ void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int
         for (int j = 0; j < n; j++) {
             cx[j] = cells[3 * (q0 + j)]; cy[j] = cells[3 * (q0 + j) + 1]; cz[j] = cells[3 * (q0 + j) + 2];
         }
-        for (int j = 0; j < n; j++) { acc[j] = 0.0f; acc[TILE + j] = 0.0f; }      /* real, imaginary */
         for (int64_t vg = 0; vg < n_vg; vg++) {
             const float *e = ends + 12 * vg;
             const float span = inv_span[vg % n_groups];
@@ -452,9 +458,9 @@ void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int
                 sn[j] = s * valid;
                 cs[j] = co * valid;
             }
-            lookup(x + 2 * vg * n_kb * n_nu, n_nu, idx, fk, fn, cs, sn, acc, acc + TILE, n);
+            lookup(x + 2 * vg * n_kb * n_nu, n_nu, idx, fk, fn, cs, sn, ar, ai, n);
         }
-        for (int j = 0; j < n; j++) { out[2 * (q0 + j)] += acc[j]; out[2 * (q0 + j) + 1] += acc[TILE + j]; }
+        add_tile(out + 2 * q0, ar, ai, n);
     }
 }
 
