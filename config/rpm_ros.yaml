@@ -69,6 +69,7 @@
       fov_deg: 90.0
       upsample: 2
       antenna_pattern: true
+      aperture_window: none
       devices: 4
       tx_slots: ''
       rx: ''

@@ -19,7 +19,7 @@ from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.occupancy.log_odds import LogOddsMap
 from rpm_ros.poses.chirp_poses import mid_frame_pose
 from rpm_ros.poses.se3 import apply
-from rpm_ros.radar.antenna import AntennaLayout, rx_positions, tx_positions
+from rpm_ros.radar.antenna import AntennaLayout, aperture_taper, rx_positions, tx_positions, virtual_azimuth_index
 from rpm_ros.radar.calibration import Calibration
 from rpm_ros.radar.profile import ChirpProfile
 from rpm_ros.radar.range_fft import range_spectrum
@@ -78,6 +78,7 @@ class Mapper:
         self._amplitudes = self.sar
         self.last_cells = None
         self._selection = {r.name: self._select(r) for r in radars}
+        self._taper = {r.name: self._aperture_taper(*self._selection[r.name]) for r in radars}
         self.recorder = None   # an occupancy.replay.UpdateRecorder keeps what every update reads
         self.recent: dict[str, RecentFrames] = {}    # each radar's frames waiting for their update (the focus delay)
         self._spectra: dict[str, np.ndarray] = {}   # each radar's range-spectrum buffer, reused frame to frame
@@ -95,6 +96,12 @@ class Mapper:
         recorded = AntennaLayout(chips=setup.chips).recorded_rx()
         raw = layout.selected_rx()
         return slots, np.searchsorted(recorded, raw), raw
+
+    def _aperture_taper(self, slots: np.ndarray, rx_idx: np.ndarray, rx_raw: np.ndarray) -> np.ndarray | None:
+        """Per-channel weights (slots, rx) over the virtual array's azimuth, mean 1; None without a window."""
+        if self.config.sar.aperture_window == "none":
+            return None
+        return aperture_taper(virtual_azimuth_index()[np.ix_(slots, rx_raw)]).astype(np.float32)
 
     def check_frame(self, radar: str, frame: np.ndarray) -> None:
         """Raise :class:`FrameError` unless ``frame`` has the shape the radar's configuration gives."""
@@ -119,7 +126,8 @@ class Mapper:
         if not (np.array_equal(slots, np.arange(frame.shape[1])) and np.array_equal(rx_idx, np.arange(frame.shape[2]))):
             frame = frame[:, slots][:, :, rx_idx]                             # a subset (the device ablation)
         spectrum = self._spectra[radar] = range_spectrum(frame, upsample=self.config.sar.upsample,
-                                                         out=self._spectra.get(radar))   # reused: 50 MB
+                                                         out=self._spectra.get(radar),   # reused: 50 MB
+                                                         row_gain=self._taper[radar])
         poses = radar_poses[:, slots]
         tx = apply(poses, tx_positions()[slots])                                   # (L, S, 3)
         rx = apply(poses[:, :, None], rx_positions()[rx_raw])                     # (L, S, R, 3)

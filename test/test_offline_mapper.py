@@ -177,3 +177,18 @@ def test_compare_refuses_to_reuse_a_run_made_with_other_loops(corridor_run, tmp_
     (tmp_path / "corridor" / "sim").symlink_to(corridor_run / "sim")
     assert cli(["compare", str(SCENES / "corridor.yaml"), "--out", str(tmp_path), "--loops", "8", "--quiet"]) == 2
     assert "at 4 chirp loops, --loops asks for 8" in capsys.readouterr().err
+
+
+def test_compare_verdict_beats_strictly_and_names_a_tie():
+    """SAR 'best' means below both baselines' Chamfer and above both RoL; equal to the best is a tie, not a win."""
+    from rpm_ros.cli.compare import _verdict_line, _verdicts
+    rows = [dict(scene="s", method="sar", chamfer=0.30, rol=1.0), dict(scene="s", method="ra", chamfer=0.25, rol=1.0),
+            dict(scene="s", method="cfar", chamfer=0.90, rol=0.1)]
+    v = _verdicts(rows)["s"]
+    assert (v["chamfer"], v["rol"]) == (False, False)
+    assert "on CD: no (" in _verdict_line("s", v) and "on RoL: no, tied (" in _verdict_line("s", v)
+    rows[1].update(chamfer=0.35, rol=0.95)
+    v = _verdicts(rows)["s"]
+    assert (v["chamfer"], v["rol"]) == (True, True) and "on CD: yes" in _verdict_line("s", v)
+    with pytest.raises(ValueError, match="a verdict needs SAR and a baseline"):
+        _verdicts(rows[:1])                                 # SAR alone beats nobody

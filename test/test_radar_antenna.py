@@ -43,6 +43,35 @@ def test_virtual_array_has_86_contiguous_elevation_zero_positions():
     np.testing.assert_allclose(steps, -antenna.HALF_WAVELENGTH)  # one grid index per element
 
 
+def _array_factor_db(weights: np.ndarray, az_index: np.ndarray, sin_theta: np.ndarray) -> np.ndarray:
+    """Far-field azimuth response of weighted channels at half-wavelength indices, dB of the broadside peak."""
+    af = np.abs(np.exp(1j * np.pi * np.outer(sin_theta, az_index.ravel())) @ weights.ravel())
+    return 20 * np.log10(af / abs(weights.sum()) + 1e-12)
+
+
+def test_aperture_taper_sums_to_a_hann_window_per_position_and_brings_sidelobes_below_30_db():
+    az = antenna.virtual_azimuth_index()                 # 192 channels on 86 positions, up to 5 per position
+    w = antenna.aperture_taper(az)
+    assert w.shape == az.shape and abs(w.mean() - 1.0) < 1e-12 and w.min() > 0
+    per_position = np.bincount(az.ravel(), w.ravel())
+    k = np.arange(86)
+    hann = 0.5 - 0.5 * np.cos(2 * np.pi * (k + 1) / 87)  # by hand: the window one index beyond either end
+    np.testing.assert_allclose(per_position / per_position.max(), hann / hann.max(), rtol=1e-12)
+    sin_t = np.sin(np.radians(np.linspace(10, 90, 801)))   # beyond both main lobes (nulls near 1.4 and 2.7 deg)
+    assert _array_factor_db(np.ones(az.shape), az, sin_t).max() > -20.0   # plain sum: the repeats' lumps
+    assert _array_factor_db(w, az, sin_t).max() < -30.0                 # tapered: Hann's -31.5 dB sidelobe
+
+
+def test_aperture_taper_of_a_subset_spans_the_subset():
+    az = antenna.virtual_azimuth_index()[:3, :4]         # chip 0's TX and RX
+    w = antenna.aperture_taper(az)
+    assert abs(w.mean() - 1.0) < 1e-12
+    per_position = np.bincount(az.ravel() - az.min(), w.ravel())
+    positions = np.unique(az)
+    hann = 0.5 - 0.5 * np.cos(2 * np.pi * (positions - positions[0] + 1) / (positions[-1] - positions[0] + 2))
+    np.testing.assert_allclose(per_position[positions - az.min()] / per_position.max(), hann / hann.max(), rtol=1e-12)
+
+
 def test_device_subsets_select_their_own_tx_and_rx():
     one = antenna.AntennaLayout.devices(1)
     assert one.selected_rx().tolist() == [0, 1, 2, 3]

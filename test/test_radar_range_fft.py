@@ -63,3 +63,16 @@ def test_c_preparation_gives_the_numpy_spectrum(upsample, centred):
     reused = np.full(fast.shape, np.nan, np.complex64)
     assert range_spectrum(x, upsample=upsample, centred=centred, out=reused) is reused
     np.testing.assert_array_equal(reused, fast)
+
+
+def test_a_row_gain_scales_each_slot_and_rx_in_every_loop_in_c_and_numpy():
+    """The aperture taper rides in the range preparation: spectrum(x, gain) = gain[slot, rx] * spectrum(x)."""
+    from rpm_ros.radar.range_fft import range_spectrum_numpy
+    rng = np.random.default_rng(5)
+    x = (rng.normal(size=(3, 5, 7, 96)) + 1j * rng.normal(size=(3, 5, 7, 96)) + (40 - 25j)).astype(np.complex64)
+    gain = rng.uniform(0.1, 2.0, (5, 7)).astype(np.float32)
+    expected = range_spectrum(x, upsample=2) * gain[None, :, :, None]
+    for got in (range_spectrum(x, upsample=2, row_gain=gain), range_spectrum_numpy(x, upsample=2, row_gain=gain)):
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-5 * np.abs(expected).max())
+    with pytest.raises(ValueError, match="4 row gains do not divide 105 rows"):
+        range_spectrum(x, row_gain=np.ones(4, np.float32))

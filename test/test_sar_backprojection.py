@@ -107,6 +107,40 @@ def test_straight_wall_seen_side_on_comes_out_as_a_thin_line():
     assert np.median(off / peak) < 0.3
 
 
+def _one_frame_arc(window: str):
+    """One frame of a still radar at the origin looking along +y, a target at (0, 3) m; the cells at 2.8-3.2 m:
+    normalised amplitude, azimuth from boresight [deg], centres [m]."""
+    from rpm_ros.config import MapperConfig, OccupancyConfig
+    from rpm_ros.pipeline import Mapper, RadarSetup
+    from rpm_ros.radar.antenna import AntennaLayout
+
+    cfg = MapperConfig(_cfg(resolution=0.05, range_min=2.8, range_max=3.2, aperture_window=window),
+                       OccupancyConfig(range_max=3.1))
+    mapper = Mapper(cfg, [RadarSetup("radar0", PROFILE, np.eye(4))])
+    poses = np.broadcast_to(transform(rot_z(np.array(np.pi / 2)), np.zeros(3)), (PROFILE.num_loops, 12, 4, 4)).copy()
+    tx = apply(poses, tx_positions())
+    rx = apply(poses[:, :, None], rx_positions()[AntennaLayout().recorded_rx()])
+    target = np.array([[0.0, 3.0, 0.0]])
+    mapper.back_project("radar0", synthesize(PROFILE, tx, rx, target, target, np.array([50.0])), poses)
+    c = mapper.last_cells
+    xy = (np.c_[c.ix, c.iy] + 0.5) * 0.05
+    amp = np.abs(mapper.sar.sum.get(c.ix, c.iy)) / (mapper.sar.count.get(c.ix, c.iy) + 1)
+    return amp, np.degrees(np.arctan2(xy[:, 0], xy[:, 1])), xy
+
+
+def test_aperture_taper_keeps_the_focused_target_and_lowers_one_frames_azimuth_sidelobes_below_30_db():
+    """sar.aperture_window hann: the real array's sidelobes (the repeated positions make them -16 dB) drop
+    to Hann's; the target keeps its cell and its amplitude (weights of mean 1)."""
+    results = {w: _one_frame_arc(w) for w in ("none", "hann")}
+    for amp, az, xy in results.values():
+        assert np.all(np.abs(xy[np.argmax(amp)] - [0.0, 3.0]) <= 0.05)
+    plain, tapered = results["none"][0], results["hann"][0]
+    assert tapered.max() >= plain.max() * 10 ** (-1 / 20)
+    away = np.abs(results["none"][1]) >= 10.0                       # 10 deg and more from the target
+    assert 20 * np.log10(plain[away].max() / plain.max()) > -20.0
+    assert 20 * np.log10(tapered[away].max() / tapered.max()) < -30.0
+
+
 def test_a_run_1_km_from_the_origin_focuses_like_one_at_the_origin():
     target = np.array([[0.73, 3.18, 0.0]])
     maps = []

@@ -80,7 +80,7 @@ def run(args) -> int:
             rows.append({"scene": name, "method": method, "sigma_a": sigma, **fidelity(gt, maps[method]), **plan,
                          "seconds_per_frame": stats["seconds_per_frame"]})
         figures[name] = _figure(out / name / "compare.png", gt, [maps[m] for m in methods])
-    verdicts = _verdicts(rows) if "sar" in methods else {}
+    verdicts = _verdicts(rows) if "sar" in methods and len(methods) > 1 else {}   # nothing to beat: no verdict
     summary = {"methods": methods, "loops": args.loops, "duration": args.duration, "set": args.set,
                "sigma_a": args.sigma_a,
                "pairs": args.pairs, "seed": args.seed, "rows": rows, "sar_beats_baselines": verdicts}
@@ -148,6 +148,8 @@ def _verdicts(rows: list[dict]) -> dict:
     for scene in dict.fromkeys(r["scene"] for r in rows):
         by = {r["method"]: r for r in rows if r["scene"] == scene}
         others = [m for m in by if m != "sar"]
+        if "sar" not in by or not others:
+            raise ValueError(f"scene {scene!r}: a verdict needs SAR and a baseline, found {sorted(by)}")
         out[scene] = {"chamfer": all(by["sar"]["chamfer"] < by[m]["chamfer"] for m in others),
                       "rol": all(by["sar"]["rol"] > by[m]["rol"] for m in others),
                       "values": {m: {"chamfer": by[m]["chamfer"], "rol": by[m]["rol"]} for m in by}}
@@ -158,7 +160,9 @@ def _verdict_line(scene: str, v: dict) -> str:
     parts = []
     for key, name, fmt in (("chamfer", "CD", "{:.3f} m"), ("rol", "RoL", "{:.3f}")):
         vals = ", ".join(f"{m} " + fmt.format(x[key]) for m, x in v["values"].items())
-        parts.append(f"on {name}: {'yes' if v[key] else 'no'} ({vals})")
+        others = [x[key] for m, x in v["values"].items() if m != "sar"]
+        tied = not v[key] and others and v["values"]["sar"][key] == (min if key == "chamfer" else max)(others)
+        parts.append(f"on {name}: {'yes' if v[key] else 'no, tied' if tied else 'no'} ({vals})")
     return f"- {scene}: SAR best " + "; ".join(parts)
 
 
@@ -177,7 +181,7 @@ def tables(rows: list[dict], verdicts: dict) -> str:
     text = "Obstacle fidelity\n\n" + "\n".join(fid) + "\n\nPlanning\n\n" + "\n".join(plan) + "\n"
     if verdicts:
         lines = [_verdict_line(s, v) for s, v in verdicts.items()]
-        text += "\nSAR against both baselines\n\n" + "\n".join(lines) + "\n"
+        text += "\nSAR against the baselines\n\n" + "\n".join(lines) + "\n"
     return text
 
 

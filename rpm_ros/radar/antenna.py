@@ -110,6 +110,25 @@ def virtual_azimuth_index() -> np.ndarray:
     return tx_az[:, None] + np.array(RX_AZIMUTH_BY_RAW)[None, :]
 
 
+def aperture_taper(azimuth_index: np.ndarray) -> np.ndarray:
+    """Per-channel weights that make the array's azimuth aperture a Hann window; mean 1 over the channels given.
+
+    ``azimuth_index``: each channel's virtual azimuth index [half wavelengths]
+    (any shape). The cascade's virtual array repeats some positions up to
+    five times (elevation rows, overlapping TX): each channel gets the Hann
+    weight of its position divided by how many of the given channels share
+    it, so the summed weight per position is the window itself. The window
+    spans one index beyond either end, so no channel gets zero weight. Mean
+    1 keeps the scale of the normalised amplitude.
+    """
+    az = np.asarray(azimuth_index, dtype=np.int64)
+    positions, inverse, counts = np.unique(az, return_inverse=True, return_counts=True)
+    lo, hi = positions[0] - 1.0, positions[-1] + 1.0
+    hann = 0.5 - 0.5 * np.cos(2.0 * np.pi * (positions - lo) / (hi - lo))
+    w = (hann / counts)[inverse].reshape(az.shape)
+    return w / w.mean()
+
+
 def virtual_elevation_index() -> np.ndarray:
     """Virtual-array elevation index, shape (12 slots, 16 raw RX)."""
     tx_el = np.array([TX_ELEVATION_BY_ID[tx_id_of_slot(s)] for s in range(12)])

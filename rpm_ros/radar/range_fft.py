@@ -18,7 +18,7 @@ from rpm_ros.radar.profile import ChirpProfile
 
 
 def range_spectrum(chirps: np.ndarray, upsample: int = 1, centred: bool = True, workers: int = 2,
-                   out: np.ndarray | None = None) -> np.ndarray:
+                   out: np.ndarray | None = None, row_gain: np.ndarray | None = None) -> np.ndarray:
     """Range FFT over the last axis (samples); returns (..., N * upsample) complex64.
 
     Normalised by the window's sum, so a tone of amplitude ``a`` [ADC counts]
@@ -27,7 +27,9 @@ def range_spectrum(chirps: np.ndarray, upsample: int = 1, centred: bool = True, 
     return), saving a fresh 50 MB per full frame; otherwise a new one. The
     mean, window, padding and centring run in C (``sar/backproject.c``) where
     it is built, in numpy otherwise (:func:`range_spectrum_numpy`, the same
-    arithmetic).
+    arithmetic). ``row_gain``: a gain per chirp over the trailing axes
+    before samples (shape ``chirps.shape[-1 - g.ndim:-1]``, e.g. (slots, rx)
+    for the aperture taper), the same for every leading index (loop).
     """
     from rpm_ros.sar import native
 
@@ -36,9 +38,9 @@ def range_spectrum(chirps: np.ndarray, upsample: int = 1, centred: bool = True, 
     if out is None or out.shape != shape or out.dtype != np.complex64 or not out.flags.c_contiguous:
         out = np.empty(shape, np.complex64)
     if not native.available():
-        out[...] = range_spectrum_numpy(chirps, upsample, centred, workers)
+        out[...] = range_spectrum_numpy(chirps, upsample, centred, workers, row_gain)
         return out
-    native.range_prep(chirps, scaled_window(n), out, threads=workers)
+    native.range_prep(chirps, scaled_window(n), out, threads=workers, row_gain=row_gain)
     spec = scipy.fft.fft(out, axis=-1, workers=workers, overwrite_x=True)
     if not np.shares_memory(spec, out):
         out[...] = spec
@@ -47,14 +49,17 @@ def range_spectrum(chirps: np.ndarray, upsample: int = 1, centred: bool = True, 
     return out
 
 
-def range_spectrum_numpy(chirps: np.ndarray, upsample: int = 1, centred: bool = True, workers: int = 2) -> np.ndarray:
-    """:func:`range_spectrum` in numpy: remove the mean, window, zero-pad, FFT, centre."""
+def range_spectrum_numpy(chirps: np.ndarray, upsample: int = 1, centred: bool = True, workers: int = 2,
+                         row_gain: np.ndarray | None = None) -> np.ndarray:
+    """:func:`range_spectrum` in numpy: remove the mean, window (and row gain), zero-pad, FFT, centre."""
     n = chirps.shape[-1]
     padded = np.zeros(chirps.shape[:-1] + (n * upsample,), np.complex64)
     x = padded[..., :n]                      # in place: the mean removed, windowed, zero-padded
     x[...] = chirps
     x -= x.mean(axis=-1, keepdims=True)
     x *= scaled_window(n)
+    if row_gain is not None:
+        x *= np.asarray(row_gain, np.float32)[..., None]
     spec = scipy.fft.fft(padded, axis=-1, workers=workers, overwrite_x=True)
     if centred:
         spec *= centring_ramp(n, upsample)

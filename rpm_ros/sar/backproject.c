@@ -466,20 +466,22 @@ void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int
 
 /* ---- Range-FFT preparation and centring (rpm_ros/radar/range_fft.py), fused ---------------------------
  *
- * rpm_range_prep: for rows [r_begin, r_end) of x (rows, n), out[r, :n] = (x[r] - mean(x[r])) w and
- * out[r, n:m] = 0 (the zero padding of the FFT). rpm_rows_times: x[r, :] *= ramp for rows [r_begin,
- * r_end) of x (rows, m). Complex values interleaved (re, im) in float32. */
+ * rpm_range_prep: for rows [r_begin, r_end) of x (rows, n), out[r, :n] = (x[r] - mean(x[r])) w g[r % p] and
+ * out[r, n:m] = 0 (the zero padding of the FFT); g: one gain per row of a period of p rows (the aperture
+ * taper, per TX slot and RX; p = 1 and g = {1} without). rpm_rows_times: x[r, :] *= ramp for rows
+ * [r_begin, r_end) of x (rows, m). Complex values interleaved (re, im) in float32. */
 void rpm_range_prep(const float *x, int64_t r_begin, int64_t r_end, int64_t n, int64_t m, const float *w,
-                    float *out) {
+                    const float *g, int64_t p, float *out) {
     for (int64_t r = r_begin; r < r_end; r++) {
         const float *xr = x + 2 * r * n;
         float *o = out + 2 * r * m;
         double sr = 0.0, si = 0.0;
         for (int64_t j = 0; j < n; j++) { sr += xr[2 * j]; si += xr[2 * j + 1]; }
-        const float mr = (float)(sr / (double)n), mi = (float)(si / (double)n);
+        const float mr = (float)(sr / (double)n), mi = (float)(si / (double)n), gr = g[r % p];
         for (int64_t j = 0; j < n; j++) {
-            o[2 * j] = (xr[2 * j] - mr) * w[j];
-            o[2 * j + 1] = (xr[2 * j + 1] - mi) * w[j];
+            const float wj = w[j] * gr;
+            o[2 * j] = (xr[2 * j] - mr) * wj;
+            o[2 * j + 1] = (xr[2 * j + 1] - mi) * wj;
         }
         for (int64_t j = 2 * n; j < 2 * m; j++) o[j] = 0.0f;
     }

@@ -80,7 +80,7 @@ def _build() -> ctypes.CDLL:
     dll.rpm_backproject_grouped.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr, ptr, i64, i64, f32, f32, f32, f32,
                                             f32, ptr]
     dll.rpm_backproject_grouped.restype = None
-    dll.rpm_range_prep.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr]
+    dll.rpm_range_prep.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr, i64, ptr]
     dll.rpm_range_prep.restype = None
     dll.rpm_rows_times.argtypes = [ptr, i64, i64, i64, ptr]
     dll.rpm_rows_times.restype = None
@@ -192,20 +192,25 @@ def iq_to_complex(iq: np.ndarray, out: np.ndarray, threads: int = 1) -> None:
         iq.ctypes.data, b, c, n, ss.ctypes.data, out.ctypes.data, ds.ctypes.data, lo, hi))
 
 
-def range_prep(chirps: np.ndarray, window: np.ndarray, out: np.ndarray, threads: int = 1) -> None:
-    """``out[..., :N] = (chirps - mean) * window``, ``out[..., N:] = 0`` (``backproject.c``, rpm_range_prep).
+def range_prep(chirps: np.ndarray, window: np.ndarray, out: np.ndarray, threads: int = 1,
+               row_gain: np.ndarray | None = None) -> None:
+    """``out[..., :N] = (chirps - mean) * window * gain``, ``out[..., N:] = 0`` (``backproject.c``, rpm_range_prep).
 
-    ``chirps`` (..., N) and ``out`` (..., M >= N) complex64, ``out`` C-contiguous; ``window`` (N,) float32.
+    ``chirps`` (..., N) and ``out`` (..., M >= N) complex64, ``out`` C-contiguous; ``window`` (N,) float32;
+    ``row_gain`` (P,): row ``r`` (of the rows ``chirps`` flattens to) is scaled by ``row_gain[r % P]``.
     """
     dll = _loaded()
     x = np.ascontiguousarray(chirps, np.complex64)
     w = np.ascontiguousarray(window, np.float32)
+    g = np.ones(1, np.float32) if row_gain is None else np.ascontiguousarray(row_gain, np.float32).ravel()
     n, m = x.shape[-1], out.shape[-1]
     rows = x.size // n
     if out.dtype != np.complex64 or not out.flags.c_contiguous or out.size != rows * m or m < n or w.size != n:
         raise ValueError(f"range_prep: out {out.shape} {out.dtype} does not hold {rows} rows of >= {n} complex64")
+    if g.size == 0 or rows % g.size:
+        raise ValueError(f"range_prep: {g.size} row gains do not divide {rows} rows")
     _run_parts(_split(rows, threads), lambda a, b: dll.rpm_range_prep(x.ctypes.data, a, b, n, m, w.ctypes.data,
-                                                                       out.ctypes.data))
+                                                                       g.ctypes.data, g.size, out.ctypes.data))
 
 
 def rows_times(x: np.ndarray, ramp: np.ndarray, threads: int = 1) -> None:
