@@ -108,3 +108,27 @@ def test_hall_ground_truth_sees_the_furniture():
     scene, grid, world = _gt("hall")
     assert _value(grid, world[0], 7.0, -1.3 + 0.35) > 0.6 or _value(grid, world[0], 7.0, -1.3 + 0.25) > 0.6
     assert _value(grid, world[0], 7.0, 1.0) < 0.3
+
+
+def test_simulating_into_a_folder_that_holds_a_run_is_refused_before_any_work(tmp_path):
+    from rpm_ros.errors import ConfigError
+    scene = load_scene(SCENES / "corridor.yaml")
+    out = simulate(scene, tmp_path / "run", duration=0.3, loops=1, radars=["radar0"])
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+    with pytest.raises(ConfigError, match=r"run already holds a run \(params.yaml, odometry.csv, gt, run, radar0\)"):
+        simulate(scene, out, duration=0.3, loops=1, radars=["radar0"])
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == before
+
+
+def test_a_second_demo_removes_only_what_the_first_one_wrote(tmp_path):
+    from rpm_ros.cli.demo import OUTPUTS, clear_previous
+    out = tmp_path / "demo"
+    (out / "sim" / "gt").mkdir(parents=True)
+    (out / "ros_map").mkdir()
+    (out / "ros_map" / "map.yaml").write_text("stale")
+    (out / "report.json").write_text("{}")
+    (out / "notes.txt").write_text("the user's")
+    removed = clear_previous(out)
+    assert sorted(p.name for p in removed) == ["report.json", "ros_map", "sim"]
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+    assert set(OUTPUTS) >= {"sim", "ros_map", "offline", "report.json"}

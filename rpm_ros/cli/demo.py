@@ -26,6 +26,7 @@ from rpm_ros.sim.run import simulate
 from rpm_ros.sim.scene import load_scene
 
 SCENES = Path(__file__).resolve().parents[1] / "data" / "scenes"
+OUTPUTS = ("sim", "ros_map", "offline", "report.json", "graph.log", "play.log")   # what a demo writes into --out
 
 
 def register(sub) -> None:
@@ -41,6 +42,7 @@ def run(args) -> int:
     out = Path(args.out).resolve()
     start = time.monotonic()
     scene = load_scene(SCENES / "corridor.yaml")
+    clear_previous(out)
     _step(f"1/5 simulating {args.duration:g} s of the corridor ({args.loops} loops, both radars) into {out / 'sim'}")
     simulate(scene, out / "sim", duration=args.duration, loops=args.loops, progress=progress_for("simulate", args.quiet))
     frames = sum(len(Capture(out / "sim" / r.name)) for r in scene.radars)
@@ -62,6 +64,19 @@ def run(args) -> int:
     print(json.dumps(report, indent=2))
     _step(f"done in {time.monotonic() - start:.0f} s; report: {out / 'report.json'}")
     return 0 if not problems else 1
+
+
+def clear_previous(out: Path) -> list[Path]:
+    """Remove an earlier demo's results from ``out`` (only what a demo writes), so that nothing stale,
+    a saved map above all, is read as this run's; returns what was removed."""
+    import shutil
+
+    old = [out / name for name in OUTPUTS if (out / name).exists()]
+    if old:
+        _step(f"replacing the previous demo's results in {out}: {', '.join(p.name for p in old)}")
+    for path in old:
+        shutil.rmtree(path) if path.is_dir() and not path.is_symlink() else path.unlink()
+    return old
 
 
 def _ros_graph(out: Path, frames: int):

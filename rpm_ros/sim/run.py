@@ -106,9 +106,19 @@ def _crossed_segment(p: np.ndarray, q: np.ndarray, segments: Segments) -> int:
 
 def simulate(scene: Scene, out: str | Path, duration: float | None = None, loops: int | None = None,
              radars: list[str] | None = None, write_bag: bool = True, progress=None) -> Path:
-    """Write the run folder for ``scene`` into ``out``; returns ``out``."""
+    """Write the run folder for ``scene`` into ``out``; returns ``out``.
+
+    Refuses (before any work) a folder that already holds a run: its files
+    would be overwritten piecemeal, and a radar or bag left from the older
+    run would read as part of the new one.
+    """
     out = Path(out)
     p = plan(scene, duration, loops, radars)
+    left = [name for name in ("params.yaml", "odometry.csv", "gt", "run", *(m.name for m in scene.radars))
+            if (out / name).exists()]
+    if left:
+        raise ConfigError(f"{out} already holds a run ({', '.join(left)}): simulate into a new folder, "
+                          "or remove that one first")
     segments = scene_segments(scene)
     check_path_clear(p.path, segments, scene.source)
     out.mkdir(parents=True, exist_ok=True)
