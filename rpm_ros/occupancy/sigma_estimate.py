@@ -11,10 +11,14 @@ update, the strongest amplitude it reads (normally the first wall it meets);
 
     sigma_a = median(ray peaks) * 10^(-dynamic_range_db / 20) / sqrt(2 ln 2)
 
-10 dB puts the estimate inside the best-F plateau of the sweeps on the
-shipped corridor and hall (README, "sigma_a"); the square was held out and
-checked afterwards. Amplitudes are those the updates read (normalised by the
-count at the time), recorded by :class:`~rpm_ros.occupancy.replay.UpdateRecorder`.
+8 dB is the whole-dB value whose estimate lies deepest inside the best-F
+plateaus (F within 0.02 of the sweep's best) of both the shipped corridor
+and hall, the worse of the two margins maximised (README, "sigma_a"; 8 to
+10 dB give the same mean F there within 0.004); the square was held out and
+checked afterwards. 10 dB, set the same way before ``free_needs_return``
+raised the corridor's plateau, now lands 0.001 below it. Amplitudes are
+those the updates read (normalised by the count at the time), recorded by
+:class:`~rpm_ros.occupancy.replay.UpdateRecorder`.
 
 A label-free two-population fit (Rayleigh empty cells against brighter
 occupied cells) was tried first and landed 3-7x below the plateau: the
@@ -27,7 +31,7 @@ import numpy as np
 from rpm_ros.errors import ConfigError
 
 HALF_AT = np.sqrt(2.0 * np.log(2.0))   # a Rayleigh(sigma) CDF is 1/2 at sigma sqrt(2 ln 2)
-DYNAMIC_RANGE_DB = 10.0
+DYNAMIC_RANGE_DB = 8.0
 
 
 def sigma_a_from_peaks(peaks: np.ndarray, dynamic_range_db: float = DYNAMIC_RANGE_DB) -> float:
