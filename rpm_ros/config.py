@@ -38,7 +38,7 @@ class SarConfig(_Validated):
     fov_deg: float = param(90.0, "back-projection azimuth gate, half angle from boresight", 1.0, 90.0, unit="deg")
     upsample: int = param(2, "range-FFT zero-padding factor (1 with backend grouped: the real-time setting)", 1, 16)
     antenna_pattern: bool = param(True, "weight contributions by the antenna pattern at the cell's azimuth")
-    aperture_window: str = param("none", "taper over the virtual array's azimuth within a frame: hann (azimuth sidelobes -31 dB instead of -13 dB, as the RA baseline's angle FFT), none", choices=("none", "hann"))
+    aperture_window: str = param("none", "taper over the virtual array's azimuth within a frame: hann (one frame's azimuth sidelobes -31 dB instead of the repeated positions' -9 dB, as the RA baseline's windowed angle FFT), none (method.md)", choices=("none", "hann"))
     devices: int = param(4, "cascade chips used (1..4, the paper's ablation)", 1, 4)
     tx_slots: str = param("", "TX slots used, comma-separated (0..11, firing order), of the chips in use; empty: all of theirs")
     rx: str = param("", "RX channels used, comma-separated raw indices (0..15), of the chips in use; empty: all of theirs")

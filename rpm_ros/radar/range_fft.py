@@ -27,9 +27,9 @@ def range_spectrum(chirps: np.ndarray, upsample: int = 1, centred: bool = True, 
     return), saving a fresh 50 MB per full frame; otherwise a new one. The
     mean, window, padding and centring run in C (``sar/backproject.c``) where
     it is built, in numpy otherwise (:func:`range_spectrum_numpy`, the same
-    arithmetic). ``row_gain``: a gain per chirp over the trailing axes
-    before samples (shape ``chirps.shape[-1 - g.ndim:-1]``, e.g. (slots, rx)
-    for the aperture taper), the same for every leading index (loop).
+    arithmetic). ``row_gain``: one gain per chirp-channel of a loop,
+    shaped like the axes just before the samples (slots, rx for the aperture
+    taper), the same for every loop.
     """
     from rpm_ros.sar import native
 
