@@ -78,7 +78,7 @@ class Mapper:
         self._amplitudes = self.sar
         self.last_cells = None
         self._selection = {r.name: self._select(r) for r in radars}
-        self._taper = {r.name: self._aperture_taper(*self._selection[r.name]) for r in radars}
+        self._taper = {name: self._aperture_taper(slots, raw) for name, (slots, _, raw) in self._selection.items()}
         self.recorder = None   # an occupancy.replay.UpdateRecorder keeps what every update reads
         self.recent: dict[str, RecentFrames] = {}    # each radar's frames waiting for their update (the focus delay)
         self._spectra: dict[str, np.ndarray] = {}   # each radar's range-spectrum buffer, reused frame to frame
@@ -97,7 +97,7 @@ class Mapper:
         raw = layout.selected_rx()
         return slots, np.searchsorted(recorded, raw), raw
 
-    def _aperture_taper(self, slots: np.ndarray, rx_idx: np.ndarray, rx_raw: np.ndarray) -> np.ndarray | None:
+    def _aperture_taper(self, slots: np.ndarray, rx_raw: np.ndarray) -> np.ndarray | None:
         """Per-channel weights (slots, rx) over the virtual array's azimuth, mean 1; None without a window."""
         if self.config.sar.aperture_window == "none":
             return None

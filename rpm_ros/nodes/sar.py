@@ -146,7 +146,8 @@ class SarBackprojection(Node):
         """Let the frame in progress finish (Ctrl-C, SIGTERM)."""
         self.worker.stop()
 
-    def _back_project(self, radar: str, setup: RadarSetup, frame_msg: Image, pose_msg: PoseArray) -> None:
+    def _back_project(self, radar: str, setup: RadarSetup, frame_msg: Image | InProcessFrame,
+                      pose_msg: PoseArray) -> None:
         start = time.monotonic()
         try:
             if isinstance(frame_msg, InProcessFrame):
