@@ -80,7 +80,8 @@
       compile: true
       tile_cells: 64
     occupancy:
-      sigma_a: 3.0
+      amplitude_normalisation: noise
+      sigma_a: 70.0
       min_count_frames: 1.0
       fov_deg: 15.0
       ray_step_deg: 0.5

@@ -66,7 +66,8 @@ class SarConfig(_Validated):
 class OccupancyConfig(_Validated):
     """Rayleigh model, ray casting with transmittance, log-odds (method.md sections 3-5)."""
 
-    sigma_a: float = param(3.0, "Rayleigh scale of the normalised SAR amplitude (the largest value that kept walls opaque on a long corridor run, see README)", 1e-6, 1e6, unit="ADC counts")
+    amplitude_normalisation: str = param("noise", "how the SAR sum becomes the amplitude the Rayleigh model reads: noise, |M| / sqrt((Mn + 1) n_frame), receiver noise on one scale at every count and echoes growing with the frames that focus them; mean, |M| / (Mn + 1) (method.md), whose noise scale falls as 1/sqrt(Mn)", choices=("noise", "mean"))
+    sigma_a: float = param(70.0, "Rayleigh scale of the normalised SAR amplitude (inside the best-F plateau of all three shipped scenes with the noise normalisation; 3 suits mean, see README)", 1e-6, 1e6, unit="ADC counts")
     min_count_frames: float = param(1.0, "cells with fewer contributions than this many frames' worth stay 0", 0.0, 100.0)
     fov_deg: float = param(15.0, "occupancy wedge half angle", 0.5, 90.0, unit="deg")
     ray_step_deg: float = param(0.5, "angle between rays", 0.05, 10.0, unit="deg")
@@ -78,7 +79,7 @@ class OccupancyConfig(_Validated):
     l_min: float = param(-2.0, "log-odds lower clamp (sensor_model.min, about 0.12)", -20.0, 0.0)
     transmittance_cut: float = param(0.2, "cells with transmittance below this stay unknown", 0.0, 1.0)
     free_needs_return: bool = param(True, "a ray's free evidence stops where what the radar sees from this pose (its recent frames) absorbs the ray, or at its last return seen from here, and a ray with none clears nothing, so an obstacle the radar cannot see from here (a smooth wall at grazing incidence, a speckle hole) is not cleared through; occupied evidence is unchanged; false: method.md as written")
-    seen_sigma_a: float = param(60.0, "Rayleigh scale of the radar's recent image (its frames t..t+delay), whose returns back a ray's free evidence: coherent over a short aperture, its echoes run 10-50x the map's normalised amplitude", 1e-6, 1e6, unit="ADC counts")
+    seen_sigma_a: float = param(60.0, "Rayleigh scale of the radar's recent image (its frames t..t+delay), whose returns back a ray's free evidence: coherent over a short aperture and mean-normalised (its count hardly varies), its echoes run 10-50x the map's amplitude under the mean normalisation", 1e-6, 1e6, unit="ADC counts")
     wide_occlusion: bool = param(True, "a ray's opacity at a cell is the largest R of the cell and its two neighbours across the ray, so one speckle-faded wall cell does not let rays through")
     occlusion_cells: int = param(1, "with wide_occlusion: how many cells either side across the ray count", 1, 10)
     near_free: float = param(0.2, "cells this close to the radar are set free", 0.0, 5.0, unit="m")

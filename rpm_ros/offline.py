@@ -151,9 +151,8 @@ def _sar_window(mapper: Mapper, grid: GridMap) -> tuple[np.ndarray, np.ndarray]:
     res = grid.resolution
     ix0, iy0 = int(round(grid.origin[0] / res)), int(round(grid.origin[1] / res))
     h, w = grid.shape
-    m = mapper.sar.sum.dense(ix0, iy0, w, h)
-    n = mapper.sar.count.dense(ix0, iy0, w, h)
-    return np.where(n > 0, np.abs(m) / (n + 1.0), 0.0), n
+    frame_count = mapper.last_cells.n if mapper.last_cells is not None and mapper.last_cells.n > 0 else 1.0
+    return mapper.sar.amplitude_window(ix0, iy0, w, h, frame_count, mapper.config.occupancy.amplitude_normalisation)
 
 
 def _write_pictures(out: Path, grid: GridMap, amplitude: np.ndarray, run: RunInput) -> None:

@@ -142,7 +142,7 @@ class Mapper:
     def queue_update(self, item: Pending, amplitudes) -> None:
         """The occupancy half: queue ``item``, run the update of the frame ``delay`` frames back.
 
-        ``amplitudes`` offers ``normalised_amplitude(ix, iy, min_count)`` and
+        ``amplitudes`` offers ``normalised_amplitude(ix, iy, min_count, frame_count, normalisation)`` and
         ``count.get(ix, iy)``: the SAR map itself, or a node's copy of it.
         """
         self._amplitudes = amplitudes
@@ -160,8 +160,8 @@ class Mapper:
 
     def _update_occupancy(self, item: Pending) -> None:
         """The update of ``item``'s frame: the map's amplitudes; its radar's recent image says what it sees."""
-        src = self._amplitudes
-        amplitude_of = lambda ix, iy: src.normalised_amplitude(ix, iy, item.min_count)  # noqa: E731
+        src, how = self._amplitudes, self.config.occupancy.amplitude_normalisation
+        amplitude_of = lambda ix, iy: src.normalised_amplitude(ix, iy, item.min_count, item.contributions, how)  # noqa: E731
         count_ok_of = lambda ix, iy: src.count.get(ix, iy) > item.min_count  # noqa: E731
         seen_of = self._recent(item.radar).normalised_amplitude if item.cells is not None else None
         if self.recorder is not None:

@@ -53,7 +53,6 @@ def block_loop(tmp_path_factory):
     (out / "scene.yaml").write_text(SCENE)
     assert cli(["simulate", str(out / "scene.yaml"), "--out", str(out / "sim"), "--loops", "4", "--quiet"]) == 0
     config = open_input(out / "sim", None, None, "lio", False).params.config
-    config = replace(config, occupancy=replace(config.occupancy, sigma_a=10.0))   # short run: see corridor tests
     recorder = UpdateRecorder()
     map_run(out / "sim", out / "map", config, recorder=recorder)
     grids = {"sim": out / "sim"}

@@ -18,9 +18,8 @@ def corridor_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("corridor")
     assert cli(["simulate", str(SCENES / "corridor.yaml"), "--out", str(out / "sim"), "--duration", "4",
                 "--loops", "4", "--quiet"]) == 0
-    # sigma_a for this short run: few frames have diluted the walls yet, so the long-run default (3) would also
-    # mark clutter occupied; test_walls_stay_opaque_over_a_long_run checks the default itself.
-    assert cli(["map", str(out / "sim"), "--out", str(out / "map"), "--sigma-a", "10", "--quiet"]) == 0
+    # the default sigma_a: with the noise normalisation one value serves a 4 s run and a whole one
+    assert cli(["map", str(out / "sim"), "--out", str(out / "map"), "--quiet"]) == 0
     return out
 
 
@@ -56,7 +55,7 @@ def test_space_behind_the_walls_stays_unknown(corridor_run):
 
 def test_bag_input_gives_the_same_map_as_the_folder(corridor_run, tmp_path):
     assert cli(["map", str(corridor_run / "sim" / "run"), "--params", str(corridor_run / "sim" / "params.yaml"),
-                "--out", str(tmp_path / "bagmap"), "--sigma-a", "10", "--quiet"]) == 0
+                "--out", str(tmp_path / "bagmap"), "--quiet"]) == 0
     a = read_npz(corridor_run / "map" / "map.npz")
     b = read_npz(tmp_path / "bagmap" / "map.npz")
     assert a.origin == b.origin
@@ -160,8 +159,9 @@ def test_tune_sweeps_a_parameter_and_reports_each_value(corridor_run, tmp_path, 
 
 
 def test_walls_stay_opaque_over_a_long_run(tmp_path):
-    """Over a long run a wall cell's amplitude is diluted by every oblique frame that counted it; the
-    default sigma_a must still stop the rays there (the failure the fidelity metrics do not see)."""
+    """Over a long run every oblique frame counts a wall cell, most without its echo (with method.md's mean
+    normalisation they dilute it); the default sigma_a must still stop the rays there (the failure the
+    fidelity metrics do not see)."""
     assert cli(["simulate", str(SCENES / "corridor.yaml"), "--out", str(tmp_path / "sim"), "--duration", "12",
                 "--loops", "2", "--radars", "radar0", "--no-bag", "--quiet"]) == 0
     assert cli(["map", str(tmp_path / "sim"), "--out", str(tmp_path / "map"), "--quiet"]) == 0

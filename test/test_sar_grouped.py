@@ -15,7 +15,7 @@ def _map(sim: Path, out: Path, backend: str, **sar) -> dict:
     config = {"sar": {"backend": backend, "group_loops": 16, **sar}}
     (out.parent / f"{out.name}.yaml").write_text(yaml.safe_dump(config))
     assert cli(["map", str(sim), "--out", str(out), "--config", str(out.parent / f"{out.name}.yaml"),
-                "--sigma-a", "10", "--quiet"]) == 0
+                "--quiet"]) == 0
     gt = read_npz(sim / "gt" / "map.npz")
     return fidelity(gt, read_map_server(out / "map.yaml"))
 

@@ -6,8 +6,8 @@ transmittance cut later keeps) whatever ``sigma_a`` is. So one run that
 records what every update read lets a sweep over ``sigma_a``, the clamps,
 the cut, the update weight or the near range be replayed in seconds, with
 exactly the map a full run with those settings would give. Settings that
-change which cells are read (field of view, ray step, range gate, count
-threshold, delay) need full runs.
+change which cells are read or what they read (field of view, ray step,
+range gate, count threshold, delay, amplitude normalisation) need full runs.
 """
 from __future__ import annotations
 
@@ -22,7 +22,8 @@ from rpm_ros.occupancy.log_odds import LogOddsMap, wedge_cells
 REPLAYABLE = ("sigma_a", "p_hit", "p_miss", "l_max", "l_min", "transmittance_cut", "wide_occlusion",
               "free_needs_return", "occlusion_cells", "seen_sigma_a",
               "update_weight", "near_free")
-READ_SETTINGS = ("fov_deg", "ray_step_deg", "range_min", "range_max", "min_count_frames", "delay_frames")
+READ_SETTINGS = ("fov_deg", "ray_step_deg", "range_min", "range_max", "min_count_frames", "delay_frames",
+                 "amplitude_normalisation")
 
 
 @dataclass

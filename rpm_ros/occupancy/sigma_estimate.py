@@ -2,23 +2,23 @@
 
 ``sigma_a`` decides which amplitudes count as a reflector: the Rayleigh CDF
 is 1/2 at ``a_half = sigma_a sqrt(2 ln 2)``. What has to fall below that is
-not the receiver noise (far below everything, and shrinking as the count
-grows) but the blur around real echoes: range and azimuth sidelobes and the
-cells beside a wall, which the transmittance then lets rays cross. So the
+not the receiver noise (far below everything) but the blur around real
+echoes: range and azimuth sidelobes and the cells beside a wall, which the
+transmittance then lets rays cross. So the
 scale is tied to the echoes themselves: for every ray of every occupancy
 update, the strongest amplitude it reads (normally the first wall it meets);
 ``a_half`` is put ``dynamic_range_db`` below the median of those peaks:
 
     sigma_a = median(ray peaks) * 10^(-dynamic_range_db / 20) / sqrt(2 ln 2)
 
-8 dB is the whole-dB value whose estimate lies deepest inside the best-F
+7 dB is the whole-dB value whose estimate lies deepest inside the best-F
 plateaus (F within 0.02 of the sweep's best) of both the shipped corridor
-and hall, the worse of the two margins maximised (README, "sigma_a"; 8 to
-10 dB give the same mean F there within 0.004); the square was held out and
-checked afterwards. 10 dB, set the same way before ``free_needs_return``
-raised the corridor's plateau, now lands 0.001 below it. Amplitudes are
-those the updates read (normalised by the count at the time), recorded by
-:class:`~rpm_ros.occupancy.replay.UpdateRecorder`.
+and hall, the worse of the two margins maximised (README, "sigma_a"; 10 dB
+comes within 0.001 of it, so the choice is a tie-break); the square was held
+out and checked afterwards. The amplitudes are those the updates read, with
+the configured normalisation (:mod:`rpm_ros.occupancy.amplitude`; the
+constant was fit with ``noise``, the default; with ``mean`` 8 dB was the
+fit), recorded by :class:`~rpm_ros.occupancy.replay.UpdateRecorder`.
 
 A label-free two-population fit (Rayleigh empty cells against brighter
 occupied cells) was tried first and landed 3-7x below the plateau: the
@@ -31,7 +31,7 @@ import numpy as np
 from rpm_ros.errors import ConfigError
 
 HALF_AT = np.sqrt(2.0 * np.log(2.0))   # a Rayleigh(sigma) CDF is 1/2 at sigma sqrt(2 ln 2)
-DYNAMIC_RANGE_DB = 8.0
+DYNAMIC_RANGE_DB = 7.0
 
 
 def sigma_a_from_peaks(peaks: np.ndarray, dynamic_range_db: float = DYNAMIC_RANGE_DB) -> float:

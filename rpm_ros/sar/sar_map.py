@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from rpm_ros.config import SarConfig
+from rpm_ros.occupancy.amplitude import normalised_amplitude
 from rpm_ros.radar.antenna import antenna_pattern
 from rpm_ros.radar.profile import SPEED_OF_LIGHT, ChirpProfile
 from rpm_ros.sar.cells import cell_centres, cells_in_fov
@@ -130,10 +131,18 @@ class SarMap:
                 im[q0:q0 + CELL_BLOCK] += b.double()
         return (re[:n_q] + 1j * im[:n_q]).cpu().numpy()
 
-    def normalised_amplitude(self, ix: np.ndarray, iy: np.ndarray, min_count: float) -> np.ndarray:
-        """``A = |M| / (Mn + 1)``, 0 where ``Mn <= min_count`` (method.md section 3)."""
-        m, n = self.sum.get(ix, iy), self.count.get(ix, iy)
-        return np.where(n > min_count, np.abs(m) / (n + 1.0), 0.0)
+    def normalised_amplitude(self, ix: np.ndarray, iy: np.ndarray, min_count: float, frame_count: float,
+                             normalisation: str) -> np.ndarray:
+        """``A`` of the cells (:func:`rpm_ros.occupancy.amplitude.normalised_amplitude`), 0 where ``Mn <= min_count``."""
+        return normalised_amplitude(np.abs(self.sum.get(ix, iy)), self.count.get(ix, iy), min_count, frame_count,
+                                    normalisation)
+
+    def amplitude_window(self, ix0: int, iy0: int, width: int, height: int, frame_count: float,
+                         normalisation: str) -> tuple[np.ndarray, np.ndarray]:
+        """``A`` [ADC counts] and ``Mn`` over a window of cells (rows = y), 0 where nothing was counted: the pictures."""
+        n = self.count.dense(ix0, iy0, width, height)
+        return normalised_amplitude(np.abs(self.sum.dense(ix0, iy0, width, height)), n, 0.0, frame_count,
+                                    normalisation), n
 
 
 def _pad_rows(t: torch.Tensor, block: int) -> torch.Tensor:
@@ -161,9 +170,10 @@ class AmplitudeCopy:
         self.magnitude.set(ix[newer], iy[newer], magnitude[newer])
         self.count.set(ix[newer], iy[newer], count[newer])
 
-    def normalised_amplitude(self, ix: np.ndarray, iy: np.ndarray, min_count: float) -> np.ndarray:
-        n = self.count.get(ix, iy)
-        return np.where(n > min_count, self.magnitude.get(ix, iy) / (n + 1.0), 0.0)
+    def normalised_amplitude(self, ix: np.ndarray, iy: np.ndarray, min_count: float, frame_count: float,
+                             normalisation: str) -> np.ndarray:
+        return normalised_amplitude(self.magnitude.get(ix, iy), self.count.get(ix, iy), min_count, frame_count,
+                                    normalisation)
 
     def clear(self) -> None:
         self.magnitude.clear()

@@ -1,0 +1,46 @@
+"""The normalised SAR amplitude that the Rayleigh model reads (method.md section 3).
+
+A cell's SAR sum ``M`` adds ``Mn`` contributions (chirp-channels). The Rayleigh
+CDF ``R = 1 - exp(-A^2 / (2 sigma_a^2))`` asks how unlikely ``A`` is as noise,
+which means something only if noise gives ``A`` one distribution, whatever
+the cell's count. Receiver noise adds up incoherently: ``|M|`` of a noise-only
+cell is Rayleigh with a scale that grows as ``sqrt(Mn)``.
+
+- ``mean``, method.md's ``A = |M| / (Mn + 1)``, the mean contribution: a
+  reflector reads its own amplitude at any count, but the noise scale falls
+  as ``1 / sqrt(Mn)``, so a cell seen by few frames (the start of a run, a
+  wall seen from one leg of a loop) reads brighter noise and blur against
+  the same ``sigma_a`` than one seen by many, and a wall that many frames
+  saw without an echo is diluted towards zero.
+- ``noise`` (default), ``A = |M| / sqrt((Mn + 1) n_f)`` with ``n_f`` the
+  chirp-channels one frame adds: noise reads the same Rayleigh scale as
+  one frame's mean image at every count, and a reflector's amplitude grows
+  as the square root of the frames that focused it (the coherent gain of
+  the synthetic aperture). At one frame's count the two nearly agree.
+
+Cells with ``Mn <= min_count`` read 0 (method.md: too few contributions).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+NORMALISATIONS = ("noise", "mean")
+
+
+def normalised_amplitude(magnitude: np.ndarray, count: np.ndarray, min_count: float, frame_count: float,
+                         normalisation: str = "noise") -> np.ndarray:
+    """``A`` [ADC counts] from ``|M|`` [ADC counts] and ``Mn`` per cell (see the module docstring).
+
+    ``min_count``: cells with ``Mn`` at or below it read 0; ``frame_count``:
+    the contributions one frame adds to a cell (``n_f``, chirp-channels), used by ``noise``.
+    """
+    magnitude, count = np.asarray(magnitude, np.float64), np.asarray(count, np.float64)
+    if normalisation == "mean":
+        scale = count + 1.0
+    elif normalisation == "noise":
+        if not frame_count > 0:
+            raise ValueError(f"the 'noise' normalisation needs a frame's contributions > 0, found {frame_count}")
+        scale = np.sqrt((count + 1.0) * frame_count)
+    else:
+        raise ValueError(f"amplitude normalisation must be one of {NORMALISATIONS}, found {normalisation!r}")
+    return np.where(count > min_count, magnitude / scale, 0.0)
