@@ -151,8 +151,7 @@ def _sar_window(mapper: Mapper, grid: GridMap) -> tuple[np.ndarray, np.ndarray]:
     res = grid.resolution
     ix0, iy0 = int(round(grid.origin[0] / res)), int(round(grid.origin[1] / res))
     h, w = grid.shape
-    frame_count = mapper.last_cells.n if mapper.last_cells is not None and mapper.last_cells.n > 0 else 1.0
-    return mapper.sar.amplitude_window(ix0, iy0, w, h, frame_count, mapper.config.occupancy.amplitude_normalisation)
+    return mapper.amplitude_window(ix0, iy0, w, h)
 
 
 def _write_pictures(out: Path, grid: GridMap, amplitude: np.ndarray, run: RunInput) -> None:

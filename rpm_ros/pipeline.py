@@ -177,6 +177,13 @@ class Mapper:
             while queue:
                 self._update_occupancy(queue.popleft())
 
+    def amplitude_window(self, ix0: int, iy0: int, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+        """The SAR amplitude the occupancy step reads and ``Mn``, over a window of cells (rows = y): the pictures."""
+        last = self.last_cells
+        frame_count = last.n if last is not None and last.n > 0 else 1.0
+        return self.sar.amplitude_window(ix0, iy0, width, height, frame_count,
+                                         self.config.occupancy.amplitude_normalisation)
+
     def grid(self) -> GridMap:
         """The occupancy map over the export window."""
         return to_grid(self.logodds.layer, self.config.sar.resolution, self.config.export)

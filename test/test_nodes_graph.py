@@ -60,12 +60,19 @@ def test_four_nodes_in_one_process_build_the_offline_map(run):
     from sensor_msgs.msg import Image
     raw = []                       # the SAR node takes the frames in process; a subscriber outside still gets them
     probe.node.create_subscription(Image, "/radar0/adc_raw", lambda m: raw.append(m.header.stamp), qos.RAW_FRAMES)
+    pictures = []                  # the SAR amplitude for RViz, published while someone listens
+    probe.node.create_subscription(Image, "/sar_image", pictures.append, qos.LATCHED)
     graph = None
     try:
         graph = start([str(BIN / "rpm-ros"), "run", "--params", str(run / "sim" / "params.yaml"), "--use-sim-time",
                        "--ros-args", "-p", "queue_depth:=500", "-p", f"save_dir:={saved}"], run / "one.log", run)
         _check_graph(run, probe, [graph], saved)
         assert raw, "no raw frame reached a subscriber outside the graph's process"
+        assert pictures, "no /sar_image"
+        pic = pictures[-1]
+        img = np.frombuffer(bytes(pic.data), np.uint8).reshape(pic.height, pic.width)
+        assert pic.encoding == "mono8" and img.max() == 255           # 40 dB below the brightest cell, and up
+        assert np.mean(img == 0) > 0.5, "most of the SAR window should be 40 dB below the walls"
         assert "taken in process" in (run / "one.log").read_text()
     finally:
         if graph is not None:      # after a failed check the graph still runs: it would feed the next test

@@ -193,9 +193,7 @@ class SarBackprojection(Node):
             if b is None:
                 return
             w, h = b[2] - b[0], b[3] - b[1]
-            last = self.mapper.last_cells
-            amp, _ = self.mapper.sar.amplitude_window(b[0], b[1], w, h, last.n if last is not None and last.n > 0 else 1.0,
-                                                      self.config.occupancy.amplitude_normalisation)
+            amp, _ = self.mapper.amplitude_window(b[0], b[1], w, h)
         db = 20 * np.log10(np.maximum(amp, 1e-6))
         top = db.max() if amp.any() else 0.0
         img = np.flipud(np.clip((db - top + 40.0) / 40.0 * 255, 0, 255).astype(np.uint8))

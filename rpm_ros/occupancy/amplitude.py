@@ -17,6 +17,8 @@ cell is Rayleigh with a scale that grows as ``sqrt(Mn)``.
   one frame's mean image at every count, and a reflector's amplitude grows
   as the square root of the frames that focused it (the coherent gain of
   the synthetic aperture). At one frame's count the two nearly agree.
+  With radars of different chirp configurations in one map, ``n_f`` is
+  that of the frame whose update reads the cell.
 
 Cells with ``Mn <= min_count`` read 0 (method.md: too few contributions).
 """
