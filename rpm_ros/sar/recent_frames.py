@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from rpm_ros.occupancy.amplitude import normalised_amplitude
 from rpm_ros.sar.tiles import TiledLayer
 
 
@@ -38,6 +39,6 @@ class RecentFrames:
             self.sum.tiles.pop(key, None)
 
     def normalised_amplitude(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
-        """``|M_recent| / (Mn_recent + 1)`` [ADC counts], 0 where no recent frame contributed."""
-        n = self.count.get(ix, iy)
-        return np.where(n > 0.5, np.abs(self.sum.get(ix, iy)) / (n + 1.0), 0.0)
+        """``|M_recent| / (Mn_recent + 1)`` [ADC counts] (the ``mean`` normalisation: the recent count hardly
+        varies), 0 where no recent frame contributed."""
+        return normalised_amplitude(np.abs(self.sum.get(ix, iy)), self.count.get(ix, iy), 0.5, 1.0, "mean")
