@@ -141,6 +141,36 @@ def test_mislabelled_or_truncated_frames_are_dropped_and_good_ones_still_mapped(
     node.destroy_node()
 
 
+def test_a_failing_sar_image_is_counted_and_back_projection_goes_on():
+    from rpm_ros.nodes.sar import SarBackprojection
+    node = SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("sar.compile", value=False),
+                                                              Parameter("sar.range_max", value=2.0)])
+    node.worker.stop()                               # the test drives node._process itself
+    node._on_config("radar0", String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
+    sent, pictures = _capture(node.pubs["radar0"]), _capture(node.image_pub)
+    node.image_pub.get_subscription_count = lambda: 1
+    frames = np.random.default_rng(1).integers(-100, 100, (2, 1, 12, 16, 64, 2)).astype(np.int16)
+    poses = poses_to_msg(np.broadcast_to(np.eye(4), (12, 4, 4)), to_time(1.0), "camera_init")
+
+    def feed(frame, t):
+        poses.header.stamp = to_time(t)
+        node._on_frame("radar0", image_from_frame(frame, t, "radar0"))
+        node._on_poses("radar0", poses)
+        node._process()
+
+    feed(frames[0], 1.0)
+    window = node.mapper.amplitude_window
+    node.mapper.amplitude_window = lambda *a: (_ for _ in ()).throw(MemoryError("no room for the picture"))
+    node._publish_image()                            # the timer's callback: must not raise
+    assert pictures == [] and node.diag.counts["image_failed"] == 1
+    feed(frames[1], 1.1)
+    assert len(sent) == 2 and node.diag.counts["processed"] == 2
+    node.mapper.amplitude_window = window
+    node._publish_image()
+    assert len(pictures) == 1 and pictures[0].width > 0 and max(pictures[0].data) == 255
+    node.destroy_node()
+
+
 def test_ingest_follows_a_capture_that_is_still_being_written(tmp_path):
     from rpm_ros.nodes.ingest import MmwcasIngest
     from rpm_ros.radar.capture_writer import CaptureWriter

@@ -185,6 +185,14 @@ class SarBackprojection(Node):
                 "'grouped' is the accelerated mode)", throttle_duration_sec=10.0)
 
     def _publish_image(self) -> None:
+        """Publish :meth:`_sar_image`; a failure is logged and counted, and the node keeps back-projecting."""
+        try:
+            self._sar_image()
+        except Exception as exc:        # a picture for RViz must never stop the mapping
+            self.diag.count("image_failed")
+            self.get_logger().error(f"sar_image not published: {exc!r}", throttle_duration_sec=10.0)
+
+    def _sar_image(self) -> None:
         """The SAR amplitude in dB (40 dB span, mono8, top row = max y) for RViz."""
         if self.mapper is None or self.image_pub.get_subscription_count() == 0:
             return
