@@ -35,6 +35,8 @@ from rpm_ros.sim.surfaces import Segments, first_hit, scene_segments, surface_sc
 from rpm_ros.sim.trajectory import Path2D, body_poses
 
 RADAR_START_DELAY = 0.05  # first radar frame after the first odometry sample [s]
+# what a run folder holds besides one folder per radar (the module docstring describes each)
+PARAMS_FILE, ODOMETRY_FILE, GT_FOLDER, BAG_FOLDER = "params.yaml", "odometry.csv", "gt", "run"
 BOARD_T0_US = 3_600_000_000  # board clock at the first frame: an hour of uptime [us]
 
 
@@ -114,7 +116,7 @@ def simulate(scene: Scene, out: str | Path, duration: float | None = None, loops
     """
     out = Path(out)
     p = plan(scene, duration, loops, radars)
-    left = [name for name in ("params.yaml", "odometry.csv", "gt", "run", *(m.name for m in scene.radars))
+    left = [name for name in (PARAMS_FILE, ODOMETRY_FILE, GT_FOLDER, BAG_FOLDER, *(m.name for m in scene.radars))
             if (out / name).exists()]
     if left:
         raise ConfigError(f"{out} already holds a run ({', '.join(left)}): simulate into a new folder, "
@@ -126,16 +128,16 @@ def simulate(scene: Scene, out: str | Path, duration: float | None = None, loops
     path_xy, _ = p.path.at(np.linspace(0, p.path.length, max(2, int(p.path.length / 0.05))))
     scatterers = surface_scatterers(segments, rng).concat(fx.clutter_scatterers(segments, path_xy, scene.effects, rng))
     odom = _odometry(scene, p)
-    _write_odometry_csv(out / "odometry.csv", odom)
-    _write_trajectory(out / "gt", p, scene)
-    bag = RunBagWriter(out / "run") if write_bag else None
+    _write_odometry_csv(out / ODOMETRY_FILE, odom)
+    _write_trajectory(out / GT_FOLDER, p, scene)
+    bag = RunBagWriter(out / BAG_FOLDER) if write_bag else None
     try:
         _record(scene, p, segments, scatterers, odom, out, bag, progress)
     finally:
         if bag is not None:
             bag.close()
     _write_params(out, scene, p)
-    _write_ground_truth(out / "gt", scene, p, segments)
+    _write_ground_truth(out / GT_FOLDER, scene, p, segments)
     return out
 
 
@@ -249,7 +251,7 @@ def _write_params(out: Path, scene: Scene, p: Plan) -> None:
                           "capture": m.name,
                           "calibration": f"{m.name}/calib.mat" if calib.exists() else ""}
     doc = {"/**": {"ros__parameters": params}}
-    (out / "params.yaml").write_text("# Written by rpm-ros simulate: a ROS 2 parameter file for the rpm_ros nodes\n"
+    (out / PARAMS_FILE).write_text("# Written by rpm-ros simulate: a ROS 2 parameter file for the rpm_ros nodes\n"
                                      "# and the offline mapper. Paths are relative to this file.\n"
                                      + yaml.safe_dump(doc, sort_keys=False))
 
