@@ -94,6 +94,7 @@
       transmittance_cut: 0.2
       free_needs_return: true
       seen_sigma_a: 60.0
+      ray_peaks_only: true
       wide_occlusion: true
       occlusion_cells: 1
       near_free: 0.2

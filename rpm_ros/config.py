@@ -80,6 +80,7 @@ class OccupancyConfig(_Validated):
     transmittance_cut: float = param(0.2, "cells with transmittance below this stay unknown", 0.0, 1.0)
     free_needs_return: bool = param(True, "a ray's free evidence stops where what the radar sees from this pose (its recent frames) absorbs the ray, or at its last return seen from here, and a ray with none clears nothing, so an obstacle the radar cannot see from here (a smooth wall at grazing incidence, a speckle hole) is not cleared through; occupied evidence is unchanged; false: method.md as written")
     seen_sigma_a: float = param(60.0, "Rayleigh scale of the radar's recent image (its frames t..t+delay), whose returns back a ray's free evidence: coherent over a short aperture and mean-normalised (its count hardly varies), its echoes run 10-50x the map's amplitude under the mean normalisation", 1e-6, 1e6, unit="ADC counts")
+    ray_peaks_only: bool = param(True, "only a cell whose amplitude is a peak along the ray (not below either neighbour on it) can be occupied or opaque; the cells on a peak's flanks read R = 0: they hold the blur of the echo beside them, not a reflector; false: method.md as written")
     wide_occlusion: bool = param(True, "a ray's opacity at a cell is the largest R of the cell and its two neighbours across the ray, so one speckle-faded wall cell does not let rays through")
     occlusion_cells: int = param(1, "with wide_occlusion: how many cells either side across the ray count", 1, 10)
     near_free: float = param(0.2, "cells this close to the radar are set free", 0.0, 5.0, unit="m")

@@ -4,7 +4,7 @@ import pytest
 
 from rpm_ros.config import ExportConfig, OccupancyConfig
 from rpm_ros.occupancy.export import export_window, to_grid
-from rpm_ros.occupancy.log_odds import LogOddsMap, exclusive_transmittance
+from rpm_ros.occupancy.log_odds import LogOddsMap, exclusive_transmittance, peaks_along_rays
 from rpm_ros.occupancy.raycast import traverse, wedge_angles
 from rpm_ros.occupancy.rayleigh import inverse_sensor_model, rayleigh_cdf
 
@@ -198,3 +198,36 @@ def test_a_wall_the_radar_does_not_see_from_here_backs_no_free_space():
     assert np.all(seen_at_3m.get(np.arange(2, 30), np.zeros(28, int)) < 0)       # up to the return seen from here
     assert np.all(np.isnan(seen_at_3m.get(np.arange(31, 80), np.zeros(49, int))))  # behind it: unknown
     assert seen_at_3m.get(*wall)[0] == pytest.approx(np.log(0.7 / 0.3), rel=1e-6)
+
+
+def test_peaks_along_rays_by_hand():
+    a = np.array([[0.0, 3.0, 5.0, 5.0, 2.0, 0.0, 1.0],
+                  [4.0, 1.0, 0.0, 0.0, 0.0, 0.0, 2.0]])
+    np.testing.assert_array_equal(peaks_along_rays(a), [[False, False, True, True, False, False, True],
+                                                        [True, False, False, True, True, False, True]])
+
+
+def _shouldered_wall(amplitudes: dict, peaks_only: bool) -> np.ndarray:
+    """Log-odds of cells ix 26..33 after one update along +x of a wall read as ``amplitudes`` {ix: counts}."""
+    cfg = OccupancyConfig(sigma_a=10.0, near_free=0.0, fov_deg=0.5, ray_step_deg=1.0, range_min=0.2, range_max=5.0,
+                          update_weight=1.0, free_needs_return=False, ray_peaks_only=peaks_only)
+    lom = LogOddsMap(cfg, RES, 64)
+    lom.update(lambda ix, iy: np.select([ix == k for k in amplitudes], list(amplitudes.values()), 0.0),
+               lambda ix, iy: np.ones(ix.shape, bool), np.eye(4))
+    return lom.layer.get(np.arange(26, 34), np.zeros(8, int))
+
+
+def test_a_wall_keeps_its_cell_when_the_cell_in_front_holds_its_range_shoulder():
+    """Wall at ix 30 (100 counts) with its range response 40 counts either side (R = 0.9997 at sigma_a 10)."""
+    free, occupied = np.log(0.2 / 0.8), np.log(0.7 / 0.3)
+    wall = {29: 40.0, 30: 100.0, 31: 40.0}
+    method_md = _shouldered_wall(wall, False)
+    np.testing.assert_allclose(method_md[:3], free, rtol=1e-6)
+    assert method_md[3] == pytest.approx(occupied, rel=1e-6)        # the shoulder at ix 29 becomes the wall
+    assert np.all(np.isnan(method_md[4:]))                           # and hides the wall itself
+    peaks = _shouldered_wall(wall, True)
+    np.testing.assert_allclose(peaks[:4], free, rtol=1e-6)          # the shoulder is free space
+    assert peaks[4] == pytest.approx(occupied, rel=1e-6)             # the wall is where its echo peaks
+    assert np.all(np.isnan(peaks[5:]))
+    tie = _shouldered_wall({29: 100.0, 30: 100.0}, True)             # a wall on a cell boundary: both peaks,
+    assert tie[3] == pytest.approx(occupied, rel=1e-6) and np.all(np.isnan(tie[4:]))   # the nearer one is seen

@@ -26,7 +26,8 @@ def test_grouped_back_projection_maps_within_0_02_fscore_and_0_05_m_chamfer_of_e
                 "--loops", "32", "--radars", "radar0", "--no-bag", "--quiet"]) == 0
     exact = _map(tmp_path / "sim", tmp_path / "exact", "exact")
     fast = _map(tmp_path / "sim", tmp_path / "grouped", "grouped")
-    assert exact["precision"] > 0.8 and exact["n_map"] > 30         # the comparison is between real maps
+    # the comparison is between real maps: 3 s at 1 m/s shows about 3 m of one wall, some 30 cells one row thick
+    assert exact["precision"] > 0.8 and exact["n_map"] >= 25
     assert abs(fast["fscore"] - exact["fscore"]) <= 0.02, (fast, exact)
     assert abs(fast["chamfer"] - exact["chamfer"]) <= 0.05, (fast, exact)
     # cell by cell: the grouped map's walls are the exact map's walls

@@ -1,6 +1,7 @@
 """The log-odds map and its update from one radar pose (method.md section 4).
 
-For each ray of the wedge: ``R`` of every traversed cell, the exclusive
+For each ray of the wedge: ``R`` of every traversed cell (with
+``ray_peaks_only``, 0 off the ray's amplitude peaks), the exclusive
 transmittance ``T_i = prod_{j<i} (1 - R_j)`` (with ``wide_occlusion``, ``R_j``
 widened to the cell's neighbours across the ray), the inverse sensor model
 ``l = logit(clip(R, p_miss, p_hit)) * T`` where ``T >= cut``; with
@@ -66,6 +67,19 @@ def widened(r: np.ndarray, ix: np.ndarray, iy: np.ndarray, read: np.ndarray, ang
     return out
 
 
+def peaks_along_rays(a: np.ndarray) -> np.ndarray:
+    """Cells (rays, M) whose amplitude ``a`` is not below either neighbour on their ray (the ends: one).
+
+    Along a ray the SAR amplitude of a reflector rises to a peak at the
+    reflector and falls off over its range response; the cells on the
+    flanks are not reflectors. A wall on a cell boundary, read equally by
+    the two cells, keeps both (a tie is a peak).
+    """
+    before = np.concatenate([np.zeros(a.shape[:-1] + (1,)), a[..., :-1]], axis=-1)
+    after = np.concatenate([a[..., 1:], np.zeros(a.shape[:-1] + (1,))], axis=-1)
+    return (a >= before) & (a >= after)
+
+
 def backed_by_a_return(r: np.ndarray, t: np.ndarray, read: np.ndarray, cut: float) -> np.ndarray:
     """Cells (rays, M) whose free evidence a return stands behind.
 
@@ -111,20 +125,27 @@ class LogOddsMap:
         angles, ix, iy, valid = wedge_cells(radar_pose, cfg, res)
         counted = np.zeros(ix.shape, bool)
         counted[valid] = count_ok_of(ix[valid], iy[valid])
-        r = np.zeros(ix.shape)
-        r[counted] = rayleigh_cdf(amplitude_of(ix[counted], iy[counted]), cfg.sigma_a)
+        r = self._reflector_probability(amplitude_of(ix[counted], iy[counted]), counted)
         t = self._transmittance(r, ix, iy, counted, angles)
         l = inverse_sensor_model(r, cfg.p_miss, cfg.p_hit) * t
         use = counted & (t >= cfg.transmittance_cut)
         seen_r = None
         if seen_of is not None:                  # read even when unused: a recorded run replays either way
-            seen_r = np.zeros(ix.shape)
+            seen_r = np.zeros(ix.shape)          # the whole blur of a return backs nothing behind it: no peak rule
             seen_r[counted] = rayleigh_cdf(seen_of(ix[counted], iy[counted]), cfg.seen_sigma_a)
         if cfg.free_needs_return:                # free evidence (R <= 1/2) only where a return backs it
             seen_r, seen_t = (r, t) if seen_r is None else (seen_r, self._transmittance(seen_r, ix, iy, counted, angles))
             use &= (r > 0.5) | backed_by_a_return(seen_r, seen_t, counted, cfg.transmittance_cut)
         changed = self._add_mean(ix[use], iy[use], l[use])
         return changed + self._set_near_free(origin)
+
+    def _reflector_probability(self, amplitudes: np.ndarray, read: np.ndarray) -> np.ndarray:
+        """``R`` (rays, M) of the cells ``read`` (their ``amplitudes``), 0 elsewhere and, with ``ray_peaks_only``,
+        0 off the rays' amplitude peaks."""
+        a = np.zeros(read.shape)
+        a[read] = amplitudes
+        r = rayleigh_cdf(a, self.config.sigma_a)
+        return np.where(peaks_along_rays(a), r, 0.0) if self.config.ray_peaks_only else r
 
     def _transmittance(self, r: np.ndarray, ix: np.ndarray, iy: np.ndarray, read: np.ndarray,
                        angles: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ from rpm_ros.config import OccupancyConfig
 from rpm_ros.errors import ConfigError
 from rpm_ros.occupancy.log_odds import LogOddsMap, wedge_cells
 
-REPLAYABLE = ("sigma_a", "p_hit", "p_miss", "l_max", "l_min", "transmittance_cut", "wide_occlusion",
+REPLAYABLE = ("sigma_a", "p_hit", "p_miss", "l_max", "l_min", "transmittance_cut", "wide_occlusion", "ray_peaks_only",
               "free_needs_return", "occlusion_cells", "seen_sigma_a",
               "update_weight", "near_free")
 READ_SETTINGS = ("fov_deg", "ray_step_deg", "range_min", "range_max", "min_count_frames", "delay_frames",
