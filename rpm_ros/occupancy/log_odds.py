@@ -131,7 +131,7 @@ class LogOddsMap:
         use = counted & (t >= cfg.transmittance_cut)
         seen_r = None
         if seen_of is not None:                  # read even when unused: a recorded run replays either way
-            seen_r = np.zeros(ix.shape)          # the whole blur of a return backs nothing behind it: no peak rule
+            seen_r = np.zeros(ix.shape)          # no peak rule here: free evidence stops at a return's near flank
             seen_r[counted] = rayleigh_cdf(seen_of(ix[counted], iy[counted]), cfg.seen_sigma_a)
         if cfg.free_needs_return:                # free evidence (R <= 1/2) only where a return backs it
             seen_r, seen_t = (r, t) if seen_r is None else (seen_r, self._transmittance(seen_r, ix, iy, counted, angles))
