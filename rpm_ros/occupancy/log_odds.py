@@ -80,6 +80,15 @@ def peaks_along_rays(a: np.ndarray) -> np.ndarray:
     return (a >= before) & (a >= after)
 
 
+def reflector_probability(amplitudes: np.ndarray, read: np.ndarray, sigma_a: float, peaks_only: bool) -> np.ndarray:
+    """``R`` (rays, M) of the cells ``read`` (their ``amplitudes`` [ADC counts]), 0 elsewhere and, with
+    ``peaks_only``, 0 off the rays' amplitude peaks (:func:`peaks_along_rays`)."""
+    a = np.zeros(read.shape)
+    a[read] = amplitudes
+    r = rayleigh_cdf(a, sigma_a)
+    return np.where(peaks_along_rays(a), r, 0.0) if peaks_only else r
+
+
 def backed_by_a_return(r: np.ndarray, t: np.ndarray, read: np.ndarray, cut: float) -> np.ndarray:
     """Cells (rays, M) whose free evidence a return stands behind.
 
@@ -125,27 +134,19 @@ class LogOddsMap:
         angles, ix, iy, valid = wedge_cells(radar_pose, cfg, res)
         counted = np.zeros(ix.shape, bool)
         counted[valid] = count_ok_of(ix[valid], iy[valid])
-        r = self._reflector_probability(amplitude_of(ix[counted], iy[counted]), counted)
+        r = reflector_probability(amplitude_of(ix[counted], iy[counted]), counted, cfg.sigma_a, cfg.ray_peaks_only)
         t = self._transmittance(r, ix, iy, counted, angles)
         l = inverse_sensor_model(r, cfg.p_miss, cfg.p_hit) * t
         use = counted & (t >= cfg.transmittance_cut)
         seen_r = None
         if seen_of is not None:                  # read even when unused: a recorded run replays either way
-            seen_r = np.zeros(ix.shape)          # no peak rule here: free evidence stops at a return's near flank
-            seen_r[counted] = rayleigh_cdf(seen_of(ix[counted], iy[counted]), cfg.seen_sigma_a)
+            # no peak rule here: free evidence stops at a return's near flank
+            seen_r = reflector_probability(seen_of(ix[counted], iy[counted]), counted, cfg.seen_sigma_a, False)
         if cfg.free_needs_return:                # free evidence (R <= 1/2) only where a return backs it
             seen_r, seen_t = (r, t) if seen_r is None else (seen_r, self._transmittance(seen_r, ix, iy, counted, angles))
             use &= (r > 0.5) | backed_by_a_return(seen_r, seen_t, counted, cfg.transmittance_cut)
         changed = self._add_mean(ix[use], iy[use], l[use])
         return changed + self._set_near_free(origin)
-
-    def _reflector_probability(self, amplitudes: np.ndarray, read: np.ndarray) -> np.ndarray:
-        """``R`` (rays, M) of the cells ``read`` (their ``amplitudes``), 0 elsewhere and, with ``ray_peaks_only``,
-        0 off the rays' amplitude peaks."""
-        a = np.zeros(read.shape)
-        a[read] = amplitudes
-        r = rayleigh_cdf(a, self.config.sigma_a)
-        return np.where(peaks_along_rays(a), r, 0.0) if self.config.ray_peaks_only else r
 
     def _transmittance(self, r: np.ndarray, ix: np.ndarray, iy: np.ndarray, read: np.ndarray,
                        angles: np.ndarray) -> np.ndarray:

@@ -13,8 +13,8 @@ update, the strongest amplitude it reads (normally the first wall it meets);
 
 7 dB is the whole-dB value whose estimate lies deepest inside the best-F
 plateaus (F within 0.02 of the sweep's best) of both the shipped corridor
-and hall, the worse of the two margins maximised (README, "sigma_a"; 10 dB
-comes within 0.001 of it, so the choice is a tie-break); the square was held
+and hall, the worse of the two margins maximised (README, "sigma_a"; 8, 10
+and 11 dB come within 0.002 of it, so the choice is a tie-break); the square was held
 out and checked afterwards. The amplitudes are those the updates read, with
 the configured normalisation (:mod:`rpm_ros.occupancy.amplitude`; the
 constant was fit with ``noise``, the default; with ``mean`` 8 dB was the
