@@ -177,10 +177,18 @@ class Mapper:
             while queue:
                 self._update_occupancy(queue.popleft())
 
+    def frame_contributions(self, radar: str) -> float:
+        """``n_f``: the chirp-channels one frame of ``radar`` adds to a cell (loops x selected TX slots x RX)."""
+        slots, rx_idx, _ = self._selection[radar]
+        return float(self.radars[radar].profile.num_loops * len(slots) * len(rx_idx))
+
     def amplitude_window(self, ix0: int, iy0: int, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
-        """The SAR amplitude the occupancy step reads and ``Mn``, over a window of cells (rows = y): the pictures."""
-        last = self.last_cells
-        frame_count = last.n if last is not None and last.n > 0 else 1.0
+        """The SAR amplitude and ``Mn`` over a window of cells (rows = y), 0 where nothing was counted: the pictures.
+
+        ``noise`` reads the window with the largest ``n_f`` of the configured radars, so a picture of a map
+        that radars of different chirp configurations fed keeps one scale whichever frame came last.
+        """
+        frame_count = max(self.frame_contributions(name) for name in self.radars)
         return self.sar.amplitude_window(ix0, iy0, width, height, frame_count,
                                          self.config.occupancy.amplitude_normalisation)
 

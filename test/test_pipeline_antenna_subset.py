@@ -53,3 +53,24 @@ def test_malformed_or_foreign_subsets_are_refused_by_name():
         SarConfig(tx_slots="a")
     with pytest.raises(ConfigError, match=r"radar0: sar.tx_slots / sar.rx do not fit its chips \[0\]"):
         _mapper(devices=1, rx="4")
+
+
+def test_the_picture_of_a_two_radar_map_keeps_one_scale_whichever_radar_came_last():
+    """``noise`` pictures read ``|M| / sqrt((Mn + 1) n_f)`` with the largest ``n_f`` configured (2 x 12 x 16)."""
+    frame, poses = _frame_and_poses()
+    short = ChirpProfile(num_loops=1, num_samples=64, ramp_end_us=20.0)
+    cfg = MapperConfig(SarConfig(backend="eager", compile=False, range_max=3.0), OccupancyConfig(range_max=2.9))
+    windows = []
+    for order in (("radar0", "radar1"), ("radar1", "radar0")):
+        mapper = Mapper(cfg, [RadarSetup("radar0", PROFILE, np.eye(4)), RadarSetup("radar1", short, np.eye(4))])
+        for name in order:
+            n = mapper.radars[name].profile.num_loops
+            mapper.back_project(name, frame[:n], poses[:n])
+        windows.append(mapper.amplitude_window(-30, -30, 60, 60))
+    (a0, n0), (a1, n1) = windows
+    np.testing.assert_allclose(n0, n1)
+    np.testing.assert_allclose(a0, a1, rtol=1e-5)
+    mapper_sum = np.abs(mapper.sar.sum.dense(-30, -30, 60, 60))
+    by_hand = np.where(n1 > 0, mapper_sum / np.sqrt((n1 + 1.0) * 2 * 12 * 16), 0.0)
+    assert n1.max() == 2 * 12 * 16 + 12 * 16
+    np.testing.assert_allclose(a1, by_hand, rtol=1e-12)

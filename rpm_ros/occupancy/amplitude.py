@@ -18,7 +18,8 @@ cell is Rayleigh with a scale that grows as ``sqrt(Mn)``.
   as the square root of the frames that focused it (the coherent gain of
   the synthetic aperture). At one frame's count the two nearly agree.
   With radars of different chirp configurations in one map, ``n_f`` is
-  that of the frame whose update reads the cell.
+  that of the frame whose update reads the cell; the pictures (``sar.png``,
+  ``/sar_image``, ``map.npz``'s ``sar_amplitude``) take the largest configured.
 
 Cells with ``Mn <= min_count`` read 0 (method.md: too few contributions).
 """
