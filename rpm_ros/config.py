@@ -129,9 +129,31 @@ class MapperConfig:
         return {f"{s}.{k}": v for s, sec in self.to_dict().items() for k, v in sec.items()}
 
 
-def typed_value(example: Any, text: str) -> Any:
-    """``text`` as a value of ``example``'s type (bools: 1/true/yes are true, anything else false)."""
-    return text.lower() in ("1", "true", "yes") if isinstance(example, bool) else type(example)(text)
+_TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
+
+
+def typed_value(example: Any, text: str, key: str) -> Any:
+    """``text`` as a value of ``example``'s type; a :class:`ConfigError` naming ``key`` when it is not one."""
+    if isinstance(example, bool):
+        word = text.strip().lower()
+        if word in _TRUE + _FALSE:
+            return word in _TRUE
+        raise ConfigError(f"{key}: expected a boolean ({'/'.join(_TRUE)} or {'/'.join(_FALSE)}), found {text!r}")
+    try:
+        return type(example)(text)
+    except ValueError:
+        raise ConfigError(f"{key}: expected {type(example).__name__}, found {text!r}") from None
+
+
+def with_overrides(config: "MapperConfig", items: list[str], source: str = "--set") -> "MapperConfig":
+    """``config`` with ``PARAM=VALUE`` items (dotted names, as the ROS parameters) applied and validated."""
+    flat = config.flat()
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or key not in flat:
+            raise ConfigError(f"{source} {item!r}: expected PARAM=VALUE with PARAM one of {', '.join(sorted(flat))}")
+        flat[key] = typed_value(flat[key], text, f"{source} {key}")
+    return from_flat(flat, source)
 
 
 SECTIONS = {f.name: f.default_factory for f in fields(MapperConfig)}

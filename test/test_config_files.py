@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from rpm_ros import node_params
-from rpm_ros.config import MapperConfig, from_dict, from_flat, load_config
+from rpm_ros.config import MapperConfig, from_dict, from_flat, load_config, with_overrides
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.params import load_params
 
@@ -62,3 +62,16 @@ def test_config_yaml_written_by_the_mapper_reads_back(tmp_path):
     path = tmp_path / "c.yaml"
     path.write_text(yaml.safe_dump(cfg.to_dict()))
     assert load_config(path) == cfg
+
+
+def test_command_line_overrides_are_typed_and_bad_ones_name_the_parameter():
+    config = with_overrides(MapperConfig(), ["occupancy.sigma_a=12.5", "sar.upsample=2", "occupancy.ray_peaks_only=off"])
+    assert (config.occupancy.sigma_a, config.sar.upsample, config.occupancy.ray_peaks_only) == (12.5, 2, False)
+    assert with_overrides(config, ["occupancy.ray_peaks_only=Yes"]).occupancy.ray_peaks_only is True
+    for item, message in [("occupancy.ray_peaks_only=tru", r"--set occupancy.ray_peaks_only: expected a boolean"),
+                          ("sar.upsample=1.5", r"--set sar.upsample: expected int, found '1.5'"),
+                          ("occupancy.sigma_a=loud", r"--set occupancy.sigma_a: expected float, found 'loud'"),
+                          ("occupancy.sigma=3", r"--set 'occupancy.sigma=3': expected PARAM=VALUE with PARAM one of"),
+                          ("occupancy.sigma_a=-1", r"occupancy.sigma_a")]:
+        with pytest.raises(ConfigError, match=message):
+            with_overrides(MapperConfig(), [item])

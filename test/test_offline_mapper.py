@@ -4,8 +4,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from rpm_ros.cli import main as cli
+from rpm_ros.config import MapperConfig
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.io.map_files import read_map_server, read_npz
 from rpm_ros.radar.capture import Capture
@@ -107,8 +109,6 @@ def test_replayed_sweep_gives_exactly_the_maps_of_full_runs(corridor_run, tmp_pa
 
 
 def test_sigma_auto_maps_with_the_estimate_and_equals_a_full_run_at_that_value(corridor_run, tmp_path):
-    import yaml
-
     assert cli(["map", str(corridor_run / "sim"), "--out", str(tmp_path / "auto"), "--sigma-a", "auto",
                 "--quiet"]) == 0
     estimate = json.loads((tmp_path / "auto" / "stats.json").read_text())["sigma_a_estimate"]
@@ -156,6 +156,13 @@ def test_tune_sweeps_a_parameter_and_reports_each_value(corridor_run, tmp_path, 
         cli(["tune"])
     assert cli(["tune", str(corridor_run / "sim"), "--out", str(tmp_path / "c"), "--method", "cfar"]) == 2
     assert cli(["tune", str(corridor_run / "sim"), "--out", str(tmp_path / "c"), "--values", "1,2"]) == 2  # no --gt
+    capsys.readouterr()
+    assert cli(["tune", str(corridor_run / "sim"), "--out", str(tmp_path / "c"), "--set", "sar.upsample=x"]) == 2
+    assert "--set sar.upsample: expected int, found 'x'" in capsys.readouterr().err
+    assert cli(["tune", str(corridor_run / "sim"), "--out", str(tmp_path / "s"), "--set", "occupancy.delay_frames=3",
+                "--quiet"]) == 0                           # estimate only, mapped with the override
+    recorded = yaml.safe_load((tmp_path / "s" / "recorded" / "config.yaml").read_text())
+    assert recorded["occupancy"]["delay_frames"] == 3 != MapperConfig().occupancy.delay_frames
 
 
 def test_walls_stay_opaque_over_a_long_run(tmp_path):

@@ -21,7 +21,7 @@ import numpy as np
 
 from rpm_ros.cli.map import parse_sigma_a
 from rpm_ros.cli.progress import progress_for
-from rpm_ros.config import from_flat, typed_value
+from rpm_ros.config import with_overrides
 from rpm_ros.errors import ConfigError
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.evaluation.planning import common_window, planning_metrics
@@ -127,13 +127,7 @@ def _check_reused(sim: Path, scene, loops: int | None) -> None:
 
 def _config(sim: Path, overrides: list[str]):
     """The run's mapper configuration with ``--set`` overrides applied."""
-    flat = open_input(sim).params.config.flat()
-    for item in overrides:
-        key, sep, text = item.partition("=")
-        if not sep or key not in flat:
-            raise ConfigError(f"--set {item!r}: expected PARAM=VALUE with PARAM one of {', '.join(sorted(flat))}")
-        flat[key] = typed_value(flat[key], text)
-    return from_flat(flat, "--set")
+    return with_overrides(open_input(sim).params.config, overrides)
 
 
 def _with_sigma(config, sigma: float):

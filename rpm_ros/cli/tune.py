@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from rpm_ros.cli.progress import progress_for
-from rpm_ros.config import from_flat, typed_value
+from rpm_ros.config import from_flat, typed_value, with_overrides
 from rpm_ros.errors import ConfigError
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.evaluation.planning import planning_metrics
@@ -37,6 +37,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="output folder (one map per value, tune.json, tune.md)")
     p.add_argument("--method", choices=("sar", "ra", "cfar"), default="sar")
     p.add_argument("--pairs", type=int, default=100, help="planning pairs per value (0: skip planning)")
+    p.add_argument("--set", action="append", default=[], metavar="PARAM=VALUE",
+                   help="override a mapper parameter of the run's configuration, e.g. sar.backend=grouped "
+                        "(repeatable; the swept parameter's values replace its)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(run=run)
 
@@ -44,7 +47,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from rpm_ros.cli.evaluate import read_map
 
-    base_config = open_input(args.input).params.config
+    base_config = with_overrides(open_input(args.input).params.config, args.set)
     base = base_config.flat()
     if args.param not in base:
         raise ConfigError(f"--param {args.param!r} is not a mapper parameter (known: {', '.join(sorted(base))})")
@@ -71,7 +74,7 @@ def run(args) -> int:
     if args.values:
         gt = read_map(args.gt)
         for text in args.values.split(","):
-            value = typed_value(base[args.param], text)
+            value = typed_value(base[args.param], text, f"--values {args.param}")
             config = from_flat({**base, args.param: value}, "--param/--values")
             folder = out / f"{args.param}={text}"
             if replayable:
