@@ -81,7 +81,7 @@
       tile_cells: 64
     occupancy:
       amplitude_normalisation: noise
-      sigma_a: 70.0
+      sigma_a: 50.0
       min_count_frames: 1.0
       fov_deg: 15.0
       ray_step_deg: 0.5

@@ -10,10 +10,10 @@ from rpm_ros.occupancy.replay import UpdateRecorder
 from rpm_ros.occupancy.sigma_estimate import estimate_sigma_a, sigma_a_from_peaks
 
 
-def test_cdf_is_one_half_seven_db_below_the_median_peak():
+def test_cdf_is_one_half_twelve_db_below_the_median_peak():
     peaks = np.r_[np.full(60, 10.0), np.full(41, 40.0)]            # median 10 counts
     sigma = sigma_a_from_peaks(peaks)
-    assert rayleigh_cdf(np.array(10.0 * 10 ** (-7 / 20)), sigma) == pytest.approx(0.5, abs=1e-12)
+    assert rayleigh_cdf(np.array(10.0 * 10 ** (-12 / 20)), sigma) == pytest.approx(0.5, abs=1e-12)
     assert sigma_a_from_peaks(peaks, dynamic_range_db=20.0) == pytest.approx(sigma_a_from_peaks(peaks, 10.0) / np.sqrt(10.0))
     assert sigma_a_from_peaks(2.0 * peaks) == pytest.approx(2.0 * sigma)   # scales with the echoes, not the noise
 

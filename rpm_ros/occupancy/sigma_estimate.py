@@ -11,14 +11,17 @@ update, the strongest amplitude it reads (normally the first wall it meets);
 
     sigma_a = median(ray peaks) * 10^(-dynamic_range_db / 20) / sqrt(2 ln 2)
 
-7 dB is the whole-dB value whose estimate lies deepest inside the best-F
-plateaus (F within 0.02 of the sweep's best) of both the shipped corridor
-and hall, the worse of the two margins maximised (README, "sigma_a"; 8, 10
-and 11 dB come within 0.002 of it, so the choice is a tie-break); the square was held
-out and checked afterwards. The amplitudes are those the updates read, with
-the configured normalisation (:mod:`rpm_ros.occupancy.amplitude`; the
-constant was fit with ``noise``, the default; with ``mean`` 8 dB was the
-fit), recorded by :class:`~rpm_ros.occupancy.replay.UpdateRecorder`.
+12 dB is the whole-dB value whose estimate lies deepest inside the best-F
+plateaus (F within 0.02 of the sweep's best) of the shipped corridor and
+hall, each at 8 and at 64 chirp loops, the worst of the four margins
+maximised (README, "sigma_a"; 11 dB comes within 0.0004 of it, so the
+choice between them is a tie-break); the square was held out at both and
+checked afterwards. (Fit on the 8-loop runs alone the rule gave 7 dB,
+whose estimate missed the 64-loop hall's plateau.) The amplitudes are
+those the updates read, with the configured normalisation
+(:mod:`rpm_ros.occupancy.amplitude`; the constant was fit with ``noise``,
+the default; with ``mean`` 8 dB was the fit, at 8 loops), recorded by
+:class:`~rpm_ros.occupancy.replay.UpdateRecorder`.
 
 A label-free two-population fit (Rayleigh empty cells against brighter
 occupied cells) was tried first and landed 3-7x below the plateau: the
@@ -31,7 +34,7 @@ import numpy as np
 from rpm_ros.errors import ConfigError
 
 HALF_AT = np.sqrt(2.0 * np.log(2.0))   # a Rayleigh(sigma) CDF is 1/2 at sigma sqrt(2 ln 2)
-DYNAMIC_RANGE_DB = 7.0
+DYNAMIC_RANGE_DB = 12.0
 
 
 def sigma_a_from_peaks(peaks: np.ndarray, dynamic_range_db: float = DYNAMIC_RANGE_DB) -> float:
