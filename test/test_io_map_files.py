@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from rpm_ros.io.map_files import read_map_server, read_npz, read_pgm, write_map_server, write_npz
 from rpm_ros.occupancy.grid_map import GridMap
@@ -35,3 +36,23 @@ def test_cell_centres_are_exact():
     g = GridMap(np.zeros((400, 400)), (-20.0, -20.0), 0.1)
     c = g.centres(np.array([399]), np.array([399]))
     np.testing.assert_allclose(c, [[19.95, 19.95]], atol=1e-12)
+
+
+def test_evaluating_an_empty_map_writes_strict_json_with_null_distances(tmp_path, capsys):
+    """A map with no occupied cell has no Chamfer distance: ``null`` in JSON, not ``Infinity`` (RFC 8259)."""
+    import json
+
+    from rpm_ros.cli import main as cli
+
+    gt = np.zeros((20, 30))
+    gt[:, 15] = 1.0
+    write_map_server(GridMap(gt, (0.0, 0.0), 0.1), tmp_path / "gt.yaml")
+    write_map_server(GridMap(np.zeros((20, 30)), (0.0, 0.0), 0.1), tmp_path / "empty.yaml")
+    assert cli(["evaluate", str(tmp_path / "empty.yaml"), "--gt", str(tmp_path / "gt.yaml"), "--pairs", "5",
+                "--json", str(tmp_path / "m.json")]) == 0
+    refuse = {"parse_constant": lambda name: pytest.fail(f"non-standard JSON constant {name}")}
+    printed = json.loads(capsys.readouterr().out, **refuse)
+    written = json.loads((tmp_path / "m.json").read_text(), **refuse)
+    assert printed == written
+    assert written["chamfer"] is None and written["hausdorff"] is None
+    assert (written["n_map"], written["n_gt"], written["fscore"]) == (0, 20, 0.0)

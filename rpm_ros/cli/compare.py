@@ -13,7 +13,6 @@ baselines on Chamfer distance and on RoL?
 """
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -25,7 +24,7 @@ from rpm_ros.config import with_overrides
 from rpm_ros.errors import ConfigError
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.evaluation.planning import common_window, planning_metrics
-from rpm_ros.io import png
+from rpm_ros.io import json_report, png
 from rpm_ros.io.map_files import read_map_server
 from rpm_ros.io.run_input import open_input
 from rpm_ros.offline import map_run, map_run_estimating_sigma
@@ -85,7 +84,7 @@ def run(args) -> int:
                "sigma_a": args.sigma_a,
                "pairs": args.pairs, "seed": args.seed, "rows": rows, "sar_beats_baselines": verdicts}
     out.mkdir(parents=True, exist_ok=True)
-    (out / "compare.json").write_text(json.dumps(summary, indent=2))
+    (out / "compare.json").write_text(json_report.dumps(summary))
     text = tables(rows, verdicts)
     (out / "compare.md").write_text(text)
     print(text)

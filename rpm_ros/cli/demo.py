@@ -9,7 +9,6 @@
 """
 from __future__ import annotations
 
-import json
 import signal
 import sys
 import time
@@ -19,6 +18,7 @@ import numpy as np
 
 from rpm_ros.cli.progress import progress_for
 from rpm_ros.evaluation.fidelity import fidelity
+from rpm_ros.io import json_report
 from rpm_ros.io.map_files import read_map_server, read_npz
 from rpm_ros.offline import map_run
 from rpm_ros.radar.capture import Capture
@@ -60,8 +60,9 @@ def run(args) -> int:
               "nav2_checks": problems or "passed",
               "pictures": [str(out / "offline" / "occupancy.png"), str(out / "offline" / "sar.png"),
                            str(out / "sim" / "scene.png")]}
-    (out / "report.json").write_text(json.dumps(report, indent=2))
-    print(json.dumps(report, indent=2))
+    text = json_report.dumps(report)
+    (out / "report.json").write_text(text)
+    print(text)
     _step(f"done in {time.monotonic() - start:.0f} s; report: {out / 'report.json'}")
     return 0 if not problems else 1
 

@@ -1,10 +1,10 @@
 """``rpm-ros evaluate MAP.yaml --gt GT.yaml``: obstacle fidelity against a ground-truth map."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from rpm_ros.evaluation.fidelity import fidelity
+from rpm_ros.io import json_report
 from rpm_ros.io.map_files import read_map_server, read_npz
 
 
@@ -44,7 +44,7 @@ def run(args) -> int:
             _paths_png(args.png, gt, est, examples)
     if order:
         metrics["gt_axis_order"] = order
-    text = json.dumps(metrics, indent=2)
+    text = json_report.dumps(metrics)
     print(text)
     if args.json:
         Path(args.json).write_text(text)

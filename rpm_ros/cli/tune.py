@@ -12,7 +12,6 @@ only the estimate is made.
 """
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -21,6 +20,7 @@ from rpm_ros.config import from_flat, typed_value, with_overrides
 from rpm_ros.errors import ConfigError
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.evaluation.planning import planning_metrics
+from rpm_ros.io import json_report
 from rpm_ros.io.map_files import read_map_server
 from rpm_ros.io.run_input import open_input
 from rpm_ros.occupancy.replay import REPLAYABLE, UpdateRecorder
@@ -90,7 +90,7 @@ def run(args) -> int:
                 row.update({k: plan[k] for k in ("rol", "lor", "false_free")})
             summary["rows"].append(row)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "tune.json").write_text(json.dumps(summary, indent=2))
+    (out / "tune.json").write_text(json_report.dumps(summary))
     text = _table(summary)
     (out / "tune.md").write_text(text)
     print(text)
