@@ -1,4 +1,5 @@
 """The four nodes over a real rclpy / Fast DDS graph: a simulated run played with /clock becomes a Nav2-ready map."""
+import json
 import signal
 from pathlib import Path
 
@@ -19,6 +20,7 @@ def run(tmp_path_factory):
     assert cli(["simulate", str(SCENES / "corridor.yaml"), "--out", str(out / "sim"), "--duration", "3",
                 "--loops", "4", "--radars", "radar0", "--quiet"]) == 0
     assert cli(["map", str(out / "sim"), "--out", str(out / "offline"), "--quiet"]) == 0
+    assert cli(["tune", str(out / "sim"), "--out", str(out / "estimate"), "--quiet"]) == 0   # sigma_a from the data
     return out
 
 
@@ -36,6 +38,10 @@ def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path, sig=sig
     assert probe.spin_until(lambda: probe.count("/occupancy_mapper", "updates") >= FRAMES, 60), probe.counts
     result = probe.call_trigger("/occupancy_mapper/save_map")
     assert result.success, result.message
+    offline_estimate = json.loads((run / "estimate" / "tune.json").read_text())["sigma_a_estimate"]["sigma_a"]
+    live_estimate = lambda: float(probe.counts.get("/occupancy_mapper", {}).get("sigma_a_estimate", "nan"))  # noqa: E731
+    assert probe.spin_until(lambda: live_estimate() == pytest.approx(offline_estimate, rel=1e-9), 10), \
+        f"/diagnostics sigma_a_estimate {live_estimate()}, offline {offline_estimate}"
     msg = probe.late_join_map()
     assert msg is not None, "no map for a late-joining subscriber with Nav2's static-layer QoS"
     assert nav2_checks(msg) == []

@@ -13,6 +13,7 @@ class Diagnostics:
         self.node = node
         self.counts: dict[str, int] = {}
         self.values: dict[str, float] = {}
+        self.watched: dict = {}     # key -> callable returning the value at publish time, or None for none yet
         self.pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.timer = node.create_timer(period, self.publish, clock=steady_clock())
 
@@ -21,6 +22,10 @@ class Diagnostics:
 
     def set(self, key: str, value: float) -> None:
         self.values[key] = float(value)
+
+    def watch(self, key: str, read) -> None:
+        """Publish ``read()`` under ``key`` each period (skipped while it returns None)."""
+        self.watched[key] = read
 
     def drop(self, reason: str, message: str) -> None:
         """Count a dropped input and log why (throttled by rclpy's logger)."""
@@ -36,6 +41,10 @@ class Diagnostics:
         dropped = sum(v for k, v in self.counts.items() if k.startswith("dropped"))
         status.level = DiagnosticStatus.WARN if dropped else DiagnosticStatus.OK
         status.message = f"{dropped} dropped" if dropped else "ok"
+        for key, read in self.watched.items():
+            value = read()
+            if value is not None:
+                self.values[key] = float(value)
         status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted({**self.counts, **self.values}.items())]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.node.get_clock().now().to_msg()

@@ -44,6 +44,7 @@ from rpm_ros.nodes.parameters import declare_node
 from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.nodes.sar import UPDATE_TOPIC
 from rpm_ros.occupancy.export import occupancy_grid_data
+from rpm_ros.occupancy.sigma_estimate import RayPeakTracker
 from rpm_ros.pipeline import Mapper, Pending
 from rpm_ros.poses.chirp_poses import mid_frame_pose
 from rpm_ros.sar.sar_map import AmplitudeCopy, FrameCells
@@ -59,10 +60,12 @@ class OccupancyMapper(Node):
         super().__init__("occupancy_mapper", **kwargs)
         self.p, radars, _, self.config = declare_node(self, node_keys.OCCUPANCY, ("sar", "occupancy", "export"))
         self.mapper = Mapper(self.config, [])
+        self.mapper.recorder = RayPeakTracker(self.config.occupancy, self.config.sar.resolution)
         self.copy = AmplitudeCopy(self.config.sar.tile_cells)
         self.mid_poses: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
         self.changed, self.published_once, self.saved = False, False, False
         self.diag = Diagnostics(self)
+        self.diag.watch("sigma_a_estimate", self.sigma_a_estimate)
         self.lock = threading.Lock()
         self.work: deque = deque()
         group = Serial()
@@ -151,6 +154,12 @@ class OccupancyMapper(Node):
         self.changed = True
         self.diag.count("updates")
 
+    def sigma_a_estimate(self) -> float | None:
+        """``sigma_a`` [ADC counts] from this run's ray peaks (:mod:`rpm_ros.occupancy.sigma_estimate`), or None."""
+        with self.map_lock:
+            est = self.mapper.recorder.estimate()
+        return None if est is None else est["sigma_a"]
+
     def grid_message(self):
         grid = self.mapper.grid()
         return grid, *occupancy_grid(grid, occupancy_grid_data(grid, self.config.export), self.get_clock().now().to_msg())
@@ -211,12 +220,18 @@ class OccupancyMapper(Node):
         self.worker.stop()
         while (item := self._take()) is not None:
             self._apply(*item)
+        said = []
         if self.p["save_on_shutdown"]:
-            path = self.save()
+            said.append(f"map saved to {self.save()}")
+        est = self.sigma_a_estimate()
+        if est is not None:
+            said.append(f"sigma_a from this run's echoes: {est:.3g} ADC counts (configured "
+                        f"{self.config.occupancy.sigma_a:g}; README, 'sigma_a from the data')")
+        for line in said:
             if self.context.ok():
-                self.get_logger().info(f"map saved to {path}")
+                self.get_logger().info(line)
             else:   # after Ctrl-C the context is gone and /rosout with it: the log would fail
-                print(f"[{self.get_fully_qualified_name()}] map saved to {path}", file=sys.stderr)
+                print(f"[{self.get_fully_qualified_name()}] {line}", file=sys.stderr)
 
 
 def mid_pose(poses: np.ndarray, slots: int) -> np.ndarray:

@@ -63,17 +63,20 @@ class UpdateRecorder:
 
     def ray_peaks(self, config: OccupancyConfig, resolution: float) -> np.ndarray:
         """The strongest amplitude each ray of each update read [ADC counts] (0: it read none)."""
-        peaks = []
-        for rec in self.updates:
-            if rec.counted is None or rec.amplitudes is None:
-                continue
-            _, ix, _, valid = wedge_cells(rec.pose, config, resolution)
-            read = np.zeros(ix.shape, bool)
-            read[valid] = rec.counted
-            amp = np.zeros(ix.shape)
-            amp[read] = rec.amplitudes
-            peaks.append(amp.max(axis=1))
+        peaks = [ray_peaks_of(rec, config, resolution) for rec in self.updates]
         return np.concatenate(peaks) if peaks else np.zeros(0)
+
+
+def ray_peaks_of(rec: RecordedUpdate, config: OccupancyConfig, resolution: float) -> np.ndarray:
+    """The strongest amplitude each ray of one recorded update read [ADC counts] (0: it read none)."""
+    if rec.counted is None or rec.amplitudes is None:
+        return np.zeros(0)
+    _, ix, _, valid = wedge_cells(rec.pose, config, resolution)
+    read = np.zeros(ix.shape, bool)
+    read[valid] = rec.counted
+    amp = np.zeros(ix.shape)
+    amp[read] = rec.amplitudes
+    return amp.max(axis=1)
 
 
 def replay(recorder: UpdateRecorder, recorded_with: OccupancyConfig, config: OccupancyConfig,
