@@ -29,6 +29,8 @@ def map_run(input_path: str | Path, out: str | Path, config: MapperConfig | None
 
     ``recorder``: an :class:`~rpm_ros.occupancy.replay.UpdateRecorder` that keeps
     what every occupancy update read (SAR and RA), for replays and estimates.
+    Without one, SAR and RA maps still report the estimate of ``sigma_a`` from
+    the run's ray peaks (``stats["sigma_a_estimate"]``, None under 50 rays).
     """
     out = Path(out)
     run = open_input(input_path, params_path, radars, poses, allow_pickle)
@@ -48,8 +50,14 @@ def map_run(input_path: str | Path, out: str | Path, config: MapperConfig | None
         if not hasattr(mapper, "recorder"):
             raise ConfigError(f"method {method!r} has no Rayleigh occupancy update to record")
         mapper.recorder = recorder
+    elif hasattr(mapper, "recorder"):       # every map says what sigma_a its run's echoes suggest
+        from rpm_ros.occupancy.sigma_estimate import RayPeakTracker
+        mapper.recorder = RayPeakTracker(config.occupancy, config.sar.resolution)
     stats = _map_frames(run, mapper, config, progress)
     mapper.flush()
+    if recorder is None and hasattr(mapper, "recorder"):
+        estimate = mapper.recorder.estimate()
+        stats["sigma_a_estimate"] = estimate and {**estimate, "mapped_with": config.occupancy.sigma_a}
     grid = mapper.grid()
     _write_results(out, mapper, grid, run, config, stats)
     return stats

@@ -121,3 +121,15 @@ def test_cfar_mapper_marks_the_target_occupied_and_the_ray_to_it_free():
     assert prob_at([2.0, 0.25]) < 0.4
     assert np.isnan(prob_at([6.0, 0.75]))                            # behind the target: never seen
     assert mapper.points().shape[1] == 6 and len(mapper.points()) >= 3
+
+
+def test_a_doppler_fft_over_few_loops_is_finite_and_unwindowed():
+    """2 loops: the symmetric Hann window is [0, 0]; the range-Doppler map must not turn NaN (CFAR found nothing)."""
+    x = np.array([[1.0 + 2.0j, 3.0], [4.0, -1.0j]], np.complex64)          # (loops 2, cells 2)
+    rd = range_doppler(x)
+    np.testing.assert_allclose(rd, np.fft.fft(x, axis=0) / 2, rtol=1e-6)  # [sum, difference] / 2 by hand
+    np.testing.assert_allclose(rd[:, 0], [(5 + 2j) / 2, (-3 + 2j) / 2], rtol=1e-6)
+    w = np.hanning(8)
+    y = np.arange(16, dtype=np.complex64).reshape(8, 2)
+    np.testing.assert_allclose(range_doppler(y), np.fft.fft(y * (w / w.sum())[:, None], axis=0), rtol=1e-5,
+                               atol=1e-5)                                # 4 loops and up: Hann, as before

@@ -114,6 +114,8 @@ def test_sigma_auto_maps_with_the_estimate_and_equals_a_full_run_at_that_value(c
     estimate = json.loads((tmp_path / "auto" / "stats.json").read_text())["sigma_a_estimate"]
     used = yaml.safe_load((tmp_path / "auto" / "config.yaml").read_text())["occupancy"]["sigma_a"]
     assert used == estimate["sigma_a"] > 0 and (tmp_path / "auto" / "recorded" / "sar.png").is_file()
+    plain = json.loads((corridor_run / "map" / "stats.json").read_text())["sigma_a_estimate"]   # bounded tracker
+    assert plain == {**estimate, "mapped_with": MapperConfig().occupancy.sigma_a}
     assert cli(["map", str(corridor_run / "sim"), "--out", str(tmp_path / "full"), "--sigma-a", repr(used),
                 "--quiet"]) == 0
     np.testing.assert_array_equal(read_npz(tmp_path / "auto" / "map.npz").probability,

@@ -60,8 +60,13 @@ def doppler_bin_velocity(profile: ChirpProfile) -> float:
 
 
 def range_doppler(spectrum: np.ndarray) -> np.ndarray:
-    """Doppler FFT (Hann window) over the loop axis of a range spectrum (loops, ...); FFT bin order."""
-    window = np.hanning(spectrum.shape[0]).astype(np.float32) if spectrum.shape[0] > 1 else np.ones(1, np.float32)
+    """Doppler FFT (Hann window) over the loop axis of a range spectrum (loops, ...); FFT bin order.
+
+    Under 4 loops the window is rectangular: the symmetric Hann of 2 loops is all zeros (its sum 0 made
+    every cell NaN, and CFAR found nothing), that of 3 keeps the middle loop only.
+    """
+    n = spectrum.shape[0]
+    window = np.hanning(n).astype(np.float32) if n >= 4 else np.ones(n, np.float32)
     shape = (-1,) + (1,) * (spectrum.ndim - 1)
     return scipy.fft.fft(spectrum * (window / window.sum()).reshape(shape), axis=0, workers=2)
 

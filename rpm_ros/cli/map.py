@@ -48,9 +48,13 @@ def run(args) -> int:
     stats = mapper(args.input, args.out, config, params_path=args.params, radars=_radars(args),
                    progress=progress_for("map", args.quiet), poses=args.poses, allow_pickle=args.allow_pickle,
                    method=args.method)
+    estimate = stats.get("sigma_a_estimate")
     if auto:
-        print(f"rpm-ros map: sigma_a estimated from the run: {stats['sigma_a_estimate']['sigma_a']:.3g} ADC counts "
+        print(f"rpm-ros map: sigma_a estimated from the run: {estimate['sigma_a']:.3g} ADC counts "
               f"(the first pass, with the configured value, is in {args.out}/recorded)", file=sys.stderr)
+    elif estimate:
+        print(f"rpm-ros map: sigma_a from the run's echoes: {estimate['sigma_a']:.3g} ADC counts (mapped with "
+              f"{estimate['mapped_with']:g}; --sigma-a auto maps with the estimate)", file=sys.stderr)
     dropped = len(stats["frames_dropped"])
     print(json.dumps({"frames_used": stats["frames_used"], "frames_dropped": dropped,
                       "seconds_per_frame": round(stats["seconds_per_frame"], 3), "out": args.out}), file=sys.stdout)
