@@ -161,6 +161,10 @@ def test_tune_sweeps_a_parameter_and_reports_each_value(corridor_run, tmp_path, 
     capsys.readouterr()
     assert cli(["tune", str(corridor_run / "sim"), "--out", str(tmp_path / "c"), "--set", "sar.upsample=x"]) == 2
     assert "--set sar.upsample: expected int, found 'x'" in capsys.readouterr().err
+    assert cli(["tune", str(corridor_run / "sim"), "--out", str(tmp_path / "v"), "--values", "5,loud",
+                "--gt", str(corridor_run / "sim" / "gt" / "map.yaml")]) == 2
+    assert "--values occupancy.sigma_a: expected float, found 'loud'" in capsys.readouterr().err
+    assert not (tmp_path / "v").exists()                   # refused before anything was mapped
     assert cli(["tune", str(corridor_run / "sim"), "--out", str(tmp_path / "s"), "--set", "occupancy.delay_frames=3",
                 "--quiet"]) == 0                           # estimate only, mapped with the override
     recorded = yaml.safe_load((tmp_path / "s" / "recorded" / "config.yaml").read_text())

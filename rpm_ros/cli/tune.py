@@ -57,6 +57,8 @@ def run(args) -> int:
     if args.method == "cfar" and not args.values:
         raise ConfigError("--method cfar has no sigma_a to estimate (it maps CFAR points into OctoMap); "
                           "give --values and --gt to sweep a parameter")
+    gt = read_map(args.gt) if args.values else None    # before mapping: a wrong path or value fails at once
+    sweep = _sweep(base, args.param, args.values)
     out = Path(args.out)
     section, _, name = args.param.partition(".")
     replayable = args.method != "cfar" and section == "occupancy" and name in REPLAYABLE
@@ -71,30 +73,36 @@ def run(args) -> int:
         print(f"rpm-ros tune: sigma_a estimated from the data (no ground truth): "
               f"{summary['sigma_a_estimate']['sigma_a']:.3g} ADC counts",
               file=sys.stderr)
-    if args.values:
-        gt = read_map(args.gt)
-        for text in args.values.split(","):
-            value = typed_value(base[args.param], text, f"--values {args.param}")
-            config = from_flat({**base, args.param: value}, "--param/--values")
-            folder = out / f"{args.param}={text}"
-            if replayable:
-                write_replayed(folder, recorder, base_config, config)
-            else:
-                map_run(args.input, folder, config, method=args.method,
-                        progress=progress_for(f"{args.param}={text}", args.quiet))
-            est = read_map_server(folder / "map.yaml")
-            row = {"value": value, **fidelity(gt, est)}
-            if args.pairs:
-                plan = planning_metrics(gt, est, args.pairs)
-                plan.pop("_examples")
-                row.update({k: plan[k] for k in ("rol", "lor", "false_free")})
-            summary["rows"].append(row)
+    for text, config in sweep:
+        value = config.flat()[args.param]
+        folder = out / f"{args.param}={text}"
+        if replayable:
+            write_replayed(folder, recorder, base_config, config)
+        else:
+            map_run(args.input, folder, config, method=args.method,
+                    progress=progress_for(f"{args.param}={text}", args.quiet))
+        est = read_map_server(folder / "map.yaml")
+        row = {"value": value, **fidelity(gt, est)}
+        if args.pairs:
+            plan = planning_metrics(gt, est, args.pairs)
+            plan.pop("_examples")
+            row.update({k: plan[k] for k in ("rol", "lor", "false_free")})
+        summary["rows"].append(row)
     out.mkdir(parents=True, exist_ok=True)
     (out / "tune.json").write_text(json_report.dumps(summary))
     text = _table(summary)
     (out / "tune.md").write_text(text)
     print(text)
     return 0
+
+
+def _sweep(base: dict, param: str, values: str | None) -> list[tuple[str, object]]:
+    """``(text, MapperConfig)`` per ``--values`` item, each checked (type, range) before anything is mapped."""
+    configs = []
+    for text in values.split(",") if values else []:
+        value = typed_value(base[param], text, f"--values {param}")
+        configs.append((text, from_flat({**base, param: value}, "--param/--values")))
+    return configs
 
 
 def _table(summary: dict) -> str:
