@@ -137,6 +137,8 @@ def test_compare_tabulates_every_method_and_draws_each_scene(corridor_run, tmp_p
     capsys.readouterr()
     assert cli(["compare", str(corridor_run / "sim"), "--out", str(tmp_path / "d"), "--methods", "sar,lidar"]) == 2
     assert "sar,lidar" in capsys.readouterr().err
+    assert cli(["compare", str(SCENES / "corridor.yaml"), "--out", str(tmp_path / "e"), "--set", "sar.upsample=0"]) == 2
+    assert "sar.upsample" in capsys.readouterr().err and not (tmp_path / "e").exists()   # before simulating
 
 
 def test_evaluate_reports_planning_metrics(corridor_run, capsys, tmp_path):

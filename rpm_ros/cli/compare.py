@@ -20,7 +20,7 @@ import numpy as np
 
 from rpm_ros.cli.map import parse_sigma_a
 from rpm_ros.cli.progress import progress_for
-from rpm_ros.config import with_overrides
+from rpm_ros.config import MapperConfig, with_overrides
 from rpm_ros.errors import ConfigError
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.evaluation.planning import common_window, planning_metrics
@@ -56,6 +56,7 @@ def run(args) -> int:
     if unknown or not methods:
         raise ConfigError(f"--methods must be a comma-separated subset of {','.join(METHODS)}, found {args.methods!r}")
     fixed_sigma = None if args.sigma_a == "auto" else parse_sigma_a(args.sigma_a)
+    with_overrides(MapperConfig(), args.set)        # a bad --set fails now, not after simulating the scenes
     out = Path(args.out)
     rows, figures = [], {}
     for scene_arg in args.scenes:
