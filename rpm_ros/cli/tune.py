@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from rpm_ros.cli.progress import progress_for
-from rpm_ros.config import from_flat, typed_value, with_overrides
+from rpm_ros.config import MapperConfig, from_flat, typed_value, with_overrides
 from rpm_ros.errors import ConfigError
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.evaluation.planning import planning_metrics
@@ -96,7 +96,7 @@ def run(args) -> int:
     return 0
 
 
-def _sweep(base: dict, param: str, values: str | None) -> list[tuple[str, object]]:
+def _sweep(base: dict, param: str, values: str | None) -> list[tuple[str, MapperConfig]]:
     """``(text, MapperConfig)`` per ``--values`` item, each checked (type, range) before anything is mapped."""
     configs = []
     for text in values.split(",") if values else []:
