@@ -153,8 +153,13 @@ def test_tune_sweeps_a_parameter_and_reports_each_value(corridor_run, tmp_path, 
     assert cli(["tune", str(corridor_run / "sim"), "--param", "occupancy.sigma_a", "--values", "2,40",
                 "--gt", str(corridor_run / "sim" / "gt" / "map.yaml"), "--out", str(tmp_path / "t"),
                 "--pairs", "0", "--quiet"]) == 0
-    rows = json.loads((tmp_path / "t" / "tune.json").read_text())["rows"]
+    summary = json.loads((tmp_path / "t" / "tune.json").read_text())
+    rows = summary["rows"]
     assert [r["value"] for r in rows] == [2.0, 40.0]
+    best = max(rows, key=lambda r: r["fscore"])                          # the plateau, by hand
+    assert summary["plateau"]["best_value"] == best["value"]
+    assert summary["plateau"]["values"] == [r["value"] for r in rows if r["fscore"] >= best["fscore"] - 0.02]
+    assert "plateau (F >= " in (tmp_path / "t" / "tune.md").read_text()
     assert rows[1]["precision"] > rows[0]["precision"]      # a larger sigma_a marks fewer noise cells occupied
     with pytest.raises(SystemExit):
         cli(["tune"])

@@ -88,6 +88,8 @@ def run(args) -> int:
             plan.pop("_examples")
             row.update({k: plan[k] for k in ("rol", "lor", "false_free")})
         summary["rows"].append(row)
+    if summary["rows"]:
+        summary["plateau"] = plateau(summary["rows"])
     out.mkdir(parents=True, exist_ok=True)
     (out / "tune.json").write_text(json_report.dumps(summary))
     text = _table(summary)
@@ -105,6 +107,17 @@ def _sweep(base: dict, param: str, values: str | None) -> list[tuple[str, Mapper
     return configs
 
 
+PLATEAU_F = 0.02   # the best-F plateau: values whose F-score is within this of the sweep's best
+
+
+def plateau(rows: list[dict]) -> dict:
+    """The sweep's best F-score, its value, and the swept values within :data:`PLATEAU_F` of it."""
+    best = max(rows, key=lambda r: r["fscore"])
+    inside = [r["value"] for r in rows if r["fscore"] >= best["fscore"] - PLATEAU_F]
+    return {"best_fscore": best["fscore"], "best_value": best["value"], "values": inside,
+            "floor": best["fscore"] - PLATEAU_F}
+
+
 def _table(summary: dict) -> str:
     rows, lines = summary["rows"], []
     if rows:
@@ -112,6 +125,10 @@ def _table(summary: dict) -> str:
                                          "false_free") if k in rows[0]]
         lines = [f"| {summary['param']} | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
         lines += [f"| {r['value']} | " + " | ".join(f"{r[k]:.3f}" for k in keys) + " |" for r in rows]
+    flat = summary.get("plateau")
+    if flat:
+        lines.append(f"\nbest F {flat['best_fscore']:.3f} at {flat['best_value']:g}; plateau (F >= "
+                     f"{flat['floor']:.3f}): {', '.join(f'{v:g}' for v in flat['values'])}")
     est = summary.get("sigma_a_estimate")
     if est:
         lines.append(f"\nsigma_a estimate (no ground truth): {est['sigma_a']:.3g} ADC counts: the Rayleigh CDF is 1/2 "
