@@ -46,18 +46,19 @@ def map_run(input_path: str | Path, out: str | Path, config: MapperConfig | None
         mapper = CfarMapper(config, run.setups)
     else:
         raise ConfigError(f"--method must be 'sar', 'ra' or 'cfar', found {method!r}")
+    tracker = None
     if recorder is not None:
         if not hasattr(mapper, "recorder"):
             raise ConfigError(f"method {method!r} has no Rayleigh occupancy update to record")
         mapper.recorder = recorder
     elif hasattr(mapper, "recorder"):       # every map says what sigma_a its run's echoes suggest
         from rpm_ros.occupancy.sigma_estimate import RayPeakTracker
-        mapper.recorder = RayPeakTracker(config.occupancy, config.sar.resolution)
+        mapper.recorder = tracker = RayPeakTracker(config.occupancy, config.sar.resolution)
     stats = _map_frames(run, mapper, config, progress)
     mapper.flush()
-    if recorder is None and hasattr(mapper, "recorder"):
-        estimate = mapper.recorder.estimate()
-        stats["sigma_a_estimate"] = estimate and {**estimate, "mapped_with": config.occupancy.sigma_a}
+    if tracker is not None:
+        estimate = tracker.estimate()
+        stats["sigma_a_estimate"] = None if estimate is None else {**estimate, "mapped_with": config.occupancy.sigma_a}
     grid = mapper.grid()
     _write_results(out, mapper, grid, run, config, stats)
     return stats

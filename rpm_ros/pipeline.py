@@ -188,7 +188,7 @@ class Mapper:
         ``noise`` reads the window with the largest ``n_f`` of the configured radars, so a picture of a map
         that radars of different chirp configurations fed keeps one scale whichever frame came last.
         """
-        frame_count = max(self.frame_contributions(name) for name in self.radars)
+        frame_count = max((self.frame_contributions(name) for name in self.radars), default=1.0)
         return self.sar.amplitude_window(ix0, iy0, width, height, frame_count,
                                          self.config.occupancy.amplitude_normalisation)
 

@@ -45,8 +45,8 @@ def sigma_a_from_peaks(peaks: np.ndarray, dynamic_range_db: float = DYNAMIC_RANG
     peaks = np.asarray(peaks, dtype=np.float64)
     peaks = peaks[peaks > 0]
     if len(peaks) < MIN_RAYS:
-        raise ConfigError(f"estimating sigma_a needs at least {MIN_RAYS} rays that read an amplitude, found {len(peaks)}: "
-                          "map a longer run")
+        raise ConfigError(f"estimating sigma_a needs at least {MIN_RAYS} rays that read an amplitude, "
+                          f"found {len(peaks)}: map a longer run")
     return float(np.median(peaks) * 10.0 ** (-dynamic_range_db / 20.0) / HALF_AT)
 
 

@@ -252,8 +252,8 @@ def _write_params(out: Path, scene: Scene, p: Plan) -> None:
                           "calibration": f"{m.name}/calib.mat" if calib.exists() else ""}
     doc = {"/**": {"ros__parameters": params}}
     (out / PARAMS_FILE).write_text("# Written by rpm-ros simulate: a ROS 2 parameter file for the rpm_ros nodes\n"
-                                     "# and the offline mapper. Paths are relative to this file.\n"
-                                     + yaml.safe_dump(doc, sort_keys=False))
+                                   "# and the offline mapper. Paths are relative to this file.\n"
+                                   + yaml.safe_dump(doc, sort_keys=False))
 
 
 def _write_ground_truth(folder: Path, scene: Scene, p: Plan, segments: Segments) -> None:
