@@ -128,9 +128,12 @@ def test_compare_tabulates_every_method_and_draws_each_scene(corridor_run, tmp_p
                 "--quiet"]) == 0
     summary = json.loads((tmp_path / "c" / "compare.json").read_text())
     assert [(r["scene"], r["method"]) for r in summary["rows"]] == [("sim", m) for m in ("sar", "ra", "cfar")]
-    assert set(summary["sar_beats_baselines"]["sim"]) == {"chamfer", "rol", "values"}
+    assert set(summary["sar_beats_baselines"]["sim"]) == {"chamfer", "rol", "values", "rol_difference"}
     text = (tmp_path / "c" / "compare.md").read_text()
-    assert text.count("| sim | cfar |") == 2 and "RoL" in text and "CD [m]" in text
+    assert text.count("| sim | cfar |") == 3 and "RoL" in text and "CD [m]" in text    # fidelity, planning, paired
+    paired = summary["paired_with_sar"]["sim"]
+    assert set(paired) == {"ra", "cfar"} and paired["ra"]["pairs"] == 20
+    assert "on the same pairs" in text
     assert (tmp_path / "c" / "sim" / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     for method in ("sar", "ra", "cfar"):
         assert (tmp_path / "c" / "sim" / method / "map.yaml").is_file()
@@ -192,23 +195,66 @@ def test_walls_stay_opaque_over_a_long_run(tmp_path):
     assert np.mean(np.abs(y) > 1.65) <= 0.02, f"{np.sum(np.abs(y) > 1.65)} of {len(y)} free cells behind walls"
 
 
-def test_compare_refuses_to_reuse_a_run_made_with_other_loops(corridor_run, tmp_path, capsys):
+def test_compare_reuses_a_run_only_when_it_was_made_as_asked(corridor_run, tmp_path, capsys):
+    """Chirp loops, duration and the scene itself (here its seed) must match before a run is mapped again."""
     (tmp_path / "corridor").mkdir()
-    (tmp_path / "corridor" / "sim").symlink_to(corridor_run / "sim")
-    assert cli(["compare", str(SCENES / "corridor.yaml"), "--out", str(tmp_path), "--loops", "8", "--quiet"]) == 2
+    (tmp_path / "corridor" / "sim").symlink_to(corridor_run / "sim")      # 4 s at 4 loops, seed 1
+    args = ["--out", str(tmp_path), "--methods", "sar,ra", "--pairs", "10", "--quiet"]
+    corridor = str(SCENES / "corridor.yaml")
+    assert cli(["compare", corridor, *args, "--loops", "8", "--duration", "4"]) == 2
     assert "at 4 chirp loops, --loops asks for 8" in capsys.readouterr().err
+    assert cli(["compare", corridor, *args, "--loops", "4"]) == 2
+    assert "of --duration 4.0 s, this call asks for None" in capsys.readouterr().err
+    reseeded = tmp_path / "corridor.yaml"
+    reseeded.write_text((SCENES / "corridor.yaml").read_text().replace("seed: 1\n", "seed: 2\n"))
+    assert cli(["compare", str(reseeded), *args, "--loops", "4", "--duration", "4"]) == 2
+    assert "simulated with seed 1; this call's scene, from" in capsys.readouterr().err
+    assert cli(["compare", corridor, *args, "--loops", "4", "--duration", "4"]) == 0
+    assert "corridor: reusing the run in" in capsys.readouterr().err
+
+
+def test_compare_across_seeds_simulates_each_seed_and_summarises_them(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert cli(["compare", str(SCENES / "corridor.yaml"), "--seeds", "5,6", "--duration", "2", "--loops", "2",
+                "--out", str(out), "--pairs", "10", "--quiet"]) == 0
+    summary = json.loads((out / "compare.json").read_text())
+    assert [(r["scene"], r["method"]) for r in summary["rows"]] == [
+        (f"corridor_s{s}", m) for s in (5, 6) for m in ("sar", "ra", "cfar")]
+    for seed in (5, 6):
+        assert json.loads((out / f"corridor_s{seed}" / "sim" / "simulated.json").read_text())["seed"] == seed
+    frames = [Capture(out / f"corridor_s{s}" / "sim" / "radar0").frame(3) for s in (5, 6)]
+    assert not np.array_equal(*frames)                      # the seed reached the noise
+    spread = {e["method"]: e for e in summary["across_seeds"]}
+    assert set(spread) == {"sar", "ra", "cfar"} and spread["sar"]["seeds"] == [5, 6]
+    for method, e in spread.items():
+        cd = [r["chamfer"] for r in summary["rows"] if r["method"] == method]
+        assert e["chamfer"]["mean"] == pytest.approx((cd[0] + cd[1]) / 2)
+        assert e["chamfer"]["std"] == pytest.approx(abs(cd[0] - cd[1]) / np.sqrt(2))   # sample std of two values
+    wins = summary["sar_beats_baselines"]
+    assert spread["sar"]["sar_best_chamfer"] == sum(wins[f"corridor_s{s}"]["chamfer"] for s in (5, 6))
+    assert "Across seeds" in (out / "compare.md").read_text()
+    capsys.readouterr()
+    for bad in ("5,5", "five"):
+        assert cli(["compare", str(SCENES / "corridor.yaml"), "--seeds", bad, "--out", str(out)]) == 2
+        assert "--seeds must" in capsys.readouterr().err
+    assert cli(["compare", str(out / "corridor_s5" / "sim"), "--seeds", "5", "--out", str(out)]) == 2
+    assert "not run folders" in capsys.readouterr().err
 
 
 def test_compare_verdict_beats_strictly_and_names_a_tie():
     """SAR 'best' means below both baselines' Chamfer and above both RoL; equal to the best is a tie, not a win."""
     from rpm_ros.cli.compare import _verdict_line, _verdicts
-    rows = [dict(scene="s", method="sar", chamfer=0.30, rol=1.0), dict(scene="s", method="ra", chamfer=0.25, rol=1.0),
-            dict(scene="s", method="cfar", chamfer=0.90, rol=0.1)]
+    rows = [dict(scene="s", method="sar", chamfer=0.30, rol=1.0, rol_ok=200, pairs=200),
+            dict(scene="s", method="ra", chamfer=0.25, rol=1.0, rol_ok=200, pairs=200),
+            dict(scene="s", method="cfar", chamfer=0.90, rol=0.1, rol_ok=20, pairs=200)]
     v = _verdicts(rows)["s"]
     assert (v["chamfer"], v["rol"]) == (False, False)
     assert "on CD: no (" in _verdict_line("s", v) and "on RoL: no, tied (" in _verdict_line("s", v)
-    rows[1].update(chamfer=0.35, rol=0.95)
+    assert "ra +0.000 (95 %: -0.019 to +0.019, not distinguishable)" in _verdict_line("s", v)
+    assert "cfar +0.900 (95 %: +0.847 to +0.934)" in _verdict_line("s", v)     # by hand; far apart: no remark
+    rows[1].update(chamfer=0.35, rol=0.995, rol_ok=199)
     v = _verdicts(rows)["s"]
     assert (v["chamfer"], v["rol"]) == (True, True) and "on CD: yes" in _verdict_line("s", v)
+    assert "ra +0.005 (95 %: -0.014 to +0.028, not distinguishable)" in _verdict_line("s", v)   # one pair in 200
     with pytest.raises(ValueError, match="a verdict needs SAR and a baseline"):
         _verdicts(rows[:1])                                 # SAR alone beats nobody

@@ -7,9 +7,11 @@ own ``sigma_a`` estimated from the run unless ``--sigma-a`` gives one: their
 amplitudes have different scales), evaluate each map
 against the run's LiDAR ground truth (fidelity and planning), and draw
 ``DIR/<name>/compare.png`` (ground truth, then one panel per method, left to
-right, or top to bottom for maps wider than tall). Writes the paper's two tables to ``DIR/compare.md`` and everything
-to ``DIR/compare.json``, with a verdict per scene: does SAR beat both
-baselines on Chamfer distance and on RoL?
+right, or top to bottom for maps wider than tall). Writes the paper's two
+tables to ``DIR/compare.md`` and everything to ``DIR/compare.json``, with a
+verdict per scene (does SAR beat both baselines on Chamfer distance and on
+RoL?), SAR against each baseline on the same planning pairs, and with
+``--seeds`` a table across the seeds.
 """
 from __future__ import annotations
 
@@ -23,7 +25,7 @@ from rpm_ros.cli.progress import progress_for
 from rpm_ros.config import MapperConfig, with_overrides
 from rpm_ros.errors import ConfigError
 from rpm_ros.evaluation.fidelity import fidelity
-from rpm_ros.evaluation.planning import common_window, planning_metrics
+from rpm_ros.evaluation.planning import common_window, difference_interval, paired_planning, planning_metrics
 from rpm_ros.io import json_report, png
 from rpm_ros.io.map_files import read_map_server
 from rpm_ros.io.run_input import open_input
@@ -39,6 +41,8 @@ def register(sub) -> None:
     p.add_argument("--methods", default=",".join(METHODS), help="comma-separated subset of sar,ra,cfar")
     p.add_argument("--loops", type=int, help="chirp loops per frame when simulating (default: the scene's, 64)")
     p.add_argument("--duration", type=float, help="simulate only the first S seconds [s]")
+    p.add_argument("--seeds", help="comma-separated scene seeds: simulate each scene YAML once per seed (surface "
+                                   "roughness, noise, clutter) into OUT/<name>_s<seed> and add a table across seeds")
     p.add_argument("--sigma-a", default="auto",
                    help="sigma_a for sar and ra [ADC counts], or 'auto' (default): each method's own estimate from "
                         "the run (the two methods' amplitudes have different scales)")
@@ -57,10 +61,11 @@ def run(args) -> int:
         raise ConfigError(f"--methods must be a comma-separated subset of {','.join(METHODS)}, found {args.methods!r}")
     fixed_sigma = None if args.sigma_a == "auto" else parse_sigma_a(args.sigma_a)
     with_overrides(MapperConfig(), args.set)        # a bad --set fails now, not after simulating the scenes
+    seeds = _seeds(args.seeds, args.scenes)
     out = Path(args.out)
-    rows, figures = [], {}
-    for scene_arg in args.scenes:
-        name, sim = _run_folder(scene_arg, out, args)
+    rows, figures, paired = [], {}, {}
+    for scene_arg, seed in [(s, seed) for s in args.scenes for seed in seeds]:
+        name, sim = _run_folder(scene_arg, out, args, seed)
         config = _config(sim, args.set)
         gt = read_map_server(sim / "gt" / "map.yaml")
         maps = {}
@@ -78,34 +83,65 @@ def run(args) -> int:
             plan = planning_metrics(gt, maps[method], args.pairs, args.seed)
             plan.pop("_examples")
             rows.append({"scene": name, "method": method, "sigma_a": sigma, **fidelity(gt, maps[method]), **plan,
-                         "seconds_per_frame": stats["seconds_per_frame"]})
+                         "seconds_per_frame": stats["seconds_per_frame"],
+                         **({} if seed is None else {"base_scene": name[:-len(f"_s{seed}")], "scene_seed": seed})})
         figures[name] = _figure(out / name / "compare.png", gt, [maps[m] for m in methods])
+        if "sar" in maps:
+            paired[name] = {m: paired_planning(gt, maps["sar"], maps[m], args.pairs, args.seed)
+                            for m in methods if m != "sar"}
     verdicts = _verdicts(rows) if "sar" in methods and len(methods) > 1 else {}   # nothing to beat: no verdict
+    spread = across_seeds(rows, verdicts) if seeds != [None] else []
     summary = {"methods": methods, "loops": args.loops, "duration": args.duration, "set": args.set,
-               "sigma_a": args.sigma_a,
-               "pairs": args.pairs, "seed": args.seed, "rows": rows, "sar_beats_baselines": verdicts}
+               "sigma_a": args.sigma_a, "seeds": [s for s in seeds if s is not None],
+               "pairs": args.pairs, "seed": args.seed, "rows": rows, "sar_beats_baselines": verdicts,
+               "paired_with_sar": paired, "across_seeds": spread}
     out.mkdir(parents=True, exist_ok=True)
     (out / "compare.json").write_text(json_report.dumps(summary))
-    text = tables(rows, verdicts)
+    text = tables(rows, verdicts) + (paired_table(paired) if paired else "")
+    text += seed_table(spread) if spread else ""
     (out / "compare.md").write_text(text)
     print(text)
     return 0
 
 
-def _run_folder(scene_arg: str, out: Path, args) -> tuple[str, Path]:
-    """(scene name, simulated run folder), simulating the scene when its folder does not hold a run yet."""
+def _seeds(text: str | None, scenes: list[str]) -> list[int | None]:
+    """``--seeds`` as integers ([None]: each scene's own seed); seeds re-simulate, so scenes must be YAMLs."""
+    if text is None:
+        return [None]
+    try:
+        seeds = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ConfigError(f"--seeds must be comma-separated integers, found {text!r}") from None
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ConfigError(f"--seeds must name at least one seed, each once, found {text!r}")
+    folders = [s for s in scenes if Path(s).is_dir()]
+    if folders:
+        raise ConfigError("--seeds simulates each scene anew: give scene YAMLs, not run folders "
+                          f"({', '.join(folders)})")
+    return seeds
+
+
+def _run_folder(scene_arg: str, out: Path, args, seed: int | None = None) -> tuple[str, Path]:
+    """(scene name, simulated run folder), simulating the scene when its folder does not hold a run yet.
+
+    With ``seed`` the scene is simulated with that seed under the name ``<name>_s<seed>``.
+    """
     path = Path(scene_arg)
     if path.is_dir():
         if not (path / "params.yaml").is_file() or not (path / "gt" / "map.yaml").is_file():
             raise ConfigError(f"{path}: not a folder written by 'rpm-ros simulate' (needs params.yaml and gt/map.yaml)")
         return path.name, path
+    from dataclasses import replace
+
     from rpm_ros.sim.run import simulate
     from rpm_ros.sim.scene import load_scene
 
     scene = load_scene(path)
+    if seed is not None:
+        scene = replace(scene, seed=seed, name=f"{scene.name}_s{seed}")
     sim = out / scene.name / "sim"
     if (sim / "params.yaml").is_file() and (sim / "gt" / "map.yaml").is_file():
-        _check_reused(sim, scene, args.loops)
+        _check_reused(sim, scene, args.loops, args.duration)
         print(f"rpm-ros compare: {scene.name}: reusing the run in {sim}", file=sys.stderr)
     else:
         simulate(scene, sim, duration=args.duration, loops=args.loops, progress=progress_for(f"{scene.name} simulate",
@@ -113,16 +149,32 @@ def _run_folder(scene_arg: str, out: Path, args) -> tuple[str, Path]:
     return scene.name, sim
 
 
-def _check_reused(sim: Path, scene, loops: int | None) -> None:
-    """Refuse to reuse a run simulated with other chirp loops than ``--loops`` asks for."""
-    if loops is None:
-        return
-    from rpm_ros.radar.capture import Capture
+def _check_reused(sim: Path, scene, loops: int | None, duration: float | None) -> None:
+    """Refuse to reuse a run simulated with other chirp loops, another duration or another scene description.
 
-    found = Capture(sim / scene.radars[0].name).profile.num_loops
-    if found != loops:
-        raise ConfigError(f"{sim} holds a run of {scene.name} at {found} chirp loops, --loops asks for {loops}: "
-                          "remove that folder, or give the loops it was made with")
+    The scene and duration are checked where the run has its ``simulated.json`` (runs of older versions
+    have none); the loops always, where ``--loops`` is given.
+    """
+    import json
+
+    from rpm_ros.radar.capture import Capture
+    from rpm_ros.sim.run import RECORD_FILE, scene_fingerprint
+
+    wrong = []
+    if loops is not None:
+        found = Capture(sim / scene.radars[0].name).profile.num_loops
+        if found != loops:
+            wrong.append(f"at {found} chirp loops, --loops asks for {loops}")
+    if (sim / RECORD_FILE).is_file():
+        record = json.loads((sim / RECORD_FILE).read_text())
+        if record.get("duration") != duration:
+            wrong.append(f"of --duration {record.get('duration')} s, this call asks for {duration}")
+        if record.get("scene_fingerprint") != scene_fingerprint(scene):
+            wrong.append(f"of another description of the scene (simulated with seed {record.get('seed')}; this "
+                         f"call's scene, from {scene.source}, has seed {scene.seed}, and other keys may differ)")
+    if wrong:
+        raise ConfigError(f"{sim} holds a run of {scene.name} " + "; ".join(wrong) +
+                          ": remove that folder, or give the options it was made with")
 
 
 def _config(sim: Path, overrides: list[str]):
@@ -137,16 +189,23 @@ def _with_sigma(config, sigma: float):
 
 
 def _verdicts(rows: list[dict]) -> dict:
-    """Per scene: is SAR's Chamfer distance below, and its RoL above, both baselines'? With the values."""
+    """Per scene: is SAR's Chamfer distance below, and its RoL above, both baselines'? With the values.
+
+    ``rol_difference``: SAR's RoL minus each baseline's with its 95 % interval (``difference_interval``):
+    where the interval holds 0, the pairs cannot tell the two maps apart.
+    """
     out = {}
     for scene in dict.fromkeys(r["scene"] for r in rows):
         by = {r["method"]: r for r in rows if r["scene"] == scene}
         others = [m for m in by if m != "sar"]
         if "sar" not in by or not others:
             raise ValueError(f"scene {scene!r}: a verdict needs SAR and a baseline, found {sorted(by)}")
+        sar = (by["sar"]["rol_ok"], by["sar"]["pairs"])
         out[scene] = {"chamfer": all(by["sar"]["chamfer"] < by[m]["chamfer"] for m in others),
                       "rol": all(by["sar"]["rol"] > by[m]["rol"] for m in others),
-                      "values": {m: {"chamfer": by[m]["chamfer"], "rol": by[m]["rol"]} for m in by}}
+                      "values": {m: {"chamfer": by[m]["chamfer"], "rol": by[m]["rol"]} for m in by},
+                      "rol_difference": {m: list(difference_interval(sar, (by[m]["rol_ok"], by[m]["pairs"])))
+                                         for m in others}}
     return out
 
 
@@ -157,7 +216,9 @@ def _verdict_line(scene: str, v: dict) -> str:
         others = [x[key] for m, x in v["values"].items() if m != "sar"]
         tied = not v[key] and others and v["values"]["sar"][key] == (min if key == "chamfer" else max)(others)
         parts.append(f"on {name}: {'yes' if v[key] else 'no, tied' if tied else 'no'} ({vals})")
-    return f"- {scene}: SAR best " + "; ".join(parts)
+    diffs = [f"{m} {d:+.3f} (95 %: {lo:+.3f} to {hi:+.3f}{', not distinguishable' if lo <= 0 <= hi else ''})"
+             for m, (d, lo, hi) in v["rol_difference"].items()]
+    return f"- {scene}: SAR best " + "; ".join(parts) + "; SAR's RoL minus " + ", ".join(diffs)
 
 
 def tables(rows: list[dict], verdicts: dict) -> str:
@@ -168,15 +229,66 @@ def tables(rows: list[dict], verdicts: dict) -> str:
             f"{r['chamfer']:.3f} | {r['hausdorff']:.2f} | {r['fscore']:.3f} | {r['precision']:.3f} | "
             f"{r['recall']:.3f} |"
             for r in rows]
-    plan = ["| scene | method | RoL | LoR | pairs | no path (radar map) | free cells not free in GT |",
+    plan = ["| scene | method | RoL [95 %] | LoR [95 %] | pairs | no path (radar map) | free cells not free in GT |",
             "|---|---|---|---|---|---|---|"]
-    plan += [f"| {r['scene']} | {r['method']} | {r['rol']:.3f} | {r['lor']:.3f} | {r['pairs']} | "
+    plan += [f"| {r['scene']} | {r['method']} | {_share(r, 'rol')} | {_share(r, 'lor')} | {r['pairs']} | "
              f"{r['no_path_radar']} | {r['false_free']:.3f} |" for r in rows]
     text = "Obstacle fidelity\n\n" + "\n".join(fid) + "\n\nPlanning\n\n" + "\n".join(plan) + "\n"
     if verdicts:
         lines = [_verdict_line(s, v) for s, v in verdicts.items()]
         text += "\nSAR against the baselines\n\n" + "\n".join(lines) + "\n"
     return text
+
+
+def paired_table(paired: dict) -> str:
+    """Markdown: SAR against each baseline on the same pairs (:func:`paired_planning`), per scene."""
+    lines = ["| scene | baseline | pairs | RoL SAR / baseline | pairs only SAR / only baseline gets right | "
+             "McNemar p | LoR SAR / baseline | only SAR / only baseline | McNemar p |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for scene, by in paired.items():
+        for m, v in by.items():
+            lines.append(f"| {scene} | {m} | {v['pairs']} | {v['rol_a']:.3f} / {v['rol_b']:.3f} | "
+                         f"{v['rol_a_only']} / {v['rol_b_only']} | {v['rol_p']:.2g} | {v['lor_a']:.3f} / "
+                         f"{v['lor_b']:.3f} | {v['lor_a_only']} / {v['lor_b_only']} | {v['lor_p']:.2g} |")
+    return ("\nSAR against each baseline on the same pairs (free in the ground truth and in both maps)\n\n"
+            + "\n".join(lines) + "\n")
+
+
+def across_seeds(rows: list[dict], verdicts: dict) -> list[dict]:
+    """Per scene and method over its seeds: mean, sample standard deviation, min and max of CD, F and RoL,
+    and (SAR's rows) in how many seeds SAR beat both baselines on CD and on RoL."""
+    out = []
+    groups = dict.fromkeys((r["base_scene"], r["method"]) for r in rows)
+    for base, method in groups:
+        mine = [r for r in rows if (r["base_scene"], r["method"]) == (base, method)]
+        entry = {"scene": base, "method": method, "seeds": [r["scene_seed"] for r in mine]}
+        for key in ("chamfer", "fscore", "rol"):
+            v = np.array([r[key] for r in mine], float)      # an empty map's CD is inf: its mean is inf too
+            entry[key] = {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
+                          "min": float(v.min()), "max": float(v.max())}
+        if method == "sar" and verdicts:
+            entry["sar_best_chamfer"] = sum(bool(verdicts[r["scene"]]["chamfer"]) for r in mine)
+            entry["sar_best_rol"] = sum(bool(verdicts[r["scene"]]["rol"]) for r in mine)
+        out.append(entry)
+    return out
+
+
+def seed_table(spread: list[dict]) -> str:
+    """Markdown: the across-seeds summary (mean +- sample standard deviation, and SAR's wins)."""
+    lines = ["| scene | method | seeds | CD [m] | F-score | RoL | SAR best on CD / RoL |",
+             "|---|---|---|---|---|---|---|"]
+    for e in spread:
+        cells = [f"{e[k]['mean']:.3f} +- {e[k]['std']:.3f}" for k in ("chamfer", "fscore", "rol")]
+        n = len(e["seeds"])
+        wins = f"{e['sar_best_chamfer']} / {e['sar_best_rol']} of {n}" if "sar_best_chamfer" in e else ""
+        lines.append(f"| {e['scene']} | {e['method']} | {n} | " + " | ".join(cells) + f" | {wins} |")
+    return "\nAcross seeds (mean +- sample standard deviation)\n\n" + "\n".join(lines) + "\n"
+
+
+def _share(row: dict, key: str) -> str:
+    """``0.925 [0.880, 0.954]``: a planning share and its 95 % Wilson interval."""
+    lo, hi = row[f"{key}_interval"]
+    return f"{row[key]:.3f} [{lo:.3f}, {hi:.3f}]"
 
 
 def _figure(path: Path, gt, maps: list) -> Path:

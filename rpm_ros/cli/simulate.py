@@ -27,6 +27,6 @@ def run(args) -> int:
     out = simulate(scene, args.out, duration=args.duration, loops=args.loops,
                    radars=args.radars.split(",") if args.radars else None, write_bag=not args.no_bag,
                    progress=progress_for("simulate", args.quiet))
-    print(f"simulated {scene.name} into {out} in {time.monotonic() - start:.1f} s "
-          f"(captures, {'run/ bag, ' if not args.no_bag else ''}params.yaml, gt/, scene.png)", file=sys.stderr)
+    print(f"simulated {scene.name} into {out} in {time.monotonic() - start:.1f} s (captures, "
+          f"{'run/ bag, ' if not args.no_bag else ''}params.yaml, gt/, scene.png, simulated.json)", file=sys.stderr)
     return 0

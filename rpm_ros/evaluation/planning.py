@@ -7,6 +7,12 @@ disk of the robot radius; unknown cells are not traversable. RoL: the share
 of paths planned on the radar map that stay on free cells of the ground
 truth. LoR: the share of paths planned on the ground truth that stay on free
 cells of the radar map. A pair with no path counts as a failure.
+
+Each share comes with its 95 % Wilson score interval, and two maps' shares
+can be compared by Newcombe's interval for their difference: with 200
+pairs a difference of a few pairs is not a difference. Both count the
+pairs as independent draws; paths through one bottleneck pass or fail
+together, so the real uncertainty is if anything larger.
 """
 from __future__ import annotations
 
@@ -23,26 +29,26 @@ _STEPS = [(-1, -1, math.sqrt(2)), (-1, 0, 1.0), (-1, 1, math.sqrt(2)), (0, -1, 1
           (0, 1, 1.0), (1, -1, math.sqrt(2)), (1, 0, 1.0), (1, 1, math.sqrt(2))]
 
 
-def common_window(a: GridMap, b: GridMap) -> tuple[np.ndarray, np.ndarray]:
-    """Both maps' probabilities on the union of their extents (NaN outside a map); cells must align."""
-    if abs(a.resolution - b.resolution) > 1e-9:
-        raise ConfigError(f"maps have resolutions {a.resolution} and {b.resolution}; planning needs one grid")
-    r = a.resolution
+def common_window(*grids: GridMap) -> list[np.ndarray]:
+    """The maps' probabilities on the union of their extents (NaN outside a map); cells must align."""
+    r = grids[0].resolution
     offs = []
-    for g in (a, b):
+    for g in grids:
+        if abs(g.resolution - r) > 1e-9:
+            raise ConfigError(f"maps have resolutions {r} and {g.resolution}; planning needs one grid")
         o = np.array(g.origin) / r
         if np.any(np.abs(o - np.round(o)) > 1e-6):
             raise ConfigError(f"map origin {g.origin} is not on the {r} m lattice; cells of the two maps do not align")
         offs.append(np.round(o).astype(int))
-    lo = np.minimum(offs[0], offs[1])
-    hi = np.maximum(offs[0] + np.array(a.shape[::-1]), offs[1] + np.array(b.shape[::-1]))
+    lo = np.min(offs, axis=0)
+    hi = np.max([o + np.array(g.shape[::-1]) for g, o in zip(grids, offs)], axis=0)
     out = []
-    for g, o in zip((a, b), offs):
+    for g, o in zip(grids, offs):
         full = np.full((hi[1] - lo[1], hi[0] - lo[0]), np.nan)
         c0, r0 = o - lo
         full[r0:r0 + g.shape[0], c0:c0 + g.shape[1]] = g.probability
         out.append(full)
-    return out[0], out[1]
+    return out
 
 
 def traversable(prob: np.ndarray, radius_cells: float, occupied: float = 0.6, free: float = 0.4) -> np.ndarray:
@@ -97,6 +103,37 @@ def sample_pairs(candidates: np.ndarray, n: int, seed: int) -> list[tuple[tuple[
     return pairs
 
 
+Z_95 = 1.959963984540054   # two-sided 95 % normal quantile
+
+
+def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, float]:
+    """95 % Wilson score interval (Wilson 1927) of a share ``successes / n``; (0, 1) for ``n`` 0.
+
+    Its bounds are the shares ``p0`` whose score test just accepts what was seen:
+    ``(successes/n - p0)^2 = z^2 p0 (1 - p0) / n``. Unlike ``p +- z sqrt(p(1-p)/n)`` it
+    does not shrink to nothing at a share of 0 or 1.
+    """
+    if n <= 0:
+        return 0.0, 1.0
+    p, z2 = successes / n, z * z
+    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
+    half = z * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def difference_interval(a: tuple[int, int], b: tuple[int, int], z: float = Z_95) -> tuple[float, float, float]:
+    """``p_a - p_b`` of two independent shares (successes, n) and its 95 % interval
+    (Newcombe 1998, method 10: the hybrid score interval from the two Wilson intervals).
+
+    Zero inside the interval: the two shares cannot be told apart at these counts.
+    """
+    pa, pb = a[0] / max(a[1], 1), b[0] / max(b[1], 1)
+    la, ua = wilson_interval(*a, z)
+    lb, ub = wilson_interval(*b, z)
+    d = pa - pb
+    return d, d - math.hypot(pa - la, ub - pb), d + math.hypot(ua - pa, pb - lb)
+
+
 def planning_metrics(gt: GridMap, est: GridMap, pairs: int = 200, seed: int = 0, robot_radius: float = 0.2) -> dict:
     """RoL, LoR and the counts behind them."""
     g, e = common_window(gt, est)
@@ -121,9 +158,52 @@ def planning_metrics(gt: GridMap, est: GridMap, pairs: int = 200, seed: int = 0,
         if len(examples) < 5:
             examples.append((on_radar, on_gt))
     n = max(len(chosen), 1)
-    return {"rol": rol_ok / n, "lor": lor_ok / n, "pairs": len(chosen), "no_path_radar": no_path_radar,
+    return {"rol": rol_ok / n, "lor": lor_ok / n, "rol_interval": list(wilson_interval(rol_ok, len(chosen))),
+            "lor_interval": list(wilson_interval(lor_ok, len(chosen))), "pairs": len(chosen),
+            "rol_ok": rol_ok, "lor_ok": lor_ok, "no_path_radar": no_path_radar,
             "no_path_gt": no_path_gt, "seed": seed, "robot_radius": robot_radius,
             "false_free": false_free_share(g, e), "_examples": examples}
+
+
+def paired_planning(gt: GridMap, a: GridMap, b: GridMap, pairs: int = 200, seed: int = 0,
+                    robot_radius: float = 0.2) -> dict:
+    """RoL and LoR of two radar maps on the same pairs: cells free in the ground truth and in both maps.
+
+    :func:`planning_metrics` draws each map's pairs where that map is free, so a map that knows more
+    free space is asked harder questions (pairs behind an obstacle it cannot see). Here both answer the
+    same ones, pair by pair: ``*_a_only`` counts the pairs only ``a`` gets right, ``*_b_only`` those only
+    ``b`` does, and ``*_p`` is the exact McNemar test on them (:func:`mcnemar_p`).
+    """
+    g, ea, eb = common_window(gt, a, b)
+    radius = robot_radius / gt.resolution
+    g_trav, a_trav, b_trav = (traversable(w, radius) for w in (g, ea, eb))
+    free = [np.nan_to_num(w, nan=1.0) < 0.4 for w in (g, ea, eb)]
+    chosen = sample_pairs(g_trav & a_trav & b_trav, pairs, seed)
+
+    def stays(path, cells_free) -> bool:
+        return path is not None and all(cells_free[c] for c in path)
+
+    on_gt = [astar(g_trav, s, t) for s, t in chosen]
+    hits = {"rol": [[stays(astar(trav, s, t), free[0]) for s, t in chosen] for trav in (a_trav, b_trav)],
+            "lor": [[stays(p, free[k]) for p in on_gt] for k in (1, 2)]}
+    out = {"pairs": len(chosen), "seed": seed}
+    n = max(len(chosen), 1)
+    for key, (ha, hb) in hits.items():
+        a_only = sum(x and not y for x, y in zip(ha, hb))
+        b_only = sum(y and not x for x, y in zip(ha, hb))
+        out.update({f"{key}_a": sum(ha) / n, f"{key}_b": sum(hb) / n, f"{key}_a_only": a_only,
+                    f"{key}_b_only": b_only, f"{key}_p": mcnemar_p(a_only, b_only)})
+    return out
+
+
+def mcnemar_p(a_only: int, b_only: int) -> float:
+    """Two-sided exact McNemar test: the chance of a split of the discordant pairs at least this uneven
+    if both maps were equally good (each discordant pair a fair coin); 1 without discordant pairs."""
+    n, k = a_only + b_only, min(a_only, b_only)
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0 ** n
+    return min(1.0, 2.0 * tail)
 
 
 def false_free_share(gt_prob: np.ndarray, est_prob: np.ndarray) -> float:

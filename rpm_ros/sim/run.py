@@ -5,12 +5,15 @@ Output (``DIR``):
 - ``run/``: rosbag2 (MCAP) with ``/Odometry`` and the raw radar topics,
 - ``params.yaml``: radar extrinsics etc., a ROS 2 parameter file the nodes and the mapper read,
 - ``gt/``: LiDAR ground truth (``map.yaml`` + ``map.pgm``, ``map.npz``, ``trajectory.csv``),
-- ``scene.png``: ground truth with walls and the trajectory.
+- ``scene.png``: ground truth with walls and the trajectory,
+- ``simulated.json``: the scene's name, seed and fingerprint, the duration and chirp loops (written last).
 """
 from __future__ import annotations
 
+import hashlib
 import heapq
-from dataclasses import dataclass
+import json
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +40,7 @@ from rpm_ros.sim.trajectory import Path2D, body_poses
 RADAR_START_DELAY = 0.05  # first radar frame after the first odometry sample [s]
 # what a run folder holds besides one folder per radar (the module docstring describes each)
 PARAMS_FILE, ODOMETRY_FILE, GT_FOLDER, BAG_FOLDER = "params.yaml", "odometry.csv", "gt", "run"
+RECORD_FILE = "simulated.json"   # what was simulated: scene name, seed, fingerprint, duration, loops
 BOARD_T0_US = 3_600_000_000  # board clock at the first frame: an hour of uptime [us]
 
 
@@ -116,8 +120,8 @@ def simulate(scene: Scene, out: str | Path, duration: float | None = None, loops
     """
     out = Path(out)
     p = plan(scene, duration, loops, radars)
-    left = [name for name in (PARAMS_FILE, ODOMETRY_FILE, GT_FOLDER, BAG_FOLDER, *(m.name for m in scene.radars))
-            if (out / name).exists()]
+    left = [name for name in (PARAMS_FILE, ODOMETRY_FILE, GT_FOLDER, BAG_FOLDER, RECORD_FILE,
+                              *(m.name for m in scene.radars)) if (out / name).exists()]
     if left:
         raise ConfigError(f"{out} already holds a run ({', '.join(left)}): simulate into a new folder, "
                           "or remove that one first")
@@ -138,7 +142,19 @@ def simulate(scene: Scene, out: str | Path, duration: float | None = None, loops
             bag.close()
     _write_params(out, scene, p)
     _write_ground_truth(out / GT_FOLDER, scene, p, segments)
+    (out / RECORD_FILE).write_text(json.dumps(run_record(scene, duration, p), indent=1) + "\n")
     return out
+
+
+def scene_fingerprint(scene: Scene) -> str:
+    """SHA-256 of everything the scene describes (not the file it came from): equal scenes, equal runs."""
+    return hashlib.sha256(repr(replace(scene, source="")).encode()).hexdigest()
+
+
+def run_record(scene: Scene, duration: float | None, p: Plan) -> dict:
+    """What a run folder was simulated from (``simulated.json``), so that reusing it can be checked."""
+    return {"scene": scene.name, "seed": scene.seed, "scene_fingerprint": scene_fingerprint(scene),
+            "duration": duration, "loops": p.profile.num_loops, "radars": [m.name for m in p.radars]}
 
 
 def _odometry(scene: Scene, p: Plan) -> list[tuple[float, np.ndarray]]:
