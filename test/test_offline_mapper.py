@@ -150,6 +150,14 @@ def test_evaluate_reports_planning_metrics(corridor_run, capsys, tmp_path):
     out = json.loads(capsys.readouterr().out)
     assert 0.0 <= out["rol"] <= 1.0 and 0.0 <= out["lor"] <= 1.0 and out["pairs"] == 40
     assert (tmp_path / "paths.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    gt_yaml = str(corridor_run / "sim" / "gt" / "map.yaml")
+    assert cli(["evaluate", str(corridor_run / "map" / "map.yaml"), "--gt", gt_yaml, "--pairs", "40",
+                "--against", gt_yaml]) == 0                 # the map against the ground truth itself, pair by pair
+    paired = json.loads(capsys.readouterr().out)["paired"]
+    assert paired["b"] == gt_yaml and paired["pairs"] == 40
+    assert paired["rol_b"] == paired["lor_b"] == 1.0 and paired["rol_a_only"] == paired["lor_a_only"] == 0
+    for key in ("rol", "lor"):                               # every pair the radar map gets wrong is discordant
+        assert paired[f"{key}_b_only"] == round((1.0 - paired[f"{key}_a"]) * 40)
 
 
 def test_tune_sweeps_a_parameter_and_reports_each_value(corridor_run, tmp_path, capsys):

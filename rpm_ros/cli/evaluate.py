@@ -1,4 +1,9 @@
-"""``rpm-ros evaluate MAP.yaml --gt GT.yaml``: obstacle fidelity against a ground-truth map."""
+"""``rpm-ros evaluate MAP.yaml --gt GT.yaml``: obstacle fidelity and planning against a ground-truth map.
+
+``--against OTHER.yaml`` adds both maps' RoL and LoR on the same pairs
+(:func:`rpm_ros.evaluation.planning.paired_planning`): two methods' maps of
+one recording, compared pair by pair.
+"""
 from __future__ import annotations
 
 from pathlib import Path
@@ -19,6 +24,8 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the start/goal generator")
     p.add_argument("--robot-radius", type=float, default=0.2, help="obstacle inflation radius [m]")
     p.add_argument("--png", help="write example paths over both maps to this PNG")
+    p.add_argument("--against", help="a second map (YAML or .npz) to plan against on the same pairs: 'paired' "
+                                     "holds both maps' RoL / LoR (a: MAP, b: this one) and the exact McNemar test")
     p.set_defaults(run=run)
 
 
@@ -42,6 +49,11 @@ def run(args) -> int:
         metrics.update(plan)
         if args.png:
             _paths_png(args.png, gt, est, examples)
+        if args.against:
+            from rpm_ros.evaluation.planning import paired_planning
+            metrics["paired"] = {"a": args.map, "b": args.against,
+                                 **paired_planning(gt, est, read_map(args.against), args.pairs, args.seed,
+                                                   args.robot_radius)}
     if order:
         metrics["gt_axis_order"] = order
     text = json_report.dumps(metrics)
