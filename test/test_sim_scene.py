@@ -115,7 +115,8 @@ def test_simulating_into_a_folder_that_holds_a_run_is_refused_before_any_work(tm
     scene = load_scene(SCENES / "corridor.yaml")
     out = simulate(scene, tmp_path / "run", duration=0.3, loops=1, radars=["radar0"])
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
-    with pytest.raises(ConfigError, match=r"run already holds a run \(params.yaml, odometry.csv, gt, run, radar0\)"):
+    left = r"params.yaml, odometry.csv, gt, run, simulated.json, radar0"
+    with pytest.raises(ConfigError, match=rf"run already holds a run \({left}\)"):
         simulate(scene, out, duration=0.3, loops=1, radars=["radar0"])
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == before
 
