@@ -186,6 +186,8 @@ def test_ingest_follows_a_capture_that_is_still_being_written(tmp_path):
         writer.write(rng.integers(-9, 9, (1, 12, 4, 64, 2)).astype(np.int16))
     node._tick()
     assert [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in sent] == pytest.approx([50.0, 50.1, 50.2])
+    assert node.diag.watched["raw_readers"]() == 0        # nobody subscribed: each frame was sent to no one ...
+    assert node.diag.counts["published_unread"] == 3      # ... and counted (and logged) as such
     writer.close()
     node.destroy_node()
 

@@ -29,13 +29,16 @@ def _play(run: Path, log: Path, topics: str = "/Odometry"):
                   "--topics", topics, "--wait-subscribers", "60"], log, run)
 
 
-def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path, sig=signal.SIGINT, topics="/Odometry"):
+def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path, sig=signal.SIGINT, topics="/Odometry",
+                 raw_over_dds=False):
     if topics == "/Odometry":
-        assert probe.wait_for_graph(["radar0"]), "the four nodes did not discover each other"
+        assert probe.wait_for_graph(["radar0"], raw_over_dds=raw_over_dds), \
+            f"the four nodes did not discover each other: {json.dumps(probe.counts)}"
     player = _play(run, saved.parent / f"{saved.name}_play.log", topics)
     assert player.wait(120) == 0
-    assert probe.spin_until(lambda: probe.count("/sar_backprojection", "processed") >= FRAMES, 240), probe.counts
-    assert probe.spin_until(lambda: probe.count("/occupancy_mapper", "updates") >= FRAMES, 60), probe.counts
+    assert probe.spin_until(lambda: probe.count("/sar_backprojection", "processed") >= FRAMES, 240), \
+        json.dumps(probe.counts)          # in full: pytest shortens the repr of a dict
+    assert probe.spin_until(lambda: probe.count("/occupancy_mapper", "updates") >= FRAMES, 60), json.dumps(probe.counts)
     result = probe.call_trigger("/occupancy_mapper/save_map")
     assert result.success, result.message
     offline_estimate = json.loads((run / "estimate" / "tune.json").read_text())["sigma_a_estimate"]["sigma_a"]
@@ -57,6 +60,9 @@ def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path, sig=sig
         np.where(data == 100, 1.0, np.where(data == 0, 0.0, np.nan)), nan=-1))
     for name in ("pose_interpolator", "sar_backprojection", "occupancy_mapper"):
         assert probe.count(f"/{name}", "dropped_pose") == 0
+    if raw_over_dds:                      # every raw frame went out with the SAR node's reader matched
+        assert probe.count("/radar0/mmwcas_ingest", "raw_readers") >= 1
+        assert probe.count("/radar0/mmwcas_ingest", "published_unread") == 0
 
 
 def test_four_nodes_in_one_process_build_the_offline_map(run):
@@ -98,7 +104,7 @@ def test_four_nodes_as_separate_processes_build_the_offline_map(run):
         procs.append(start([str(BIN / "pose_interpolator")] + common, run / "pose.log", run))
         procs.append(start([str(BIN / "sar_backprojection")] + common + ["-p", "queue_depth:=500"], run / "sar.log", run))
         procs.append(start([str(BIN / "occupancy_mapper")] + common + ["-p", f"save_dir:={saved}"], run / "occ.log", run))
-        _check_graph(run, probe, procs, saved, sig=signal.SIGTERM)
+        _check_graph(run, probe, procs, saved, sig=signal.SIGTERM, raw_over_dds=True)
     finally:
         for p in procs:
             stop(p, signal.SIGKILL, 5)

@@ -50,6 +50,8 @@ class MmwcasIngest(Node):
         self.info_pub = self.create_publisher(Header, FRAME_INFO_TOPIC, qos.UPDATES)
         self.config_pub = self.create_publisher(String, CONFIG_TOPIC, qos.LATCHED)
         self.diag = Diagnostics(self)
+        # who reads the raw frames: DDS subscriptions matched to adc_raw, and consumers in this process
+        self.diag.watch("raw_readers", lambda: self.pub.get_subscription_count() + len(self.in_process))
         self.capture = self._open()
         self.config_pub.publish(String(data=chirp_config_json(self.capture.profile, self.capture.chips)))
         self.next = self._first_index()
@@ -117,6 +119,11 @@ class MmwcasIngest(Node):
             for sink in self.in_process:
                 sink(handed)
         if not self.in_process or self.pub.get_subscription_count() > 0:    # others (a recorder) still get them
+            if not self.in_process and self.pub.get_subscription_count() == 0:
+                self.diag.count("published_unread")     # volatile: a reader that matches later never gets it
+                self.get_logger().warning(f"{self.folder} frame {i} published with no subscriber on "
+                                          f"{self.pub.topic_name}: is sar_backprojection running?",
+                                          throttle_duration_sec=5.0)
             self.pub.publish(image_from_frame(frame, stamp, self.frame_id))
         self.info_pub.publish(header)
         self.diag.count("published")

@@ -58,22 +58,27 @@ class GraphProbe:
                 return True
         return False
 
-    def wait_for_graph(self, radars: list[str], timeout: float = 120.0) -> bool:
+    def wait_for_graph(self, radars: list[str], timeout: float = 120.0, raw_over_dds: bool = False) -> bool:
         """Wait until the topics between the four nodes have both their ends (discovery is slow under load).
 
         Raw frames need only their publisher: in one process the SAR node takes them without DDS (it is
-        there when ``chirp_poses`` has its two subscribers, SAR and occupancy).
+        there when ``chirp_poses`` has its two subscribers, SAR and occupancy). With ``raw_over_dds`` (the
+        nodes in separate processes) also until each ingest node reports a reader of its raw frames on
+        /diagnostics (``raw_readers``): its writer has matched the SAR node's subscription, which this
+        probe's own view of the graph cannot tell, and a volatile frame published before that is lost.
         """
         def ready() -> bool:
             n = self.node
             return n.count_subscribers("/Odometry") >= 1 and all(
                 n.count_publishers(f"/{r}/adc_raw") >= 1
                 and n.count_subscribers(f"/{r}/chirp_poses") >= 2 and n.count_subscribers(f"/{r}/sar_update") >= 1
+                and (not raw_over_dds or self.count(f"/{r}/mmwcas_ingest", "raw_readers") >= 1)
                 for r in radars)
         return self.spin_until(ready, timeout)
 
     def count(self, node: str, key: str) -> int:
-        return int(self.counts.get(node, {}).get(key, 0))
+        """A counter or gauge of ``node``'s last /diagnostics (gauges arrive as floats, "1.0"); 0 if none yet."""
+        return int(float(self.counts.get(node, {}).get(key, 0)))
 
     def call_trigger(self, service: str, timeout: float = 60.0):
         from std_srvs.srv import Trigger
