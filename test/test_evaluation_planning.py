@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from rpm_ros.evaluation.planning import (Z_95, astar, difference_interval, mcnemar_p, paired_planning,
-                                        planning_metrics, traversable, wilson_interval)
+from rpm_ros.evaluation.planning import astar, paired_planning, planning_metrics, traversable
+from rpm_ros.evaluation.shares import Z_95, difference_interval, mcnemar_p, wilson_interval
 from rpm_ros.occupancy.grid_map import GridMap
 
 

@@ -25,7 +25,8 @@ from rpm_ros.cli.progress import progress_for
 from rpm_ros.config import MapperConfig, with_overrides
 from rpm_ros.errors import ConfigError
 from rpm_ros.evaluation.fidelity import fidelity
-from rpm_ros.evaluation.planning import common_window, difference_interval, paired_planning, planning_metrics
+from rpm_ros.evaluation.planning import common_window, paired_planning, planning_metrics
+from rpm_ros.evaluation.shares import difference_interval
 from rpm_ros.io import json_report, png
 from rpm_ros.io.map_files import read_map_server
 from rpm_ros.io.run_input import open_input
