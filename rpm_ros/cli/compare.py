@@ -156,18 +156,16 @@ def _check_reused(sim: Path, scene, loops: int | None, duration: float | None) -
     The scene and duration are checked where the run has its ``simulated.json`` (runs of older versions
     have none); the loops always, where ``--loops`` is given.
     """
-    import json
-
     from rpm_ros.radar.capture import Capture
-    from rpm_ros.sim.run import RECORD_FILE, scene_fingerprint
+    from rpm_ros.sim.run import read_run_record, scene_fingerprint
 
     wrong = []
     if loops is not None:
         found = Capture(sim / scene.radars[0].name).profile.num_loops
         if found != loops:
             wrong.append(f"at {found} chirp loops, --loops asks for {loops}")
-    if (sim / RECORD_FILE).is_file():
-        record = json.loads((sim / RECORD_FILE).read_text())
+    record = read_run_record(sim)
+    if record is not None:
         if record.get("duration") != duration:
             wrong.append(f"of --duration {record.get('duration')} s, this call asks for {duration}")
         if record.get("scene_fingerprint") != scene_fingerprint(scene):

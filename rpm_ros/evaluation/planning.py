@@ -50,14 +50,27 @@ def common_window(*grids: GridMap) -> list[np.ndarray]:
     return out
 
 
-def traversable(prob: np.ndarray, radius_cells: float, occupied: float = 0.6, free: float = 0.4) -> np.ndarray:
+FREE_P = 0.4   # a cell with P below this is free (unknown, NaN, is not)
+
+
+def free_cells(prob: np.ndarray, free: float = FREE_P) -> np.ndarray:
+    """Cells whose probability is below ``free``; unknown (NaN) cells are not free."""
+    return np.nan_to_num(prob, nan=1.0) < free
+
+
+def stays_on(path: list[tuple[int, int]] | None, free: np.ndarray) -> bool:
+    """Whether a planned path exists and every cell of it is ``free``."""
+    return path is not None and all(free[c] for c in path)
+
+
+def traversable(prob: np.ndarray, radius_cells: float, occupied: float = 0.6, free: float = FREE_P) -> np.ndarray:
     """Free cells not within ``radius_cells`` of an occupied cell (true disk); unknown is not traversable."""
     occ = np.nan_to_num(prob, nan=0.0) > occupied
     k = int(math.floor(radius_cells))
     yy, xx = np.mgrid[-k:k + 1, -k:k + 1]
     disk = (xx * xx + yy * yy) <= radius_cells * radius_cells
     blocked = binary_dilation(occ, structure=disk) if k > 0 else occ
-    return (np.nan_to_num(prob, nan=1.0) < free) & ~blocked
+    return free_cells(prob, free) & ~blocked
 
 
 def astar(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> list[tuple[int, int]] | None:
@@ -107,22 +120,17 @@ def planning_metrics(gt: GridMap, est: GridMap, pairs: int = 200, seed: int = 0,
     g, e = common_window(gt, est)
     radius = robot_radius / gt.resolution
     g_trav, e_trav = traversable(g, radius), traversable(e, radius)
-    g_free = np.nan_to_num(g, nan=1.0) < 0.4
-    e_free = np.nan_to_num(e, nan=1.0) < 0.4
+    g_free, e_free = free_cells(g), free_cells(e)
     chosen = sample_pairs(g_trav & e_trav, pairs, seed)
     rol_ok = lor_ok = no_path_radar = no_path_gt = 0
     examples = []
     for s, t in chosen:
         on_radar = astar(e_trav, s, t)
         on_gt = astar(g_trav, s, t)
-        if on_radar is None:
-            no_path_radar += 1
-        elif all(g_free[c] for c in on_radar):
-            rol_ok += 1
-        if on_gt is None:
-            no_path_gt += 1
-        elif all(e_free[c] for c in on_gt):
-            lor_ok += 1
+        no_path_radar += on_radar is None
+        no_path_gt += on_gt is None
+        rol_ok += stays_on(on_radar, g_free)
+        lor_ok += stays_on(on_gt, e_free)
         if len(examples) < 5:
             examples.append((on_radar, on_gt))
     n = max(len(chosen), 1)
@@ -145,15 +153,11 @@ def paired_planning(gt: GridMap, a: GridMap, b: GridMap, pairs: int = 200, seed:
     g, ea, eb = common_window(gt, a, b)
     radius = robot_radius / gt.resolution
     g_trav, a_trav, b_trav = (traversable(w, radius) for w in (g, ea, eb))
-    free = [np.nan_to_num(w, nan=1.0) < 0.4 for w in (g, ea, eb)]
+    free = [free_cells(w) for w in (g, ea, eb)]
     chosen = sample_pairs(g_trav & a_trav & b_trav, pairs, seed)
-
-    def stays(path, cells_free) -> bool:
-        return path is not None and all(cells_free[c] for c in path)
-
     on_gt = [astar(g_trav, s, t) for s, t in chosen]
-    hits = {"rol": [[stays(astar(trav, s, t), free[0]) for s, t in chosen] for trav in (a_trav, b_trav)],
-            "lor": [[stays(p, free[k]) for p in on_gt] for k in (1, 2)]}
+    hits = {"rol": [[stays_on(astar(trav, s, t), free[0]) for s, t in chosen] for trav in (a_trav, b_trav)],
+            "lor": [[stays_on(p, free[k]) for p in on_gt] for k in (1, 2)]}
     out = {"pairs": len(chosen), "seed": seed}
     n = max(len(chosen), 1)
     for key, (ha, hb) in hits.items():
@@ -169,6 +173,5 @@ def false_free_share(gt_prob: np.ndarray, est_prob: np.ndarray) -> float:
 
     Both arrays on one window (see :func:`common_window`); NaN is unknown.
     """
-    est_free = np.nan_to_num(est_prob, nan=1.0) < 0.4
-    gt_free = np.nan_to_num(gt_prob, nan=1.0) < 0.4
+    est_free, gt_free = free_cells(est_prob), free_cells(gt_prob)
     return float(np.sum(est_free & ~gt_free) / max(np.sum(est_free), 1))

@@ -118,12 +118,13 @@ class MmwcasIngest(Node):
             handed = InProcessFrame(header, frame)
             for sink in self.in_process:
                 sink(handed)
-        if not self.in_process or self.pub.get_subscription_count() > 0:    # others (a recorder) still get them
-            if not self.in_process and self.pub.get_subscription_count() == 0:
-                self.diag.count("published_unread")     # volatile: a reader that matches later never gets it
-                self.get_logger().warning(f"{self.folder} frame {i} published with no subscriber on "
-                                          f"{self.pub.topic_name}: is sar_backprojection running?",
-                                          throttle_duration_sec=5.0)
+        readers = self.pub.get_subscription_count()
+        if not self.in_process and readers == 0:
+            self.diag.count("published_unread")     # volatile: a reader that matches later never gets it
+            self.get_logger().warning(f"{self.folder} frame {i} published with no subscriber on "
+                                      f"{self.pub.topic_name}: is sar_backprojection running?",
+                                      throttle_duration_sec=5.0)
+        if not self.in_process or readers > 0:      # in process: DDS only for others (a recorder)
             self.pub.publish(image_from_frame(frame, stamp, self.frame_id))
         self.info_pub.publish(header)
         self.diag.count("published")

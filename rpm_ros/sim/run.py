@@ -157,6 +157,12 @@ def run_record(scene: Scene, duration: float | None, p: Plan) -> dict:
             "duration": duration, "loops": p.profile.num_loops, "radars": [m.name for m in p.radars]}
 
 
+def read_run_record(folder: Path) -> dict | None:
+    """The ``simulated.json`` of a run folder (:func:`run_record`), or None for a run of an older version."""
+    path = Path(folder) / RECORD_FILE
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
 def _odometry(scene: Scene, p: Plan) -> list[tuple[float, np.ndarray]]:
     """FAST-LIO-style odometry: (stamp, camera_init_T_body) at the scan ends, with optional drift."""
     rate = scene.odometry.rate
