@@ -19,8 +19,10 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- torch, rosbags and pyoctomap have no rosdep keys in every distribution: install them with pip
-       (see README, "Installing into a ROS workspace"). -->
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- torch, rosbags, pyoctomap, dask and distributed have no rosdep keys in every distribution: install
+       them with pip (see README, "Installing into a ROS workspace"). -->
 
   <test_depend>python3-pytest</test_depend>
 

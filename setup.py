@@ -29,6 +29,10 @@ setup(
         "torch>=2.2,<3",
         "rosbags>=0.11,<0.12",
         "pyoctomap>=1.2,<2",
+        "dask>=2024.1",
+        "distributed>=2024.1",
+        "tqdm>=4.60",
+        "matplotlib>=3.7",
     ],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]==7.1.6", "ros-jazzy-common-interfaces==5.3.6"],

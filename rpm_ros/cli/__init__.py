@@ -12,7 +12,7 @@ import sys
 
 from rpm_ros.errors import RpmError
 
-SUBCOMMANDS = ("capture_info", "simulate", "map", "evaluate", "tune", "compare", "convert", "run", "play", "demo")
+SUBCOMMANDS = ("capture_info", "simulate", "map", "evaluate", "tune", "compare", "batch", "convert", "run", "play", "demo")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -20,17 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
+from rpm_ros import fanout
+from rpm_ros.cli import tasks
 from rpm_ros.cli.map import parse_sigma_a
-from rpm_ros.cli.progress import progress_for
 from rpm_ros.config import MapperConfig, with_overrides
 from rpm_ros.errors import ConfigError
-from rpm_ros.evaluation.fidelity import fidelity
-from rpm_ros.evaluation.planning import common_window, paired_planning, planning_metrics
+from rpm_ros.evaluation.planning import common_window
 from rpm_ros.evaluation.shares import difference_interval
+from rpm_ros.fanout import Fanout, TaskFailure, failures
 from rpm_ros.io import json_report, png
 from rpm_ros.io.map_files import read_map_server
-from rpm_ros.io.run_input import open_input
-from rpm_ros.offline import map_run, map_run_estimating_sigma
 
 METHODS = ("sar", "ra", "cfar")
 
@@ -51,6 +50,7 @@ def register(sub) -> None:
                    help="override a mapper parameter for every method, e.g. occupancy.sigma_a=10 (repeatable)")
     p.add_argument("--pairs", type=int, default=200, help="planning start/goal pairs per map")
     p.add_argument("--seed", type=int, default=0, help="seed of the start/goal generator")
+    fanout.add_arguments(p)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(run=run)
 
@@ -60,49 +60,63 @@ def run(args) -> int:
     unknown = sorted(set(methods) - set(METHODS))
     if unknown or not methods:
         raise ConfigError(f"--methods must be a comma-separated subset of {','.join(METHODS)}, found {args.methods!r}")
-    fixed_sigma = None if args.sigma_a == "auto" else parse_sigma_a(args.sigma_a)
+    sigma = "auto" if args.sigma_a == "auto" else parse_sigma_a(args.sigma_a)
     with_overrides(MapperConfig(), args.set)        # a bad --set fails now, not after simulating the scenes
     seeds = _seeds(args.seeds, args.scenes)
     out = Path(args.out)
-    rows, figures, paired = [], {}, {}
+    fan = Fanout(args.workers, args.scheduler, progress=not args.quiet)
+    show = fan.serial and not args.quiet            # a worker's own bars would garble the terminal
+    scenes = []                                     # (name, seed, run folder, {method: task}, {baseline: task})
     for scene_arg, seed in [(s, seed) for s in args.scenes for seed in seeds]:
-        name, sim = _run_folder(scene_arg, out, args, seed)
-        config = _config(sim, args.set)
-        gt = read_map_server(sim / "gt" / "map.yaml")
-        maps = {}
-        for method in methods:
-            folder = out / name / method
-            progress = progress_for(f"{name} {method}", args.quiet)
-            if method != "cfar" and fixed_sigma is None:
-                stats = map_run_estimating_sigma(sim, folder, config, method=method, progress=progress)
-                sigma = stats["sigma_a_estimate"]["sigma_a"]
-            else:
-                method_config = config if method == "cfar" else _with_sigma(config, fixed_sigma)
-                stats = map_run(sim, folder, method_config, method=method, progress=progress)
-                sigma = None if method == "cfar" else method_config.occupancy.sigma_a
-            maps[method] = read_map_server(folder / "map.yaml")
-            plan = planning_metrics(gt, maps[method], args.pairs, args.seed)
-            plan.pop("_examples")
-            rows.append({"scene": name, "method": method, "sigma_a": sigma, **fidelity(gt, maps[method]), **plan,
-                         "seconds_per_frame": stats["seconds_per_frame"],
+        name, sim, scene_path = _run_folder(scene_arg, out, args, seed)
+        source = sim if scene_path is None else fan.submit(
+            f"{name} simulate", tasks.simulate_scene, scene_path, seed, str(sim), args.duration, args.loops, show)
+        gt = str(sim / "gt" / "map.yaml")
+        mapped = {m: fan.submit(f"{name} {m}", tasks.map_input, source, str(out / name / m), args.set, m,
+                                sigma, show, f"{name} {m}") for m in methods}
+        scored = {m: fan.submit(f"{name} {m} evaluate", tasks.evaluate_map, h, gt, args.pairs, args.seed)
+                  for m, h in mapped.items()}
+        pairs = {m: fan.submit(f"{name} sar against {m}", tasks.paired, gt, scored["sar"], scored[m], args.pairs,
+                               args.seed) for m in methods if m != "sar" and "sar" in methods}
+        scenes.append((name, seed, sim, scored, pairs))
+    results = fan.run()
+    failed = failures(results)
+    rows, paired, complete = [], {}, set()
+    for name, seed, sim, scored, pairs in scenes:
+        done = {m: results[h.name] for m, h in scored.items() if not isinstance(results[h.name], TaskFailure)}
+        for method, result in done.items():
+            result = dict(result)
+            result.pop("map")
+            rows.append({"scene": name, "method": method, "sigma_a": result.pop("sigma_a"), **result,
                          **({} if seed is None else {"base_scene": name[:-len(f"_s{seed}")], "scene_seed": seed})})
-        figures[name] = _figure(out / name / "compare.png", gt, [maps[m] for m in methods])
-        if "sar" in maps:
-            paired[name] = {m: paired_planning(gt, maps["sar"], maps[m], args.pairs, args.seed)
-                            for m in methods if m != "sar"}
-    verdicts = _verdicts(rows) if "sar" in methods and len(methods) > 1 else {}   # nothing to beat: no verdict
-    spread = across_seeds(rows, verdicts) if seeds != [None] else []
+        if len(done) == len(methods):
+            complete.add(name)
+            gt = read_map_server(sim / "gt" / "map.yaml")
+            _figure(out / name / "compare.png", gt, [read_map_server(out / name / m / "map.yaml") for m in methods])
+        if pairs and all(not isinstance(results[h.name], TaskFailure) for h in pairs.values()):
+            paired[name] = {m: results[h.name] for m, h in pairs.items()}
+    whole = [r for r in rows if r["scene"] in complete]     # verdicts need every method of a scene
+    verdicts = _verdicts(whole) if "sar" in methods and len(methods) > 1 and whole else {}
+    spread = across_seeds(whole, verdicts) if seeds != [None] and whole else []
     summary = {"methods": methods, "loops": args.loops, "duration": args.duration, "set": args.set,
                "sigma_a": args.sigma_a, "seeds": [s for s in seeds if s is not None],
                "pairs": args.pairs, "seed": args.seed, "rows": rows, "sar_beats_baselines": verdicts,
-               "paired_with_sar": paired, "across_seeds": spread}
+               "paired_with_sar": paired, "across_seeds": spread, "failed": [f.to_dict() for f in failed]}
     out.mkdir(parents=True, exist_ok=True)
     (out / "compare.json").write_text(json_report.dumps(summary))
     text = tables(rows, verdicts) + (paired_table(paired) if paired else "")
     text += seed_table(spread) if spread else ""
+    text += failed_table(failed) if failed else ""
     (out / "compare.md").write_text(text)
     print(text)
-    return 0
+    return 1 if failed else 0
+
+
+def failed_table(failed: list[TaskFailure]) -> str:
+    """Markdown: the tasks that failed, by name, with their errors (a rerun redoes only these)."""
+    lines = ["| task | error |", "|---|---|"] + [f"| {f.name} | {f.error.replace('|', '/')} |" for f in failed]
+    return ("\nFailed tasks (the others' results are above; run the same command again to redo only these)\n\n"
+            + "\n".join(lines) + "\n")
 
 
 def _seeds(text: str | None, scenes: list[str]) -> list[int | None]:
@@ -122,19 +136,20 @@ def _seeds(text: str | None, scenes: list[str]) -> list[int | None]:
     return seeds
 
 
-def _run_folder(scene_arg: str, out: Path, args, seed: int | None = None) -> tuple[str, Path]:
-    """(scene name, simulated run folder), simulating the scene when its folder does not hold a run yet.
+def _run_folder(scene_arg: str, out: Path, args, seed: int | None = None) -> tuple[str, Path, str | None]:
+    """(scene name, run folder, scene YAML to simulate into it or None when the folder holds the run).
 
-    With ``seed`` the scene is simulated with that seed under the name ``<name>_s<seed>``.
+    A folder written by ``rpm-ros simulate`` is used as it is. A scene YAML goes to ``OUT/<name>/sim``; a
+    run already there is reused when it was made as asked (:func:`_check_reused`). With ``seed`` the scene
+    is simulated with that seed under the name ``<name>_s<seed>``.
     """
     path = Path(scene_arg)
     if path.is_dir():
         if not (path / "params.yaml").is_file() or not (path / "gt" / "map.yaml").is_file():
             raise ConfigError(f"{path}: not a folder written by 'rpm-ros simulate' (needs params.yaml and gt/map.yaml)")
-        return path.name, path
+        return path.name, path, None
     from dataclasses import replace
 
-    from rpm_ros.sim.run import simulate
     from rpm_ros.sim.scene import load_scene
 
     scene = load_scene(path)
@@ -144,10 +159,8 @@ def _run_folder(scene_arg: str, out: Path, args, seed: int | None = None) -> tup
     if (sim / "params.yaml").is_file() and (sim / "gt" / "map.yaml").is_file():
         _check_reused(sim, scene, args.loops, args.duration)
         print(f"rpm-ros compare: {scene.name}: reusing the run in {sim}", file=sys.stderr)
-    else:
-        simulate(scene, sim, duration=args.duration, loops=args.loops, progress=progress_for(f"{scene.name} simulate",
-                                                                                          args.quiet))
-    return scene.name, sim
+        return scene.name, sim, None
+    return scene.name, sim, str(path)
 
 
 def _check_reused(sim: Path, scene, loops: int | None, duration: float | None) -> None:
@@ -174,17 +187,6 @@ def _check_reused(sim: Path, scene, loops: int | None, duration: float | None) -
     if wrong:
         raise ConfigError(f"{sim} holds a run of {scene.name} " + "; ".join(wrong) +
                           ": remove that folder, or give the options it was made with")
-
-
-def _config(sim: Path, overrides: list[str]):
-    """The run's mapper configuration with ``--set`` overrides applied."""
-    return with_overrides(open_input(sim).params.config, overrides)
-
-
-def _with_sigma(config, sigma: float):
-    from dataclasses import replace
-
-    return replace(config, occupancy=replace(config.occupancy, sigma_a=sigma))
 
 
 def _verdicts(rows: list[dict]) -> dict:

@@ -1,4 +1,4 @@
-"""Progress bars on stderr, and a silent stand-in with the same interface."""
+"""Progress on stderr: a tqdm bar on a terminal, a few plain lines in a log file, or nothing."""
 from __future__ import annotations
 
 import sys
@@ -6,26 +6,43 @@ import time
 
 
 class ProgressBar:
-    """``bar(done, total)`` redraws one line on stderr: count, percent, rate and time left."""
+    """``bar(done, total)``: a tqdm bar when ``stream`` is a terminal; otherwise one line at each quarter and
+    one at the end, so a log file gets whole lines, not carriage returns."""
 
-    def __init__(self, label: str, stream=sys.stderr) -> None:
-        self.label, self.stream, self.start = label, stream, time.monotonic()
-        self._last = 0.0
+    def __init__(self, label: str, stream=None) -> None:
+        self.label, self.stream, self.start = label, stream or sys.stderr, time.monotonic()
+        self._bar, self._quarter, self._finished = None, 0, False
+        self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
 
     def __call__(self, done: int, total: int) -> None:
-        now = time.monotonic()
-        if done < total and now - self._last < 0.5:
+        if self._finished:
             return
-        self._last = now
-        elapsed = now - self.start
-        rate = done / elapsed if elapsed > 0 else 0.0
-        left = (total - done) / rate if rate > 0 else float("nan")
-        width = 30
-        filled = int(width * done / max(total, 1))
-        self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total} "
-                          f"{rate:.1f}/s, {left:.0f} s left ")
-        if done >= total:
-            self.stream.write(f"\r{self.label}: {total} done in {elapsed:.1f} s{' ' * 30}\n")
+        if self._tty:
+            self._draw(done, total)
+        else:
+            quarter = 4 * done // max(total, 1)
+            if done < total and quarter > self._quarter:
+                self._quarter = quarter
+                self.stream.write(f"{self.label}: {done}/{total} ({100 * done // max(total, 1)} %), "
+                                  f"{time.monotonic() - self.start:.1f} s\n")
+                self.stream.flush()
+        if done >= total and not self._finished:
+            self._finished = True
+            self._close(total)
+
+    def _draw(self, done: int, total: int) -> None:
+        from tqdm import tqdm
+        if self._bar is None:
+            self._bar = tqdm(total=total, desc=self.label, file=self.stream, leave=False, mininterval=0.5,
+                             dynamic_ncols=True)
+        self._bar.total = total
+        self._bar.update(done - self._bar.n)
+
+    def _close(self, total: int) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+        self.stream.write(f"{self.label}: {total} done in {time.monotonic() - self.start:.1f} s\n")
         self.stream.flush()
 
 

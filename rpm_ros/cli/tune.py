@@ -15,13 +15,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from rpm_ros import fanout
+from rpm_ros.cli import tasks
 from rpm_ros.cli.progress import progress_for
 from rpm_ros.config import MapperConfig, from_flat, typed_value, with_overrides
 from rpm_ros.errors import ConfigError
-from rpm_ros.evaluation.fidelity import fidelity
-from rpm_ros.evaluation.planning import planning_metrics
+from rpm_ros.fanout import Fanout, TaskFailure, failures
 from rpm_ros.io import json_report
-from rpm_ros.io.map_files import read_map_server
 from rpm_ros.io.run_input import open_input
 from rpm_ros.occupancy.replay import REPLAYABLE, UpdateRecorder
 from rpm_ros.occupancy.sigma_estimate import estimate_sigma_a
@@ -40,6 +40,7 @@ def register(sub) -> None:
     p.add_argument("--set", action="append", default=[], metavar="PARAM=VALUE",
                    help="override a mapper parameter of the run's configuration, e.g. sar.backend=grouped "
                         "(repeatable; the swept parameter's values replace its)")
+    fanout.add_arguments(p)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(run=run)
 
@@ -57,7 +58,8 @@ def run(args) -> int:
     if args.method == "cfar" and not args.values:
         raise ConfigError("--method cfar has no sigma_a to estimate (it maps CFAR points into OctoMap); "
                           "give --values and --gt to sweep a parameter")
-    gt = read_map(args.gt) if args.values else None    # before mapping: a wrong path or value fails at once
+    if args.values:
+        read_map(args.gt)                       # before mapping: a wrong path or value fails at once
     sweep = _sweep(base, args.param, args.values)
     out = Path(args.out)
     section, _, name = args.param.partition(".")
@@ -73,21 +75,27 @@ def run(args) -> int:
         print(f"rpm-ros tune: sigma_a estimated from the data (no ground truth): "
               f"{summary['sigma_a_estimate']['sigma_a']:.3g} ADC counts",
               file=sys.stderr)
+    fan = Fanout(args.workers, args.scheduler, progress=not args.quiet)
+    show = fan.serial and not args.quiet
+    scored = []
     for text, config in sweep:
-        value = config.flat()[args.param]
-        folder = out / f"{args.param}={text}"
-        if replayable:
+        folder = str(out / f"{args.param}={text}")
+        if replayable:                  # a replay takes a second here; the evaluations are the tasks
             write_replayed(folder, recorder, base_config, config)
+            mapped = {"map": folder}
         else:
-            map_run(args.input, folder, config, method=args.method,
-                    progress=progress_for(f"{args.param}={text}", args.quiet))
-        est = read_map_server(folder / "map.yaml")
-        row = {"value": value, **fidelity(gt, est)}
-        if args.pairs:
-            plan = planning_metrics(gt, est, args.pairs)
-            plan.pop("_examples")
-            row.update({k: plan[k] for k in ("rol", "lor", "false_free")})
-        summary["rows"].append(row)
+            mapped = fan.submit(f"{args.param}={text}", tasks.map_input, args.input, folder,
+                                [*args.set, f"{args.param}={text}"], args.method, None, show,
+                                f"{args.param}={text}")
+        scored.append((config.flat()[args.param],
+                       fan.submit(f"{args.param}={text} evaluate", tasks.evaluate_map, mapped, args.gt, args.pairs, 0)))
+    results = fan.run()
+    failed = failures(results)
+    for value, handle in scored:
+        result = results[handle.name]
+        if not isinstance(result, TaskFailure):
+            summary["rows"].append({"value": value, **{k: result[k] for k in ROW_KEYS if k in result}})
+    summary["failed"] = [f.to_dict() for f in failed]
     if summary["rows"]:
         summary["plateau"] = plateau(summary["rows"])
     out.mkdir(parents=True, exist_ok=True)
@@ -95,7 +103,11 @@ def run(args) -> int:
     text = _table(summary)
     (out / "tune.md").write_text(text)
     print(text)
-    return 0
+    return 1 if failed else 0
+
+
+# what a sweep's row reports of each value's evaluation
+ROW_KEYS = ("chamfer", "hausdorff", "precision", "recall", "fscore", "n_map", "n_gt", "rol", "lor", "false_free")
 
 
 def _sweep(base: dict, param: str, values: str | None) -> list[tuple[str, MapperConfig]]:
