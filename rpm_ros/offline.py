@@ -15,7 +15,7 @@ import yaml
 
 from rpm_ros.config import MapperConfig
 from rpm_ros.errors import ConfigError, FrameError, PoseError
-from rpm_ros.io import map_files, png
+from rpm_ros.io import figures, map_files
 from rpm_ros.io.run_input import RunInput, open_input
 from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.pipeline import Mapper
@@ -60,7 +60,7 @@ def map_run(input_path: str | Path, out: str | Path, config: MapperConfig | None
         estimate = tracker.estimate()
         stats["sigma_a_estimate"] = None if estimate is None else {**estimate, "mapped_with": config.occupancy.sigma_a}
     grid = mapper.grid()
-    _write_results(out, mapper, grid, run, config, stats)
+    _write_results(out, mapper, grid, run, config, stats, input_path)
     return stats
 
 
@@ -102,7 +102,7 @@ def write_replayed(out: str | Path, recorder, recorded_with: MapperConfig, confi
     out.mkdir(parents=True, exist_ok=True)
     map_files.write_map_server(grid, out / "map.yaml", config.export.occupied, config.export.free)
     map_files.write_npz(grid, out / "map.npz")
-    png.write_png(out / "occupancy.png", png.upscale(png.grid_image(grid.probability), 2))
+    figures.occupancy_figure(out / "occupancy.png", grid)
     (out / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
 
 
@@ -135,12 +135,13 @@ def _map_frames(run: RunInput, mapper: Mapper, config: MapperConfig, progress) -
     return stats
 
 
-def _write_results(out: Path, mapper: Mapper, grid: GridMap, run: RunInput, config: MapperConfig, stats: dict) -> None:
+def _write_results(out: Path, mapper: Mapper, grid: GridMap, run: RunInput, config: MapperConfig, stats: dict,
+                   input_path) -> None:
     map_files.write_map_server(grid, out / "map.yaml", config.export.occupied, config.export.free)
     amplitude, counts = _sar_window(mapper, grid)
     logodds = np.log(grid.probability / (1.0 - grid.probability))
     map_files.write_npz(grid, out / "map.npz", logodds=logodds, sar_amplitude=amplitude, counts=counts)
-    _write_pictures(out, grid, amplitude, run)
+    _write_pictures(out, grid, amplitude, run, input_path)
     if hasattr(mapper, "points"):
         from rpm_ros.baselines.cfar_mapper import POINT_FIELDS
         points = mapper.points()
@@ -163,16 +164,12 @@ def _sar_window(mapper: Mapper, grid: GridMap) -> tuple[np.ndarray, np.ndarray]:
     return mapper.amplitude_window(ix0, iy0, w, h)
 
 
-def _write_pictures(out: Path, grid: GridMap, amplitude: np.ndarray, run: RunInput) -> None:
-    db = 20 * np.log10(np.maximum(amplitude, 1e-6))
-    top = np.percentile(db[amplitude > 0], 99.5) if np.any(amplitude > 0) else 0.0
-    level = np.flipud(np.clip((db - (top - 40.0)) / 40.0, 0.0, 1.0))
-    sar = (np.stack([level ** 0.8, level, level ** 1.5], axis=-1) * 255).astype(np.uint8)
-    scale = max(1, min(4, 1200 // max(grid.shape)))
-    png.write_png(out / "sar.png", png.upscale(sar, scale))
-    img = png.grid_image(grid.probability)
+def _write_pictures(out: Path, grid: GridMap, amplitude: np.ndarray, run: RunInput, input_path) -> None:
+    """``sar.png`` and ``occupancy.png``; with the input's own ground truth (a simulated run's ``gt/``)
+    ``overview.png`` too: SAR amplitude, occupancy and ground truth side by side."""
     xy = run.track.positions[:, :2]
-    col = (xy[:, 0] - grid.origin[0]) / grid.resolution
-    row = grid.shape[0] - 1 - (xy[:, 1] - grid.origin[1]) / grid.resolution
-    png.draw_polyline(img, row, col, (30, 80, 220))
-    png.write_png(out / "occupancy.png", png.upscale(img, scale))
+    figures.sar_figure(out / "sar.png", grid, amplitude, xy)
+    figures.occupancy_figure(out / "occupancy.png", grid, xy)
+    gt = Path(input_path) / "gt" / "map.yaml"
+    if gt.is_file():
+        figures.overview_figure(out / "overview.png", grid, amplitude, map_files.read_map_server(gt), xy)

@@ -6,8 +6,8 @@ map it with each method into ``DIR/<name>/<method>`` (SAR and RA with their
 own ``sigma_a`` estimated from the run unless ``--sigma-a`` gives one: their
 amplitudes have different scales), evaluate each map
 against the run's LiDAR ground truth (fidelity and planning), and draw
-``DIR/<name>/compare.png`` (ground truth, then one panel per method, left to
-right, or top to bottom for maps wider than tall). Writes the paper's two
+``DIR/<name>/compare.png`` (ground truth, then one panel per method, with shared
+axes in metres, left to right, or top to bottom for maps wider than tall). Writes the paper's two
 tables to ``DIR/compare.md`` and everything to ``DIR/compare.json``, with a
 verdict per scene (does SAR beat both baselines on Chamfer distance and on
 RoL?), SAR against each baseline on the same planning pairs, and with
@@ -25,10 +25,9 @@ from rpm_ros.cli import tasks
 from rpm_ros.cli.map import parse_sigma_a
 from rpm_ros.config import MapperConfig, with_overrides
 from rpm_ros.errors import ConfigError
-from rpm_ros.evaluation.planning import common_window
 from rpm_ros.evaluation.shares import difference_interval
 from rpm_ros.fanout import Fanout, TaskFailure, failures
-from rpm_ros.io import json_report, png
+from rpm_ros.io import figures, json_report
 from rpm_ros.io.map_files import read_map_server
 
 METHODS = ("sar", "ra", "cfar")
@@ -92,7 +91,7 @@ def run(args) -> int:
         if len(done) == len(methods):
             complete.add(name)
             gt = read_map_server(sim / "gt" / "map.yaml")
-            _figure(out / name / "compare.png", gt, [read_map_server(out / name / m / "map.yaml") for m in methods])
+            _figure(out / name / "compare.png", gt, {m: read_map_server(out / name / m / "map.yaml") for m in methods})
         if pairs and all(not isinstance(results[h.name], TaskFailure) for h in pairs.values()):
             paired[name] = {m: results[h.name] for m, h in pairs.items()}
     whole = [r for r in rows if r["scene"] in complete]     # verdicts need every method of a scene
@@ -292,23 +291,7 @@ def _share(row: dict, key: str) -> str:
     return f"{row[key]:.3f} [{lo:.3f}, {hi:.3f}]"
 
 
-def _figure(path: Path, gt, maps: list) -> Path:
-    """Ground truth and each map over the ground truth's extent (grey: unknown), side by side, or one
-    under the other for maps wider than tall."""
-    panels = [png.grid_image(gt.probability)] + [png.grid_image(_crop_to(gt, grid)) for grid in maps]
-    axis = 0 if gt.shape[1] > gt.shape[0] else 1
-    gap_shape = (6, panels[0].shape[1], 3) if axis == 0 else (panels[0].shape[0], 6, 3)
-    strip = panels[0]
-    for p in panels[1:]:
-        strip = np.concatenate([strip, np.full(gap_shape, 255, np.uint8), p], axis=axis)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return png.write_png(path, png.upscale(strip, max(1, min(3, 1600 // max(strip.shape[:2])))))
-
-
-def _crop_to(ref, grid) -> np.ndarray:
-    """``grid``'s probabilities on ``ref``'s cells (NaN where ``grid`` has none); cells must align."""
-    r = ref.resolution
-    union_lo = np.minimum(np.round(np.array(ref.origin) / r), np.round(np.array(grid.origin) / r)).astype(int)
-    _, b = common_window(ref, grid)
-    c0, r0 = np.round(np.array(ref.origin) / r).astype(int) - union_lo
-    return b[r0:r0 + ref.shape[0], c0:c0 + ref.shape[1]]
+def _figure(path: Path, gt, maps: dict) -> Path:
+    """Ground truth and each method's map, one panel each with shared axes, cropped to the ground truth."""
+    return figures.panels_figure(path, {"LiDAR ground truth": gt, **{m.upper(): g for m, g in maps.items()}},
+                                 crop_to=gt, suptitle=path.parent.name)

@@ -48,7 +48,8 @@ def run(args) -> int:
         examples = plan.pop("_examples")
         metrics.update(plan)
         if args.png:
-            _paths_png(args.png, gt, est, examples)
+            from rpm_ros.io.figures import paths_figure
+            paths_figure(args.png, gt, est, examples)
         if args.against:
             from rpm_ros.evaluation.planning import paired_planning
             metrics["paired"] = {"a": args.map, "b": args.against,
@@ -61,25 +62,3 @@ def run(args) -> int:
     if args.json:
         Path(args.json).write_text(text)
     return 0
-
-
-def _paths_png(path: str, gt, est, examples) -> None:
-    """Ground truth (left) and radar map (right) with paths planned on each (blue: on the radar map, red: on GT)."""
-    import numpy as np
-
-    from rpm_ros.evaluation.planning import common_window
-    from rpm_ros.io import png
-
-    g, e = common_window(gt, est)
-    panels = []
-    for grid in (g, e):
-        img = png.grid_image(grid)
-        h = img.shape[0]
-        for on_radar, on_gt in examples:
-            for cells, colour in ((on_radar, (40, 90, 230)), (on_gt, (220, 40, 40))):
-                if cells:
-                    rc = np.array(cells)
-                    png.draw_polyline(img, h - 1 - rc[:, 0], rc[:, 1], colour)
-        panels.append(img)
-    gap = np.full((panels[0].shape[0], 4, 3), 255, np.uint8)
-    png.write_png(path, png.upscale(np.concatenate([panels[0], gap, panels[1]], axis=1), 3))

@@ -34,7 +34,7 @@ def register(sub) -> None:
     p.add_argument("--param", default="occupancy.sigma_a", help="dotted parameter name (default occupancy.sigma_a)")
     p.add_argument("--values", help="comma-separated values (needs --gt)")
     p.add_argument("--gt", help="ground truth map (map_server YAML or .npz); without it only sigma_a is estimated")
-    p.add_argument("--out", required=True, help="output folder (one map per value, tune.json, tune.md)")
+    p.add_argument("--out", required=True, help="output folder (one map per value, tune.json, tune.md, tune.png)")
     p.add_argument("--method", choices=("sar", "ra", "cfar"), default="sar")
     p.add_argument("--pairs", type=int, default=100, help="planning pairs per value (0: skip planning)")
     p.add_argument("--set", action="append", default=[], metavar="PARAM=VALUE",
@@ -102,6 +102,12 @@ def run(args) -> int:
     (out / "tune.json").write_text(json_report.dumps(summary))
     text = _table(summary)
     (out / "tune.md").write_text(text)
+    if summary["rows"] and all(isinstance(r["value"], (int, float)) and not isinstance(r["value"], bool)
+                               for r in summary["rows"]):
+        from rpm_ros.io.figures import sweep_figure
+        estimate = summary.get("sigma_a_estimate") if args.param == "occupancy.sigma_a" else None
+        sweep_figure(out / "tune.png", args.param, summary["rows"], summary.get("plateau"),
+                     estimate["sigma_a"] if estimate else None)
     print(text)
     return 1 if failed else 0
 

@@ -20,7 +20,7 @@ import numpy as np
 import yaml
 
 from rpm_ros.errors import ConfigError, SceneError
-from rpm_ros.io import map_files, png
+from rpm_ros.io import figures, map_files
 from rpm_ros.io.bag import RunBagWriter
 from rpm_ros.io.radar_frames import chirp_config_json
 from rpm_ros.poses.chirp_poses import mid_frame_pose
@@ -284,19 +284,8 @@ def _write_ground_truth(folder: Path, scene: Scene, p: Plan, segments: Segments)
     grid = build_ground_truth(world, segments, scene.lidar.beams, scene.lidar.range)
     map_files.write_map_server(grid, folder / "map.yaml")
     map_files.write_npz(grid, folder / "map.npz", hit=0.7, miss=0.4, clamp=np.array([0.12, 0.97]))
-    img = png.grid_image(grid.probability)
     to_odom = invert(world[0])
-    for k in range(len(segments)):
-        ends = apply(to_odom, np.c_[np.stack([segments.a[k], segments.b[k]]), np.zeros(2)])
-        r, c = _pixel(grid, ends[:, :2])
-        png.draw_polyline(img, r, c, (200, 30, 30))
-    traj = apply(to_odom, world[:, :3, 3])
-    r, c = _pixel(grid, traj[:, :2])
-    png.draw_polyline(img, r, c, (30, 80, 220))
-    png.write_png(folder.parent / "scene.png", png.upscale(img, 3))
-
-
-def _pixel(grid, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    col = (xy[:, 0] - grid.origin[0]) / grid.resolution
-    row = grid.shape[0] - 1 - (xy[:, 1] - grid.origin[1]) / grid.resolution
-    return row, col
+    walls = [apply(to_odom, np.c_[np.stack([segments.a[k], segments.b[k]]), np.zeros(2)])[:, :2]
+             for k in range(len(segments))]
+    traj = apply(to_odom, world[:, :3, 3])[:, :2]
+    figures.scene_figure(folder.parent / "scene.png", grid, walls, traj, f"Scene {scene.name}: LiDAR ground truth")
