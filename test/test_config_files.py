@@ -75,3 +75,18 @@ def test_command_line_overrides_are_typed_and_bad_ones_name_the_parameter():
                           ("occupancy.sigma_a=-1", r"occupancy.sigma_a")]:
         with pytest.raises(ConfigError, match=message):
             with_overrides(MapperConfig(), [item])
+
+
+def test_rviz_config_subscribes_to_the_topics_the_nodes_publish_with_their_qos():
+    from rpm_ros.nodes import pose
+
+    config = yaml.safe_load((ROOT / "rviz" / "rpm_ros.rviz").read_text())
+    displays = {d["Class"]: d for d in config["Visualization Manager"]["Displays"] if d["Class"].endswith("/Map")}
+    topics = {d["Topic"]["Value"]: d["Topic"] for d in config["Visualization Manager"]["Displays"] if "Topic" in d}
+    assert set(topics) == {"/map", "/Odometry", "/sar_image", f"/radar0/{pose.POSES_TOPIC}",
+                           f"/radar1/{pose.POSES_TOPIC}"}
+    for latched in ("/map", "/sar_image"):               # a transient-local publisher's last message on joining
+        assert topics[latched]["Durability Policy"] == "Transient Local"
+        assert topics[latched]["Reliability Policy"] == "Reliable"
+    assert displays["rviz_default_plugins/Map"]["Update Topic"]["Value"] == "/map_updates"
+    assert config["Visualization Manager"]["Global Options"]["Fixed Frame"] == "camera_init"   # FAST-LIO's
