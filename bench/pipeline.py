@@ -45,7 +45,7 @@ def sar_settings(spec: str) -> dict:
         key, _, value = item.partition("=")
         if key not in defaults or not value:
             raise SystemExit(f"--backends: {item!r} is not KEY=VALUE with KEY a sar setting ({', '.join(defaults)})")
-        settings[key] = typed_value(defaults[key], value)
+        settings[key] = typed_value(defaults[key], value, f"--backends {spec}: sar.{key}")
     return settings
 
 

@@ -1,4 +1,4 @@
-"""Simulator speed: the example corridor, 10 s, radar0 only, at 64 and 8 chirp loops (issue targets:
+"""Simulator speed: the example corridor, 10 s, radar0 only, at 64 and 8 chirp loops (targets:
 under 5 minutes and under 1 minute on 2 cores), plus the factorised FMCW synthesis against a direct
 evaluation of the signal model in this process (the reference).
 

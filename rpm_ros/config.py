@@ -30,7 +30,7 @@ class _Validated:
 
 @dataclass(frozen=True)
 class SarConfig(_Validated):
-    """Incremental SAR back-projection (method.md section 2)."""
+    """Incremental SAR back-projection (docs/method.md)."""
 
     resolution: float = param(0.1, "grid cell size", 0.01, 1.0, unit="m")
     range_min: float = param(0.2, "back-projection range gate, near end", 0.0, 50.0, unit="m")
@@ -38,7 +38,7 @@ class SarConfig(_Validated):
     fov_deg: float = param(90.0, "back-projection azimuth gate, half angle from boresight", 1.0, 90.0, unit="deg")
     upsample: int = param(2, "range-FFT zero-padding factor (1 with backend grouped: the real-time setting)", 1, 16)
     antenna_pattern: bool = param(True, "weight contributions by the antenna pattern at the cell's azimuth")
-    aperture_window: str = param("none", "taper over the virtual array's azimuth within a frame: hann (one frame's azimuth sidelobes -31 dB instead of the repeated positions' -9 dB, as the RA baseline's windowed angle FFT), none (method.md)", choices=("none", "hann"))
+    aperture_window: str = param("none", "taper over the virtual array's azimuth within a frame: hann (one frame's azimuth sidelobes -31 dB instead of the repeated positions' -9 dB, as the RA baseline's windowed angle FFT), none (the paper's)", choices=("none", "hann"))
     devices: int = param(4, "cascade chips used (1..4, the paper's ablation)", 1, 4)
     tx_slots: str = param("", "TX slots used, comma-separated (0..11, firing order), of the chips in use; empty: all of theirs")
     rx: str = param("", "RX channels used, comma-separated raw indices (0..15), of the chips in use; empty: all of theirs")
@@ -64,9 +64,9 @@ class SarConfig(_Validated):
 
 @dataclass(frozen=True)
 class OccupancyConfig(_Validated):
-    """Rayleigh model, ray casting with transmittance, log-odds (method.md sections 3-5)."""
+    """Rayleigh model, ray casting with transmittance, log-odds (docs/method.md)."""
 
-    amplitude_normalisation: str = param("noise", "how the SAR sum becomes the amplitude the Rayleigh model reads: noise, |M| / sqrt((Mn + 1) n_frame), receiver noise on one scale at every count and echoes growing with the frames that focus them; mean, |M| / (Mn + 1) (method.md), whose noise scale falls as 1/sqrt(Mn)", choices=("noise", "mean"))
+    amplitude_normalisation: str = param("noise", "how the SAR sum becomes the amplitude the Rayleigh model reads: noise, |M| / sqrt((Mn + 1) n_frame), receiver noise on one scale at every count and echoes growing with the frames that focus them; mean, |M| / (Mn + 1) (the paper's), whose noise scale falls as 1/sqrt(Mn)", choices=("noise", "mean"))
     sigma_a: float = param(50.0, "Rayleigh scale of the normalised SAR amplitude (inside the best-F plateau of the three shipped scenes at 8 and at 64 loops with the noise normalisation; 3 suits mean, see README)", 1e-6, 1e6, unit="ADC counts")
     min_count_frames: float = param(1.0, "cells with fewer contributions than this many frames' worth stay 0", 0.0, 100.0)
     fov_deg: float = param(15.0, "occupancy wedge half angle", 0.5, 90.0, unit="deg")
@@ -78,9 +78,9 @@ class OccupancyConfig(_Validated):
     l_max: float = param(3.5, "log-odds upper clamp (sensor_model.max, about 0.97)", 0.0, 20.0)
     l_min: float = param(-2.0, "log-odds lower clamp (sensor_model.min, about 0.12)", -20.0, 0.0)
     transmittance_cut: float = param(0.2, "cells with transmittance below this stay unknown", 0.0, 1.0)
-    free_needs_return: bool = param(True, "a ray's free evidence stops where what the radar sees from this pose (its recent frames) absorbs the ray, or at its last return seen from here, and a ray with none clears nothing, so an obstacle the radar cannot see from here (a smooth wall at grazing incidence, a speckle hole) is not cleared through; occupied evidence is unchanged; false: method.md as written")
+    free_needs_return: bool = param(True, "a ray's free evidence stops where what the radar sees from this pose (its recent frames) absorbs the ray, or at its last return seen from here, and a ray with none clears nothing, so an obstacle the radar cannot see from here (a smooth wall at grazing incidence, a speckle hole) is not cleared through; occupied evidence is unchanged; false: the paper as written")
     seen_sigma_a: float = param(60.0, "Rayleigh scale of the radar's recent image (its frames t..t+delay), whose returns back a ray's free evidence: coherent over a short aperture and mean-normalised (its count hardly varies), its echoes run 10-50x the map's amplitude under the mean normalisation", 1e-6, 1e6, unit="ADC counts")
-    ray_peaks_only: bool = param(True, "only a cell whose amplitude is a peak along the ray (not below either neighbour on it) can be occupied or opaque; the cells on a peak's flanks read R = 0: they hold the blur of the echo beside them, not a reflector; false: method.md as written")
+    ray_peaks_only: bool = param(True, "only a cell whose amplitude is a peak along the ray (not below either neighbour on it) can be occupied or opaque; the cells on a peak's flanks read R = 0: they hold the blur of the echo beside them, not a reflector; false: the paper as written")
     wide_occlusion: bool = param(True, "a ray's opacity at a cell is the largest R of the cell and its two neighbours across the ray, so one speckle-faded wall cell does not let rays through")
     occlusion_cells: int = param(1, "with wide_occlusion: how many cells either side across the ray count", 1, 10)
     near_free: float = param(0.2, "cells this close to the radar are set free", 0.0, 5.0, unit="m")
@@ -90,7 +90,7 @@ class OccupancyConfig(_Validated):
 
 @dataclass(frozen=True)
 class PoseConfig(_Validated):
-    """Pose interpolation (method.md section 6)."""
+    """Pose interpolation (docs/method.md)."""
 
     max_gap: float = param(0.25, "largest odometry bracket a frame may be posed across", 0.001, 10.0, unit="s")
     time_offset: float = param(0.0, "added to radar stamps before posing (radar clock to odometry clock)", -10.0, 10.0, unit="s")

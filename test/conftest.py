@@ -17,7 +17,7 @@ def small_profile() -> ChirpProfile:
 
 
 def tone(profile: ChirpProfile, distance: float, amplitude: complex = 1000.0) -> np.ndarray:
-    """ADC samples of one scatterer at half two-way path ``distance`` [m] (method.md section 1)."""
+    """ADC samples of one scatterer at half two-way path ``distance`` [m] (docs/method.md)."""
     m = np.arange(profile.num_samples)
     phase = 4 * np.pi * distance * (profile.first_sample_freq + profile.slope * m / profile.sample_rate) / SPEED_OF_LIGHT
     return amplitude * np.exp(1j * phase)

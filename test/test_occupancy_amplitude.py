@@ -23,7 +23,7 @@ def test_noise_normalisation_keeps_receiver_noise_on_one_scale_while_the_target_
 
     Noise adds incoherently (``|M|`` ~ sqrt(Mn)), the target coherently (``|M|`` ~ Mn). Theory, 16 against 2
     frames: ``noise`` keeps the noise cells' Rayleigh scale (ratio 1) and raises the target by sqrt(8) = 2.83;
-    ``mean`` (method.md) keeps the target (ratio 1) and lowers the noise by sqrt(8)."""
+    ``mean`` (the paper's) keeps the target (ratio 1) and lowers the noise by sqrt(8)."""
     target = np.array([[0.45, 3.05, 0.0]])                  # a cell centre: the cell samples the peak
     ix, iy = np.meshgrid(np.arange(-10, 0), np.arange(30, 40))
     cells = (ix.ravel(), iy.ravel())                        # 100 cells in every frame's view

@@ -147,7 +147,7 @@ def test_a_ray_without_any_return_clears_nothing_unless_free_space_needs_no_retu
     """No return within range: the ray may have crossed an obstacle the radar does not see."""
     assert not _open_ray_map(True, 0.0).layer.tiles
     cleared = _open_ray_map(False, 0.0).layer.get(np.arange(2, 50), np.zeros(48, int))
-    np.testing.assert_allclose(cleared, np.log(0.2 / 0.8), rtol=1e-6)      # method.md as written: all free
+    np.testing.assert_allclose(cleared, np.log(0.2 / 0.8), rtol=1e-6)      # the paper as written: all free
 
 
 def test_a_ray_that_nothing_absorbs_clears_only_up_to_its_last_return():

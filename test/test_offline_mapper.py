@@ -190,7 +190,7 @@ def test_tune_sweeps_a_parameter_and_reports_each_value(corridor_run, tmp_path, 
 
 
 def test_walls_stay_opaque_over_a_long_run(tmp_path):
-    """Over a long run every oblique frame counts a wall cell, most without its echo (with method.md's mean
+    """Over a long run every oblique frame counts a wall cell, most without its echo (with the paper's mean
     normalisation they dilute it); the default sigma_a must still stop the rays there (the failure the
     fidelity metrics do not see)."""
     assert cli(["simulate", str(SCENES / "corridor.yaml"), "--out", str(tmp_path / "sim"), "--duration", "12",

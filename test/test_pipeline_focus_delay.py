@@ -1,4 +1,4 @@
-"""The two-frame focus delay and the final flush (method.md section 5), on the real Mapper."""
+"""The two-frame focus delay and the final flush (docs/method.md), on the real Mapper."""
 import numpy as np
 import pytest
 

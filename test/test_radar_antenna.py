@@ -4,7 +4,7 @@ import pytest
 from rpm_ros.errors import ConfigError
 from rpm_ros.radar import antenna
 
-# mmwcas.md, "Metric offsets used by the reference" [mm]
+# TI's layout as the reference code uses it, [mm]
 TX_Y_PER_SLOT = [31.25, 23.44, 15.63, 7.81, 0, -7.81, -15.63, -23.44, -31.25, 13.67, 11.72, 9.77]
 TX_Z_PER_SLOT = [0] * 9 + [-1.95, -7.81, -11.72]
 RX_Y_PER_PERMUTED = [60.55, 58.59, 56.64, 54.69, 39.06, 37.11, 35.16, 33.20,

@@ -21,7 +21,7 @@ def test_tone_lands_at_its_range_in_every_channel(tmp_path, small_profile, upsam
 
 
 def test_centred_spectrum_keeps_mid_bin_targets_under_linear_interpolation(small_profile):
-    """method.md: centring the time axis cuts the mean coherent loss of linear interpolation."""
+    """docs/method.md: centring the time axis cuts the mean coherent loss of linear interpolation."""
     losses = {True: [], False: []}
     for distance in np.linspace(3.0, 3.0 + small_profile.range_resolution, 21):
         x = tone(small_profile, distance)
@@ -32,8 +32,8 @@ def test_centred_spectrum_keeps_mid_bin_targets_under_linear_interpolation(small
             interp = s[lo] * (1 - (k - lo)) + s[lo + 1] * (k - lo)
             peak = np.abs(range_spectrum(x, upsample=16, centred=centred)).max()
             losses[centred].append(20 * np.log10(np.abs(interp) / peak))
-    assert np.mean(losses[True]) > -1.5          # method.md: about -0.9 dB
-    assert np.mean(losses[False]) < -5.0         # method.md: about -7.3 dB (the reference's defect)
+    assert np.mean(losses[True]) > -1.5          # docs/method.md: about -0.9 dB
+    assert np.mean(losses[False]) < -5.0         # docs/method.md: about -7.3 dB (the reference's defect)
 
 
 def test_centred_phase_is_the_phase_at_mid_window(small_profile):

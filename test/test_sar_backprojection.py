@@ -1,4 +1,4 @@
-"""Physics of the incremental back-projection (method.md section 2) on simulated point targets and walls."""
+"""Physics of the incremental back-projection (docs/method.md) on simulated point targets and walls."""
 import numpy as np
 import pytest
 

@@ -1,4 +1,4 @@
-"""The accelerated (grouped) back-projection maps a run as well as the exact one (issue: real time)."""
+"""The accelerated (grouped) back-projection maps a run as well as the exact one."""
 from pathlib import Path
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""The synthesised ADC samples obey method.md section 1 (checked against direct numpy evaluation)."""
+"""The synthesised ADC samples obey the signal model of docs/method.md (checked against direct numpy evaluation)."""
 import numpy as np
 
 from rpm_ros.radar.antenna import rx_positions, tx_positions

@@ -1,1 +1,1 @@
-"""Baselines the paper compares against (method.md section 8): range-azimuth imaging (CFAR: not yet)."""
+"""Baselines the paper compares against (docs/method.md): range-azimuth imaging, and CFAR detection into OctoMap."""

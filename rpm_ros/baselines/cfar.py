@@ -1,4 +1,4 @@
-"""CASO-CFAR detection on a range-Doppler map (method.md section 8, the CFAR baseline).
+"""CASO-CFAR detection on a range-Doppler map (the CFAR baseline, docs/evaluation.md).
 
 Cell-averaging smallest-of CFAR: for each cell under test, the noise level is
 the smaller of the means of ``train`` cells on either side, beyond ``guard``

@@ -1,4 +1,4 @@
-"""The CFAR baseline's point cloud of one frame (method.md section 8).
+"""The CFAR baseline's point cloud of one frame (docs/method.md).
 
 Range FFT, Doppler FFT over chirp loops, CASO-CFAR on the non-coherent sum,
 then for each detection: TDM-MIMO Doppler phase correction, azimuth from the

@@ -165,8 +165,8 @@ def _run_folder(scene_arg: str, out: Path, args, seed: int | None = None) -> tup
 def _check_reused(sim: Path, scene, loops: int | None, duration: float | None) -> None:
     """Refuse to reuse a run simulated with other chirp loops, another duration or another scene description.
 
-    The scene and duration are checked where the run has its ``simulated.json`` (runs of older versions
-    have none); the loops always, where ``--loops`` is given.
+    The scene and duration are checked where the run has its ``simulated.json`` (a run
+    without one is checked on its loops only); the loops always, where ``--loops`` is given.
     """
     from rpm_ros.radar.capture import Capture
     from rpm_ros.sim.run import read_run_record, scene_fingerprint

@@ -21,7 +21,7 @@ def register(sub) -> None:
     p.add_argument("--device", choices=("cpu", "cuda"), help="override sar.device")
     p.add_argument("--radars", help="comma-separated radar names (default: all)")
     p.add_argument("--method", choices=("sar", "ra", "cfar"), default="sar",
-                   help="SAR (the method), or the range-azimuth or CFAR + OctoMap baseline (method.md section 8)")
+                   help="SAR (the method), or the range-azimuth or CFAR + OctoMap baseline (docs/method.md)")
     p.add_argument("--devices", type=int, choices=(1, 2, 3, 4), help="cascade chips used (the paper's ablation)")
     p.add_argument("--sigma-a", help="override occupancy.sigma_a [ADC counts], or 'auto': estimate it from the run "
                                      "(map once, then replay the updates with the estimate; sar and ra)")

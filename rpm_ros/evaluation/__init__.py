@@ -1,1 +1,1 @@
-"""Judging maps (evaluation.md): obstacle fidelity, and later planning usefulness."""
+"""Judging maps (docs/evaluation.md): obstacle fidelity, usefulness for planning, and how sure a share is."""

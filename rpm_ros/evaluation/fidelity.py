@@ -1,4 +1,4 @@
-"""Obstacle fidelity (evaluation.md section 1): Chamfer, Hausdorff, F-score at 0.2 m.
+"""Obstacle fidelity (docs/evaluation.md): Chamfer, Hausdorff, F-score at 0.2 m.
 
 Occupied cells (P > 0.6) of each map become points at their exact cell
 centres [m]; G from the ground truth, E from the map under evaluation.

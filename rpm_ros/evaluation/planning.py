@@ -1,4 +1,4 @@
-"""Usefulness for planning (evaluation.md section 2): A* on both maps, RoL and LoR.
+"""Usefulness for planning (docs/evaluation.md): A* on both maps, RoL and LoR.
 
 Start/goal pairs come from a seeded generator among cells free in both maps
 after inflation (start != goal). A* runs on the 8-connected grid (steps 1

@@ -1,4 +1,4 @@
-"""The paper's public dataset: one sequence folder (mmwcas.md, last section).
+"""The paper's public dataset: one sequence folder (docs/dataset.md).
 
     radar0/, radar1/                  MMWCAS captures
     config/radarN.mmwave.json         chirp configuration

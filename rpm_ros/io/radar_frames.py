@@ -1,4 +1,4 @@
-"""How a raw MMWCAS frame travels as a ``sensor_msgs/Image`` (ros.md, "Carrying raw radar frames").
+"""How a raw MMWCAS frame travels as a ``sensor_msgs/Image``.
 
 Layout (checked on receipt): encoding ``16SC2`` (int16 I/Q pairs), one row
 per chirp-channel in the order (loop, TX slot, RX raw index), one column per

@@ -16,7 +16,7 @@ BIN = Path(sys.executable).parent  # the environment's console scripts (rpm-ros,
 
 
 def nav2_checks(msg) -> list[str]:
-    """What Nav2's map handling rejects (ros.md): empty frame, non-unit quaternion, size mismatch, too large."""
+    """What Nav2's map handling rejects: empty frame, non-unit quaternion, size mismatch, too large."""
     problems = []
     if not msg.header.frame_id:
         problems.append("empty frame_id")

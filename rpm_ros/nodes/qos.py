@@ -1,4 +1,4 @@
-"""QoS profiles (ros.md): reliable raw frames, latched configuration and map."""
+"""QoS profiles: reliable raw frames, latched configuration and map."""
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 RAW_FRAMES = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4, reliability=ReliabilityPolicy.RELIABLE,

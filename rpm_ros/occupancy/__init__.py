@@ -1,1 +1,1 @@
-"""Occupancy: Rayleigh model, ray casting with transmittance, log-odds map, export (method.md sections 3-5)."""
+"""Occupancy: Rayleigh model, ray casting with transmittance, log-odds map, export (docs/method.md)."""

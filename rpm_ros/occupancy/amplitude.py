@@ -1,4 +1,4 @@
-"""The normalised SAR amplitude that the Rayleigh model reads (method.md section 3).
+"""The normalised SAR amplitude that the Rayleigh model reads (docs/method.md).
 
 A cell's SAR sum ``M`` adds ``Mn`` contributions (chirp-channels). The Rayleigh
 CDF ``R = 1 - exp(-A^2 / (2 sigma_a^2))`` asks how unlikely ``A`` is as noise,
@@ -6,7 +6,7 @@ which means something only if noise gives ``A`` one distribution, whatever
 the cell's count. Receiver noise adds up incoherently: ``|M|`` of a noise-only
 cell is Rayleigh with a scale that grows as ``sqrt(Mn)``.
 
-- ``mean``, method.md's ``A = |M| / (Mn + 1)``, the mean contribution: a
+- ``mean``, the paper's ``A = |M| / (Mn + 1)``, the mean contribution: a
   reflector reads its own amplitude at any count, but the noise scale falls
   as ``1 / sqrt(Mn)``, so a cell seen by few frames (the start of a run, a
   wall seen from one leg of a loop) reads brighter noise and blur against
@@ -21,7 +21,7 @@ cell is Rayleigh with a scale that grows as ``sqrt(Mn)``.
   that of the frame whose update reads the cell; the pictures (``sar.png``,
   ``/sar_image``, ``map.npz``'s ``sar_amplitude``) take the largest configured.
 
-Cells with ``Mn <= min_count`` read 0 (method.md: too few contributions).
+Cells with ``Mn <= min_count`` read 0 (the paper: too few contributions).
 """
 from __future__ import annotations
 

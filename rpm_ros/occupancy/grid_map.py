@@ -3,7 +3,7 @@
 Cell (row i, column j) covers x in [x0 + j r, x0 + (j+1) r) and y in
 [y0 + i r, y0 + (i+1) r): row 0 is the *bottom* (min y), as in
 nav_msgs/OccupancyGrid. Unknown cells hold NaN. Cell centres are computed
-from integer indices, never from ``linspace`` (evaluation.md, section 3).
+from integer indices, never from ``linspace`` (docs/evaluation.md).
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The log-odds map and its update from one radar pose (method.md section 4).
+"""The log-odds map and its update from one radar pose (docs/method.md).
 
 For each ray of the wedge: ``R`` of every traversed cell (with
 ``ray_peaks_only``, 0 off the ray's amplitude peaks), the exclusive

@@ -1,4 +1,4 @@
-"""Rays over the occupancy wedge, traversed cell by cell (method.md section 4).
+"""Rays over the occupancy wedge, traversed cell by cell (docs/method.md).
 
 Every grid cell a ray passes through is visited exactly once, in order:
 the ray is cut at each crossing of a grid line (an exact traversal, as

@@ -1,4 +1,4 @@
-"""From SAR amplitude to the probability of a reflector (method.md section 3)."""
+"""From SAR amplitude to the probability of a reflector (docs/method.md)."""
 from __future__ import annotations
 
 import numpy as np
@@ -11,6 +11,6 @@ def rayleigh_cdf(amplitude: np.ndarray, sigma_a: float) -> np.ndarray:
 
 
 def inverse_sensor_model(r: np.ndarray, p_miss: float, p_hit: float) -> np.ndarray:
-    """Log-odds ``log(R / (1 - R))`` of ``R`` clipped to [p_miss, p_hit] (method.md section 4, step 3)."""
+    """Log-odds ``log(R / (1 - R))`` of ``R`` clipped to [p_miss, p_hit] (docs/method.md)."""
     p = np.clip(r, p_miss, p_hit)
     return np.log(p / (1.0 - p))

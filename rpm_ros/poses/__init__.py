@@ -1,1 +1,1 @@
-"""Poses: SE(3) helpers and per-chirp pose interpolation (method.md section 6)."""
+"""Poses: SE(3) helpers and per-chirp pose interpolation (docs/method.md)."""

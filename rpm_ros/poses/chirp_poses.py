@@ -1,4 +1,4 @@
-"""The radar's pose at every chirp of a frame (method.md sections 2 and 6)."""
+"""The radar's pose at every chirp of a frame (docs/method.md)."""
 from __future__ import annotations
 
 import numpy as np

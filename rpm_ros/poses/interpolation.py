@@ -1,4 +1,4 @@
-"""Pose at any time from timestamped odometry (method.md section 6).
+"""Pose at any time from timestamped odometry (docs/method.md).
 
 Linear in translation and slerp in rotation between the two samples that
 bracket each time; never extrapolated. Shared by the offline mapper, the

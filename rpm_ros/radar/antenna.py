@@ -1,4 +1,4 @@
-"""Antenna layout of the MMWCAS-RF-EVM cascade board (mmwcas.md, "Antenna layout").
+"""Antenna layout of the MMWCAS-RF-EVM cascade board (TI's layout).
 
 Radar frame: x boresight, y left, z up. Positions are derived from the
 half-wavelength grid indices that TI documents, mapped to metres the way the

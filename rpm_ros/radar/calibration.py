@@ -1,4 +1,4 @@
-"""TI cascade calibration (mmwcas.md, "Calibration").
+"""TI cascade calibration (docs/dataset.md).
 
 The ``.mat`` file from a corner-reflector measurement holds ``calibResult``
 with ``RangeMat`` (peak range bin of each channel from a 5x interpolated FFT),
@@ -113,7 +113,7 @@ def calibration_for_errors(profile: ChirpProfile, gain: np.ndarray, phase: np.nd
     ``gain`` [1], ``phase`` [rad] and ``delay`` [s] are (TX id, raw RX)
     arrays; the reflector sits at ``reflector_range`` [m] (two-way delay
     ``2 R / c``). The peak bin and complex peak follow the signal model of
-    method.md section 1 with the FFT time origin at the first sample.
+    docs/method.md, with the FFT time origin at the first sample.
     """
     tau = 2.0 * reflector_range / SPEED_OF_LIGHT + np.asarray(delay, dtype=np.float64)
     bins = profile.slope * tau * profile.num_samples * CALIB_INTERP / profile.sample_rate

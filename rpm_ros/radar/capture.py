@@ -1,4 +1,4 @@
-"""Reading MMWCAS capture folders (mmwcas.md, "Capture files").
+"""Reading MMWCAS capture folders (docs/dataset.md).
 
 A capture folder holds, per chip, ``<chip>_NNNN_data.bin`` and
 ``<chip>_NNNN_idx.bin`` (chip = master, slave1, slave2, slave3; NNNN counts

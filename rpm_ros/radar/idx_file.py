@@ -1,4 +1,4 @@
-"""The MMWCAS ``*_idx.bin`` frame index (mmwcas.md, "Capture files").
+"""The MMWCAS ``*_idx.bin`` frame index (docs/dataset.md).
 
 A 24-byte header (uint32 tag, version, flags, number of frames; uint64 data
 file size), then one 48-byte record per frame (uint16 tag, version; uint32

@@ -1,7 +1,7 @@
 """The FMCW chirp profile of a cascade capture and the values derived from it.
 
 Parsed from an mmWave Studio ``*.mmwave.json``; the paper's configuration
-(mmwcas.md, "Chirp configuration used in the paper") is the built-in default.
+(the paper's chirp configuration) is the built-in default.
 """
 from __future__ import annotations
 

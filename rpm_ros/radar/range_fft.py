@@ -1,4 +1,4 @@
-"""Range spectrum of each chirp (method.md section 2, step 1).
+"""Range spectrum of each chirp (docs/method.md).
 
 Remove the sample mean, apply a Hann window, FFT zero-padded by an
 upsampling factor. With ``centred=True`` the spectrum is referred to the

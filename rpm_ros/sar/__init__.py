@@ -1,1 +1,1 @@
-"""Incremental SAR back-projection (method.md section 2): tiles, field-of-view cells, kernels, the SAR map."""
+"""Incremental SAR back-projection (docs/method.md): tiles, field-of-view cells, kernels, the SAR map."""

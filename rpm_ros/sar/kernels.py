@@ -1,4 +1,4 @@
-"""Back-projection kernels (method.md section 2, step 2), one function for CPU and CUDA.
+"""Back-projection kernels (docs/method.md), one function for CPU and CUDA.
 
 For chirp-channels c and cells q, in frame-local float32 coordinates:
 ``d = (|p_tx - q| + |p_rx - q|) / 2`` (exact bistatic), fractional bin

@@ -1,4 +1,4 @@
-"""FMCW synthesis of raw ADC samples (method.md section 1).
+"""FMCW synthesis of raw ADC samples (docs/method.md).
 
 For every chirp-channel (loop, TX slot, RX) and every scatterer, the full
 two-way path ``L = |p_tx - a| + |p_rx - b|`` (bistatic; ``a = b = q`` for a

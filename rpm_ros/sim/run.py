@@ -158,7 +158,7 @@ def run_record(scene: Scene, duration: float | None, p: Plan) -> dict:
 
 
 def read_run_record(folder: Path) -> dict | None:
-    """The ``simulated.json`` of a run folder (:func:`run_record`), or None for a run of an older version."""
+    """The ``simulated.json`` of a run folder (:func:`run_record`), or None for a folder without one."""
     path = Path(folder) / RECORD_FILE
     return json.loads(path.read_text()) if path.is_file() else None
 

@@ -1,9 +1,9 @@
-"""Scene files (scenes.md): YAML in metres and degrees, world frame z up.
+"""Scene files (docs/simulator.md): YAML in metres and degrees, world frame z up.
 
 Every key is checked: unknown keys and bad values raise :class:`SceneError`
-naming the key path (``walls[1].points``) and what was expected. Keys beyond
-scenes.md (``trajectory.turn_radius``, ``lidar.rate``, ``lidar.beams``,
-``effects``) have defaults; see :class:`Effects` for the realism switches.
+naming the key path (``walls[1].points``) and what was expected. Optional
+keys (``trajectory.turn_radius``, ``lidar.rate``, ``lidar.beams``, ``effects``)
+have defaults; see :class:`Effects` for the realism switches.
 """
 from __future__ import annotations
 
