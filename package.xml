@@ -21,6 +21,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
   <!-- torch, rosbags, pyoctomap, dask and distributed have no rosdep keys in every distribution: install
        them with pip (see README, "Installing into a ROS workspace"). -->
 

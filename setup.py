@@ -34,6 +34,7 @@ setup(
         "distributed>=2024.1",
         "tqdm>=4.60",
         "matplotlib>=3.7",
+        "Pillow>=9",
     ],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]==7.1.6", "ros-jazzy-common-interfaces==5.3.6"],

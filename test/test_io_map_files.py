@@ -1,3 +1,5 @@
+import re
+
 import numpy as np
 import pytest
 
@@ -56,3 +58,68 @@ def test_evaluating_an_empty_map_writes_strict_json_with_null_distances(tmp_path
     assert printed == written
     assert written["chamfer"] is None and written["hausdorff"] is None
     assert (written["n_map"], written["n_gt"], written["fscore"]) == (0, 20, 0.0)
+
+
+def _read_soon(fn, *args):
+    """``fn(*args)``'s result or exception, within 10 s (a reader that loops forever fails, not hangs)."""
+    import threading
+    out = {}
+
+    def call():
+        try:
+            out["value"] = fn(*args)
+        except Exception as exc:
+            out["error"] = exc
+    worker = threading.Thread(target=call, daemon=True)
+    worker.start()
+    worker.join(10)
+    assert not worker.is_alive(), f"{fn.__name__} did not return within 10 s"
+    return out
+
+
+@pytest.mark.parametrize("content, says", [
+    (b"P5\n4 3\n", "PGM header cut short"),
+    (b"P5 # a comment to the end", "PGM header cut short"),
+    (b"P5\n4 3\n255\n" + bytes(5), "PGM truncated: 4 x 3 needs 12 bytes of pixels, found 5"),
+    (b"P5\nfour 3\n255\n" + bytes(12), "width and height must be integers"),
+    (b"P2\n4 3\n255\n" + bytes(12), "expected a binary 8-bit PGM"),
+])
+def test_a_bad_pgm_is_refused_by_name_and_never_hangs(tmp_path, content, says):
+    from rpm_ros.errors import ConfigError
+    path = tmp_path / "bad.pgm"
+    path.write_bytes(content)
+    out = _read_soon(read_pgm, path)
+    assert isinstance(out.get("error"), ConfigError) and says in str(out["error"]) and str(path) in str(out["error"])
+
+
+@pytest.mark.parametrize("key, value, says", [("resolution", "abc", "resolution must be a number, found 'abc'"),
+                                              ("resolution", 0, "resolution must be a positive number"),
+                                              ("origin", [0.0, "x", 0.0], "origin[1] must be a number"),
+                                              ("origin", 3, "origin must be [x, y, yaw]"),
+                                              ("free_thresh", "low", "free_thresh must be a number")])
+def test_bad_map_yaml_values_are_refused_by_key(tmp_path, key, value, says):
+    import yaml
+
+    from rpm_ros.errors import ConfigError
+    path = write_map_server(_grid(), tmp_path / "m.yaml")
+    doc = yaml.safe_load(path.read_text())
+    doc[key] = value
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(ConfigError, match=re.escape(says)):
+        read_map_server(path)
+
+
+def test_a_png_map_reads_as_map_server_reads_it(tmp_path):
+    import yaml
+    from PIL import Image
+
+    grid = _grid()
+    pgm_yaml = write_map_server(grid, tmp_path / "m.yaml")
+    pixels = read_pgm(tmp_path / "m.pgm")
+    Image.fromarray(np.stack([pixels] * 3 + [np.full_like(pixels, 128)], axis=-1), "RGBA").save(tmp_path / "m.png")
+    doc = yaml.safe_load(pgm_yaml.read_text())
+    doc["image"] = "m.png"
+    (tmp_path / "png.yaml").write_text(yaml.safe_dump(doc))
+    a, b = read_map_server(pgm_yaml), read_map_server(tmp_path / "png.yaml")
+    np.testing.assert_array_equal(a.probability, b.probability)
+    assert np.isnan(b.probability[2, 3]) and b.probability[0, 0] == 1.0 and b.probability[0, 1] == 0.0

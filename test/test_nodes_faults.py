@@ -244,3 +244,39 @@ def test_a_raw_frame_whose_poses_never_come_is_dropped_after_the_timeout():
     assert not node.frames["radar0"] and not node.poses["radar0"] and node.diag.counts["dropped_unmatched"] == 2
     assert node.work == []
     node.destroy_node()
+
+
+def test_following_reopens_the_capture_only_when_its_files_grow(tmp_path):
+    from rpm_ros.nodes.ingest import MmwcasIngest
+    from rpm_ros.radar.capture_writer import CaptureWriter
+    rng = np.random.default_rng(2)
+    writer = CaptureWriter(tmp_path, PROFILE, n_chips=1, start_time=50.0)
+    writer.write(rng.integers(-9, 9, (1, 12, 4, 64, 2)).astype(np.int16))
+    node = MmwcasIngest(parameter_overrides=[Parameter("capture_dir", value=str(tmp_path)),
+                                             Parameter("follow", value=True), Parameter("radar", value="radar0")])
+    sent = _capture(node.pub)
+    for _ in range(5):
+        node._tick()
+    assert len(sent) == 1 and node.diag.counts.get("reopened", 0) == 0     # five polls, nothing new: no re-open
+    writer.write(rng.integers(-9, 9, (1, 12, 4, 64, 2)).astype(np.int16))
+    node._tick()
+    node._tick()
+    assert len(sent) == 2 and node.diag.counts["reopened"] == 1
+    writer.close()
+    node.destroy_node()
+
+
+def test_a_capture_without_a_start_time_is_named_in_the_log_at_start(tmp_path):
+    from rpm_ros.nodes.ingest import MmwcasIngest
+    from rpm_ros.radar.capture_writer import CaptureWriter
+    writer = CaptureWriter(tmp_path, PROFILE, n_chips=1, start_time=50.0)
+    writer.write(np.zeros((1, 12, 4, 64, 2), np.int16))
+    writer.close()
+    (tmp_path / "start_time.txt").unlink()
+    node = MmwcasIngest(parameter_overrides=[Parameter("capture_dir", value=str(tmp_path)),
+                                             Parameter("radar", value="radar0")])
+    logged = []
+    node.get_logger().warning = logged.append            # what _open reports goes through the node's logger
+    node._open(report=True)
+    assert any("no start_time.txt and no start time given; stamps start at 0 s" in m for m in logged), logged
+    node.destroy_node()

@@ -38,7 +38,7 @@ def write_map_server(grid: GridMap, yaml_path: str | Path, occupied: float = 0.6
 
 
 def read_map_server(yaml_path: str | Path) -> GridMap:
-    """Read a map_server map with its trinary rules: P = 1 occupied, 0 free, NaN unknown."""
+    """Read a map_server map (PGM or PNG image) with its trinary rules: P = 1 occupied, 0 free, NaN unknown."""
     yaml_path = Path(yaml_path)
     doc = read_yaml(yaml_path, ConfigError, "map file")
     for key in ("image", "resolution", "origin"):
@@ -47,16 +47,30 @@ def read_map_server(yaml_path: str | Path) -> GridMap:
     mode = doc.get("mode", "trinary")
     if mode != "trinary":
         raise ConfigError(f"{yaml_path}: mode is {mode!r}; only 'trinary' maps are read")
-    pixels = read_pgm(yaml_path.parent / doc["image"])
+    resolution = _number(yaml_path, "resolution", doc["resolution"])
+    if resolution <= 0:
+        raise ConfigError(f"{yaml_path}: resolution must be a positive number of metres, found {doc['resolution']!r}")
+    origin = doc["origin"]
+    if not isinstance(origin, list) or len(origin) not in (2, 3):
+        raise ConfigError(f"{yaml_path}: origin must be [x, y, yaw], found {origin!r}")
+    x0, y0, *yaw = (_number(yaml_path, f"origin[{k}]", v) for k, v in enumerate(origin))
+    if yaw and abs(yaw[0]) > 1e-9:
+        raise ConfigError(f"{yaml_path}: origin yaw {yaw[0]} is not supported (expected 0)")
+    image = yaml_path.parent / str(doc["image"])
+    pixels = read_png(image) if image.suffix.lower() == ".png" else read_pgm(image)
     p = (255.0 - pixels) / 255.0 if not doc.get("negate", 0) else pixels / 255.0
-    occ, free = float(doc.get("occupied_thresh", 0.65)), float(doc.get("free_thresh", 0.25))
+    occ = _number(yaml_path, "occupied_thresh", doc.get("occupied_thresh", 0.65))
+    free = _number(yaml_path, "free_thresh", doc.get("free_thresh", 0.25))
     prob = np.full(p.shape, np.nan)
     prob[p > occ] = 1.0
     prob[p < free] = 0.0
-    origin = doc["origin"]
-    if abs(float(origin[2] if len(origin) > 2 else 0.0)) > 1e-9:
-        raise ConfigError(f"{yaml_path}: origin yaw {origin[2]} is not supported (expected 0)")
-    return GridMap(np.flipud(prob), (float(origin[0]), float(origin[1])), float(doc["resolution"]))
+    return GridMap(np.flipud(prob), (x0, y0), resolution)
+
+
+def _number(path: Path, key: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{path}: {key} must be a number, found {value!r}")
+    return float(value)
 
 
 def read_pgm(path: Path) -> np.ndarray:
@@ -67,21 +81,49 @@ def read_pgm(path: Path) -> np.ndarray:
         raise ConfigError(f"{path}: map image not found") from None
     tokens, pos = [], 0
     while len(tokens) < 4:
-        while raw[pos:pos + 1].isspace():
+        while pos < len(raw) and raw[pos:pos + 1].isspace():
             pos += 1
+        if pos >= len(raw):
+            raise ConfigError(f"{path}: PGM header cut short: expected P5, width, height and maxval, found "
+                              f"{[t.decode(errors='replace') for t in tokens]}")
         if raw[pos:pos + 1] == b"#":
-            pos = raw.index(b"\n", pos) + 1
+            newline = raw.find(b"\n", pos)
+            pos = len(raw) if newline < 0 else newline + 1
             continue
         end = pos
-        while not raw[end:end + 1].isspace():
+        while end < len(raw) and not raw[end:end + 1].isspace():
             end += 1
         tokens.append(raw[pos:end])
         pos = end
-    if tokens[0] != b"P5" or int(tokens[3]) != 255:
+    if tokens[0] != b"P5" or tokens[3] != b"255":
         raise ConfigError(f"{path}: expected a binary 8-bit PGM (P5, maxval 255), found {tokens[0]!r} maxval {tokens[3]!r}")
-    w, h = int(tokens[1]), int(tokens[2])
+    try:
+        w, h = int(tokens[1]), int(tokens[2])
+    except ValueError:
+        raise ConfigError(f"{path}: PGM width and height must be integers, found {tokens[1]!r} {tokens[2]!r}") from None
+    if len(raw) - (pos + 1) < w * h:
+        raise ConfigError(f"{path}: PGM truncated: {w} x {h} needs {w * h} bytes of pixels, found {len(raw) - pos - 1}")
     data = np.frombuffer(raw, np.uint8, count=w * h, offset=pos + 1)
     return data.reshape(h, w)
+
+
+def read_png(path: Path) -> np.ndarray:
+    """A PNG map image as uint8 (H, W), first row first; colour channels averaged and alpha ignored, as
+    map_server reads them."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as img:
+            img.load()
+            mode = img.mode
+            pixels = np.asarray(img.convert("RGBA" if mode in ("RGBA", "LA", "P") else "RGB" if mode != "L" else "L"))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: map image not found") from None
+    except (UnidentifiedImageError, OSError) as exc:
+        raise ConfigError(f"{path}: not a readable PNG image ({exc})") from None
+    if pixels.ndim == 3:
+        pixels = np.rint(pixels[..., :3].astype(float).mean(axis=-1)).astype(np.uint8)
+    return pixels
 
 
 def write_npz(grid: GridMap, path: str | Path, **extra: np.ndarray) -> Path:

@@ -17,6 +17,7 @@ import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.exceptions import NameValidationException, ParameterException
 
 from rpm_ros.errors import RpmError
 
@@ -60,7 +61,7 @@ def run_nodes(args, classes: list, kwargs_per_class: list[dict] | None = None) -
     try:
         for k, cls in enumerate(classes):
             nodes.append(cls(**(kwargs_per_class[k] if kwargs_per_class else {})))
-    except RpmError as exc:
+    except (RpmError, ParameterException, NameValidationException) as exc:
         print(f"rpm_ros: error: {exc}", file=sys.stderr)
         for n in nodes:
             n.destroy_node()
@@ -90,7 +91,7 @@ def build_graph(params_path, ingest: bool = True):
                         Parameter("radar", value=r.name), Parameter("capture_dir", value=str(r.capture.resolve()))]))
         nodes += [PoseInterpolator(), SarBackprojection(), OccupancyMapper()]
         link_in_process(nodes)
-    except RpmError as exc:
+    except (RpmError, ParameterException, NameValidationException) as exc:
         print(f"rpm_ros: error: {exc}", file=sys.stderr)
         for n in nodes:
             n.destroy_node()

@@ -8,6 +8,7 @@ it keeps step with a played bag's ``/clock``.
 """
 from __future__ import annotations
 
+import os
 import warnings
 from pathlib import Path
 
@@ -52,7 +53,8 @@ class MmwcasIngest(Node):
         self.diag = Diagnostics(self)
         # who reads the raw frames: DDS subscriptions matched to adc_raw, and consumers in this process
         self.diag.watch("raw_readers", lambda: self.pub.get_subscription_count() + len(self.in_process))
-        self.capture = self._open()
+        self.capture = self._open(report=True)
+        self.files_seen = self._file_sizes()
         self.config_pub.publish(String(data=chirp_config_json(self.capture.profile, self.capture.chips)))
         self.next = self._first_index()
         self.t_clock0 = None
@@ -60,11 +62,24 @@ class MmwcasIngest(Node):
         self.get_logger().info(f"{self.radar}: {len(self.capture)} frames in {self.folder} "
                                f"({'following' if self.p['follow'] else 'replay x' + str(self.p['rate'])})")
 
-    def _open(self) -> Capture:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+    def _open(self, report: bool = False) -> Capture:
+        """The capture; with ``report``, its problems (no start time, a default chirp profile, a truncated last
+        frame ...) logged as warnings, once, at start."""
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
             start = self.p["start_time"] if self.p["start_time"] >= 0 else None
-            return Capture(self.folder, start_time=start)
+            capture = Capture(self.folder, start_time=start)
+        if report:
+            for problem in [*capture.problems, *(str(w.message) for w in caught)]:
+                self.get_logger().warning(f"{self.radar}: {problem}")
+        return capture
+
+    def _file_sizes(self) -> dict[str, int]:
+        """Size of every file in the capture folder [bytes]: what following watches for growth."""
+        try:
+            return {e.name: e.stat().st_size for e in os.scandir(self.folder) if e.is_file()}
+        except OSError:
+            return {}
 
     def _first_index(self) -> int:
         ts = self.capture.timestamps
@@ -94,11 +109,16 @@ class MmwcasIngest(Node):
         return now - self.t_clock0 >= (stamp - first) / max(self.p["rate"], 1e-6)
 
     def _refresh(self) -> None:
+        sizes = self._file_sizes()
+        if sizes == self.files_seen:        # nothing grew: no re-open (captures often sit on a network mount)
+            return
         try:
             fresh = self._open()
         except RpmError as exc:
             self.diag.drop("capture", f"{self.folder}: {exc}")
             return
+        self.files_seen = sizes             # read as it is now: open again when a file changes
+        self.diag.count("reopened")
         if len(fresh) > len(self.capture):
             self.capture = fresh
 
@@ -130,6 +150,7 @@ class MmwcasIngest(Node):
         self.diag.count("published")
 
 
-def main(args=None) -> None:
+def main(args=None) -> int:
+    """The executable: exits 2 on a configuration error, so launch reports it."""
     from rpm_ros.nodes.graph import run_nodes
-    run_nodes(args, [MmwcasIngest])
+    return run_nodes(args, [MmwcasIngest])

@@ -239,6 +239,7 @@ def mid_pose(poses: np.ndarray, slots: int) -> np.ndarray:
     return mid_frame_pose(poses.reshape(-1, slots, 4, 4))
 
 
-def main(args=None) -> None:
+def main(args=None) -> int:
+    """The executable: exits 2 on a configuration error, so launch reports it."""
     from rpm_ros.nodes.graph import run_nodes
-    run_nodes(args, [OccupancyMapper])
+    return run_nodes(args, [OccupancyMapper])

@@ -37,12 +37,24 @@ def play(bag: str, rate: float = 1.0, clock: bool = True, topics: list[str] | No
     ``wait_subscribers`` [s]: first wait up to this long until every topic has a subscriber
     (volatile messages sent before discovery completes are lost).
     """
+    import contextlib
+    from pathlib import Path
+
+    from rosbags.highlevel import AnyReaderError
+
+    if not Path(bag).exists():
+        raise BagError(f"{bag}: no such bag (a rosbag2 folder with metadata.yaml, or an .mcap or .db3 file)")
     own = node is None
     if own:
         rclpy.init()
         node = rclpy.create_node("rpm_ros_player")
     try:
-        with AnyReader([__import__("pathlib").Path(bag)]) as reader:
+        try:
+            reader = AnyReader([Path(bag)])
+            reader.open()
+        except (AnyReaderError, FileNotFoundError) as exc:
+            raise BagError(f"{bag}: not a readable rosbag2 ({exc})") from None
+        with contextlib.closing(reader):
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
             if not conns:
                 raise BagError(f"{bag}: none of the topics {topics} (has {sorted({c.topic for c in reader.connections})})")

@@ -162,6 +162,7 @@ class PoseInterpolator(Node):
         return item[0] + self.config.time_offset + float(profile.chirp_start_times()[-1, -1])
 
 
-def main(args=None) -> None:
+def main(args=None) -> int:
+    """The executable: exits 2 on a configuration error, so launch reports it."""
     from rpm_ros.nodes.graph import run_nodes
-    run_nodes(args, [PoseInterpolator])
+    return run_nodes(args, [PoseInterpolator])

@@ -212,6 +212,7 @@ class SarBackprojection(Node):
         self.image_pub.publish(msg)
 
 
-def main(args=None) -> None:
+def main(args=None) -> int:
+    """The executable: exits 2 on a configuration error, so launch reports it."""
     from rpm_ros.nodes.graph import run_nodes
-    run_nodes(args, [SarBackprojection])
+    return run_nodes(args, [SarBackprojection])
