@@ -55,6 +55,7 @@
     start_time: -1.0
     buffer_seconds: 30.0
     odometry_timeout: 10.0
+    odometry_best_effort: false
     queue_depth: 4
     image_period: 1.0
     match_timeout: 10.0

@@ -67,7 +67,7 @@ class OccupancyConfig(_Validated):
     """Rayleigh model, ray casting with transmittance, log-odds (docs/method.md)."""
 
     amplitude_normalisation: str = param("noise", "how the SAR sum becomes the amplitude the Rayleigh model reads: noise, |M| / sqrt((Mn + 1) n_frame), receiver noise on one scale at every count and echoes growing with the frames that focus them; mean, |M| / (Mn + 1) (the paper's), whose noise scale falls as 1/sqrt(Mn)", choices=("noise", "mean"))
-    sigma_a: float = param(50.0, "Rayleigh scale of the normalised SAR amplitude (inside the best-F plateau of the three shipped scenes at 8 and at 64 loops with the noise normalisation; 3 suits mean, see README)", 1e-6, 1e6, unit="ADC counts")
+    sigma_a: float = param(50.0, "Rayleigh scale of the normalised SAR amplitude (inside the best-F plateau of the three shipped scenes at 8 and at 64 loops with the noise normalisation; 3 suits mean, see docs/method.md)", 1e-6, 1e6, unit="ADC counts")
     min_count_frames: float = param(1.0, "cells with fewer contributions than this many frames' worth stay 0", 0.0, 100.0)
     fov_deg: float = param(15.0, "occupancy wedge half angle", 0.5, 90.0, unit="deg")
     ray_step_deg: float = param(0.5, "angle between rays", 0.05, 10.0, unit="deg")

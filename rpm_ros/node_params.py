@@ -31,6 +31,8 @@ OCCUPANCY = {
 POSE = {
     "buffer_seconds": (30.0, "odometry kept for interpolation [s]"),
     "odometry_timeout": (10.0, "a frame still without odometry newer than its last chirp after this long is dropped [s, wall]"),
+    "odometry_best_effort": (False, "subscribe to the odometry best effort (for a source that publishes with "
+                                    "sensor-data QoS; a reliable subscription never matches a best-effort publisher)"),
 }
 ALL = set(INGEST) | set(SAR) | set(OCCUPANCY) | set(POSE)
 

@@ -177,6 +177,22 @@ class Mapper:
             while queue:
                 self._update_occupancy(queue.popleft())
 
+    def grid_flushed(self) -> GridMap:
+        """The map as :meth:`flush` would leave it, without flushing: the queued updates run on a copy of the
+        log-odds map, so a map saved mid-run holds every frame so far and the live map still gets each queued
+        frame's update once its two later frames are in (no frame updated unfocused)."""
+        import copy
+
+        kept = self.logodds.layer, self.recent, self.recorder, self.stats.occupancy_updates
+        self.logodds.layer, self.recent, self.recorder = copy.deepcopy(self.logodds.layer), copy.deepcopy(self.recent), None
+        try:
+            for queue in self.queues.values():
+                for item in list(queue):
+                    self._update_occupancy(item)
+            return self.grid()
+        finally:
+            self.logodds.layer, self.recent, self.recorder, self.stats.occupancy_updates = kept
+
     def frame_contributions(self, radar: str) -> float:
         """``n_f``: the chirp-channels one frame of ``radar`` adds to a cell (loops x selected TX slots x RX)."""
         slots, rx_idx, _ = self._selection[radar]

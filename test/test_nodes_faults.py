@@ -280,3 +280,32 @@ def test_a_capture_without_a_start_time_is_named_in_the_log_at_start(tmp_path):
     node._open(report=True)
     assert any("no start_time.txt and no start time given; stamps start at 0 s" in m for m in logged), logged
     node.destroy_node()
+
+
+@pytest.mark.parametrize("best_effort", [False, True])
+def test_best_effort_odometry_is_named_as_incompatible_or_matched_when_asked(best_effort):
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+
+    from rpm_ros.nodes import qos
+    topic = f"/odom_qos_{int(best_effort)}"
+    node, _ = _pose_node(odometry_topic=topic, odometry_best_effort=best_effort)
+    logged = []
+    node.get_logger().error = logged.append
+    source = rclpy.create_node(f"best_effort_odometry_{int(best_effort)}")
+    pub = source.create_publisher(Odometry, topic, qos.ODOMETRY_BEST_EFFORT)
+    executor = SingleThreadedExecutor()
+    for n in (node, source):
+        executor.add_node(n)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and not logged and node.diag.counts.get("odometry", 0) == 0:
+        pub.publish(_odom(time.monotonic(), 0.0))
+        executor.spin_once(timeout_sec=0.1)
+    if best_effort:
+        assert node.diag.counts.get("odometry", 0) >= 1 and not logged
+    else:
+        assert node.diag.counts.get("odometry_incompatible") == 1 and node.diag.counts.get("odometry", 0) == 0
+        assert f"{topic}: a publisher's QoS is incompatible" in logged[0] and "odometry_best_effort: true" in logged[0]
+    executor.shutdown()
+    source.destroy_node()
+    node.destroy_node()

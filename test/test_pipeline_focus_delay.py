@@ -97,3 +97,23 @@ def test_the_update_sees_the_recent_image_of_exactly_its_frame_and_the_two_after
         read[valid] = rec[t].counted
         np.testing.assert_allclose(rec[t].seen, expected(frames, ix[read], iy[read]), rtol=1e-9, atol=1e-12)
     assert not mapper.recent["radar0"].count.tiles           # every frame taken out after its update
+
+
+def test_a_map_saved_mid_run_holds_every_frame_and_leaves_the_live_map_unharmed():
+    saving, _ = _mapper()
+    plain, _ = _mapper()
+    for k in range(5):
+        for mapper in (saving, plain):
+            mapper.integrate("radar0", _frame(k), _poses(0.3 * k))
+        if k == 2:
+            saved = saving.grid_flushed()          # what ~/save_map writes after three frames
+            assert saving.stats.occupancy_updates == 1 and all(len(q) == 2 for q in saving.queues.values())
+            reference, _ = _mapper()              # the same three frames, flushed: every frame updated
+            for j in range(3):
+                reference.integrate("radar0", _frame(j), _poses(0.3 * j))
+            reference.flush()
+            np.testing.assert_array_equal(saved.probability, reference.grid().probability)
+    saving.flush()
+    plain.flush()
+    np.testing.assert_array_equal(saving.grid().probability, plain.grid().probability)   # the save changed nothing
+    assert saving.stats.occupancy_updates == plain.stats.occupancy_updates == 5

@@ -11,7 +11,7 @@ from rpm_ros.sim.scene import load_scene
 
 def register(sub) -> None:
     p = sub.add_parser("simulate", help="simulate a scene: raw MMWCAS captures, odometry bag, LiDAR ground truth")
-    p.add_argument("scene", help="scene YAML (see README, 'Scenes'); rpm-ros ships examples under rpm_ros/data/scenes")
+    p.add_argument("scene", help="scene YAML (format: docs/simulator.md); rpm-ros ships examples under rpm_ros/data/scenes")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--duration", type=float, help="simulate only the first S seconds [s]")
     p.add_argument("--loops", type=int, help="chirp loops per frame (default: the radar config's, 64)")

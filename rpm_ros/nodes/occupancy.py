@@ -4,11 +4,12 @@ Keeps a copy of ``|M|`` and ``Mn`` from ``<radar>/sar_update``, takes each
 frame's mid pose from ``<radar>/chirp_poses``, queues it for the two-frame
 focus delay and runs the core's occupancy update. Publishes ``map``
 (reliable, transient local, depth 1; trinary by default) and
-``map_metadata`` every ``publish_period`` when the map changed and someone
-listens (the first map is always published, latched). Services
-``~/save_map`` and ``~/reset`` (std_srvs/Trigger). On shutdown the queue is
-flushed and the map saved. ``map_updates`` is published only where
-map_msgs is importable.
+``map_metadata`` every ``publish_period`` when the map changed, whether or not
+anyone listens, so the latched map a late subscriber gets is the current one.
+Services ``~/save_map`` and ``~/reset`` (std_srvs/Trigger): a saved map has
+the focus queue's pending updates applied to a copy, and so has the map
+saved on shutdown. ``map_updates`` is published only where map_msgs is
+importable.
 
 Each subscription has its own callback group (in order, never starved by the work) and only queues; the occupancy
 updates, publishing and the services run in one mutually exclusive group.
@@ -137,12 +138,12 @@ class OccupancyMapper(Node):
         except ValueError as exc:
             self.diag.drop("bad_update", f"{radar}/{UPDATE_TOPIC}: {exc}")
             return
+        ix, iy = rec["ix"].astype(np.int64), rec["iy"].astype(np.int64)
+        self.copy.apply(ix, iy, rec["magnitude"], rec["count"])     # the SAR totals, with or without an update
         if pose_msg is None:
             self.diag.drop("no_pose", f"{radar} update {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} "
-                                      "has no chirp poses")
+                                      "has no chirp poses: its occupancy update is lost, its SAR totals kept")
             return
-        ix, iy = rec["ix"].astype(np.int64), rec["iy"].astype(np.int64)
-        self.copy.apply(ix, iy, rec["magnitude"], rec["count"])
         contributions = float(rec["frame_count"][0]) if len(rec) else 0.0
         frame = FrameCells(ix, iy, rec["frame_re"] + 1j * rec["frame_im"], contributions)
         if slots is None:
@@ -160,17 +161,17 @@ class OccupancyMapper(Node):
             est = self.mapper.recorder.estimate()
         return None if est is None else est["sigma_a"]
 
-    def grid_message(self):
-        grid = self.mapper.grid()
+    def grid_message(self, grid=None):
+        grid = self.mapper.grid() if grid is None else grid
         return grid, *occupancy_grid(grid, occupancy_grid_data(grid, self.config.export), self.get_clock().now().to_msg())
 
-    def _publish(self, force: bool = False) -> None:
+    def _publish(self, force: bool = False, grid=None) -> None:
+        """Publish the map when it changed (whether or not anyone subscribes: the latched message is what a
+        late subscriber gets first). ``grid``: publish this one (the map just saved) instead of the live one."""
         if not force and not self.changed and self.published_once:
             return
-        if not force and self.published_once and self.map_pub.get_subscription_count() == 0:
-            return
         with self.map_lock:
-            _, msg, info = self.grid_message()
+            _, msg, info = self.grid_message(grid)
             window = (info.width, info.height, info.origin.position.x, info.origin.position.y)
             if self.update_pub is not None and self.published_once and window == getattr(self, "_window", None):
                 update = OccupancyGridUpdate(header=msg.header, x=0, y=0, width=info.width, height=info.height,
@@ -182,21 +183,19 @@ class OccupancyMapper(Node):
             self.changed, self.published_once = False, True
 
     def save(self, folder: str | None = None) -> Path:
-        """Flush the focus queue and write YAML + PGM + npz into ``folder`` (default ``save_dir``).
-
-        Flushing runs the pending updates now rather than after their two
-        later frames: a map saved mid-run holds every frame seen so far.
+        """Write YAML + PGM + npz into ``folder`` (default ``save_dir``): the map with the focus queue's pending
+        updates applied to a copy (:meth:`Mapper.grid_flushed`), so a map saved mid-run holds every frame seen
+        so far and the live map goes on unharmed.
         """
         with self.map_lock:
-            self.mapper.flush()
-            grid = self.mapper.grid()
+            grid = self.mapper.grid_flushed()
         out = Path(folder or self.p["save_dir"])
         out.mkdir(parents=True, exist_ok=True)
         map_files.write_map_server(grid, out / "map.yaml", self.config.export.occupied, self.config.export.free)
         map_files.write_npz(grid, out / "map.npz")
         self.saved = True
         if self.context.ok():
-            self._publish(force=True)
+            self._publish(force=True, grid=grid)     # /map now says what the file says, until the map changes
         return out / "map.yaml"
 
     def _save_srv(self, request, response):
@@ -226,7 +225,7 @@ class OccupancyMapper(Node):
         est = self.sigma_a_estimate()
         if est is not None:
             said.append(f"sigma_a from this run's echoes: {est:.3g} ADC counts (configured "
-                        f"{self.config.occupancy.sigma_a:g}; README, 'sigma_a from the data')")
+                        f"{self.config.occupancy.sigma_a:g}; docs/evaluation.md, 'sigma_a from the data')")
         for line in said:
             if self.context.ok():
                 self.get_logger().info(line)

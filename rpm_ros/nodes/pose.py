@@ -25,6 +25,7 @@ import numpy as np
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Odometry
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from std_msgs.msg import Header, String
 
@@ -57,7 +58,11 @@ class PoseInterpolator(Node):
         self.frame_id = "camera_init"
         self.diag = Diagnostics(self)
         self.pubs = {r: self.create_publisher(PoseArray, f"{r}/{POSES_TOPIC}", qos.UPDATES) for r in radars}
-        self.create_subscription(Odometry, odom_topic, self._on_odom, qos.ODOMETRY, callback_group=Serial())
+        self.odom_topic = odom_topic
+        self.create_subscription(Odometry, odom_topic, self._on_odom,
+                                 qos.ODOMETRY_BEST_EFFORT if self.p["odometry_best_effort"] else qos.ODOMETRY,
+                                 callback_group=Serial(),
+                                 event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._odom_incompatible))
         for r in radars:
             self.create_subscription(String, f"{r}/{CONFIG_TOPIC}", lambda m, r=r: self._on_config(r, m), qos.LATCHED,
                                      callback_group=Serial())
@@ -74,6 +79,15 @@ class PoseInterpolator(Node):
             return
         with self.lock:
             self.profiles[radar] = profile
+
+    def _odom_incompatible(self, info) -> None:
+        """A publisher on the odometry topic whose QoS this subscription cannot match: say so, loudly."""
+        self.diag.count("odometry_incompatible")
+        policy = getattr(info.last_policy_kind, "name", str(info.last_policy_kind))
+        hint = (" (it publishes best effort: set odometry_best_effort: true)"
+                if "RELIABILITY" in policy.upper() and not self.p["odometry_best_effort"] else "")
+        self.get_logger().error(f"{self.odom_topic}: a publisher's QoS is incompatible with this subscription's "
+                                f"({policy}){hint}; its odometry never arrives")
 
     def _on_odom(self, msg: Odometry) -> None:
         with self.lock:

@@ -14,7 +14,7 @@ update, the strongest amplitude it reads (normally the first wall it meets);
 12 dB is the whole-dB value whose estimate lies deepest inside the best-F
 plateaus (F within 0.02 of the sweep's best) of the shipped corridor and
 hall, each at 8 and at 64 chirp loops, the worst of the four margins
-maximised (README, "sigma_a"; 11 dB comes within 0.0004 of it, so the
+maximised (docs/results.md, "sigma_a sweeps"; 11 dB comes within 0.0004 of it, so the
 choice between them is a tie-break); the square was held out at both and
 checked afterwards. (Fit on the 8-loop runs alone the rule gave 7 dB,
 whose estimate missed the 64-loop hall's plateau.) The amplitudes are
