@@ -105,7 +105,7 @@
       max_gap: 0.25
       time_offset: 0.0
     export:
-      frame_id: map
+      frame_id: ''
       occupied: 0.65
       free: 0.25
       trinary: true

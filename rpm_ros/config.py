@@ -100,7 +100,9 @@ class PoseConfig(_Validated):
 class ExportConfig(_Validated):
     """The published/saved grid."""
 
-    frame_id: str = param("map", "frame of the published map")
+    frame_id: str = param("", "frame of the published map; empty: the frame of the odometry the poses came from "
+                              "(FAST-LIO's camera_init), where the map's coordinates are; 'map' only where a "
+                              "map -> odometry transform is published")
     occupied: float = param(0.65, "P above this is occupied (100)", 0.5, 1.0)
     free: float = param(0.25, "P below this is free (0)", 0.0, 0.5)
     trinary: bool = param(True, "publish 0/100/-1 (Nav2 trinary); false: round(100 P)")

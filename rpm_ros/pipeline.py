@@ -80,6 +80,7 @@ class Mapper:
         self._selection = {r.name: self._select(r) for r in radars}
         self._taper = {name: self._aperture_taper(slots, raw) for name, (slots, _, raw) in self._selection.items()}
         self.recorder = None   # an occupancy.replay.UpdateRecorder keeps what every update reads
+        self.odometry_frame: str | None = None   # the frame the poses are in (the map's, unless export.frame_id)
         self.recent: dict[str, RecentFrames] = {}    # each radar's frames waiting for their update (the focus delay)
         self._spectra: dict[str, np.ndarray] = {}   # each radar's range-spectrum buffer, reused frame to frame
 
@@ -210,7 +211,7 @@ class Mapper:
 
     def grid(self) -> GridMap:
         """The occupancy map over the export window."""
-        return to_grid(self.logodds.layer, self.config.sar.resolution, self.config.export)
+        return to_grid(self.logodds.layer, self.config.sar.resolution, self.config.export, self.odometry_frame)
 
     def reset(self) -> None:
         """Forget everything mapped so far."""

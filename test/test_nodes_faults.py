@@ -309,3 +309,17 @@ def test_best_effort_odometry_is_named_as_incompatible_or_matched_when_asked(bes
     executor.shutdown()
     source.destroy_node()
     node.destroy_node()
+
+
+def test_the_map_is_in_the_odometry_frame_unless_a_frame_is_named():
+    from rpm_ros.config import ExportConfig
+    from rpm_ros.nodes.occupancy import OccupancyMapper
+    from rpm_ros.occupancy.export import map_frame
+    assert map_frame(ExportConfig()) == "camera_init"                    # before any pose: FAST-LIO's frame
+    assert map_frame(ExportConfig(), "odom") == "odom"
+    assert map_frame(ExportConfig(frame_id="map"), "odom") == "map"       # a user who publishes map -> odom
+    node = OccupancyMapper(parameter_overrides=EXTRINSIC)
+    node.mapper.odometry_frame = "odom"                                    # what the chirp poses said
+    grid, msg, _ = node.grid_message()
+    assert grid.frame_id == msg.header.frame_id == "odom"
+    node.destroy_node()

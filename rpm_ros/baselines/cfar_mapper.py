@@ -12,6 +12,7 @@ import numpy as np
 
 from rpm_ros.baselines.cfar import CfarConfig
 from rpm_ros.baselines.point_cloud import frame_point_cloud
+from rpm_ros.occupancy.export import map_frame
 from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.occupancy.octomap_grid import insert_scan, new_octree, project
 from rpm_ros.poses.chirp_poses import mid_frame_pose
@@ -60,7 +61,7 @@ class CfarMapper:
         """OctoMap projected over the height band of the radars."""
         lo = min(self._heights, default=0.0) + self.cfar.z_min
         hi = max(self._heights, default=0.0) + self.cfar.z_max
-        return project(self.tree, lo, hi, self.config.sar.resolution, frame=self.config.export.frame_id)
+        return project(self.tree, lo, hi, self.config.sar.resolution, frame=map_frame(self.config.export))
 
 
 def radar_velocity(radar_poses: np.ndarray, profile) -> np.ndarray:

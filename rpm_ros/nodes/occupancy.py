@@ -87,7 +87,8 @@ class OccupancyMapper(Node):
         self.create_service(Trigger, "~/save_map", self._save_srv, callback_group=group)
         self.create_service(Trigger, "~/reset", self._reset_srv, callback_group=group)
         self.create_timer(self.p["publish_period"], self._publish, callback_group=group, clock=steady_clock())
-        self.get_logger().info(f"occupancy for radars {radars}; map in frame '{self.config.export.frame_id}', "
+        self.get_logger().info(f"occupancy for radars {radars}; map in frame "
+                               f"'{self.config.export.frame_id or 'of the odometry (chirp poses)'}', "
                                f"saving to {self.p['save_dir']}")
 
     def _on_config(self, radar: str, msg: String) -> None:
@@ -149,6 +150,7 @@ class OccupancyMapper(Node):
         if slots is None:
             self.diag.drop("no_config", f"{radar}: update before its chirp_config")
             return
+        self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
         mid = mid_pose(poses_from_msg(pose_msg), slots)
         self.mapper.queue_update(Pending(radar, mid, self.config.occupancy.min_count_frames * contributions,
                                          contributions, frame), self.copy)

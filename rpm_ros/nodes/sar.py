@@ -24,6 +24,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import String
 
+from rpm_ros.occupancy.export import map_frame
 from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.errors import RpmError
 from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, frame_from_image, frame_from_iq, parse_chirp_config
@@ -163,6 +164,7 @@ class SarBackprojection(Node):
         except RpmError as exc:
             self.diag.drop("bad_frame", str(exc))
             return
+        self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
         cells = self.mapper.last_cells
         mag = np.abs(self.mapper.sar.sum.get(cells.ix, cells.iy))
         cnt = self.mapper.sar.count.get(cells.ix, cells.iy)
@@ -207,7 +209,7 @@ class SarBackprojection(Node):
         img = np.flipud(np.clip((db - top + 40.0) / 40.0 * 255, 0, 255).astype(np.uint8))
         msg = Image(height=h, width=w, encoding="mono8", is_bigendian=0, step=w)
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = self.config.export.frame_id
+        msg.header.frame_id = map_frame(self.config.export, self.mapper.odometry_frame)
         msg.data = array.array("B", img.tobytes())
         self.image_pub.publish(msg)
 

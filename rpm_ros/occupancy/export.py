@@ -24,15 +24,25 @@ def export_window(layer: TiledLayer, resolution: float, grow_step: float) -> tup
     return ix0, iy0, ix1 - ix0, iy1 - iy0
 
 
-def to_grid(layer: TiledLayer, resolution: float, export: ExportConfig) -> GridMap:
-    """Probability grid ``sigmoid(L)`` (NaN unknown) over the export window."""
+ODOMETRY_FRAME = "camera_init"      # FAST-LIO's odometry frame: the map's frame before any pose names one
+
+
+def map_frame(export: ExportConfig, odometry_frame: str | None = None) -> str:
+    """The published map's frame: ``export.frame_id`` where set, else the odometry's frame (whose coordinates
+    the cells are in), else :data:`ODOMETRY_FRAME`."""
+    return export.frame_id or odometry_frame or ODOMETRY_FRAME
+
+
+def to_grid(layer: TiledLayer, resolution: float, export: ExportConfig, odometry_frame: str | None = None) -> GridMap:
+    """Probability grid ``sigmoid(L)`` (NaN unknown) over the export window, in :func:`map_frame`."""
+    frame = map_frame(export, odometry_frame)
     win = export_window(layer, resolution, export.grow_step)
     if win is None:
-        return GridMap(np.full((1, 1), np.nan), (0.0, 0.0), resolution, export.frame_id)
+        return GridMap(np.full((1, 1), np.nan), (0.0, 0.0), resolution, frame)
     ix0, iy0, w, h = win
     logodds = layer.dense(ix0, iy0, w, h).astype(np.float64)
     prob = 1.0 / (1.0 + np.exp(-logodds))
-    return GridMap(prob, (ix0 * resolution, iy0 * resolution), resolution, export.frame_id)
+    return GridMap(prob, (ix0 * resolution, iy0 * resolution), resolution, frame)
 
 
 def occupancy_grid_data(grid: GridMap, export: ExportConfig) -> np.ndarray:
