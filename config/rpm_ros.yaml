@@ -104,6 +104,7 @@
     pose:
       max_gap: 0.25
       time_offset: 0.0
+      interpolation: cubic
     export:
       frame_id: ''
       occupied: 0.65

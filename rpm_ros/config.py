@@ -94,6 +94,8 @@ class PoseConfig(_Validated):
 
     max_gap: float = param(0.25, "largest odometry bracket a frame may be posed across", 0.001, 10.0, unit="s")
     time_offset: float = param(0.0, "added to radar stamps before posing (radar clock to odometry clock)", -10.0, 10.0, unit="s")
+    interpolation: str = param("cubic", "translation between odometry samples: cubic (Hermite, velocities from the "
+                                        "neighbouring samples; focuses turns) or linear", choices=("cubic", "linear"))
 
 
 @dataclass(frozen=True)

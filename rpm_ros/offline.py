@@ -118,7 +118,7 @@ def _map_frames(run: RunInput, mapper: Mapper, config: MapperConfig, progress) -
                 poses = run.frame_poses(ref)
             else:
                 poses = chirp_radar_poses(run.track, ref.stamp, setup.profile, setup.body_T_radar,
-                                          config.pose.max_gap, config.pose.time_offset)
+                                          config.pose.max_gap, config.pose.time_offset, config.pose.interpolation)
             mapper.integrate(ref.radar, ref.load(), poses)
             stats["frames_used"][ref.radar] += 1
         except (PoseError, FrameError) as exc:

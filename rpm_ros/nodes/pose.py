@@ -17,6 +17,7 @@ starve another (with all of them in the node's one group, one radar's
 """
 from __future__ import annotations
 
+import itertools
 import threading
 import time
 from collections import deque
@@ -155,19 +156,28 @@ class PoseInterpolator(Node):
                        key=lambda x: (x[0], x[1]))
         if not ready:
             return
-        track = PoseTrack(np.array([o[0] for o in self.odom]), np.array([o[1] for o in self.odom]),
-                          np.array([o[2] for o in self.odom]))
+        stamps = np.fromiter((o[0] for o in self.odom), np.float64, len(self.odom))
         for item in ready:
             self.pending.remove(item)
             t, radar, header, _ = item
             try:
-                poses = chirp_radar_poses(track, t, self.profiles[radar], self.extrinsics[radar],
-                                          self.config.max_gap, self.config.time_offset)
+                poses = chirp_radar_poses(self._track_around(stamps, t + self.config.time_offset, self._last_chirp(item)),
+                                          t, self.profiles[radar], self.extrinsics[radar],
+                                          self.config.max_gap, self.config.time_offset, self.config.interpolation)
             except PoseError as exc:
                 self.diag.drop("pose", f"{radar} frame {t:.6f}: {exc}")
                 continue
             self.pubs[radar].publish(poses_to_msg(poses.reshape(-1, 4, 4), header.stamp, self.frame_id))
             self.diag.count("published")
+
+    def _track_around(self, stamps: np.ndarray, first: float, last: float) -> PoseTrack:
+        """The odometry samples that bracket ``first`` .. ``last`` [s], with two more each side (the cubic's
+        velocities read a sample's neighbours): the same poses as the whole buffer, without rebuilding it."""
+        a = max(int(np.searchsorted(stamps, first, side="right")) - 3, 0)
+        b = min(int(np.searchsorted(stamps, last, side="left")) + 3, len(stamps))
+        window = list(itertools.islice(self.odom, a, b))
+        return PoseTrack(stamps[a:b], np.array([o[1] for o in window]).reshape(-1, 3),
+                         np.array([o[2] for o in window]).reshape(-1, 4))
 
     def _last_chirp(self, item) -> float | None:
         profile = self.profiles.get(item[1])

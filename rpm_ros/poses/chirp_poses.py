@@ -8,14 +8,14 @@ from rpm_ros.radar.profile import ChirpProfile
 
 
 def chirp_radar_poses(track: PoseTrack, frame_stamp: float, profile: ChirpProfile, body_T_radar: np.ndarray,
-                      max_gap: float, time_offset: float = 0.0) -> np.ndarray:
+                      max_gap: float, time_offset: float = 0.0, interpolation: str = "cubic") -> np.ndarray:
     """world_T_radar (loops, slots, 4, 4) at each chirp's start; raises PoseError when not bracketed.
 
     ``frame_stamp`` [s] is the frame start on the radar clock; ``time_offset``
-    [s] converts it to the odometry clock.
+    [s] converts it to the odometry clock; ``interpolation``: see :meth:`PoseTrack.at`.
     """
     times = frame_stamp + time_offset + profile.chirp_start_times()
-    return track.at(times, max_gap) @ body_T_radar
+    return track.at(times, max_gap, interpolation) @ body_T_radar
 
 
 def extrinsic_matrix(extrinsic_T, extrinsic_R) -> np.ndarray:

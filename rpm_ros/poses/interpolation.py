@@ -1,8 +1,12 @@
 """Pose at any time from timestamped odometry (docs/method.md).
 
-Linear in translation and slerp in rotation between the two samples that
-bracket each time; never extrapolated. Shared by the offline mapper, the
-simulator's tests and the pose node.
+Translation: a cubic Hermite curve between the two samples that bracket
+each time, with each sample's velocity the derivative of the parabola
+through it and its two neighbours (``cubic``, the default), or a straight
+line (``linear``). At 77 GHz a millimetre is 3.2 rad of phase: in a 1 m/s,
+1 rad/s turn sampled at 10 Hz the straight line errs by about 1.2 mm, the
+cubic by a few hundredths of one. Rotation: slerp. Never extrapolated.
+Shared by the offline mapper, the simulator's tests and the pose node.
 """
 from __future__ import annotations
 
@@ -54,14 +58,40 @@ class PoseTrack:
             raise PoseError(f"odometry bracket of {gap:.3f} s around {lo:.6f}..{hi:.6f} s exceeds "
                             f"max_gap {max_gap:.3f} s")
 
-    def at(self, times: np.ndarray, max_gap: float = np.inf) -> np.ndarray:
-        """Body poses (..., 4, 4) at ``times`` [s] (any shape); raises :class:`PoseError` if not bracketed."""
+    def at(self, times: np.ndarray, max_gap: float = np.inf, interpolation: str = "cubic") -> np.ndarray:
+        """Body poses (..., 4, 4) at ``times`` [s] (any shape); raises :class:`PoseError` if not bracketed.
+
+        ``interpolation``: ``cubic`` (Hermite) or ``linear`` translation between the bracketing samples.
+        """
         times = np.asarray(times, dtype=np.float64)
         self.check(times, max_gap)
         i, u = self.bracket(times)
-        p = self.positions[i] + (self.positions[i + 1] - self.positions[i]) * u[..., None]
+        p0, p1 = self.positions[i], self.positions[i + 1]
+        if interpolation == "linear":
+            p = p0 + (p1 - p0) * u[..., None]
+        elif interpolation == "cubic":
+            h = (self.stamps[i + 1] - self.stamps[i])[..., None]
+            u3 = u[..., None]
+            p = ((2 * u3 ** 3 - 3 * u3 ** 2 + 1) * p0 + (u3 ** 3 - 2 * u3 ** 2 + u3) * h * self.velocity(i)
+                 + (-2 * u3 ** 3 + 3 * u3 ** 2) * p1 + (u3 ** 3 - u3 ** 2) * h * self.velocity(i + 1))
+        else:
+            raise PoseError(f"interpolation must be 'cubic' or 'linear', found {interpolation!r}")
         q = slerp(self.quaternions[i], self.quaternions[i + 1], u)
         return transform(quaternion_to_matrix(q), p)
+
+    def velocity(self, k: np.ndarray) -> np.ndarray:
+        """Velocity [m/s] at samples ``k``: the derivative at ``t_k`` of the parabola through samples k - 1, k,
+        k + 1 (at the track's ends, the slope to the one neighbour)."""
+        k = np.asarray(k)
+        n = len(self.stamps)
+        lo, hi = np.maximum(k - 1, 0), np.minimum(k + 1, n - 1)
+        t, p = self.stamps, self.positions
+        h_prev, h_next = t[k] - t[lo], t[hi] - t[k]
+        d_prev = (p[k] - p[lo]) / np.where(h_prev > 0, h_prev, 1.0)[..., None]
+        d_next = (p[hi] - p[k]) / np.where(h_next > 0, h_next, 1.0)[..., None]
+        both = (h_prev > 0) & (h_next > 0)
+        w_prev = np.where(both, h_next / np.where(both, h_prev + h_next, 1.0), (h_prev > 0).astype(float))
+        return w_prev[..., None] * d_prev + (1.0 - w_prev)[..., None] * d_next
 
 
 def antenna_positions(body_poses: np.ndarray, body_T_radar: np.ndarray, antennas: np.ndarray) -> np.ndarray:
