@@ -40,13 +40,14 @@ class _Segment:
     mmap: np.memmap | None = field(default=None, repr=False)
 
 
-def find_profile(folder: Path) -> ChirpProfile | None:
-    """The chirp profile of the single ``*.mmwave.json`` in ``folder``, or ``None`` if there is none."""
+def find_profile(folder: Path, problems: list[str] | None = None) -> ChirpProfile | None:
+    """The chirp profile of the single ``*.mmwave.json`` in ``folder``, or ``None`` if there is none; what the
+    file leaves to assumption (no chirp table) is appended to ``problems``."""
     found = sorted(folder.glob("*.mmwave.json"))
     if len(found) > 1:
         raise CaptureError(f"{folder}: found {len(found)} *.mmwave.json files ({', '.join(p.name for p in found)}); "
                            "pass the chirp configuration explicitly")
-    return ChirpProfile.from_mmwave_json(found[0]) if found else None
+    return ChirpProfile.from_mmwave_json(found[0], problems) if found else None
 
 
 def read_start_time(path: Path) -> float:
@@ -74,7 +75,7 @@ class Capture:
         if not self.folder.is_dir():
             raise CaptureError(f"{self.folder}: capture folder not found")
         self.problems: list[str] = []
-        self.profile = profile or find_profile(self.folder) or self._default_profile()
+        self.profile = profile or find_profile(self.folder, self.problems) or self._default_profile()
         files = self._discover()
         self.chips = tuple(sorted(files))
         self._segments = {chip: [self._open_segment(chip, seq, paths) for seq, paths in sorted(files[chip].items())]

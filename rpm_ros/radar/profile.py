@@ -152,8 +152,14 @@ class ChirpProfile:
 
     # --- mmWave Studio JSON --------------------------------------------
     @classmethod
-    def from_mmwave_json(cls, path: str | Path) -> "ChirpProfile":
-        """Parse the fields rpm_ros needs from an mmWave Studio ``*.mmwave.json``."""
+    def from_mmwave_json(cls, path: str | Path, problems: list[str] | None = None) -> "ChirpProfile":
+        """Parse the fields rpm_ros needs from an mmWave Studio ``*.mmwave.json``, and check its chirp table.
+
+        The devices' ``rlChirps`` say which TX each chirp of a loop fires (:func:`firing_order`); rpm_ros's
+        virtual array is TI's cascade TDM order, slot ``s`` firing TX id ``11 - s``, and a file that fires
+        another order is refused by name. A file with no chirp table is read with that order assumed,
+        noted in ``problems``.
+        """
         path = Path(path)
         try:
             doc = json.loads(path.read_text())
@@ -169,15 +175,51 @@ class ChirpProfile:
             if other != profiles[0]:
                 diff = [f.name for f in fields(cls) if getattr(other, f.name) != getattr(profiles[0], f.name)]
                 raise ConfigError(f"{path}: mmWaveDevices[{i}] disagrees with mmWaveDevices[0] on {diff}")
-        return profiles[0]
+        profile = profiles[0]
+        order = firing_order(devices, path, profile)
+        expected = tuple(11 - s for s in range(profile.n_tx_slots))
+        if order is None:
+            if problems is not None:
+                problems.append(f"{path}: no rlChirps chirp table; assumed TI's cascade order (slot s fires TX id "
+                                "11 - s)")
+        else:
+            listed = {_index(dev.get("mmWaveDeviceId", i), "mmWaveDeviceId", path, f"mmWaveDevices[{i}]")
+                      for i, dev in enumerate(devices)}
+            silent = [k for k, tx in enumerate(order) if tx is None and expected[k] // 3 in listed]
+            if silent:
+                raise ConfigError(f"{path}: chirp {profile.chirp_start_idx + silent[0]} (TDM slot {silent[0]}) fires "
+                                  f"no TX; TI's cascade order fires TX id {expected[silent[0]]} there, on device "
+                                  f"{expected[silent[0]] // 3}")
+        wrong = [k for k, (a, b) in enumerate(zip(order or (), expected)) if a is not None and a != b]
+        if wrong:
+            slot = wrong[0]
+            raise ConfigError(f"{path}: chirp {profile.chirp_start_idx + slot} (TDM slot {slot}) fires TX id "
+                              f"{order[slot]} (TX{order[slot] + 1} in TI's numbering); rpm_ros's virtual array needs "
+                              f"TI's cascade order, slot s firing TX id 11 - s (here TX id {expected[slot]}). Firing "
+                              f"order found: {list(order)}; capture again with the cascade MIMO chirp table")
+        return profile
 
     def to_mmwave_json(self, n_devices: int = 4) -> dict:
-        """The mmWave Studio JSON layout holding this profile, for ``n_devices`` chips."""
+        """The mmWave Studio JSON layout holding this profile, for ``n_devices`` chips, with the chirp table of
+        TI's cascade order (slot ``s`` fires TX id ``11 - s``; ``txEnable`` as hex strings, as mmWave Studio
+        writes them)."""
         profile = {key: getattr(self, name) for name, key in _PROFILE_KEYS.items()}
         frame = {key: getattr(self, name) for name, key in _FRAME_KEYS.items()}
-        device = {"rfConfig": {"rlProfiles": [{"rlProfileCfg_t": profile}], "rlFrameCfg_t": frame}}
+
+        def chirps(device: int) -> list[dict]:
+            table = []
+            for slot in range(self.n_tx_slots):
+                tx = 11 - slot
+                enable = 1 << (tx % 3) if tx // 3 == device else 0
+                table.append({"rlChirpCfg_t": {"chirpStartIdx": self.chirp_start_idx + slot,
+                                               "chirpEndIdx": self.chirp_start_idx + slot, "profileId": 0,
+                                               "txEnable": hex(enable)}})
+            return table
+
         return {"configGenerator": "rpm_ros", "mmWaveDevices": [
-            {"mmWaveDeviceId": i, **json.loads(json.dumps(device))} for i in range(n_devices)]}
+            {"mmWaveDeviceId": i, "rfConfig": {"rlProfiles": [{"rlProfileCfg_t": dict(profile)}],
+                                               "rlFrameCfg_t": dict(frame), "rlChirps": chirps(i)}}
+            for i in range(n_devices)]}
 
     def write_mmwave_json(self, path: str | Path, n_devices: int = 4) -> Path:
         """Write :meth:`to_mmwave_json` to ``path``."""
@@ -197,6 +239,53 @@ class ChirpProfile:
                 "first_sample_freq_hz": self.first_sample_freq}
 
 
+def firing_order(devices: list, path: Path, profile: ChirpProfile) -> tuple[int | None, ...] | None:
+    """The TX id each TDM slot fires, from every device's ``rfConfig.rlChirps``; None where no device has one.
+
+    Device ``d`` (``mmWaveDeviceId``, else its place in the list: master, slave1, slave2, slave3) drives TX
+    ids ``3 d .. 3 d + 2``; ``txEnable`` bit ``b`` of its chirp entry enables TX id ``3 d + b``. Every slot of
+    the frame (``chirpStartIdx`` .. ``chirpEndIdx``) fires at most one TX; a slot that none of the listed
+    devices fires reads None (a capture of fewer chips lists fewer devices).
+    """
+    tables = [(_index(dev.get("mmWaveDeviceId", i), "mmWaveDeviceId", path, f"mmWaveDevices[{i}]"),
+               dev.get("rfConfig", {}).get("rlChirps")) for i, dev in enumerate(devices)]
+    if all(table is None for _, table in tables):
+        return None
+    fired: dict[int, list[int]] = {c: [] for c in range(profile.chirp_start_idx, profile.chirp_end_idx + 1)}
+    for device, table in tables:
+        where = f"mmWaveDevices[{device}].rfConfig.rlChirps"
+        if not isinstance(table, list):
+            raise ConfigError(f"{path}: {where} must be a list of chirp entries, found {table!r}")
+        enabled: dict[int, int] = {}
+        for k, entry in enumerate(table):
+            cfg = entry.get("rlChirpCfg_t", entry) if isinstance(entry, dict) else None
+            if not isinstance(cfg, dict) or not {"chirpStartIdx", "chirpEndIdx", "txEnable"} <= set(cfg):
+                raise ConfigError(f"{path}: {where}[{k}] needs chirpStartIdx, chirpEndIdx and txEnable, found {entry!r}")
+            lo, hi = (_index(cfg[key], key, path, f"{where}[{k}]") for key in ("chirpStartIdx", "chirpEndIdx"))
+            bits = _index(cfg["txEnable"], "txEnable", path, f"{where}[{k}]")
+            for c in range(lo, hi + 1):
+                enabled[c] = bits
+        for c in fired:
+            fired[c] += [3 * device + b for b in range(3) if enabled.get(c, 0) >> b & 1]
+    for c, txs in fired.items():
+        if len(txs) > 1:
+            named = ", ".join(f"TX id {t}" for t in txs)
+            raise ConfigError(f"{path}: chirp {c} fires {len(txs)} TX ({named}); TDM-MIMO needs exactly one per chirp")
+    return tuple(txs[0] if txs else None for _, txs in sorted(fired.items()))
+
+
+def _index(value, key: str, path: Path, where: str) -> int:
+    """A non-negative integer field, written as a number or as a string ("0x1", "3"), as mmWave Studio does."""
+    try:
+        number = int(value, 0) if isinstance(value, str) else value
+    except ValueError:
+        number = None
+    if isinstance(number, bool) or not isinstance(number, int) or number < 0:
+        raise ConfigError(f"{path}: {where}.{key} must be a non-negative integer (or a hex string such as "
+                          f"'0x1'), found {value!r}")
+    return number
+
+
 def _get(doc, keys: list, path: Path, prefix: str = ""):
     node = doc
     for depth, key in enumerate(keys):
@@ -211,9 +300,10 @@ def _get(doc, keys: list, path: Path, prefix: str = ""):
 
 
 def _number(value, key: str, path: Path, where: str) -> float:
+    """A numeric field: a number, or a string of one, decimal or hex ("0xb"), as mmWave Studio writes them."""
     if isinstance(value, str):
         try:
-            value = float(value)
+            value = int(value, 0) if value.strip().lower().startswith("0x") else float(value)
         except ValueError:
             raise ConfigError(f"{path}: field {where}.{key} must be a number, found {value!r}") from None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
