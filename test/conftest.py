@@ -23,9 +23,10 @@ def tone(profile: ChirpProfile, distance: float, amplitude: complex = 1000.0) ->
     return amplitude * np.exp(1j * phase)
 
 
-# the C kernels' code paths: the machine's own build, AVX2 without AVX-512, and x86-64 without SIMD
-# intrinsics (the scalar loops every path ends with)
-_C_TARGETS = {"native": (None, None), "avx2": ("-march=x86-64-v3", "avx2"), "scalar": ("-march=x86-64", "sse2")}
+# the C kernels' code paths: the machine's own build, AVX2 without AVX-512, x86-64 without SIMD intrinsics (the
+# scalar loops every path ends with), and -mavx2 alone (no FMA: the AVX2 paths, which need FMA, stand aside)
+_C_TARGETS = {"native": (None, None), "avx2": ("-march=x86-64-v3", "avx2"), "scalar": ("-march=x86-64", "sse2"),
+               "avx2-without-fma": ("-march=x86-64 -mavx2", "avx2")}
 
 
 @pytest.fixture(params=list(_C_TARGETS))

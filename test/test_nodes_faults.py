@@ -323,3 +323,15 @@ def test_the_map_is_in_the_odometry_frame_unless_a_frame_is_named():
     grid, msg, _ = node.grid_message()
     assert grid.frame_id == msg.header.frame_id == "odom"
     node.destroy_node()
+
+
+def test_the_sar_node_warms_its_kernel_up_before_it_subscribes_to_any_frame(monkeypatch):
+    from rpm_ros.nodes import sar
+    order = []
+    real_warm, real_sub = sar.SarMap.warm_up, sar.SarBackprojection.create_subscription
+    monkeypatch.setattr(sar.SarMap, "warm_up", lambda self: order.append(f"warm {self.kernel}") or real_warm(self))
+    monkeypatch.setattr(sar.SarBackprojection, "create_subscription",
+                        lambda self, *a, **k: order.append(f"subscribe {a[1]}") or real_sub(self, *a, **k))
+    node = sar.SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("sar.backend", value="exact")])
+    assert order[0] == "warm native" and any(o.startswith("subscribe radar0/adc_raw") for o in order[1:])
+    node.destroy_node()

@@ -202,3 +202,72 @@ def test_without_the_c_kernel_exact_falls_back_to_torch_with_a_warning_and_group
         assert SarMap(_cfg(backend="exact", compile=True)).kernel == "compiled"
     with pytest.raises(ConfigError, match="grouped.*no C compiler"):
         SarMap(_cfg(backend="grouped"))
+
+
+def _tiny_frame():
+    rng = np.random.default_rng(7)
+    spectrum = (rng.normal(size=(12, 128)) + 1j * rng.normal(size=(12, 128))).astype(np.complex64)
+    tx = rng.normal(scale=0.05, size=(12, 3)).astype(np.float32)
+    cells = np.array([[1.0, 0.2, 0.0], [2.5, -0.4, 0.0], [4.0, 1.0, 0.0]], np.float32)
+    return spectrum, tx, tx[::-1].copy(), cells, ChirpProfile(num_loops=1, num_samples=64, ramp_end_us=20.0)
+
+
+def test_with_no_compiler_at_all_exact_back_projects_with_eager_torch_and_says_so_once(monkeypatch, tmp_path):
+    from rpm_ros.sar import native
+    monkeypatch.setenv("CC", str(tmp_path / "no-cc"))
+    monkeypatch.setenv("CXX", str(tmp_path / "no-cxx"))
+    monkeypatch.setattr(native, "_state", {})
+    with pytest.warns(RuntimeWarning, match="needs a C/C\\+\\+ compiler, and none was found") as caught:
+        m = SarMap(_cfg(backend="exact", compile=True))
+    assert m.kernel == "eager" and len(caught) == 1
+    assert "is not an executable" in native.build_error()
+    reference = SarMap(_cfg(backend="eager"))._backproject(*_tiny_frame())
+    np.testing.assert_array_equal(m._backproject(*_tiny_frame()), reference)
+
+
+def test_a_torch_compile_failure_at_the_first_frame_switches_to_eager_for_good(monkeypatch):
+    from rpm_ros.sar import native, sar_map
+    monkeypatch.setattr(native, "_state", {"error": "not built in this test"})
+    monkeypatch.setattr(sar_map, "_compile_failures", [])
+    real = sar_map.backproject
+
+    def inductor_fails(*args, compile=False, **kwargs):
+        if compile:
+            raise RuntimeError("InductorError: CppCompileError")
+        return real(*args, compile=False, **kwargs)
+
+    monkeypatch.setattr(sar_map, "backproject", inductor_fails)
+    with pytest.warns(RuntimeWarning, match="using torch.compile"):
+        m = SarMap(_cfg(backend="exact", compile=True))
+    assert m.kernel == "compiled"
+    with pytest.warns(RuntimeWarning, match="torch.compile failed .RuntimeError: InductorError.*eager torch from now on"):
+        first = m._backproject(*_tiny_frame())
+    assert m.kernel == "eager"
+    np.testing.assert_array_equal(first, SarMap(_cfg(backend="eager"))._backproject(*_tiny_frame()))
+    with pytest.warns(RuntimeWarning, match="torch.compile failed here before"):
+        assert SarMap(_cfg(backend="torch", compile=True)).kernel == "eager"     # later maps start eager
+
+
+def test_the_c_kernel_builds_with_the_next_target_flag_when_one_is_refused(monkeypatch, tmp_path):
+    from rpm_ros.sar import native
+    monkeypatch.delenv("RPM_ROS_KERNEL_FLAGS", raising=False)
+    monkeypatch.setenv("RPM_ROS_CACHE", str(tmp_path))
+    monkeypatch.setattr(native, "TARGETS", ("-march=no-such-cpu", "-mcpu=no-such-cpu", ""))
+    monkeypatch.setattr(native, "_state", {})
+    assert native.available(), native.build_error()
+    assert native._state["flags"] == ""
+    spectrum, tx, rx, cells, profile = _tiny_frame()
+    out = native.backproject(spectrum, tx, rx, cells, 1.0 / profile.range_bin_spacing(2), 2 * profile.centre_sample_freq
+                             / 299792458.0)
+    assert out.shape == (3,) and np.all(np.isfinite(out))
+
+
+def test_the_kernel_cache_tells_cpus_apart_by_what_arm_and_x86_report():
+    from rpm_ros.sar.native import cpu_tag
+    arm = "processor\t: 0\nBogoMIPS\t: 50.00\nFeatures\t: fp asimd evtstrm aes\nCPU implementer\t: 0x41\nCPU part\t: 0xd0c\n"
+    other_core = arm.replace("0xd0c", "0xd40")
+    fewer_features = arm.replace(" aes", "")
+    assert len({cpu_tag(arm), cpu_tag(other_core), cpu_tag(fewer_features)}) == 3
+    assert cpu_tag(arm + "BogoMIPS\t: 99.0\n") == cpu_tag(arm)           # what does not change the code, ignored
+    x86 = "model name\t: Some CPU\nflags\t\t: fpu sse2 avx2 fma\ncpu MHz\t\t: 2000\n"
+    assert cpu_tag(x86) != cpu_tag(x86.replace(" fma", "")) and cpu_tag(x86) == cpu_tag(x86.replace("2000", "3100"))

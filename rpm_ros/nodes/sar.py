@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import array
 import threading
+import warnings
 import time
 from collections import OrderedDict
 
@@ -25,6 +26,7 @@ from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import String
 
 from rpm_ros.occupancy.export import map_frame
+from rpm_ros.sar.sar_map import SarMap
 from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.errors import RpmError
 from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, frame_from_image, frame_from_iq, parse_chirp_config
@@ -54,6 +56,7 @@ class SarBackprojection(Node):
         self.load: float | None = None
         self.lock = threading.Lock()
         self.diag = Diagnostics(self)
+        self._warm_up()                     # before any subscription exists: no frame waits on a compiler
         self.pubs = {r: self.create_publisher(PointCloud2, f"{r}/{UPDATE_TOPIC}", qos.UPDATES) for r in radars}
         self.frame_subs = {}
         for r in radars:
@@ -74,6 +77,19 @@ class SarBackprojection(Node):
                               clock=steady_clock())
         self.get_logger().info(f"back-projecting radars {radars} on {self.config.sar.device} "
                                f"({self.config.sar.backend})")
+
+    def _warm_up(self) -> None:
+        """Build or compile the back-projection kernel now (torch.compile's first call takes tens of seconds
+        on a CPU; the C kernel's build about one), and say so in the log."""
+        self.get_logger().info(f"warming up the {self.config.sar.backend} back-projection kernel on "
+                               f"{self.config.sar.device} before accepting frames ...")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            kernel = SarMap(self.config.sar)
+            seconds = kernel.warm_up()
+        for w in caught:
+            self.get_logger().warning(str(w.message))
+        self.get_logger().info(f"back-projection kernel '{kernel.kernel}' ready in {seconds:.1f} s")
 
     def _on_config(self, radar: str, msg: String) -> None:
         try:

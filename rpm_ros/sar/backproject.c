@@ -16,7 +16,13 @@
  */
 #include <math.h>
 #include <stdint.h>
-#ifdef __AVX2__
+/* The AVX2 paths use FMA too: a build with -mavx2 alone takes the SSE/scalar paths. */
+#if defined(__AVX2__) && defined(__FMA__)
+#define RPM_AVX2 1
+#else
+#define RPM_AVX2 0
+#endif
+#if RPM_AVX2
 #include <immintrin.h>
 #endif
 
@@ -71,7 +77,7 @@ typedef __mmask16 vmask;
 #define v_mand(a, b) ((vmask)((a) & (b)))
 #define v_store_int(p, x) _mm512_storeu_si512((void *)(p), _mm512_cvttps_epi32(x))
 #define v_rsqrt(x) _mm512_rsqrt14_ps(x)
-#elif defined(__AVX2__)
+#elif RPM_AVX2
 #define VW 8
 typedef __m256 vf;
 typedef __m256 vmask;
@@ -137,7 +143,7 @@ static inline void store_rotation(vf t, vmask valid, float *sn, float *cs) {
 }
 #endif
 
-#ifdef __AVX2__
+#if RPM_AVX2
 /* Eight cells' complex pairs (p[0], p[1]) at p = base + 2 q[j]: 16-byte loads transposed into planes,
  * re0 = Re p[0], im0 = Im p[0], re1 = Re p[1], im1 = Im p[1] (cell j in lane j). */
 static inline void load_pairs8(const float *base, const int32_t *q, __m256 *re0, __m256 *im0, __m256 *re1,
@@ -173,7 +179,7 @@ static inline void add_tile(double *out, float *ar, float *ai, int n) {
 static inline void accumulate(const float *row, const int32_t *idx, const float *frac, const float *cs,
                               const float *sn, float *ar, float *ai, int n) {
     int j = 0;
-#ifdef __AVX2__
+#if RPM_AVX2
     for (; j + 8 <= n; j += 8) {
         __m256 r0, i0, r1, i1;
         load_pairs8(row, idx + j, &r0, &i0, &r1, &i1);
@@ -269,7 +275,7 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
  * for vg = v * n_groups + g in [vg_begin, vg_end). S: (L * V, K, 2) interleaved; W: (n_groups, G_max, 2, n_nu),
  * real and imaginary parts apart (the sums over nu vectorise); X: (n_vg, n_kb, n_nu, 2) interleaved. */
 #define MAX_NU 1024
-#ifdef __AVX2__
+#if RPM_AVX2
 /* Q range bins kk0..kk0+Q-1 of one (v, g): the Doppler points in blocks of 16 (AVX-512) or 8 stay in
  * registers over the group's loops (4 FMAs per twiddle pair loaded and per spectrum value broadcast). n_nu % 8 == 0. */
 static inline void group_dft_bins(const float *col, int64_t stride, int len, const float *w0, int64_t n_nu,
@@ -327,7 +333,7 @@ int rpm_group_dft(const float *spec, int64_t n_virtual, int64_t n_bins, const in
                   const int32_t *group_len, int64_t n_groups, int64_t g_max, const float *twiddle, int64_t n_nu,
                   int64_t k_lo, int64_t n_kb, int64_t vg_begin, int64_t vg_end, float *x) {
     if (n_nu > MAX_NU) return -1;
-#ifdef __AVX2__
+#if RPM_AVX2
     if (n_nu % 8 == 0) {
         for (int64_t vg = vg_begin; vg < vg_end; vg++) {
             const int64_t v = vg / n_groups, g = vg % n_groups;
@@ -371,7 +377,7 @@ int rpm_group_dft(const float *spec, int64_t n_virtual, int64_t n_bins, const in
 static inline void lookup(const float *plane, int64_t n_nu, const int32_t *idx, const float *fk, const float *fn,
                           const float *cs, const float *sn, float *ar, float *ai, int n) {
     int j = 0;
-#ifdef __AVX2__
+#if RPM_AVX2
     for (; j + 8 <= n; j += 8) {
         __m256 r00, i00, r01, i01, r10, i10, r11, i11;
         load_pairs8(plane, idx + j, &r00, &i00, &r01, &i01);

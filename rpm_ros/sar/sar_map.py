@@ -69,10 +69,32 @@ class SarMap:
         if cfg.backend == "exact" and self.device.type == "cpu":
             if native.available():
                 return "native"
-            import warnings
-            warnings.warn(f"sar.backend exact: the C kernel is unavailable ({native.build_error()}); "
-                          "using torch.compile, about 3x slower", RuntimeWarning, stacklevel=3)
-        return "compiled" if cfg.compile else "eager"
+            if compile_unavailable(self.device) is None and cfg.compile:
+                _warn(f"sar.backend exact: the C kernel is unavailable ({native.build_error()}); using "
+                      "torch.compile, about 3x slower")
+                return "compiled"
+        if not cfg.compile:
+            return "eager"
+        why = compile_unavailable(self.device)
+        if why is not None:
+            _warn(f"sar.backend {cfg.backend}: {why}; back-projecting with eager torch, much slower")
+            return "eager"
+        return "compiled"
+
+    def warm_up(self) -> float:
+        """Run the chosen kernel once on a tiny frame (builds the C kernel, compiles torch.compile's graph);
+        returns the seconds it took. A node calls it before it accepts frames: a first torch.compile call
+        takes tens of seconds on a CPU."""
+        import time
+
+        start = time.monotonic()
+        profile = ChirpProfile(num_loops=self.config.group_loops if self.kernel == "grouped" else 1)
+        n = profile.num_loops * profile.n_tx_slots
+        spectrum = np.zeros((n, profile.num_samples * self.config.upsample), np.complex64)
+        tx = np.zeros((n, 3), np.float32)
+        cells = np.array([[1.0, 0.0, 0.0], [2.0, 0.5, 0.0]], np.float32)
+        self._backproject(spectrum, tx, tx.copy(), cells, profile)
+        return time.monotonic() - start
 
     def integrate(self, spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, radar_pose: np.ndarray,
                   profile: ChirpProfile) -> FrameCells:
@@ -102,7 +124,6 @@ class SarMap:
         return FrameCells(ix, iy, values, float(spectrum.shape[0]))
 
     def _backproject(self, spectrum, tx, rx, cells, profile: ChirpProfile) -> np.ndarray:
-        dev = self.device
         upsample = spectrum.shape[1] // profile.num_samples
         inv_bin = float(1.0 / profile.range_bin_spacing(upsample))
         turns = float(2.0 * profile.centre_sample_freq / SPEED_OF_LIGHT)
@@ -112,6 +133,18 @@ class SarMap:
             return native.backproject_grouped(spectrum, tx, rx, cells, inv_bin, turns, profile.num_loops,
                                               self.config.group_loops, self.config.doppler_oversample,
                                               threads=torch.get_num_threads())
+        if self.kernel == "compiled":
+            try:
+                return self._backproject_torch(spectrum, tx, rx, cells, inv_bin, turns, compile=True)
+            except Exception as exc:            # a compiler or Triton failing at the first real call
+                _compile_failures.append(f"torch.compile failed here before ({type(exc).__name__})")
+                _warn(f"torch.compile failed ({type(exc).__name__}: {str(exc)[:300]}); back-projecting with "
+                      "eager torch from now on")
+                self.kernel = "eager"
+        return self._backproject_torch(spectrum, tx, rx, cells, inv_bin, turns, compile=False)
+
+    def _backproject_torch(self, spectrum, tx, rx, cells, inv_bin: float, turns: float, compile: bool) -> np.ndarray:
+        dev = self.device
         n_q = len(cells)
         spec = torch.from_numpy(np.ascontiguousarray(spectrum))
         sr_all = _pad_rows(spec.real.contiguous(), CHANNEL_BLOCK).to(dev)
@@ -126,7 +159,7 @@ class SarMap:
             for c0 in range(0, sr_all.shape[0], CHANNEL_BLOCK):
                 sl = slice(c0, c0 + CHANNEL_BLOCK)
                 a, b = backproject(sr_all[sl], si_all[sl], tx_all[sl], rx_all[sl], q, inv_bin, turns,
-                                   compile=self.kernel == "compiled")
+                                   compile=compile)
                 re[q0:q0 + CELL_BLOCK] += a.double()
                 im[q0:q0 + CELL_BLOCK] += b.double()
         return (re[:n_q] + 1j * im[:n_q]).cpu().numpy()
@@ -143,6 +176,31 @@ class SarMap:
         n = self.count.dense(ix0, iy0, width, height)
         return normalised_amplitude(np.abs(self.sum.dense(ix0, iy0, width, height)), n, 0.0, frame_count,
                                     normalisation), n
+
+
+_compile_failures: list[str] = []   # once torch.compile has failed in this process, later maps start eager
+
+
+def compile_unavailable(device: torch.device) -> str | None:
+    """Why torch.compile cannot run on ``device``, or None: on the CPU it needs a C compiler, on CUDA Triton."""
+    import importlib.util
+    import os
+    import shutil
+
+    if _compile_failures:
+        return _compile_failures[0]
+    if device.type == "cuda":
+        return None if importlib.util.find_spec("triton") is not None else "torch.compile on CUDA needs Triton"
+    compiler = os.environ.get("CXX") or os.environ.get("CC") or shutil.which("c++") or shutil.which("g++") \
+        or shutil.which("cc") or shutil.which("gcc")
+    if compiler is None or not shutil.which(compiler):
+        return "torch.compile on the CPU needs a C/C++ compiler, and none was found (set CC, or install gcc)"
+    return None
+
+
+def _warn(message: str) -> None:
+    import warnings
+    warnings.warn(message, RuntimeWarning, stacklevel=4)
 
 
 def _pad_rows(t: torch.Tensor, block: int) -> torch.Tensor:
