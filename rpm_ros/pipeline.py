@@ -178,6 +178,14 @@ class Mapper:
             while queue:
                 self._update_occupancy(queue.popleft())
 
+    def set_occupancy(self, occupancy) -> None:
+        """Map the updates from now on with other occupancy settings of those that do not change which cells
+        an update reads (``sigma_a`` and the like); the updates already made stay as they are."""
+        from dataclasses import replace
+
+        self.config = replace(self.config, occupancy=occupancy)
+        self.logodds.config = occupancy
+
     def grid_flushed(self) -> GridMap:
         """The map as :meth:`flush` would leave it, without flushing: the queued updates run on a copy of the
         log-odds map, so a map saved mid-run holds every frame so far and the live map still gets each queued

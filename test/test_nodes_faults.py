@@ -335,3 +335,30 @@ def test_the_sar_node_warms_its_kernel_up_before_it_subscribes_to_any_frame(monk
     node = sar.SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("sar.backend", value="exact")])
     assert order[0] == "warm native" and any(o.startswith("subscribe radar0/adc_raw") for o in order[1:])
     node.destroy_node()
+
+
+def test_ros2_param_set_is_refused_with_its_reason_or_applied_while_the_node_runs(tmp_path):
+    from rclpy.parameter import Parameter as P
+
+    from rpm_ros.nodes.occupancy import OccupancyMapper
+    from rpm_ros.nodes.sar import SarBackprojection
+    node = OccupancyMapper(parameter_overrides=EXTRINSIC)
+    refused = node.set_parameters([P("occupancy.fov_deg", value=30.0)])[0]
+    assert not refused.successful and "read-only" in refused.reason
+    assert node.describe_parameter("occupancy.fov_deg").additional_constraints.startswith("fixed once the node runs")
+    assert node.config.occupancy.fov_deg == 15.0
+    assert node.set_parameters([P("occupancy.sigma_a", value=70.0)])[0].successful
+    assert node.config.occupancy.sigma_a == node.mapper.logodds.config.sigma_a == 70.0        # the updates use it
+    assert not node.set_parameters([P("occupancy.sigma_a", value=-1.0)])[0].successful     # its range still holds
+    assert node.set_parameters([P("publish_period", value=0.25)])[0].successful
+    assert node.publish_timer.timer_period_ns == 250_000_000
+    assert not node.set_parameters([P("publish_period", value=0.0)])[0].successful
+    assert node.set_parameters([P("save_dir", value=str(tmp_path / "maps"))])[0].successful
+    assert node.save() == tmp_path / "maps" / "map.yaml" and (tmp_path / "maps" / "map.pgm").is_file()
+    node.destroy_node()
+    sar = SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("sar.backend", value="eager")])
+    assert not sar.set_parameters([P("sar.backend", value="exact")])[0].successful
+    assert sar.set_parameters([P("image_period", value=0.0)])[0].successful and sar.image_timer is None
+    assert sar.set_parameters([P("image_period", value=2.0)])[0].successful
+    assert sar.image_timer.timer_period_ns == 2_000_000_000
+    sar.destroy_node()

@@ -24,7 +24,7 @@ from rpm_ros import node_params as node_keys
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.messages import InProcessFrame, image_from_frame, to_time
-from rpm_ros.nodes.parameters import declare_shared, declare_table
+from rpm_ros.nodes.parameters import _descriptor, declare_shared, declare_table
 from rpm_ros.radar.calibration import load_calibration
 from rpm_ros.radar.capture import Capture
 from rpm_ros.radar.capture_writer import to_iq_int16
@@ -38,8 +38,8 @@ class MmwcasIngest(Node):
         self.p = declare_table(self, node_keys.INGEST)
         declare_shared(self)
         self.radar = self.p["radar"] or self.get_namespace().strip("/") or "radar0"
-        self.declare_parameter(f"{self.radar}.capture", "")
-        self.declare_parameter(f"{self.radar}.frame_id", self.radar)
+        self.declare_parameter(f"{self.radar}.capture", "", _descriptor("MMWCAS capture folder"))
+        self.declare_parameter(f"{self.radar}.frame_id", self.radar, _descriptor("frame of the radar"))
         folder = self.p["capture_dir"] or self.get_parameter(f"{self.radar}.capture").value
         if not folder:
             raise RpmError(f"{self.get_fully_qualified_name()}: set capture_dir (or {self.radar}.capture)")

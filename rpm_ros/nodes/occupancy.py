@@ -21,6 +21,7 @@ from __future__ import annotations
 import sys
 import threading
 from collections import OrderedDict, deque
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +34,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from rpm_ros.nodes.qos import steady_clock
-from rpm_ros.errors import RpmError
+from rpm_ros.errors import ConfigError, RpmError
 from rpm_ros.io.radar_frames import CONFIG_TOPIC, parse_chirp_config
 from rpm_ros.io import map_files
 from rpm_ros import node_params as node_keys
@@ -41,7 +42,7 @@ from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.worker import Worker
 from rpm_ros.nodes.messages import occupancy_grid, poses_from_msg, sar_update_from_msg, stamp_key
-from rpm_ros.nodes.parameters import declare_node
+from rpm_ros.nodes.parameters import declare_node, on_runtime_change
 from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.nodes.sar import UPDATE_TOPIC
 from rpm_ros.occupancy.export import occupancy_grid_data
@@ -56,10 +57,15 @@ except ImportError:
     OccupancyGridUpdate = None
 
 
+# what this node applies while it runs (ros2 param set); every other parameter is read-only
+RUNTIME = frozenset({"occupancy.sigma_a", "publish_period", "save_dir", "save_on_shutdown"})
+
+
 class OccupancyMapper(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("occupancy_mapper", **kwargs)
-        self.p, radars, _, self.config = declare_node(self, node_keys.OCCUPANCY, ("sar", "occupancy", "export"))
+        self.p, radars, _, self.config = declare_node(self, node_keys.OCCUPANCY, ("sar", "occupancy", "export"),
+                                                      RUNTIME)
         self.mapper = Mapper(self.config, [])
         self.mapper.recorder = RayPeakTracker(self.config.occupancy, self.config.sar.resolution)
         self.copy = AmplitudeCopy(self.config.sar.tile_cells)
@@ -86,10 +92,29 @@ class OccupancyMapper(Node):
                              lambda exc: self.get_logger().error(f"occupancy update failed: {exc!r}"))
         self.create_service(Trigger, "~/save_map", self._save_srv, callback_group=group)
         self.create_service(Trigger, "~/reset", self._reset_srv, callback_group=group)
-        self.create_timer(self.p["publish_period"], self._publish, callback_group=group, clock=steady_clock())
+        self.publish_timer = self.create_timer(self.p["publish_period"], self._publish, callback_group=group,
+                                               clock=steady_clock())
+        on_runtime_change(self, self._set_runtime)
         self.get_logger().info(f"occupancy for radars {radars}; map in frame "
                                f"'{self.config.export.frame_id or 'of the odometry (chirp poses)'}', "
                                f"saving to {self.p['save_dir']}")
+
+    def _set_runtime(self, name: str, value) -> None:
+        """Apply a runtime parameter (:data:`RUNTIME`) that ``ros2 param set`` changed."""
+        if name == "occupancy.sigma_a":
+            with self.map_lock:
+                self.config = replace(self.config, occupancy=replace(self.config.occupancy, sigma_a=float(value)))
+                self.mapper.set_occupancy(self.config.occupancy)
+        elif name == "publish_period":
+            if value <= 0:
+                raise ConfigError(f"publish_period must be positive [s], found {value}")
+            self.publish_timer.timer_period_ns = int(value * 1e9)
+        elif name in ("save_dir", "save_on_shutdown"):
+            pass
+        else:
+            return
+        self.p[name] = value
+        self.get_logger().info(f"{name} set to {value!r}")
 
     def _on_config(self, radar: str, msg: String) -> None:
         try:

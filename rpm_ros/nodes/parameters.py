@@ -2,7 +2,10 @@
 
 Every node declares what it uses; a parameter given in a YAML file or on the
 command line that no rpm_ros node knows is an error, not silence (rclpy
-ignores undeclared overrides otherwise).
+ignores undeclared overrides otherwise). Every parameter is read-only once
+the node runs (``ros2 param set`` is refused with the reason), except the
+few a node names as changeable at runtime and applies when they change
+(:func:`on_runtime_change`).
 """
 from __future__ import annotations
 
@@ -20,10 +23,12 @@ RADAR_KEYS = ("extrinsic_T", "extrinsic_R", "frame_id", "capture", "calibration"
 SHARED = {"radars": ([""], "radar names; each has <name>.extrinsic_T [m] and <name>.extrinsic_R (row-major)"),
           "odometry_topic": ("/Odometry", "odometry topic (nav_msgs/Odometry, FAST-LIO frames)")}
 KNOWN_NODE_KEYS: set[str] = {"use_sim_time", "start_type_description_service"}
+FIXED = "fixed once the node runs (the map and its buffers were built with it): restart the node to change it"
 
 
-def _descriptor(text: str, lo=None, hi=None) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=text)
+def _descriptor(text: str, lo=None, hi=None, runtime: bool = False) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=text, read_only=not runtime,
+                            additional_constraints="changeable at runtime" if runtime else FIXED)
     if isinstance(lo, bool) or lo is None:
         return d
     if isinstance(lo, int) and isinstance(hi, int):
@@ -33,8 +38,9 @@ def _descriptor(text: str, lo=None, hi=None) -> ParameterDescriptor:
     return d
 
 
-def declare_sections(node: Node, sections: tuple[str, ...]):
-    """Declare ``<section>.<field>`` for the sections and return the resulting MapperConfig."""
+def declare_sections(node: Node, sections: tuple[str, ...], runtime: frozenset = frozenset()):
+    """Declare ``<section>.<field>`` for the sections and return the resulting MapperConfig; the keys in
+    ``runtime`` stay changeable, every other one is read-only."""
     values = {}
     for name in sections:
         cls = type(SECTIONS[name]())
@@ -44,7 +50,8 @@ def declare_sections(node: Node, sections: tuple[str, ...]):
             m = meta[field_name]
             lo, hi = m.get("lo"), m.get("hi")
             ranged = lo is not None and type(lo) is type(default) and type(hi) is type(default)
-            node.declare_parameter(key, default, _descriptor(text, lo if ranged else None, hi if ranged else None))
+            node.declare_parameter(key, default, _descriptor(text, lo if ranged else None, hi if ranged else None,
+                                                             key in runtime))
             values[key] = node.get_parameter(key).value
     return from_flat(values, f"node {node.get_fully_qualified_name()} parameters")
 
@@ -52,7 +59,7 @@ def declare_sections(node: Node, sections: tuple[str, ...]):
 def declare_shared(node: Node) -> tuple[list[str], str]:
     """``radars`` and ``odometry_topic``."""
     for key, (default, text) in SHARED.items():
-        node.declare_parameter(key, default, ParameterDescriptor(description=text))
+        node.declare_parameter(key, default, _descriptor(text))
     radars = [r for r in node.get_parameter("radars").value if r]
     return radars, node.get_parameter("odometry_topic").value
 
@@ -65,7 +72,7 @@ def declare_radar(node: Node, name: str, required: bool = True) -> RadarParams:
              "extrinsic_R": "radar rotation in the body frame, row-major 3x3",
              "frame_id": "frame of the radar", "capture": "MMWCAS capture folder", "calibration": "TI calibration .mat"}
     for key in RADAR_KEYS:
-        node.declare_parameter(f"{name}.{key}", defaults[key], ParameterDescriptor(description=texts[key]))
+        node.declare_parameter(f"{name}.{key}", defaults[key], _descriptor(texts[key]))
     given = set(node._parameter_overrides)
     if required and not {f"{name}.extrinsic_T", f"{name}.extrinsic_R"} <= given:
         raise ConfigError(f"radar '{name}' has no extrinsic: set parameters {name}.extrinsic_T [m] and "
@@ -96,21 +103,41 @@ def check_unknown(node: Node, radars: list[str]) -> None:
                           "see config/*.yaml for the known names")
 
 
-def declare_table(node: Node, table: dict) -> dict:
-    """Declare a node-specific table of :mod:`rpm_ros.node_params` and return the values."""
+def declare_table(node: Node, table: dict, runtime: frozenset = frozenset()) -> dict:
+    """Declare a node-specific table of :mod:`rpm_ros.node_params` and return the values (``runtime``: the
+    keys that stay changeable)."""
     out = {}
     for key, (default, text) in table.items():
-        node.declare_parameter(key, default, ParameterDescriptor(description=text))
+        node.declare_parameter(key, default, _descriptor(text, runtime=key in runtime))
         out[key] = node.get_parameter(key).value
     return out
 
 
-def declare_node(node: Node, table: dict, sections: tuple[str, ...]):
+def declare_node(node: Node, table: dict, sections: tuple[str, ...], runtime: frozenset = frozenset()):
     """The set-up every mapping node shares: its own table, the shared keys, the unknown-key check, the sections.
 
+    ``runtime``: the parameters this node applies while it runs; all others are read-only.
     Returns (own values, radar names, odometry topic, MapperConfig).
     """
-    own = declare_table(node, table)
+    own = declare_table(node, table, runtime)
     radars, odometry_topic = declare_shared(node)
     check_unknown(node, radars)
-    return own, radars, odometry_topic, declare_sections(node, sections)
+    return own, radars, odometry_topic, declare_sections(node, sections, runtime)
+
+
+def on_runtime_change(node: Node, apply) -> None:
+    """Call ``apply(name, value)`` for each runtime parameter ``ros2 param set`` changes; a ``ConfigError`` it
+    raises refuses the change with its message (read-only parameters rclpy refuses itself)."""
+    from rcl_interfaces.msg import SetParametersResult
+
+    def check(params):
+        for p in params:
+            if p.name == "use_sim_time":
+                continue
+            try:
+                apply(p.name, p.value)
+            except ConfigError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(check)

@@ -28,14 +28,14 @@ from std_msgs.msg import String
 from rpm_ros.occupancy.export import map_frame
 from rpm_ros.sar.sar_map import SarMap
 from rpm_ros.nodes.qos import steady_clock
-from rpm_ros.errors import RpmError
+from rpm_ros.errors import ConfigError, RpmError
 from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, frame_from_image, frame_from_iq, parse_chirp_config
 from rpm_ros import node_params as node_keys
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.worker import Worker
 from rpm_ros.nodes.messages import InProcessFrame, from_time, poses_from_msg, sar_update_msg, stamp_key
-from rpm_ros.nodes.parameters import declare_node, declare_radar
+from rpm_ros.nodes.parameters import declare_node, declare_radar, on_runtime_change
 from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.pipeline import Mapper, RadarSetup
 
@@ -45,7 +45,8 @@ UPDATE_TOPIC = "sar_update"
 class SarBackprojection(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("sar_backprojection", **kwargs)
-        self.p, radars, _, self.config = declare_node(self, node_keys.SAR, ("sar", "occupancy", "export"))
+        self.p, radars, _, self.config = declare_node(self, node_keys.SAR, ("sar", "occupancy", "export"),
+                                                      frozenset({"image_period"}))
         self.extrinsics = {r: declare_radar(self, r).body_T_radar for r in radars}
         self.radar_names = radars
         self.mapper: Mapper | None = None
@@ -72,11 +73,28 @@ class SarBackprojection(Node):
         self.worker = Worker("sar_backprojection", self._process,
                              lambda exc: self.get_logger().error(f"back-projection failed: {exc!r}"))
         self.image_pub = self.create_publisher(Image, "sar_image", qos.LATCHED)
-        if self.p["image_period"] > 0:
-            self.create_timer(self.p["image_period"], self._publish_image, callback_group=self.work_group,
-                              clock=steady_clock())
+        self.image_timer = None
+        self._image_every(self.p["image_period"])
+        on_runtime_change(self, self._set_runtime)
         self.get_logger().info(f"back-projecting radars {radars} on {self.config.sar.device} "
                                f"({self.config.sar.backend})")
+
+    def _image_every(self, period: float) -> None:
+        """Publish ``sar_image`` every ``period`` [s]; 0: never."""
+        if period < 0:
+            raise ConfigError(f"image_period must be 0 (never) or positive [s], found {period}")
+        if self.image_timer is not None:
+            self.destroy_timer(self.image_timer)
+            self.image_timer = None
+        if period > 0:
+            self.image_timer = self.create_timer(period, self._publish_image, callback_group=self.work_group,
+                                                 clock=steady_clock())
+
+    def _set_runtime(self, name: str, value) -> None:
+        """Apply ``image_period`` when ``ros2 param set`` changes it (every other parameter is read-only)."""
+        if name == "image_period":
+            self._image_every(float(value))
+            self.p[name] = value
 
     def _warm_up(self) -> None:
         """Build or compile the back-projection kernel now (torch.compile's first call takes tens of seconds
