@@ -90,3 +90,24 @@ def test_rviz_config_subscribes_to_the_topics_the_nodes_publish_with_their_qos()
         assert topics[latched]["Reliability Policy"] == "Reliable"
     assert displays["rviz_default_plugins/Map"]["Update Topic"]["Value"] == "/map_updates"
     assert config["Visualization Manager"]["Global Options"]["Fixed Frame"] == "camera_init"   # FAST-LIO's
+
+
+def test_the_launch_plan_takes_its_radars_from_the_parameter_file_with_namespace_and_log_level(tmp_path):
+    from rpm_ros.io.launch_plan import node_specs
+    doc = yaml.safe_load((ROOT / "config" / "rpm_ros.yaml").read_text())
+    params = doc["/**"]["ros__parameters"]
+    params["radars"] = ["front"]
+    params["front"] = {**params.pop("radar0"), "capture": str(tmp_path / "cap")}
+    params.pop("radar1")
+    (tmp_path / "p.yaml").write_text(yaml.safe_dump(doc))
+    specs = node_specs(tmp_path / "p.yaml", namespace="robot1", log_level="DEBUG")
+    assert [(s["executable"], s["namespace"]) for s in specs] == [
+        ("mmwcas_ingest", "/robot1/front"), ("pose_interpolator", "/robot1"), ("sar_backprojection", "/robot1"),
+        ("occupancy_mapper", "/robot1")]
+    assert all(s["ros_arguments"] == ["--log-level", "debug"] for s in specs)
+    assert specs[0]["parameters"][-1] == {"radar": "front"}
+    assert [s["namespace"] for s in node_specs(tmp_path / "p.yaml", ingest=False)] == ["/", "/", "/"]
+    with pytest.raises(ConfigError, match="log_level must be one of"):
+        node_specs(tmp_path / "p.yaml", log_level="loud")
+    with pytest.raises(ConfigError, match=r"radar\(s\) radar0, radar1 have no '<radar>.capture' folder"):
+        node_specs(ROOT / "config" / "rpm_ros.yaml")

@@ -1,0 +1,35 @@
+"""What ``launch/rpm_ros.launch.py`` starts, decided without ROS: the nodes, their namespaces, parameters and
+log level, the radars taken from the parameter file itself (so the launch cannot disagree with it)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from rpm_ros.errors import ConfigError
+from rpm_ros.io.params import load_params
+
+LOG_LEVELS = ("debug", "info", "warn", "error", "fatal")
+
+
+def node_specs(params_file: str | Path, namespace: str = "", log_level: str = "info", ingest: bool = True,
+               use_sim_time: bool = False) -> list[dict]:
+    """One dict per node (``executable``, ``name``, ``namespace``, ``parameters``, ``ros_arguments``): an
+    ``mmwcas_ingest`` per radar of ``params_file`` that names a capture (namespace ``<namespace>/<radar>``),
+    unless ``ingest`` is false (frames from a bag), then the pose, SAR and occupancy nodes in ``namespace``."""
+    if log_level.lower() not in LOG_LEVELS:
+        raise ConfigError(f"log_level must be one of {', '.join(LOG_LEVELS)}, found {log_level!r}")
+    run = load_params(params_file)
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    common = [str(params_file), {"use_sim_time": use_sim_time}]
+    args = ["--log-level", log_level.lower()]
+    nodes = []
+    if ingest:
+        missing = [r.name for r in run.radars if r.capture is None]
+        if missing:
+            raise ConfigError(f"{params_file}: radar(s) {', '.join(missing)} have no '<radar>.capture' folder for "
+                              "mmwcas_ingest; set it, or launch with ingest:=false (frames from a bag)")
+        nodes += [{"executable": "mmwcas_ingest", "name": "mmwcas_ingest", "namespace": f"{ns}/{r.name}",
+                   "parameters": common + [{"radar": r.name}], "ros_arguments": args} for r in run.radars]
+    for exe in ("pose_interpolator", "sar_backprojection", "occupancy_mapper"):
+        nodes.append({"executable": exe, "name": exe, "namespace": ns or "/", "parameters": common,
+                      "ros_arguments": args})
+    return nodes
