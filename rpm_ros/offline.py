@@ -24,13 +24,18 @@ from rpm_ros.poses.chirp_poses import chirp_radar_poses
 
 def map_run(input_path: str | Path, out: str | Path, config: MapperConfig | None = None,
             params_path: str | Path | None = None, radars: list[str] | None = None, progress=None,
-            poses: str = "lio", allow_pickle: bool = False, method: str = "sar", recorder=None) -> dict:
+            poses: str = "lio", allow_pickle: bool = False, method: str = "sar", recorder=None,
+            resume: str | Path | None = None, save_state: str | Path | None = None,
+            until: float | None = None) -> dict:
     """Map ``input_path`` into ``out``; returns the stats written to ``stats.json``.
 
     ``recorder``: an :class:`~rpm_ros.occupancy.replay.UpdateRecorder` that keeps
     what every occupancy update read (SAR and RA), for replays and estimates.
     Without one, SAR and RA maps still report the estimate of ``sigma_a`` from
     the run's ray peaks (``stats["sigma_a_estimate"]``, None under 50 rays).
+    ``resume``: a state file (:mod:`rpm_ros.mapper_state`) to go on from, mapping only the frames after
+    each radar's last one in it; ``save_state``: write the state there before the final flush (so that a
+    later run can resume); ``until`` [s]: map only the frames of the input's first ``until`` seconds.
     """
     out = Path(out)
     run = open_input(input_path, params_path, radars, poses, allow_pickle)
@@ -54,7 +59,19 @@ def map_run(input_path: str | Path, out: str | Path, config: MapperConfig | None
     elif hasattr(mapper, "recorder"):       # every map says what sigma_a its run's echoes suggest
         from rpm_ros.occupancy.sigma_estimate import RayPeakTracker
         mapper.recorder = tracker = RayPeakTracker(config.occupancy, config.sar.resolution)
-    stats = _map_frames(run, mapper, config, progress)
+    last_stamps = {}
+    if resume is not None:
+        if method != "sar":
+            raise ConfigError(f"--resume continues a SAR map; method {method!r} has no state to resume")
+        from rpm_ros.mapper_state import load_state
+        last_stamps = load_state(mapper, resume)["last_stamps"]
+    stats = _map_frames(run, mapper, config, progress, last_stamps, until)
+    reached = {**last_stamps, **stats.pop("_last_stamps")}
+    if save_state is not None:
+        if method != "sar":
+            raise ConfigError(f"--save-state saves a SAR map's state; method {method!r} has none")
+        from rpm_ros.mapper_state import save_state as write_state
+        stats["state"] = str(write_state(mapper, save_state, reached))
     mapper.flush()
     if tracker is not None:
         estimate = tracker.estimate()
@@ -106,9 +123,17 @@ def write_replayed(out: str | Path, recorder, recorded_with: MapperConfig, confi
     (out / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
 
 
-def _map_frames(run: RunInput, mapper: Mapper, config: MapperConfig, progress) -> dict:
+def _map_frames(run: RunInput, mapper: Mapper, config: MapperConfig, progress, after: dict | None = None,
+                until: float | None = None) -> dict:
+    """Integrate the run's frames in stamp order: those after ``after[radar]`` [s] (a resumed state's last),
+    within the first ``until`` seconds of the input."""
     setups = {s.name: s for s in run.setups}
     frames = list(run.frames())
+    if until is not None and frames:
+        frames = [f for f in frames if f.stamp <= frames[0].stamp + until]
+    after = after or {}
+    frames = [f for f in frames if f.stamp > after.get(f.radar, -np.inf)]
+    last = {}
     stats = {"frames_used": {n: 0 for n in setups}, "frames_dropped": [], "problems": list(run.problems)}
     start = time.monotonic()
     for k, ref in enumerate(frames):
@@ -121,6 +146,7 @@ def _map_frames(run: RunInput, mapper: Mapper, config: MapperConfig, progress) -
                                           config.pose.max_gap, config.pose.time_offset, config.pose.interpolation)
             mapper.integrate(ref.radar, ref.load(), poses)
             stats["frames_used"][ref.radar] += 1
+            last[ref.radar] = ref.stamp
         except (PoseError, FrameError) as exc:
             stats["frames_dropped"].append({"radar": ref.radar, "frame": ref.index, "stamp": ref.stamp,
                                             "reason": str(exc)})
@@ -132,6 +158,7 @@ def _map_frames(run: RunInput, mapper: Mapper, config: MapperConfig, progress) -
     sar = getattr(mapper, "sar", None)
     if sar is not None:
         stats["kernel"] = sar.kernel       # native (C), grouped, compiled (torch.compile) or eager
+    stats["_last_stamps"] = last
     return stats
 
 

@@ -20,7 +20,18 @@ def run(tmp_path_factory):
     assert cli(["simulate", str(SCENES / "corridor.yaml"), "--out", str(out / "sim"), "--duration", "3",
                 "--loops", "4", "--radars", "radar0", "--quiet"]) == 0
     assert cli(["map", str(out / "sim"), "--out", str(out / "offline"), "--quiet"]) == 0
-    assert cli(["tune", str(out / "sim"), "--out", str(out / "estimate"), "--quiet"]) == 0   # sigma_a from the data
+    # sigma_a from the data, over the updates the node has made when it is asked: all but the last delay_frames,
+    # which a save runs on a copy of the map only (they wait for frames that would focus them)
+    from rpm_ros.io.run_input import open_input
+    from rpm_ros.occupancy.replay import UpdateRecorder
+    from rpm_ros.occupancy.sigma_estimate import estimate_sigma_a
+    from rpm_ros.offline import map_run
+    config = open_input(out / "sim").params.config
+    recorder = UpdateRecorder()
+    map_run(out / "sim", out / "recorded", recorder=recorder)
+    recorder.updates = recorder.updates[:-config.occupancy.delay_frames]
+    (out / "estimate.json").write_text(json.dumps(estimate_sigma_a(recorder.ray_peaks(config.occupancy,
+                                                                                      config.sar.resolution))))
     return out
 
 
@@ -41,7 +52,7 @@ def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path, sig=sig
     assert probe.spin_until(lambda: probe.count("/occupancy_mapper", "updates") >= FRAMES, 60), json.dumps(probe.counts)
     result = probe.call_trigger("/occupancy_mapper/save_map")
     assert result.success, result.message
-    offline_estimate = json.loads((run / "estimate" / "tune.json").read_text())["sigma_a_estimate"]["sigma_a"]
+    offline_estimate = json.loads((run / "estimate.json").read_text())["sigma_a"]
     live_estimate = lambda: float(probe.counts.get("/occupancy_mapper", {}).get("sigma_a_estimate", "nan"))  # noqa: E731
     assert probe.spin_until(lambda: live_estimate() == pytest.approx(offline_estimate, rel=1e-9), 10), \
         f"/diagnostics sigma_a_estimate {live_estimate()}, offline {offline_estimate}"

@@ -266,3 +266,33 @@ def test_compare_verdict_beats_strictly_and_names_a_tie():
     assert "ra +0.005 (95 %: -0.014 to +0.028, not distinguishable)" in _verdict_line("s", v)   # one pair in 200
     with pytest.raises(ValueError, match="a verdict needs SAR and a baseline"):
         _verdicts(rows[:1])                                 # SAR alone beats nobody
+
+
+def test_a_run_mapped_in_two_halves_with_a_restart_between_equals_the_run_mapped_at_once(corridor_run, tmp_path):
+    sim, state = str(corridor_run / "sim"), str(tmp_path / "state.npz")
+    assert cli(["map", sim, "--out", str(tmp_path / "first"), "--until", "2", "--save-state", state, "--quiet"]) == 0
+    first = json.loads((tmp_path / "first" / "stats.json").read_text())["frames_used"]
+    assert cli(["map", sim, "--out", str(tmp_path / "second"), "--resume", state, "--quiet"]) == 0
+    second = json.loads((tmp_path / "second" / "stats.json").read_text())["frames_used"]
+    whole = json.loads((corridor_run / "map" / "stats.json").read_text())["frames_used"]
+    assert all(first[r] > 0 and first[r] + second[r] == whole[r] for r in whole)         # every frame once
+    resumed, at_once = read_npz(tmp_path / "second" / "map.npz"), read_npz(corridor_run / "map" / "map.npz")
+    np.testing.assert_array_equal(resumed.probability, at_once.probability)
+    with np.load(tmp_path / "second" / "map.npz") as a, np.load(corridor_run / "map" / "map.npz") as b:
+        np.testing.assert_array_equal(a["sar_amplitude"], b["sar_amplitude"])
+
+
+def test_a_state_is_resumed_only_with_the_settings_it_was_made_with(corridor_run, tmp_path, capsys):
+    import yaml as _yaml
+    sim, state = str(corridor_run / "sim"), str(tmp_path / "state.npz")
+    assert cli(["map", sim, "--out", str(tmp_path / "a"), "--until", "1", "--save-state", state, "--quiet"]) == 0
+    config = tmp_path / "c.yaml"
+    doc = _yaml.safe_load((tmp_path / "a" / "config.yaml").read_text())
+    doc["occupancy"]["fov_deg"] = 20.0
+    config.write_text(_yaml.safe_dump(doc))
+    capsys.readouterr()
+    assert cli(["map", sim, "--out", str(tmp_path / "b"), "--resume", state, "--config", str(config)]) == 2
+    assert "occupancy.fov_deg: state 15.0, now 20.0" in capsys.readouterr().err
+    assert cli(["map", sim, "--out", str(tmp_path / "b"), "--resume", str(tmp_path / "none.npz")]) == 2
+    assert "no mapper state file" in capsys.readouterr().err
+    assert cli(["map", sim, "--out", str(tmp_path / "b"), "--resume", state, "--sigma-a", "auto"]) == 2

@@ -28,6 +28,10 @@ def register(sub) -> None:
     p.add_argument("--poses", choices=("lio", "pickle"), default="lio",
                    help="dataset sequences: interpolate pose/pose_imu_lio.txt (default) or read pose/pose_radarN.pkl")
     p.add_argument("--allow-pickle", action="store_true", help="allow loading pickles (they can execute code)")
+    p.add_argument("--resume", metavar="STATE", help="go on from a mapper state (--save-state, or the occupancy "
+                                                     "node's ~/save_state): only frames after its last are mapped")
+    p.add_argument("--save-state", metavar="STATE", help="write the mapper's whole state to this .npz at the end")
+    p.add_argument("--until", type=float, metavar="S", help="map only the input's first S seconds [s]")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(run=run)
 
@@ -47,7 +51,7 @@ def run(args) -> int:
     mapper = map_run_estimating_sigma if auto else map_run
     stats = mapper(args.input, args.out, config, params_path=args.params, radars=_radars(args),
                    progress=progress_for("map", args.quiet), poses=args.poses, allow_pickle=args.allow_pickle,
-                   method=args.method)
+                   method=args.method, **_state_options(args))
     estimate = stats.get("sigma_a_estimate")
     if auto:
         print(f"rpm-ros map: sigma_a estimated from the run: {estimate['sigma_a']:.3g} ADC counts "
@@ -61,6 +65,15 @@ def run(args) -> int:
     if dropped:
         print(f"rpm-ros map: dropped {dropped} frames; reasons in {args.out}/stats.json", file=sys.stderr)
     return 0
+
+
+def _state_options(args) -> dict:
+    """``--resume``, ``--save-state`` and ``--until`` as :func:`map_run` keywords (refused with ``auto``)."""
+    given = {k: v for k, v in (("resume", args.resume), ("save_state", args.save_state), ("until", args.until))
+             if v is not None}
+    if given and args.sigma_a == "auto":
+        raise ConfigError("--sigma-a auto replays a whole run; map with a fixed --sigma-a to --resume or --save-state")
+    return given
 
 
 def _radars(args) -> list[str] | None:
