@@ -59,6 +59,8 @@
     queue_depth: 4
     image_period: 1.0
     match_timeout: 10.0
+    state_dir: ''
+    resume_from: ''
     publish_period: 1.0
     save_dir: rpm_maps
     save_on_shutdown: true

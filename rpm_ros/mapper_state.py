@@ -28,21 +28,32 @@ FORMAT = "rpm_ros mapper state 1"
 KERNEL_ONLY = {"backend", "device", "compile"}    # how M is computed, not what it holds: may differ on resuming
 
 
+SAR_FILE, OCCUPANCY_FILE = "sar_state.npz", "occupancy_state.npz"   # the two nodes' parts in a state folder
+
+
 def save_state(mapper: Mapper, path: str | Path, last_stamps: dict[str, float] | None = None,
-               copy=None) -> Path:
+               copy=None, part: str = "all") -> Path:
     """Write ``mapper``'s state (and an occupancy node's ``copy`` of ``|M|``, ``Mn``) to ``path`` (.npz);
-    ``last_stamps``: each radar's last frame stamp [s], so that a resumed run knows where to go on."""
+    ``last_stamps``: each radar's last frame stamp [s], so that a resumed run knows where to go on.
+
+    ``part``: ``all`` (the offline mapper), ``sar`` (the SAR node: ``M`` and ``Mn``) or ``occupancy`` (the
+    occupancy node: everything else); :func:`load_state` puts a folder of the two parts together.
+    """
     path = Path(path)
     arrays: dict[str, np.ndarray] = {}
-    layers = {"sar_sum": mapper.sar.sum, "sar_count": mapper.sar.count, "logodds": mapper.logodds.layer}
-    for radar, recent in mapper.recent.items():
-        layers[f"recent/{radar}/sum"], layers[f"recent/{radar}/count"] = recent.sum, recent.count
+    layers = {}
+    if part in ("all", "sar"):
+        layers.update({"sar_sum": mapper.sar.sum, "sar_count": mapper.sar.count})
+    if part in ("all", "occupancy"):
+        layers["logodds"] = mapper.logodds.layer
+        for radar, recent in mapper.recent.items():
+            layers[f"recent/{radar}/sum"], layers[f"recent/{radar}/count"] = recent.sum, recent.count
     if copy is not None:
         layers["copy_magnitude"], layers["copy_count"] = copy.magnitude, copy.count
     for name, layer in layers.items():
         _put_layer(arrays, name, layer)
     queues = {}
-    for radar, queue in mapper.queues.items():
+    for radar, queue in (mapper.queues.items() if part != "sar" else ()):
         queues[radar] = []
         for k, item in enumerate(queue):
             key = f"queue/{radar}/{k}"
@@ -56,7 +67,7 @@ def save_state(mapper: Mapper, path: str | Path, last_stamps: dict[str, float] |
     meta = {"format": FORMAT, "version": rpm_ros.__version__, "config": mapper.config.to_dict(),
             "queues": queues, "stats": {"frames": mapper.stats.frames, "occupancy_updates": mapper.stats.occupancy_updates},
             "odometry_frame": mapper.odometry_frame, "last_stamps": last_stamps or {},
-            "layers": sorted(layers)}
+            "layers": sorted(layers), "part": part}
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".part.npz")
@@ -68,9 +79,17 @@ def save_state(mapper: Mapper, path: str | Path, last_stamps: dict[str, float] |
 def load_state(mapper: Mapper, path: str | Path, copy=None) -> dict:
     """Restore a state saved by :func:`save_state` into a fresh ``mapper`` (and ``copy``); returns its header.
 
-    Refuses, by name, a file that is no state, and a state made with other ``sar`` or ``occupancy`` settings.
+    ``path``: a state file, or a folder holding the nodes' parts (:data:`SAR_FILE`, :data:`OCCUPANCY_FILE`),
+    each loaded where present. Refuses, by name, a file that is no state, and a state made with other
+    ``sar`` or ``occupancy`` settings.
     """
     path = Path(path)
+    if path.is_dir():
+        parts = [path / name for name in (SAR_FILE, OCCUPANCY_FILE) if (path / name).is_file()]
+        if not parts:
+            raise ConfigError(f"{path}: a state folder holds {SAR_FILE} and/or {OCCUPANCY_FILE}; found neither")
+        metas = [load_state(mapper, p, copy) for p in parts]
+        return {**metas[-1], "last_stamps": metas[0]["last_stamps"]}
     try:
         z = np.load(path, allow_pickle=False)
     except FileNotFoundError:
@@ -91,9 +110,13 @@ def load_state(mapper: Mapper, path: str | Path, copy=None) -> dict:
             raise ConfigError(f"{path}: the map in this state was built with other settings ({'; '.join(wrong)}); "
                               "resume with the settings it was made with")
         arrays = {k: z[k] for k in z.files}
-    _get_layer(arrays, "sar_sum", mapper.sar.sum)
-    _get_layer(arrays, "sar_count", mapper.sar.count)
-    _get_layer(arrays, "logodds", mapper.logodds.layer)
+    for name, layer in (("sar_sum", mapper.sar.sum), ("sar_count", mapper.sar.count),
+                        ("logodds", mapper.logodds.layer)):
+        if name in meta["layers"]:
+            _get_layer(arrays, name, layer)
+    if meta.get("part", "all") == "sar":
+        mapper.stats.frames.update(meta["stats"]["frames"])
+        return meta
     mapper.recent = {}
     for name in meta["layers"]:
         if name.startswith("recent/") and name.endswith("/sum"):

@@ -17,16 +17,24 @@ INGEST = {
     "time_offset": (0.0, "added to capture stamps to get ROS time [s]"),
     "start_time": (-1.0, "ROS time of the first frame [s] (negative: start_time.txt in the folder)"),
 }
+STATE = {
+    "state_dir": ("", "folder for ~/save_state and the state saved on shutdown (empty: none at shutdown); "
+                      "a restart goes on from it with resume_from"),
+    "resume_from": ("", "a state folder (written by ~/save_state or at shutdown) or a state file (rpm-ros map "
+                        "--save-state) to start from"),
+}
 SAR = {
     "queue_depth": (4, "frames waiting for back-projection; beyond this whole frames are dropped"),
     "image_period": (1.0, "period of the SAR picture for RViz [s] (0: never)"),
     "match_timeout": (10.0, "a raw frame or chirp poses still without its partner after this long is dropped [s, wall]"),
+    **STATE,
 }
 OCCUPANCY = {
     "publish_period": (1.0, "map publishing period [s]"),
     "save_dir": ("rpm_maps", "folder for ~/save_map and the map saved on shutdown"),
     "save_on_shutdown": (True, "save the map when the node stops"),
     "update_queue_depth": (50, "SAR updates waiting for the occupancy step; beyond this the oldest are dropped"),
+    **STATE,
 }
 POSE = {
     "buffer_seconds": (30.0, "odometry kept for interpolation [s]"),

@@ -6,6 +6,7 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 from std_msgs.msg import Header, String
+from std_srvs.srv import Trigger
 
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.radar_frames import chirp_config_json
@@ -362,3 +363,43 @@ def test_ros2_param_set_is_refused_with_its_reason_or_applied_while_the_node_run
     assert sar.set_parameters([P("image_period", value=2.0)])[0].successful
     assert sar.image_timer.timer_period_ns == 2_000_000_000
     sar.destroy_node()
+
+
+def test_the_nodes_save_their_state_on_request_and_a_restarted_graph_starts_from_it(tmp_path):
+    from rpm_ros.mapper_state import load_state
+    from rpm_ros.nodes.occupancy import OccupancyMapper
+    from rpm_ros.nodes.sar import SarBackprojection
+    from rpm_ros.pipeline import Mapper
+    from rpm_ros.sar.sar_map import AmplitudeCopy
+    config = String(data=chirp_config_json(PROFILE, (0, 1, 2, 3)))
+    sar = SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("sar.backend", value="eager"),
+                                                             Parameter("state_dir", value=str(tmp_path))])
+    sar._on_config("radar0", config)
+    rng = np.random.default_rng(3)
+    frame = (rng.normal(size=(1, 12, 16, 64)) + 1j * rng.normal(size=(1, 12, 16, 64))).astype(np.complex64)
+    poses = np.broadcast_to(np.eye(4), (1, 12, 4, 4)).copy()
+    pending = sar.mapper.back_project("radar0", frame, poses)
+    sar.last_stamps["radar0"] = 12.5
+    occ = OccupancyMapper(parameter_overrides=EXTRINSIC + [Parameter("state_dir", value=str(tmp_path))])
+    cells = sar.mapper.last_cells
+    occ.copy.apply(cells.ix, cells.iy, np.abs(sar.mapper.sar.sum.get(cells.ix, cells.iy)),
+                   sar.mapper.sar.count.get(cells.ix, cells.iy))
+    occ.mapper.queue_update(pending, occ.copy)               # waits for its focus: in the state's queue
+    assert sar._save_state_srv(None, Trigger.Response()).success
+    assert occ._save_state_srv(None, Trigger.Response()).success
+    sar2 = SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("sar.backend", value="eager"),
+                                                              Parameter("resume_from", value=str(tmp_path))])
+    sar2._on_config("radar0", config)
+    occ2 = OccupancyMapper(parameter_overrides=EXTRINSIC + [Parameter("resume_from", value=str(tmp_path))])
+    np.testing.assert_array_equal(sar2.mapper.sar.sum.get(cells.ix, cells.iy), sar.mapper.sar.sum.get(cells.ix, cells.iy))
+    assert sar2.last_stamps == {"radar0": 12.5}
+    assert [len(q) for q in occ2.mapper.queues.values()] == [1]
+    np.testing.assert_array_equal(occ2.copy.count.get(cells.ix, cells.iy), occ.copy.count.get(cells.ix, cells.iy))
+    np.testing.assert_array_equal(occ2.mapper.queues["radar0"][0].cells.values, pending.cells.values)
+    offline = Mapper(occ.config, [])                          # rpm-ros map --resume reads the folder of both parts
+    copy = AmplitudeCopy(occ.config.sar.tile_cells)
+    load_state(offline, tmp_path, copy)
+    np.testing.assert_array_equal(offline.sar.sum.get(cells.ix, cells.iy), sar.mapper.sar.sum.get(cells.ix, cells.iy))
+    assert len(offline.queues["radar0"]) == 1
+    for n in (sar, occ, sar2, occ2):
+        n.destroy_node()

@@ -92,6 +92,10 @@ class OccupancyMapper(Node):
                              lambda exc: self.get_logger().error(f"occupancy update failed: {exc!r}"))
         self.create_service(Trigger, "~/save_map", self._save_srv, callback_group=group)
         self.create_service(Trigger, "~/reset", self._reset_srv, callback_group=group)
+        self.create_service(Trigger, "~/save_state", self._save_state_srv, callback_group=group)
+        self.last_stamps: dict[str, float] = {}
+        if self.p["resume_from"]:
+            self._resume(self.p["resume_from"])
         self.publish_timer = self.create_timer(self.p["publish_period"], self._publish, callback_group=group,
                                                clock=steady_clock())
         on_runtime_change(self, self._set_runtime)
@@ -176,6 +180,7 @@ class OccupancyMapper(Node):
             self.diag.drop("no_config", f"{radar}: update before its chirp_config")
             return
         self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
+        self.last_stamps[radar] = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         mid = mid_pose(poses_from_msg(pose_msg), slots)
         self.mapper.queue_update(Pending(radar, mid, self.config.occupancy.min_count_frames * contributions,
                                          contributions, frame), self.copy)
@@ -225,6 +230,30 @@ class OccupancyMapper(Node):
             self._publish(force=True, grid=grid)     # /map now says what the file says, until the map changes
         return out / "map.yaml"
 
+    def save_state(self, folder: str | None = None) -> Path:
+        """Write this node's part of the state (log-odds, recent images, the focus queue, its copy of ``|M|``
+        and ``Mn``) into ``folder`` (default ``state_dir``); the SAR node's ``~/save_state`` writes the rest."""
+        from rpm_ros.mapper_state import OCCUPANCY_FILE, save_state
+        with self.map_lock:
+            return save_state(self.mapper, Path(folder or self.p["state_dir"] or ".") / OCCUPANCY_FILE,
+                              self.last_stamps, copy=self.copy, part="occupancy")
+
+    def _resume(self, source: str) -> None:
+        from rpm_ros.mapper_state import OCCUPANCY_FILE, load_state
+        path = Path(source) / OCCUPANCY_FILE if Path(source).is_dir() else Path(source)
+        meta = load_state(self.mapper, path, copy=self.copy)
+        self.last_stamps.update(meta["last_stamps"])
+        self.changed = True
+        self.get_logger().info(f"resumed from {path}: {meta['stats']['occupancy_updates']} occupancy updates "
+                               f"and {sum(len(q) for q in meta['queues'].values())} waiting for their focus")
+
+    def _save_state_srv(self, request, response):
+        try:
+            response.success, response.message = True, f"saved {self.save_state()}"
+        except OSError as exc:
+            response.success, response.message = False, f"could not save the state: {exc}"
+        return response
+
     def _save_srv(self, request, response):
         try:
             path = self.save()
@@ -249,6 +278,8 @@ class OccupancyMapper(Node):
         said = []
         if self.p["save_on_shutdown"]:
             said.append(f"map saved to {self.save()}")
+        if self.p["state_dir"]:
+            said.append(f"state saved to {self.save_state()}")
         est = self.sigma_a_estimate()
         if est is not None:
             said.append(f"sigma_a from this run's echoes: {est:.3g} ADC counts (configured "

@@ -13,10 +13,12 @@ after ``match_timeout`` (wall time) is dropped and logged.
 from __future__ import annotations
 
 import array
+import sys
 import threading
 import warnings
 import time
 from collections import OrderedDict
+from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import PoseArray
@@ -24,6 +26,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.node import Node
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
 
 from rpm_ros.occupancy.export import map_frame
 from rpm_ros.sar.sar_map import SarMap
@@ -72,6 +75,8 @@ class SarBackprojection(Node):
         self.map_lock = threading.Lock()    # the worker writes the SAR map, the image timer reads it
         self.worker = Worker("sar_backprojection", self._process,
                              lambda exc: self.get_logger().error(f"back-projection failed: {exc!r}"))
+        self.last_stamps: dict[str, float] = {}
+        self.create_service(Trigger, "~/save_state", self._save_state_srv, callback_group=self.work_group)
         self.image_pub = self.create_publisher(Image, "sar_image", qos.LATCHED)
         self.image_timer = None
         self._image_every(self.p["image_period"])
@@ -119,6 +124,8 @@ class SarBackprojection(Node):
             self.setups[radar] = RadarSetup(radar, profile, self.extrinsics[radar], chips)
             if set(self.setups) == set(self.radar_names) and self.mapper is None:
                 self.mapper = Mapper(self.config, list(self.setups.values()))
+                if self.p["resume_from"]:
+                    self._resume(self.p["resume_from"])
         self.worker.notify()
 
     def _on_frame(self, radar: str, msg: Image | InProcessFrame) -> None:
@@ -178,8 +185,38 @@ class SarBackprojection(Node):
         return True
 
     def shutdown(self) -> None:
-        """Let the frame in progress finish (Ctrl-C, SIGTERM)."""
+        """Let the frame in progress finish (Ctrl-C, SIGTERM); save the state where ``state_dir`` is set."""
         self.worker.stop()
+        if self.p["state_dir"] and self.mapper is not None:
+            line = f"state saved to {self.save_state()}"
+            if self.context.ok():
+                self.get_logger().info(line)
+            else:
+                print(f"[{self.get_fully_qualified_name()}] {line}", file=sys.stderr)
+
+    def save_state(self, folder: str | None = None) -> Path:
+        """Write ``M`` and ``Mn`` (the SAR node's part of the state) into ``folder`` (default ``state_dir``)."""
+        from rpm_ros.mapper_state import SAR_FILE, save_state
+        if self.mapper is None:
+            raise RpmError("no state yet: the radars' chirp_config has not arrived")
+        with self.map_lock:
+            return save_state(self.mapper, Path(folder or self.p["state_dir"] or ".") / SAR_FILE, self.last_stamps,
+                              part="sar")
+
+    def _resume(self, source: str) -> None:
+        from rpm_ros.mapper_state import SAR_FILE, load_state
+        path = Path(source) / SAR_FILE if Path(source).is_dir() else Path(source)
+        meta = load_state(self.mapper, path)
+        self.last_stamps.update(meta["last_stamps"])
+        self.get_logger().info(f"resumed from {path}: {sum(meta['stats']['frames'].values())} frames back-projected "
+                               "before")
+
+    def _save_state_srv(self, request, response):
+        try:
+            response.success, response.message = True, f"saved {self.save_state()}"
+        except (OSError, RpmError) as exc:
+            response.success, response.message = False, f"could not save the state: {exc}"
+        return response
 
     def _back_project(self, radar: str, setup: RadarSetup, frame_msg: Image | InProcessFrame,
                       pose_msg: PoseArray) -> None:
@@ -199,6 +236,7 @@ class SarBackprojection(Node):
             self.diag.drop("bad_frame", str(exc))
             return
         self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
+        self.last_stamps[radar] = from_time(frame_msg.header.stamp)
         cells = self.mapper.last_cells
         mag = np.abs(self.mapper.sar.sum.get(cells.ix, cells.iy))
         cnt = self.mapper.sar.count.get(cells.ix, cells.iy)
