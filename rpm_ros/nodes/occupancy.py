@@ -18,6 +18,7 @@ and counted.
 """
 from __future__ import annotations
 
+import array
 import sys
 import threading
 from collections import OrderedDict, deque
@@ -45,7 +46,7 @@ from rpm_ros.nodes.messages import occupancy_grid, poses_from_msg, sar_update_fr
 from rpm_ros.nodes.parameters import declare_node, on_runtime_change
 from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.nodes.sar import UPDATE_TOPIC
-from rpm_ros.occupancy.export import occupancy_grid_data
+from rpm_ros.occupancy.export import changed_window, occupancy_grid_data
 from rpm_ros.occupancy.sigma_estimate import RayPeakTracker
 from rpm_ros.pipeline import Mapper, Pending
 from rpm_ros.poses.chirp_poses import mid_frame_pose
@@ -205,12 +206,16 @@ class OccupancyMapper(Node):
         with self.map_lock:
             _, msg, info = self.grid_message(grid)
             window = (info.width, info.height, info.origin.position.x, info.origin.position.y)
+            data = np.frombuffer(msg.data, np.int8).reshape(info.height, info.width)
             if self.update_pub is not None and self.published_once and window == getattr(self, "_window", None):
-                update = OccupancyGridUpdate(header=msg.header, x=0, y=0, width=info.width, height=info.height,
-                                             data=msg.data)
-                self.update_pub.publish(update)   # same bounds: a costmap may take the update instead of a new map
-            self._window = window
-            self.map_pub.publish(msg)
+                changed = changed_window(self._published, data)     # only the cells that changed
+                if changed is not None:
+                    x, y, w, h = changed
+                    part = np.ascontiguousarray(data[y:y + h, x:x + w])
+                    self.update_pub.publish(OccupancyGridUpdate(header=msg.header, x=x, y=y, width=w, height=h,
+                                                                data=array.array("b", part.tobytes())))
+            self._window, self._published = window, data.copy()
+            self.map_pub.publish(msg)     # latched: what a subscriber that joins later gets first
             self.meta_pub.publish(info)
             self.changed, self.published_once = False, True
 

@@ -48,3 +48,15 @@ def to_grid(layer: TiledLayer, resolution: float, export: ExportConfig, odometry
 def occupancy_grid_data(grid: GridMap, export: ExportConfig) -> np.ndarray:
     """int8 values for nav_msgs/OccupancyGrid, row-major from (0, 0): trinary or scaled."""
     return grid.trinary(export.occupied, export.free) if export.trinary else grid.scaled()
+
+
+def changed_window(old: np.ndarray | None, new: np.ndarray) -> tuple[int, int, int, int] | None:
+    """The smallest window ``(x, y, width, height)`` [cells; x along a row, y the row] holding every cell
+    where ``new`` differs from ``old`` (same shape, rows = y); the whole grid when there is no ``old`` or the
+    shapes differ; None when nothing changed. What a ``map_updates`` message carries."""
+    if old is None or old.shape != new.shape:
+        return 0, 0, new.shape[1], new.shape[0]
+    rows, cols = np.nonzero(old != new)
+    if len(rows) == 0:
+        return None
+    return int(cols.min()), int(rows.min()), int(cols.max() - cols.min() + 1), int(rows.max() - rows.min() + 1)

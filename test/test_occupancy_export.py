@@ -1,0 +1,20 @@
+"""What map_updates carries: the smallest window holding every changed cell, which patched into the old grid
+gives the new one."""
+import numpy as np
+
+from rpm_ros.occupancy.export import changed_window
+
+
+def test_the_update_window_is_the_bounding_box_of_the_changed_cells_and_patches_old_into_new():
+    rng = np.random.default_rng(0)
+    old = rng.choice(np.array([-1, 0, 100], np.int8), size=(40, 60))
+    new = old.copy()
+    new[7, 12], new[21, 40], new[9, 33] = 100, 0, -1 if old[9, 33] != -1 else 0
+    assert changed_window(old, new) == (12, 7, 40 - 12 + 1, 21 - 7 + 1)        # x, y, width, height by hand
+    x, y, w, h = changed_window(old, new)
+    patched = old.copy()
+    patched[y:y + h, x:x + w] = new[y:y + h, x:x + w]
+    np.testing.assert_array_equal(patched, new)
+    assert changed_window(old, old.copy()) is None                              # nothing changed: no update
+    assert changed_window(None, new) == (0, 0, 60, 40)                           # the first grid: all of it
+    assert changed_window(old[:30], new) == (0, 0, 60, 40)                       # another size: all of it
