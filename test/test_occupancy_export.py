@@ -9,7 +9,8 @@ def test_the_update_window_is_the_bounding_box_of_the_changed_cells_and_patches_
     rng = np.random.default_rng(0)
     old = rng.choice(np.array([-1, 0, 100], np.int8), size=(40, 60))
     new = old.copy()
-    new[7, 12], new[21, 40], new[9, 33] = 100, 0, -1 if old[9, 33] != -1 else 0
+    for r, c in ((7, 12), (21, 40), (9, 33)):
+        new[r, c] = 100 if old[r, c] != 100 else 0                             # each of the three changes
     assert changed_window(old, new) == (12, 7, 40 - 12 + 1, 21 - 7 + 1)        # x, y, width, height by hand
     x, y, w, h = changed_window(old, new)
     patched = old.copy()
