@@ -172,15 +172,20 @@ def test_a_failing_sar_image_is_counted_and_back_projection_goes_on():
     node.destroy_node()
 
 
-def test_ingest_follows_a_capture_that_is_still_being_written(tmp_path):
+def _following(folder, seed: int):
+    """A capture of one frame being written into ``folder``, an ingest node following it, and what it sends."""
     from rpm_ros.nodes.ingest import MmwcasIngest
     from rpm_ros.radar.capture_writer import CaptureWriter
-    rng = np.random.default_rng(1)
-    writer = CaptureWriter(tmp_path, PROFILE, n_chips=1, start_time=50.0)
+    rng = np.random.default_rng(seed)
+    writer = CaptureWriter(folder, PROFILE, n_chips=1, start_time=50.0)
     writer.write(rng.integers(-9, 9, (1, 12, 4, 64, 2)).astype(np.int16))
-    node = MmwcasIngest(parameter_overrides=[Parameter("capture_dir", value=str(tmp_path)),
+    node = MmwcasIngest(parameter_overrides=[Parameter("capture_dir", value=str(folder)),
                                              Parameter("follow", value=True), Parameter("radar", value="radar0")])
-    sent = _capture(node.pub)
+    return rng, writer, node, _capture(node.pub)
+
+
+def test_ingest_follows_a_capture_that_is_still_being_written(tmp_path):
+    rng, writer, node, sent = _following(tmp_path, 1)
     node._tick()
     assert len(sent) == 1
     for _ in range(2):
@@ -248,14 +253,7 @@ def test_a_raw_frame_whose_poses_never_come_is_dropped_after_the_timeout():
 
 
 def test_following_reopens_the_capture_only_when_its_files_grow(tmp_path):
-    from rpm_ros.nodes.ingest import MmwcasIngest
-    from rpm_ros.radar.capture_writer import CaptureWriter
-    rng = np.random.default_rng(2)
-    writer = CaptureWriter(tmp_path, PROFILE, n_chips=1, start_time=50.0)
-    writer.write(rng.integers(-9, 9, (1, 12, 4, 64, 2)).astype(np.int16))
-    node = MmwcasIngest(parameter_overrides=[Parameter("capture_dir", value=str(tmp_path)),
-                                             Parameter("follow", value=True), Parameter("radar", value="radar0")])
-    sent = _capture(node.pub)
+    rng, writer, node, sent = _following(tmp_path, 2)
     for _ in range(5):
         node._tick()
     assert len(sent) == 1 and node.diag.counts.get("reopened", 0) == 0     # five polls, nothing new: no re-open
