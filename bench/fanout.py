@@ -2,7 +2,8 @@
 run serially (``--workers 1``, the reference) and on a local Dask cluster of ``--workers`` workers, in fresh
 folders each; prints each wall time, the speed-up, and whether the tables are the same to the last digit.
 
-    .venv/bin/python bench/fanout.py [--duration 10] [--loops 8] [--workers 2] [--out out/bench_fanout]
+    .venv/bin/python bench/fanout.py [--duration 10] [--loops 8] [--workers 2] [--scenes corridor,hall,square]
+        [--out out/bench_fanout]
 """
 from __future__ import annotations
 
@@ -17,10 +18,11 @@ from rpm_ros.cli import main as cli
 SCENES = Path(__file__).resolve().parents[1] / "rpm_ros" / "data" / "scenes"
 
 
-def timed_compare(out: Path, workers: int, duration: float | None, loops: int, pairs: int) -> float:
-    """Wall time [s] of one ``rpm-ros compare`` of the three scenes into the fresh folder ``out``."""
+def timed_compare(out: Path, workers: int, duration: float | None, loops: int, pairs: int,
+                  scenes: list[str]) -> float:
+    """Wall time [s] of one ``rpm-ros compare`` of the example ``scenes`` into the fresh folder ``out``."""
     shutil.rmtree(out, ignore_errors=True)
-    args = ["compare", *(str(SCENES / f"{s}.yaml") for s in ("corridor", "hall", "square")), "--out", str(out),
+    args = ["compare", *(str(SCENES / f"{s}.yaml") for s in scenes), "--out", str(out),
             "--loops", str(loops), "--pairs", str(pairs), "--workers", str(workers), "--quiet"]
     if duration is not None:
         args += ["--duration", str(duration)]
@@ -45,13 +47,15 @@ def main() -> None:
     ap.add_argument("--loops", type=int, default=8)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--pairs", type=int, default=200)
+    ap.add_argument("--scenes", default="corridor,hall,square", help="comma-separated example scenes")
     ap.add_argument("--out", default="out/bench_fanout")
     args = ap.parse_args()
     duration = args.duration or None
     out = Path(args.out)
-    serial = timed_compare(out / "serial", 1, duration, args.loops, args.pairs)
+    scenes = [s for s in args.scenes.split(",") if s]
+    serial = timed_compare(out / "serial", 1, duration, args.loops, args.pairs, scenes)
     print(f"serial (--workers 1): {serial:.1f} s", flush=True)
-    fanned = timed_compare(out / "fanned", args.workers, duration, args.loops, args.pairs)
+    fanned = timed_compare(out / "fanned", args.workers, duration, args.loops, args.pairs, scenes)
     print(f"local cluster (--workers {args.workers}): {fanned:.1f} s", flush=True)
     same = tables(out / "serial") == tables(out / "fanned")
     print(f"serial_s={serial:.1f} workers={args.workers} fanned_s={fanned:.1f} speedup={serial / fanned:.2f} "

@@ -40,8 +40,8 @@ def test_pipeline_bench_runs_the_real_time_setting_offline_and_through_the_graph
 
 
 def test_fanout_bench_finds_the_serial_and_the_fanned_tables_identical(tmp_path):
-    keys = _last_line_keys(_bench("fanout.py", "--duration", "0.5", "--loops", "2", "--pairs", "5", "--out",
-                                  str(tmp_path)))
+    keys = _last_line_keys(_bench("fanout.py", "--duration", "0.5", "--loops", "2", "--pairs", "5", "--scenes",
+                                  "corridor", "--out", str(tmp_path)))
     assert keys["identical_tables"] == "True" and float(keys["speedup"]) > 0
 
 

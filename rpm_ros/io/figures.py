@@ -52,6 +52,7 @@ def _occupancy(ax, grid: GridMap, title: str):
     cmap = plt.get_cmap("gray_r").with_extremes(bad=UNKNOWN)
     image = ax.imshow(np.ma.masked_invalid(grid.probability), origin="lower", extent=extent(grid), cmap=cmap,
                       vmin=0.0, vmax=1.0, interpolation="nearest")
+    ax.set_facecolor(UNKNOWN)                # beyond the grid nothing is known either
     _axes(ax, title)
     return image
 
@@ -115,6 +116,7 @@ def _sar_panel(fig, ax, grid: GridMap, amplitude: np.ndarray, title: str) -> Non
     cmap = plt.get_cmap("inferno").with_extremes(bad="black")
     image = ax.imshow(np.ma.masked_invalid(db), origin="lower", extent=extent(grid), cmap=cmap, vmin=low, vmax=top,
                       interpolation="nearest")
+    ax.set_facecolor("black")
     _axes(ax, title)
     fig.colorbar(image, ax=ax, shrink=0.8, label="amplitude [dB re 1 ADC count]")
 
@@ -207,6 +209,9 @@ def overview_figure(path: str | Path, grid: GridMap, amplitude: np.ndarray, gt: 
     for ax in axes.ravel():
         ax.set_xlim(xlim)
         ax.set_ylim(ylim)
+    if vertical:
+        for ax in axes.ravel()[:-1]:
+            ax.set_xlabel("")
     return _save(fig, path)
 
 
@@ -259,7 +264,11 @@ def sweep_figure(path: str | Path, param: str, rows: list[dict], plateau: dict |
     if estimate is not None:
         ax.axvline(estimate, color=WALLS, ls="--", lw=1.2, label=f"estimate from the data ({estimate:.3g})")
     if values.min() > 0 and values.max() / values.min() > 10:
+        from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
         ax.set_xscale("log")
+        ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(NullFormatter())
     unit = " [ADC counts]" if param.endswith("sigma_a") else ""
     ax.set_xlabel(f"{param}{unit}")
     ax.set_ylabel("score at 0.2 m")
