@@ -5,7 +5,8 @@ tasks it needs (``submit`` returns a handle; a handle among a task's
 arguments stands for that task's result). With one worker and no scheduler
 the tasks run in this process, in that order, as a plain loop would run
 them. Otherwise they go to a Dask cluster: a local one on this machine's
-cores (one single-threaded worker process per core), or the one whose
+cores (one worker process per two cores by default, its kernels on the
+cores it shares), or the one whose
 scheduler ``--scheduler`` names (``dask scheduler`` / ``dask worker``, or
 dask-jobqueue). Workers get paths and small settings, never captures: each
 task opens what it reads itself, so a worker needs only the package and the
@@ -60,12 +61,19 @@ class _Task:
     kwargs: dict = field(default_factory=dict)
 
 
-def default_workers() -> int:
-    """Workers of the default local cluster: this machine's cores (``os.sched_getaffinity`` where it exists)."""
+def cores() -> int:
+    """This machine's cores available to this process (``os.sched_getaffinity`` where it exists)."""
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:
         return max(1, os.cpu_count() or 1)
+
+
+def default_workers() -> int:
+    """Workers of the default local cluster: one per two cores, each task's kernels on two threads (the SAR
+    kernels and the simulator already use two cores well; on a 2-core machine that is one worker: the serial
+    path, which measured faster there than two single-threaded workers, docs/performance.md)."""
+    return max(1, cores() // 2)
 
 
 class Fanout:
@@ -141,8 +149,11 @@ class Fanout:
         if self.scheduler:
             client = Client(self.scheduler, timeout="30s")
         else:
+            threads = str(max(1, cores() // self.workers))     # the cores a task's kernels may use
             cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=logging.ERROR)
+                                   dashboard_address=":0", silence_logs=logging.ERROR,
+                                   env={"OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads,
+                                        "OPENBLAS_NUM_THREADS": threads})
             client = Client(cluster)
         try:
             futures = []
@@ -239,7 +250,7 @@ def once(folder: str | Path, key: dict, make: Callable[[], Any], record: str = D
 def add_arguments(parser) -> None:
     """``--workers`` and ``--scheduler`` for a subcommand that fans its tasks out."""
     parser.add_argument("--workers", type=int, default=None,
-                        help=f"local Dask workers, one core each (default: this machine's cores, "
-                             f"{default_workers()}); 1 runs the tasks one after another in this process")
+                        help=f"local Dask workers, one task each, sharing the cores (default: one per two cores, "
+                             f"here {default_workers()}); 1 runs the tasks one after another in this process")
     parser.add_argument("--scheduler", help="address of a running Dask scheduler (e.g. tcp://host:8786): its "
                                             "workers run the tasks instead of a local cluster")
