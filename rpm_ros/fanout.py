@@ -221,6 +221,13 @@ def failures(results: dict[str, Any]) -> list[TaskFailure]:
     return [r for r in results.values() if isinstance(r, TaskFailure)]
 
 
+def failed_table(failed: list[TaskFailure]) -> str:
+    """Markdown: the tasks that failed, by name, with their errors (a rerun redoes only these)."""
+    lines = ["| task | error |", "|---|---|"] + [f"| {f.name} | {f.error.replace('|', '/')} |" for f in failed]
+    return ("\nFailed tasks (the others' results are above; run the same command again to redo only these)\n\n"
+            + "\n".join(lines) + "\n")
+
+
 def once(folder: str | Path, key: dict, make: Callable[[], Any], record: str = DONE_FILE) -> Any:
     """``make()``'s result, recorded in ``folder/record`` with ``key`` (what it is made from); when that
     file already holds the same ``key``, its result without running ``make`` again.

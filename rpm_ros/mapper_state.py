@@ -31,6 +31,12 @@ KERNEL_ONLY = {"backend", "device", "compile"}    # how M is computed, not what 
 SAR_FILE, OCCUPANCY_FILE = "sar_state.npz", "occupancy_state.npz"   # the two nodes' parts in a state folder
 
 
+def part_file(source: str | Path, name: str) -> Path:
+    """The state file a node resumes from: ``source`` itself, or its part ``name`` in a state folder."""
+    source = Path(source)
+    return source / name if source.is_dir() else source
+
+
 def save_state(mapper: Mapper, path: str | Path, last_stamps: dict[str, float] | None = None,
                copy=None, part: str = "all") -> Path:
     """Write ``mapper``'s state (and an occupancy node's ``copy`` of ``|M|``, ``Mn``) to ``path`` (.npz);

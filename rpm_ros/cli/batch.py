@@ -23,9 +23,6 @@ from rpm_ros.errors import ConfigError
 from rpm_ros.fanout import Fanout, TaskFailure, failures
 from rpm_ros.io import json_report
 
-METHODS = ("sar", "ra", "cfar")
-
-
 def register(sub) -> None:
     p = sub.add_parser("batch", help="map many recordings (run folders, dataset sequences, bags) and evaluate them")
     p.add_argument("inputs", nargs="+", help="run folders, dataset sequences or bags; globs ('runs/*'); @LIST files")
@@ -96,9 +93,7 @@ def ground_truth_of(path: Path, allow_pickle: bool) -> str | None:
 
 
 def run(args) -> int:
-    methods = [m for m in args.methods.split(",") if m]
-    if not methods or set(methods) - set(METHODS):
-        raise ConfigError(f"--methods must be a comma-separated subset of {','.join(METHODS)}, found {args.methods!r}")
+    methods = tasks.parse_methods(args.methods)
     sigma = None if args.sigma_a is None else "auto" if args.sigma_a == "auto" else parse_sigma_a(args.sigma_a)
     with_overrides(MapperConfig(), args.set)        # a bad --set fails before anything is mapped
     inputs = expand_inputs(args.inputs)
@@ -125,8 +120,7 @@ def run(args) -> int:
     (out / "batch.json").write_text(json_report.dumps(summary))
     text = table(rows)
     if failed:
-        from rpm_ros.cli.compare import failed_table
-        text += failed_table(failed)
+        text += fanout.failed_table(failed)
     (out / "batch.md").write_text(text)
     print(text)
     return 1 if failed else 0

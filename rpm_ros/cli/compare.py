@@ -30,14 +30,13 @@ from rpm_ros.fanout import Fanout, TaskFailure, failures
 from rpm_ros.io import figures, json_report
 from rpm_ros.io.map_files import read_map_server
 
-METHODS = ("sar", "ra", "cfar")
 
 
 def register(sub) -> None:
     p = sub.add_parser("compare", help="map scenes with SAR, RA and CFAR and tabulate the paper's metrics")
     p.add_argument("scenes", nargs="+", help="scene YAMLs (simulated into OUT/<name>/sim) or simulated run folders")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--methods", default=",".join(METHODS), help="comma-separated subset of sar,ra,cfar")
+    p.add_argument("--methods", default=",".join(tasks.METHODS), help="comma-separated subset of sar,ra,cfar")
     p.add_argument("--loops", type=int, help="chirp loops per frame when simulating (default: the scene's, 64)")
     p.add_argument("--duration", type=float, help="simulate only the first S seconds [s]")
     p.add_argument("--seeds", help="comma-separated scene seeds: simulate each scene YAML once per seed (surface "
@@ -55,10 +54,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    methods = [m for m in args.methods.split(",") if m]
-    unknown = sorted(set(methods) - set(METHODS))
-    if unknown or not methods:
-        raise ConfigError(f"--methods must be a comma-separated subset of {','.join(METHODS)}, found {args.methods!r}")
+    methods = tasks.parse_methods(args.methods)
     sigma = "auto" if args.sigma_a == "auto" else parse_sigma_a(args.sigma_a)
     with_overrides(MapperConfig(), args.set)        # a bad --set fails now, not after simulating the scenes
     seeds = _seeds(args.seeds, args.scenes)
@@ -105,17 +101,10 @@ def run(args) -> int:
     (out / "compare.json").write_text(json_report.dumps(summary))
     text = tables(rows, verdicts) + (paired_table(paired) if paired else "")
     text += seed_table(spread) if spread else ""
-    text += failed_table(failed) if failed else ""
+    text += fanout.failed_table(failed) if failed else ""
     (out / "compare.md").write_text(text)
     print(text)
     return 1 if failed else 0
-
-
-def failed_table(failed: list[TaskFailure]) -> str:
-    """Markdown: the tasks that failed, by name, with their errors (a rerun redoes only these)."""
-    lines = ["| task | error |", "|---|---|"] + [f"| {f.name} | {f.error.replace('|', '/')} |" for f in failed]
-    return ("\nFailed tasks (the others' results are above; run the same command again to redo only these)\n\n"
-            + "\n".join(lines) + "\n")
 
 
 def _seeds(text: str | None, scenes: list[str]) -> list[int | None]:

@@ -13,10 +13,20 @@ from pathlib import Path
 
 import rpm_ros
 from rpm_ros.cli.progress import progress_for
+from rpm_ros.errors import ConfigError
 from rpm_ros.fanout import once
 
+METHODS = ("sar", "ra", "cfar")    # the method and its two baselines, as rpm-ros map --method names them
 MAPPED = "mapped.json"          # a map folder's record: input, method and configuration it was mapped from
 EVALUATED = "evaluated.json"    # its evaluation's record: the map, the ground truth, the planning settings
+
+
+def parse_methods(text: str) -> list[str]:
+    """A ``--methods`` list (comma-separated subset of :data:`METHODS`), refused by name when it is not one."""
+    methods = [m for m in text.split(",") if m]
+    if not methods or set(methods) - set(METHODS):
+        raise ConfigError(f"--methods must be a comma-separated subset of {','.join(METHODS)}, found {text!r}")
+    return methods
 
 
 def input_fingerprint(path: str | Path) -> dict:

@@ -42,7 +42,7 @@ from rpm_ros import node_params as node_keys
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.worker import Worker
-from rpm_ros.nodes.messages import occupancy_grid, poses_from_msg, sar_update_from_msg, stamp_key
+from rpm_ros.nodes.messages import from_time, occupancy_grid, poses_from_msg, sar_update_from_msg, stamp_key
 from rpm_ros.nodes.parameters import declare_node, on_runtime_change
 from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.nodes.sar import UPDATE_TOPIC
@@ -181,7 +181,7 @@ class OccupancyMapper(Node):
             self.diag.drop("no_config", f"{radar}: update before its chirp_config")
             return
         self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
-        self.last_stamps[radar] = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.last_stamps[radar] = from_time(msg.header.stamp)
         mid = mid_pose(poses_from_msg(pose_msg), slots)
         self.mapper.queue_update(Pending(radar, mid, self.config.occupancy.min_count_frames * contributions,
                                          contributions, frame), self.copy)
@@ -244,8 +244,8 @@ class OccupancyMapper(Node):
                               self.last_stamps, copy=self.copy, part="occupancy")
 
     def _resume(self, source: str) -> None:
-        from rpm_ros.mapper_state import OCCUPANCY_FILE, load_state
-        path = Path(source) / OCCUPANCY_FILE if Path(source).is_dir() else Path(source)
+        from rpm_ros.mapper_state import OCCUPANCY_FILE, load_state, part_file
+        path = part_file(source, OCCUPANCY_FILE)
         meta = load_state(self.mapper, path, copy=self.copy)
         self.last_stamps.update(meta["last_stamps"])
         self.changed = True

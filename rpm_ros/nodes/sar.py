@@ -204,8 +204,8 @@ class SarBackprojection(Node):
                               part="sar")
 
     def _resume(self, source: str) -> None:
-        from rpm_ros.mapper_state import SAR_FILE, load_state
-        path = Path(source) / SAR_FILE if Path(source).is_dir() else Path(source)
+        from rpm_ros.mapper_state import SAR_FILE, load_state, part_file
+        path = part_file(source, SAR_FILE)
         meta = load_state(self.mapper, path)
         self.last_stamps.update(meta["last_stamps"])
         self.get_logger().info(f"resumed from {path}: {sum(meta['stats']['frames'].values())} frames back-projected "
