@@ -7,13 +7,13 @@ checks that it agrees.
 
 INGEST = {
     "radar": ("", "this radar's name (default: the node's namespace)"),
-    "capture_dir": ("", "MMWCAS capture folder (master_0000_data.bin, ...)"),
+    "capture_dir": ("", "MMWCAS capture folder (master_0000_data.bin, ...; empty: <radar>.capture)"),
     "rate": (1.0, "replay speed factor (1 = recorded pace)"),
     "start_offset": (0.0, "skip this much of the capture [s]"),
     "loop": (False, "start again at the end of a finished capture"),
     "follow": (False, "the capture is still being written: publish each frame once complete"),
     "poll_period": (0.02, "how often to look for new frames when following [s]"),
-    "calibration": ("", "TI cascade calibration .mat to apply (empty: none)"),
+    "calibration": ("", "TI cascade calibration .mat to apply (empty: <radar>.calibration, else none)"),
     "time_offset": (0.0, "added to capture stamps to get ROS time [s]"),
     "start_time": (-1.0, "ROS time of the first frame [s] (negative: start_time.txt in the folder)"),
 }

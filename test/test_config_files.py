@@ -105,8 +105,12 @@ def test_the_launch_plan_takes_its_radars_from_the_parameter_file_with_namespace
         ("mmwcas_ingest", "/robot1/front"), ("pose_interpolator", "/robot1"), ("sar_backprojection", "/robot1"),
         ("occupancy_mapper", "/robot1")]
     assert all(s["ros_arguments"] == ["--log-level", "debug"] for s in specs)
-    assert specs[0]["parameters"][-1] == {"radar": "front"}
+    assert specs[0]["parameters"][-1] == {"radar": "front", "capture_dir": str(tmp_path / "cap"), "calibration": ""}
     assert [s["namespace"] for s in node_specs(tmp_path / "p.yaml", ingest=False)] == ["/", "/", "/"]
+    params["front"].update(capture="cap", calibration="cap/calib.mat")         # relative to the file, not the cwd
+    (tmp_path / "p.yaml").write_text(yaml.safe_dump(doc))
+    assert node_specs(tmp_path / "p.yaml")[0]["parameters"][-1] == {
+        "radar": "front", "capture_dir": str(tmp_path / "cap"), "calibration": str(tmp_path / "cap" / "calib.mat")}
     with pytest.raises(ConfigError, match="log_level must be one of"):
         node_specs(tmp_path / "p.yaml", log_level="loud")
     with pytest.raises(ConfigError, match=r"radar\(s\) radar0, radar1 have no '<radar>.capture' folder"):

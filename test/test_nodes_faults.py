@@ -198,6 +198,30 @@ def test_ingest_follows_a_capture_that_is_still_being_written(tmp_path):
     node.destroy_node()
 
 
+def test_ingest_applies_the_calibration_the_parameter_file_names_for_its_radar(tmp_path):
+    from rpm_ros.nodes.ingest import MmwcasIngest
+    from rpm_ros.radar.calibration import calibration_for_errors, write_calibration
+    from rpm_ros.radar.capture import Capture
+    from rpm_ros.radar.capture_writer import CaptureWriter, to_iq_int16
+    rng = np.random.default_rng(3)
+    writer = CaptureWriter(tmp_path / "cap", PROFILE, n_chips=1, start_time=50.0)
+    writer.write(rng.integers(-900, 900, (1, 12, 4, 64, 2)).astype(np.int16))
+    writer.close()
+    calib = calibration_for_errors(PROFILE, rng.uniform(0.5, 2.0, (12, 16)), rng.uniform(-3, 3, (12, 16)),
+                                   np.zeros((12, 16)))
+    write_calibration(tmp_path / "calib.mat", calib)
+    node = MmwcasIngest(parameter_overrides=[Parameter("radar", value="radar0"),
+                                             Parameter("radar0.capture", value=str(tmp_path / "cap")),
+                                             Parameter("radar0.calibration", value=str(tmp_path / "calib.mat"))])
+    sent = _capture(node.pub)
+    node._publish(0, 50.0)
+    raw = Capture(tmp_path / "cap")
+    expected = to_iq_int16(calib.apply(raw.frame(0), raw.profile, rx=np.arange(4)))
+    got = np.frombuffer(bytes(sent[0].data), np.int16).reshape(expected.shape)
+    assert np.array_equal(got, expected) and not np.array_equal(got, raw.frame_iq(0))
+    node.destroy_node()
+
+
 def test_an_overloaded_back_projection_drops_whole_frames_and_counts_them():
     from rpm_ros.nodes.sar import SarBackprojection
     node = SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("queue_depth", value=2),

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from rpm_ros.errors import ConfigError
-from rpm_ros.io.params import load_params
+from rpm_ros.io.params import RadarParams, load_params
 
 LOG_LEVELS = ("debug", "info", "warn", "error", "fatal")
 
@@ -28,8 +28,16 @@ def node_specs(params_file: str | Path, namespace: str = "", log_level: str = "i
             raise ConfigError(f"{params_file}: radar(s) {', '.join(missing)} have no '<radar>.capture' folder for "
                               "mmwcas_ingest; set it, or launch with ingest:=false (frames from a bag)")
         nodes += [{"executable": "mmwcas_ingest", "name": "mmwcas_ingest", "namespace": f"{ns}/{r.name}",
-                   "parameters": common + [{"radar": r.name}], "ros_arguments": args} for r in run.radars]
+                   "parameters": common + [ingest_parameters(r)], "ros_arguments": args} for r in run.radars]
     for exe in ("pose_interpolator", "sar_backprojection", "occupancy_mapper"):
         nodes.append({"executable": exe, "name": exe, "namespace": ns or "/", "parameters": common,
                       "ros_arguments": args})
     return nodes
+
+
+def ingest_parameters(radar: RadarParams) -> dict:
+    """What an ``mmwcas_ingest`` node takes beyond the parameter file: its radar's name, and its capture folder
+    and calibration as absolute paths (the file's paths are relative to the file; the node alone, knowing only
+    its values, would read them against its working directory)."""
+    return {"radar": radar.name, "capture_dir": str(Path(radar.capture).resolve()) if radar.capture else "",
+            "calibration": str(Path(radar.calibration).resolve()) if radar.calibration else ""}

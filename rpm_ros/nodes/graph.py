@@ -75,6 +75,7 @@ def build_graph(params_path, ingest: bool = True):
     """The four nodes for a run parameter file (``rclpy.init`` already called with it); None after an error."""
     from rclpy.parameter import Parameter
 
+    from rpm_ros.io.launch_plan import ingest_parameters
     from rpm_ros.io.params import load_params
     from rpm_ros.nodes.ingest import MmwcasIngest
     from rpm_ros.nodes.occupancy import OccupancyMapper
@@ -88,7 +89,7 @@ def build_graph(params_path, ingest: bool = True):
             for r in run.radars:
                 if r.capture is not None:
                     nodes.append(MmwcasIngest(namespace=r.name, parameter_overrides=[
-                        Parameter("radar", value=r.name), Parameter("capture_dir", value=str(r.capture.resolve()))]))
+                        Parameter(k, value=v) for k, v in ingest_parameters(r).items()]))
         nodes += [PoseInterpolator(), SarBackprojection(), OccupancyMapper()]
         link_in_process(nodes)
     except (RpmError, ParameterException, NameValidationException) as exc:

@@ -40,12 +40,14 @@ class MmwcasIngest(Node):
         self.radar = self.p["radar"] or self.get_namespace().strip("/") or "radar0"
         self.declare_parameter(f"{self.radar}.capture", "", _descriptor("MMWCAS capture folder"))
         self.declare_parameter(f"{self.radar}.frame_id", self.radar, _descriptor("frame of the radar"))
+        self.declare_parameter(f"{self.radar}.calibration", "", _descriptor("TI calibration .mat"))
         folder = self.p["capture_dir"] or self.get_parameter(f"{self.radar}.capture").value
         if not folder:
             raise RpmError(f"{self.get_fully_qualified_name()}: set capture_dir (or {self.radar}.capture)")
         self.folder = Path(folder)
         self.frame_id = self.get_parameter(f"{self.radar}.frame_id").value
-        self.calibration = load_calibration(self.p["calibration"]) if self.p["calibration"] else None
+        calibration = self.p["calibration"] or self.get_parameter(f"{self.radar}.calibration").value
+        self.calibration = load_calibration(calibration) if calibration else None
         self.pub = self.create_publisher(Image, ADC_TOPIC, qos.RAW_FRAMES)
         self.in_process = []    # consumers in this process that take frames without DDS (graph.link_in_process)
         self.info_pub = self.create_publisher(Header, FRAME_INFO_TOPIC, qos.UPDATES)
