@@ -2,18 +2,19 @@
 
 Simulates a run of a shipped scene (default: 4 s of the corridor at the paper's 64 loops, both
 radars), then maps it with one radar and with two, each in a fresh child process: the offline mapper
-(`rpm_ros.offline.map_run`) and, where rclpy is installed, the four nodes (`rpm-ros run`) fed by
-`rpm-ros play` with a queue deep enough that no frame is dropped. Prints, per configuration, the
-seconds of processing, the real-time factor (processing time / recorded time: below 1 keeps up) and
-the peak resident memory of the process that mapped (the real-time factor is the steady state: the
-clock starts after the first two frames, which carry torch.compile's one-off compilation); the
-ratio of each against the offline one-radar run of the first backend (the reference, in this same
-invocation). Each ``--backends`` value (sar.backend: exact, grouped, ...) runs all four; a value may
-add other ``sar`` settings after ``+`` (``grouped+upsample=1``: the real-time setting). Last line:
-key=value figures.
+(`rpm_ros.offline.map_run`) and, where rclpy is installed, the four nodes fed by `rpm-ros play` with a
+queue deep enough that no frame is dropped: in one process (`rpm-ros run`, raw frames handed over in
+process) and one process per node as the launch file starts them (raw frames, 12.6 MB at 64 loops,
+cross DDS). Prints, per configuration, the seconds of processing, the real-time factor (processing
+time / recorded time: below 1 keeps up) and the peak resident memory of what mapped (the sum over the
+processes; the real-time factor is the steady state: the clock starts after the first two frames,
+which carry torch.compile's one-off compilation); the ratio of each against the offline one-radar run
+of the first backend (the reference, in this same invocation). Each ``--backends`` value (sar.backend:
+exact, grouped, ...) runs every kind; a value may add other ``sar`` settings after ``+``
+(``grouped+upsample=1``: the real-time setting). Last line: key=value figures.
 
     .venv/bin/python bench/pipeline.py [--duration 4] [--loops 64] [--backends exact,grouped,grouped+upsample=1]
-        [--out DIR] [--no-graph]
+        [--kinds offline,graph,processes] [--out DIR] [--no-graph]
 """
 from __future__ import annotations
 
@@ -81,12 +82,15 @@ def offline(sim: Path, out: Path, radars: list[str], backend: str) -> dict:
     return result
 
 
-def graph(sim: Path, out: Path, radars: list[str], backend: str) -> dict | None:
-    """The four nodes in one process, fed by ``rpm-ros play`` (sim time); None without rclpy."""
+def graph(sim: Path, out: Path, radars: list[str], backend: str, processes: bool = False) -> dict | None:
+    """The four nodes fed by ``rpm-ros play`` (sim time): in one process (``rpm-ros run``), or with
+    ``processes`` each in its own as the launch file starts them (raw frames over DDS; peak memory is then
+    the sum of the processes'); None without rclpy."""
     try:
         from rpm_ros.nodes.probe import BIN, GraphProbe, start, stop
     except ImportError:
         return None
+    from rpm_ros.io.launch_plan import command_line, node_specs
     from rpm_ros.radar.capture import Capture
 
     frames = sum(len(Capture(sim / r)) for r in radars)
@@ -94,30 +98,35 @@ def graph(sim: Path, out: Path, radars: list[str], backend: str) -> dict | None:
     params = ["-p", f"queue_depth:={frames + 10}", "-p", f"save_dir:={out}"]
     for key, value in sar_settings(backend).items():
         params += ["-p", f"sar.{key}:={value}"]
-    proc = start([str(BIN / "rpm-ros"), "run", "--params", str(_params_for(sim, radars)), "--use-sim-time",
-                  "--ros-args", *params], out / "graph.log", out)
+    if processes:
+        procs = [start(command_line(spec, BIN, params), out / f"{spec['namespace'].strip('/')}_{spec['name']}.log",
+                       out) for spec in node_specs(_params_for(sim, radars), use_sim_time=True)]
+    else:
+        procs = [start([str(BIN / "rpm-ros"), "run", "--params", str(_params_for(sim, radars)), "--use-sim-time",
+                        "--ros-args", *params], out / "graph.log", out)]
     probe = GraphProbe()
     try:
-        if not probe.wait_for_graph(radars):
-            raise RuntimeError(f"the nodes did not come up; see {out / 'graph.log'}")
+        if not probe.wait_for_graph(radars, raw_over_dds=processes):
+            raise RuntimeError(f"the nodes did not come up; see the logs in {out}")
         started = time.monotonic()
         warm = None
         player = start([str(BIN / "rpm-ros"), "play", str(sim / "run"), "--clock", "--wait-subscribers", "60",
                         "--topics", "/Odometry"], out / "play.log", out)
         if not probe.spin_until(lambda: probe.count("/sar_backprojection", "processed") >= WARM, 3600):
-            raise RuntimeError(f"the graph processed no frames; see {out / 'graph.log'}")
+            raise RuntimeError(f"the graph processed no frames; see the logs in {out}")
         warm = time.monotonic()
         if not probe.spin_until(lambda: probe.count("/sar_backprojection", "processed") >= frames, 3600):
             raise RuntimeError(f"the graph processed {probe.count('/sar_backprojection', 'processed')} of {frames} "
-                               f"frames; see {out / 'graph.log'}")
+                               f"frames; see the logs in {out}")
         seconds = time.monotonic() - started
         steady = (time.monotonic() - warm) / (frames - WARM)
         player.wait(60)
-        peak = _peak_rss_mb(proc.pid)
+        peak = sum(status_mb(p.pid) for p in procs)
         return {"seconds": seconds, "frames": frames, "steady_per_frame": steady, "peak_rss_mb": peak}
     finally:
         probe.close()
-        stop(proc, signal.SIGINT)
+        for p in procs:
+            stop(p, signal.SIGINT)
 
 
 def _params_for(sim: Path, radars: list[str]) -> Path:
@@ -134,11 +143,15 @@ def _params_for(sim: Path, radars: list[str]) -> Path:
     return path
 
 
-def _peak_rss_mb(pid: int) -> float:
-    """VmHWM of a running process [MB] (Linux)."""
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1]) / 1024.0
+def status_mb(pid: int, field: str = "VmHWM") -> float:
+    """A memory figure of a running process [MB] (Linux): VmHWM (peak resident) or VmRSS (resident now);
+    NaN once the process has gone."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith(f"{field}:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
     return float("nan")
 
 
@@ -148,7 +161,10 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=4.0, help="recorded seconds to simulate")
     ap.add_argument("--loops", type=int, default=64, help="chirp loops per frame (paper: 64)")
     ap.add_argument("--out", help="work folder (default: a temporary one, removed afterwards)")
-    ap.add_argument("--no-graph", action="store_true", help="skip the ROS node graph")
+    ap.add_argument("--kinds", default="offline,graph,processes",
+                    help="what maps: offline (the mapper), graph (the four nodes in one process, rpm-ros run), "
+                         "processes (one process per node as the launch file starts them: raw frames over DDS)")
+    ap.add_argument("--no-graph", action="store_true", help="only the offline mapper (--kinds offline)")
     ap.add_argument("--backends", default="exact,grouped", help="sar.backend values to run (the first is the reference)")
     args = ap.parse_args()
 
@@ -163,16 +179,20 @@ def main() -> int:
         simulate(load_scene(args.scene), sim, duration=args.duration, loops=args.loops)
     scene = load_scene(args.scene)
     names = [r.name for r in scene.radars]
+    kinds = ["offline"] if args.no_graph else args.kinds.split(",")
+    if set(kinds) - {"offline", "graph", "processes"}:
+        raise SystemExit(f"--kinds: expected offline, graph and/or processes, found {args.kinds!r}")
     rows = []
     for backend in args.backends.split(","):
         sar_settings(backend)                                   # a bad value fails before any run
         for radars in ([names[0]], names[:2]):
-            for kind in ("offline", "graph"):
-                if kind == "graph" and args.no_graph:
-                    continue
+            for kind in kinds:
                 folder = work / f"{backend}_{kind}_{len(radars)}"
                 shutil.rmtree(folder, ignore_errors=True)
-                res = (offline if kind == "offline" else graph)(sim, folder, radars, backend)
+                if kind == "offline":
+                    res = offline(sim, folder, radars, backend)
+                else:
+                    res = graph(sim, folder, radars, backend, processes=kind == "processes")
                 if res is None:
                     print("graph: rclpy is not installed; skipped", file=sys.stderr)
                     continue
@@ -180,7 +200,7 @@ def main() -> int:
                 res.update(kind=kind, backend=backend, radars=len(radars), recorded_s=recorded,
                            rtf=res["steady_per_frame"] * res["frames"] / recorded)
                 rows.append(res)
-                print(f"{backend:8s} {kind:8s} {len(radars)} radar(s): {res['frames']} frames in {res['seconds']:.1f} s "
+                print(f"{backend:8s} {kind:9s} {len(radars)} radar(s): {res['frames']} frames in {res['seconds']:.1f} s "
                       f"({res['steady_per_frame']:.3f} s/frame after the first {WARM}) for {recorded:.1f} s recorded: "
                       f"real-time factor {res['rtf']:.2f}, peak RSS {res['peak_rss_mb']:.0f} MB", flush=True)
     ref = rows[0]

@@ -32,11 +32,13 @@ def test_simulate_bench_prints_its_times_and_the_synthesis_ratio():
     assert "synthesis, 2 loops x 800 scatterers: direct" in out and float(_last_line_keys(out)["loops2_s"]) > 0
 
 
-def test_pipeline_bench_runs_the_real_time_setting_offline_and_through_the_graph(tmp_path):
+def test_pipeline_bench_runs_the_real_time_setting_offline_in_one_process_and_in_one_per_node(tmp_path):
     pytest.importorskip("rclpy")
     keys = _last_line_keys(_bench("pipeline.py", "--duration", "0.6", "--loops", "2", "--backends",
                                   "grouped+upsample=1", "--out", str(tmp_path)))
-    assert len(keys) >= 2 and all(float(v) > 0 for k, v in keys.items() if k.endswith("rtf"))
+    rtf = {k: float(v) for k, v in keys.items() if k.endswith("rtf")}
+    assert {f"grouped_upsample1_{kind}{n}_rtf" for kind in ("offline", "graph", "processes") for n in (1, 2)} == set(rtf)
+    assert all(v > 0 for v in rtf.values())
 
 
 def test_fanout_bench_finds_the_serial_and_the_fanned_tables_identical(tmp_path):
@@ -50,3 +52,11 @@ def test_antenna_ablation_bench_maps_one_to_four_chips(tmp_path):
                  "--out", str(tmp_path))
     assert set(_last_line_keys(out)) == {"f_1chips", "f_2chips", "f_3chips", "f_4chips", "f_ratio_4_vs_1"}
     assert (tmp_path / "ablation.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_long_run_bench_samples_the_graphs_memory_over_laps_of_a_looped_run(tmp_path):
+    pytest.importorskip("rclpy")
+    keys = _last_line_keys(_bench("long_run.py", "--minutes", "0.4", "--duration", "0.6", "--loops", "2",
+                                  "--sample", "5", "--warm", "0.1", "--out", str(tmp_path)))
+    assert int(keys["laps"]) >= 2 and int(keys["frames"]) > 12        # more than one lap's frames were mapped
+    assert 100 < float(keys["rss_warm_mb"]) <= float(keys["peak_mb"])

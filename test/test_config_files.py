@@ -93,7 +93,7 @@ def test_rviz_config_subscribes_to_the_topics_the_nodes_publish_with_their_qos()
 
 
 def test_the_launch_plan_takes_its_radars_from_the_parameter_file_with_namespace_and_log_level(tmp_path):
-    from rpm_ros.io.launch_plan import node_specs
+    from rpm_ros.io.launch_plan import command_line, node_specs
     doc = yaml.safe_load((ROOT / "config" / "rpm_ros.yaml").read_text())
     params = doc["/**"]["ros__parameters"]
     params["radars"] = ["front"]
@@ -111,6 +111,10 @@ def test_the_launch_plan_takes_its_radars_from_the_parameter_file_with_namespace
     (tmp_path / "p.yaml").write_text(yaml.safe_dump(doc))
     assert node_specs(tmp_path / "p.yaml")[0]["parameters"][-1] == {
         "radar": "front", "capture_dir": str(tmp_path / "cap"), "calibration": str(tmp_path / "cap" / "calib.mat")}
+    assert command_line(node_specs(tmp_path / "p.yaml", use_sim_time=True)[0], "/opt/bin", ["-p", "rate:=2.0"]) == [
+        "/opt/bin/mmwcas_ingest", "--ros-args", "-r", "__node:=mmwcas_ingest", "-r", "__ns:=/front", "--log-level",
+        "info", "--params-file", str(tmp_path / "p.yaml"), "-p", "use_sim_time:=true", "-p", "radar:=front", "-p",
+        f"capture_dir:={tmp_path / 'cap'}", "-p", f"calibration:={tmp_path / 'cap' / 'calib.mat'}", "-p", "rate:=2.0"]
     with pytest.raises(ConfigError, match="log_level must be one of"):
         node_specs(tmp_path / "p.yaml", log_level="loud")
     with pytest.raises(ConfigError, match=r"radar\(s\) radar0, radar1 have no '<radar>.capture' folder"):

@@ -222,6 +222,27 @@ def test_ingest_applies_the_calibration_the_parameter_file_names_for_its_radar(t
     node.destroy_node()
 
 
+def test_a_looped_replay_in_sim_time_starts_again_when_the_clock_jumps_back_not_while_it_runs_on(tmp_path):
+    from types import SimpleNamespace
+
+    from rpm_ros.nodes.ingest import MmwcasIngest
+    from rpm_ros.radar.capture_writer import CaptureWriter
+    writer = CaptureWriter(tmp_path, PROFILE, n_chips=1, start_time=50.0)
+    for _ in range(2):
+        writer.write(np.zeros((1, 12, 4, 64, 2), np.int16))
+    writer.close()
+    node = MmwcasIngest(parameter_overrides=[Parameter("capture_dir", value=str(tmp_path)), Parameter("loop", value=True),
+                                             Parameter("radar", value="radar0"), Parameter("use_sim_time", value=True)])
+    sent, clock = _capture(node.pub), SimpleNamespace(t=0.0)
+    node.get_clock = lambda: SimpleNamespace(now=lambda: SimpleNamespace(nanoseconds=int(clock.t * 1e9)))
+    published = []
+    for clock.t in (50.05, 50.2, 50.3, 50.4, 50.0, 50.0, 50.15):   # the bag runs on past the end, then loops
+        node._tick()
+        published.append(len(sent))
+    assert published == [1, 2, 2, 2, 2, 3, 4]
+    node.destroy_node()
+
+
 def test_an_overloaded_back_projection_drops_whole_frames_and_counts_them():
     from rpm_ros.nodes.sar import SarBackprojection
     node = SarBackprojection(parameter_overrides=EXTRINSIC + [Parameter("queue_depth", value=2),

@@ -41,3 +41,19 @@ def ingest_parameters(radar: RadarParams) -> dict:
     its values, would read them against its working directory)."""
     return {"radar": radar.name, "capture_dir": str(Path(radar.capture).resolve()) if radar.capture else "",
             "calibration": str(Path(radar.calibration).resolve()) if radar.calibration else ""}
+
+
+def command_line(spec: dict, bin_dir: str | Path, extra: list[str] = ()) -> list[str]:
+    """The ``ros2 run``-style command line that starts ``spec``'s node as launch_ros would: its executable in
+    ``bin_dir``, name and namespace remapped, its parameter files and values, ``extra`` ROS arguments last
+    (``-p key:=value`` ...). For starting the launch file's processes where ROS has no launch (pip)."""
+    argv = [str(Path(bin_dir) / spec["executable"]), "--ros-args", "-r", f"__node:={spec['name']}",
+            "-r", f"__ns:={spec['namespace']}", *spec["ros_arguments"]]
+    for item in spec["parameters"]:
+        if isinstance(item, dict):
+            for key, value in item.items():
+                if value != "":              # an empty string on the command line reads as no value
+                    argv += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
+        else:
+            argv += ["--params-file", str(item)]
+    return argv + list(extra)

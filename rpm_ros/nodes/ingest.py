@@ -4,7 +4,8 @@ Replays a finished capture at its recorded pace (``rate``, ``start_offset``,
 ``loop``) or follows a capture that is still being written (``follow``),
 publishing each frame once complete. Stamps are the capture's ROS times plus
 ``time_offset``. Pacing follows the node's clock, so with ``use_sim_time``
-it keeps step with a played bag's ``/clock``.
+it keeps step with a played bag's ``/clock`` (and a ``loop`` starts again when
+that clock jumps back, as a looped bag's does).
 """
 from __future__ import annotations
 
@@ -99,8 +100,16 @@ class MmwcasIngest(Node):
                 return
             self._publish(self.next, stamp)
             self.next += 1
-        if self.next >= len(self.capture) and self.p["loop"] and not self.p["follow"]:
+        if self.next >= len(self.capture) and self.p["loop"] and not self.p["follow"] and self._lap_over(now):
             self.next, self.t_clock0 = self._first_index(), None
+
+    def _lap_over(self, now: float) -> bool:
+        """Whether a looped replay starts again: at once on the wall clock; in sim time once the clock has
+        jumped back before the last frame (the bag looped), not while it runs on past the capture's end."""
+        if not self.get_parameter("use_sim_time").value:
+            return True
+        last = float(self.capture.timestamps[-1]) + self.p["time_offset"] if len(self.capture) else 0.0
+        return now < last
 
     def _due(self, stamp: float, now: float) -> bool:
         if self.get_parameter("use_sim_time").value:
