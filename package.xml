@@ -32,6 +32,8 @@
   <!-- torch, rosbags, pyoctomap, dask and distributed have no rosdep keys in every distribution: install
        them with pip (see README, "Installing into a ROS workspace"). -->
 
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

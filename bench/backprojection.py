@@ -1,34 +1,39 @@
-"""Back-projection speed and accuracy on one frame at the paper's configuration (64 loops x 12 TX x 16 RX).
+"""
+Back-projection speed and accuracy on one frame at the paper's configuration.
 
-Times every implementation rpm_ros has against a plain eager torch run of the same arithmetic in this
-process, on the cells of the forward half disc (0.2-10 m, 0.1 m cells), and reports the
+(64 loops x 12 TX x 16 RX).
+
+Times every implementation rpm_ros has against a plain eager torch run of the same arithmetic in
+this process, on the cells of the forward half disc (0.2-10 m, 0.1 m cells), and reports the
 signal-to-error of each against a float64 exact computation (numpy, on a subset of cells).
 
     .venv/bin/python bench/backprojection.py [--loops 64] [--device cpu|cuda]
 """
+
 from __future__ import annotations
 
 import argparse
 import time
 
 import numpy as np
-import torch
-
 from rpm_ros.config import SarConfig
 from rpm_ros.poses.se3 import apply, rot_z, transform
 from rpm_ros.radar.antenna import rx_positions, tx_positions
-from rpm_ros.radar.profile import SPEED_OF_LIGHT, ChirpProfile
+from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 from rpm_ros.radar.range_fft import range_spectrum
 from rpm_ros.sar.cells import cell_centres, cells_in_fov
 from rpm_ros.sar.sar_map import SarMap
 from rpm_ros.sim.fmcw import synthesize
+import torch
 
 
 def frame(profile: ChirpProfile, seed: int = 0):
-    """A simulated frame: 300 scatterers in front of a radar moving at 1 m/s."""
+    """Return a simulated frame: 300 scatterers in front of a radar moving at 1 m/s."""
     rng = np.random.default_rng(seed)
     t = profile.chirp_start_times()
-    poses = transform(rot_z(np.full(t.shape, np.pi / 2)), np.stack([t, np.zeros_like(t), np.zeros_like(t)], -1))
+    poses = transform(
+        rot_z(np.full(t.shape, np.pi / 2)), np.stack([t, np.zeros_like(t), np.zeros_like(t)], -1)
+    )
     q = np.c_[rng.uniform(-6, 6, 300), rng.uniform(0.5, 9, 300), np.zeros(300)]
     amp = rng.uniform(5, 50, 300) * np.exp(1j * rng.uniform(-np.pi, np.pi, 300))
     tx, rx = apply(poses, tx_positions()), apply(poses[:, :, None], rx_positions())
@@ -39,7 +44,10 @@ def frame(profile: ChirpProfile, seed: int = 0):
 
 def exact_float64(spec, tx, rx, cells, profile, upsample):
     """Float64 numpy back-projection of ``cells`` (reference for the signal-to-error)."""
-    d = 0.5 * (np.linalg.norm(tx[:, None] - cells[None], axis=-1) + np.linalg.norm(rx[:, None] - cells[None], axis=-1))
+    d = 0.5 * (
+        np.linalg.norm(tx[:, None] - cells[None], axis=-1)
+        + np.linalg.norm(rx[:, None] - cells[None], axis=-1)
+    )
     k = d / profile.range_bin_spacing(upsample)
     k0 = np.floor(k).astype(int)
     f = k - k0
@@ -49,13 +57,17 @@ def exact_float64(spec, tx, rx, cells, profile, upsample):
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--loops", type=int, default=64)
-    ap.add_argument("--device", default="cpu")
-    ap.add_argument("--repeat", type=int, default=2)
-    ap.add_argument("--kernels", default="eager,torch,exact,grouped", help="comma-separated sar.backend values to time")
-    ap.add_argument("--group-loops", type=int, default=SarConfig().group_loops)
-    ap.add_argument("--doppler-oversample", type=int, default=SarConfig().doppler_oversample)
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    ap.add_argument('--loops', type=int, default=64)
+    ap.add_argument('--device', default='cpu')
+    ap.add_argument('--repeat', type=int, default=2)
+    ap.add_argument(
+        '--kernels',
+        default='eager,torch,exact,grouped',
+        help='comma-separated sar.backend values to time',
+    )
+    ap.add_argument('--group-loops', type=int, default=SarConfig().group_loops)
+    ap.add_argument('--doppler-oversample', type=int, default=SarConfig().doppler_oversample)
     args = ap.parse_args()
     profile = ChirpProfile(num_loops=args.loops)
     raw, tx, rx, mid = frame(profile)
@@ -66,43 +78,66 @@ def main() -> None:
     rxf = rx.reshape(n, 3)
     ix, iy = cells_in_fov(mid[:2, 3], np.pi / 2, 0.2, 10.0, 90.0, 0.1)
     updates = n * len(ix)
-    print(f"frame: {n} chirp-channels x {len(ix)} cells = {updates:.3g} cell updates; torch threads "
-          f"{torch.get_num_threads()}; device {args.device}")
+    print(
+        f'frame: {n} chirp-channels x {len(ix)} cells = {updates:.3g} cell updates; torch threads '
+        f'{torch.get_num_threads()}; device {args.device}'
+    )
     sub = np.random.default_rng(1).choice(len(ix), 400, replace=False)
-    reference = exact_float64(spec.astype(np.complex128), txf, rxf,
-                              np.c_[cell_centres(ix[sub], iy[sub], 0.1), np.zeros(400)], profile, upsample)
+    reference = exact_float64(
+        spec.astype(np.complex128),
+        txf,
+        rxf,
+        np.c_[cell_centres(ix[sub], iy[sub], 0.1), np.zeros(400)],
+        profile,
+        upsample,
+    )
     results = {}
-    kernels = ["eager"] + [k for k in args.kernels.split(",") if k != "eager"]      # eager: the reference
-    if args.device != "cpu":
-        kernels = [k for k in kernels if k != "grouped"]                            # grouped: CPU only
+    kernels = ['eager'] + [
+        k for k in args.kernels.split(',') if k != 'eager'
+    ]  # eager: the reference
+    if args.device != 'cpu':
+        kernels = [k for k in kernels if k != 'grouped']  # grouped: CPU only
     for name in kernels:
-        sar = SarMap(SarConfig(backend=name, compile=name != "eager", device=args.device, antenna_pattern=False,
-                               group_loops=args.group_loops, doppler_oversample=args.doppler_oversample))
-        sar.integrate(spec, txf, rxf, mid, profile)                       # warm-up (and compile)
+        sar = SarMap(
+            SarConfig(
+                backend=name,
+                compile=name != 'eager',
+                device=args.device,
+                antenna_pattern=False,
+                group_loops=args.group_loops,
+                doppler_oversample=args.doppler_oversample,
+            )
+        )
+        sar.integrate(spec, txf, rxf, mid, profile)  # warm-up (and compile)
         times = []
         for _ in range(args.repeat):
             sar.sum.clear(), sar.count.clear()
-            if args.device == "cuda":
+            if args.device == 'cuda':
                 torch.cuda.synchronize()
             t0 = time.perf_counter()
             sar.integrate(spec, txf, rxf, mid, profile)
-            if args.device == "cuda":
+            if args.device == 'cuda':
                 torch.cuda.synchronize()
             times.append(time.perf_counter() - t0)
         got = sar.sum.get(ix[sub], iy[sub])
         ser = 10 * np.log10(np.sum(np.abs(reference) ** 2) / np.sum(np.abs(got - reference) ** 2))
         results[name] = (min(times), ser)
-        print(f"{name:>6} ({sar.kernel}): {min(times):7.3f} s/frame  {updates / min(times) / 1e6:8.1f} M updates/s  "
-              f"{1 / min(times):6.2f} frames/s  SER {ser:5.1f} dB")
-    eager_t = results["eager"][0]
-    exact_t, exact_ser = results.get("exact", (float("nan"), float("nan")))
-    fast = results.get("grouped")
+        print(
+            f'{name:>6} ({sar.kernel}): {min(times):7.3f} s/frame  '
+            f'{updates / min(times) / 1e6:8.1f} M updates/s  '
+            f'{1 / min(times):6.2f} frames/s  SER {ser:5.1f} dB'
+        )
+    eager_t = results['eager'][0]
+    exact_t, exact_ser = results.get('exact', (float('nan'), float('nan')))
+    fast = results.get('grouped')
     for name, (t, _) in results.items():
-        print(f"ratio {name}/eager: {eager_t / t:.1f}x")
-    fast_fps, fast_ser = (f"{1 / fast[0]:.2f}", f"{fast[1]:.1f}") if fast else ("none", "none")
-    print(f"exact_cpu_updates_per_s={updates / exact_t:.3g} ratio_vs_eager={eager_t / exact_t:.2f} "
-          f"fast_fps={fast_fps} fast_ser_db={fast_ser} exact_ser_db={exact_ser:.1f}")
+        print(f'ratio {name}/eager: {eager_t / t:.1f}x')
+    fast_fps, fast_ser = (f'{1 / fast[0]:.2f}', f'{fast[1]:.1f}') if fast else ('none', 'none')
+    print(
+        f'exact_cpu_updates_per_s={updates / exact_t:.3g} ratio_vs_eager={eager_t / exact_t:.2f} '
+        f'fast_fps={fast_fps} fast_ser_db={fast_ser} exact_ser_db={exact_ser:.1f}'
+    )
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

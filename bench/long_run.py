@@ -1,39 +1,48 @@
-"""Memory over a long live run: the four nodes in one process (`rpm-ros run`), both radars, for ``--minutes``.
-
-Simulates a short run of a shipped scene (default: 10 s of the corridor at 8 chirp loops, both radars),
-then plays it again and again for the wall-clock time asked: the ingest nodes replay their captures
-with ``loop`` and ``rpm-ros play`` replays the odometry with ``/clock`` lap after lap (each lap's
-clock jumps back to the run's start; the pose node resets its buffer as it does for a looped bag),
-so the graph maps the same corridor over and over as a robot patrolling it would. Samples the
-graph process's resident memory (VmRSS) every ``--sample`` seconds and prints the samples, the
-growth over the run after the first ``--warm`` minutes (a least-squares slope, MB per minute, and
-the last sample against the first after warm-up: the reference), the peak, and the frames the SAR
-node processed and dropped. Last line: key=value figures.
-
-    .venv/bin/python bench/long_run.py [--minutes 30] [--duration 10] [--loops 8] [--sample 15] [--warm 5]
-        [--sar grouped+upsample=1] [--out DIR]
 """
+Memory over a long live run.
+
+The four nodes in one process (`rpm-ros run`), both radars, for ``--minutes``.
+
+Simulates a short run of a shipped scene (default: 10 s of the corridor at 8 chirp loops, both
+radars), then plays it again and again for the wall-clock time asked: the ingest nodes replay their
+captures with ``loop`` and ``rpm-ros play`` replays the odometry with ``/clock`` lap after lap
+(each lap's clock jumps back to the run's start; the pose node resets its buffer as it does for a
+looped bag), so the graph maps the same corridor over and over as a robot patrolling it would.
+Samples the graph process's resident memory (VmRSS) every ``--sample`` seconds and prints the
+samples, the growth over the run after the first ``--warm`` minutes (a least-squares slope, MB per
+minute, and the last sample against the first after warm-up: the reference), the peak, and the
+frames the SAR node processed and dropped. Last line: key=value figures.
+
+    .venv/bin/python bench/long_run.py [--minutes 30] [--duration 10] [--loops 8] [--sample 15]
+        [--warm 5] [--sar grouped+upsample=1] [--out DIR]
+"""
+
 from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import shutil
 import signal
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
+
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "bench"))
+sys.path.insert(0, str(REPO / 'bench'))
 
 from pipeline import sar_settings, status_mb  # noqa: E402  (the bench folder's own helper)
 
 
 def growth(minutes: np.ndarray, rss: np.ndarray, warm: float) -> tuple[float, float, float]:
-    """(slope [MB/min], first and last RSS after ``warm`` minutes [MB]) of the samples after warm-up."""
+    """
+    (slope [MB/min], first and last RSS after ``warm`` minutes [MB]).
+
+    Of the samples after warm-up.
+    """
     keep = minutes >= warm
     if keep.sum() < 2:
         keep = np.ones_like(minutes, dtype=bool)
@@ -43,56 +52,100 @@ def growth(minutes: np.ndarray, rss: np.ndarray, warm: float) -> tuple[float, fl
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scene", default=str(REPO / "rpm_ros" / "data" / "scenes" / "corridor.yaml"))
-    ap.add_argument("--minutes", type=float, default=30.0, help="wall-clock length of the live run [min]")
-    ap.add_argument("--duration", type=float, default=10.0, help="recorded seconds of one lap")
-    ap.add_argument("--loops", type=int, default=8, help="chirp loops per frame")
-    ap.add_argument("--sample", type=float, default=15.0, help="memory sampling period [s]")
-    ap.add_argument("--warm", type=float, default=5.0, help="minutes before the growth is measured")
-    ap.add_argument("--sar", default="grouped+upsample=1", help="sar settings, as bench/pipeline.py --backends")
-    ap.add_argument("--out", help="work folder (default: a temporary one, removed afterwards)")
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    ap.add_argument('--scene', default=str(REPO / 'rpm_ros' / 'data' / 'scenes' / 'corridor.yaml'))
+    ap.add_argument(
+        '--minutes', type=float, default=30.0, help='wall-clock length of the live run [min]'
+    )
+    ap.add_argument('--duration', type=float, default=10.0, help='recorded seconds of one lap')
+    ap.add_argument('--loops', type=int, default=8, help='chirp loops per frame')
+    ap.add_argument('--sample', type=float, default=15.0, help='memory sampling period [s]')
+    ap.add_argument(
+        '--warm', type=float, default=5.0, help='minutes before the growth is measured'
+    )
+    ap.add_argument(
+        '--sar', default='grouped+upsample=1', help='sar settings, as bench/pipeline.py --backends'
+    )
+    ap.add_argument('--out', help='work folder (default: a temporary one, removed afterwards)')
     args = ap.parse_args()
 
     from rpm_ros.nodes.probe import BIN, GraphProbe, start, stop
     from rpm_ros.sim.run import simulate
     from rpm_ros.sim.scene import load_scene
 
-    work = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="rpm_long_"))
-    sim = work / "sim"
+    work = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix='rpm_long_'))
+    sim = work / 'sim'
     scene = load_scene(args.scene)
-    if not (sim / "params.yaml").is_file():
-        print(f"simulating {args.duration:g} s of {Path(args.scene).stem} at {args.loops} loops into {sim} ...",
-              file=sys.stderr, flush=True)
+    if not (sim / 'params.yaml').is_file():
+        print(
+            f'simulating {args.duration:g} s of {Path(args.scene).stem} at {args.loops} loops '
+            f'into {sim} ...',
+            file=sys.stderr,
+            flush=True,
+        )
         simulate(scene, sim, duration=args.duration, loops=args.loops)
     radars = [r.name for r in scene.radars]
-    params = ["-p", "loop:=true", "-p", f"save_dir:={work / 'map'}"]
+    params = ['-p', 'loop:=true', '-p', f'save_dir:={work / "map"}']
     for key, value in sar_settings(args.sar).items():
-        params += ["-p", f"sar.{key}:={value}"]
-    graph = start([str(BIN / "rpm-ros"), "run", "--params", str(sim / "params.yaml"), "--use-sim-time",
-                   "--ros-args", *params], work / "graph.log", work)
+        params += ['-p', f'sar.{key}:={value}']
+    graph = start(
+        [
+            str(BIN / 'rpm-ros'),
+            'run',
+            '--params',
+            str(sim / 'params.yaml'),
+            '--use-sim-time',
+            '--ros-args',
+            *params,
+        ],
+        work / 'graph.log',
+        work,
+    )
     probe = GraphProbe()
     samples, laps, player = [], 0, None
     try:
         if not probe.wait_for_graph(radars):
-            raise RuntimeError(f"the nodes did not come up; see {work / 'graph.log'}")
+            raise RuntimeError(f'the nodes did not come up; see {work / "graph.log"}')
         t0 = time.monotonic()
         end, next_sample = t0 + 60.0 * args.minutes, t0
         while time.monotonic() < end:
             if player is None or player.poll() is not None:
                 if player is not None and player.returncode != 0:
-                    raise RuntimeError(f"rpm-ros play failed; see {work / 'play.log'}")
-                player = start([str(BIN / "rpm-ros"), "play", str(sim / "run"), "--clock", "--topics", "/Odometry"],
-                               work / "play.log", work)
+                    raise RuntimeError(f'rpm-ros play failed; see {work / "play.log"}')
+                player = start(
+                    [
+                        str(BIN / 'rpm-ros'),
+                        'play',
+                        str(sim / 'run'),
+                        '--clock',
+                        '--topics',
+                        '/Odometry',
+                    ],
+                    work / 'play.log',
+                    work,
+                )
                 laps += 1
             probe.spin_until(lambda: False, 0.5)
             if time.monotonic() >= next_sample:
                 minute = (time.monotonic() - t0) / 60.0
-                samples.append((minute, status_mb(graph.pid, "VmRSS"), probe.count("/sar_backprojection", "processed")))
-                print(f"{minute:6.2f} min  lap {laps:4d}  RSS {samples[-1][1]:7.1f} MB  "
-                      f"{samples[-1][2]:6d} frames back-projected", flush=True)
+                samples.append(
+                    (
+                        minute,
+                        status_mb(graph.pid, 'VmRSS'),
+                        probe.count('/sar_backprojection', 'processed'),
+                    )
+                )
+                print(
+                    f'{minute:6.2f} min  lap {laps:4d}  RSS {samples[-1][1]:7.1f} MB  '
+                    f'{samples[-1][2]:6d} frames back-projected',
+                    flush=True,
+                )
                 next_sample += args.sample
-        dropped = {k: v for k, v in probe.counts.get("/sar_backprojection", {}).items() if k.startswith("dropped")}
+        dropped = {
+            k: v
+            for k, v in probe.counts.get('/sar_backprojection', {}).items()
+            if k.startswith('dropped')
+        }
         peak = status_mb(graph.pid)
     finally:
         if player is not None:
@@ -101,17 +154,24 @@ def main() -> int:
         stop(graph, signal.SIGINT)
     minutes, rss, frames = (np.array(c, dtype=float) for c in zip(*samples))
     slope, first, last = growth(minutes, rss, args.warm)
-    print(f"{len(radars)} radars, {laps} laps of {args.duration:g} s in {minutes[-1]:.1f} min: "
-          f"{int(frames[-1])} frames back-projected, dropped {dropped or 'none'}")
-    print(f"RSS after {args.warm:g} min {first:.0f} MB, at the end {last:.0f} MB ({last / first:.3f}x the reference, "
-          f"the first sample after warm-up), slope {slope:+.2f} MB/min, peak {peak:.0f} MB")
+    print(
+        f'{len(radars)} radars, {laps} laps of {args.duration:g} s in {minutes[-1]:.1f} min: '
+        f'{int(frames[-1])} frames back-projected, dropped {dropped or "none"}'
+    )
+    print(
+        f'RSS after {args.warm:g} min {first:.0f} MB, at the end {last:.0f} MB '
+        f'({last / first:.3f}x the reference, '
+        f'the first sample after warm-up), slope {slope:+.2f} MB/min, peak {peak:.0f} MB'
+    )
     if not args.out:
         shutil.rmtree(work, ignore_errors=True)
-    print(f"minutes={minutes[-1]:.2f} radars={len(radars)} laps={laps} frames={int(frames[-1])} "
-          f"rss_warm_mb={first:.1f} rss_end_mb={last:.1f} end_vs_warm={last / first:.4f} "
-          f"slope_mb_per_min={slope:.3f} peak_mb={peak:.1f} cpus={os.cpu_count()}")
+    print(
+        f'minutes={minutes[-1]:.2f} radars={len(radars)} laps={laps} frames={int(frames[-1])} '
+        f'rss_warm_mb={first:.1f} rss_end_mb={last:.1f} end_vs_warm={last / first:.4f} '
+        f'slope_mb_per_min={slope:.3f} peak_mb={peak:.1f} cpus={os.cpu_count()}'
+    )
     return 0
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

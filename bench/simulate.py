@@ -1,36 +1,44 @@
-"""Simulator speed: the example corridor, 10 s, radar0 only, at 64 and 8 chirp loops (targets:
-under 5 minutes and under 1 minute on 2 cores), plus the factorised FMCW synthesis against a direct
-evaluation of the signal model in this process (the reference).
+"""
+Simulator speed.
+
+The example corridor, 10 s, radar0 only, at 64 and 8 chirp loops (targets: under 5 minutes and
+under 1 minute on 2 cores), plus the factorised FMCW synthesis against a direct evaluation of the
+signal model in this process (the reference).
 
     .venv/bin/python bench/simulate.py [--loops 64 8] [--duration 10]
 """
+
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 import shutil
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
-
-from rpm_ros.radar.profile import SPEED_OF_LIGHT, ChirpProfile
+from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 from rpm_ros.sim.fmcw import synthesize
 from rpm_ros.sim.run import simulate
 from rpm_ros.sim.scene import load_scene
 
-SCENE = Path(__file__).resolve().parents[1] / "rpm_ros" / "data" / "scenes" / "corridor.yaml"
+
+SCENE = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes' / 'corridor.yaml'
 TARGETS = {64: 300.0, 8: 60.0}
 
 
 def direct(profile, tx, rx, q, amp):
-    """The signal model evaluated sample by sample (numpy, complex128): the reference."""
+    """Evaluate the signal model sample by sample (numpy, complex128): the reference."""
     m = np.arange(profile.num_samples)
     f = profile.first_sample_freq + profile.slope * m / profile.sample_rate
     out = np.zeros(rx.shape[:3] + (profile.num_samples,), complex)
-    for l in range(rx.shape[0]):
-        L = np.linalg.norm(tx[l][:, None, None] - q, axis=-1) + np.linalg.norm(rx[l][:, :, None] - q, axis=-1)
-        out[l] = np.einsum("p,srpm->srm", amp, np.exp(2j * np.pi * f * L[..., None] / SPEED_OF_LIGHT))
+    for k in range(rx.shape[0]):
+        L = np.linalg.norm(tx[k][:, None, None] - q, axis=-1) + np.linalg.norm(
+            rx[k][:, :, None] - q, axis=-1
+        )
+        out[k] = np.einsum(
+            'p,srpm->srm', amp, np.exp(2j * np.pi * f * L[..., None] / SPEED_OF_LIGHT)
+        )
     return out
 
 
@@ -47,30 +55,38 @@ def synthesis_ratio() -> None:
     fast = synthesize(p, tx, rx, q, q, amp)
     t_fast = time.perf_counter() - t0
     err = np.abs(fast - ref).max() / np.abs(ref).max()
-    print(f"synthesis, 2 loops x 800 scatterers: direct {t_ref:.2f} s, factorised {t_fast:.3f} s, "
-          f"ratio {t_ref / t_fast:.1f}x, max error {err:.1e} of peak")
+    print(
+        f'synthesis, 2 loops x 800 scatterers: direct {t_ref:.2f} s, factorised {t_fast:.3f} s, '
+        f'ratio {t_ref / t_fast:.1f}x, max error {err:.1e} of peak'
+    )
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--loops", type=int, nargs="+", default=[64, 8])
-    ap.add_argument("--duration", type=float, default=10.0)
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    ap.add_argument('--loops', type=int, nargs='+', default=[64, 8])
+    ap.add_argument('--duration', type=float, default=10.0)
     args = ap.parse_args()
     synthesis_ratio()
     scene = load_scene(SCENE)
     figures = []
     for loops in args.loops:
-        out = Path(tempfile.mkdtemp(prefix=f"rpm_sim_{loops}_"))
+        out = Path(tempfile.mkdtemp(prefix=f'rpm_sim_{loops}_'))
         t0 = time.perf_counter()
-        simulate(scene, out, duration=args.duration, loops=loops, radars=["radar0"])
+        simulate(scene, out, duration=args.duration, loops=loops, radars=['radar0'])
         elapsed = time.perf_counter() - t0
         target = TARGETS.get(loops)
-        figures.append(f"loops{loops}_s={elapsed:.1f}")
-        print(f"corridor {args.duration:g} s, radar0, {loops} loops: {elapsed:.1f} s"
-              + (f" (target {target:.0f} s: {'met' if elapsed <= target else 'MISSED'})" if target else ""))
+        figures.append(f'loops{loops}_s={elapsed:.1f}')
+        print(
+            f'corridor {args.duration:g} s, radar0, {loops} loops: {elapsed:.1f} s'
+            + (
+                f' (target {target:.0f} s: {"met" if elapsed <= target else "MISSED"})'
+                if target
+                else ''
+            )
+        )
         shutil.rmtree(out)
-    print(" ".join(figures))
+    print(' '.join(figures))
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

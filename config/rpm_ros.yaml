@@ -1,5 +1,6 @@
-# rpm_ros parameters for all four nodes (generated from rpm_ros/config.py and rpm_ros/node_params.py:
-#   python -m rpm_ros.node_params config/rpm_ros.yaml). Units: m, s, deg, ADC counts.
+# rpm_ros parameters for all four nodes (generated from rpm_ros/config.py and
+# rpm_ros/node_params.py: python -m rpm_ros.node_params config/rpm_ros.yaml).
+# Units: m, s, deg, ADC counts.
 # Extrinsics follow FAST-LIO: the radar's pose in the body (IMU) frame, extrinsic_R row-major.
 # The example mounts are the paper's: two boards facing left (+y) and right (-y).
 /**:

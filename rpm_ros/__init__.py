@@ -1,4 +1,5 @@
-"""rpm_ros: online occupancy mapping with millimetre-wave SAR.
+"""
+rpm_ros: online occupancy mapping with millimetre-wave SAR.
 
 The package is a ROS-free core (everything outside :mod:`rpm_ros.nodes`) and
 thin rclpy nodes. Where each step of the method lives:
@@ -7,4 +8,4 @@ thin rclpy nodes. Where each step of the method lives:
   calibration, range FFT (docs/method.md).
 """
 
-__version__ = "0.1.0"
+__version__ = '0.1.0'

@@ -1,10 +1,12 @@
-"""Configuration: frozen dataclasses per section, the one source of truth.
+"""
+Configuration: frozen dataclasses per section, the one source of truth.
 
 ROS parameter names are ``<section>.<field>`` (``sar.fov_deg``,
 ``occupancy.p_hit``); their descriptions, units and valid ranges come from
 the field metadata here, and ``config/*.yaml`` are generated from these
 classes (a test checks they agree). Unknown keys are errors, never ignored.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -15,10 +17,18 @@ from typing import Any
 from rpm_ros.errors import ConfigError
 
 
-def param(default, description: str, lo=None, hi=None, choices=None, unit: str = ""):
-    """A dataclass field carrying its ROS parameter description, unit and range."""
-    return field(default=default, metadata={"description": description, "lo": lo, "hi": hi,
-                                            "choices": choices, "unit": unit})
+def param(default, description: str, lo=None, hi=None, choices=None, unit: str = ''):
+    """Return a dataclass field carrying its ROS parameter description, unit and range."""
+    return field(
+        default=default,
+        metadata={
+            'description': description,
+            'lo': lo,
+            'hi': hi,
+            'choices': choices,
+            'unit': unit,
+        },
+    )
 
 
 class _Validated:
@@ -32,83 +42,181 @@ class _Validated:
 class SarConfig(_Validated):
     """Incremental SAR back-projection (docs/method.md)."""
 
-    resolution: float = param(0.1, "grid cell size", 0.01, 1.0, unit="m")
-    range_min: float = param(0.2, "back-projection range gate, near end", 0.0, 50.0, unit="m")
-    range_max: float = param(10.0, "back-projection range gate, far end", 0.5, 100.0, unit="m")
-    fov_deg: float = param(90.0, "back-projection azimuth gate, half angle from boresight", 1.0, 90.0, unit="deg")
-    upsample: int = param(2, "range-FFT zero-padding factor (1 with backend grouped: the real-time setting)", 1, 16)
-    antenna_pattern: bool = param(True, "weight contributions by the antenna pattern at the cell's azimuth")
-    aperture_window: str = param("none", "taper over the virtual array's azimuth within a frame: hann (one frame's azimuth sidelobes -31 dB instead of the repeated positions' -9 dB, as the RA baseline's windowed angle FFT), none (the paper's)", choices=("none", "hann"))
+    resolution: float = param(0.1, 'grid cell size', 0.01, 1.0, unit='m')
+    range_min: float = param(0.2, 'back-projection range gate, near end', 0.0, 50.0, unit='m')
+    range_max: float = param(10.0, 'back-projection range gate, far end', 0.5, 100.0, unit='m')
+    fov_deg: float = param(
+        90.0, 'back-projection azimuth gate, half angle from boresight', 1.0, 90.0, unit='deg'
+    )
+    upsample: int = param(
+        2, 'range-FFT zero-padding factor (1 with backend grouped: the real-time setting)', 1, 16
+    )
+    antenna_pattern: bool = param(
+        True, "weight contributions by the antenna pattern at the cell's azimuth"
+    )
+    aperture_window: str = param(
+        'none',
+        "taper over the virtual array's azimuth within a frame: hann (one frame's azimuth "
+        "sidelobes -31 dB instead of the repeated positions' -9 dB, as the RA baseline's "
+        "windowed angle FFT), none (the paper's)",
+        choices=('none', 'hann'),
+    )
     devices: int = param(4, "cascade chips used (1..4, the paper's ablation)", 1, 4)
-    tx_slots: str = param("", "TX slots used, comma-separated (0..11, firing order), of the chips in use; empty: all of theirs")
-    rx: str = param("", "RX channels used, comma-separated raw indices (0..15), of the chips in use; empty: all of theirs")
-    backend: str = param("exact", "back-projection kernel: exact (the C kernel on the CPU, torch.compile on CUDA), grouped (accelerated, CPU: one range-Doppler lookup per group of loops), torch (torch.compile), eager (plain torch reference)", choices=("exact", "grouped", "torch", "eager"))
-    group_loops: int = param(16, "grouped backend: chirp loops per group (error grows steeply past 32)", 1, 256)
-    doppler_oversample: int = param(4, "grouped backend: slow-time DFT grid points per 1/group_loops turn per loop", 2, 32)
-    device: str = param("cpu", "torch device", choices=("cpu", "cuda"))
-    compile: bool = param(True, "torch.compile the kernel (CPU and CUDA)")
-    tile_cells: int = param(64, "map tile edge; the map grows tile by tile", 8, 1024, unit="cells")
+    tx_slots: str = param(
+        '',
+        'TX slots used, comma-separated (0..11, firing order), of the chips in use; empty: all '
+        'of theirs',
+    )
+    rx: str = param(
+        '',
+        'RX channels used, comma-separated raw indices (0..15), of the chips in use; empty: all '
+        'of theirs',
+    )
+    backend: str = param(
+        'exact',
+        'back-projection kernel: exact (the C kernel on the CPU, torch.compile on CUDA), grouped '
+        '(accelerated, CPU: one range-Doppler lookup per group of loops), torch (torch.compile), '
+        'eager (plain torch reference)',
+        choices=('exact', 'grouped', 'torch', 'eager'),
+    )
+    group_loops: int = param(
+        16, 'grouped backend: chirp loops per group (error grows steeply past 32)', 1, 256
+    )
+    doppler_oversample: int = param(
+        4, 'grouped backend: slow-time DFT grid points per 1/group_loops turn per loop', 2, 32
+    )
+    device: str = param('cpu', 'torch device', choices=('cpu', 'cuda'))
+    # sar.compile, a parameter's name
+    compile: bool = param(True, 'torch.compile the kernel (CPU and CUDA)')  # noqa: A003
+    tile_cells: int = param(64, 'map tile edge; the map grows tile by tile', 8, 1024, unit='cells')
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        self.tx_slot_subset(), self.rx_subset()          # malformed lists are errors now, not at the first frame
+        (
+            self.tx_slot_subset(),
+            self.rx_subset(),
+        )  # malformed lists are errors now, not at the first frame
 
     def tx_slot_subset(self) -> tuple[int, ...] | None:
         """``tx_slots`` as a tuple, or None (all)."""
-        return int_list(self.tx_slots, "sar.tx_slots", 0, 11)
+        return int_list(self.tx_slots, 'sar.tx_slots', 0, 11)
 
     def rx_subset(self) -> tuple[int, ...] | None:
         """``rx`` as a tuple, or None (all)."""
-        return int_list(self.rx, "sar.rx", 0, 15)
+        return int_list(self.rx, 'sar.rx', 0, 15)
 
 
 @dataclass(frozen=True)
 class OccupancyConfig(_Validated):
     """Rayleigh model, ray casting with transmittance, log-odds (docs/method.md)."""
 
-    amplitude_normalisation: str = param("noise", "how the SAR sum becomes the amplitude the Rayleigh model reads: noise, |M| / sqrt((Mn + 1) n_frame), receiver noise on one scale at every count and echoes growing with the frames that focus them; mean, |M| / (Mn + 1) (the paper's), whose noise scale falls as 1/sqrt(Mn)", choices=("noise", "mean"))
-    sigma_a: float = param(50.0, "Rayleigh scale of the normalised SAR amplitude (inside the best-F plateau of the three shipped scenes at 8 and at 64 loops with the noise normalisation; 3 suits mean, see docs/method.md)", 1e-6, 1e6, unit="ADC counts")
-    min_count_frames: float = param(1.0, "cells with fewer contributions than this many frames' worth stay 0", 0.0, 100.0)
-    fov_deg: float = param(15.0, "occupancy wedge half angle", 0.5, 90.0, unit="deg")
-    ray_step_deg: float = param(0.5, "angle between rays", 0.05, 10.0, unit="deg")
-    range_min: float = param(0.2, "ray start", 0.0, 50.0, unit="m")
-    range_max: float = param(9.9, "ray end", 0.5, 100.0, unit="m")
-    p_hit: float = param(0.7, "inverse sensor model upper clamp (sensor_model.hit)", 0.5, 1.0)
-    p_miss: float = param(0.2, "inverse sensor model lower clamp (sensor_model.miss)", 0.0, 0.5)
-    l_max: float = param(3.5, "log-odds upper clamp (sensor_model.max, about 0.97)", 0.0, 20.0)
-    l_min: float = param(-2.0, "log-odds lower clamp (sensor_model.min, about 0.12)", -20.0, 0.0)
-    transmittance_cut: float = param(0.2, "cells with transmittance below this stay unknown", 0.0, 1.0)
-    free_needs_return: bool = param(True, "a ray's free evidence stops where what the radar sees from this pose (its recent frames) absorbs the ray, or at its last return seen from here, and a ray with none clears nothing, so an obstacle the radar cannot see from here (a smooth wall at grazing incidence, a speckle hole) is not cleared through; occupied evidence is unchanged; false: the paper as written")
-    seen_sigma_a: float = param(60.0, "Rayleigh scale of the radar's recent image (its frames t..t+delay), whose returns back a ray's free evidence: coherent over a short aperture and mean-normalised (its count hardly varies), its echoes run 10-50x the map's amplitude under the mean normalisation", 1e-6, 1e6, unit="ADC counts")
-    ray_peaks_only: bool = param(True, "only a cell whose amplitude is a peak along the ray (not below either neighbour on it) can be occupied or opaque; the cells on a peak's flanks read R = 0: they hold the blur of the echo beside them, not a reflector; false: the paper as written")
-    wide_occlusion: bool = param(True, "a ray's opacity at a cell is the largest R of the cell and its two neighbours across the ray, so one speckle-faded wall cell does not let rays through")
-    occlusion_cells: int = param(1, "with wide_occlusion: how many cells either side across the ray count", 1, 10)
-    near_free: float = param(0.2, "cells this close to the radar are set free", 0.0, 5.0, unit="m")
-    update_weight: float = param(3.0, "log-odds update weight per frame (3 beat 1 by 0.005 F on the corridor)", 0.1, 50.0)
-    delay_frames: int = param(2, "focus delay: update frame t after frames t+1..t+delay", 0, 20)
+    amplitude_normalisation: str = param(
+        'noise',
+        'how the SAR sum becomes the amplitude the Rayleigh model reads: noise, |M| / sqrt((Mn + '
+        '1) n_frame), receiver noise on one scale at every count and echoes growing with the '
+        "frames that focus them; mean, |M| / (Mn + 1) (the paper's), whose noise scale falls as "
+        '1/sqrt(Mn)',
+        choices=('noise', 'mean'),
+    )
+    sigma_a: float = param(
+        50.0,
+        'Rayleigh scale of the normalised SAR amplitude (inside the best-F plateau of the three '
+        'shipped scenes at 8 and at 64 loops with the noise normalisation; 3 suits mean, see '
+        'docs/method.md)',
+        1e-6,
+        1e6,
+        unit='ADC counts',
+    )
+    min_count_frames: float = param(
+        1.0, "cells with fewer contributions than this many frames' worth stay 0", 0.0, 100.0
+    )
+    fov_deg: float = param(15.0, 'occupancy wedge half angle', 0.5, 90.0, unit='deg')
+    ray_step_deg: float = param(0.5, 'angle between rays', 0.05, 10.0, unit='deg')
+    range_min: float = param(0.2, 'ray start', 0.0, 50.0, unit='m')
+    range_max: float = param(9.9, 'ray end', 0.5, 100.0, unit='m')
+    p_hit: float = param(0.7, 'inverse sensor model upper clamp (sensor_model.hit)', 0.5, 1.0)
+    p_miss: float = param(0.2, 'inverse sensor model lower clamp (sensor_model.miss)', 0.0, 0.5)
+    l_max: float = param(3.5, 'log-odds upper clamp (sensor_model.max, about 0.97)', 0.0, 20.0)
+    l_min: float = param(-2.0, 'log-odds lower clamp (sensor_model.min, about 0.12)', -20.0, 0.0)
+    transmittance_cut: float = param(
+        0.2, 'cells with transmittance below this stay unknown', 0.0, 1.0
+    )
+    free_needs_return: bool = param(
+        True,
+        "a ray's free evidence stops where what the radar sees from this pose (its recent "
+        'frames) absorbs the ray, or at its last return seen from here, and a ray with none '
+        'clears nothing, so an obstacle the radar cannot see from here (a smooth wall at grazing '
+        'incidence, a speckle hole) is not cleared through; occupied evidence is unchanged; '
+        'false: the paper as written',
+    )
+    seen_sigma_a: float = param(
+        60.0,
+        "Rayleigh scale of the radar's recent image (its frames t..t+delay), whose returns back "
+        "a ray's free evidence: coherent over a short aperture and mean-normalised (its count "
+        "hardly varies), its echoes run 10-50x the map's amplitude under the mean normalisation",
+        1e-6,
+        1e6,
+        unit='ADC counts',
+    )
+    ray_peaks_only: bool = param(
+        True,
+        'only a cell whose amplitude is a peak along the ray (not below either neighbour on it) '
+        "can be occupied or opaque; the cells on a peak's flanks read R = 0: they hold the blur "
+        'of the echo beside them, not a reflector; false: the paper as written',
+    )
+    wide_occlusion: bool = param(
+        True,
+        "a ray's opacity at a cell is the largest R of the cell and its two neighbours across "
+        'the ray, so one speckle-faded wall cell does not let rays through',
+    )
+    occlusion_cells: int = param(
+        1, 'with wide_occlusion: how many cells either side across the ray count', 1, 10
+    )
+    near_free: float = param(0.2, 'cells this close to the radar are set free', 0.0, 5.0, unit='m')
+    update_weight: float = param(
+        3.0, 'log-odds update weight per frame (3 beat 1 by 0.005 F on the corridor)', 0.1, 50.0
+    )
+    delay_frames: int = param(2, 'focus delay: update frame t after frames t+1..t+delay', 0, 20)
 
 
 @dataclass(frozen=True)
 class PoseConfig(_Validated):
     """Pose interpolation (docs/method.md)."""
 
-    max_gap: float = param(0.25, "largest odometry bracket a frame may be posed across", 0.001, 10.0, unit="s")
-    time_offset: float = param(0.0, "added to radar stamps before posing (radar clock to odometry clock)", -10.0, 10.0, unit="s")
-    interpolation: str = param("cubic", "translation between odometry samples: cubic (Hermite, velocities from the "
-                                        "neighbouring samples; focuses turns) or linear", choices=("cubic", "linear"))
+    max_gap: float = param(
+        0.25, 'largest odometry bracket a frame may be posed across', 0.001, 10.0, unit='s'
+    )
+    time_offset: float = param(
+        0.0,
+        'added to radar stamps before posing (radar clock to odometry clock)',
+        -10.0,
+        10.0,
+        unit='s',
+    )
+    interpolation: str = param(
+        'cubic',
+        'translation between odometry samples: cubic (Hermite, velocities from the '
+        'neighbouring samples; focuses turns) or linear',
+        choices=('cubic', 'linear'),
+    )
 
 
 @dataclass(frozen=True)
 class ExportConfig(_Validated):
     """The published/saved grid."""
 
-    frame_id: str = param("", "frame of the published map; empty: the frame of the odometry the poses came from "
-                              "(FAST-LIO's camera_init), where the map's coordinates are; 'map' only where a "
-                              "map -> odometry transform is published")
-    occupied: float = param(0.65, "P above this is occupied (100)", 0.5, 1.0)
-    free: float = param(0.25, "P below this is free (0)", 0.0, 0.5)
-    trinary: bool = param(True, "publish 0/100/-1 (Nav2 trinary); false: round(100 P)")
-    grow_step: float = param(8.0, "the grid's bounds grow in steps of this size", 0.5, 1000.0, unit="m")
+    frame_id: str = param(
+        '',
+        'frame of the published map; empty: the frame of the odometry the poses came from '
+        "(FAST-LIO's camera_init), where the map's coordinates are; 'map' only where a "
+        'map -> odometry transform is published',
+    )
+    occupied: float = param(0.65, 'P above this is occupied (100)', 0.5, 1.0)
+    free: float = param(0.25, 'P below this is free (0)', 0.0, 0.5)
+    trinary: bool = param(True, 'publish 0/100/-1 (Nav2 trinary); false: round(100 P)')
+    grow_step: float = param(
+        8.0, "the grid's bounds grow in steps of this size", 0.5, 1000.0, unit='m'
+    )
 
 
 @dataclass(frozen=True)
@@ -120,9 +228,12 @@ class MapperConfig:
 
     def __post_init__(self) -> None:
         if self.sar.range_min >= self.sar.range_max:
-            raise ConfigError(f"sar.range_min ({self.sar.range_min}) must be below sar.range_max ({self.sar.range_max})")
+            raise ConfigError(
+                f'sar.range_min ({self.sar.range_min}) must be below sar.range_max '
+                f'({self.sar.range_max})'
+            )
         if self.occupancy.range_min >= self.occupancy.range_max:
-            raise ConfigError("occupancy.range_min must be below occupancy.range_max")
+            raise ConfigError('occupancy.range_min must be below occupancy.range_max')
 
     def to_dict(self) -> dict:
         """Nested plain dict, the layout of ``config/*.yaml``."""
@@ -130,33 +241,48 @@ class MapperConfig:
 
     def flat(self) -> dict[str, Any]:
         """ROS parameter names and values: ``{"sar.fov_deg": 90.0, ...}``."""
-        return {f"{s}.{k}": v for s, sec in self.to_dict().items() for k, v in sec.items()}
+        return {f'{s}.{k}': v for s, sec in self.to_dict().items() for k, v in sec.items()}
 
 
-_TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
+_TRUE, _FALSE = ('1', 'true', 'yes', 'on'), ('0', 'false', 'no', 'off')
 
 
 def typed_value(example: Any, text: str, key: str) -> Any:
-    """``text`` as a value of ``example``'s type; a :class:`ConfigError` naming ``key`` when it is not one."""
+    """
+    ``text`` as a value of ``example``'s type.
+
+    A :class:`ConfigError` naming ``key`` when it is not one.
+    """
     if isinstance(example, bool):
         word = text.strip().lower()
         if word in _TRUE + _FALSE:
             return word in _TRUE
-        raise ConfigError(f"{key}: expected a boolean ({'/'.join(_TRUE)} or {'/'.join(_FALSE)}), found {text!r}")
+        raise ConfigError(
+            f'{key}: expected a boolean ({"/".join(_TRUE)} or {"/".join(_FALSE)}), found {text!r}'
+        )
     try:
         return type(example)(text)
     except ValueError:
-        raise ConfigError(f"{key}: expected {type(example).__name__}, found {text!r}") from None
+        raise ConfigError(f'{key}: expected {type(example).__name__}, found {text!r}') from None
 
 
-def with_overrides(config: "MapperConfig", items: list[str], source: str = "--set") -> "MapperConfig":
-    """``config`` with ``PARAM=VALUE`` items (dotted names, as the ROS parameters) applied and validated."""
+def with_overrides(
+    config: 'MapperConfig', items: list[str], source: str = '--set'
+) -> 'MapperConfig':
+    """
+    ``config`` with ``PARAM=VALUE`` items.
+
+    (dotted names, as the ROS parameters) applied and validated.
+    """
     flat = config.flat()
     for item in items:
-        key, sep, text = item.partition("=")
+        key, sep, text = item.partition('=')
         if not sep or key not in flat:
-            raise ConfigError(f"{source} {item!r}: expected PARAM=VALUE with PARAM one of {', '.join(sorted(flat))}")
-        flat[key] = typed_value(flat[key], text, f"{source} {key}")
+            raise ConfigError(
+                f'{source} {item!r}: expected PARAM=VALUE with PARAM one of '
+                f'{", ".join(sorted(flat))}'
+            )
+        flat[key] = typed_value(flat[key], text, f'{source} {key}')
     return from_flat(flat, source)
 
 
@@ -168,19 +294,22 @@ def validate(section) -> None:
     name = _section_name(section)
     for f in fields(section):
         value, meta = getattr(section, f.name), f.metadata
-        key = f"{name}.{f.name}"
+        key = f'{name}.{f.name}'
         expected = type(f.default)
         if expected is float and isinstance(value, int) and not isinstance(value, bool):
             object.__setattr__(section, f.name, float(value))
             value = float(value)
         if not isinstance(value, expected) or (expected is not bool and isinstance(value, bool)):
-            raise ConfigError(f"{key}: expected {expected.__name__}, found {value!r}")
-        if meta.get("choices") and value not in meta["choices"]:
-            raise ConfigError(f"{key}: expected one of {list(meta['choices'])}, found {value!r}")
-        lo, hi = meta.get("lo"), meta.get("hi")
+            raise ConfigError(f'{key}: expected {expected.__name__}, found {value!r}')
+        if meta.get('choices') and value not in meta['choices']:
+            raise ConfigError(f'{key}: expected one of {list(meta["choices"])}, found {value!r}')
+        lo, hi = meta.get('lo'), meta.get('hi')
         if lo is not None and not lo <= value <= hi:
-            raise ConfigError(f"{key}: expected a value in [{lo}, {hi}]{' ' + meta['unit'] if meta['unit'] else ''}, "
-                              f"found {value}")
+            raise ConfigError(
+                f'{key}: expected a value in [{lo}, '
+                f'{hi}]{" " + meta["unit"] if meta["unit"] else ""}, '
+                f'found {value}'
+            )
 
 
 def int_list(text: str, key: str, lo: int, hi: int) -> tuple[int, ...] | None:
@@ -188,26 +317,35 @@ def int_list(text: str, key: str, lo: int, hi: int) -> tuple[int, ...] | None:
     if not text.strip():
         return None
     try:
-        values = tuple(int(v) for v in text.split(","))
+        values = tuple(int(v) for v in text.split(','))
     except ValueError:
-        raise ConfigError(f"{key}: expected comma-separated integers, found {text!r}") from None
+        raise ConfigError(f'{key}: expected comma-separated integers, found {text!r}') from None
     if any(not lo <= v <= hi for v in values) or len(set(values)) != len(values):
-        raise ConfigError(f"{key}: expected distinct integers in [{lo}, {hi}], found {text!r}")
+        raise ConfigError(f'{key}: expected distinct integers in [{lo}, {hi}], found {text!r}')
     return values
 
 
-_SECTION_OF_CLASS = {"SarConfig": "sar", "OccupancyConfig": "occupancy", "PoseConfig": "pose", "ExportConfig": "export"}
+_SECTION_OF_CLASS = {
+    'SarConfig': 'sar',
+    'OccupancyConfig': 'occupancy',
+    'PoseConfig': 'pose',
+    'ExportConfig': 'export',
+}
 
 
 def _section_name(section) -> str:
     return _SECTION_OF_CLASS.get(type(section).__name__, type(section).__name__)
 
 
-def from_dict(doc: dict | None, source: str = "<dict>") -> MapperConfig:
-    """Build a config from nested ``{section: {field: value}}``; unknown sections or keys are errors."""
+def from_dict(doc: dict | None, source: str = '<dict>') -> MapperConfig:
+    """
+    Build a config from nested ``{section: {field: value}}``.
+
+    Unknown sections or keys are errors.
+    """
     doc = doc or {}
     if not isinstance(doc, dict):
-        raise ConfigError(f"{source}: expected a mapping of sections, found {type(doc).__name__}")
+        raise ConfigError(f'{source}: expected a mapping of sections, found {type(doc).__name__}')
     sections = {}
     for name, values in doc.items():
         if name not in SECTIONS:
@@ -217,22 +355,24 @@ def from_dict(doc: dict | None, source: str = "<dict>") -> MapperConfig:
         values = values or {}
         unknown = sorted(set(values) - known)
         if unknown:
-            raise ConfigError(f"{source}: unknown key '{name}.{unknown[0]}' (known: {', '.join(sorted(known))})")
+            raise ConfigError(
+                f"{source}: unknown key '{name}.{unknown[0]}' (known: {', '.join(sorted(known))})"
+            )
         try:
             sections[name] = cls(**values)
         except ConfigError as exc:
-            raise ConfigError(f"{source}: {exc}") from None
+            raise ConfigError(f'{source}: {exc}') from None
     try:
         return MapperConfig(**sections)
     except ConfigError as exc:
-        raise ConfigError(f"{source}: {exc}") from None
+        raise ConfigError(f'{source}: {exc}') from None
 
 
-def from_flat(values: dict[str, Any], source: str = "<parameters>") -> MapperConfig:
+def from_flat(values: dict[str, Any], source: str = '<parameters>') -> MapperConfig:
     """Build a config from ROS-style dotted names; unknown names are errors."""
     nested: dict[str, dict] = {}
     for key, value in values.items():
-        section, _, name = key.partition(".")
+        section, _, name = key.partition('.')
         if not name:
             raise ConfigError(f"{source}: parameter '{key}' is not of the form section.name")
         nested.setdefault(section, {})[name] = value
@@ -240,24 +380,32 @@ def from_flat(values: dict[str, Any], source: str = "<parameters>") -> MapperCon
 
 
 def load_config(path: str | Path | None) -> MapperConfig:
-    """A config YAML (nested sections, or a ROS params file whose ``ros__parameters`` hold them)."""
+    """
+    Return a config YAML.
+
+    (nested sections, or a ROS params file whose ``ros__parameters`` hold them).
+    """
     if path is None:
         return MapperConfig()
     from rpm_ros.io.files import read_yaml
 
     path = Path(path)
-    return from_dict(read_yaml(path, ConfigError, "config file") or {}, str(path))
+    return from_dict(read_yaml(path, ConfigError, 'config file') or {}, str(path))
 
 
 def describe(cfg_class) -> list[tuple[str, Any, str]]:
-    """(name, default, description with unit and range) of a section class, for ROS parameter declarations."""
+    """
+    (name, default, description with unit and range) of a section class.
+
+    For ROS parameter declarations.
+    """
     out = []
     for f in fields(cfg_class):
         m = f.metadata
-        text = m["description"] + (f" [{m['unit']}]" if m["unit"] else "")
-        if m.get("lo") is not None:
-            text += f", range [{m['lo']}, {m['hi']}]"
-        if m.get("choices"):
-            text += f", one of {list(m['choices'])}"
+        text = m['description'] + (f' [{m["unit"]}]' if m['unit'] else '')
+        if m.get('lo') is not None:
+            text += f', range [{m["lo"]}, {m["hi"]}]'
+        if m.get('choices'):
+            text += f', one of {list(m["choices"])}'
         out.append((f.name, f.default, text))
     return out

@@ -1,9 +1,11 @@
-"""Exceptions with messages that say what to fix.
+"""
+Exceptions with messages that say what to fix.
 
 Library code raises these and never prints or exits; the CLI and the nodes
 turn them into one clear log line. Every message names the file, topic, field
 or key involved, with what was expected and what was found.
 """
+
 from __future__ import annotations
 
 

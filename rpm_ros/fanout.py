@@ -1,4 +1,7 @@
-"""Independent tasks (simulate, map, evaluate) run one after another, or fanned out over Dask distributed.
+"""
+Independent tasks (simulate, map, evaluate) run one after another.
+
+Or fanned out over Dask distributed.
 
 A :class:`Fanout` takes tasks in an order where every task comes after the
 tasks it needs (``submit`` returns a handle; a handle among a task's
@@ -17,25 +20,31 @@ need it still run and keep their results, and tasks that need it fail with
 its name. :func:`once` lets a task skip work whose outputs are already
 complete: a rerun after a failure or a stop redoes only what is missing.
 """
+
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import json
 import logging
 import os
+from pathlib import Path
 import sys
 import traceback
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Callable
 
 from rpm_ros.errors import ConfigError
 
-DONE_FILE = "task.json"        # written last in a task's folder: what it was made from, and its result
+
+DONE_FILE = 'task.json'  # written last in a task's folder: what it was made from, and its result
 
 
 @dataclass(frozen=True)
 class Handle:
-    """A submitted task's place in its :class:`Fanout`; stands for its result among later tasks' arguments."""
+    """
+    A submitted task's place in its :class:`Fanout`.
+
+    Stands for its result among later tasks' arguments.
+    """
 
     index: int
     name: str
@@ -43,14 +52,18 @@ class Handle:
 
 @dataclass
 class TaskFailure:
-    """A task that raised (or needed one that did): its name and the error, one line, plus the traceback."""
+    """
+    A task that raised (or needed one that did).
+
+    Its name and the error, one line, plus the traceback.
+    """
 
     name: str
     error: str
-    detail: str = ""
+    detail: str = ''
 
     def to_dict(self) -> dict:
-        return {"task": self.name, "error": self.error}
+        return {'task': self.name, 'error': self.error}
 
 
 @dataclass
@@ -62,7 +75,11 @@ class _Task:
 
 
 def cores() -> int:
-    """This machine's cores available to this process (``os.sched_getaffinity`` where it exists)."""
+    """
+    Return this machine's cores available to this process.
+
+    (``os.sched_getaffinity`` where it exists).
+    """
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:
@@ -70,39 +87,53 @@ def cores() -> int:
 
 
 def default_workers() -> int:
-    """Workers of the default local cluster: one per two cores, each task's kernels on two threads (the SAR
-    kernels and the simulator already use two cores well; on a 2-core machine that is one worker: the serial
-    path, which measured faster there than two single-threaded workers, docs/performance.md)."""
+    """
+    Workers of the default local cluster.
+
+    One per two cores, each task's kernels on two threads (the SAR kernels and the simulator
+    already use two cores well; on a 2-core machine that is one worker: the serial path, which
+    measured faster there than two single-threaded workers, docs/performance.md).
+    """
     return max(1, cores() // 2)
 
 
 class Fanout:
-    """Tasks in dependency order, run by :meth:`run`: serially (``workers == 1``, no ``scheduler``) or on Dask.
+    """
+    Tasks in dependency order, run by :meth:`run`.
 
-    ``workers``: local Dask workers, one thread each (ignored with ``scheduler``); ``scheduler``: the address
-    of a running Dask scheduler, e.g. ``tcp://10.0.0.5:8786``; ``progress``: show one bar over all tasks.
+    Serially (``workers == 1``, no ``scheduler``) or on Dask.
+
+    ``workers``: local Dask workers, one thread each (ignored with ``scheduler``); ``scheduler``:
+    the address of a running Dask scheduler, e.g. ``tcp://10.0.0.5:8786``; ``progress``: show one
+    bar over all tasks.
     """
 
-    def __init__(self, workers: int | None = None, scheduler: str | None = None, progress: bool = True) -> None:
+    def __init__(
+        self, workers: int | None = None, scheduler: str | None = None, progress: bool = True
+    ) -> None:
         workers = default_workers() if workers is None else workers
         if workers < 1:
-            raise ConfigError(f"--workers must be at least 1, found {workers}")
+            raise ConfigError(f'--workers must be at least 1, found {workers}')
         self.workers, self.scheduler, self.progress = workers, scheduler, progress
         self._tasks: list[_Task] = []
 
     @property
     def serial(self) -> bool:
-        """True when the tasks run in this process, one after another."""
+        """Return True when the tasks run in this process, one after another."""
         return self.workers == 1 and not self.scheduler
 
     def submit(self, name: str, fn: Callable, *args, **kwargs) -> Handle:
-        """Add task ``name``: ``fn(*args, **kwargs)``, with every :class:`Handle` in ``args`` / ``kwargs``
-        (top level) replaced by that task's result. ``fn`` must be importable by the workers (module level)."""
+        """
+        Add task ``name``: ``fn(*args, **kwargs)``.
+
+        With every :class:`Handle` in ``args`` / ``kwargs`` (top level) replaced by that task's
+        result. ``fn`` must be importable by the workers (module level).
+        """
         if any(t.name == name for t in self._tasks):
-            raise ValueError(f"task {name!r} submitted twice")
+            raise ValueError(f'task {name!r} submitted twice')
         for a in [*args, *kwargs.values()]:
             if isinstance(a, Handle) and a.index >= len(self._tasks):
-                raise ValueError(f"task {name!r} needs {a.name!r}, which is not submitted yet")
+                raise ValueError(f'task {name!r} needs {a.name!r}, which is not submitted yet')
         self._tasks.append(_Task(name, fn, args, kwargs))
         return Handle(len(self._tasks) - 1, name)
 
@@ -115,58 +146,93 @@ class Fanout:
 
     def _bar(self):
         from rpm_ros.cli.progress import progress_for
-        return progress_for(f"{len(self._tasks)} tasks", not self.progress)
+
+        return progress_for(f'{len(self._tasks)} tasks', not self.progress)
 
     def _run_serial(self) -> list:
         results: list = []
         for k, task in enumerate(self._tasks, 1):
-            if self.progress:       # each task draws its own bar: say which one of how many it is
-                print(f"[{k}/{len(self._tasks)}] {task.name}", file=sys.stderr, flush=True)
+            if self.progress:  # each task draws its own bar: say which one of how many it is
+                print(f'[{k}/{len(self._tasks)}] {task.name}', file=sys.stderr, flush=True)
             needed = [a for a in [*task.args, *task.kwargs.values()] if isinstance(a, Handle)]
             failed = [h.name for h in needed if isinstance(results[h.index], TaskFailure)]
             if failed:
-                results.append(TaskFailure(task.name, f"not run: it needs {', '.join(failed)}, which failed"))
+                results.append(
+                    TaskFailure(task.name, f'not run: it needs {", ".join(failed)}, which failed')
+                )
             else:
                 args = [results[a.index] if isinstance(a, Handle) else a for a in task.args]
-                kwargs = {k: results[v.index] if isinstance(v, Handle) else v for k, v in task.kwargs.items()}
+                kwargs = {
+                    k: results[v.index] if isinstance(v, Handle) else v
+                    for k, v in task.kwargs.items()
+                }
                 try:
                     results.append(task.fn(*args, **kwargs))
-                except Exception as exc:       # one task's failure must not lose the others' results
+                except Exception as exc:  # one task's failure must not lose the others' results
                     results.append(_failure(task.name, exc))
             _report(results[-1])
         return results
 
     def _run_dask(self) -> list:
         try:
-            from distributed import Client, LocalCluster, as_completed
+            from distributed import as_completed, Client, LocalCluster
         except ImportError:
-            raise ConfigError("--workers above 1 and --scheduler need Dask distributed: pip install 'distributed' "
-                              "(or give --workers 1 to run the tasks one after another)") from None
-        for name in ("distributed", "distributed.worker", "distributed.scheduler", "distributed.nanny",
-                     "distributed.core", "distributed.http.proxy"):
+            raise ConfigError(
+                '--workers above 1 and --scheduler need Dask distributed: pip install '
+                "'distributed' "
+                '(or give --workers 1 to run the tasks one after another)'
+            ) from None
+        for name in (
+            'distributed',
+            'distributed.worker',
+            'distributed.scheduler',
+            'distributed.nanny',
+            'distributed.core',
+            'distributed.http.proxy',
+        ):
             logging.getLogger(name).setLevel(logging.ERROR)
         cluster = None
         if self.scheduler:
-            client = Client(self.scheduler, timeout="30s")
+            client = Client(self.scheduler, timeout='30s')
         else:
-            threads = str(max(1, cores() // self.workers))     # the cores a task's kernels may use
-            cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=logging.ERROR,
-                                   env={"OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads,
-                                        "OPENBLAS_NUM_THREADS": threads})
+            threads = str(max(1, cores() // self.workers))  # the cores a task's kernels may use
+            cluster = LocalCluster(
+                n_workers=self.workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=':0',
+                silence_logs=logging.ERROR,
+                env={
+                    'OMP_NUM_THREADS': threads,
+                    'MKL_NUM_THREADS': threads,
+                    'OPENBLAS_NUM_THREADS': threads,
+                },
+            )
             client = Client(cluster)
         try:
             futures = []
             for i, task in enumerate(self._tasks):
                 args = [futures[a.index] if isinstance(a, Handle) else a for a in task.args]
-                kwargs = {k: futures[v.index] if isinstance(v, Handle) else v for k, v in task.kwargs.items()}
-                futures.append(client.submit(_call, task.name, task.fn, *args, key=f"rpm-ros-{i}-{task.name}",
-                                             pure=False, **kwargs))
+                kwargs = {
+                    k: futures[v.index] if isinstance(v, Handle) else v
+                    for k, v in task.kwargs.items()
+                }
+                futures.append(
+                    client.submit(
+                        _call,
+                        task.name,
+                        task.fn,
+                        *args,
+                        key=f'rpm-ros-{i}-{task.name}',
+                        pure=False,
+                        **kwargs,
+                    )
+                )
             bar = self._bar()
             for done, _ in enumerate(as_completed(futures), 1):
                 bar(done, len(futures))
             results: list = []
-            for i, future in enumerate(futures):    # in order: a task's needs are decided before it
+            for i, future in enumerate(futures):  # in order: a task's needs are decided before it
                 results.append(self._outcome(future, i, results))
                 _report(results[-1])
             return results
@@ -177,12 +243,15 @@ class Fanout:
 
     def _outcome(self, future, i: int, earlier: list):
         task = self._tasks[i]
-        if future.status == "finished":
+        if future.status == 'finished':
             return future.result()
-        failed = [a.name for a in [*task.args, *task.kwargs.values()]
-                  if isinstance(a, Handle) and isinstance(earlier[a.index], TaskFailure)]
+        failed = [
+            a.name
+            for a in [*task.args, *task.kwargs.values()]
+            if isinstance(a, Handle) and isinstance(earlier[a.index], TaskFailure)
+        ]
         if failed:
-            return TaskFailure(task.name, f"not run: it needs {', '.join(failed)}, which failed")
+            return TaskFailure(task.name, f'not run: it needs {", ".join(failed)}, which failed')
         exc = future.exception()
         if isinstance(exc, _TaskError):
             return TaskFailure(task.name, exc.error, exc.detail)
@@ -190,7 +259,11 @@ class Fanout:
 
 
 class _TaskError(Exception):
-    """A task's exception, carried back from a worker as text (its own class may not unpickle here)."""
+    """
+    A task's exception.
+
+    Carried back from a worker as text (its own class may not unpickle here).
+    """
 
     def __init__(self, task: str, error: str, detail: str) -> None:
         super().__init__(task, error, detail)
@@ -207,34 +280,45 @@ def _call(name: str, fn: Callable, *args, **kwargs):
 
 
 def _failure(name: str, exc: BaseException) -> TaskFailure:
-    return TaskFailure(name, f"{type(exc).__name__}: {exc}",
-                       "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)))
+    return TaskFailure(
+        name,
+        f'{type(exc).__name__}: {exc}',
+        ''.join(traceback.format_exception(type(exc), exc, exc.__traceback__)),
+    )
 
 
 def _report(result) -> None:
     if isinstance(result, TaskFailure):
-        print(f"rpm-ros: task {result.name} failed: {result.error}", file=sys.stderr)
+        print(f'rpm-ros: task {result.name} failed: {result.error}', file=sys.stderr)
 
 
 def failures(results: dict[str, Any]) -> list[TaskFailure]:
-    """The failed tasks of a :meth:`Fanout.run` result, in submission order."""
+    """Return the failed tasks of a :meth:`Fanout.run` result, in submission order."""
     return [r for r in results.values() if isinstance(r, TaskFailure)]
 
 
 def failed_table(failed: list[TaskFailure]) -> str:
     """Markdown: the tasks that failed, by name, with their errors (a rerun redoes only these)."""
-    lines = ["| task | error |", "|---|---|"] + [f"| {f.name} | {f.error.replace('|', '/')} |" for f in failed]
-    return ("\nFailed tasks (the others' results are above; run the same command again to redo only these)\n\n"
-            + "\n".join(lines) + "\n")
+    lines = ['| task | error |', '|---|---|'] + [
+        f'| {f.name} | {f.error.replace("|", "/")} |' for f in failed
+    ]
+    return (
+        "\nFailed tasks (the others' results are above; run the same command again to redo only "
+        'these)\n\n'
+        + '\n'.join(lines)
+        + '\n'
+    )
 
 
 def once(folder: str | Path, key: dict, make: Callable[[], Any], record: str = DONE_FILE) -> Any:
-    """``make()``'s result, recorded in ``folder/record`` with ``key`` (what it is made from); when that
-    file already holds the same ``key``, its result without running ``make`` again.
+    """
+    Return ``make()``'s result, recorded in ``folder/record`` with ``key`` (what it is made from).
 
-    ``key`` and the result must be JSON values. The record is written last, after everything ``make``
-    writes, so a task stopped halfway leaves no record and runs again. The result is returned as read
-    back from JSON, so a fresh result and a reused one are the same values.
+    When that file already holds the same ``key``, return its result without running ``make``.
+
+    ``key`` and the result must be JSON values. The record is written last, after everything
+    ``make`` writes, so a task stopped halfway leaves no record and runs again. The result is
+    returned as read back from JSON, so a fresh result and a reused one are the same values.
     """
     path = Path(folder) / record
     key = json.loads(json.dumps(key))
@@ -243,21 +327,28 @@ def once(folder: str | Path, key: dict, make: Callable[[], Any], record: str = D
             record = json.loads(path.read_text())
         except json.JSONDecodeError:
             record = {}
-        if record.get("key") == key:
-            return record["result"]
+        if record.get('key') == key:
+            return record['result']
     result = make()
-    text = json.dumps({"key": key, "result": result}, indent=1, allow_nan=True)
+    text = json.dumps({'key': key, 'result': result}, indent=1, allow_nan=True)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".part")
+    tmp = path.with_suffix('.part')
     tmp.write_text(text)
     tmp.replace(path)
-    return json.loads(text)["result"]
+    return json.loads(text)['result']
 
 
 def add_arguments(parser) -> None:
     """``--workers`` and ``--scheduler`` for a subcommand that fans its tasks out."""
-    parser.add_argument("--workers", type=int, default=None,
-                        help=f"local Dask workers, one task each, sharing the cores (default: one per two cores, "
-                             f"here {default_workers()}); 1 runs the tasks one after another in this process")
-    parser.add_argument("--scheduler", help="address of a running Dask scheduler (e.g. tcp://host:8786): its "
-                                            "workers run the tasks instead of a local cluster")
+    parser.add_argument(
+        '--workers',
+        type=int,
+        default=None,
+        help=f'local Dask workers, one task each, sharing the cores (default: one per two cores, '
+        f'here {default_workers()}); 1 runs the tasks one after another in this process',
+    )
+    parser.add_argument(
+        '--scheduler',
+        help='address of a running Dask scheduler (e.g. tcp://host:8786): its '
+        'workers run the tasks instead of a local cluster',
+    )

@@ -1,91 +1,121 @@
-"""The offline mapper: every frame of a recorded run, in stamp order, into one map folder.
+"""
+The offline mapper: every frame of a recorded run, in stamp order, into one map folder.
 
 ``map_run`` reads like a table of contents: open the input, map every frame,
 flush the focus queue, write the results (map_server YAML + PGM, npz,
 pictures, resolved config, stats).
 """
+
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
+import time
 
 import numpy as np
-import yaml
-
 from rpm_ros.config import MapperConfig
 from rpm_ros.errors import ConfigError, FrameError, PoseError
 from rpm_ros.io import figures, map_files
-from rpm_ros.io.run_input import RunInput, open_input
+from rpm_ros.io.run_input import open_input, RunInput
 from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.pipeline import Mapper
 from rpm_ros.poses.chirp_poses import chirp_radar_poses
+import yaml
 
 
-def map_run(input_path: str | Path, out: str | Path, config: MapperConfig | None = None,
-            params_path: str | Path | None = None, radars: list[str] | None = None, progress=None,
-            poses: str = "lio", allow_pickle: bool = False, method: str = "sar", recorder=None,
-            resume: str | Path | None = None, save_state: str | Path | None = None,
-            until: float | None = None) -> dict:
-    """Map ``input_path`` into ``out``; returns the stats written to ``stats.json``.
+def map_run(
+    input_path: str | Path,
+    out: str | Path,
+    config: MapperConfig | None = None,
+    params_path: str | Path | None = None,
+    radars: list[str] | None = None,
+    progress=None,
+    poses: str = 'lio',
+    allow_pickle: bool = False,
+    method: str = 'sar',
+    recorder=None,
+    resume: str | Path | None = None,
+    save_state: str | Path | None = None,
+    until: float | None = None,
+) -> dict:
+    """
+    Map ``input_path`` into ``out``; returns the stats written to ``stats.json``.
 
-    ``recorder``: an :class:`~rpm_ros.occupancy.replay.UpdateRecorder` that keeps
-    what every occupancy update read (SAR and RA), for replays and estimates.
-    Without one, SAR and RA maps still report the estimate of ``sigma_a`` from
-    the run's ray peaks (``stats["sigma_a_estimate"]``, None under 50 rays).
-    ``resume``: a state file (:mod:`rpm_ros.mapper_state`) to go on from, mapping only the frames after
-    each radar's last one in it; ``save_state``: write the state there before the final flush (so that a
-    later run can resume); ``until`` [s]: map only the frames of the input's first ``until`` seconds.
+    ``recorder``: an :class:`~rpm_ros.occupancy.replay.UpdateRecorder` that keeps what every
+    occupancy update read (SAR and RA), for replays and estimates. Without one, SAR and RA maps
+    still report the estimate of ``sigma_a`` from the run's ray peaks
+    (``stats["sigma_a_estimate"]``, None under 50 rays). ``resume``: a state file
+    (:mod:`rpm_ros.mapper_state`) to go on from, mapping only the frames after each radar's last
+    one in it; ``save_state``: write the state there before the final flush (so that a later run
+    can resume); ``until`` [s]: map only the frames of the input's first ``until`` seconds.
     """
     out = Path(out)
     run = open_input(input_path, params_path, radars, poses, allow_pickle)
     out.mkdir(parents=True, exist_ok=True)
     config = config or run.params.config
-    if method == "sar":
+    if method == 'sar':
         mapper = Mapper(config, run.setups)
-    elif method == "ra":
+    elif method == 'ra':
         from rpm_ros.baselines.range_azimuth import RangeAzimuthMapper
+
         mapper = RangeAzimuthMapper(config, run.setups)
-    elif method == "cfar":
+    elif method == 'cfar':
         from rpm_ros.baselines.cfar_mapper import CfarMapper
+
         mapper = CfarMapper(config, run.setups)
     else:
         raise ConfigError(f"--method must be 'sar', 'ra' or 'cfar', found {method!r}")
     tracker = None
     if recorder is not None:
-        if not hasattr(mapper, "recorder"):
-            raise ConfigError(f"method {method!r} has no Rayleigh occupancy update to record")
+        if not hasattr(mapper, 'recorder'):
+            raise ConfigError(f'method {method!r} has no Rayleigh occupancy update to record')
         mapper.recorder = recorder
-    elif hasattr(mapper, "recorder"):       # every map says what sigma_a its run's echoes suggest
+    elif hasattr(mapper, 'recorder'):  # every map says what sigma_a its run's echoes suggest
         from rpm_ros.occupancy.sigma_estimate import RayPeakTracker
+
         mapper.recorder = tracker = RayPeakTracker(config.occupancy, config.sar.resolution)
     last_stamps = {}
     if resume is not None:
-        if method != "sar":
-            raise ConfigError(f"--resume continues a SAR map; method {method!r} has no state to resume")
+        if method != 'sar':
+            raise ConfigError(
+                f'--resume continues a SAR map; method {method!r} has no state to resume'
+            )
         from rpm_ros.mapper_state import load_state
-        last_stamps = load_state(mapper, resume)["last_stamps"]
+
+        last_stamps = load_state(mapper, resume)['last_stamps']
     stats = _map_frames(run, mapper, config, progress, last_stamps, until)
-    reached = {**last_stamps, **stats.pop("_last_stamps")}
+    reached = {**last_stamps, **stats.pop('_last_stamps')}
     if save_state is not None:
-        if method != "sar":
+        if method != 'sar':
             raise ConfigError(f"--save-state saves a SAR map's state; method {method!r} has none")
         from rpm_ros.mapper_state import save_state as write_state
-        stats["state"] = str(write_state(mapper, save_state, reached))
+
+        stats['state'] = str(write_state(mapper, save_state, reached))
     mapper.flush()
     if tracker is not None:
         estimate = tracker.estimate()
-        stats["sigma_a_estimate"] = None if estimate is None else {**estimate, "mapped_with": config.occupancy.sigma_a}
+        stats['sigma_a_estimate'] = (
+            None if estimate is None else {**estimate, 'mapped_with': config.occupancy.sigma_a}
+        )
     grid = mapper.grid()
     _write_results(out, mapper, grid, run, config, stats, input_path)
     return stats
 
 
-def map_run_estimating_sigma(input_path: str | Path, out: str | Path, config: MapperConfig | None = None,
-                             method: str = "sar", progress=None, **kwargs) -> dict:
-    """``sigma_a`` from the data: map once recording the updates (into ``out/recorded``), estimate
-    ``sigma_a`` from the rays' peaks, replay the updates with it into ``out``; returns the stats with
-    the estimate under ``sigma_a_estimate``.
+def map_run_estimating_sigma(
+    input_path: str | Path,
+    out: str | Path,
+    config: MapperConfig | None = None,
+    method: str = 'sar',
+    progress=None,
+    **kwargs,
+) -> dict:
+    """
+    ``sigma_a`` from the data.
+
+    Map once recording the updates (into ``out/recorded``), estimate ``sigma_a`` from the rays'
+    peaks, replay the updates with it into ``out``; returns the stats with the estimate under
+    ``sigma_a_estimate``.
     """
     from dataclasses import replace
 
@@ -94,39 +124,73 @@ def map_run_estimating_sigma(input_path: str | Path, out: str | Path, config: Ma
 
     out = Path(out)
     if config is None:
-        config = open_input(input_path, kwargs.get("params_path"), kwargs.get("radars"), kwargs.get("poses", "lio"),
-                            kwargs.get("allow_pickle", False)).params.config
+        config = open_input(
+            input_path,
+            kwargs.get('params_path'),
+            kwargs.get('radars'),
+            kwargs.get('poses', 'lio'),
+            kwargs.get('allow_pickle', False),
+        ).params.config
     recorder = UpdateRecorder()
-    stats = map_run(input_path, out / "recorded", config, method=method, recorder=recorder, progress=progress, **kwargs)
+    stats = map_run(
+        input_path,
+        out / 'recorded',
+        config,
+        method=method,
+        recorder=recorder,
+        progress=progress,
+        **kwargs,
+    )
     estimate = estimate_sigma_a(recorder.ray_peaks(config.occupancy, config.sar.resolution))
-    tuned = replace(config, occupancy=replace(config.occupancy, sigma_a=estimate["sigma_a"]))
+    tuned = replace(config, occupancy=replace(config.occupancy, sigma_a=estimate['sigma_a']))
     write_replayed(out, recorder, config, tuned)
-    stats = {**stats, "sigma_a_estimate": estimate}
-    (out / "stats.json").write_text(json.dumps(stats, indent=2))
+    stats = {**stats, 'sigma_a_estimate': estimate}
+    (out / 'stats.json').write_text(json.dumps(stats, indent=2))
     return stats
 
 
-def write_replayed(out: str | Path, recorder, recorded_with: MapperConfig, config: MapperConfig) -> None:
-    """Replay ``recorder``'s updates (recorded with ``recorded_with``) with ``config``'s occupancy settings
-    into a map folder: map_server YAML + PGM, npz, picture and the resolved config."""
+def write_replayed(
+    out: str | Path, recorder, recorded_with: MapperConfig, config: MapperConfig
+) -> None:
+    """
+    Replay ``recorder``'s updates.
+
+    (recorded with ``recorded_with``) with ``config``'s occupancy settings into a map folder:
+    map_server YAML + PGM, npz, picture and the resolved config.
+    """
     from rpm_ros.occupancy.export import to_grid
     from rpm_ros.occupancy.replay import replay
 
-    logodds = replay(recorder, recorded_with.occupancy, config.occupancy, config.sar.resolution,
-                     config.sar.tile_cells)
+    logodds = replay(
+        recorder,
+        recorded_with.occupancy,
+        config.occupancy,
+        config.sar.resolution,
+        config.sar.tile_cells,
+    )
     grid = to_grid(logodds.layer, config.sar.resolution, config.export)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    map_files.write_map_server(grid, out / "map.yaml", config.export.occupied, config.export.free)
-    map_files.write_npz(grid, out / "map.npz")
-    figures.occupancy_figure(out / "occupancy.png", grid)
-    (out / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+    map_files.write_map_server(grid, out / 'map.yaml', config.export.occupied, config.export.free)
+    map_files.write_npz(grid, out / 'map.npz')
+    figures.occupancy_figure(out / 'occupancy.png', grid)
+    (out / 'config.yaml').write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
 
 
-def _map_frames(run: RunInput, mapper: Mapper, config: MapperConfig, progress, after: dict | None = None,
-                until: float | None = None) -> dict:
-    """Integrate the run's frames in stamp order: those after ``after[radar]`` [s] (a resumed state's last),
-    within the first ``until`` seconds of the input."""
+def _map_frames(
+    run: RunInput,
+    mapper: Mapper,
+    config: MapperConfig,
+    progress,
+    after: dict | None = None,
+    until: float | None = None,
+) -> dict:
+    """
+    Integrate the run's frames in stamp order.
+
+    Those after ``after[radar]`` [s] (a resumed state's last), within the first ``until`` seconds
+    of the input.
+    """
     setups = {s.name: s for s in run.setups}
     frames = list(run.frames())
     if until is not None and frames:
@@ -134,7 +198,11 @@ def _map_frames(run: RunInput, mapper: Mapper, config: MapperConfig, progress, a
     after = after or {}
     frames = [f for f in frames if f.stamp > after.get(f.radar, -np.inf)]
     last = {}
-    stats = {"frames_used": {n: 0 for n in setups}, "frames_dropped": [], "problems": list(run.problems)}
+    stats = {
+        'frames_used': dict.fromkeys(setups, 0),
+        'frames_dropped': [],
+        'problems': list(run.problems),
+    }
     start = time.monotonic()
     for k, ref in enumerate(frames):
         setup = setups[ref.radar]
@@ -142,48 +210,73 @@ def _map_frames(run: RunInput, mapper: Mapper, config: MapperConfig, progress, a
             if run.frame_poses is not None:
                 poses = run.frame_poses(ref)
             else:
-                poses = chirp_radar_poses(run.track, ref.stamp, setup.profile, setup.body_T_radar,
-                                          config.pose.max_gap, config.pose.time_offset, config.pose.interpolation)
+                poses = chirp_radar_poses(
+                    run.track,
+                    ref.stamp,
+                    setup.profile,
+                    setup.body_T_radar,
+                    config.pose.max_gap,
+                    config.pose.time_offset,
+                    config.pose.interpolation,
+                )
             mapper.integrate(ref.radar, ref.load(), poses)
-            stats["frames_used"][ref.radar] += 1
+            stats['frames_used'][ref.radar] += 1
             last[ref.radar] = ref.stamp
         except (PoseError, FrameError) as exc:
-            stats["frames_dropped"].append({"radar": ref.radar, "frame": ref.index, "stamp": ref.stamp,
-                                            "reason": str(exc)})
+            stats['frames_dropped'].append(
+                {'radar': ref.radar, 'frame': ref.index, 'stamp': ref.stamp, 'reason': str(exc)}
+            )
         if progress:
             progress(k + 1, len(frames))
-    used = sum(stats["frames_used"].values())
-    stats["seconds"] = time.monotonic() - start
-    stats["seconds_per_frame"] = stats["seconds"] / max(used, 1)
-    sar = getattr(mapper, "sar", None)
+    used = sum(stats['frames_used'].values())
+    stats['seconds'] = time.monotonic() - start
+    stats['seconds_per_frame'] = stats['seconds'] / max(used, 1)
+    sar = getattr(mapper, 'sar', None)
     if sar is not None:
-        stats["kernel"] = sar.kernel       # native (C), grouped, compiled (torch.compile) or eager
-    stats["_last_stamps"] = last
+        stats['kernel'] = sar.kernel  # native (C), grouped, compiled (torch.compile) or eager
+    stats['_last_stamps'] = last
     return stats
 
 
-def _write_results(out: Path, mapper: Mapper, grid: GridMap, run: RunInput, config: MapperConfig, stats: dict,
-                   input_path) -> None:
-    map_files.write_map_server(grid, out / "map.yaml", config.export.occupied, config.export.free)
+def _write_results(
+    out: Path,
+    mapper: Mapper,
+    grid: GridMap,
+    run: RunInput,
+    config: MapperConfig,
+    stats: dict,
+    input_path,
+) -> None:
+    map_files.write_map_server(grid, out / 'map.yaml', config.export.occupied, config.export.free)
     amplitude, counts = _sar_window(mapper, grid)
     logodds = np.log(grid.probability / (1.0 - grid.probability))
-    map_files.write_npz(grid, out / "map.npz", logodds=logodds, sar_amplitude=amplitude, counts=counts)
+    map_files.write_npz(
+        grid, out / 'map.npz', logodds=logodds, sar_amplitude=amplitude, counts=counts
+    )
     _write_pictures(out, grid, amplitude, run, input_path)
-    if hasattr(mapper, "points"):
+    if hasattr(mapper, 'points'):
         from rpm_ros.baselines.cfar_mapper import POINT_FIELDS
+
         points = mapper.points()
-        np.savez_compressed(out / "points.npz", **{f: points[:, i] for i, f in enumerate(POINT_FIELDS)})
-        stats["points"] = len(points)
-    (out / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
-    stats["map"] = {"width": grid.shape[1], "height": grid.shape[0], "origin": list(grid.origin),
-                    "resolution": grid.resolution, "occupied": int(np.sum(grid.probability > config.export.occupied)),
-                    "free": int(np.sum(grid.probability < config.export.free)),
-                    "sar_bytes": mapper.sar.sum.nbytes if hasattr(mapper, "sar") else 0}
-    (out / "stats.json").write_text(json.dumps(stats, indent=2))
+        np.savez_compressed(
+            out / 'points.npz', **{f: points[:, i] for i, f in enumerate(POINT_FIELDS)}
+        )
+        stats['points'] = len(points)
+    (out / 'config.yaml').write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+    stats['map'] = {
+        'width': grid.shape[1],
+        'height': grid.shape[0],
+        'origin': list(grid.origin),
+        'resolution': grid.resolution,
+        'occupied': int(np.sum(grid.probability > config.export.occupied)),
+        'free': int(np.sum(grid.probability < config.export.free)),
+        'sar_bytes': mapper.sar.sum.nbytes if hasattr(mapper, 'sar') else 0,
+    }
+    (out / 'stats.json').write_text(json.dumps(stats, indent=2))
 
 
 def _sar_window(mapper: Mapper, grid: GridMap) -> tuple[np.ndarray, np.ndarray]:
-    if not hasattr(mapper, "sar"):
+    if not hasattr(mapper, 'sar'):
         return np.zeros(grid.shape), np.zeros(grid.shape)
     res = grid.resolution
     ix0, iy0 = int(round(grid.origin[0] / res)), int(round(grid.origin[1] / res))
@@ -191,12 +284,20 @@ def _sar_window(mapper: Mapper, grid: GridMap) -> tuple[np.ndarray, np.ndarray]:
     return mapper.amplitude_window(ix0, iy0, w, h)
 
 
-def _write_pictures(out: Path, grid: GridMap, amplitude: np.ndarray, run: RunInput, input_path) -> None:
-    """``sar.png`` and ``occupancy.png``; with the input's own ground truth (a simulated run's ``gt/``)
-    ``overview.png`` too: SAR amplitude, occupancy and ground truth side by side."""
+def _write_pictures(
+    out: Path, grid: GridMap, amplitude: np.ndarray, run: RunInput, input_path
+) -> None:
+    """
+    ``sar.png`` and ``occupancy.png``.
+
+    With the input's own ground truth (a simulated run's ``gt/``) ``overview.png`` too: SAR
+    amplitude, occupancy and ground truth side by side.
+    """
     xy = run.track.positions[:, :2]
-    figures.sar_figure(out / "sar.png", grid, amplitude, xy)
-    figures.occupancy_figure(out / "occupancy.png", grid, xy)
-    gt = Path(input_path) / "gt" / "map.yaml"
+    figures.sar_figure(out / 'sar.png', grid, amplitude, xy)
+    figures.occupancy_figure(out / 'occupancy.png', grid, xy)
+    gt = Path(input_path) / 'gt' / 'map.yaml'
     if gt.is_file():
-        figures.overview_figure(out / "overview.png", grid, amplitude, map_files.read_map_server(gt), xy)
+        figures.overview_figure(
+            out / 'overview.png', grid, amplitude, map_files.read_map_server(gt), xy
+        )

@@ -1,45 +1,61 @@
 """Shared fixtures: small chirp profiles and synthetic tones written by hand."""
+
 from __future__ import annotations
 
-import platform
 from pathlib import Path
+import platform
 
 import numpy as np
 import pytest
-
-from rpm_ros.radar.profile import SPEED_OF_LIGHT, ChirpProfile
+from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 
 
 @pytest.fixture
 def small_profile() -> ChirpProfile:
-    """The paper's chirp with 2 loops per frame, to keep test files small."""
+    """Return the paper's chirp with 2 loops per frame, to keep test files small."""
     return ChirpProfile(num_loops=2)
 
 
 def tone(profile: ChirpProfile, distance: float, amplitude: complex = 1000.0) -> np.ndarray:
     """ADC samples of one scatterer at half two-way path ``distance`` [m] (docs/method.md)."""
     m = np.arange(profile.num_samples)
-    phase = 4 * np.pi * distance * (profile.first_sample_freq + profile.slope * m / profile.sample_rate) / SPEED_OF_LIGHT
+    phase = (
+        4
+        * np.pi
+        * distance
+        * (profile.first_sample_freq + profile.slope * m / profile.sample_rate)
+        / SPEED_OF_LIGHT
+    )
     return amplitude * np.exp(1j * phase)
 
 
-# the C kernels' code paths: the machine's own build, AVX2 without AVX-512, x86-64 without SIMD intrinsics (the
-# scalar loops every path ends with), and -mavx2 alone (no FMA: the AVX2 paths, which need FMA, stand aside)
-_C_TARGETS = {"native": (None, None), "avx2": ("-march=x86-64-v3", "avx2"), "scalar": ("-march=x86-64", "sse2"),
-               "avx2-without-fma": ("-march=x86-64 -mavx2", "avx2")}
+# the C kernels' code paths: the machine's own build, AVX2 without AVX-512, x86-64 without SIMD
+# intrinsics (the
+# scalar loops every path ends with), and -mavx2 alone (no FMA: the AVX2 paths, which need FMA,
+# stand aside)
+_C_TARGETS = {
+    'native': (None, None),
+    'avx2': ('-march=x86-64-v3', 'avx2'),
+    'scalar': ('-march=x86-64', 'sse2'),
+    'avx2-without-fma': ('-march=x86-64 -mavx2', 'avx2'),
+}
 
 
 @pytest.fixture(params=list(_C_TARGETS))
 def c_kernel_target(request, monkeypatch) -> str:
-    """Builds rpm_ros.sar.native's kernels for each code path in turn (RPM_ROS_KERNEL_FLAGS)."""
+    """Build rpm_ros.sar.native's kernels for each code path in turn (RPM_ROS_KERNEL_FLAGS)."""
     from rpm_ros.sar import native
+
     flags, needs = _C_TARGETS[request.param]
     if flags is not None:
-        if platform.machine() != "x86_64":
-            pytest.skip(f"the {request.param} target is an x86-64 build; this machine is {platform.machine()}")
-        cpu = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
-        if f" {needs}" not in cpu:
-            pytest.skip(f"this CPU has no {needs}: the {request.param} build cannot run here")
-        monkeypatch.setenv("RPM_ROS_KERNEL_FLAGS", flags)
-        monkeypatch.setattr(native, "_state", {})
+        if platform.machine() != 'x86_64':
+            pytest.skip(
+                f'the {request.param} target is an x86-64 build; this machine is '
+                f'{platform.machine()}'
+            )
+        cpu = Path('/proc/cpuinfo').read_text() if Path('/proc/cpuinfo').exists() else ''
+        if f' {needs}' not in cpu:
+            pytest.skip(f'this CPU has no {needs}: the {request.param} build cannot run here')
+        monkeypatch.setenv('RPM_ROS_KERNEL_FLAGS', flags)
+        monkeypatch.setattr(native, '_state', {})
     return request.param

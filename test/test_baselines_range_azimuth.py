@@ -1,14 +1,14 @@
 """The range-azimuth image puts a simulated point target at its range and azimuth."""
+
 import numpy as np
 import pytest
-
 from rpm_ros.baselines.range_azimuth import range_azimuth
 from rpm_ros.radar.antenna import rx_positions, tx_positions
 from rpm_ros.radar.profile import ChirpProfile
 from rpm_ros.sim.fmcw import synthesize
 
 
-@pytest.mark.parametrize("azimuth_deg", [-40.0, 0.0, 25.0])
+@pytest.mark.parametrize('azimuth_deg', [-40.0, 0.0, 25.0])
 def test_point_target_lands_at_its_range_and_azimuth(azimuth_deg):
     p = ChirpProfile(num_loops=2)
     r, th = 5.0, np.radians(azimuth_deg)

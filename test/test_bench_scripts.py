@@ -1,62 +1,151 @@
-"""Every bench script runs at a tiny size and prints the figures its documentation names, so none can rot."""
+"""
+Every bench script runs at a tiny size and prints the figures its documentation names.
+
+So none can rot.
+"""
+
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
+
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _bench(script: str, *args: str, timeout: int = 600) -> str:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    done = subprocess.run([sys.executable, str(ROOT / "bench" / script), *args], capture_output=True, text=True,
-                          timeout=timeout, env=env, cwd=ROOT)
-    assert done.returncode == 0, f"bench/{script} exited {done.returncode}:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
+    env = {**os.environ, 'PYTHONPATH': str(ROOT)}
+    done = subprocess.run(
+        [sys.executable, str(ROOT / 'bench' / script), *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+        cwd=ROOT,
+    )
+    assert done.returncode == 0, (
+        f'bench/{script} exited {done.returncode}:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}'
+    )
     return done.stdout
 
 
 def _last_line_keys(text: str) -> dict:
-    return dict(item.split("=", 1) for item in text.strip().splitlines()[-1].split())
+    return dict(item.split('=', 1) for item in text.strip().splitlines()[-1].split())
 
 
 def test_backprojection_bench_prints_its_rates_and_ratio():
-    keys = _last_line_keys(_bench("backprojection.py", "--loops", "2", "--repeat", "1", "--kernels", "eager,exact,grouped"))
-    assert {"exact_cpu_updates_per_s", "ratio_vs_eager", "fast_fps", "fast_ser_db"} <= set(keys)
-    assert float(keys["exact_cpu_updates_per_s"]) > 0 and float(keys["fast_ser_db"]) > 20
+    keys = _last_line_keys(
+        _bench(
+            'backprojection.py',
+            '--loops',
+            '2',
+            '--repeat',
+            '1',
+            '--kernels',
+            'eager,exact,grouped',
+        )
+    )
+    assert {'exact_cpu_updates_per_s', 'ratio_vs_eager', 'fast_fps', 'fast_ser_db'} <= set(keys)
+    assert float(keys['exact_cpu_updates_per_s']) > 0 and float(keys['fast_ser_db']) > 20
 
 
 def test_simulate_bench_prints_its_times_and_the_synthesis_ratio():
-    out = _bench("simulate.py", "--loops", "2", "--duration", "0.3")
-    assert "synthesis, 2 loops x 800 scatterers: direct" in out and float(_last_line_keys(out)["loops2_s"]) > 0
+    out = _bench('simulate.py', '--loops', '2', '--duration', '0.3')
+    assert (
+        'synthesis, 2 loops x 800 scatterers: direct' in out
+        and float(_last_line_keys(out)['loops2_s']) > 0
+    )
 
 
-def test_pipeline_bench_runs_the_real_time_setting_offline_in_one_process_and_in_one_per_node(tmp_path):
-    pytest.importorskip("rclpy")
-    keys = _last_line_keys(_bench("pipeline.py", "--duration", "0.6", "--loops", "2", "--backends",
-                                  "grouped+upsample=1", "--out", str(tmp_path)))
-    rtf = {k: float(v) for k, v in keys.items() if k.endswith("rtf")}
-    assert {f"grouped_upsample1_{kind}{n}_rtf" for kind in ("offline", "graph", "processes") for n in (1, 2)} == set(rtf)
+def test_pipeline_bench_runs_the_real_time_setting_offline_in_one_process_and_in_one_per_node(
+    tmp_path,
+):
+    pytest.importorskip('rclpy')
+    keys = _last_line_keys(
+        _bench(
+            'pipeline.py',
+            '--duration',
+            '0.6',
+            '--loops',
+            '2',
+            '--backends',
+            'grouped+upsample=1',
+            '--out',
+            str(tmp_path),
+        )
+    )
+    rtf = {k: float(v) for k, v in keys.items() if k.endswith('rtf')}
+    assert {
+        f'grouped_upsample1_{kind}{n}_rtf'
+        for kind in ('offline', 'graph', 'processes')
+        for n in (1, 2)
+    } == set(rtf)
     assert all(v > 0 for v in rtf.values())
 
 
 def test_fanout_bench_finds_the_serial_and_the_fanned_tables_identical(tmp_path):
-    keys = _last_line_keys(_bench("fanout.py", "--duration", "0.5", "--loops", "2", "--pairs", "5", "--scenes",
-                                  "corridor", "--out", str(tmp_path)))
-    assert keys["identical_tables"] == "True" and float(keys["speedup"]) > 0
+    keys = _last_line_keys(
+        _bench(
+            'fanout.py',
+            '--duration',
+            '0.5',
+            '--loops',
+            '2',
+            '--pairs',
+            '5',
+            '--scenes',
+            'corridor',
+            '--out',
+            str(tmp_path),
+        )
+    )
+    assert keys['identical_tables'] == 'True' and float(keys['speedup']) > 0
 
 
 def test_antenna_ablation_bench_maps_one_to_four_chips(tmp_path):
-    out = _bench("antenna_ablation.py", "--duration", "1", "--loops", "2", "--pairs", "5", "--workers", "1",
-                 "--out", str(tmp_path))
-    assert set(_last_line_keys(out)) == {"f_1chips", "f_2chips", "f_3chips", "f_4chips", "f_ratio_4_vs_1"}
-    assert (tmp_path / "ablation.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    out = _bench(
+        'antenna_ablation.py',
+        '--duration',
+        '1',
+        '--loops',
+        '2',
+        '--pairs',
+        '5',
+        '--workers',
+        '1',
+        '--out',
+        str(tmp_path),
+    )
+    assert set(_last_line_keys(out)) == {
+        'f_1chips',
+        'f_2chips',
+        'f_3chips',
+        'f_4chips',
+        'f_ratio_4_vs_1',
+    }
+    assert (tmp_path / 'ablation.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 
 def test_long_run_bench_samples_the_graphs_memory_over_laps_of_a_looped_run(tmp_path):
-    pytest.importorskip("rclpy")
-    keys = _last_line_keys(_bench("long_run.py", "--minutes", "0.5", "--duration", "0.6", "--loops", "2",
-                                  "--sample", "5", "--warm", "0.1", "--out", str(tmp_path)))
-    assert int(keys["laps"]) >= 2 and int(keys["frames"]) > 0
-    assert 100 < float(keys["rss_warm_mb"]) <= float(keys["peak_mb"])
+    pytest.importorskip('rclpy')
+    keys = _last_line_keys(
+        _bench(
+            'long_run.py',
+            '--minutes',
+            '0.5',
+            '--duration',
+            '0.6',
+            '--loops',
+            '2',
+            '--sample',
+            '5',
+            '--warm',
+            '0.1',
+            '--out',
+            str(tmp_path),
+        )
+    )
+    assert int(keys['laps']) >= 2 and int(keys['frames']) > 0
+    assert 100 < float(keys['rss_warm_mb']) <= float(keys['peak_mb'])

@@ -1,120 +1,217 @@
-"""The four nodes over a real rclpy / Fast DDS graph: a simulated run played with /clock becomes a Nav2-ready map."""
+"""
+The four nodes over a real rclpy / Fast DDS graph.
+
+A simulated run played with /clock becomes a Nav2-ready map.
+"""
+
 import json
-import signal
 from pathlib import Path
+import signal
 
 import numpy as np
 import pytest
-
 from ros_helpers import BIN, GraphProbe, nav2_checks, start, stop
 from rpm_ros.cli import main as cli
 from rpm_ros.io.map_files import read_map_server, read_npz
 
-SCENES = Path(__file__).resolve().parents[1] / "rpm_ros" / "data" / "scenes"
+
+SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
 FRAMES = 30
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("graph")
-    assert cli(["simulate", str(SCENES / "corridor.yaml"), "--out", str(out / "sim"), "--duration", "3",
-                "--loops", "4", "--radars", "radar0", "--quiet"]) == 0
-    assert cli(["map", str(out / "sim"), "--out", str(out / "offline"), "--quiet"]) == 0
-    # sigma_a from the data, over the updates the node has made when it is asked: all but the last delay_frames,
+    out = tmp_path_factory.mktemp('graph')
+    assert (
+        cli(
+            [
+                'simulate',
+                str(SCENES / 'corridor.yaml'),
+                '--out',
+                str(out / 'sim'),
+                '--duration',
+                '3',
+                '--loops',
+                '4',
+                '--radars',
+                'radar0',
+                '--quiet',
+            ]
+        )
+        == 0
+    )
+    assert cli(['map', str(out / 'sim'), '--out', str(out / 'offline'), '--quiet']) == 0
+    # sigma_a from the data, over the updates the node has made when it is asked: all but the last
+    # delay_frames,
     # which a save runs on a copy of the map only (they wait for frames that would focus them)
     from rpm_ros.io.run_input import open_input
     from rpm_ros.occupancy.replay import UpdateRecorder
     from rpm_ros.occupancy.sigma_estimate import estimate_sigma_a
     from rpm_ros.offline import map_run
-    config = open_input(out / "sim").params.config
+
+    config = open_input(out / 'sim').params.config
     recorder = UpdateRecorder()
-    map_run(out / "sim", out / "recorded", recorder=recorder)
-    recorder.updates = recorder.updates[:-config.occupancy.delay_frames]
-    (out / "estimate.json").write_text(json.dumps(estimate_sigma_a(recorder.ray_peaks(config.occupancy,
-                                                                                      config.sar.resolution))))
+    map_run(out / 'sim', out / 'recorded', recorder=recorder)
+    recorder.updates = recorder.updates[: -config.occupancy.delay_frames]
+    (out / 'estimate.json').write_text(
+        json.dumps(estimate_sigma_a(recorder.ray_peaks(config.occupancy, config.sar.resolution)))
+    )
     return out
 
 
-def _play(run: Path, log: Path, topics: str = "/Odometry"):
-    return start([str(BIN / "rpm-ros"), "play", str(run / "sim" / "run"), "--clock", "--rate", "0.5",
-                  "--topics", topics, "--wait-subscribers", "60"], log, run)
+def _play(run: Path, log: Path, topics: str = '/Odometry'):
+    return start(
+        [
+            str(BIN / 'rpm-ros'),
+            'play',
+            str(run / 'sim' / 'run'),
+            '--clock',
+            '--rate',
+            '0.5',
+            '--topics',
+            topics,
+            '--wait-subscribers',
+            '60',
+        ],
+        log,
+        run,
+    )
 
 
-def _check_graph(run: Path, probe: GraphProbe, procs: list, saved: Path, sig=signal.SIGINT, topics="/Odometry",
-                 raw_over_dds=False):
-    if topics == "/Odometry":
-        assert probe.wait_for_graph(["radar0"], raw_over_dds=raw_over_dds), \
-            f"the four nodes did not discover each other: {json.dumps(probe.counts)}"
-    player = _play(run, saved.parent / f"{saved.name}_play.log", topics)
+def _check_graph(
+    run: Path,
+    probe: GraphProbe,
+    procs: list,
+    saved: Path,
+    sig=signal.SIGINT,
+    topics='/Odometry',
+    raw_over_dds=False,
+):
+    if topics == '/Odometry':
+        assert probe.wait_for_graph(['radar0'], raw_over_dds=raw_over_dds), (
+            f'the four nodes did not discover each other: {json.dumps(probe.counts)}'
+        )
+    player = _play(run, saved.parent / f'{saved.name}_play.log', topics)
     assert player.wait(120) == 0
-    assert probe.spin_until(lambda: probe.count("/sar_backprojection", "processed") >= FRAMES, 240), \
-        json.dumps(probe.counts)          # in full: pytest shortens the repr of a dict
-    assert probe.spin_until(lambda: probe.count("/occupancy_mapper", "updates") >= FRAMES, 60), json.dumps(probe.counts)
-    result = probe.call_trigger("/occupancy_mapper/save_map")
+    assert probe.spin_until(
+        lambda: probe.count('/sar_backprojection', 'processed') >= FRAMES, 240
+    ), json.dumps(probe.counts)  # in full: pytest shortens the repr of a dict
+    assert probe.spin_until(lambda: probe.count('/occupancy_mapper', 'updates') >= FRAMES, 60), (
+        json.dumps(probe.counts)
+    )
+    result = probe.call_trigger('/occupancy_mapper/save_map')
     assert result.success, result.message
-    offline_estimate = json.loads((run / "estimate.json").read_text())["sigma_a"]
-    live_estimate = lambda: float(probe.counts.get("/occupancy_mapper", {}).get("sigma_a_estimate", "nan"))  # noqa: E731
-    assert probe.spin_until(lambda: live_estimate() == pytest.approx(offline_estimate, rel=1e-9), 10), \
-        f"/diagnostics sigma_a_estimate {live_estimate()}, offline {offline_estimate}"
+    offline_estimate = json.loads((run / 'estimate.json').read_text())['sigma_a']
+
+    def live_estimate():
+        return float(probe.counts.get('/occupancy_mapper', {}).get('sigma_a_estimate', 'nan'))
+
+    assert probe.spin_until(
+        lambda: live_estimate() == pytest.approx(offline_estimate, rel=1e-9), 10
+    ), f'/diagnostics sigma_a_estimate {live_estimate()}, offline {offline_estimate}'
     msg = probe.late_join_map()
     assert msg is not None, "no map for a late-joining subscriber with Nav2's static-layer QoS"
     assert nav2_checks(msg) == []
-    offline = read_npz(run / "offline" / "map.npz")
+    offline = read_npz(run / 'offline' / 'map.npz')
     assert (msg.info.width, msg.info.height) == (offline.shape[1], offline.shape[0])
     assert (msg.info.origin.position.x, msg.info.origin.position.y) == offline.origin
     data = np.frombuffer(bytes(msg.data), np.int8).reshape(msg.info.height, msg.info.width)
     np.testing.assert_array_equal(data, offline.trinary(0.65, 0.25))
     for p in procs:
-        assert stop(p, sig) == 0          # a clean exit on Ctrl-C or SIGTERM, which saves the map
-    back = read_map_server(saved / "map.yaml")    # written on shutdown, read back with map_server's rules
-    np.testing.assert_array_equal(np.nan_to_num(back.probability, nan=-1), np.nan_to_num(
-        np.where(data == 100, 1.0, np.where(data == 0, 0.0, np.nan)), nan=-1))
-    for name in ("pose_interpolator", "sar_backprojection", "occupancy_mapper"):
-        assert probe.count(f"/{name}", "dropped_pose") == 0
-    if raw_over_dds:                      # every raw frame went out with the SAR node's reader matched
-        assert probe.count("/radar0/mmwcas_ingest", "raw_readers") >= 1
-        assert probe.count("/radar0/mmwcas_ingest", "published_unread") == 0
+        assert stop(p, sig) == 0  # a clean exit on Ctrl-C or SIGTERM, which saves the map
+    back = read_map_server(
+        saved / 'map.yaml'
+    )  # written on shutdown, read back with map_server's rules
+    np.testing.assert_array_equal(
+        np.nan_to_num(back.probability, nan=-1),
+        np.nan_to_num(np.where(data == 100, 1.0, np.where(data == 0, 0.0, np.nan)), nan=-1),
+    )
+    for name in ('pose_interpolator', 'sar_backprojection', 'occupancy_mapper'):
+        assert probe.count(f'/{name}', 'dropped_pose') == 0
+    if raw_over_dds:  # every raw frame went out with the SAR node's reader matched
+        assert probe.count('/radar0/mmwcas_ingest', 'raw_readers') >= 1
+        assert probe.count('/radar0/mmwcas_ingest', 'published_unread') == 0
 
 
 def test_four_nodes_in_one_process_build_the_offline_map(run):
-    saved = run / "saved_one"
+    saved = run / 'saved_one'
     probe = GraphProbe()
     from rpm_ros.nodes import qos
     from sensor_msgs.msg import Image
-    raw = []                       # the SAR node takes the frames in process; a subscriber outside still gets them
-    probe.node.create_subscription(Image, "/radar0/adc_raw", lambda m: raw.append(m.header.stamp), qos.RAW_FRAMES)
-    pictures = []                  # the SAR amplitude for RViz, published while someone listens
-    probe.node.create_subscription(Image, "/sar_image", pictures.append, qos.LATCHED)
+
+    raw = []  # the SAR node takes the frames in process; a subscriber outside still gets them
+    probe.node.create_subscription(
+        Image, '/radar0/adc_raw', lambda m: raw.append(m.header.stamp), qos.RAW_FRAMES
+    )
+    pictures = []  # the SAR amplitude for RViz, published while someone listens
+    probe.node.create_subscription(Image, '/sar_image', pictures.append, qos.LATCHED)
     graph = None
     try:
-        graph = start([str(BIN / "rpm-ros"), "run", "--params", str(run / "sim" / "params.yaml"), "--use-sim-time",
-                       "--ros-args", "-p", "queue_depth:=500", "-p", f"save_dir:={saved}"], run / "one.log", run)
+        graph = start(
+            [
+                str(BIN / 'rpm-ros'),
+                'run',
+                '--params',
+                str(run / 'sim' / 'params.yaml'),
+                '--use-sim-time',
+                '--ros-args',
+                '-p',
+                'queue_depth:=500',
+                '-p',
+                f'save_dir:={saved}',
+            ],
+            run / 'one.log',
+            run,
+        )
         _check_graph(run, probe, [graph], saved)
         assert raw, "no raw frame reached a subscriber outside the graph's process"
-        assert pictures, "no /sar_image"
+        assert pictures, 'no /sar_image'
         pic = pictures[-1]
         img = np.frombuffer(bytes(pic.data), np.uint8).reshape(pic.height, pic.width)
-        assert pic.encoding == "mono8" and img.max() == 255           # 40 dB below the brightest cell, and up
-        assert np.mean(img == 0) > 0.5, "most of the SAR window should be 40 dB below the walls"
-        assert "taken in process" in (run / "one.log").read_text()
+        assert (
+            pic.encoding == 'mono8' and img.max() == 255
+        )  # 40 dB below the brightest cell, and up
+        assert np.mean(img == 0) > 0.5, 'most of the SAR window should be 40 dB below the walls'
+        assert 'taken in process' in (run / 'one.log').read_text()
     finally:
-        if graph is not None:      # after a failed check the graph still runs: it would feed the next test
+        if (
+            graph is not None
+        ):  # after a failed check the graph still runs: it would feed the next test
             stop(graph, signal.SIGKILL, 5)
         probe.close()
 
 
 def test_four_nodes_as_separate_processes_build_the_offline_map(run):
-    saved = run / "saved_many"
-    params = str(run / "sim" / "params.yaml")
-    common = ["--ros-args", "--params-file", params, "-p", "use_sim_time:=true"]
+    saved = run / 'saved_many'
+    params = str(run / 'sim' / 'params.yaml')
+    common = ['--ros-args', '--params-file', params, '-p', 'use_sim_time:=true']
     probe = GraphProbe()
     procs = []
     try:
-        procs.append(start([str(BIN / "mmwcas_ingest")] + common + ["-r", "__ns:=/radar0", "-p",
-                            f"capture_dir:={run / 'sim' / 'radar0'}"], run / "ingest.log", run))
-        procs.append(start([str(BIN / "pose_interpolator")] + common, run / "pose.log", run))
-        procs.append(start([str(BIN / "sar_backprojection")] + common + ["-p", "queue_depth:=500"], run / "sar.log", run))
-        procs.append(start([str(BIN / "occupancy_mapper")] + common + ["-p", f"save_dir:={saved}"], run / "occ.log", run))
+        procs.append(
+            start(
+                [str(BIN / 'mmwcas_ingest')]
+                + common
+                + ['-r', '__ns:=/radar0', '-p', f'capture_dir:={run / "sim" / "radar0"}'],
+                run / 'ingest.log',
+                run,
+            )
+        )
+        procs.append(start([str(BIN / 'pose_interpolator')] + common, run / 'pose.log', run))
+        procs.append(
+            start(
+                [str(BIN / 'sar_backprojection')] + common + ['-p', 'queue_depth:=500'],
+                run / 'sar.log',
+                run,
+            )
+        )
+        procs.append(
+            start(
+                [str(BIN / 'occupancy_mapper')] + common + ['-p', f'save_dir:={saved}'],
+                run / 'occ.log',
+                run,
+            )
+        )
         _check_graph(run, probe, procs, saved, sig=signal.SIGTERM, raw_over_dds=True)
     finally:
         for p in procs:
@@ -124,17 +221,41 @@ def test_four_nodes_as_separate_processes_build_the_offline_map(run):
 
 def test_a_recorded_bag_replayed_through_the_nodes_builds_the_offline_map(run):
     """No ingest: the bag's raw frames, chirp configuration and frame headers drive the graph."""
-    saved = run / "saved_bag"
+    saved = run / 'saved_bag'
     probe = GraphProbe()
     graph = None
     try:
-        graph = start([str(BIN / "rpm-ros"), "run", "--params", str(run / "sim" / "params.yaml"), "--use-sim-time",
-                       "--no-ingest", "--ros-args", "-p", "queue_depth:=500", "-p", f"save_dir:={saved}"],
-                      run / "bag.log", run)
-        assert probe.spin_until(lambda: probe.node.count_subscribers("/radar0/adc_raw") >= 1
-                                and probe.node.count_subscribers("/radar0/frame_info") >= 1, 120)
-        _check_graph(run, probe, [graph], saved,
-                     topics="/Odometry,/radar0/adc_raw,/radar0/chirp_config,/radar0/frame_info")
+        graph = start(
+            [
+                str(BIN / 'rpm-ros'),
+                'run',
+                '--params',
+                str(run / 'sim' / 'params.yaml'),
+                '--use-sim-time',
+                '--no-ingest',
+                '--ros-args',
+                '-p',
+                'queue_depth:=500',
+                '-p',
+                f'save_dir:={saved}',
+            ],
+            run / 'bag.log',
+            run,
+        )
+        assert probe.spin_until(
+            lambda: (
+                probe.node.count_subscribers('/radar0/adc_raw') >= 1
+                and probe.node.count_subscribers('/radar0/frame_info') >= 1
+            ),
+            120,
+        )
+        _check_graph(
+            run,
+            probe,
+            [graph],
+            saved,
+            topics='/Odometry,/radar0/adc_raw,/radar0/chirp_config,/radar0/frame_info',
+        )
     finally:
         if graph is not None:
             stop(graph, signal.SIGKILL, 5)

@@ -1,14 +1,30 @@
 import numpy as np
 import pytest
-
 from rpm_ros.errors import ConfigError
 from rpm_ros.radar import antenna
+
 
 # TI's layout as the reference code uses it, [mm]
 TX_Y_PER_SLOT = [31.25, 23.44, 15.63, 7.81, 0, -7.81, -15.63, -23.44, -31.25, 13.67, 11.72, 9.77]
 TX_Z_PER_SLOT = [0] * 9 + [-1.95, -7.81, -11.72]
-RX_Y_PER_PERMUTED = [60.55, 58.59, 56.64, 54.69, 39.06, 37.11, 35.16, 33.20,
-                     -29.30, -31.25, -33.20, -35.16, -37.11, -39.06, -41.02, -42.97]
+RX_Y_PER_PERMUTED = [
+    60.55,
+    58.59,
+    56.64,
+    54.69,
+    39.06,
+    37.11,
+    35.16,
+    33.20,
+    -29.30,
+    -31.25,
+    -33.20,
+    -35.16,
+    -37.11,
+    -39.06,
+    -41.02,
+    -42.97,
+]
 
 
 def test_tx_positions_match_the_reference_offsets():
@@ -43,33 +59,49 @@ def test_virtual_array_has_86_contiguous_elevation_zero_positions():
     np.testing.assert_allclose(steps, -antenna.HALF_WAVELENGTH)  # one grid index per element
 
 
-def _array_factor_db(weights: np.ndarray, az_index: np.ndarray, sin_theta: np.ndarray) -> np.ndarray:
-    """Far-field azimuth response of weighted channels at half-wavelength indices, dB of the broadside peak."""
+def _array_factor_db(
+    weights: np.ndarray, az_index: np.ndarray, sin_theta: np.ndarray
+) -> np.ndarray:
+    """
+    Far-field azimuth response of weighted channels at half-wavelength indices.
+
+    dB of the broadside peak.
+    """
     af = np.abs(np.exp(1j * np.pi * np.outer(sin_theta, az_index.ravel())) @ weights.ravel())
     return 20 * np.log10(af / abs(weights.sum()) + 1e-12)
 
 
 def test_aperture_taper_sums_to_a_hann_window_per_position_and_brings_sidelobes_below_30_db():
-    az = antenna.virtual_azimuth_index()                 # 192 channels on 86 positions, up to 5 per position
+    az = antenna.virtual_azimuth_index()  # 192 channels on 86 positions, up to 5 per position
     w = antenna.aperture_taper(az)
     assert w.shape == az.shape and abs(w.mean() - 1.0) < 1e-12 and w.min() > 0
     per_position = np.bincount(az.ravel(), w.ravel())
     k = np.arange(86)
-    hann = 0.5 - 0.5 * np.cos(2 * np.pi * (k + 1) / 87)  # by hand: the window one index beyond either end
+    hann = 0.5 - 0.5 * np.cos(
+        2 * np.pi * (k + 1) / 87
+    )  # by hand: the window one index beyond either end
     np.testing.assert_allclose(per_position / per_position.max(), hann / hann.max(), rtol=1e-12)
-    sin_t = np.sin(np.radians(np.linspace(10, 90, 801)))   # beyond both main lobes (nulls near 1.4 and 2.7 deg)
-    assert _array_factor_db(np.ones(az.shape), az, sin_t).max() > -20.0   # plain sum: the repeats' lumps
-    assert _array_factor_db(w, az, sin_t).max() < -30.0                 # tapered: Hann's -31.5 dB sidelobe
+    sin_t = np.sin(
+        np.radians(np.linspace(10, 90, 801))
+    )  # beyond both main lobes (nulls near 1.4 and 2.7 deg)
+    assert (
+        _array_factor_db(np.ones(az.shape), az, sin_t).max() > -20.0
+    )  # plain sum: the repeats' lumps
+    assert _array_factor_db(w, az, sin_t).max() < -30.0  # tapered: Hann's -31.5 dB sidelobe
 
 
 def test_aperture_taper_of_a_subset_spans_the_subset():
-    az = antenna.virtual_azimuth_index()[:3, :4]         # chip 0's TX and RX
+    az = antenna.virtual_azimuth_index()[:3, :4]  # chip 0's TX and RX
     w = antenna.aperture_taper(az)
     assert abs(w.mean() - 1.0) < 1e-12
     per_position = np.bincount(az.ravel() - az.min(), w.ravel())
     positions = np.unique(az)
-    hann = 0.5 - 0.5 * np.cos(2 * np.pi * (positions - positions[0] + 1) / (positions[-1] - positions[0] + 2))
-    np.testing.assert_allclose(per_position[positions - az.min()] / per_position.max(), hann / hann.max(), rtol=1e-12)
+    hann = 0.5 - 0.5 * np.cos(
+        2 * np.pi * (positions - positions[0] + 1) / (positions[-1] - positions[0] + 2)
+    )
+    np.testing.assert_allclose(
+        per_position[positions - az.min()] / per_position.max(), hann / hann.max(), rtol=1e-12
+    )
 
 
 def test_device_subsets_select_their_own_tx_and_rx():
@@ -81,9 +113,9 @@ def test_device_subsets_select_their_own_tx_and_rx():
 
 
 def test_bad_subsets_are_rejected_by_name():
-    with pytest.raises(ConfigError, match="antenna.rx"):
+    with pytest.raises(ConfigError, match='antenna.rx'):
         antenna.AntennaLayout(chips=(0,), rx=(5,))
-    with pytest.raises(ConfigError, match="antenna.chips"):
+    with pytest.raises(ConfigError, match='antenna.chips'):
         antenna.AntennaLayout(chips=(0, 4))
-    with pytest.raises(ConfigError, match="1..4"):
+    with pytest.raises(ConfigError, match='1..4'):
         antenna.AntennaLayout.devices(5)

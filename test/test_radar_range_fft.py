@@ -1,15 +1,18 @@
+from conftest import tone
 import numpy as np
 import pytest
-
-from conftest import tone
 from rpm_ros.radar.capture import Capture
 from rpm_ros.radar.capture_writer import CaptureWriter
 from rpm_ros.radar.range_fft import bin_ranges, range_spectrum, range_to_bin
 
 
-@pytest.mark.parametrize("upsample", [1, 2, 4])
+@pytest.mark.parametrize('upsample', [1, 2, 4])
 def test_tone_lands_at_its_range_in_every_channel(tmp_path, small_profile, upsample):
-    """A tone at the beat frequency of 4.2 m, written to a capture and read back, peaks at 4.2 m."""
+    """
+    A tone at the beat frequency of 4.2 m, written to a capture and read back.
+
+    Peaks at 4.2 m.
+    """
     distance = 4.2
     frame = np.broadcast_to(tone(small_profile, distance, 3000.0), (2, 12, 16, 256))
     with CaptureWriter(tmp_path, small_profile) as w:
@@ -17,11 +20,17 @@ def test_tone_lands_at_its_range_in_every_channel(tmp_path, small_profile, upsam
     spec = range_spectrum(Capture(tmp_path).frame(0), upsample=upsample)
     peaks = np.abs(spec).argmax(axis=-1)
     expected = bin_ranges(small_profile, upsample)[peaks]
-    assert np.all(np.abs(expected - distance) <= small_profile.range_bin_spacing(upsample) / 2 + 1e-9)
+    assert np.all(
+        np.abs(expected - distance) <= small_profile.range_bin_spacing(upsample) / 2 + 1e-9
+    )
 
 
 def test_centred_spectrum_keeps_mid_bin_targets_under_linear_interpolation(small_profile):
-    """docs/method.md: centring the time axis cuts the mean coherent loss of linear interpolation."""
+    """
+    docs/method.md.
+
+    Centring the time axis cuts the mean coherent loss of linear interpolation.
+    """
     losses = {True: [], False: []}
     for distance in np.linspace(3.0, 3.0 + small_profile.range_resolution, 21):
         x = tone(small_profile, distance)
@@ -32,13 +41,14 @@ def test_centred_spectrum_keeps_mid_bin_targets_under_linear_interpolation(small
             interp = s[lo] * (1 - (k - lo)) + s[lo + 1] * (k - lo)
             peak = np.abs(range_spectrum(x, upsample=16, centred=centred)).max()
             losses[centred].append(20 * np.log10(np.abs(interp) / peak))
-    assert np.mean(losses[True]) > -1.5          # docs/method.md: about -0.9 dB
-    assert np.mean(losses[False]) < -5.0         # docs/method.md: about -7.3 dB (the reference's defect)
+    assert np.mean(losses[True]) > -1.5  # docs/method.md: about -0.9 dB
+    assert np.mean(losses[False]) < -5.0  # docs/method.md: about -7.3 dB (the reference's defect)
 
 
 def test_centred_phase_is_the_phase_at_mid_window(small_profile):
     """After centring, the peak phase equals 4 pi f_mid d / c (what back-projection removes)."""
     from rpm_ros.radar.profile import SPEED_OF_LIGHT
+
     d = range_to_bin(small_profile, 1.0) * small_profile.range_resolution  # exactly on a bin
     d = float(np.round(d)) * small_profile.range_resolution
     s = range_spectrum(tone(small_profile, d), centred=True)
@@ -47,15 +57,22 @@ def test_centred_phase_is_the_phase_at_mid_window(small_profile):
     assert np.angle(s[k] * np.exp(-1j * expected)) == pytest.approx(0.0, abs=1e-3)
 
 
-@pytest.mark.parametrize("upsample,centred", [(1, True), (2, True), (4, False)])
+@pytest.mark.parametrize('upsample,centred', [(1, True), (2, True), (4, False)])
 def test_c_preparation_gives_the_numpy_spectrum(upsample, centred):
-    """The fused C mean/window/padding/centring against the plain numpy arithmetic, on noise plus an offset."""
+    """
+    The fused C mean/window/padding/centring against the plain numpy arithmetic.
+
+    On noise plus an offset.
+    """
     from rpm_ros.radar.range_fft import range_spectrum_numpy
     from rpm_ros.sar import native
+
     if not native.available():
-        pytest.fail(f"the C kernels did not build: {native.build_error()}")
+        pytest.fail(f'the C kernels did not build: {native.build_error()}')
     rng = np.random.default_rng(4)
-    x = (rng.normal(size=(3, 5, 7, 96)) + 1j * rng.normal(size=(3, 5, 7, 96)) + (40 - 25j)).astype(np.complex64)
+    x = (rng.normal(size=(3, 5, 7, 96)) + 1j * rng.normal(size=(3, 5, 7, 96)) + (40 - 25j)).astype(
+        np.complex64
+    )
     fast = range_spectrum(x, upsample=upsample, centred=centred)
     plain = range_spectrum_numpy(x, upsample=upsample, centred=centred)
     assert fast.shape == plain.shape == (3, 5, 7, 96 * upsample) and fast.dtype == np.complex64
@@ -66,13 +83,23 @@ def test_c_preparation_gives_the_numpy_spectrum(upsample, centred):
 
 
 def test_a_row_gain_scales_each_slot_and_rx_in_every_loop_in_c_and_numpy():
-    """The aperture taper rides in the range preparation: spectrum(x, gain) = gain[slot, rx] * spectrum(x)."""
+    """
+    The aperture taper rides in the range preparation.
+
+    spectrum(x, gain) = gain[slot, rx] * spectrum(x).
+    """
     from rpm_ros.radar.range_fft import range_spectrum_numpy
+
     rng = np.random.default_rng(5)
-    x = (rng.normal(size=(3, 5, 7, 96)) + 1j * rng.normal(size=(3, 5, 7, 96)) + (40 - 25j)).astype(np.complex64)
+    x = (rng.normal(size=(3, 5, 7, 96)) + 1j * rng.normal(size=(3, 5, 7, 96)) + (40 - 25j)).astype(
+        np.complex64
+    )
     gain = rng.uniform(0.1, 2.0, (5, 7)).astype(np.float32)
     expected = range_spectrum(x, upsample=2) * gain[None, :, :, None]
-    for got in (range_spectrum(x, upsample=2, row_gain=gain), range_spectrum_numpy(x, upsample=2, row_gain=gain)):
+    for got in (
+        range_spectrum(x, upsample=2, row_gain=gain),
+        range_spectrum_numpy(x, upsample=2, row_gain=gain),
+    ):
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-5 * np.abs(expected).max())
-    with pytest.raises(ValueError, match="4 row gains do not divide 105 rows"):
+    with pytest.raises(ValueError, match='4 row gains do not divide 105 rows'):
         range_spectrum(x, row_gain=np.ones(4, np.float32))

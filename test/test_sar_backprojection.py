@@ -1,7 +1,11 @@
-"""Physics of the incremental back-projection (docs/method.md) on simulated point targets and walls."""
+"""
+Physics of the incremental back-projection.
+
+(docs/method.md) on simulated point targets and walls.
+"""
+
 import numpy as np
 import pytest
-
 from rpm_ros.config import SarConfig
 from rpm_ros.poses.se3 import apply, rot_z, transform
 from rpm_ros.radar.antenna import rx_positions, tx_positions
@@ -10,17 +14,35 @@ from rpm_ros.radar.range_fft import range_spectrum
 from rpm_ros.sar.sar_map import SarMap
 from rpm_ros.sim.fmcw import synthesize
 
+
 PROFILE = ChirpProfile(num_loops=2)
 
 
-def _radar_poses(x0: float, y0: float, t0: float, speed: float = 1.0, yaw: float = np.pi / 2) -> np.ndarray:
-    """world_T_radar at every chirp of a frame starting at t0 [s]: moving along +x, looking along ``yaw``."""
+def _radar_poses(
+    x0: float, y0: float, t0: float, speed: float = 1.0, yaw: float = np.pi / 2
+) -> np.ndarray:
+    """
+    world_T_radar at every chirp of a frame starting at t0 [s].
+
+    Moving along +x, looking along ``yaw``.
+    """
     t = t0 + PROFILE.chirp_start_times()
-    return transform(rot_z(np.full(t.shape, yaw)), np.stack([x0 + speed * t, np.full(t.shape, y0), np.zeros(t.shape)], -1))
+    return transform(
+        rot_z(np.full(t.shape, yaw)),
+        np.stack([x0 + speed * t, np.full(t.shape, y0), np.zeros(t.shape)], -1),
+    )
 
 
-def _integrate(sar: SarMap, scatterers: np.ndarray, amplitudes: np.ndarray, n_frames: int, x0=0.0, y0=0.0,
-               noise=0.0, seed=0):
+def _integrate(
+    sar: SarMap,
+    scatterers: np.ndarray,
+    amplitudes: np.ndarray,
+    n_frames: int,
+    x0=0.0,
+    y0=0.0,
+    noise=0.0,
+    seed=0,
+):
     rng = np.random.default_rng(seed)
     for k in range(n_frames):
         poses = _radar_poses(x0, y0, 0.1 * k)
@@ -28,11 +50,20 @@ def _integrate(sar: SarMap, scatterers: np.ndarray, amplitudes: np.ndarray, n_fr
         rx = apply(poses[:, :, None], rx_positions())
         frame = synthesize(PROFILE, tx, rx, scatterers, scatterers, amplitudes)
         if noise:
-            frame = frame + noise * (rng.standard_normal(frame.shape) + 1j * rng.standard_normal(frame.shape))
-        spec = range_spectrum(frame, upsample=sar.config.upsample).reshape(-1, PROFILE.num_samples * sar.config.upsample)
+            frame = frame + noise * (
+                rng.standard_normal(frame.shape) + 1j * rng.standard_normal(frame.shape)
+            )
+        spec = range_spectrum(frame, upsample=sar.config.upsample).reshape(
+            -1, PROFILE.num_samples * sar.config.upsample
+        )
         n = spec.shape[0]
-        sar.integrate(spec, np.broadcast_to(tx[:, :, None], rx.shape).reshape(n, 3), rx.reshape(n, 3),
-                      poses[1, 6], PROFILE)
+        sar.integrate(
+            spec,
+            np.broadcast_to(tx[:, :, None], rx.shape).reshape(n, 3),
+            rx.reshape(n, 3),
+            poses[1, 6],
+            PROFILE,
+        )
 
 
 def _window(sar: SarMap, x0, y0, x1, y1):
@@ -45,7 +76,10 @@ def _window(sar: SarMap, x0, y0, x1, y1):
 
 
 def _cfg(**kw):
-    base = dict(resolution=0.1, range_max=6.0, backend="eager", compile=False, antenna_pattern=False)
+    base = {
+        'resolution': 0.1, 'range_max': 6.0, 'backend': 'eager', 'compile': False,
+        'antenna_pattern': False,
+    }
     base.update(kw)
     return SarConfig(**base)
 
@@ -58,8 +92,13 @@ def test_point_target_focuses_within_one_cell():
     _integrate(sar, target, np.array([50.0]), n_frames=5)
     amp, (ix0, iy0) = _window(sar, 0.3, 2.9, 1.2, 3.5)
     r, c = np.unravel_index(np.argmax(amp), amp.shape)
-    assert abs(ix0 + c - int(np.floor(0.73 / res))) <= 1 and abs(iy0 + r - int(np.floor(3.18 / res))) <= 1
-    assert amp.max() > 50.0 * 10 ** (-1.5 / 20)      # coherent: within 1.5 dB of the target's amplitude
+    assert (
+        abs(ix0 + c - int(np.floor(0.73 / res))) <= 1
+        and abs(iy0 + r - int(np.floor(3.18 / res))) <= 1
+    )
+    assert amp.max() > 50.0 * 10 ** (
+        -1.5 / 20
+    )  # coherent: within 1.5 dB of the target's amplitude
 
 
 def test_range_width_of_a_focused_target_is_close_to_c_over_2b():
@@ -67,28 +106,30 @@ def test_range_width_of_a_focused_target_is_close_to_c_over_2b():
     target = np.array([[0.2, 3.0, 0.0]])
     _integrate(sar, target, np.array([50.0]), n_frames=4)
     amp, (ix0, iy0) = _window(sar, 0.15, 2.7, 0.25, 3.3)
-    profile = amp.max(axis=1)                      # along y = range direction
-    half = profile >= profile.max() / np.sqrt(2)   # -3 dB
+    profile = amp.max(axis=1)  # along y = range direction
+    half = profile >= profile.max() / np.sqrt(2)  # -3 dB
     width = half.sum() * 0.01
     res = PROFILE.range_resolution
-    assert 0.8 * res <= width <= 2.0 * res          # Hann window widens the main lobe by about 1.44
+    assert 0.8 * res <= width <= 2.0 * res  # Hann window widens the main lobe by about 1.44
 
 
 def test_coherent_gain_grows_with_the_aperture():
     """|M| of a target grows with the number of contributions n, that of noise with sqrt(n)."""
-    target = np.array([[0.45, 3.05, 0.0]])          # a cell centre, so the cell samples the peak
+    target = np.array([[0.45, 3.05, 0.0]])  # a cell centre, so the cell samples the peak
     sums = {}
     for frames in (2, 8):
         sar = SarMap(_cfg(fov_deg=45.0, range_max=4.5))
         _integrate(sar, target, np.array([5.0]), frames, noise=20.0, seed=frames)
         t_sum = np.abs(sar.sum.get(np.array([4]), np.array([30])))[0]
-        ix, iy = np.meshgrid(np.arange(-10, 0), np.arange(30, 40))     # empty cells, away from the target
+        ix, iy = np.meshgrid(
+            np.arange(-10, 0), np.arange(30, 40)
+        )  # empty cells, away from the target
         noise = np.abs(sar.sum.get(ix.ravel(), iy.ravel())).mean()
         sums[frames] = (t_sum, noise)
     target_gain = sums[8][0] / sums[2][0]
     noise_gain = sums[8][1] / sums[2][1]
-    assert 3.0 < target_gain < 5.0      # theory: 4
-    assert 1.5 < noise_gain < 2.6       # theory: 2
+    assert 3.0 < target_gain < 5.0  # theory: 4
+    assert 1.5 < noise_gain < 2.6  # theory: 2
 
 
 def test_straight_wall_seen_side_on_comes_out_as_a_thin_line():
@@ -101,42 +142,57 @@ def test_straight_wall_seen_side_on_comes_out_as_a_thin_line():
     amp, (ix0, iy0) = _window(sar, -0.5, 0.5, 1.5, 4.0)
     rows = np.argmax(amp, axis=0)
     y_peak = (iy0 + rows + 0.5) * 0.1
-    assert np.all(np.abs(y_peak - 2.05) <= 0.1 + 1e-9)   # the line's cell or a neighbour
+    assert np.all(np.abs(y_peak - 2.05) <= 0.1 + 1e-9)  # the line's cell or a neighbour
     peak = amp[rows, np.arange(amp.shape[1])]
-    off = amp[np.clip(rows + 4, 0, amp.shape[0] - 1), np.arange(amp.shape[1])]   # 0.4 m behind the line
+    off = amp[
+        np.clip(rows + 4, 0, amp.shape[0] - 1), np.arange(amp.shape[1])
+    ]  # 0.4 m behind the line
     assert np.median(off / peak) < 0.3
 
 
 def _one_frame_arc(window: str):
-    """One frame of a still radar at the origin looking along +y, a target at (0, 3) m; the cells at 2.8-3.2 m:
-    normalised amplitude, azimuth from boresight [deg], centres [m]."""
+    """
+    One frame of a still radar at the origin looking along +y, a target at (0, 3) m.
+
+    The cells at 2.8-3.2 m: normalised amplitude, azimuth from boresight [deg], centres [m].
+    """
     from rpm_ros.config import MapperConfig, OccupancyConfig
     from rpm_ros.pipeline import Mapper, RadarSetup
     from rpm_ros.radar.antenna import AntennaLayout
 
-    cfg = MapperConfig(_cfg(resolution=0.05, range_min=2.8, range_max=3.2, aperture_window=window),
-                       OccupancyConfig(range_max=3.1))
-    mapper = Mapper(cfg, [RadarSetup("radar0", PROFILE, np.eye(4))])
-    poses = np.broadcast_to(transform(rot_z(np.array(np.pi / 2)), np.zeros(3)), (PROFILE.num_loops, 12, 4, 4)).copy()
+    cfg = MapperConfig(
+        _cfg(resolution=0.05, range_min=2.8, range_max=3.2, aperture_window=window),
+        OccupancyConfig(range_max=3.1),
+    )
+    mapper = Mapper(cfg, [RadarSetup('radar0', PROFILE, np.eye(4))])
+    poses = np.broadcast_to(
+        transform(rot_z(np.array(np.pi / 2)), np.zeros(3)), (PROFILE.num_loops, 12, 4, 4)
+    ).copy()
     tx = apply(poses, tx_positions())
     rx = apply(poses[:, :, None], rx_positions()[AntennaLayout().recorded_rx()])
     target = np.array([[0.0, 3.0, 0.0]])
-    mapper.back_project("radar0", synthesize(PROFILE, tx, rx, target, target, np.array([50.0])), poses)
+    mapper.back_project(
+        'radar0', synthesize(PROFILE, tx, rx, target, target, np.array([50.0])), poses
+    )
     c = mapper.last_cells
     xy = (np.c_[c.ix, c.iy] + 0.5) * 0.05
     amp = np.abs(mapper.sar.sum.get(c.ix, c.iy)) / (mapper.sar.count.get(c.ix, c.iy) + 1)
     return amp, np.degrees(np.arctan2(xy[:, 0], xy[:, 1])), xy
 
 
-def test_aperture_taper_keeps_the_focused_target_and_lowers_one_frames_azimuth_sidelobes_below_30_db():
-    """sar.aperture_window hann: the real array's sidelobes (the repeated positions make them -16 dB) drop
-    to Hann's; the target keeps its cell and its amplitude (weights of mean 1)."""
-    results = {w: _one_frame_arc(w) for w in ("none", "hann")}
+def test_aperture_taper_keeps_the_target_and_lowers_one_frames_azimuth_sidelobes_below_30_db():
+    """
+    sar.aperture_window hann.
+
+    The real array's sidelobes (the repeated positions make them -16 dB) drop to Hann's; the target
+    keeps its cell and its amplitude (weights of mean 1).
+    """
+    results = {w: _one_frame_arc(w) for w in ('none', 'hann')}
     for amp, az, xy in results.values():
         assert np.all(np.abs(xy[np.argmax(amp)] - [0.0, 3.0]) <= 0.05)
-    plain, tapered = results["none"][0], results["hann"][0]
+    plain, tapered = results['none'][0], results['hann'][0]
     assert tapered.max() >= plain.max() * 10 ** (-1 / 20)
-    away = np.abs(results["none"][1]) >= 10.0                       # 10 deg and more from the target
+    away = np.abs(results['none'][1]) >= 10.0  # 10 deg and more from the target
     assert 20 * np.log10(plain[away].max() / plain.max()) > -20.0
     assert 20 * np.log10(tapered[away].max() / tapered.max()) < -30.0
 
@@ -154,32 +210,45 @@ def test_a_run_1_km_from_the_origin_focuses_like_one_at_the_origin():
 def test_compiled_and_c_kernels_agree_with_eager():
     target = np.array([[0.5, 2.5, 0.0], [-1.0, 4.0, 0.0]])
     out = []
-    for backend, compile_ in (("eager", False), ("torch", True), ("exact", True)):
+    for backend, compile_ in (('eager', False), ('torch', True), ('exact', True)):
         sar = SarMap(_cfg(backend=backend, compile=compile_, fov_deg=60.0, range_max=4.5))
         _integrate(sar, target, np.array([30.0, 10.0]), 2)
         out.append(_window(sar, -3, 0, 3, 6)[0])
-    assert [SarMap(_cfg(backend=b, compile=True)).kernel for b in ("eager", "torch", "exact")] == ["eager", "compiled", "native"]
+    assert [SarMap(_cfg(backend=b, compile=True)).kernel for b in ('eager', 'torch', 'exact')] == [
+        'eager',
+        'compiled',
+        'native',
+    ]
     np.testing.assert_allclose(out[1], out[0], rtol=0, atol=2e-3 * out[0].max())
     np.testing.assert_allclose(out[2], out[0], rtol=0, atol=2e-3 * out[0].max())
 
 
 def test_c_kernel_matches_float64_back_projection_over_every_phase_and_bin(c_kernel_target):
-    """Random geometry spanning many phase turns and range bins, odd cell counts (the kernel's scalar tail
-    holds the farthest cells), with and without cells past the last bin pair (they contribute nothing),
-    against float64 numpy; for each of the kernel's code paths (AVX-512, AVX2, scalar)."""
+    """
+    Random geometry spanning many phase turns and range bins.
+
+    Odd cell counts (the kernel's scalar tail holds the farthest cells), with and without cells
+    past the last bin pair (they contribute nothing), against float64 numpy; for each of the
+    kernel's code paths (AVX-512, AVX2, scalar).
+    """
     from rpm_ros.sar import native
+
     rng = np.random.default_rng(3)
     n_c, n_q = 37, 1031
     tx, rx = (rng.uniform(-0.1, 0.1, (n_c, 3)).astype(np.float32) for _ in range(2))
     cells = np.c_[rng.uniform(-2.5, 2.5, (n_q, 2)), rng.uniform(-0.3, 0.3, n_q)].astype(np.float32)
     inv_bin, turns = 1 / 0.04, 2 * 77.0e9 / 299_792_458.0
-    d = 0.5 * (np.linalg.norm(tx[:, None].astype(float) - cells[None], axis=-1)
-               + np.linalg.norm(rx[:, None].astype(float) - cells[None], axis=-1))
+    d = 0.5 * (
+        np.linalg.norm(tx[:, None].astype(float) - cells[None], axis=-1)
+        + np.linalg.norm(rx[:, None].astype(float) - cells[None], axis=-1)
+    )
     k = d * inv_bin
     k0 = np.floor(k).astype(int)
     rows = np.arange(n_c)[:, None]
     for n_k, past_the_spectrum in ((64, (0.05, 0.5)), (128, (0.0, 0.0))):
-        spec = (rng.standard_normal((n_c, n_k)) + 1j * rng.standard_normal((n_c, n_k))).astype(np.complex64)
+        spec = (rng.standard_normal((n_c, n_k)) + 1j * rng.standard_normal((n_c, n_k))).astype(
+            np.complex64
+        )
         valid = k0 <= n_k - 2
         k0c = np.where(valid, k0, 0)
         s = spec[rows, k0c] + (k - k0) * (spec[rows, k0c + 1] - spec[rows, k0c])
@@ -189,19 +258,28 @@ def test_c_kernel_matches_float64_back_projection_over_every_phase_and_bin(c_ker
             got = native.backproject(spec, tx, rx, cells, inv_bin, turns, threads=threads)
             # float32 geometry: 1 ulp of a 3 m range is 2.4e-7 m, 1.2e-4 turns of phase
             err = np.abs(got - reference).max() / np.abs(reference).max()
-            ser = 10 * np.log10(np.sum(np.abs(reference) ** 2) / np.sum(np.abs(got - reference) ** 2))
-            assert err < 1e-3 and ser > 60, \
-                f"{c_kernel_target}, {n_k} bins, threads {threads}: relative error {err:.2e}, SER {ser:.1f} dB"
+            ser = 10 * np.log10(
+                np.sum(np.abs(reference) ** 2) / np.sum(np.abs(got - reference) ** 2)
+            )
+            assert err < 1e-3 and ser > 60, (
+                f'{c_kernel_target}, {n_k} bins, threads {threads}: relative error {err:.2e}, SER '
+                f'{ser:.1f} dB'
+            )
 
 
-def test_without_the_c_kernel_exact_falls_back_to_torch_with_a_warning_and_grouped_says_why(monkeypatch):
+def test_without_the_c_kernel_exact_falls_back_to_torch_with_a_warning_and_grouped_says_why(
+    monkeypatch,
+):
     from rpm_ros.errors import ConfigError
     from rpm_ros.sar import native
-    monkeypatch.setattr(native, "_state", {"error": "no C compiler found (set CC, or install gcc)"})
-    with pytest.warns(RuntimeWarning, match="C kernel is unavailable.*no C compiler"):
-        assert SarMap(_cfg(backend="exact", compile=True)).kernel == "compiled"
-    with pytest.raises(ConfigError, match="grouped.*no C compiler"):
-        SarMap(_cfg(backend="grouped"))
+
+    monkeypatch.setattr(
+        native, '_state', {'error': 'no C compiler found (set CC, or install gcc)'}
+    )
+    with pytest.warns(RuntimeWarning, match='C kernel is unavailable.*no C compiler'):
+        assert SarMap(_cfg(backend='exact', compile=True)).kernel == 'compiled'
+    with pytest.raises(ConfigError, match='grouped.*no C compiler'):
+        SarMap(_cfg(backend='grouped'))
 
 
 def _tiny_frame():
@@ -209,65 +287,99 @@ def _tiny_frame():
     spectrum = (rng.normal(size=(12, 128)) + 1j * rng.normal(size=(12, 128))).astype(np.complex64)
     tx = rng.normal(scale=0.05, size=(12, 3)).astype(np.float32)
     cells = np.array([[1.0, 0.2, 0.0], [2.5, -0.4, 0.0], [4.0, 1.0, 0.0]], np.float32)
-    return spectrum, tx, tx[::-1].copy(), cells, ChirpProfile(num_loops=1, num_samples=64, ramp_end_us=20.0)
+    return (
+        spectrum,
+        tx,
+        tx[::-1].copy(),
+        cells,
+        ChirpProfile(num_loops=1, num_samples=64, ramp_end_us=20.0),
+    )
 
 
-def test_with_no_compiler_at_all_exact_back_projects_with_eager_torch_and_says_so_once(monkeypatch, tmp_path):
+def test_with_no_compiler_at_all_exact_back_projects_with_eager_torch_and_says_so_once(
+    monkeypatch, tmp_path
+):
     from rpm_ros.sar import native
-    monkeypatch.setenv("CC", str(tmp_path / "no-cc"))
-    monkeypatch.setenv("CXX", str(tmp_path / "no-cxx"))
-    monkeypatch.setattr(native, "_state", {})
-    with pytest.warns(RuntimeWarning, match="needs a C/C\\+\\+ compiler, and none was found") as caught:
-        m = SarMap(_cfg(backend="exact", compile=True))
-    assert m.kernel == "eager" and len(caught) == 1
-    assert "is not an executable" in native.build_error()
-    reference = SarMap(_cfg(backend="eager"))._backproject(*_tiny_frame())
+
+    monkeypatch.setenv('CC', str(tmp_path / 'no-cc'))
+    monkeypatch.setenv('CXX', str(tmp_path / 'no-cxx'))
+    monkeypatch.setattr(native, '_state', {})
+    with pytest.warns(
+        RuntimeWarning, match='needs a C/C\\+\\+ compiler, and none was found'
+    ) as caught:
+        m = SarMap(_cfg(backend='exact', compile=True))
+    assert m.kernel == 'eager' and len(caught) == 1
+    assert 'is not an executable' in native.build_error()
+    reference = SarMap(_cfg(backend='eager'))._backproject(*_tiny_frame())
     np.testing.assert_array_equal(m._backproject(*_tiny_frame()), reference)
 
 
 def test_a_torch_compile_failure_at_the_first_frame_switches_to_eager_for_good(monkeypatch):
     from rpm_ros.sar import native, sar_map
-    monkeypatch.setattr(native, "_state", {"error": "not built in this test"})
-    monkeypatch.setattr(sar_map, "_compile_failures", [])
+
+    monkeypatch.setattr(native, '_state', {'error': 'not built in this test'})
+    monkeypatch.setattr(sar_map, '_compile_failures', [])
     real = sar_map.backproject
 
-    def inductor_fails(*args, compile=False, **kwargs):
+    def inductor_fails(*args, compile=False, **kwargs):  # noqa: A002 (backproject's keyword)
         if compile:
-            raise RuntimeError("InductorError: CppCompileError")
+            raise RuntimeError('InductorError: CppCompileError')
         return real(*args, compile=False, **kwargs)
 
-    monkeypatch.setattr(sar_map, "backproject", inductor_fails)
-    with pytest.warns(RuntimeWarning, match="using torch.compile"):
-        m = SarMap(_cfg(backend="exact", compile=True))
-    assert m.kernel == "compiled"
-    with pytest.warns(RuntimeWarning, match="torch.compile failed .RuntimeError: InductorError.*eager torch from now on"):
+    monkeypatch.setattr(sar_map, 'backproject', inductor_fails)
+    with pytest.warns(RuntimeWarning, match='using torch.compile'):
+        m = SarMap(_cfg(backend='exact', compile=True))
+    assert m.kernel == 'compiled'
+    with pytest.warns(
+        RuntimeWarning,
+        match='torch.compile failed .RuntimeError: InductorError.*eager torch from now on',
+    ):
         first = m._backproject(*_tiny_frame())
-    assert m.kernel == "eager"
-    np.testing.assert_array_equal(first, SarMap(_cfg(backend="eager"))._backproject(*_tiny_frame()))
-    with pytest.warns(RuntimeWarning, match="torch.compile failed here before"):
-        assert SarMap(_cfg(backend="torch", compile=True)).kernel == "eager"     # later maps start eager
+    assert m.kernel == 'eager'
+    np.testing.assert_array_equal(
+        first, SarMap(_cfg(backend='eager'))._backproject(*_tiny_frame())
+    )
+    with pytest.warns(RuntimeWarning, match='torch.compile failed here before'):
+        assert (
+            SarMap(_cfg(backend='torch', compile=True)).kernel == 'eager'
+        )  # later maps start eager
 
 
 def test_the_c_kernel_builds_with_the_next_target_flag_when_one_is_refused(monkeypatch, tmp_path):
     from rpm_ros.sar import native
-    monkeypatch.delenv("RPM_ROS_KERNEL_FLAGS", raising=False)
-    monkeypatch.setenv("RPM_ROS_CACHE", str(tmp_path))
-    monkeypatch.setattr(native, "TARGETS", ("-march=no-such-cpu", "-mcpu=no-such-cpu", ""))
-    monkeypatch.setattr(native, "_state", {})
+
+    monkeypatch.delenv('RPM_ROS_KERNEL_FLAGS', raising=False)
+    monkeypatch.setenv('RPM_ROS_CACHE', str(tmp_path))
+    monkeypatch.setattr(native, 'TARGETS', ('-march=no-such-cpu', '-mcpu=no-such-cpu', ''))
+    monkeypatch.setattr(native, '_state', {})
     assert native.available(), native.build_error()
-    assert native._state["flags"] == ""
+    assert native._state['flags'] == ''
     spectrum, tx, rx, cells, profile = _tiny_frame()
-    out = native.backproject(spectrum, tx, rx, cells, 1.0 / profile.range_bin_spacing(2), 2 * profile.centre_sample_freq
-                             / 299792458.0)
+    out = native.backproject(
+        spectrum,
+        tx,
+        rx,
+        cells,
+        1.0 / profile.range_bin_spacing(2),
+        2 * profile.centre_sample_freq / 299792458.0,
+    )
     assert out.shape == (3,) and np.all(np.isfinite(out))
 
 
 def test_the_kernel_cache_tells_cpus_apart_by_what_arm_and_x86_report():
     from rpm_ros.sar.native import cpu_tag
-    arm = "processor\t: 0\nBogoMIPS\t: 50.00\nFeatures\t: fp asimd evtstrm aes\nCPU implementer\t: 0x41\nCPU part\t: 0xd0c\n"
-    other_core = arm.replace("0xd0c", "0xd40")
-    fewer_features = arm.replace(" aes", "")
+
+    arm = (
+        'processor\t: 0\nBogoMIPS\t: 50.00\nFeatures\t: fp asimd evtstrm aes\n'
+        'CPU implementer\t: 0x41\nCPU part\t: 0xd0c\n'
+    )
+    other_core = arm.replace('0xd0c', '0xd40')
+    fewer_features = arm.replace(' aes', '')
     assert len({cpu_tag(arm), cpu_tag(other_core), cpu_tag(fewer_features)}) == 3
-    assert cpu_tag(arm + "BogoMIPS\t: 99.0\n") == cpu_tag(arm)           # what does not change the code, ignored
-    x86 = "model name\t: Some CPU\nflags\t\t: fpu sse2 avx2 fma\ncpu MHz\t\t: 2000\n"
-    assert cpu_tag(x86) != cpu_tag(x86.replace(" fma", "")) and cpu_tag(x86) == cpu_tag(x86.replace("2000", "3100"))
+    assert cpu_tag(arm + 'BogoMIPS\t: 99.0\n') == cpu_tag(
+        arm
+    )  # what does not change the code, ignored
+    x86 = 'model name\t: Some CPU\nflags\t\t: fpu sse2 avx2 fma\ncpu MHz\t\t: 2000\n'
+    assert cpu_tag(x86) != cpu_tag(x86.replace(' fma', '')) and cpu_tag(x86) == cpu_tag(
+        x86.replace('2000', '3100')
+    )

@@ -1,8 +1,12 @@
-"""The synthesised ADC samples obey the signal model of docs/method.md (checked against direct numpy evaluation)."""
-import numpy as np
+"""
+The synthesised ADC samples obey the signal model of docs/method.md.
 
+(checked against direct numpy evaluation).
+"""
+
+import numpy as np
 from rpm_ros.radar.antenna import rx_positions, tx_positions
-from rpm_ros.radar.profile import SPEED_OF_LIGHT, ChirpProfile
+from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 from rpm_ros.radar.range_fft import bin_ranges, range_spectrum
 from rpm_ros.sim.fmcw import synthesize
 
@@ -22,9 +26,11 @@ def test_synthesis_matches_the_signal_model_sample_by_sample():
     rx = rng.normal(size=(2, 12, 16, 3)) * 0.05
     out = synthesize(p, tx, rx, q, q, amp)
     m = np.arange(p.num_samples)
-    L = np.linalg.norm(tx[:, :, None, None] - q, axis=-1) + np.linalg.norm(rx[:, :, :, None] - q, axis=-1)
+    L = np.linalg.norm(tx[:, :, None, None] - q, axis=-1) + np.linalg.norm(
+        rx[:, :, :, None] - q, axis=-1
+    )
     f = p.first_sample_freq + p.slope * m / p.sample_rate
-    ref = np.einsum("p,lsrpm->lsrm", amp, np.exp(2j * np.pi * f * L[..., None] / SPEED_OF_LIGHT))
+    ref = np.einsum('p,lsrpm->lsrm', amp, np.exp(2j * np.pi * f * L[..., None] / SPEED_OF_LIGHT))
     assert np.abs(out - ref).max() < 1e-4 * np.abs(ref).max()
 
 
@@ -33,8 +39,11 @@ def test_point_scatterer_peaks_at_its_range_with_the_geometric_phase_in_every_ch
     q = np.array([[4.0, 1.5, 0.0]])
     tx, rx = _static_antennas(p)
     frame = synthesize(p, tx, rx, q, q, np.array([100.0]))
-    spec = range_spectrum(frame, upsample=4)[0]                              # (12, 16, K)
-    d = 0.5 * (np.linalg.norm(tx_positions() - q, axis=1)[:, None] + np.linalg.norm(rx_positions() - q, axis=1)[None])
+    spec = range_spectrum(frame, upsample=4)[0]  # (12, 16, K)
+    d = 0.5 * (
+        np.linalg.norm(tx_positions() - q, axis=1)[:, None]
+        + np.linalg.norm(rx_positions() - q, axis=1)[None]
+    )
     peak = np.abs(spec).argmax(axis=-1)
     ranges = bin_ranges(p, 4)[peak]
     assert np.all(np.abs(ranges - d) <= p.range_bin_spacing(4))

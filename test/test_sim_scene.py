@@ -2,77 +2,79 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
-
 from rpm_ros.errors import SceneError
 from rpm_ros.sim.ground_truth import build_ground_truth
 from rpm_ros.sim.run import plan, simulate
 from rpm_ros.sim.scene import load_scene, parse_scene
 from rpm_ros.sim.surfaces import scene_segments
 from rpm_ros.sim.trajectory import body_poses
-
-SCENES = Path(__file__).resolve().parents[1] / "rpm_ros" / "data" / "scenes"
-
-
-def _doc(name="corridor"):
-    return yaml.safe_load((SCENES / f"{name}.yaml").read_text())
+import yaml
 
 
-@pytest.mark.parametrize("name", ["corridor", "hall", "square"])
+SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
+
+
+def _doc(name='corridor'):
+    return yaml.safe_load((SCENES / f'{name}.yaml').read_text())
+
+
+@pytest.mark.parametrize('name', ['corridor', 'hall', 'square'])
 def test_example_scenes_load(name):
-    scene = load_scene(SCENES / f"{name}.yaml")
+    scene = load_scene(SCENES / f'{name}.yaml')
     assert scene.name == name and len(scene.radars) == 2
 
 
 def test_unknown_key_is_named():
     doc = _doc()
-    doc["boxes"][0]["colour"] = "red"
-    with pytest.raises(SceneError, match=r"boxes\[0\]\.colour: unknown key"):
-        parse_scene(doc, "s.yaml")
+    doc['boxes'][0]['colour'] = 'red'
+    with pytest.raises(SceneError, match=r'boxes\[0\]\.colour: unknown key'):
+        parse_scene(doc, 's.yaml')
 
 
 def test_negative_radius_is_named():
     doc = _doc()
-    doc["circles"][0]["radius"] = -0.1
-    with pytest.raises(SceneError, match=r"circles\[0\]\.radius: expected a number > 0.0, found -0.1"):
-        parse_scene(doc, "s.yaml")
+    doc['circles'][0]['radius'] = -0.1
+    with pytest.raises(
+        SceneError, match=r'circles\[0\]\.radius: expected a number > 0.0, found -0.1'
+    ):
+        parse_scene(doc, 's.yaml')
 
 
 def test_unknown_material_is_named():
     doc = _doc()
-    doc["walls"][1]["material"] = "cheese"
+    doc['walls'][1]['material'] = 'cheese'
     with pytest.raises(SceneError, match=r"walls\[1\]\.material: unknown material 'cheese'"):
-        parse_scene(doc, "s.yaml")
+        parse_scene(doc, 's.yaml')
 
 
 def test_trajectory_through_a_wall_is_rejected(tmp_path):
     doc = _doc()
-    doc["trajectory"]["waypoints"] = [[0, 0], [5, 0], [5, 3]]  # crosses the wall at y = 1.2
-    path = tmp_path / "bad.yaml"
+    doc['trajectory']['waypoints'] = [[0, 0], [5, 0], [5, 3]]  # crosses the wall at y = 1.2
+    path = tmp_path / 'bad.yaml'
     path.write_text(yaml.safe_dump(doc))
-    with pytest.raises(SceneError, match=r"bad.yaml: trajectory passes through walls\[1\]"):
-        simulate(load_scene(path), tmp_path / "out", duration=1.0, loops=1)
+    with pytest.raises(SceneError, match=r'bad.yaml: trajectory passes through walls\[1\]'):
+        simulate(load_scene(path), tmp_path / 'out', duration=1.0, loops=1)
 
 
 def test_radar_config_that_does_not_parse_is_named(tmp_path):
-    (tmp_path / "broken.mmwave.json").write_text('{"mmWaveDevices": []}')
+    (tmp_path / 'broken.mmwave.json').write_text('{"mmWaveDevices": []}')
     doc = _doc()
-    doc["radar_config"] = "broken.mmwave.json"
-    path = tmp_path / "s.yaml"
+    doc['radar_config'] = 'broken.mmwave.json'
+    path = tmp_path / 's.yaml'
     path.write_text(yaml.safe_dump(doc))
-    with pytest.raises(SceneError, match=r"radar_config: .*broken.mmwave.json.*mmWaveDevices"):
+    with pytest.raises(SceneError, match=r'radar_config: .*broken.mmwave.json.*mmWaveDevices'):
         plan(load_scene(path))
 
 
 def test_missing_required_key_is_named():
     doc = _doc()
-    del doc["trajectory"]
-    with pytest.raises(SceneError, match="trajectory: required key is missing"):
-        parse_scene(doc, "s.yaml")
+    del doc['trajectory']
+    with pytest.raises(SceneError, match='trajectory: required key is missing'):
+        parse_scene(doc, 's.yaml')
 
 
 def _gt(name):
-    scene = load_scene(SCENES / f"{name}.yaml")
+    scene = load_scene(SCENES / f'{name}.yaml')
     p = plan(scene)
     t = np.arange(p.t0, p.t_end, 0.2)
     world = body_poses(p.path, p.arc_length(t))
@@ -80,56 +82,66 @@ def _gt(name):
 
 
 def _value(grid, world0, x, y):
-    """Probability of the cell holding world point (x, y) (ground truth is in the odometry frame)."""
+    """
+    Probability of the cell holding world point (x, y).
+
+    (ground truth is in the odometry frame).
+    """
     from rpm_ros.poses.se3 import apply, invert
+
     p = apply(invert(world0), np.array([x, y, 0.0]))
     r, c = grid.cell_of(p[:2])
     return grid.probability[r, c]
 
 
 def test_corridor_ground_truth_matches_its_geometry():
-    scene, grid, world = _gt("corridor")
+    scene, grid, world = _gt('corridor')
     for x in (2.0, 8.0, 14.0):
-        assert _value(grid, world[0], x, 1.25) > 0.6          # wall cells (y = 1.2 lies on a cell edge)
+        assert _value(grid, world[0], x, 1.25) > 0.6  # wall cells (y = 1.2 lies on a cell edge)
         assert _value(grid, world[0], x, -1.25) > 0.6
-        assert _value(grid, world[0], x, 0.4) < 0.3           # corridor interior
-        assert np.isnan(_value(grid, world[0], x, 2.5))       # behind the walls
+        assert _value(grid, world[0], x, 0.4) < 0.3  # corridor interior
+        assert np.isnan(_value(grid, world[0], x, 2.5))  # behind the walls
         assert np.isnan(_value(grid, world[0], x, -2.5))
 
 
 def test_square_ground_truth_keeps_the_central_block_unknown():
-    scene, grid, world = _gt("square")
-    assert np.isnan(_value(grid, world[0], 6.0, 5.0))        # inside the block: never seen
-    assert _value(grid, world[0], 6.0, -0.5) < 0.3           # the loop corridor
-    assert _value(grid, world[0], 6.0, 1.05) > 0.6           # the block's wall
+    scene, grid, world = _gt('square')
+    assert np.isnan(_value(grid, world[0], 6.0, 5.0))  # inside the block: never seen
+    assert _value(grid, world[0], 6.0, -0.5) < 0.3  # the loop corridor
+    assert _value(grid, world[0], 6.0, 1.05) > 0.6  # the block's wall
 
 
 def test_hall_ground_truth_sees_the_furniture():
-    scene, grid, world = _gt("hall")
-    assert _value(grid, world[0], 7.0, -1.3 + 0.35) > 0.6 or _value(grid, world[0], 7.0, -1.3 + 0.25) > 0.6
+    scene, grid, world = _gt('hall')
+    assert (
+        _value(grid, world[0], 7.0, -1.3 + 0.35) > 0.6
+        or _value(grid, world[0], 7.0, -1.3 + 0.25) > 0.6
+    )
     assert _value(grid, world[0], 7.0, 1.0) < 0.3
 
 
 def test_simulating_into_a_folder_that_holds_a_run_is_refused_before_any_work(tmp_path):
     from rpm_ros.errors import ConfigError
-    scene = load_scene(SCENES / "corridor.yaml")
-    out = simulate(scene, tmp_path / "run", duration=0.3, loops=1, radars=["radar0"])
-    before = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
-    left = r"params.yaml, odometry.csv, gt, run, simulated.json, radar0"
-    with pytest.raises(ConfigError, match=rf"run already holds a run \({left}\)"):
-        simulate(scene, out, duration=0.3, loops=1, radars=["radar0"])
-    assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == before
+
+    scene = load_scene(SCENES / 'corridor.yaml')
+    out = simulate(scene, tmp_path / 'run', duration=0.3, loops=1, radars=['radar0'])
+    before = {p: p.stat().st_mtime_ns for p in out.rglob('*') if p.is_file()}
+    left = r'params.yaml, odometry.csv, gt, run, simulated.json, radar0'
+    with pytest.raises(ConfigError, match=rf'run already holds a run \({left}\)'):
+        simulate(scene, out, duration=0.3, loops=1, radars=['radar0'])
+    assert {p: p.stat().st_mtime_ns for p in out.rglob('*') if p.is_file()} == before
 
 
 def test_a_second_demo_removes_only_what_the_first_one_wrote(tmp_path):
-    from rpm_ros.cli.demo import OUTPUTS, clear_previous
-    out = tmp_path / "demo"
-    (out / "sim" / "gt").mkdir(parents=True)
-    (out / "ros_map").mkdir()
-    (out / "ros_map" / "map.yaml").write_text("stale")
-    (out / "report.json").write_text("{}")
-    (out / "notes.txt").write_text("the user's")
+    from rpm_ros.cli.demo import clear_previous, OUTPUTS
+
+    out = tmp_path / 'demo'
+    (out / 'sim' / 'gt').mkdir(parents=True)
+    (out / 'ros_map').mkdir()
+    (out / 'ros_map' / 'map.yaml').write_text('stale')
+    (out / 'report.json').write_text('{}')
+    (out / 'notes.txt').write_text("the user's")
     removed = clear_previous(out)
-    assert sorted(p.name for p in removed) == ["report.json", "ros_map", "sim"]
-    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
-    assert set(OUTPUTS) >= {"sim", "ros_map", "offline", "report.json"}
+    assert sorted(p.name for p in removed) == ['report.json', 'ros_map', 'sim']
+    assert sorted(p.name for p in out.iterdir()) == ['notes.txt']
+    assert set(OUTPUTS) >= {'sim', 'ros_map', 'offline', 'report.json'}

@@ -1,1 +1,5 @@
-"""Baselines the paper compares against (docs/method.md): range-azimuth imaging, and CFAR detection into OctoMap."""
+"""
+Baselines the paper compares against (docs/method.md).
+
+range-azimuth imaging, and CFAR detection into OctoMap.
+"""

@@ -1,4 +1,5 @@
-"""The CFAR baseline with the Mapper's interface: each frame's point cloud goes into OctoMap.
+"""
+The CFAR baseline with the Mapper's interface: each frame's point cloud goes into OctoMap.
 
 Per frame: calibrate, build the static-world point cloud
 (:mod:`rpm_ros.baselines.point_cloud`), move it into the odometry frame with
@@ -6,10 +7,10 @@ the mid-frame radar pose, and insert it into OctoMap (ray casting from the
 radar, max range 10 m). The grid is the OctoMap projected over the height
 band around the radars. No SAR, so no focus delay.
 """
+
 from __future__ import annotations
 
 import numpy as np
-
 from rpm_ros.baselines.cfar import CfarConfig
 from rpm_ros.baselines.point_cloud import frame_point_cloud
 from rpm_ros.occupancy.export import map_frame
@@ -19,7 +20,8 @@ from rpm_ros.poses.chirp_poses import mid_frame_pose
 from rpm_ros.poses.se3 import apply
 from rpm_ros.radar.antenna import AntennaLayout
 
-POINT_FIELDS = ("x", "y", "z", "snr", "doppler", "stamp_index")
+
+POINT_FIELDS = ('x', 'y', 'z', 'snr', 'doppler', 'stamp_index')
 
 
 class CfarMapper:
@@ -37,11 +39,21 @@ class CfarMapper:
         self._heights: list[float] = []
 
     def integrate(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> None:
-        """Detect, filter and insert one frame; ``radar_poses``: world_T_radar (loops, slots, 4, 4)."""
+        """
+        Detect, filter and insert one frame.
+
+        ``radar_poses``: world_T_radar (loops, slots, 4, 4).
+        """
         setup = self.radars[radar]
         rx = AntennaLayout(chips=setup.chips).recorded_rx()
         mid = mid_frame_pose(radar_poses)
-        cloud = frame_point_cloud(setup.calibrated(frame), setup.profile, rx, radar_velocity(radar_poses, setup.profile), self.cfar)
+        cloud = frame_point_cloud(
+            setup.calibrated(frame),
+            setup.profile,
+            rx,
+            radar_velocity(radar_poses, setup.profile),
+            self.cfar,
+        )
         world = apply(mid, cloud.xyz)
         insert_scan(self.tree, world, mid[:3, 3], self.cfar.max_range)
         index = np.full(len(cloud), self.stats.frames[radar], dtype=float)
@@ -54,18 +66,28 @@ class CfarMapper:
         """Nothing is queued: CFAR has no focus delay."""
 
     def points(self) -> np.ndarray:
-        """Every inserted point so far, (n, 6) with columns :data:`POINT_FIELDS`, odometry frame [m, dB, m/s]."""
+        """
+        Every inserted point so far, (n, 6) with columns :data:`POINT_FIELDS`.
+
+        Odometry frame [m, dB, m/s].
+        """
         return np.concatenate(self._points) if self._points else np.zeros((0, len(POINT_FIELDS)))
 
     def grid(self) -> GridMap:
-        """OctoMap projected over the height band of the radars."""
+        """Return the OctoMap projected over the height band of the radars."""
         lo = min(self._heights, default=0.0) + self.cfar.z_min
         hi = max(self._heights, default=0.0) + self.cfar.z_max
-        return project(self.tree, lo, hi, self.config.sar.resolution, frame=map_frame(self.config.export))
+        return project(
+            self.tree, lo, hi, self.config.sar.resolution, frame=map_frame(self.config.export)
+        )
 
 
 def radar_velocity(radar_poses: np.ndarray, profile) -> np.ndarray:
-    """The radar's mean velocity over the frame [m/s] in its own mid-frame axes, from the per-chirp poses."""
+    """
+    Return the radar's mean velocity over the frame [m/s] in its own mid-frame axes.
+
+    From the per-chirp poses.
+    """
     loops = radar_poses.shape[0]
     if loops < 2:
         return np.zeros(3)

@@ -1,4 +1,7 @@
-"""Range-azimuth (RA) imaging per frame, then the same Rayleigh / transmittance / log-odds update.
+"""
+Range-azimuth (RA) imaging per frame.
+
+Then the same Rayleigh / transmittance / log-odds update.
 
 Per frame: range FFT of every chirp, the 86 unique elevation-0 virtual
 channels in azimuth order, a Hann window across them, a 256-point angle
@@ -11,17 +14,18 @@ target at azimuth ``theta`` (positive to the left) is nearer to low-``n``
 elements, and since the phase grows with the path, it advances by
 ``+pi sin(theta)`` per element and lands in angle bin ``k = N sin(theta)/2``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.fft
-
-from rpm_ros.radar.antenna import unique_azimuth_channels
 from rpm_ros.poses.chirp_poses import mid_frame_pose
+from rpm_ros.radar.antenna import unique_azimuth_channels
 from rpm_ros.radar.profile import ChirpProfile
 from rpm_ros.radar.range_fft import range_spectrum
+import scipy.fft
+
 
 ANGLE_BINS = 256
 
@@ -31,7 +35,7 @@ class PolarImage:
     """Mean amplitude (range bins, angle bins) [ADC counts]; ``sin_theta`` of each angle bin."""
 
     amplitude: np.ndarray
-    range_bin: float     # [m]
+    range_bin: float  # [m]
     sin_theta: np.ndarray
 
     def lookup(self, r: np.ndarray, sin_theta: np.ndarray) -> np.ndarray:
@@ -44,24 +48,34 @@ class PolarImage:
         return out
 
 
-def range_azimuth(frame: np.ndarray, profile: ChirpProfile, rx_raw: np.ndarray | None = None) -> PolarImage:
-    """The polar image of one frame (loops, slots, rx, samples); ``rx_raw``: raw RX ids of the frame's RX axis."""
+def range_azimuth(
+    frame: np.ndarray, profile: ChirpProfile, rx_raw: np.ndarray | None = None
+) -> PolarImage:
+    """
+    Return the polar image of one frame (loops, slots, rx, samples).
+
+    ``rx_raw``: raw RX ids of the frame's RX axis.
+    """
     slots, rxs, _ = unique_azimuth_channels()
     rx_raw = np.arange(frame.shape[2]) if rx_raw is None else np.asarray(rx_raw)
     pos = {int(r): i for i, r in enumerate(rx_raw)}
     keep = np.array([r in pos and s < frame.shape[1] for s, r in zip(slots, rxs)])
-    spec = range_spectrum(frame)                                        # (L, S, R, K)
-    channels = spec[:, slots[keep], [pos[int(r)] for r in rxs[keep]]]   # (L, V, K)
+    spec = range_spectrum(frame)  # (L, S, R, K)
+    channels = spec[:, slots[keep], [pos[int(r)] for r in rxs[keep]]]  # (L, V, K)
     window = np.hanning(len(channels[0])).astype(np.float32)
     beams = scipy.fft.fft(channels * window[None, :, None], n=ANGLE_BINS, axis=1, workers=2)
-    amp = np.abs(beams).mean(axis=0).T / window.sum()                   # (K, angle)
+    amp = np.abs(beams).mean(axis=0).T / window.sum()  # (K, angle)
     k = np.arange(ANGLE_BINS)
     k = np.where(k >= ANGLE_BINS // 2, k - ANGLE_BINS, k)
     return PolarImage(amp, profile.range_resolution, 2.0 * k / ANGLE_BINS)
 
 
 class RangeAzimuthMapper:
-    """The RA baseline with the Mapper's interface: each frame's polar image updates the log-odds at once."""
+    """
+    The RA baseline with the Mapper's interface.
+
+    Each frame's polar image updates the log-odds at once.
+    """
 
     def __init__(self, config, radars) -> None:
         from rpm_ros.occupancy.log_odds import LogOddsMap
@@ -71,20 +85,24 @@ class RangeAzimuthMapper:
         self.radars = {r.name: r for r in radars}
         self.logodds = LogOddsMap(config.occupancy, config.sar.resolution, config.sar.tile_cells)
         self.stats = MapperStats({r.name: 0 for r in radars})
-        self.recorder = None   # an occupancy.replay.UpdateRecorder keeps what every update reads
+        self.recorder = None  # an occupancy.replay.UpdateRecorder keeps what every update reads
 
     def integrate(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> None:
         """Image the frame and update occupancy from the radar's mid-frame pose."""
         from rpm_ros.radar.antenna import AntennaLayout
 
         setup = self.radars[radar]
-        image = range_azimuth(setup.calibrated(frame), setup.profile, AntennaLayout(chips=setup.chips).recorded_rx())
+        image = range_azimuth(
+            setup.calibrated(frame), setup.profile, AntennaLayout(chips=setup.chips).recorded_rx()
+        )
         pose = mid_frame_pose(radar_poses)
         res = self.config.sar.resolution
         inv = np.linalg.inv(pose)
 
         def polar(ix, iy):
-            world = np.stack([(ix + 0.5) * res, (iy + 0.5) * res, np.full(np.shape(ix), pose[2, 3])], -1)
+            world = np.stack(
+                [(ix + 0.5) * res, (iy + 0.5) * res, np.full(np.shape(ix), pose[2, 3])], -1
+            )
             local = world @ inv[:3, :3].T + inv[:3, 3]
             r = np.hypot(local[..., 0], local[..., 1])
             return r, local[..., 1] / np.maximum(r, 1e-9), local[..., 0] > 0
@@ -108,4 +126,5 @@ class RangeAzimuthMapper:
 
     def grid(self):
         from rpm_ros.occupancy.export import to_grid
+
         return to_grid(self.logodds.layer, self.config.sar.resolution, self.config.export)

@@ -1,9 +1,11 @@
-"""The ``rpm-ros`` command: one subcommand per module in this package.
+"""
+The ``rpm-ros`` command: one subcommand per module in this package.
 
 Each subcommand module defines ``register(subparsers)`` and a ``run(args)``
 that returns an exit code. Errors that rpm_ros raises on purpose become one
 line on stderr and exit code 2.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -12,15 +14,30 @@ import sys
 
 from rpm_ros.errors import RpmError
 
-SUBCOMMANDS = ("capture_info", "simulate", "map", "evaluate", "tune", "compare", "batch", "convert", "run", "play", "demo")
+
+SUBCOMMANDS = (
+    'capture_info',
+    'simulate',
+    'map',
+    'evaluate',
+    'tune',
+    'compare',
+    'batch',
+    'convert',
+    'run',
+    'play',
+    'demo',
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every available subcommand."""
-    parser = argparse.ArgumentParser(prog="rpm-ros", description="Occupancy mapping with mmWave SAR (TI MMWCAS).")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    """Return the argument parser with every available subcommand."""
+    parser = argparse.ArgumentParser(
+        prog='rpm-ros', description='Occupancy mapping with mmWave SAR (TI MMWCAS).'
+    )
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     for name in SUBCOMMANDS:
-        importlib.import_module(f"rpm_ros.cli.{name}").register(sub)
+        importlib.import_module(f'rpm_ros.cli.{name}').register(sub)
     return parser
 
 
@@ -30,12 +47,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.run(args) or 0)
     except RpmError as exc:
-        print(f"rpm-ros {args.command}: error: {exc}", file=sys.stderr)
+        print(f'rpm-ros {args.command}: error: {exc}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"rpm-ros {args.command}: interrupted", file=sys.stderr)
+        print(f'rpm-ros {args.command}: interrupted', file=sys.stderr)
         return 130
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -1,4 +1,5 @@
 """``rpm-ros capture-info DIR``: a JSON summary of an MMWCAS capture folder."""
+
 from __future__ import annotations
 
 import json
@@ -9,17 +10,21 @@ from rpm_ros.radar.profile import ChirpProfile
 
 
 def register(sub) -> None:
-    p = sub.add_parser("capture-info", help="print a JSON summary of an MMWCAS capture folder")
-    p.add_argument("folder", help="capture folder holding master_0000_data.bin, ...")
-    p.add_argument("--config", help="mmWave Studio *.mmwave.json (default: the one in the folder)")
-    p.add_argument("--start-time", type=float, help="ROS time of the first frame [s] (default: start_time.txt)")
+    p = sub.add_parser('capture-info', help='print a JSON summary of an MMWCAS capture folder')
+    p.add_argument('folder', help='capture folder holding master_0000_data.bin, ...')
+    p.add_argument('--config', help='mmWave Studio *.mmwave.json (default: the one in the folder)')
+    p.add_argument(
+        '--start-time',
+        type=float,
+        help='ROS time of the first frame [s] (default: start_time.txt)',
+    )
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     profile = ChirpProfile.from_mmwave_json(args.config) if args.config else None
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the same messages are listed under "problems"
+        warnings.simplefilter('ignore')  # the same messages are listed under "problems"
         capture = Capture(args.folder, profile=profile, start_time=args.start_time)
     print(json.dumps(capture.summary(), indent=2))
     return 0

@@ -1,56 +1,86 @@
-"""The independent tasks that ``compare``, ``tune`` and ``batch`` fan out (:mod:`rpm_ros.fanout`).
+"""
+The independent tasks that ``compare``.
+
+``tune`` and ``batch`` fan out (:mod:`rpm_ros.fanout`).
 
 Each takes paths and small settings and opens what it reads itself, so a
 Dask worker needs only the package and the data path. Each records what it
 made and from what (:func:`rpm_ros.fanout.once`), so a rerun skips the tasks
 whose outputs are complete.
 """
+
 from __future__ import annotations
 
 import os
-import shutil
 from pathlib import Path
+import shutil
 
 import rpm_ros
 from rpm_ros.cli.progress import progress_for
 from rpm_ros.errors import ConfigError
 from rpm_ros.fanout import once
 
-METHODS = ("sar", "ra", "cfar")    # the method and its two baselines, as rpm-ros map --method names them
-MAPPED = "mapped.json"          # a map folder's record: input, method and configuration it was mapped from
-EVALUATED = "evaluated.json"    # its evaluation's record: the map, the ground truth, the planning settings
+
+METHODS = (
+    'sar',
+    'ra',
+    'cfar',
+)  # the method and its two baselines, as rpm-ros map --method names them
+MAPPED = 'mapped.json'  # a map folder's record: input, method and configuration it was mapped from
+EVALUATED = (
+    'evaluated.json'  # its evaluation's record: the map, the ground truth, the planning settings
+)
 
 
 def parse_methods(text: str) -> list[str]:
-    """A ``--methods`` list (comma-separated subset of :data:`METHODS`), refused by name when it is not one."""
-    methods = [m for m in text.split(",") if m]
+    """
+    Return a ``--methods`` list (comma-separated subset of :data:`METHODS`).
+
+    Refused by name when it is not one.
+    """
+    methods = [m for m in text.split(',') if m]
     if not methods or set(methods) - set(METHODS):
-        raise ConfigError(f"--methods must be a comma-separated subset of {','.join(METHODS)}, found {text!r}")
+        raise ConfigError(
+            f'--methods must be a comma-separated subset of {",".join(METHODS)}, found {text!r}'
+        )
     return methods
 
 
 def input_fingerprint(path: str | Path) -> dict:
-    """What identifies an input's contents cheaply: every file's relative path, size and modification time
-    (a simulated run's files change whenever it is simulated again)."""
+    """
+    Return what identifies an input's contents cheaply.
+
+    Every file's relative path, size and modification time (a simulated run's files change whenever
+    it is simulated again).
+    """
     path = Path(path).resolve()
     if path.is_file():
         st = path.stat()
-        return {"path": str(path), "files": [[path.name, st.st_size, st.st_mtime_ns]]}
+        return {'path': str(path), 'files': [[path.name, st.st_size, st.st_mtime_ns]]}
     files = []
     for root, dirs, names in os.walk(path):
         dirs.sort()
         for name in sorted(names):
             st = (Path(root) / name).stat()
             files.append([str((Path(root) / name).relative_to(path)), st.st_size, st.st_mtime_ns])
-    return {"path": str(path), "files": files}
+    return {'path': str(path), 'files': files}
 
 
-def simulate_scene(scene_path: str, seed: int | None, sim: str, duration: float | None, loops: int | None,
-                   show_progress: bool) -> str:
-    """Simulate the scene YAML ``scene_path`` (with ``seed``, named ``<name>_s<seed>``) into ``sim``.
+def simulate_scene(
+    scene_path: str,
+    seed: int | None,
+    sim: str,
+    duration: float | None,
+    loops: int | None,
+    show_progress: bool,
+) -> str:
+    """
+    Simulate the scene YAML ``scene_path``.
 
-    A folder left by a simulation that stopped halfway (no ``params.yaml`` or ground truth yet) is this
-    task's own output: it is removed and simulated anew. Returns ``sim``.
+    (with ``seed``, named ``<name>_s<seed>``) into ``sim``.
+
+    A folder left by a simulation that stopped halfway (no ``params.yaml`` or ground truth yet) is
+    this task's own output: it is removed and simulated anew. Returns ``sim``.
     """
     from dataclasses import replace
 
@@ -59,54 +89,93 @@ def simulate_scene(scene_path: str, seed: int | None, sim: str, duration: float 
 
     scene = load_scene(scene_path)
     if seed is not None:
-        scene = replace(scene, seed=seed, name=f"{scene.name}_s{seed}")
+        scene = replace(scene, seed=seed, name=f'{scene.name}_s{seed}')
     folder = Path(sim)
-    if folder.exists() and not ((folder / "params.yaml").is_file() and (folder / "gt" / "map.yaml").is_file()):
+    if folder.exists() and not (
+        (folder / 'params.yaml').is_file() and (folder / 'gt' / 'map.yaml').is_file()
+    ):
         shutil.rmtree(folder)
-    simulate(scene, folder, duration=duration, loops=loops,
-             progress=progress_for(f"{scene.name} simulate", not show_progress))
+    simulate(
+        scene,
+        folder,
+        duration=duration,
+        loops=loops,
+        progress=progress_for(f'{scene.name} simulate', not show_progress),
+    )
     return sim
 
 
-def map_input(source: str, folder: str, overrides: list[str], method: str, sigma_a: float | str | None,
-              show_progress: bool, label: str, params_path: str | None = None, allow_pickle: bool = False) -> dict:
-    """Map ``source`` with ``method`` into ``folder``: the run's configuration with ``overrides`` (``PARAM=VALUE``
-    strings); SAR and RA with ``sigma_a`` [ADC counts], with their own estimate from the run (``"auto"``) or
-    as configured (None). Returns ``{"map": folder, "sigma_a": used, "seconds_per_frame": ...}``; skipped
-    when ``folder`` already holds this very map."""
+def map_input(
+    source: str,
+    folder: str,
+    overrides: list[str],
+    method: str,
+    sigma_a: float | str | None,
+    show_progress: bool,
+    label: str,
+    params_path: str | None = None,
+    allow_pickle: bool = False,
+) -> dict:
+    """
+    Map ``source`` with ``method`` into ``folder``: the run's configuration with ``overrides``.
+
+    (``PARAM=VALUE`` strings); SAR and RA with ``sigma_a`` [ADC counts], with their own estimate
+    from the run (``"auto"``) or as configured (None). Returns ``{"map": folder, "sigma_a": used,
+    "seconds_per_frame": ...}``; skipped when ``folder`` already holds this very map.
+    """
     from dataclasses import replace
 
     from rpm_ros.config import with_overrides
     from rpm_ros.io.run_input import open_input
     from rpm_ros.offline import map_run, map_run_estimating_sigma
 
-    config = with_overrides(open_input(source, params_path, allow_pickle=allow_pickle).params.config, overrides)
-    estimate = method != "cfar" and sigma_a == "auto"
-    if method != "cfar" and sigma_a not in (None, "auto"):
+    config = with_overrides(
+        open_input(source, params_path, allow_pickle=allow_pickle).params.config, overrides
+    )
+    estimate = method != 'cfar' and sigma_a == 'auto'
+    if method != 'cfar' and sigma_a not in (None, 'auto'):
         config = replace(config, occupancy=replace(config.occupancy, sigma_a=float(sigma_a)))
-    key = {"version": rpm_ros.__version__, "input": input_fingerprint(source), "method": method,
-           "config": config.flat(), "sigma_a_estimated": estimate}
+    key = {
+        'version': rpm_ros.__version__,
+        'input': input_fingerprint(source),
+        'method': method,
+        'config': config.flat(),
+        'sigma_a_estimated': estimate,
+    }
 
     def make() -> dict:
         progress = progress_for(label, not show_progress)
-        kwargs = {"params_path": params_path, "allow_pickle": allow_pickle}
+        kwargs = {'params_path': params_path, 'allow_pickle': allow_pickle}
         if estimate:
-            stats = map_run_estimating_sigma(source, folder, config, method=method, progress=progress, **kwargs)
-            used = stats["sigma_a_estimate"]["sigma_a"]
+            stats = map_run_estimating_sigma(
+                source, folder, config, method=method, progress=progress, **kwargs
+            )
+            used = stats['sigma_a_estimate']['sigma_a']
         else:
             stats = map_run(source, folder, config, method=method, progress=progress, **kwargs)
-            used = None if method == "cfar" else config.occupancy.sigma_a
-        return {"map": folder, "sigma_a": used, "seconds_per_frame": stats["seconds_per_frame"]}
+            used = None if method == 'cfar' else config.occupancy.sigma_a
+        return {'map': folder, 'sigma_a': used, 'seconds_per_frame': stats['seconds_per_frame']}
 
     return once(folder, key, make, MAPPED)
 
 
-def evaluate_map(mapped: dict, gt_path: str, pairs: int, seed: int, allow_pickle: bool = False) -> dict:
-    """Fidelity and (``pairs`` > 0) planning of ``mapped["map"]`` against the ground truth ``gt_path``:
-    ``mapped`` with the metrics added. Skipped when the same map was evaluated the same way."""
-    folder = Path(mapped["map"])
-    key = {"version": rpm_ros.__version__, "map": input_fingerprint(folder / "map.npz"),
-           "gt": input_fingerprint(gt_path), "pairs": pairs, "seed": seed}
+def evaluate_map(
+    mapped: dict, gt_path: str, pairs: int, seed: int, allow_pickle: bool = False
+) -> dict:
+    """
+    Fidelity and.
+
+    (``pairs`` > 0) planning of ``mapped["map"]`` against the ground truth ``gt_path``: ``mapped``
+    with the metrics added. Skipped when the same map was evaluated the same way.
+    """
+    folder = Path(mapped['map'])
+    key = {
+        'version': rpm_ros.__version__,
+        'map': input_fingerprint(folder / 'map.npz'),
+        'gt': input_fingerprint(gt_path),
+        'pairs': pairs,
+        'seed': seed,
+    }
 
     def make() -> dict:
         from rpm_ros.evaluation.fidelity import fidelity
@@ -116,7 +185,7 @@ def evaluate_map(mapped: dict, gt_path: str, pairs: int, seed: int, allow_pickle
         row = fidelity(gt, est)
         if pairs:
             plan = planning_metrics(gt, est, pairs, seed)
-            plan.pop("_examples")
+            plan.pop('_examples')
             row.update(plan)
         return row
 
@@ -124,23 +193,35 @@ def evaluate_map(mapped: dict, gt_path: str, pairs: int, seed: int, allow_pickle
 
 
 def paired(gt_path: str, a: dict, b: dict, pairs: int, seed: int) -> dict:
-    """Two maps' RoL / LoR on the same planning pairs (:func:`~rpm_ros.evaluation.planning.paired_planning`);
-    ``a`` and ``b`` are :func:`map_input` results."""
+    """
+    Two maps' RoL / LoR on the same planning pairs.
+
+    (:func:`~rpm_ros.evaluation.planning.paired_planning`); ``a`` and ``b`` are :func:`map_input`
+    results.
+    """
     from rpm_ros.evaluation.planning import paired_planning
 
-    return paired_planning(read_ground_truth(gt_path), _read(Path(a["map"])), _read(Path(b["map"])), pairs, seed)
+    return paired_planning(
+        read_ground_truth(gt_path), _read(Path(a['map'])), _read(Path(b['map'])), pairs, seed
+    )
 
 
 def read_ground_truth(path: str, allow_pickle: bool = False):
-    """A ground-truth map: map_server YAML, rpm_ros .npz, or a dataset's ``map/lidar.pkl``."""
+    """
+    Return a ground-truth map.
+
+    map_server YAML, rpm_ros .npz, or a dataset's ``map/lidar.pkl``.
+    """
     from rpm_ros.cli.evaluate import read_map
 
-    if Path(path).suffix == ".pkl":
+    if Path(path).suffix == '.pkl':
         from rpm_ros.io.dataset import read_lidar_pickle
+
         return read_lidar_pickle(Path(path), allow_pickle)[0]
     return read_map(path)
 
 
 def _read(folder: Path):
     from rpm_ros.io.map_files import read_map_server
-    return read_map_server(folder / "map.yaml")
+
+    return read_map_server(folder / 'map.yaml')

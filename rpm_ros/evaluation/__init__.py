@@ -1,1 +1,5 @@
-"""Judging maps (docs/evaluation.md): obstacle fidelity, usefulness for planning, and how sure a share is."""
+"""
+Judging maps (docs/evaluation.md).
+
+Obstacle fidelity, usefulness for planning, and how sure a share is.
+"""

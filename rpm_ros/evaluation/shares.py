@@ -1,19 +1,27 @@
-"""How sure a share of planning pairs is (RoL, LoR: so many of 200 pairs passed), and two maps' shares compared.
+"""
+How sure a share of planning pairs is (RoL, LoR: so many of 200 pairs passed).
+
+And two maps' shares compared.
 
 With 200 pairs a difference of a few pairs is not a difference. Every
 function here counts the pairs as independent draws; paths through one
 bottleneck pass or fail together, so the real uncertainty is if anything
 larger.
 """
+
 from __future__ import annotations
 
 import math
 
-Z_95 = 1.959963984540054   # two-sided 95 % normal quantile
+
+Z_95 = 1.959963984540054  # two-sided 95 % normal quantile
 
 
 def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, float]:
-    """95 % Wilson score interval (Wilson 1927) of a share ``successes / n``; (0, 1) for ``n`` 0.
+    """
+    95 % Wilson score interval (Wilson 1927) of a share ``successes / n``.
+
+    (0, 1) for ``n`` 0.
 
     Its bounds are the shares ``p0`` whose score test just accepts what was seen:
     ``(successes/n - p0)^2 = z^2 p0 (1 - p0) / n``. Unlike ``p +- z sqrt(p(1-p)/n)`` it
@@ -27,8 +35,12 @@ def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, flo
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
-def difference_interval(a: tuple[int, int], b: tuple[int, int], z: float = Z_95) -> tuple[float, float, float]:
-    """``p_a - p_b`` of two independent shares (successes, n) and its 95 % interval
+def difference_interval(
+    a: tuple[int, int], b: tuple[int, int], z: float = Z_95
+) -> tuple[float, float, float]:
+    """
+    ``p_a - p_b`` of two independent shares (successes, n) and its 95 % interval.
+
     (Newcombe 1998, method 10: the hybrid score interval from the two Wilson intervals).
 
     Zero inside the interval: the two shares cannot be told apart at these counts.
@@ -41,10 +53,14 @@ def difference_interval(a: tuple[int, int], b: tuple[int, int], z: float = Z_95)
 
 
 def mcnemar_p(a_only: int, b_only: int) -> float:
-    """Two-sided exact McNemar test: the chance of a split of the discordant pairs at least this uneven
-    if both maps were equally good (each discordant pair a fair coin); 1 without discordant pairs."""
+    """
+    Two-sided exact McNemar test.
+
+    The chance of a split of the discordant pairs at least this uneven if both maps were equally
+    good (each discordant pair a fair coin); 1 without discordant pairs.
+    """
     n, k = a_only + b_only, min(a_only, b_only)
     if n == 0:
         return 1.0
-    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0 ** n
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0**n
     return min(1.0, 2.0 * tail)

@@ -1,19 +1,19 @@
 """Reading configuration-like files with errors that name the file and what it should have been."""
+
 from __future__ import annotations
 
 from pathlib import Path
 
-import yaml
-
 from rpm_ros.errors import RpmError
+import yaml
 
 
 def read_yaml(path: str | Path, error: type[RpmError], what: str):
-    """Parsed YAML of ``path``; ``error`` names the file when it is missing or not YAML."""
+    """Parse the YAML of ``path``; ``error`` names the file when it is missing or not YAML."""
     path = Path(path)
     try:
         return yaml.safe_load(path.read_text())
     except FileNotFoundError:
-        raise error(f"{path}: {what} not found") from None
+        raise error(f'{path}: {what} not found') from None
     except yaml.YAMLError as exc:
-        raise error(f"{path}: not valid YAML ({exc})") from None
+        raise error(f'{path}: not valid YAML ({exc})') from None

@@ -1,10 +1,14 @@
-"""Metric reports as strict JSON: a distance that does not exist is ``null``, never ``Infinity``.
+"""
+Metric reports as strict JSON.
+
+A distance that does not exist is ``null``, never ``Infinity``.
 
 The Chamfer and Hausdorff distances of a map with no occupied cell are
 infinite (:func:`rpm_ros.evaluation.fidelity.point_metrics`); Python's
 ``json`` would write ``Infinity``, which RFC 8259 parsers (jq, JavaScript,
 most other languages) refuse. ``n_map`` / ``n_gt`` beside them say why.
 """
+
 from __future__ import annotations
 
 import json
@@ -13,7 +17,11 @@ from typing import Any
 
 
 def finite_or_none(value: Any) -> Any:
-    """``value`` with every non-finite float, in nested dicts, lists and tuples, replaced by ``None``."""
+    """
+    ``value`` with every non-finite float, in nested dicts, lists and tuples.
+
+    Replaced by ``None``.
+    """
     if isinstance(value, float):
         return value if math.isfinite(value) else None
     if isinstance(value, dict):

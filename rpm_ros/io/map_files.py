@@ -1,66 +1,87 @@
-"""nav2_map_server maps (YAML + PGM) and ``.npz`` maps with explicit metadata.
+"""
+nav2_map_server maps (YAML + PGM) and ``.npz`` maps with explicit metadata.
 
 PGM pixels: 254 free, 0 occupied, 205 unknown; the image's first row is the
 map's top (max y). The YAML's ``free_thresh`` is written as 0.196 (what
 nav2_map_saver writes), so that pixel 205 (p = 0.196) reads back as unknown
 under map_server's trinary rules; 0.25 would turn every unknown cell free.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
-import yaml
-
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.files import read_yaml
-from rpm_ros.occupancy.grid_map import FREE, OCCUPIED, GridMap
+from rpm_ros.occupancy.grid_map import FREE, GridMap, OCCUPIED
+import yaml
+
 
 PIXEL_FREE, PIXEL_OCCUPIED, PIXEL_UNKNOWN = 254, 0, 205
 OCCUPIED_THRESH, FREE_THRESH = 0.65, 0.196
 
 
-def write_map_server(grid: GridMap, yaml_path: str | Path, occupied: float = 0.65, free: float = 0.25) -> Path:
-    """Write ``yaml_path`` and the PGM beside it (same stem); trinary with the given probability thresholds."""
+def write_map_server(
+    grid: GridMap, yaml_path: str | Path, occupied: float = 0.65, free: float = 0.25
+) -> Path:
+    """
+    Write ``yaml_path`` and the PGM beside it (same stem).
+
+    Trinary with the given probability thresholds.
+    """
     yaml_path = Path(yaml_path)
     tri = grid.trinary(occupied, free)
     pixels = np.full(tri.shape, PIXEL_UNKNOWN, np.uint8)
     pixels[tri == FREE] = PIXEL_FREE
     pixels[tri == OCCUPIED] = PIXEL_OCCUPIED
-    pgm = yaml_path.with_suffix(".pgm")
+    pgm = yaml_path.with_suffix('.pgm')
     h, w = pixels.shape
-    pgm.write_bytes(f"P5\n{w} {h}\n255\n".encode() + np.flipud(pixels).tobytes())
-    doc = {"image": pgm.name, "mode": "trinary", "resolution": float(grid.resolution),
-           "origin": [float(grid.origin[0]), float(grid.origin[1]), 0.0], "negate": 0,
-           "occupied_thresh": OCCUPIED_THRESH, "free_thresh": FREE_THRESH}
+    pgm.write_bytes(f'P5\n{w} {h}\n255\n'.encode() + np.flipud(pixels).tobytes())
+    doc = {
+        'image': pgm.name,
+        'mode': 'trinary',
+        'resolution': float(grid.resolution),
+        'origin': [float(grid.origin[0]), float(grid.origin[1]), 0.0],
+        'negate': 0,
+        'occupied_thresh': OCCUPIED_THRESH,
+        'free_thresh': FREE_THRESH,
+    }
     yaml_path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return yaml_path
 
 
 def read_map_server(yaml_path: str | Path) -> GridMap:
-    """Read a map_server map (PGM or PNG image) with its trinary rules: P = 1 occupied, 0 free, NaN unknown."""
+    """
+    Read a map_server map (PGM or PNG image) with its trinary rules.
+
+    P = 1 occupied, 0 free, NaN unknown.
+    """
     yaml_path = Path(yaml_path)
-    doc = read_yaml(yaml_path, ConfigError, "map file")
-    for key in ("image", "resolution", "origin"):
+    doc = read_yaml(yaml_path, ConfigError, 'map file')
+    for key in ('image', 'resolution', 'origin'):
         if not isinstance(doc, dict) or key not in doc:
             raise ConfigError(f"{yaml_path}: map YAML lacks '{key}'")
-    mode = doc.get("mode", "trinary")
-    if mode != "trinary":
+    mode = doc.get('mode', 'trinary')
+    if mode != 'trinary':
         raise ConfigError(f"{yaml_path}: mode is {mode!r}; only 'trinary' maps are read")
-    resolution = _number(yaml_path, "resolution", doc["resolution"])
+    resolution = _number(yaml_path, 'resolution', doc['resolution'])
     if resolution <= 0:
-        raise ConfigError(f"{yaml_path}: resolution must be a positive number of metres, found {doc['resolution']!r}")
-    origin = doc["origin"]
+        raise ConfigError(
+            f'{yaml_path}: resolution must be a positive number of metres, found '
+            f'{doc["resolution"]!r}'
+        )
+    origin = doc['origin']
     if not isinstance(origin, list) or len(origin) not in (2, 3):
-        raise ConfigError(f"{yaml_path}: origin must be [x, y, yaw], found {origin!r}")
-    x0, y0, *yaw = (_number(yaml_path, f"origin[{k}]", v) for k, v in enumerate(origin))
+        raise ConfigError(f'{yaml_path}: origin must be [x, y, yaw], found {origin!r}')
+    x0, y0, *yaw = (_number(yaml_path, f'origin[{k}]', v) for k, v in enumerate(origin))
     if yaw and abs(yaw[0]) > 1e-9:
-        raise ConfigError(f"{yaml_path}: origin yaw {yaw[0]} is not supported (expected 0)")
-    image = yaml_path.parent / str(doc["image"])
-    pixels = read_png(image) if image.suffix.lower() == ".png" else read_pgm(image)
-    p = (255.0 - pixels) / 255.0 if not doc.get("negate", 0) else pixels / 255.0
-    occ = _number(yaml_path, "occupied_thresh", doc.get("occupied_thresh", 0.65))
-    free = _number(yaml_path, "free_thresh", doc.get("free_thresh", 0.25))
+        raise ConfigError(f'{yaml_path}: origin yaw {yaw[0]} is not supported (expected 0)')
+    image = yaml_path.parent / str(doc['image'])
+    pixels = read_png(image) if image.suffix.lower() == '.png' else read_pgm(image)
+    p = (255.0 - pixels) / 255.0 if not doc.get('negate', 0) else pixels / 255.0
+    occ = _number(yaml_path, 'occupied_thresh', doc.get('occupied_thresh', 0.65))
+    free = _number(yaml_path, 'free_thresh', doc.get('free_thresh', 0.25))
     prob = np.full(p.shape, np.nan)
     prob[p > occ] = 1.0
     prob[p < free] = 0.0
@@ -69,58 +90,75 @@ def read_map_server(yaml_path: str | Path) -> GridMap:
 
 def _number(path: Path, key: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{path}: {key} must be a number, found {value!r}")
+        raise ConfigError(f'{path}: {key} must be a number, found {value!r}')
     return float(value)
 
 
 def read_pgm(path: Path) -> np.ndarray:
-    """An 8-bit binary PGM (P5) as uint8 (H, W), first row first."""
+    """Return an 8-bit binary PGM (P5) as uint8 (H, W), first row first."""
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise ConfigError(f"{path}: map image not found") from None
+        raise ConfigError(f'{path}: map image not found') from None
     tokens, pos = [], 0
     while len(tokens) < 4:
-        while pos < len(raw) and raw[pos:pos + 1].isspace():
+        while pos < len(raw) and raw[pos: pos + 1].isspace():
             pos += 1
         if pos >= len(raw):
-            raise ConfigError(f"{path}: PGM header cut short: expected P5, width, height and maxval, found "
-                              f"{[t.decode(errors='replace') for t in tokens]}")
-        if raw[pos:pos + 1] == b"#":
-            newline = raw.find(b"\n", pos)
+            raise ConfigError(
+                f'{path}: PGM header cut short: expected P5, width, height and maxval, found '
+                f'{[t.decode(errors="replace") for t in tokens]}'
+            )
+        if raw[pos: pos + 1] == b'#':
+            newline = raw.find(b'\n', pos)
             pos = len(raw) if newline < 0 else newline + 1
             continue
         end = pos
-        while end < len(raw) and not raw[end:end + 1].isspace():
+        while end < len(raw) and not raw[end: end + 1].isspace():
             end += 1
         tokens.append(raw[pos:end])
         pos = end
-    if tokens[0] != b"P5" or tokens[3] != b"255":
-        raise ConfigError(f"{path}: expected a binary 8-bit PGM (P5, maxval 255), found {tokens[0]!r} maxval {tokens[3]!r}")
+    if tokens[0] != b'P5' or tokens[3] != b'255':
+        raise ConfigError(
+            f'{path}: expected a binary 8-bit PGM (P5, maxval 255), found {tokens[0]!r} maxval '
+            f'{tokens[3]!r}'
+        )
     try:
         w, h = int(tokens[1]), int(tokens[2])
     except ValueError:
-        raise ConfigError(f"{path}: PGM width and height must be integers, found {tokens[1]!r} {tokens[2]!r}") from None
+        raise ConfigError(
+            f'{path}: PGM width and height must be integers, found {tokens[1]!r} {tokens[2]!r}'
+        ) from None
     if len(raw) - (pos + 1) < w * h:
-        raise ConfigError(f"{path}: PGM truncated: {w} x {h} needs {w * h} bytes of pixels, found {len(raw) - pos - 1}")
+        raise ConfigError(
+            f'{path}: PGM truncated: {w} x {h} needs {w * h} bytes of pixels, found '
+            f'{len(raw) - pos - 1}'
+        )
     data = np.frombuffer(raw, np.uint8, count=w * h, offset=pos + 1)
     return data.reshape(h, w)
 
 
 def read_png(path: Path) -> np.ndarray:
-    """A PNG map image as uint8 (H, W), first row first; colour channels averaged and alpha ignored, as
-    map_server reads them."""
+    """
+    Return a PNG map image as uint8 (H, W), first row first.
+
+    Colour channels averaged and alpha ignored, as map_server reads them.
+    """
     from PIL import Image, UnidentifiedImageError
 
     try:
         with Image.open(path) as img:
             img.load()
             mode = img.mode
-            pixels = np.asarray(img.convert("RGBA" if mode in ("RGBA", "LA", "P") else "RGB" if mode != "L" else "L"))
+            pixels = np.asarray(
+                img.convert(
+                    'RGBA' if mode in ('RGBA', 'LA', 'P') else 'RGB' if mode != 'L' else 'L'
+                )
+            )
     except FileNotFoundError:
-        raise ConfigError(f"{path}: map image not found") from None
+        raise ConfigError(f'{path}: map image not found') from None
     except (UnidentifiedImageError, OSError) as exc:
-        raise ConfigError(f"{path}: not a readable PNG image ({exc})") from None
+        raise ConfigError(f'{path}: not a readable PNG image ({exc})') from None
     if pixels.ndim == 3:
         pixels = np.rint(pixels[..., :3].astype(float).mean(axis=-1)).astype(np.uint8)
     return pixels
@@ -129,19 +167,29 @@ def read_png(path: Path) -> np.ndarray:
 def write_npz(grid: GridMap, path: str | Path, **extra: np.ndarray) -> Path:
     """Probability (NaN unknown), origin, resolution and any extra arrays."""
     path = Path(path)
-    np.savez_compressed(path, probability=grid.probability, origin=np.array(grid.origin), resolution=grid.resolution,
-                        frame_id=grid.frame_id, **extra)
+    np.savez_compressed(
+        path,
+        probability=grid.probability,
+        origin=np.array(grid.origin),
+        resolution=grid.resolution,
+        frame_id=grid.frame_id,
+        **extra,
+    )
     return path
 
 
 def read_npz(path: str | Path) -> GridMap:
-    """A map written by :func:`write_npz`."""
+    """Return a map written by :func:`write_npz`."""
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as z:
-            return GridMap(z["probability"], tuple(float(v) for v in z["origin"]), float(z["resolution"]),
-                           str(z["frame_id"]) if "frame_id" in z else "map")
+            return GridMap(
+                z['probability'],
+                tuple(float(v) for v in z['origin']),
+                float(z['resolution']),
+                str(z['frame_id']) if 'frame_id' in z else 'map',
+            )
     except FileNotFoundError:
-        raise ConfigError(f"{path}: map file not found") from None
+        raise ConfigError(f'{path}: map file not found') from None
     except KeyError as exc:
-        raise ConfigError(f"{path}: npz map lacks {exc}") from None
+        raise ConfigError(f'{path}: npz map lacks {exc}') from None

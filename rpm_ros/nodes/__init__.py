@@ -1,4 +1,5 @@
-"""The ROS 2 nodes: the only part of rpm_ros that imports rclpy and message packages.
+"""
+The ROS 2 nodes: the only part of rpm_ros that imports rclpy and message packages.
 
 - :mod:`.ingest`: ``mmwcas_ingest``, MMWCAS capture folders -> raw frames.
 - :mod:`.pose`: ``pose_interpolator``, odometry -> radar pose at every chirp.

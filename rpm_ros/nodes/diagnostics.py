@@ -1,26 +1,31 @@
 """A small diagnostics publisher: counters and latest latency per node on /diagnostics."""
+
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-
 from rpm_ros.nodes.qos import steady_clock
 
 
 class Diagnostics:
-    """Counts (received, processed, dropped by reason), latency [s] and queue depth; published every period."""
+    """
+    Counts (received, processed, dropped by reason), latency [s] and queue depth.
+
+    Published every period.
+    """
 
     def __init__(self, node, period: float = 2.0) -> None:
         self.node = node
         self.counts: dict[str, int] = {}
         self.values: dict[str, float] = {}
-        self.watched: dict = {}     # key -> callable returning the value at publish time, or None for none yet
-        self.pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # key -> callable returning the value at publish time, or None for none yet
+        self.watched: dict = {}
+        self.pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.timer = node.create_timer(period, self.publish, clock=steady_clock())
 
     def count(self, key: str, n: int = 1) -> None:
         self.counts[key] = self.counts.get(key, 0) + n
 
-    def set(self, key: str, value: float) -> None:
+    def set(self, key: str, value: float) -> None:  # noqa: A003 (a gauge is set)
         self.values[key] = float(value)
 
     def watch(self, key: str, read) -> None:
@@ -29,23 +34,26 @@ class Diagnostics:
 
     def drop(self, reason: str, message: str) -> None:
         """Count a dropped input and log why (throttled by rclpy's logger)."""
-        self.count(f"dropped_{reason}")
-        self.node.get_logger().warning(f"dropped: {message}", throttle_duration_sec=2.0)
+        self.count(f'dropped_{reason}')
+        self.node.get_logger().warning(f'dropped: {message}', throttle_duration_sec=2.0)
 
     def summary(self) -> str:
         """One line of counters, for the log at shutdown."""
-        return ", ".join(f"{k}={v}" for k, v in sorted(self.counts.items())) or "nothing counted"
+        return ', '.join(f'{k}={v}' for k, v in sorted(self.counts.items())) or 'nothing counted'
 
     def publish(self) -> None:
-        status = DiagnosticStatus(name=self.node.get_fully_qualified_name(), hardware_id="rpm_ros")
-        dropped = sum(v for k, v in self.counts.items() if k.startswith("dropped"))
+        status = DiagnosticStatus(name=self.node.get_fully_qualified_name(), hardware_id='rpm_ros')
+        dropped = sum(v for k, v in self.counts.items() if k.startswith('dropped'))
         status.level = DiagnosticStatus.WARN if dropped else DiagnosticStatus.OK
-        status.message = f"{dropped} dropped" if dropped else "ok"
+        status.message = f'{dropped} dropped' if dropped else 'ok'
         for key, read in self.watched.items():
             value = read()
             if value is not None:
                 self.values[key] = float(value)
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted({**self.counts, **self.values}.items())]
+        status.values = [
+            KeyValue(key=k, value=str(v))
+            for k, v in sorted({**self.counts, **self.values}.items())
+        ]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self.pub.publish(msg)

@@ -1,4 +1,5 @@
-"""Running nodes: one per process (``ros2 run``) or all four in one (``rpm-ros run``).
+"""
+Running nodes: one per process (``ros2 run``) or all four in one (``rpm-ros run``).
 
 A SingleThreadedExecutor spins them: the back-projection and the occupancy
 updates run in the nodes' worker threads (``nodes/worker.py``), so callbacks
@@ -11,14 +12,14 @@ down, after which the occupancy mapper flushes its queue and saves the map,
 and the executor is shut down before ``rclpy.shutdown()`` (a thread still
 spinning at interpreter exit aborts the process).
 """
+
 from __future__ import annotations
 
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.exceptions import NameValidationException, ParameterException
-
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rpm_ros.errors import RpmError
 
 
@@ -34,19 +35,23 @@ def spin(nodes: list, context_ok=None) -> None:
     except Exception:
         if rclpy.ok():
             raise
-        # the signal handler shut the context down while the executor built its wait set: rclpy raises
-        # RCLError ("the given context is not valid") instead of ExternalShutdownException; a normal stop
+        # the signal handler shut the context down while the executor built its wait set: rclpy
+        # raises
+        # RCLError ("the given context is not valid") instead of ExternalShutdownException; a
+        # normal stop
     finally:
         for n in nodes:
-            diag = getattr(n, "diag", None)
+            diag = getattr(n, 'diag', None)
             if diag is not None:
-                print(f"[{n.get_fully_qualified_name()}] {diag.summary()}", file=sys.stderr)
-            hook = getattr(n, "shutdown", None)
+                print(f'[{n.get_fully_qualified_name()}] {diag.summary()}', file=sys.stderr)
+            hook = getattr(n, 'shutdown', None)
             if hook is not None:
                 try:
                     hook()
-                except Exception as exc:  # a failed save must still be reported, and the others still run
-                    print(f"{n.get_name()}: shutdown failed: {exc}", file=sys.stderr)
+                except (
+                    Exception
+                ) as exc:  # a failed save must still be reported, and the others still run
+                    print(f'{n.get_name()}: shutdown failed: {exc}', file=sys.stderr)
         executor.shutdown()
         for n in nodes:
             n.destroy_node()
@@ -62,7 +67,7 @@ def run_nodes(args, classes: list, kwargs_per_class: list[dict] | None = None) -
         for k, cls in enumerate(classes):
             nodes.append(cls(**(kwargs_per_class[k] if kwargs_per_class else {})))
     except (RpmError, ParameterException, NameValidationException) as exc:
-        print(f"rpm_ros: error: {exc}", file=sys.stderr)
+        print(f'rpm_ros: error: {exc}', file=sys.stderr)
         for n in nodes:
             n.destroy_node()
         rclpy.shutdown()
@@ -72,9 +77,12 @@ def run_nodes(args, classes: list, kwargs_per_class: list[dict] | None = None) -
 
 
 def build_graph(params_path, ingest: bool = True):
-    """The four nodes for a run parameter file (``rclpy.init`` already called with it); None after an error."""
-    from rclpy.parameter import Parameter
+    """
+    Return the four nodes for a run parameter file (``rclpy.init`` already called with it).
 
+    None after an error.
+    """
+    from rclpy.parameter import Parameter
     from rpm_ros.io.launch_plan import ingest_parameters
     from rpm_ros.io.params import load_params
     from rpm_ros.nodes.ingest import MmwcasIngest
@@ -88,12 +96,18 @@ def build_graph(params_path, ingest: bool = True):
         if ingest:
             for r in run.radars:
                 if r.capture is not None:
-                    nodes.append(MmwcasIngest(namespace=r.name, parameter_overrides=[
-                        Parameter(k, value=v) for k, v in ingest_parameters(r).items()]))
+                    nodes.append(
+                        MmwcasIngest(
+                            namespace=r.name,
+                            parameter_overrides=[
+                                Parameter(k, value=v) for k, v in ingest_parameters(r).items()
+                            ],
+                        )
+                    )
         nodes += [PoseInterpolator(), SarBackprojection(), OccupancyMapper()]
         link_in_process(nodes)
     except (RpmError, ParameterException, NameValidationException) as exc:
-        print(f"rpm_ros: error: {exc}", file=sys.stderr)
+        print(f'rpm_ros: error: {exc}', file=sys.stderr)
         for n in nodes:
             n.destroy_node()
         rclpy.shutdown()
@@ -102,10 +116,14 @@ def build_graph(params_path, ingest: bool = True):
 
 
 def link_in_process(nodes: list) -> None:
-    """Hand each ingest node's raw frames straight to the SAR node where both name the same topic.
+    """
+    Hand each ingest node's raw frames straight.
 
-    Topics are compared by their resolved names, so remapping keeps working: a frame goes in process only
-    where DDS would have delivered it. The ingest node still publishes when anything else subscribes.
+    To the SAR node where both name the same topic.
+
+    Topics are compared by their resolved names, so remapping keeps working: a frame goes in
+    process only where DDS would have delivered it. The ingest node still publishes when anything
+    else subscribes.
     """
     from rpm_ros.nodes.ingest import MmwcasIngest
     from rpm_ros.nodes.sar import SarBackprojection
@@ -118,15 +136,23 @@ def link_in_process(nodes: list) -> None:
             topic = sub.topic_name
             if topic == ingest.pub.topic_name:
                 ingest.in_process.append(sar.take_frames_in_process(radar))
-                sar.get_logger().info(f"{radar}: raw frames from {ingest.get_fully_qualified_name()} taken in "
-                                      f"process ({topic} is still published to any other subscriber)")
+                sar.get_logger().info(
+                    f'{radar}: raw frames from {ingest.get_fully_qualified_name()} taken in '
+                    f'process ({topic} is still published to any other subscriber)'
+                )
 
 
-def run_graph(params_path, ingest: bool = True, use_sim_time: bool = False, ros_args: list[str] | None = None) -> int:
-    """``rpm-ros run``: init rclpy with the parameter file, build the four nodes, spin until shutdown."""
-    args = ["rpm-ros", "--ros-args", "--params-file", str(params_path)]
+def run_graph(
+    params_path, ingest: bool = True, use_sim_time: bool = False, ros_args: list[str] | None = None
+) -> int:
+    """
+    ``rpm-ros run``: init rclpy with the parameter file, build the four nodes.
+
+    Spin until shutdown.
+    """
+    args = ['rpm-ros', '--ros-args', '--params-file', str(params_path)]
     if use_sim_time:
-        args += ["-p", "use_sim_time:=true"]
+        args += ['-p', 'use_sim_time:=true']
     rclpy.init(args=args + list(ros_args or []))
     nodes = build_graph(params_path, ingest=ingest)
     if nodes is None:

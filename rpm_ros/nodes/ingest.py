@@ -1,4 +1,7 @@
-"""``mmwcas_ingest``: one MMWCAS capture folder -> raw frames on ``adc_raw`` (+ ``chirp_config``, ``frame_info``).
+"""
+``mmwcas_ingest``: one MMWCAS capture folder -> raw frames on ``adc_raw``.
+
+(+ ``chirp_config``, ``frame_info``).
 
 Replays a finished capture at its recorded pace (``rate``, ``start_offset``,
 ``loop``) or follows a capture that is still being written (``follow``),
@@ -7,74 +10,93 @@ publishing each frame once complete. Stamps are the capture's ROS times plus
 it keeps step with a played bag's ``/clock`` (and a ``loop`` starts again when
 that clock jumps back, as a looped bag's does).
 """
+
 from __future__ import annotations
 
 import os
-import warnings
 from pathlib import Path
+import warnings
 
 import numpy as np
 from rclpy.node import Node
-from sensor_msgs.msg import Image
-from std_msgs.msg import Header, String
-
-from rpm_ros.nodes.qos import steady_clock
-from rpm_ros.errors import RpmError
-from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, INFO_TOPIC, chirp_config_json
 from rpm_ros import node_params as node_keys
+from rpm_ros.errors import RpmError
+from rpm_ros.io.radar_frames import ADC_TOPIC, chirp_config_json, CONFIG_TOPIC, INFO_TOPIC
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
-from rpm_ros.nodes.messages import InProcessFrame, image_from_frame, to_time
+from rpm_ros.nodes.messages import image_from_frame, InProcessFrame, to_time
 from rpm_ros.nodes.parameters import _descriptor, declare_shared, declare_table
+from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.radar.calibration import load_calibration
 from rpm_ros.radar.capture import Capture
 from rpm_ros.radar.capture_writer import to_iq_int16
+from sensor_msgs.msg import Image
+from std_msgs.msg import Header, String
+
 
 FRAME_INFO_TOPIC = INFO_TOPIC
 
 
 class MmwcasIngest(Node):
     def __init__(self, **kwargs) -> None:
-        super().__init__("mmwcas_ingest", **kwargs)
+        super().__init__('mmwcas_ingest', **kwargs)
         self.p = declare_table(self, node_keys.INGEST)
         declare_shared(self)
-        self.radar = self.p["radar"] or self.get_namespace().strip("/") or "radar0"
-        self.declare_parameter(f"{self.radar}.capture", "", _descriptor("MMWCAS capture folder"))
-        self.declare_parameter(f"{self.radar}.frame_id", self.radar, _descriptor("frame of the radar"))
-        self.declare_parameter(f"{self.radar}.calibration", "", _descriptor("TI calibration .mat"))
-        folder = self.p["capture_dir"] or self.get_parameter(f"{self.radar}.capture").value
+        self.radar = self.p['radar'] or self.get_namespace().strip('/') or 'radar0'
+        self.declare_parameter(f'{self.radar}.capture', '', _descriptor('MMWCAS capture folder'))
+        self.declare_parameter(
+            f'{self.radar}.frame_id', self.radar, _descriptor('frame of the radar')
+        )
+        self.declare_parameter(f'{self.radar}.calibration', '', _descriptor('TI calibration .mat'))
+        folder = self.p['capture_dir'] or self.get_parameter(f'{self.radar}.capture').value
         if not folder:
-            raise RpmError(f"{self.get_fully_qualified_name()}: set capture_dir (or {self.radar}.capture)")
+            raise RpmError(
+                f'{self.get_fully_qualified_name()}: set capture_dir (or {self.radar}.capture)'
+            )
         self.folder = Path(folder)
-        self.frame_id = self.get_parameter(f"{self.radar}.frame_id").value
-        calibration = self.p["calibration"] or self.get_parameter(f"{self.radar}.calibration").value
+        self.frame_id = self.get_parameter(f'{self.radar}.frame_id').value
+        calibration = (
+            self.p['calibration'] or self.get_parameter(f'{self.radar}.calibration').value
+        )
         self.calibration = load_calibration(calibration) if calibration else None
         self.pub = self.create_publisher(Image, ADC_TOPIC, qos.RAW_FRAMES)
-        self.in_process = []    # consumers in this process that take frames without DDS (graph.link_in_process)
+        # consumers in this process that take frames without DDS (graph.link_in_process)
+        self.in_process = []
         self.info_pub = self.create_publisher(Header, FRAME_INFO_TOPIC, qos.UPDATES)
         self.config_pub = self.create_publisher(String, CONFIG_TOPIC, qos.LATCHED)
         self.diag = Diagnostics(self)
-        # who reads the raw frames: DDS subscriptions matched to adc_raw, and consumers in this process
-        self.diag.watch("raw_readers", lambda: self.pub.get_subscription_count() + len(self.in_process))
+        # who reads the raw frames: DDS subscriptions matched to adc_raw, and consumers in this
+        # process
+        self.diag.watch(
+            'raw_readers', lambda: self.pub.get_subscription_count() + len(self.in_process)
+        )
         self.capture = self._open(report=True)
         self.files_seen = self._file_sizes()
-        self.config_pub.publish(String(data=chirp_config_json(self.capture.profile, self.capture.chips)))
+        self.config_pub.publish(
+            String(data=chirp_config_json(self.capture.profile, self.capture.chips))
+        )
         self.next = self._first_index()
         self.t_clock0 = None
-        self.timer = self.create_timer(self.p["poll_period"], self._tick, clock=steady_clock())
-        self.get_logger().info(f"{self.radar}: {len(self.capture)} frames in {self.folder} "
-                               f"({'following' if self.p['follow'] else 'replay x' + str(self.p['rate'])})")
+        self.timer = self.create_timer(self.p['poll_period'], self._tick, clock=steady_clock())
+        self.get_logger().info(
+            f'{self.radar}: {len(self.capture)} frames in {self.folder} '
+            f'({"following" if self.p["follow"] else "replay x" + str(self.p["rate"])})'
+        )
 
     def _open(self, report: bool = False) -> Capture:
-        """The capture; with ``report``, its problems (no start time, a default chirp profile, a truncated last
-        frame ...) logged as warnings, once, at start."""
+        """
+        Return the capture; with ``report``.
+
+        Its problems (no start time, a default chirp profile, a truncated last frame ...) logged as
+        warnings, once, at start.
+        """
         with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            start = self.p["start_time"] if self.p["start_time"] >= 0 else None
+            warnings.simplefilter('always')
+            start = self.p['start_time'] if self.p['start_time'] >= 0 else None
             capture = Capture(self.folder, start_time=start)
         if report:
             for problem in [*capture.problems, *(str(w.message) for w in caught)]:
-                self.get_logger().warning(f"{self.radar}: {problem}")
+                self.get_logger().warning(f'{self.radar}: {problem}')
         return capture
 
     def _file_sizes(self) -> dict[str, int]:
@@ -88,48 +110,63 @@ class MmwcasIngest(Node):
         ts = self.capture.timestamps
         if len(ts) == 0:
             return 0
-        return int(np.searchsorted(ts, ts[0] + self.p["start_offset"] - 1e-9))
+        return int(np.searchsorted(ts, ts[0] + self.p['start_offset'] - 1e-9))
 
     def _tick(self) -> None:
-        if self.p["follow"]:
+        if self.p['follow']:
             self._refresh()
         now = self.get_clock().now().nanoseconds * 1e-9
         while self.next < len(self.capture):
-            stamp = float(self.capture.timestamps[self.next]) + self.p["time_offset"]
-            if not self.p["follow"] and not self._due(stamp, now):
+            stamp = float(self.capture.timestamps[self.next]) + self.p['time_offset']
+            if not self.p['follow'] and not self._due(stamp, now):
                 return
             self._publish(self.next, stamp)
             self.next += 1
-        if self.next >= len(self.capture) and self.p["loop"] and not self.p["follow"] and self._lap_over(now):
+        if (
+            self.next >= len(self.capture)
+            and self.p['loop']
+            and not self.p['follow']
+            and self._lap_over(now)
+        ):
             self.next, self.t_clock0 = self._first_index(), None
 
     def _lap_over(self, now: float) -> bool:
-        """Whether a looped replay starts again: at once on the wall clock; in sim time once the clock has
-        jumped back before the last frame (the bag looped), not while it runs on past the capture's end."""
-        if not self.get_parameter("use_sim_time").value:
+        """
+        Whether a looped replay starts again: at once on the wall clock.
+
+        In sim time once the clock has jumped back before the last frame (the bag looped), not
+        while it runs on past the capture's end.
+        """
+        if not self.get_parameter('use_sim_time').value:
             return True
-        last = float(self.capture.timestamps[-1]) + self.p["time_offset"] if len(self.capture) else 0.0
+        last = (
+            float(self.capture.timestamps[-1]) + self.p['time_offset']
+            if len(self.capture)
+            else 0.0
+        )
         return now < last
 
     def _due(self, stamp: float, now: float) -> bool:
-        if self.get_parameter("use_sim_time").value:
+        if self.get_parameter('use_sim_time').value:
             return now >= stamp
-        first = float(self.capture.timestamps[self._first_index()]) + self.p["time_offset"]
+        first = float(self.capture.timestamps[self._first_index()]) + self.p['time_offset']
         if self.t_clock0 is None:
             self.t_clock0 = now
-        return now - self.t_clock0 >= (stamp - first) / max(self.p["rate"], 1e-6)
+        return now - self.t_clock0 >= (stamp - first) / max(self.p['rate'], 1e-6)
 
     def _refresh(self) -> None:
         sizes = self._file_sizes()
-        if sizes == self.files_seen:        # nothing grew: no re-open (captures often sit on a network mount)
+        if (
+            sizes == self.files_seen
+        ):  # nothing grew: no re-open (captures often sit on a network mount)
             return
         try:
             fresh = self._open()
         except RpmError as exc:
-            self.diag.drop("capture", f"{self.folder}: {exc}")
+            self.diag.drop('capture', f'{self.folder}: {exc}')
             return
-        self.files_seen = sizes             # read as it is now: open again when a file changes
-        self.diag.count("reopened")
+        self.files_seen = sizes  # read as it is now: open again when a file changes
+        self.diag.count('reopened')
         if len(fresh) > len(self.capture):
             self.capture = fresh
 
@@ -138,30 +175,38 @@ class MmwcasIngest(Node):
             frame = self.capture.frame_iq(i)
             if self.calibration is not None:
                 z = self.capture.frame(i)
-                frame = to_iq_int16(self.calibration.apply(z, self.capture.profile,
-                                                           rx=np.arange(self.capture.num_rx)))
+                frame = to_iq_int16(
+                    self.calibration.apply(
+                        z, self.capture.profile, rx=np.arange(self.capture.num_rx)
+                    )
+                )
         except (RpmError, OSError, ValueError) as exc:
-            self.diag.drop("read", f"{self.folder} frame {i}: {exc}")
+            self.diag.drop('read', f'{self.folder} frame {i}: {exc}')
             return
         header = Header(stamp=to_time(stamp), frame_id=self.frame_id)
         if self.in_process:
-            frame.setflags(write=False)                                      # shared by every sink
+            frame.setflags(write=False)  # shared by every sink
             handed = InProcessFrame(header, frame)
             for sink in self.in_process:
                 sink(handed)
         readers = self.pub.get_subscription_count()
         if not self.in_process and readers == 0:
-            self.diag.count("published_unread")     # volatile: a reader that matches later never gets it
-            self.get_logger().warning(f"{self.folder} frame {i} published with no subscriber on "
-                                      f"{self.pub.topic_name}: is sar_backprojection running?",
-                                      throttle_duration_sec=5.0)
-        if not self.in_process or readers > 0:      # in process: DDS only for others (a recorder)
+            self.diag.count(
+                'published_unread'
+            )  # volatile: a reader that matches later never gets it
+            self.get_logger().warning(
+                f'{self.folder} frame {i} published with no subscriber on '
+                f'{self.pub.topic_name}: is sar_backprojection running?',
+                throttle_duration_sec=5.0,
+            )
+        if not self.in_process or readers > 0:  # in process: DDS only for others (a recorder)
             self.pub.publish(image_from_frame(frame, stamp, self.frame_id))
         self.info_pub.publish(header)
-        self.diag.count("published")
+        self.diag.count('published')
 
 
 def main(args=None) -> int:
-    """The executable: exits 2 on a configuration error, so launch reports it."""
+    """Return the executable: exits 2 on a configuration error, so launch reports it."""
     from rpm_ros.nodes.graph import run_nodes
+
     return run_nodes(args, [MmwcasIngest])

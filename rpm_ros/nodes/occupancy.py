@@ -1,4 +1,7 @@
-"""``occupancy_mapper``: SAR updates -> focus delay -> occupancy -> ``map`` (nav_msgs/OccupancyGrid).
+"""
+``occupancy_mapper``: SAR updates -> focus delay -> occupancy -> ``map``.
+
+(nav_msgs/OccupancyGrid).
 
 Keeps a copy of ``|M|`` and ``Mn`` from ``<radar>/sar_update``, takes each
 frame's mid pose from ``<radar>/chirp_poses``, queues it for the two-frame
@@ -11,46 +14,52 @@ the focus queue's pending updates applied to a copy, and so has the map
 saved on shutdown. ``map_updates`` is published only where map_msgs is
 importable.
 
-Each subscription has its own callback group (in order, never starved by the work) and only queues; the occupancy
-updates, publishing and the services run in one mutually exclusive group.
-When more than ``update_queue_depth`` updates wait, the oldest is dropped
-and counted.
+Each subscription has its own callback group (in order, never starved by the work) and only queues;
+the occupancy updates, publishing and the services run in one mutually exclusive group. When more
+than ``update_queue_depth`` updates wait, the oldest is dropped and counted.
 """
+
 from __future__ import annotations
 
 import array
-import sys
-import threading
-from collections import OrderedDict, deque
+from collections import deque, OrderedDict
 from dataclasses import replace
 from pathlib import Path
+import sys
+import threading
 
-import numpy as np
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import MapMetaData, OccupancyGrid
+import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.node import Node
-from sensor_msgs.msg import PointCloud2
-from std_msgs.msg import String
-from std_srvs.srv import Trigger
-
-from rpm_ros.nodes.qos import steady_clock
-from rpm_ros.errors import ConfigError, RpmError
-from rpm_ros.io.radar_frames import CONFIG_TOPIC, parse_chirp_config
-from rpm_ros.io import map_files
 from rpm_ros import node_params as node_keys
+from rpm_ros.errors import ConfigError, RpmError
+from rpm_ros.io import map_files
+from rpm_ros.io.radar_frames import CONFIG_TOPIC, parse_chirp_config
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
-from rpm_ros.nodes.worker import Worker
-from rpm_ros.nodes.messages import from_time, occupancy_grid, poses_from_msg, sar_update_from_msg, stamp_key
+from rpm_ros.nodes.messages import (
+    from_time,
+    occupancy_grid,
+    poses_from_msg,
+    sar_update_from_msg,
+    stamp_key,
+)
 from rpm_ros.nodes.parameters import declare_node, on_runtime_change
 from rpm_ros.nodes.pose import POSES_TOPIC
+from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.nodes.sar import UPDATE_TOPIC
+from rpm_ros.nodes.worker import Worker
 from rpm_ros.occupancy.export import changed_window, occupancy_grid_data
 from rpm_ros.occupancy.sigma_estimate import RayPeakTracker
 from rpm_ros.pipeline import Mapper, Pending
 from rpm_ros.poses.chirp_poses import mid_frame_pose
 from rpm_ros.sar.sar_map import AmplitudeCopy, FrameCells
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
 
 try:  # map_msgs is not part of the pip-installed ROS 2; a full install has it
     from map_msgs.msg import OccupancyGridUpdate
@@ -59,73 +68,103 @@ except ImportError:
 
 
 # what this node applies while it runs (ros2 param set); every other parameter is read-only
-RUNTIME = frozenset({"occupancy.sigma_a", "publish_period", "save_dir", "save_on_shutdown"})
+RUNTIME = frozenset({'occupancy.sigma_a', 'publish_period', 'save_dir', 'save_on_shutdown'})
 
 
 class OccupancyMapper(Node):
     def __init__(self, **kwargs) -> None:
-        super().__init__("occupancy_mapper", **kwargs)
-        self.p, radars, _, self.config = declare_node(self, node_keys.OCCUPANCY, ("sar", "occupancy", "export"),
-                                                      RUNTIME)
+        super().__init__('occupancy_mapper', **kwargs)
+        self.p, radars, _, self.config = declare_node(
+            self, node_keys.OCCUPANCY, ('sar', 'occupancy', 'export'), RUNTIME
+        )
         self.mapper = Mapper(self.config, [])
         self.mapper.recorder = RayPeakTracker(self.config.occupancy, self.config.sar.resolution)
         self.copy = AmplitudeCopy(self.config.sar.tile_cells)
         self.mid_poses: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
         self.changed, self.published_once, self.saved = False, False, False
         self.diag = Diagnostics(self)
-        self.diag.watch("sigma_a_estimate", self.sigma_a_estimate)
+        self.diag.watch('sigma_a_estimate', self.sigma_a_estimate)
         self.lock = threading.Lock()
         self.work: deque = deque()
         group = Serial()
-        self.map_pub = self.create_publisher(OccupancyGrid, "map", qos.LATCHED)
-        self.meta_pub = self.create_publisher(MapMetaData, "map_metadata", qos.LATCHED)
-        self.update_pub = self.create_publisher(OccupancyGridUpdate, "map_updates", 10) if OccupancyGridUpdate else None
+        self.map_pub = self.create_publisher(OccupancyGrid, 'map', qos.LATCHED)
+        self.meta_pub = self.create_publisher(MapMetaData, 'map_metadata', qos.LATCHED)
+        self.update_pub = (
+            self.create_publisher(OccupancyGridUpdate, 'map_updates', 10)
+            if OccupancyGridUpdate
+            else None
+        )
         self.slots: dict[str, int] = {}
         for r in radars:
-            self.create_subscription(String, f"{r}/{CONFIG_TOPIC}", lambda m, r=r: self._on_config(r, m), qos.LATCHED,
-                                     callback_group=Serial())
-            self.create_subscription(PoseArray, f"{r}/{POSES_TOPIC}", lambda m, r=r: self._on_poses(r, m), qos.UPDATES,
-                                     callback_group=Serial())
-            self.create_subscription(PointCloud2, f"{r}/{UPDATE_TOPIC}", lambda m, r=r: self._on_update(r, m),
-                                     qos.UPDATES, callback_group=Serial())
-        self.map_lock = threading.RLock()   # the worker applies updates; publishing, saving and resetting read them
-        self.worker = Worker("occupancy_mapper", self._process,
-                             lambda exc: self.get_logger().error(f"occupancy update failed: {exc!r}"))
-        self.create_service(Trigger, "~/save_map", self._save_srv, callback_group=group)
-        self.create_service(Trigger, "~/reset", self._reset_srv, callback_group=group)
-        self.create_service(Trigger, "~/save_state", self._save_state_srv, callback_group=group)
+            self.create_subscription(
+                String,
+                f'{r}/{CONFIG_TOPIC}',
+                lambda m, r=r: self._on_config(r, m),
+                qos.LATCHED,
+                callback_group=Serial(),
+            )
+            self.create_subscription(
+                PoseArray,
+                f'{r}/{POSES_TOPIC}',
+                lambda m, r=r: self._on_poses(r, m),
+                qos.UPDATES,
+                callback_group=Serial(),
+            )
+            self.create_subscription(
+                PointCloud2,
+                f'{r}/{UPDATE_TOPIC}',
+                lambda m, r=r: self._on_update(r, m),
+                qos.UPDATES,
+                callback_group=Serial(),
+            )
+        self.map_lock = (
+            threading.RLock()
+        )  # the worker applies updates; publishing, saving and resetting read them
+        self.worker = Worker(
+            'occupancy_mapper',
+            self._process,
+            lambda exc: self.get_logger().error(f'occupancy update failed: {exc!r}'),
+        )
+        self.create_service(Trigger, '~/save_map', self._save_srv, callback_group=group)
+        self.create_service(Trigger, '~/reset', self._reset_srv, callback_group=group)
+        self.create_service(Trigger, '~/save_state', self._save_state_srv, callback_group=group)
         self.last_stamps: dict[str, float] = {}
-        if self.p["resume_from"]:
-            self._resume(self.p["resume_from"])
-        self.publish_timer = self.create_timer(self.p["publish_period"], self._publish, callback_group=group,
-                                               clock=steady_clock())
+        if self.p['resume_from']:
+            self._resume(self.p['resume_from'])
+        self.publish_timer = self.create_timer(
+            self.p['publish_period'], self._publish, callback_group=group, clock=steady_clock()
+        )
         on_runtime_change(self, self._set_runtime)
-        self.get_logger().info(f"occupancy for radars {radars}; map in frame "
-                               f"'{self.config.export.frame_id or 'of the odometry (chirp poses)'}', "
-                               f"saving to {self.p['save_dir']}")
+        self.get_logger().info(
+            f'occupancy for radars {radars}; map in frame '
+            f"'{self.config.export.frame_id or 'of the odometry (chirp poses)'}', "
+            f'saving to {self.p["save_dir"]}'
+        )
 
     def _set_runtime(self, name: str, value) -> None:
         """Apply a runtime parameter (:data:`RUNTIME`) that ``ros2 param set`` changed."""
-        if name == "occupancy.sigma_a":
+        if name == 'occupancy.sigma_a':
             with self.map_lock:
-                self.config = replace(self.config, occupancy=replace(self.config.occupancy, sigma_a=float(value)))
+                self.config = replace(
+                    self.config, occupancy=replace(self.config.occupancy, sigma_a=float(value))
+                )
                 self.mapper.set_occupancy(self.config.occupancy)
-        elif name == "publish_period":
+        elif name == 'publish_period':
             if value <= 0:
-                raise ConfigError(f"publish_period must be positive [s], found {value}")
+                raise ConfigError(f'publish_period must be positive [s], found {value}')
             self.publish_timer.timer_period_ns = int(value * 1e9)
-        elif name in ("save_dir", "save_on_shutdown"):
+        elif name in ('save_dir', 'save_on_shutdown'):
             pass
         else:
             return
         self.p[name] = value
-        self.get_logger().info(f"{name} set to {value!r}")
+        self.get_logger().info(f'{name} set to {value!r}')
 
     def _on_config(self, radar: str, msg: String) -> None:
         try:
-            slots = parse_chirp_config(msg.data, f"{radar}/{CONFIG_TOPIC}")[0].n_tx_slots
+            slots = parse_chirp_config(msg.data, f'{radar}/{CONFIG_TOPIC}')[0].n_tx_slots
         except RpmError as exc:
-            self.diag.drop("config", str(exc))
+            self.diag.drop('config', str(exc))
             return
         with self.lock:
             self.slots[radar] = slots
@@ -134,25 +173,33 @@ class OccupancyMapper(Node):
         with self.lock:
             table = self.mid_poses[radar]
             table[stamp_key(msg.header.stamp)] = msg
-            while len(table) > 100 + self.p["update_queue_depth"]:
+            while len(table) > 100 + self.p['update_queue_depth']:
                 table.popitem(last=False)
 
     def _on_update(self, radar: str, msg: PointCloud2) -> None:
         with self.lock:
             self.work.append((radar, msg))
-            while len(self.work) > self.p["update_queue_depth"]:
+            while len(self.work) > self.p['update_queue_depth']:
                 r, old = self.work.popleft()
-                self.diag.drop("overload", f"{r} update {old.header.stamp.sec}.{old.header.stamp.nanosec:09d}: "
-                                           f"occupancy queue full (update_queue_depth {self.p['update_queue_depth']})")
+                self.diag.drop(
+                    'overload',
+                    f'{r} update {old.header.stamp.sec}.{old.header.stamp.nanosec:09d}: '
+                    f'occupancy queue full (update_queue_depth {self.p["update_queue_depth"]})',
+                )
         self.worker.notify()
 
     def _take(self):
-        """The oldest waiting update with its chirp poses and slot count, or None."""
+        """Return the oldest waiting update with its chirp poses and slot count, or None."""
         with self.lock:
             if not self.work:
                 return None
             radar, msg = self.work.popleft()
-            return radar, msg, self.mid_poses[radar].pop(stamp_key(msg.header.stamp), None), self.slots.get(radar)
+            return (
+                radar,
+                msg,
+                self.mid_poses[radar].pop(stamp_key(msg.header.stamp), None),
+                self.slots.get(radar),
+            )
 
     def _process(self) -> bool:
         """Apply the oldest waiting update (in the worker thread); False when none waits."""
@@ -167,104 +214,159 @@ class OccupancyMapper(Node):
         try:
             rec = sar_update_from_msg(msg)
         except ValueError as exc:
-            self.diag.drop("bad_update", f"{radar}/{UPDATE_TOPIC}: {exc}")
+            self.diag.drop('bad_update', f'{radar}/{UPDATE_TOPIC}: {exc}')
             return
-        ix, iy = rec["ix"].astype(np.int64), rec["iy"].astype(np.int64)
-        self.copy.apply(ix, iy, rec["magnitude"], rec["count"])     # the SAR totals, with or without an update
+        ix, iy = rec['ix'].astype(np.int64), rec['iy'].astype(np.int64)
+        self.copy.apply(
+            ix, iy, rec['magnitude'], rec['count']
+        )  # the SAR totals, with or without an update
         if pose_msg is None:
-            self.diag.drop("no_pose", f"{radar} update {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} "
-                                      "has no chirp poses: its occupancy update is lost, its SAR totals kept")
+            self.diag.drop(
+                'no_pose',
+                f'{radar} update {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} '
+                'has no chirp poses: its occupancy update is lost, its SAR totals kept',
+            )
             return
-        contributions = float(rec["frame_count"][0]) if len(rec) else 0.0
-        frame = FrameCells(ix, iy, rec["frame_re"] + 1j * rec["frame_im"], contributions)
+        contributions = float(rec['frame_count'][0]) if len(rec) else 0.0
+        frame = FrameCells(ix, iy, rec['frame_re'] + 1j * rec['frame_im'], contributions)
         if slots is None:
-            self.diag.drop("no_config", f"{radar}: update before its chirp_config")
+            self.diag.drop('no_config', f'{radar}: update before its chirp_config')
             return
         self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
         self.last_stamps[radar] = from_time(msg.header.stamp)
         mid = mid_pose(poses_from_msg(pose_msg), slots)
-        self.mapper.queue_update(Pending(radar, mid, self.config.occupancy.min_count_frames * contributions,
-                                         contributions, frame), self.copy)
+        self.mapper.queue_update(
+            Pending(
+                radar,
+                mid,
+                self.config.occupancy.min_count_frames * contributions,
+                contributions,
+                frame,
+            ),
+            self.copy,
+        )
         self.changed = True
-        self.diag.count("updates")
+        self.diag.count('updates')
 
     def sigma_a_estimate(self) -> float | None:
-        """``sigma_a`` [ADC counts] from this run's ray peaks (:mod:`rpm_ros.occupancy.sigma_estimate`), or None."""
+        """
+        ``sigma_a`` [ADC counts] from this run's ray peaks.
+
+        (:mod:`rpm_ros.occupancy.sigma_estimate`), or None.
+        """
         with self.map_lock:
             est = self.mapper.recorder.estimate()
-        return None if est is None else est["sigma_a"]
+        return None if est is None else est['sigma_a']
 
     def grid_message(self, grid=None):
         grid = self.mapper.grid() if grid is None else grid
-        return grid, *occupancy_grid(grid, occupancy_grid_data(grid, self.config.export), self.get_clock().now().to_msg())
+        return grid, *occupancy_grid(
+            grid, occupancy_grid_data(grid, self.config.export), self.get_clock().now().to_msg()
+        )
 
     def _publish(self, force: bool = False, grid=None) -> None:
-        """Publish the map when it changed (whether or not anyone subscribes: the latched message is what a
-        late subscriber gets first). ``grid``: publish this one (the map just saved) instead of the live one."""
+        """
+        Publish the map when it changed.
+
+        (whether or not anyone subscribes: the latched message is what a late subscriber gets
+        first). ``grid``: publish this one (the map just saved) instead of the live one.
+        """
         if not force and not self.changed and self.published_once:
             return
         with self.map_lock:
             _, msg, info = self.grid_message(grid)
             window = (info.width, info.height, info.origin.position.x, info.origin.position.y)
             data = np.frombuffer(msg.data, np.int8).reshape(info.height, info.width)
-            if self.update_pub is not None and self.published_once and window == getattr(self, "_window", None):
-                changed = changed_window(self._published, data)     # only the cells that changed
+            if (
+                self.update_pub is not None
+                and self.published_once
+                and window == getattr(self, '_window', None)
+            ):
+                changed = changed_window(self._published, data)  # only the cells that changed
                 if changed is not None:
                     x, y, w, h = changed
-                    part = np.ascontiguousarray(data[y:y + h, x:x + w])
-                    self.update_pub.publish(OccupancyGridUpdate(header=msg.header, x=x, y=y, width=w, height=h,
-                                                                data=array.array("b", part.tobytes())))
+                    part = np.ascontiguousarray(data[y: y + h, x: x + w])
+                    self.update_pub.publish(
+                        OccupancyGridUpdate(
+                            header=msg.header,
+                            x=x,
+                            y=y,
+                            width=w,
+                            height=h,
+                            data=array.array('b', part.tobytes()),
+                        )
+                    )
             self._window, self._published = window, data.copy()
-            self.map_pub.publish(msg)     # latched: what a subscriber that joins later gets first
+            self.map_pub.publish(msg)  # latched: what a subscriber that joins later gets first
             self.meta_pub.publish(info)
             self.changed, self.published_once = False, True
 
     def save(self, folder: str | None = None) -> Path:
-        """Write YAML + PGM + npz into ``folder`` (default ``save_dir``): the map with the focus queue's pending
-        updates applied to a copy (:meth:`Mapper.grid_flushed`), so a map saved mid-run holds every frame seen
-        so far and the live map goes on unharmed.
+        """
+        Write YAML + PGM + npz into ``folder`` (default ``save_dir``).
+
+        The map with the focus queue's pending updates applied to a copy
+        (:meth:`Mapper.grid_flushed`), so a map saved mid-run holds every frame seen so far and the
+        live map goes on unharmed.
         """
         with self.map_lock:
             grid = self.mapper.grid_flushed()
-        out = Path(folder or self.p["save_dir"])
+        out = Path(folder or self.p['save_dir'])
         out.mkdir(parents=True, exist_ok=True)
-        map_files.write_map_server(grid, out / "map.yaml", self.config.export.occupied, self.config.export.free)
-        map_files.write_npz(grid, out / "map.npz")
+        map_files.write_map_server(
+            grid, out / 'map.yaml', self.config.export.occupied, self.config.export.free
+        )
+        map_files.write_npz(grid, out / 'map.npz')
         self.saved = True
         if self.context.ok():
-            self._publish(force=True, grid=grid)     # /map now says what the file says, until the map changes
-        return out / "map.yaml"
+            self._publish(
+                force=True, grid=grid
+            )  # /map now says what the file says, until the map changes
+        return out / 'map.yaml'
 
     def save_state(self, folder: str | None = None) -> Path:
-        """Write this node's part of the state (log-odds, recent images, the focus queue, its copy of ``|M|``
-        and ``Mn``) into ``folder`` (default ``state_dir``); the SAR node's ``~/save_state`` writes the rest."""
+        """
+        Write this node's part of the state.
+
+        (log-odds, recent images, the focus queue, its copy of ``|M|`` and ``Mn``) into ``folder``
+        (default ``state_dir``); the SAR node's ``~/save_state`` writes the rest.
+        """
         from rpm_ros.mapper_state import OCCUPANCY_FILE, save_state
+
         with self.map_lock:
-            return save_state(self.mapper, Path(folder or self.p["state_dir"] or ".") / OCCUPANCY_FILE,
-                              self.last_stamps, copy=self.copy, part="occupancy")
+            return save_state(
+                self.mapper,
+                Path(folder or self.p['state_dir'] or '.') / OCCUPANCY_FILE,
+                self.last_stamps,
+                copy=self.copy,
+                part='occupancy',
+            )
 
     def _resume(self, source: str) -> None:
-        from rpm_ros.mapper_state import OCCUPANCY_FILE, load_state, part_file
+        from rpm_ros.mapper_state import load_state, OCCUPANCY_FILE, part_file
+
         path = part_file(source, OCCUPANCY_FILE)
         meta = load_state(self.mapper, path, copy=self.copy)
-        self.last_stamps.update(meta["last_stamps"])
+        self.last_stamps.update(meta['last_stamps'])
         self.changed = True
-        self.get_logger().info(f"resumed from {path}: {meta['stats']['occupancy_updates']} occupancy updates "
-                               f"and {sum(len(q) for q in meta['queues'].values())} waiting for their focus")
+        self.get_logger().info(
+            f'resumed from {path}: {meta["stats"]["occupancy_updates"]} occupancy updates '
+            f'and {sum(len(q) for q in meta["queues"].values())} waiting for their focus'
+        )
 
     def _save_state_srv(self, request, response):
         try:
-            response.success, response.message = True, f"saved {self.save_state()}"
+            response.success, response.message = True, f'saved {self.save_state()}'
         except OSError as exc:
-            response.success, response.message = False, f"could not save the state: {exc}"
+            response.success, response.message = False, f'could not save the state: {exc}'
         return response
 
     def _save_srv(self, request, response):
         try:
             path = self.save()
-            response.success, response.message = True, f"saved {path}"
+            response.success, response.message = True, f'saved {path}'
         except OSError as exc:
-            response.success, response.message = False, f"could not save: {exc}"
+            response.success, response.message = False, f'could not save: {exc}'
         return response
 
     def _reset_srv(self, request, response):
@@ -272,36 +374,47 @@ class OccupancyMapper(Node):
             self.mapper.reset()
             self.copy.clear()
         self.changed = True
-        response.success, response.message = True, "map cleared"
+        response.success, response.message = True, 'map cleared'
         return response
 
     def shutdown(self) -> None:
-        """Apply the queued updates, flush and save if configured; called once on Ctrl-C or SIGTERM."""
+        """
+        Apply the queued updates, flush and save if configured.
+
+        Called once on Ctrl-C or SIGTERM.
+        """
         self.worker.stop()
         while (item := self._take()) is not None:
             self._apply(*item)
         said = []
-        if self.p["save_on_shutdown"]:
-            said.append(f"map saved to {self.save()}")
-        if self.p["state_dir"]:
-            said.append(f"state saved to {self.save_state()}")
+        if self.p['save_on_shutdown']:
+            said.append(f'map saved to {self.save()}')
+        if self.p['state_dir']:
+            said.append(f'state saved to {self.save_state()}')
         est = self.sigma_a_estimate()
         if est is not None:
-            said.append(f"sigma_a from this run's echoes: {est:.3g} ADC counts (configured "
-                        f"{self.config.occupancy.sigma_a:g}; docs/evaluation.md, 'sigma_a from the data')")
+            said.append(
+                f"sigma_a from this run's echoes: {est:.3g} ADC counts (configured "
+                f"{self.config.occupancy.sigma_a:g}; docs/evaluation.md, 'sigma_a from the data')"
+            )
         for line in said:
             if self.context.ok():
                 self.get_logger().info(line)
-            else:   # after Ctrl-C the context is gone and /rosout with it: the log would fail
-                print(f"[{self.get_fully_qualified_name()}] {line}", file=sys.stderr)
+            else:  # after Ctrl-C the context is gone and /rosout with it: the log would fail
+                print(f'[{self.get_fully_qualified_name()}] {line}', file=sys.stderr)
 
 
 def mid_pose(poses: np.ndarray, slots: int) -> np.ndarray:
-    """The mid-frame pose the core uses, from the (L*S, 4, 4) chirp poses in firing order."""
+    """
+    Return the mid-frame pose the core uses.
+
+    From the (L*S, 4, 4) chirp poses in firing order.
+    """
     return mid_frame_pose(poses.reshape(-1, slots, 4, 4))
 
 
 def main(args=None) -> int:
-    """The executable: exits 2 on a configuration error, so launch reports it."""
+    """Return the executable: exits 2 on a configuration error, so launch reports it."""
     from rpm_ros.nodes.graph import run_nodes
+
     return run_nodes(args, [OccupancyMapper])

@@ -1,4 +1,7 @@
-"""ROS parameters derived from the core's dataclasses, plus the per-radar entries of the run parameter file.
+"""
+ROS parameters derived from the core's dataclasses.
+
+Plus the per-radar entries of the run parameter file.
 
 Every node declares what it uses; a parameter given in a YAML file or on the
 command line that no rpm_ros node knows is an error, not silence (rclpy
@@ -7,105 +10,153 @@ the node runs (``ros2 param set`` is refused with the reason), except the
 few a node names as changeable at runtime and applies when they change
 (:func:`on_runtime_change`).
 """
+
 from __future__ import annotations
 
 from dataclasses import fields
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
-
-from rpm_ros.config import SECTIONS, describe, from_flat
+from rpm_ros.config import describe, from_flat, SECTIONS
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.params import RadarParams
 from rpm_ros.poses.chirp_poses import extrinsic_matrix
 
-RADAR_KEYS = ("extrinsic_T", "extrinsic_R", "frame_id", "capture", "calibration")
-SHARED = {"radars": ([""], "radar names; each has <name>.extrinsic_T [m] and <name>.extrinsic_R (row-major)"),
-          "odometry_topic": ("/Odometry", "odometry topic (nav_msgs/Odometry, FAST-LIO frames)")}
-KNOWN_NODE_KEYS: set[str] = {"use_sim_time", "start_type_description_service"}
-FIXED = "fixed once the node runs (the map and its buffers were built with it): restart the node to change it"
+
+RADAR_KEYS = ('extrinsic_T', 'extrinsic_R', 'frame_id', 'capture', 'calibration')
+SHARED = {
+    'radars': (
+        [''],
+        'radar names; each has <name>.extrinsic_T [m] and <name>.extrinsic_R (row-major)',
+    ),
+    'odometry_topic': ('/Odometry', 'odometry topic (nav_msgs/Odometry, FAST-LIO frames)'),
+}
+KNOWN_NODE_KEYS: set[str] = {'use_sim_time', 'start_type_description_service'}
+FIXED = (
+    'fixed once the node runs (the map and its buffers were built with it): '
+    'restart the node to change it'
+)
 
 
 def _descriptor(text: str, lo=None, hi=None, runtime: bool = False) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=text, read_only=not runtime,
-                            additional_constraints="changeable at runtime" if runtime else FIXED)
+    d = ParameterDescriptor(
+        description=text,
+        read_only=not runtime,
+        additional_constraints='changeable at runtime' if runtime else FIXED,
+    )
     if isinstance(lo, bool) or lo is None:
         return d
     if isinstance(lo, int) and isinstance(hi, int):
         d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=0)]
     else:
-        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        d.floating_point_range = [
+            FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
+        ]
     return d
 
 
 def declare_sections(node: Node, sections: tuple[str, ...], runtime: frozenset = frozenset()):
-    """Declare ``<section>.<field>`` for the sections and return the resulting MapperConfig; the keys in
-    ``runtime`` stay changeable, every other one is read-only."""
+    """
+    Declare ``<section>.<field>`` for the sections and return the resulting MapperConfig.
+
+    The keys in ``runtime`` stay changeable, every other one is read-only.
+    """
     values = {}
     for name in sections:
         cls = type(SECTIONS[name]())
         meta = {f.name: f.metadata for f in fields(cls)}
         for field_name, default, text in describe(cls):
-            key = f"{name}.{field_name}"
+            key = f'{name}.{field_name}'
             m = meta[field_name]
-            lo, hi = m.get("lo"), m.get("hi")
+            lo, hi = m.get('lo'), m.get('hi')
             ranged = lo is not None and type(lo) is type(default) and type(hi) is type(default)
-            node.declare_parameter(key, default, _descriptor(text, lo if ranged else None, hi if ranged else None,
-                                                             key in runtime))
+            node.declare_parameter(
+                key,
+                default,
+                _descriptor(text, lo if ranged else None, hi if ranged else None, key in runtime),
+            )
             values[key] = node.get_parameter(key).value
-    return from_flat(values, f"node {node.get_fully_qualified_name()} parameters")
+    return from_flat(values, f'node {node.get_fully_qualified_name()} parameters')
 
 
 def declare_shared(node: Node) -> tuple[list[str], str]:
     """``radars`` and ``odometry_topic``."""
     for key, (default, text) in SHARED.items():
         node.declare_parameter(key, default, _descriptor(text))
-    radars = [r for r in node.get_parameter("radars").value if r]
-    return radars, node.get_parameter("odometry_topic").value
+    radars = [r for r in node.get_parameter('radars').value if r]
+    return radars, node.get_parameter('odometry_topic').value
 
 
 def declare_radar(node: Node, name: str, required: bool = True) -> RadarParams:
     """``<name>.extrinsic_T`` etc.; raises :class:`ConfigError` naming the missing or bad entry."""
-    defaults = {"extrinsic_T": [0.0, 0.0, 0.0], "extrinsic_R": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-                "frame_id": name, "capture": "", "calibration": ""}
-    texts = {"extrinsic_T": "radar position in the body frame [m]",
-             "extrinsic_R": "radar rotation in the body frame, row-major 3x3",
-             "frame_id": "frame of the radar", "capture": "MMWCAS capture folder", "calibration": "TI calibration .mat"}
+    defaults = {
+        'extrinsic_T': [0.0, 0.0, 0.0],
+        'extrinsic_R': [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        'frame_id': name,
+        'capture': '',
+        'calibration': '',
+    }
+    texts = {
+        'extrinsic_T': 'radar position in the body frame [m]',
+        'extrinsic_R': 'radar rotation in the body frame, row-major 3x3',
+        'frame_id': 'frame of the radar',
+        'capture': 'MMWCAS capture folder',
+        'calibration': 'TI calibration .mat',
+    }
     for key in RADAR_KEYS:
-        node.declare_parameter(f"{name}.{key}", defaults[key], _descriptor(texts[key]))
+        node.declare_parameter(f'{name}.{key}', defaults[key], _descriptor(texts[key]))
     given = set(node._parameter_overrides)
-    if required and not {f"{name}.extrinsic_T", f"{name}.extrinsic_R"} <= given:
-        raise ConfigError(f"radar '{name}' has no extrinsic: set parameters {name}.extrinsic_T [m] and "
-                          f"{name}.extrinsic_R (row-major 3x3), FAST-LIO's convention")
-    t = node.get_parameter(f"{name}.extrinsic_T").value
-    r = node.get_parameter(f"{name}.extrinsic_R").value
+    if required and not {f'{name}.extrinsic_T', f'{name}.extrinsic_R'} <= given:
+        raise ConfigError(
+            f"radar '{name}' has no extrinsic: set parameters {name}.extrinsic_T [m] and "
+            f"{name}.extrinsic_R (row-major 3x3), FAST-LIO's convention"
+        )
+    t = node.get_parameter(f'{name}.extrinsic_T').value
+    r = node.get_parameter(f'{name}.extrinsic_R').value
     if len(t) != 3 or len(r) != 9:
-        raise ConfigError(f"{name}.extrinsic_T needs 3 numbers and {name}.extrinsic_R 9, found {len(t)} and {len(r)}")
-    return RadarParams(name, extrinsic_matrix(t, r), node.get_parameter(f"{name}.frame_id").value,
-                       node.get_parameter(f"{name}.capture").value or None,
-                       node.get_parameter(f"{name}.calibration").value or None)
+        raise ConfigError(
+            f'{name}.extrinsic_T needs 3 numbers and {name}.extrinsic_R 9, found {len(t)} and '
+            f'{len(r)}'
+        )
+    return RadarParams(
+        name,
+        extrinsic_matrix(t, r),
+        node.get_parameter(f'{name}.frame_id').value,
+        node.get_parameter(f'{name}.capture').value or None,
+        node.get_parameter(f'{name}.calibration').value or None,
+    )
 
 
 def all_known_keys(radars: list[str]) -> set[str]:
     """Every parameter some rpm_ros node declares (for the unknown-key check)."""
-    keys = set(SHARED) | KNOWN_NODE_KEYS | {f"{r}.{k}" for r in radars for k in RADAR_KEYS}
+    keys = set(SHARED) | KNOWN_NODE_KEYS | {f'{r}.{k}' for r in radars for k in RADAR_KEYS}
     for name, factory in SECTIONS.items():
-        keys |= {f"{name}.{f.name}" for f in fields(type(factory()))}
+        keys |= {f'{name}.{f.name}' for f in fields(type(factory()))}
     from rpm_ros import node_params
+
     return keys | node_params.ALL
 
 
 def check_unknown(node: Node, radars: list[str]) -> None:
-    """Raise :class:`ConfigError` for overrides that no rpm_ros node declares (typos, stale names)."""
+    """
+    Raise :class:`ConfigError` for overrides that no rpm_ros node declares.
+
+    (typos, stale names).
+    """
     unknown = sorted(set(node._parameter_overrides) - all_known_keys(radars))
     if unknown:
-        raise ConfigError(f"node {node.get_fully_qualified_name()}: unknown parameter(s) {', '.join(unknown)}; "
-                          "see config/*.yaml for the known names")
+        raise ConfigError(
+            f'node {node.get_fully_qualified_name()}: unknown parameter(s) {", ".join(unknown)}; '
+            'see config/*.yaml for the known names'
+        )
 
 
 def declare_table(node: Node, table: dict, runtime: frozenset = frozenset()) -> dict:
-    """Declare a node-specific table of :mod:`rpm_ros.node_params` and return the values (``runtime``: the
-    keys that stay changeable)."""
+    """
+    Declare a node-specific table of :mod:`rpm_ros.node_params` and return the values.
+
+    (``runtime``: the keys that stay changeable).
+    """
     out = {}
     for key, (default, text) in table.items():
         node.declare_parameter(key, default, _descriptor(text, runtime=key in runtime))
@@ -113,8 +164,13 @@ def declare_table(node: Node, table: dict, runtime: frozenset = frozenset()) -> 
     return out
 
 
-def declare_node(node: Node, table: dict, sections: tuple[str, ...], runtime: frozenset = frozenset()):
-    """The set-up every mapping node shares: its own table, the shared keys, the unknown-key check, the sections.
+def declare_node(
+    node: Node, table: dict, sections: tuple[str, ...], runtime: frozenset = frozenset()
+):
+    """
+    Return the set-up every mapping node shares.
+
+    Its own table, the shared keys, the unknown-key check, the sections.
 
     ``runtime``: the parameters this node applies while it runs; all others are read-only.
     Returns (own values, radar names, odometry topic, MapperConfig).
@@ -126,13 +182,17 @@ def declare_node(node: Node, table: dict, sections: tuple[str, ...], runtime: fr
 
 
 def on_runtime_change(node: Node, apply) -> None:
-    """Call ``apply(name, value)`` for each runtime parameter ``ros2 param set`` changes; a ``ConfigError`` it
-    raises refuses the change with its message (read-only parameters rclpy refuses itself)."""
+    """
+    Call ``apply(name, value)`` for each runtime parameter ``ros2 param set`` changes.
+
+    A ``ConfigError`` it raises refuses the change with its message (read-only parameters rclpy
+    refuses itself).
+    """
     from rcl_interfaces.msg import SetParametersResult
 
     def check(params):
         for p in params:
-            if p.name == "use_sim_time":
+            if p.name == 'use_sim_time':
                 continue
             try:
                 apply(p.name, p.value)

@@ -1,4 +1,5 @@
-"""``pose_interpolator``: odometry -> the pose of each radar at every chirp of every frame.
+"""
+``pose_interpolator``: odometry -> the pose of each radar at every chirp of every frame.
 
 Subscribes to odometry (``/Odometry``, FAST-LIO frames) and each radar's
 ``<radar>/frame_info`` and ``<radar>/chirp_config``; publishes
@@ -15,24 +16,23 @@ messages stay in order) and the callbacks share a lock: a busy stream cannot
 starve another (with all of them in the node's one group, one radar's
 ``frame_info`` was starved until its history overflowed).
 """
+
 from __future__ import annotations
 
+from collections import deque
 import itertools
 import threading
 import time
-from collections import deque
 
-import numpy as np
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Odometry
+import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from std_msgs.msg import Header, String
-
+from rpm_ros import node_params as node_keys
 from rpm_ros.errors import PoseError, RpmError
 from rpm_ros.io.radar_frames import CONFIG_TOPIC, parse_chirp_config
-from rpm_ros import node_params as node_keys
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.ingest import FRAME_INFO_TOPIC
@@ -40,55 +40,84 @@ from rpm_ros.nodes.messages import from_time, poses_to_msg
 from rpm_ros.nodes.parameters import declare_node, declare_radar
 from rpm_ros.poses.chirp_poses import chirp_radar_poses
 from rpm_ros.poses.interpolation import PoseTrack
+from std_msgs.msg import Header, String
 
-POSES_TOPIC = "chirp_poses"
+
+POSES_TOPIC = 'chirp_poses'
 MAX_PENDING = 50
 
 
 class PoseInterpolator(Node):
     def __init__(self, **kwargs) -> None:
-        super().__init__("pose_interpolator", **kwargs)
-        self.p, radars, odom_topic, config = declare_node(self, node_keys.POSE, ("pose",))
+        super().__init__('pose_interpolator', **kwargs)
+        self.p, radars, odom_topic, config = declare_node(self, node_keys.POSE, ('pose',))
         self.config = config.pose
         self.extrinsics = {r: declare_radar(self, r).body_T_radar for r in radars}
         self.profiles: dict[str, object] = {}
-        self.pending: deque[tuple[float, str, Header, float]] = deque()   # stamp, radar, header, arrival (wall)
+        self.pending: deque[tuple[float, str, Header, float]] = (
+            deque()
+        )  # stamp, radar, header, arrival (wall)
         self.last_frame: dict[str, float] = {}
         self.lock = threading.Lock()
         self.odom: deque[tuple[float, np.ndarray, np.ndarray]] = deque()
-        self.frame_id = "camera_init"
+        self.frame_id = 'camera_init'
         self.diag = Diagnostics(self)
-        self.pubs = {r: self.create_publisher(PoseArray, f"{r}/{POSES_TOPIC}", qos.UPDATES) for r in radars}
+        self.pubs = {
+            r: self.create_publisher(PoseArray, f'{r}/{POSES_TOPIC}', qos.UPDATES) for r in radars
+        }
         self.odom_topic = odom_topic
-        self.create_subscription(Odometry, odom_topic, self._on_odom,
-                                 qos.ODOMETRY_BEST_EFFORT if self.p["odometry_best_effort"] else qos.ODOMETRY,
-                                 callback_group=Serial(),
-                                 event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._odom_incompatible))
+        self.create_subscription(
+            Odometry,
+            odom_topic,
+            self._on_odom,
+            qos.ODOMETRY_BEST_EFFORT if self.p['odometry_best_effort'] else qos.ODOMETRY,
+            callback_group=Serial(),
+            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._odom_incompatible),
+        )
         for r in radars:
-            self.create_subscription(String, f"{r}/{CONFIG_TOPIC}", lambda m, r=r: self._on_config(r, m), qos.LATCHED,
-                                     callback_group=Serial())
-            self.create_subscription(Header, f"{r}/{FRAME_INFO_TOPIC}", lambda m, r=r: self._on_frame(r, m), qos.UPDATES,
-                                     callback_group=Serial())
+            self.create_subscription(
+                String,
+                f'{r}/{CONFIG_TOPIC}',
+                lambda m, r=r: self._on_config(r, m),
+                qos.LATCHED,
+                callback_group=Serial(),
+            )
+            self.create_subscription(
+                Header,
+                f'{r}/{FRAME_INFO_TOPIC}',
+                lambda m, r=r: self._on_frame(r, m),
+                qos.UPDATES,
+                callback_group=Serial(),
+            )
         self.create_timer(1.0, self._expire, callback_group=Serial(), clock=qos.steady_clock())
-        self.get_logger().info(f"interpolating {odom_topic} for radars {radars}")
+        self.get_logger().info(f'interpolating {odom_topic} for radars {radars}')
 
     def _on_config(self, radar: str, msg: String) -> None:
         try:
-            profile = parse_chirp_config(msg.data, f"{radar}/{CONFIG_TOPIC}")[0]
+            profile = parse_chirp_config(msg.data, f'{radar}/{CONFIG_TOPIC}')[0]
         except RpmError as exc:
-            self.diag.drop("config", str(exc))
+            self.diag.drop('config', str(exc))
             return
         with self.lock:
             self.profiles[radar] = profile
 
     def _odom_incompatible(self, info) -> None:
-        """A publisher on the odometry topic whose QoS this subscription cannot match: say so, loudly."""
-        self.diag.count("odometry_incompatible")
-        policy = getattr(info.last_policy_kind, "name", str(info.last_policy_kind))
-        hint = (" (it publishes best effort: set odometry_best_effort: true)"
-                if "RELIABILITY" in policy.upper() and not self.p["odometry_best_effort"] else "")
-        self.get_logger().error(f"{self.odom_topic}: a publisher's QoS is incompatible with this subscription's "
-                                f"({policy}){hint}; its odometry never arrives")
+        """
+        Return a publisher on the odometry topic whose QoS this subscription cannot match.
+
+        Say so, loudly.
+        """
+        self.diag.count('odometry_incompatible')
+        policy = getattr(info.last_policy_kind, 'name', str(info.last_policy_kind))
+        hint = (
+            ' (it publishes best effort: set odometry_best_effort: true)'
+            if 'RELIABILITY' in policy.upper() and not self.p['odometry_best_effort']
+            else ''
+        )
+        self.get_logger().error(
+            f"{self.odom_topic}: a publisher's QoS is incompatible with this subscription's "
+            f'({policy}){hint}; its odometry never arrives'
+        )
 
     def _on_odom(self, msg: Odometry) -> None:
         with self.lock:
@@ -96,64 +125,92 @@ class PoseInterpolator(Node):
 
     def _add_odom(self, msg: Odometry) -> None:
         t = from_time(msg.header.stamp)
-        self.diag.count("odometry")
+        self.diag.count('odometry')
         if self.odom and t <= self.odom[-1][0]:
             if t < self.odom[-1][0] - 0.5:
-                self.get_logger().warning(f"odometry jumped back {self.odom[-1][0] - t:.2f} s (bag loop?): reset")
+                self.get_logger().warning(
+                    f'odometry jumped back {self.odom[-1][0] - t:.2f} s (bag loop?): reset'
+                )
                 self.odom.clear()
                 self.pending.clear()
                 self.last_frame.clear()
             else:
-                self.diag.drop("odometry", f"odometry stamp {t:.6f} not after {self.odom[-1][0]:.6f}")
+                self.diag.drop(
+                    'odometry', f'odometry stamp {t:.6f} not after {self.odom[-1][0]:.6f}'
+                )
                 return
         self.frame_id = msg.header.frame_id or self.frame_id
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         self.odom.append((t, np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w])))
-        while self.odom and self.odom[0][0] < t - self.p["buffer_seconds"]:
+        while self.odom and self.odom[0][0] < t - self.p['buffer_seconds']:
             self.odom.popleft()
         self._release()
 
     def _on_frame(self, radar: str, header: Header) -> None:
         with self.lock:
             t = from_time(header.stamp)
-            self.diag.count(f"frames_{radar}")
+            self.diag.count(f'frames_{radar}')
             self._check_gap(radar, t)
             self.pending.append((t, radar, header, time.monotonic()))
             if len(self.pending) > MAX_PENDING:
                 t, r, _, _ = self.pending.popleft()
-                self.diag.drop("no_odometry", f"{r} frame {t:.6f}: {MAX_PENDING} newer frames wait for odometry")
+                self.diag.drop(
+                    'no_odometry',
+                    f'{r} frame {t:.6f}: {MAX_PENDING} newer frames wait for odometry',
+                )
             self._release()
 
     def _check_gap(self, radar: str, t: float) -> None:
-        """Count frames missing between this radar's previous announced stamp and ``t`` (lost in transport?)."""
+        """
+        Count frames missing between this radar's previous announced stamp and ``t``.
+
+        (lost in transport?).
+        """
         last, profile = self.last_frame.get(radar), self.profiles.get(radar)
         self.last_frame[radar] = t if last is None else max(last, t)
         if last is None or profile is None or t <= last:
             return
         missing = int(round((t - last) / profile.frame_period)) - 1
         if missing > 0:
-            self.diag.count("frames_missing", missing)
-            self.get_logger().warning(f"{radar}/{FRAME_INFO_TOPIC}: {missing} frame(s) between {last:.3f} and "
-                                      f"{t:.3f} s never announced (frame period {profile.frame_period:.3f} s)",
-                                      throttle_duration_sec=2.0)
+            self.diag.count('frames_missing', missing)
+            self.get_logger().warning(
+                f'{radar}/{FRAME_INFO_TOPIC}: {missing} frame(s) between {last:.3f} and '
+                f'{t:.3f} s never announced (frame period {profile.frame_period:.3f} s)',
+                throttle_duration_sec=2.0,
+            )
 
     def _expire(self) -> None:
-        """Drop frames that waited ``odometry_timeout`` [s, wall] for odometry newer than their last chirp."""
+        """
+        Drop frames that waited ``odometry_timeout`` [s, wall].
+
+        For odometry newer than their last chirp.
+        """
         with self.lock:
             now, newest = time.monotonic(), (self.odom[-1][0] if self.odom else None)
-            for item in [x for x in self.pending if now - x[3] > self.p["odometry_timeout"]]:
+            for item in [x for x in self.pending if now - x[3] > self.p['odometry_timeout']]:
                 self.pending.remove(item)
-                have = f"newest odometry {newest:.3f} s" if newest is not None else "no odometry yet"
-                self.diag.drop("no_odometry", f"{item[1]} frame {item[0]:.3f} s: no odometry after its last chirp "
-                                              f"within {self.p['odometry_timeout']:g} s ({have})")
-            self.diag.set("waiting_for_odometry", len(self.pending))
+                have = (
+                    f'newest odometry {newest:.3f} s' if newest is not None else 'no odometry yet'
+                )
+                self.diag.drop(
+                    'no_odometry',
+                    f'{item[1]} frame {item[0]:.3f} s: no odometry after its last chirp '
+                    f'within {self.p["odometry_timeout"]:g} s ({have})',
+                )
+            self.diag.set('waiting_for_odometry', len(self.pending))
 
     def _release(self) -> None:
         if len(self.odom) < 2:
             return
         newest = self.odom[-1][0]
-        ready = sorted((x for x in self.pending if self._last_chirp(x) is not None and self._last_chirp(x) <= newest),
-                       key=lambda x: (x[0], x[1]))
+        ready = sorted(
+            (
+                x
+                for x in self.pending
+                if self._last_chirp(x) is not None and self._last_chirp(x) <= newest
+            ),
+            key=lambda x: (x[0], x[1]),
+        )
         if not ready:
             return
         stamps = np.fromiter((o[0] for o in self.odom), np.float64, len(self.odom))
@@ -161,23 +218,40 @@ class PoseInterpolator(Node):
             self.pending.remove(item)
             t, radar, header, _ = item
             try:
-                poses = chirp_radar_poses(self._track_around(stamps, t + self.config.time_offset, self._last_chirp(item)),
-                                          t, self.profiles[radar], self.extrinsics[radar],
-                                          self.config.max_gap, self.config.time_offset, self.config.interpolation)
+                poses = chirp_radar_poses(
+                    self._track_around(
+                        stamps, t + self.config.time_offset, self._last_chirp(item)
+                    ),
+                    t,
+                    self.profiles[radar],
+                    self.extrinsics[radar],
+                    self.config.max_gap,
+                    self.config.time_offset,
+                    self.config.interpolation,
+                )
             except PoseError as exc:
-                self.diag.drop("pose", f"{radar} frame {t:.6f}: {exc}")
+                self.diag.drop('pose', f'{radar} frame {t:.6f}: {exc}')
                 continue
-            self.pubs[radar].publish(poses_to_msg(poses.reshape(-1, 4, 4), header.stamp, self.frame_id))
-            self.diag.count("published")
+            self.pubs[radar].publish(
+                poses_to_msg(poses.reshape(-1, 4, 4), header.stamp, self.frame_id)
+            )
+            self.diag.count('published')
 
     def _track_around(self, stamps: np.ndarray, first: float, last: float) -> PoseTrack:
-        """The odometry samples that bracket ``first`` .. ``last`` [s], with two more each side (the cubic's
-        velocities read a sample's neighbours): the same poses as the whole buffer, without rebuilding it."""
-        a = max(int(np.searchsorted(stamps, first, side="right")) - 3, 0)
-        b = min(int(np.searchsorted(stamps, last, side="left")) + 3, len(stamps))
+        """
+        Return the odometry samples that bracket ``first`` ..
+
+        ``last`` [s], with two more each side (the cubic's velocities read a sample's neighbours):
+        the same poses as the whole buffer, without rebuilding it.
+        """
+        a = max(int(np.searchsorted(stamps, first, side='right')) - 3, 0)
+        b = min(int(np.searchsorted(stamps, last, side='left')) + 3, len(stamps))
         window = list(itertools.islice(self.odom, a, b))
-        return PoseTrack(stamps[a:b], np.array([o[1] for o in window]).reshape(-1, 3),
-                         np.array([o[2] for o in window]).reshape(-1, 4))
+        return PoseTrack(
+            stamps[a:b],
+            np.array([o[1] for o in window]).reshape(-1, 3),
+            np.array([o[2] for o in window]).reshape(-1, 4),
+        )
 
     def _last_chirp(self, item) -> float | None:
         profile = self.profiles.get(item[1])
@@ -187,6 +261,7 @@ class PoseInterpolator(Node):
 
 
 def main(args=None) -> int:
-    """The executable: exits 2 on a configuration error, so launch reports it."""
+    """Return the executable: exits 2 on a configuration error, so launch reports it."""
     from rpm_ros.nodes.graph import run_nodes
+
     return run_nodes(args, [PoseInterpolator])

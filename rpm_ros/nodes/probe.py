@@ -1,50 +1,66 @@
-"""Driving an rpm_ros graph from outside: child processes, a probe node that reads /diagnostics, calls
-services and late-joins ``/map`` with Nav2's static-layer QoS, and Nav2's checks of a received grid.
-Used by ``rpm-ros demo`` and the end-to-end tests."""
+"""
+Driving an rpm_ros graph from outside.
+
+Child processes, a probe node that reads /diagnostics, calls services and late-joins ``/map`` with
+Nav2's static-layer QoS, and Nav2's checks of a received grid. Used by ``rpm-ros demo`` and the
+end-to-end tests.
+"""
+
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-BIN = Path(sys.executable).parent  # the environment's console scripts (rpm-ros, the node executables)
+
+BIN = Path(
+    sys.executable
+).parent  # the environment's console scripts (rpm-ros, the node executables)
 
 
 def nav2_checks(msg) -> list[str]:
-    """What Nav2's map handling rejects: empty frame, non-unit quaternion, size mismatch, too large."""
+    """
+    Return what Nav2's map handling rejects.
+
+    Empty frame, non-unit quaternion, size mismatch, too large.
+    """
     problems = []
     if not msg.header.frame_id:
-        problems.append("empty frame_id")
+        problems.append('empty frame_id')
     q = msg.info.origin.orientation
     if (q.x, q.y, q.z, q.w) != (0.0, 0.0, 0.0, 1.0):
-        problems.append(f"origin quaternion {(q.x, q.y, q.z, q.w)}")
+        problems.append(f'origin quaternion {(q.x, q.y, q.z, q.w)}')
     if len(msg.data) != msg.info.width * msg.info.height:
-        problems.append(f"data size {len(msg.data)} != {msg.info.width} x {msg.info.height}")
+        problems.append(f'data size {len(msg.data)} != {msg.info.width} x {msg.info.height}')
     if msg.info.width > 32767 or msg.info.height > 32767:
-        problems.append("width or height > 32767")
+        problems.append('width or height > 32767')
     values = set(np.frombuffer(bytes(msg.data), np.int8).tolist()) if len(msg.data) else set()
     if not values <= {-1, 0, 100}:
-        problems.append(f"non-trinary values {sorted(values - {-1, 0, 100})[:5]}")
+        problems.append(f'non-trinary values {sorted(values - {-1, 0, 100})[:5]}')
     return problems
 
 
 class GraphProbe:
-    """A node in the test process: reads /diagnostics, calls services, late-joins /map with Nav2's QoS."""
+    """
+    A node in the test process.
+
+    Reads /diagnostics, calls services, late-joins /map with Nav2's QoS.
+    """
 
     def __init__(self) -> None:
-        import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
+        import rclpy
 
         self.rclpy = rclpy
         rclpy.init()
-        self.node = rclpy.create_node("test_probe")
+        self.node = rclpy.create_node('test_probe')
         self.counts: dict[str, dict[str, str]] = {}
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 50)
 
     def _on_diag(self, msg) -> None:
         for s in msg.status:
@@ -58,32 +74,47 @@ class GraphProbe:
                 return True
         return False
 
-    def wait_for_graph(self, radars: list[str], timeout: float = 120.0, raw_over_dds: bool = False) -> bool:
-        """Wait until the topics between the four nodes have both their ends (discovery is slow under load).
-
-        Raw frames need only their publisher: in one process the SAR node takes them without DDS (it is
-        there when ``chirp_poses`` has its two subscribers, SAR and occupancy). With ``raw_over_dds`` (the
-        nodes in separate processes) also until each ingest node reports a reader of its raw frames on
-        /diagnostics (``raw_readers``): its writer has matched the SAR node's subscription, which this
-        probe's own view of the graph cannot tell, and a volatile frame published before that is lost.
+    def wait_for_graph(
+        self, radars: list[str], timeout: float = 120.0, raw_over_dds: bool = False
+    ) -> bool:
         """
+        Wait until the topics between the four nodes have both their ends.
+
+        (discovery is slow under load).
+
+        Raw frames need only their publisher: in one process the SAR node takes them without DDS
+        (it is there when ``chirp_poses`` has its two subscribers, SAR and occupancy). With
+        ``raw_over_dds`` (the nodes in separate processes) also until each ingest node reports a
+        reader of its raw frames on /diagnostics (``raw_readers``): its writer has matched the SAR
+        node's subscription, which this probe's own view of the graph cannot tell, and a volatile
+        frame published before that is lost.
+        """
+
         def ready() -> bool:
             n = self.node
-            return n.count_subscribers("/Odometry") >= 1 and all(
-                n.count_publishers(f"/{r}/adc_raw") >= 1
-                and n.count_subscribers(f"/{r}/chirp_poses") >= 2 and n.count_subscribers(f"/{r}/sar_update") >= 1
-                and (not raw_over_dds or self.count(f"/{r}/mmwcas_ingest", "raw_readers") >= 1)
-                for r in radars)
+            return n.count_subscribers('/Odometry') >= 1 and all(
+                n.count_publishers(f'/{r}/adc_raw') >= 1
+                and n.count_subscribers(f'/{r}/chirp_poses') >= 2
+                and n.count_subscribers(f'/{r}/sar_update') >= 1
+                and (not raw_over_dds or self.count(f'/{r}/mmwcas_ingest', 'raw_readers') >= 1)
+                for r in radars
+            )
+
         return self.spin_until(ready, timeout)
 
     def count(self, node: str, key: str) -> int:
-        """A counter or gauge of ``node``'s last /diagnostics (gauges arrive as floats, "1.0"); 0 if none yet."""
+        """
+        Return a counter or gauge of ``node``'s last /diagnostics (gauges arrive as floats, "1.0").
+
+        0 if none yet.
+        """
         return int(float(self.counts.get(node, {}).get(key, 0)))
 
     def call_trigger(self, service: str, timeout: float = 60.0):
         from std_srvs.srv import Trigger
+
         client = self.node.create_client(Trigger, service)
-        assert client.wait_for_service(timeout_sec=timeout), f"no service {service}"
+        assert client.wait_for_service(timeout_sec=timeout), f'no service {service}'
         future = client.call_async(Trigger.Request())
         self.spin_until(future.done, timeout)
         return future.result()
@@ -91,9 +122,14 @@ class GraphProbe:
     def late_join_map(self, timeout: float = 30.0):
         from nav_msgs.msg import OccupancyGrid
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
         got = []
-        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        sub = self.node.create_subscription(OccupancyGrid, "/map", got.append, qos)
+        qos = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        sub = self.node.create_subscription(OccupancyGrid, '/map', got.append, qos)
         self.spin_until(lambda: bool(got), timeout)
         self.node.destroy_subscription(sub)
         return got[-1] if got else None
@@ -104,9 +140,15 @@ class GraphProbe:
 
 
 def start(cmd: list[str], log: Path, cwd: Path) -> subprocess.Popen:
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.Popen(cmd, cwd=cwd, stdout=open(log, "w"), stderr=subprocess.STDOUT, env=env,
-                            start_new_session=True)
+    env = dict(os.environ, PYTHONUNBUFFERED='1')
+    return subprocess.Popen(
+        cmd,
+        cwd=cwd,
+        stdout=open(log, 'w'),
+        stderr=subprocess.STDOUT,
+        env=env,
+        start_new_session=True,
+    )
 
 
 def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout: float = 60.0) -> int:

@@ -1,4 +1,7 @@
-"""``sar_backprojection``: raw frames + chirp poses -> incremental SAR map, for any number of radars.
+"""
+``sar_backprojection``: raw frames + chirp poses -> incremental SAR map.
+
+For any number of radars.
 
 Matches ``<radar>/adc_raw`` with ``<radar>/chirp_poses`` by stamp, back-projects
 with the core's Mapper (CPU or CUDA by ``sar.device``), and publishes
@@ -10,46 +13,60 @@ the oldest whole frame is dropped and counted, so the node never falls
 behind without bound. A raw frame or chirp poses still without its partner
 after ``match_timeout`` (wall time) is dropped and logged.
 """
+
 from __future__ import annotations
 
 import array
-import sys
-import threading
-import warnings
-import time
 from collections import OrderedDict
 from pathlib import Path
+import sys
+import threading
+import time
+import warnings
 
-import numpy as np
 from geometry_msgs.msg import PoseArray
+import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.node import Node
+from rpm_ros import node_params as node_keys
+from rpm_ros.errors import ConfigError, RpmError
+from rpm_ros.io.radar_frames import (
+    ADC_TOPIC,
+    CONFIG_TOPIC,
+    frame_from_image,
+    frame_from_iq,
+    parse_chirp_config,
+)
+from rpm_ros.nodes import qos
+from rpm_ros.nodes.diagnostics import Diagnostics
+from rpm_ros.nodes.messages import (
+    from_time,
+    InProcessFrame,
+    poses_from_msg,
+    sar_update_msg,
+    stamp_key,
+)
+from rpm_ros.nodes.parameters import declare_node, declare_radar, on_runtime_change
+from rpm_ros.nodes.pose import POSES_TOPIC
+from rpm_ros.nodes.qos import steady_clock
+from rpm_ros.nodes.worker import Worker
+from rpm_ros.occupancy.export import map_frame
+from rpm_ros.pipeline import Mapper, RadarSetup
+from rpm_ros.sar.sar_map import SarMap
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from rpm_ros.occupancy.export import map_frame
-from rpm_ros.sar.sar_map import SarMap
-from rpm_ros.nodes.qos import steady_clock
-from rpm_ros.errors import ConfigError, RpmError
-from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, frame_from_image, frame_from_iq, parse_chirp_config
-from rpm_ros import node_params as node_keys
-from rpm_ros.nodes import qos
-from rpm_ros.nodes.diagnostics import Diagnostics
-from rpm_ros.nodes.worker import Worker
-from rpm_ros.nodes.messages import InProcessFrame, from_time, poses_from_msg, sar_update_msg, stamp_key
-from rpm_ros.nodes.parameters import declare_node, declare_radar, on_runtime_change
-from rpm_ros.nodes.pose import POSES_TOPIC
-from rpm_ros.pipeline import Mapper, RadarSetup
 
-UPDATE_TOPIC = "sar_update"
+UPDATE_TOPIC = 'sar_update'
 
 
 class SarBackprojection(Node):
     def __init__(self, **kwargs) -> None:
-        super().__init__("sar_backprojection", **kwargs)
-        self.p, radars, _, self.config = declare_node(self, node_keys.SAR, ("sar", "occupancy", "export"),
-                                                      frozenset({"image_period"}))
+        super().__init__('sar_backprojection', **kwargs)
+        self.p, radars, _, self.config = declare_node(
+            self, node_keys.SAR, ('sar', 'occupancy', 'export'), frozenset({'image_period'})
+        )
         self.extrinsics = {r: declare_radar(self, r).body_T_radar for r in radars}
         self.radar_names = radars
         self.mapper: Mapper | None = None
@@ -60,83 +77,125 @@ class SarBackprojection(Node):
         self.load: float | None = None
         self.lock = threading.Lock()
         self.diag = Diagnostics(self)
-        self._warm_up()                     # before any subscription exists: no frame waits on a compiler
-        self.pubs = {r: self.create_publisher(PointCloud2, f"{r}/{UPDATE_TOPIC}", qos.UPDATES) for r in radars}
+        self._warm_up()  # before any subscription exists: no frame waits on a compiler
+        self.pubs = {
+            r: self.create_publisher(PointCloud2, f'{r}/{UPDATE_TOPIC}', qos.UPDATES)
+            for r in radars
+        }
         self.frame_subs = {}
         for r in radars:
-            self.create_subscription(String, f"{r}/{CONFIG_TOPIC}", lambda m, r=r: self._on_config(r, m), qos.LATCHED,
-                                     callback_group=Serial())
-            self.frame_subs[r] = self.create_subscription(Image, f"{r}/{ADC_TOPIC}", lambda m, r=r: self._on_frame(r, m),
-                                                          qos.RAW_FRAMES, callback_group=Serial())
-            self.create_subscription(PoseArray, f"{r}/{POSES_TOPIC}", lambda m, r=r: self._on_poses(r, m), qos.UPDATES,
-                                     callback_group=Serial())
+            self.create_subscription(
+                String,
+                f'{r}/{CONFIG_TOPIC}',
+                lambda m, r=r: self._on_config(r, m),
+                qos.LATCHED,
+                callback_group=Serial(),
+            )
+            self.frame_subs[r] = self.create_subscription(
+                Image,
+                f'{r}/{ADC_TOPIC}',
+                lambda m, r=r: self._on_frame(r, m),
+                qos.RAW_FRAMES,
+                callback_group=Serial(),
+            )
+            self.create_subscription(
+                PoseArray,
+                f'{r}/{POSES_TOPIC}',
+                lambda m, r=r: self._on_poses(r, m),
+                qos.UPDATES,
+                callback_group=Serial(),
+            )
         self.create_timer(1.0, self._expire, callback_group=Serial(), clock=steady_clock())
         self.work_group = Serial()
-        self.map_lock = threading.Lock()    # the worker writes the SAR map, the image timer reads it
-        self.worker = Worker("sar_backprojection", self._process,
-                             lambda exc: self.get_logger().error(f"back-projection failed: {exc!r}"))
+        self.map_lock = threading.Lock()  # the worker writes the SAR map, the image timer reads it
+        self.worker = Worker(
+            'sar_backprojection',
+            self._process,
+            lambda exc: self.get_logger().error(f'back-projection failed: {exc!r}'),
+        )
         self.last_stamps: dict[str, float] = {}
-        self.create_service(Trigger, "~/save_state", self._save_state_srv, callback_group=self.work_group)
-        self.image_pub = self.create_publisher(Image, "sar_image", qos.LATCHED)
+        self.create_service(
+            Trigger, '~/save_state', self._save_state_srv, callback_group=self.work_group
+        )
+        self.image_pub = self.create_publisher(Image, 'sar_image', qos.LATCHED)
         self.image_timer = None
-        self._image_every(self.p["image_period"])
+        self._image_every(self.p['image_period'])
         on_runtime_change(self, self._set_runtime)
-        self.get_logger().info(f"back-projecting radars {radars} on {self.config.sar.device} "
-                               f"({self.config.sar.backend})")
+        self.get_logger().info(
+            f'back-projecting radars {radars} on {self.config.sar.device} '
+            f'({self.config.sar.backend})'
+        )
 
     def _image_every(self, period: float) -> None:
         """Publish ``sar_image`` every ``period`` [s]; 0: never."""
         if period < 0:
-            raise ConfigError(f"image_period must be 0 (never) or positive [s], found {period}")
+            raise ConfigError(f'image_period must be 0 (never) or positive [s], found {period}')
         if self.image_timer is not None:
             self.destroy_timer(self.image_timer)
             self.image_timer = None
         if period > 0:
-            self.image_timer = self.create_timer(period, self._publish_image, callback_group=self.work_group,
-                                                 clock=steady_clock())
+            self.image_timer = self.create_timer(
+                period, self._publish_image, callback_group=self.work_group, clock=steady_clock()
+            )
 
     def _set_runtime(self, name: str, value) -> None:
-        """Apply ``image_period`` when ``ros2 param set`` changes it (every other parameter is read-only)."""
-        if name == "image_period":
+        """
+        Apply ``image_period`` when ``ros2 param set`` changes it.
+
+        (every other parameter is read-only).
+        """
+        if name == 'image_period':
             self._image_every(float(value))
             self.p[name] = value
 
     def _warm_up(self) -> None:
-        """Build or compile the back-projection kernel now (torch.compile's first call takes tens of seconds
-        on a CPU; the C kernel's build about one), and say so in the log."""
-        self.get_logger().info(f"warming up the {self.config.sar.backend} back-projection kernel on "
-                               f"{self.config.sar.device} before accepting frames ...")
+        """
+        Build or compile the back-projection kernel now.
+
+        (torch.compile's first call takes tens of seconds on a CPU; the C kernel's build about
+        one), and say so in the log.
+        """
+        self.get_logger().info(
+            f'warming up the {self.config.sar.backend} back-projection kernel on '
+            f'{self.config.sar.device} before accepting frames ...'
+        )
         with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
+            warnings.simplefilter('always')
             kernel = SarMap(self.config.sar)
             seconds = kernel.warm_up()
         for w in caught:
             self.get_logger().warning(str(w.message))
-        self.get_logger().info(f"back-projection kernel '{kernel.kernel}' ready in {seconds:.1f} s")
+        self.get_logger().info(
+            f"back-projection kernel '{kernel.kernel}' ready in {seconds:.1f} s"
+        )
 
     def _on_config(self, radar: str, msg: String) -> None:
         try:
-            profile, chips = parse_chirp_config(msg.data, f"{radar}/{CONFIG_TOPIC}")
+            profile, chips = parse_chirp_config(msg.data, f'{radar}/{CONFIG_TOPIC}')
         except RpmError as exc:
-            self.diag.drop("config", str(exc))
+            self.diag.drop('config', str(exc))
             return
         with self.lock:
             self.setups[radar] = RadarSetup(radar, profile, self.extrinsics[radar], chips)
             if set(self.setups) == set(self.radar_names) and self.mapper is None:
                 self.mapper = Mapper(self.config, list(self.setups.values()))
-                if self.p["resume_from"]:
-                    self._resume(self.p["resume_from"])
+                if self.p['resume_from']:
+                    self._resume(self.p['resume_from'])
         self.worker.notify()
 
     def _on_frame(self, radar: str, msg: Image | InProcessFrame) -> None:
         self._store(self.frames[radar], radar, stamp_key(msg.header.stamp), msg)
 
     def take_frames_in_process(self, radar: str):
-        """Stop subscribing to ``radar``'s raw frames; return the callable a node in this process hands them to.
+        """
+        Stop subscribing to ``radar``'s raw frames.
 
-        A 12.6 MB frame through DDS costs a serialisation, a copy per fragment and a deserialisation: in one
-        process (``rpm-ros run``) the ingest node calls this directly instead (:func:`link_in_process`),
-        with an :class:`InProcessFrame` (the Image's header and int16 samples, no message built).
+        Return the callable a node in this process hands them to.
+
+        A 12.6 MB frame through DDS costs a serialisation, a copy per fragment and a
+        deserialisation: in one process (``rpm-ros run``) the ingest node calls this directly
+        instead (:func:`link_in_process`), with an :class:`InProcessFrame` (the Image's header and
+        int16 samples, no message built).
         """
         self.destroy_subscription(self.frame_subs.pop(radar))
         return lambda msg: self._on_frame(radar, msg)
@@ -146,32 +205,48 @@ class SarBackprojection(Node):
 
     def _store(self, table: OrderedDict, radar: str, key, msg) -> None:
         with self.lock:
-            self.diag.count("frames_received" if table is self.frames[radar] else "poses_received")
+            self.diag.count('frames_received' if table is self.frames[radar] else 'poses_received')
             table[key] = (msg, time.monotonic())
-            while len(table) > 3 * self.p["queue_depth"] + 10:
+            while len(table) > 3 * self.p['queue_depth'] + 10:
                 old, _ = table.popitem(last=False)
-                self.diag.drop("unmatched", f"{radar} frame {old[0]}.{old[1]:09d}: no matching frame or poses")
+                self.diag.drop(
+                    'unmatched', f'{radar} frame {old[0]}.{old[1]:09d}: no matching frame or poses'
+                )
             if key in self.frames[radar] and key in self.poses[radar]:
-                self.work.append((key, radar, (self.frames[radar].pop(key)[0], self.poses[radar].pop(key)[0])))
+                self.work.append(
+                    (key, radar, (self.frames[radar].pop(key)[0], self.poses[radar].pop(key)[0]))
+                )
                 self.work.sort(key=lambda w: (w[0], w[1]))
-                while len(self.work) > self.p["queue_depth"]:
+                while len(self.work) > self.p['queue_depth']:
                     k, r, _ = self.work.pop(0)
-                    self.diag.drop("overload", f"{r} frame {k[0]}.{k[1]:09d}: back-projection queue full "
-                                               f"(queue_depth {self.p['queue_depth']})")
-            self.diag.set("queue_depth", len(self.work))
+                    self.diag.drop(
+                        'overload',
+                        f'{r} frame {k[0]}.{k[1]:09d}: back-projection queue full '
+                        f'(queue_depth {self.p["queue_depth"]})',
+                    )
+            self.diag.set('queue_depth', len(self.work))
         self.worker.notify()
 
     def _expire(self) -> None:
-        """Drop raw frames and chirp poses that waited ``match_timeout`` [s, wall] for their partner."""
-        now, limit = time.monotonic(), self.p["match_timeout"]
+        """
+        Drop raw frames and chirp poses that waited ``match_timeout`` [s, wall].
+
+        For their partner.
+        """
+        now, limit = time.monotonic(), self.p['match_timeout']
         with self.lock:
             for r in self.radar_names:
-                for table, have, missing in ((self.frames[r], "raw frame", "chirp poses"),
-                                             (self.poses[r], "chirp poses", "raw frame")):
+                for table, have, missing in (
+                    (self.frames[r], 'raw frame', 'chirp poses'),
+                    (self.poses[r], 'chirp poses', 'raw frame'),
+                ):
                     for key in [k for k, (_, t) in table.items() if now - t > limit]:
                         del table[key]
-                        self.diag.drop("unmatched", f"{r} frame {key[0]}.{key[1]:09d}: {have} received, no {missing} "
-                                                    f"within {limit:g} s")
+                        self.diag.drop(
+                            'unmatched',
+                            f'{r} frame {key[0]}.{key[1]:09d}: {have} received, no {missing} '
+                            f'within {limit:g} s',
+                        )
 
     def _process(self) -> bool:
         """Back-project the oldest waiting frame (in the worker thread); False when none waits."""
@@ -185,89 +260,152 @@ class SarBackprojection(Node):
         return True
 
     def shutdown(self) -> None:
-        """Let the frame in progress finish (Ctrl-C, SIGTERM); save the state where ``state_dir`` is set."""
+        """
+        Let the frame in progress finish (Ctrl-C, SIGTERM).
+
+        Save the state where ``state_dir`` is set.
+        """
         self.worker.stop()
-        if self.p["state_dir"] and self.mapper is not None:
-            line = f"state saved to {self.save_state()}"
+        if self.p['state_dir'] and self.mapper is not None:
+            line = f'state saved to {self.save_state()}'
             if self.context.ok():
                 self.get_logger().info(line)
             else:
-                print(f"[{self.get_fully_qualified_name()}] {line}", file=sys.stderr)
+                print(f'[{self.get_fully_qualified_name()}] {line}', file=sys.stderr)
 
     def save_state(self, folder: str | None = None) -> Path:
-        """Write ``M`` and ``Mn`` (the SAR node's part of the state) into ``folder`` (default ``state_dir``)."""
+        """
+        Write ``M`` and ``Mn`` (the SAR node's part of the state) into ``folder``.
+
+        (default ``state_dir``).
+        """
         from rpm_ros.mapper_state import SAR_FILE, save_state
+
         if self.mapper is None:
             raise RpmError("no state yet: the radars' chirp_config has not arrived")
         with self.map_lock:
-            return save_state(self.mapper, Path(folder or self.p["state_dir"] or ".") / SAR_FILE, self.last_stamps,
-                              part="sar")
+            return save_state(
+                self.mapper,
+                Path(folder or self.p['state_dir'] or '.') / SAR_FILE,
+                self.last_stamps,
+                part='sar',
+            )
 
     def _resume(self, source: str) -> None:
-        from rpm_ros.mapper_state import SAR_FILE, load_state, part_file
+        from rpm_ros.mapper_state import load_state, part_file, SAR_FILE
+
         path = part_file(source, SAR_FILE)
         meta = load_state(self.mapper, path)
-        self.last_stamps.update(meta["last_stamps"])
-        self.get_logger().info(f"resumed from {path}: {sum(meta['stats']['frames'].values())} frames back-projected "
-                               "before")
+        self.last_stamps.update(meta['last_stamps'])
+        self.get_logger().info(
+            f'resumed from {path}: {sum(meta["stats"]["frames"].values())} frames back-projected '
+            'before'
+        )
 
     def _save_state_srv(self, request, response):
         try:
-            response.success, response.message = True, f"saved {self.save_state()}"
+            response.success, response.message = True, f'saved {self.save_state()}'
         except (OSError, RpmError) as exc:
-            response.success, response.message = False, f"could not save the state: {exc}"
+            response.success, response.message = False, f'could not save the state: {exc}'
         return response
 
-    def _back_project(self, radar: str, setup: RadarSetup, frame_msg: Image | InProcessFrame,
-                      pose_msg: PoseArray) -> None:
+    def _back_project(
+        self, radar: str, setup: RadarSetup, frame_msg: Image | InProcessFrame, pose_msg: PoseArray
+    ) -> None:
         start = time.monotonic()
         try:
             if isinstance(frame_msg, InProcessFrame):
-                frame = frame_from_iq(frame_msg.iq, setup.profile, setup.n_rx, f"{radar}/{ADC_TOPIC} (in process)")
+                frame = frame_from_iq(
+                    frame_msg.iq, setup.profile, setup.n_rx, f'{radar}/{ADC_TOPIC} (in process)'
+                )
             else:
-                frame = frame_from_image(frame_msg.height, frame_msg.width, frame_msg.encoding, frame_msg.step,
-                                         frame_msg.data, setup.profile, setup.n_rx, f"{radar}/{ADC_TOPIC}")
+                frame = frame_from_image(
+                    frame_msg.height,
+                    frame_msg.width,
+                    frame_msg.encoding,
+                    frame_msg.step,
+                    frame_msg.data,
+                    setup.profile,
+                    setup.n_rx,
+                    f'{radar}/{ADC_TOPIC}',
+                )
             poses = poses_from_msg(pose_msg)
             p = setup.profile
             if len(poses) != p.num_loops * p.n_tx_slots:
-                raise RpmError(f"{radar}/{POSES_TOPIC}: {len(poses)} poses, expected {p.num_loops * p.n_tx_slots}")
-            pending = self.mapper.back_project(radar, frame, poses.reshape(p.num_loops, p.n_tx_slots, 4, 4))
+                raise RpmError(
+                    f'{radar}/{POSES_TOPIC}: {len(poses)} poses, expected '
+                    f'{p.num_loops * p.n_tx_slots}'
+                )
+            pending = self.mapper.back_project(
+                radar, frame, poses.reshape(p.num_loops, p.n_tx_slots, 4, 4)
+            )
         except RpmError as exc:
-            self.diag.drop("bad_frame", str(exc))
+            self.diag.drop('bad_frame', str(exc))
             return
         self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
         self.last_stamps[radar] = from_time(frame_msg.header.stamp)
         cells = self.mapper.last_cells
         mag = np.abs(self.mapper.sar.sum.get(cells.ix, cells.iy))
         cnt = self.mapper.sar.count.get(cells.ix, cells.iy)
-        self.pubs[radar].publish(sar_update_msg(cells.ix, cells.iy, mag, cnt, pending.contributions, cells.values,
-                                                frame_msg.header.stamp, pose_msg.header.frame_id))
-        self.diag.count("processed")
+        self.pubs[radar].publish(
+            sar_update_msg(
+                cells.ix,
+                cells.iy,
+                mag,
+                cnt,
+                pending.contributions,
+                cells.values,
+                frame_msg.header.stamp,
+                pose_msg.header.frame_id,
+            )
+        )
+        self.diag.count('processed')
         self._check_rate(time.monotonic() - start)
-        self.diag.set("latency_s", self.get_clock().now().nanoseconds * 1e-9 - from_time(frame_msg.header.stamp))
+        self.diag.set(
+            'latency_s',
+            self.get_clock().now().nanoseconds * 1e-9 - from_time(frame_msg.header.stamp),
+        )
 
     def _check_rate(self, seconds: float) -> None:
-        """Say so when back-projection is slower than the radars deliver frames (frames will be dropped)."""
-        self.diag.set("seconds_per_frame", seconds)
-        self.load = seconds if self.load is None else 0.9 * self.load + 0.1 * seconds     # [s per frame], smoothed
-        rate = sum(1.0 / s.profile.frame_period for s in self.setups.values())      # frames/s arriving
-        self.diag.set("load", self.load * rate)
-        if self.load * rate > 1.0 and self.diag.counts.get("processed", 0) > 3:    # past the first frames' set-up
+        """
+        Say so when back-projection is slower than the radars deliver frames.
+
+        (frames will be dropped).
+        """
+        self.diag.set('seconds_per_frame', seconds)
+        self.load = (
+            seconds if self.load is None else 0.9 * self.load + 0.1 * seconds
+        )  # [s per frame], smoothed
+        rate = sum(1.0 / s.profile.frame_period for s in self.setups.values())  # frames/s arriving
+        self.diag.set('load', self.load * rate)
+        if (
+            self.load * rate > 1.0 and self.diag.counts.get('processed', 0) > 3
+        ):  # past the first frames' set-up
             self.get_logger().warning(
-                f"falling behind: {self.load:.2f} s per frame, the radars deliver {rate:.1f} frames/s; whole frames "
-                f"are dropped when {self.p['queue_depth']} wait (sar.backend '{self.config.sar.backend}'; "
-                "'grouped' is the accelerated mode)", throttle_duration_sec=10.0)
+                f'falling behind: {self.load:.2f} s per frame, the radars deliver {rate:.1f} '
+                'frames/s; whole frames '
+                f"are dropped when {self.p['queue_depth']} wait (sar.backend "
+                f"'{self.config.sar.backend}'; "
+                "'grouped' is the accelerated mode)",
+                throttle_duration_sec=10.0,
+            )
 
     def _publish_image(self) -> None:
-        """Publish :meth:`_sar_image`; a failure is logged and counted, and the node keeps back-projecting."""
+        """
+        Publish :meth:`_sar_image`.
+
+        A failure is logged and counted, and the node keeps back-projecting.
+        """
         try:
             self._sar_image()
-        except Exception as exc:        # a picture for RViz must never stop the mapping
-            self.diag.count("image_failed")
-            self.get_logger().error(f"sar_image not published: {exc!r}", throttle_duration_sec=10.0)
+        except Exception as exc:  # a picture for RViz must never stop the mapping
+            self.diag.count('image_failed')
+            self.get_logger().error(
+                f'sar_image not published: {exc!r}', throttle_duration_sec=10.0
+            )
 
     def _sar_image(self) -> None:
-        """The SAR amplitude in dB (40 dB span, mono8, top row = max y) for RViz."""
+        """Return the SAR amplitude in dB (40 dB span, mono8, top row = max y) for RViz."""
         if self.mapper is None or self.image_pub.get_subscription_count() == 0:
             return
         with self.map_lock:
@@ -279,14 +417,15 @@ class SarBackprojection(Node):
         db = 20 * np.log10(np.maximum(amp, 1e-6))
         top = db.max() if amp.any() else 0.0
         img = np.flipud(np.clip((db - top + 40.0) / 40.0 * 255, 0, 255).astype(np.uint8))
-        msg = Image(height=h, width=w, encoding="mono8", is_bigendian=0, step=w)
+        msg = Image(height=h, width=w, encoding='mono8', is_bigendian=0, step=w)
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = map_frame(self.config.export, self.mapper.odometry_frame)
-        msg.data = array.array("B", img.tobytes())
+        msg.data = array.array('B', img.tobytes())
         self.image_pub.publish(msg)
 
 
 def main(args=None) -> int:
-    """The executable: exits 2 on a configuration error, so launch reports it."""
+    """Return the executable: exits 2 on a configuration error, so launch reports it."""
     from rpm_ros.nodes.graph import run_nodes
+
     return run_nodes(args, [SarBackprojection])

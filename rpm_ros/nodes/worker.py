@@ -1,4 +1,5 @@
-"""A node's heavy work in a thread of its own, woken when work arrives.
+"""
+A node's heavy work in a thread of its own, woken when work arrives.
 
 rclpy's executors poll in Python. With a long callback (a back-projection,
 0.1 s) in the executor, entities that wait for its callback group stay ready,
@@ -8,13 +9,18 @@ at 100 % of a core and the SAR node at 0.7 s a frame against 0.1 s offline.
 A plain thread that sleeps on a condition until it is signalled costs
 nothing while idle and keeps the executor free for messages.
 """
+
 from __future__ import annotations
 
 import threading
 
 
 class Worker:
-    """Calls ``step()`` until it returns False each time :meth:`notify` is called (and every ``period`` s)."""
+    """
+    Calls ``step()`` until it returns False each time :meth:`notify` is called.
+
+    (and every ``period`` s).
+    """
 
     def __init__(self, name: str, step, on_error, period: float = 0.5) -> None:
         self._step, self._on_error, self._period = step, on_error, period
@@ -41,7 +47,9 @@ class Worker:
         while True:
             with self._cond:
                 if not self._pending and not self._stopping:
-                    self._cond.wait(self._period)      # the period is a safety net: work always notifies
+                    self._cond.wait(
+                        self._period
+                    )  # the period is a safety net: work always notifies
                 if self._stopping:
                     return
                 self._pending = False

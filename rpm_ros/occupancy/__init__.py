@@ -1,1 +1,5 @@
-"""Occupancy: Rayleigh model, ray casting with transmittance, log-odds map, export (docs/method.md)."""
+"""
+Occupancy: Rayleigh model, ray casting with transmittance, log-odds map.
+
+Export (docs/method.md).
+"""

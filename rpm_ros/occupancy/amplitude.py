@@ -1,4 +1,5 @@
-"""The normalised SAR amplitude that the Rayleigh model reads (docs/method.md).
+"""
+The normalised SAR amplitude that the Rayleigh model reads (docs/method.md).
 
 A cell's SAR sum ``M`` adds ``Mn`` contributions (chirp-channels). The Rayleigh
 CDF ``R = 1 - exp(-A^2 / (2 sigma_a^2))`` asks how unlikely ``A`` is as noise,
@@ -23,27 +24,41 @@ cell is Rayleigh with a scale that grows as ``sqrt(Mn)``.
 
 Cells with ``Mn <= min_count`` read 0 (the paper: too few contributions).
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-NORMALISATIONS = ("noise", "mean")
+
+NORMALISATIONS = ('noise', 'mean')
 
 
-def normalised_amplitude(magnitude: np.ndarray, count: np.ndarray, min_count: float, frame_count: float,
-                         normalisation: str = "noise") -> np.ndarray:
-    """``A`` [ADC counts] from ``|M|`` [ADC counts] and ``Mn`` per cell (see the module docstring).
+def normalised_amplitude(
+    magnitude: np.ndarray,
+    count: np.ndarray,
+    min_count: float,
+    frame_count: float,
+    normalisation: str = 'noise',
+) -> np.ndarray:
+    """
+    Return ``A`` [ADC counts] from ``|M|`` [ADC counts] and ``Mn`` per cell.
+
+    (see the module docstring).
 
     ``min_count``: cells with ``Mn`` at or below it read 0; ``frame_count``:
     the contributions one frame adds to a cell (``n_f``, chirp-channels), used by ``noise``.
     """
     magnitude, count = np.asarray(magnitude, np.float64), np.asarray(count, np.float64)
-    if normalisation == "mean":
+    if normalisation == 'mean':
         scale = count + 1.0
-    elif normalisation == "noise":
+    elif normalisation == 'noise':
         if not frame_count > 0:
-            raise ValueError(f"the 'noise' normalisation needs a frame's contributions > 0, found {frame_count}")
+            raise ValueError(
+                f"the 'noise' normalisation needs a frame's contributions > 0, found {frame_count}"
+            )
         scale = np.sqrt((count + 1.0) * frame_count)
     else:
-        raise ValueError(f"amplitude normalisation must be one of {NORMALISATIONS}, found {normalisation!r}")
+        raise ValueError(
+            f'amplitude normalisation must be one of {NORMALISATIONS}, found {normalisation!r}'
+        )
     return np.where(count > min_count, magnitude / scale, 0.0)

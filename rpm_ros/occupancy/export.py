@@ -1,19 +1,22 @@
-"""From the log-odds layer to a grid a consumer can use (probabilities, int8 for OccupancyGrid).
+"""
+From the log-odds layer to a grid a consumer can use (probabilities, int8 for OccupancyGrid).
 
 The exported window covers every touched tile, rounded out to multiples of
 ``grow_step`` on a fixed lattice, so its size and origin change in large
 steps and a Nav2 costmap is not resized every frame.
 """
+
 from __future__ import annotations
 
 import numpy as np
-
 from rpm_ros.config import ExportConfig
 from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.sar.tiles import TiledLayer
 
 
-def export_window(layer: TiledLayer, resolution: float, grow_step: float) -> tuple[int, int, int, int] | None:
+def export_window(
+    layer: TiledLayer, resolution: float, grow_step: float
+) -> tuple[int, int, int, int] | None:
     """(ix0, iy0, width, height) [cells] of the exported grid, aligned to ``grow_step`` [m]."""
     b = layer.bounds()
     if b is None:
@@ -24,17 +27,29 @@ def export_window(layer: TiledLayer, resolution: float, grow_step: float) -> tup
     return ix0, iy0, ix1 - ix0, iy1 - iy0
 
 
-ODOMETRY_FRAME = "camera_init"      # FAST-LIO's odometry frame: the map's frame before any pose names one
+ODOMETRY_FRAME = (
+    'camera_init'  # FAST-LIO's odometry frame: the map's frame before any pose names one
+)
 
 
 def map_frame(export: ExportConfig, odometry_frame: str | None = None) -> str:
-    """The published map's frame: ``export.frame_id`` where set, else the odometry's frame (whose coordinates
-    the cells are in), else :data:`ODOMETRY_FRAME`."""
+    """
+    Return the published map's frame.
+
+    ``export.frame_id`` where set, else the odometry's frame (whose coordinates the cells are in),
+    else :data:`ODOMETRY_FRAME`.
+    """
     return export.frame_id or odometry_frame or ODOMETRY_FRAME
 
 
-def to_grid(layer: TiledLayer, resolution: float, export: ExportConfig, odometry_frame: str | None = None) -> GridMap:
-    """Probability grid ``sigmoid(L)`` (NaN unknown) over the export window, in :func:`map_frame`."""
+def to_grid(
+    layer: TiledLayer, resolution: float, export: ExportConfig, odometry_frame: str | None = None
+) -> GridMap:
+    """
+    Probability grid ``sigmoid(L)`` (NaN unknown) over the export window.
+
+    In :func:`map_frame`.
+    """
     frame = map_frame(export, odometry_frame)
     win = export_window(layer, resolution, export.grow_step)
     if win is None:
@@ -51,12 +66,21 @@ def occupancy_grid_data(grid: GridMap, export: ExportConfig) -> np.ndarray:
 
 
 def changed_window(old: np.ndarray | None, new: np.ndarray) -> tuple[int, int, int, int] | None:
-    """The smallest window ``(x, y, width, height)`` [cells; x along a row, y the row] holding every cell
-    where ``new`` differs from ``old`` (same shape, rows = y); the whole grid when there is no ``old`` or the
-    shapes differ; None when nothing changed. What a ``map_updates`` message carries."""
+    """
+    Return the smallest window ``(x, y, width, height)`` [cells; x along a row, y the row] holding.
+
+    Every cell where ``new`` differs from ``old`` (same shape, rows = y); the whole grid when there
+    is no ``old`` or the shapes differ; None when nothing changed. What a ``map_updates`` message
+    carries.
+    """
     if old is None or old.shape != new.shape:
         return 0, 0, new.shape[1], new.shape[0]
     rows, cols = np.nonzero(old != new)
     if len(rows) == 0:
         return None
-    return int(cols.min()), int(rows.min()), int(cols.max() - cols.min() + 1), int(rows.max() - rows.min() + 1)
+    return (
+        int(cols.min()),
+        int(rows.min()),
+        int(cols.max() - cols.min() + 1),
+        int(rows.max() - rows.min() + 1),
+    )

@@ -1,27 +1,34 @@
-"""A 2-D probability grid with exact cell geometry, shared by radar maps and ground truth.
+"""
+A 2-D probability grid with exact cell geometry, shared by radar maps and ground truth.
 
 Cell (row i, column j) covers x in [x0 + j r, x0 + (j+1) r) and y in
 [y0 + i r, y0 + (i+1) r): row 0 is the *bottom* (min y), as in
 nav_msgs/OccupancyGrid. Unknown cells hold NaN. Cell centres are computed
 from integer indices, never from ``linspace`` (docs/evaluation.md).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
+
 FREE, OCCUPIED, UNKNOWN = 0, 100, -1
 
 
 @dataclass(frozen=True)
 class GridMap:
-    """``probability`` (H, W) in [0, 1] or NaN; ``origin`` (x0, y0) of cell (0, 0)'s corner [m]; ``resolution`` [m]."""
+    """
+    ``probability`` (H, W) in [0, 1] or NaN; ``origin`` (x0, y0) of cell (0, 0)'s corner [m].
+
+    ``resolution`` [m].
+    """
 
     probability: np.ndarray
     origin: tuple[float, float]
     resolution: float
-    frame_id: str = "map"
+    frame_id: str = 'map'
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -32,7 +39,7 @@ class GridMap:
         return ~np.isnan(self.probability)
 
     def centres(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """Exact centres (k, 2) [m] of cells given by row and column indices."""
+        """Return the exact centres [m] of the cells given by row and column indices, as (k, 2)."""
         x = self.origin[0] + (np.asarray(cols) + 0.5) * self.resolution
         y = self.origin[1] + (np.asarray(rows) + 0.5) * self.resolution
         return np.stack([x, y], axis=-1)
@@ -50,10 +57,14 @@ class GridMap:
         return rows, cols
 
     def trinary(self, occupied: float = 0.65, free: float = 0.25) -> np.ndarray:
-        """int8 (H, W): 100 where P > ``occupied``, 0 where P < ``free``, -1 otherwise and where unknown."""
+        """
+        int8 (H, W): 100 where P > ``occupied``, 0 where P < ``free``.
+
+        -1 otherwise and where unknown.
+        """
         p = self.probability
         out = np.full(p.shape, UNKNOWN, np.int8)
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid='ignore'):
             out[p > occupied] = OCCUPIED
             out[p < free] = FREE
         return out

@@ -1,4 +1,5 @@
-"""The log-odds map and its update from one radar pose (docs/method.md).
+"""
+The log-odds map and its update from one radar pose (docs/method.md).
 
 For each ray of the wedge: ``R`` of every traversed cell (with
 ``ray_peaks_only``, 0 off the ray's amplitude peaks), the exclusive
@@ -12,10 +13,10 @@ several rays cross gets the mean of their ``l``; the map adds
 count is too low are not updated. Cells within ``near_free`` of the radar
 are set free. Untouched cells stay unknown (NaN).
 """
+
 from __future__ import annotations
 
 import numpy as np
-
 from rpm_ros.config import OccupancyConfig
 from rpm_ros.occupancy.raycast import traverse, wedge_angles
 from rpm_ros.occupancy.rayleigh import inverse_sensor_model, rayleigh_cdf
@@ -29,16 +30,27 @@ def exclusive_transmittance(r: np.ndarray) -> np.ndarray:
 
 
 def wedge_cells(radar_pose: np.ndarray, cfg: OccupancyConfig, resolution: float):
-    """The rays of one update: (angles (rays,) [rad], ix, iy, valid (rays, M)) from world_T_radar (4x4)."""
+    """
+    Return the rays of one update.
+
+    (angles (rays,) [rad], ix, iy, valid (rays, M)) from world_T_radar (4x4).
+    """
     yaw = float(np.arctan2(radar_pose[1, 0], radar_pose[0, 0]))
     angles = wedge_angles(yaw, cfg.fov_deg, cfg.ray_step_deg)
     ix, iy, valid = traverse(radar_pose[:2, 3], angles, cfg.range_min, cfg.range_max, resolution)
     return angles, ix, iy, valid
 
 
-def widened(r: np.ndarray, ix: np.ndarray, iy: np.ndarray, read: np.ndarray, angles: np.ndarray,
-            cells_across: int = 1) -> np.ndarray:
-    """Opacity along each ray: the largest ``R`` of the cell and its neighbours across the ray.
+def widened(
+    r: np.ndarray,
+    ix: np.ndarray,
+    iy: np.ndarray,
+    read: np.ndarray,
+    angles: np.ndarray,
+    cells_across: int = 1,
+) -> np.ndarray:
+    """
+    Opacity along each ray: the largest ``R`` of the cell and its neighbours across the ray.
 
     ``r``, ``ix``, ``iy``, ``read`` (rays, M); ``angles`` (rays,) [rad]. The
     neighbours are the cells 1 to ``cells_across`` steps either side,
@@ -68,7 +80,10 @@ def widened(r: np.ndarray, ix: np.ndarray, iy: np.ndarray, read: np.ndarray, ang
 
 
 def peaks_along_rays(a: np.ndarray) -> np.ndarray:
-    """Cells (rays, M) whose amplitude ``a`` is not below either neighbour on their ray (the ends: one).
+    """
+    Cells (rays, M) whose amplitude ``a`` is not below either neighbour on their ray.
+
+    (the ends: one).
 
     Along a ray the SAR amplitude of a reflector rises to a peak at the
     reflector and falls off over its range response; the cells on the
@@ -80,9 +95,14 @@ def peaks_along_rays(a: np.ndarray) -> np.ndarray:
     return (a >= before) & (a >= after)
 
 
-def reflector_probability(amplitudes: np.ndarray, read: np.ndarray, sigma_a: float, peaks_only: bool) -> np.ndarray:
-    """``R`` (rays, M) of the cells ``read`` (their ``amplitudes`` [ADC counts]), 0 elsewhere and, with
-    ``peaks_only``, 0 off the rays' amplitude peaks (:func:`peaks_along_rays`)."""
+def reflector_probability(
+    amplitudes: np.ndarray, read: np.ndarray, sigma_a: float, peaks_only: bool
+) -> np.ndarray:
+    """
+    ``R`` (rays, M) of the cells ``read`` (their ``amplitudes`` [ADC counts]), 0 elsewhere and.
+
+    With ``peaks_only``, 0 off the rays' amplitude peaks (:func:`peaks_along_rays`).
+    """
     a = np.zeros(read.shape)
     a[read] = amplitudes
     r = rayleigh_cdf(a, sigma_a)
@@ -90,7 +110,8 @@ def reflector_probability(amplitudes: np.ndarray, read: np.ndarray, sigma_a: flo
 
 
 def backed_by_a_return(r: np.ndarray, t: np.ndarray, read: np.ndarray, cut: float) -> np.ndarray:
-    """Cells (rays, M) whose free evidence a return stands behind.
+    """
+    Cells (rays, M) whose free evidence a return stands behind.
 
     ``r``, ``t``: the ``R`` and transmittance of what the radar sees from this
     pose. A ray that this absorbs (``t`` below ``cut``) keeps its cells in
@@ -121,7 +142,10 @@ class LogOddsMap:
         self.layer = TiledLayer(tile_cells, np.float32, np.nan)
 
     def update(self, amplitude_of, count_ok_of, radar_pose: np.ndarray, seen_of=None) -> int:
-        """One update from ``radar_pose`` (world_T_radar, 4x4); returns the number of cells changed.
+        """
+        One update from ``radar_pose`` (world_T_radar, 4x4).
+
+        Returns the number of cells changed.
 
         ``amplitude_of(ix, iy)``: normalised SAR amplitude; ``count_ok_of(ix, iy)``:
         whether the SAR count is high enough for the amplitude to mean anything;
@@ -134,34 +158,48 @@ class LogOddsMap:
         angles, ix, iy, valid = wedge_cells(radar_pose, cfg, res)
         counted = np.zeros(ix.shape, bool)
         counted[valid] = count_ok_of(ix[valid], iy[valid])
-        r = reflector_probability(amplitude_of(ix[counted], iy[counted]), counted, cfg.sigma_a, cfg.ray_peaks_only)
+        r = reflector_probability(
+            amplitude_of(ix[counted], iy[counted]), counted, cfg.sigma_a, cfg.ray_peaks_only
+        )
         t = self._transmittance(r, ix, iy, counted, angles)
-        l = inverse_sensor_model(r, cfg.p_miss, cfg.p_hit) * t
+        logit = inverse_sensor_model(r, cfg.p_miss, cfg.p_hit) * t
         use = counted & (t >= cfg.transmittance_cut)
         seen_r = None
-        if seen_of is not None:                  # read even when unused: a recorded run replays either way
+        if seen_of is not None:  # read even when unused: a recorded run replays either way
             # no peak rule here: free evidence stops at a return's near flank
-            seen_r = reflector_probability(seen_of(ix[counted], iy[counted]), counted, cfg.seen_sigma_a, False)
-        if cfg.free_needs_return:                # free evidence (R <= 1/2) only where a return backs it
-            seen_r, seen_t = (r, t) if seen_r is None else (seen_r, self._transmittance(seen_r, ix, iy, counted, angles))
+            seen_r = reflector_probability(
+                seen_of(ix[counted], iy[counted]), counted, cfg.seen_sigma_a, False
+            )
+        if cfg.free_needs_return:  # free evidence (R <= 1/2) only where a return backs it
+            seen_r, seen_t = (
+                (r, t)
+                if seen_r is None
+                else (seen_r, self._transmittance(seen_r, ix, iy, counted, angles))
+            )
             use &= (r > 0.5) | backed_by_a_return(seen_r, seen_t, counted, cfg.transmittance_cut)
-        changed = self._add_mean(ix[use], iy[use], l[use])
+        changed = self._add_mean(ix[use], iy[use], logit[use])
         return changed + self._set_near_free(origin)
 
-    def _transmittance(self, r: np.ndarray, ix: np.ndarray, iy: np.ndarray, read: np.ndarray,
-                       angles: np.ndarray) -> np.ndarray:
-        """Exclusive transmittance along each ray of ``R`` (rays, M), widened across the rays if configured."""
-        cfg = self.config
-        return exclusive_transmittance(widened(r, ix, iy, read, angles, cfg.occlusion_cells) if cfg.wide_occlusion
-                                       else r)
+    def _transmittance(
+        self, r: np.ndarray, ix: np.ndarray, iy: np.ndarray, read: np.ndarray, angles: np.ndarray
+    ) -> np.ndarray:
+        """
+        Exclusive transmittance along each ray of ``R`` (rays, M).
 
-    def _add_mean(self, ix: np.ndarray, iy: np.ndarray, l: np.ndarray) -> int:
+        Widened across the rays if configured.
+        """
+        cfg = self.config
+        return exclusive_transmittance(
+            widened(r, ix, iy, read, angles, cfg.occlusion_cells) if cfg.wide_occlusion else r
+        )
+
+    def _add_mean(self, ix: np.ndarray, iy: np.ndarray, logit: np.ndarray) -> int:
         if ix.size == 0:
             return 0
         key = np.stack([ix, iy], axis=1)
         cells, inverse = np.unique(key, axis=0, return_inverse=True)
         inverse = inverse.reshape(-1)
-        mean = np.bincount(inverse, weights=l) / np.bincount(inverse)
+        mean = np.bincount(inverse, weights=logit) / np.bincount(inverse)
         old = np.nan_to_num(self.layer.get(cells[:, 0], cells[:, 1]), nan=0.0)
         new = np.clip(old + self.config.update_weight * mean, self.config.l_min, self.config.l_max)
         self.layer.set(cells[:, 0], cells[:, 1], new)
@@ -171,8 +209,14 @@ class LogOddsMap:
         radius, res = self.config.near_free, self.resolution
         if radius <= 0:
             return 0
-        ix = np.arange(int(np.floor((origin[0] - radius) / res)), int(np.floor((origin[0] + radius) / res)) + 1)
-        iy = np.arange(int(np.floor((origin[1] - radius) / res)), int(np.floor((origin[1] + radius) / res)) + 1)
+        ix = np.arange(
+            int(np.floor((origin[0] - radius) / res)),
+            int(np.floor((origin[0] + radius) / res)) + 1,
+        )
+        iy = np.arange(
+            int(np.floor((origin[1] - radius) / res)),
+            int(np.floor((origin[1] + radius) / res)) + 1,
+        )
         gx, gy = np.meshgrid(ix, iy)
         near = np.hypot((gx + 0.5) * res - origin[0], (gy + 0.5) * res - origin[1]) <= radius
         self.layer.set(gx[near], gy[near], self.config.l_min)

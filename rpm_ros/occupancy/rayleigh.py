@@ -1,11 +1,16 @@
 """From SAR amplitude to the probability of a reflector (docs/method.md)."""
+
 from __future__ import annotations
 
 import numpy as np
 
 
 def rayleigh_cdf(amplitude: np.ndarray, sigma_a: float) -> np.ndarray:
-    """``R = 1 - exp(-A^2 / (2 sigma_a^2))``: how unlikely ``A`` is as Rayleigh-distributed noise [1]."""
+    """
+    ``R = 1 - exp(-A^2 / (2 sigma_a^2))``: how unlikely ``A`` is as Rayleigh-distributed noise.
+
+    [1].
+    """
     a = np.asarray(amplitude, dtype=np.float64)
     return 1.0 - np.exp(-(a * a) / (2.0 * sigma_a * sigma_a))
 

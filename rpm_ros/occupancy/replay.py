@@ -1,4 +1,7 @@
-"""Record the SAR amplitudes each occupancy update reads, and replay the updates with other settings.
+"""
+Record the SAR amplitudes each occupancy update reads.
+
+And replay the updates with other settings.
 
 The SAR map does not depend on the occupancy settings, and an update reads
 the amplitudes of the same cells (those its rays traverse, whatever the
@@ -9,31 +12,57 @@ exactly the map a full run with those settings would give. Settings that
 change which cells are read or what they read (field of view, ray step,
 range gate, count threshold, delay, amplitude normalisation) need full runs.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from rpm_ros.config import OccupancyConfig
 from rpm_ros.errors import ConfigError
 from rpm_ros.occupancy.log_odds import LogOddsMap, wedge_cells
 
-REPLAYABLE = ("sigma_a", "p_hit", "p_miss", "l_max", "l_min", "transmittance_cut", "wide_occlusion", "ray_peaks_only",
-              "free_needs_return", "occlusion_cells", "seen_sigma_a",
-              "update_weight", "near_free")
-READ_SETTINGS = ("fov_deg", "ray_step_deg", "range_min", "range_max", "min_count_frames", "delay_frames",
-                 "amplitude_normalisation")
+
+REPLAYABLE = (
+    'sigma_a',
+    'p_hit',
+    'p_miss',
+    'l_max',
+    'l_min',
+    'transmittance_cut',
+    'wide_occlusion',
+    'ray_peaks_only',
+    'free_needs_return',
+    'occlusion_cells',
+    'seen_sigma_a',
+    'update_weight',
+    'near_free',
+)
+READ_SETTINGS = (
+    'fov_deg',
+    'ray_step_deg',
+    'range_min',
+    'range_max',
+    'min_count_frames',
+    'delay_frames',
+    'amplitude_normalisation',
+)
 
 
 @dataclass
 class RecordedUpdate:
-    """What one occupancy update read: the pose, which traversed cells had enough count, their amplitudes."""
+    """
+    What one occupancy update read.
+
+    The pose, which traversed cells had enough count, their amplitudes.
+    """
 
     pose: np.ndarray
     counted: np.ndarray | None = None
     amplitudes: np.ndarray | None = None
-    seen: np.ndarray | None = None      # amplitudes of the radar's recent image (None: the update had none)
+    seen: np.ndarray | None = (
+        None  # amplitudes of the radar's recent image (None: the update had none)
+    )
 
 
 @dataclass
@@ -43,7 +72,11 @@ class UpdateRecorder:
     updates: list[RecordedUpdate] = field(default_factory=list)
 
     def wrap(self, pose: np.ndarray, amplitude_of, count_ok_of, seen_of=None):
-        """The lookups of :meth:`LogOddsMap.update`, recording into a new :class:`RecordedUpdate`."""
+        """
+        Return the lookups of :meth:`LogOddsMap.update`.
+
+        Recording into a new :class:`RecordedUpdate`.
+        """
         rec = RecordedUpdate(np.array(pose))
         self.updates.append(rec)
 
@@ -62,13 +95,21 @@ class UpdateRecorder:
         return amplitudes, counted, (seen if seen_of is not None else None)
 
     def ray_peaks(self, config: OccupancyConfig, resolution: float) -> np.ndarray:
-        """The strongest amplitude each ray of each update read [ADC counts] (0: it read none)."""
+        """
+        Return the strongest amplitude each ray of each update read [ADC counts].
+
+        (0: it read none).
+        """
         peaks = [ray_peaks_of(rec, config, resolution) for rec in self.updates]
         return np.concatenate(peaks) if peaks else np.zeros(0)
 
 
 def ray_peaks_of(rec: RecordedUpdate, config: OccupancyConfig, resolution: float) -> np.ndarray:
-    """The strongest amplitude each ray of one recorded update read [ADC counts] (0: it read none)."""
+    """
+    Return the strongest amplitude each ray of one recorded update read [ADC counts].
+
+    (0: it read none).
+    """
     if rec.counted is None or rec.amplitudes is None:
         return np.zeros(0)
     _, ix, _, valid = wedge_cells(rec.pose, config, resolution)
@@ -79,18 +120,32 @@ def ray_peaks_of(rec: RecordedUpdate, config: OccupancyConfig, resolution: float
     return amp.max(axis=1)
 
 
-def replay(recorder: UpdateRecorder, recorded_with: OccupancyConfig, config: OccupancyConfig,
-           resolution: float, tile_cells: int) -> LogOddsMap:
-    """The log-odds map the recorded run would have made with occupancy settings ``config``."""
+def replay(
+    recorder: UpdateRecorder,
+    recorded_with: OccupancyConfig,
+    config: OccupancyConfig,
+    resolution: float,
+    tile_cells: int,
+) -> LogOddsMap:
+    """
+    Return the log-odds map the recorded run would have made.
+
+    With occupancy settings ``config``.
+    """
     changed = [k for k in READ_SETTINGS if getattr(config, k) != getattr(recorded_with, k)]
     if changed:
-        raise ConfigError(f"occupancy settings {changed} change which cells an update reads; "
-                          f"only {', '.join(REPLAYABLE)} can be replayed: map the run again instead")
+        raise ConfigError(
+            f'occupancy settings {changed} change which cells an update reads; '
+            f'only {", ".join(REPLAYABLE)} can be replayed: map the run again instead'
+        )
     logodds = LogOddsMap(config, resolution, tile_cells)
     for rec in recorder.updates:
+
         def counted(ix, iy, rec=rec):
             if rec.counted is None or rec.counted.shape != np.shape(ix):
-                raise ConfigError("replayed update reads other cells than the recorded one: settings differ")
+                raise ConfigError(
+                    'replayed update reads other cells than the recorded one: settings differ'
+                )
             return rec.counted
 
         seen = (lambda ix, iy, rec=rec: rec.seen) if rec.seen is not None else None

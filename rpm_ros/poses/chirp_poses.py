@@ -1,15 +1,25 @@
 """The radar's pose at every chirp of a frame (docs/method.md)."""
+
 from __future__ import annotations
 
 import numpy as np
-
 from rpm_ros.poses.interpolation import PoseTrack
 from rpm_ros.radar.profile import ChirpProfile
 
 
-def chirp_radar_poses(track: PoseTrack, frame_stamp: float, profile: ChirpProfile, body_T_radar: np.ndarray,
-                      max_gap: float, time_offset: float = 0.0, interpolation: str = "cubic") -> np.ndarray:
-    """world_T_radar (loops, slots, 4, 4) at each chirp's start; raises PoseError when not bracketed.
+def chirp_radar_poses(
+    track: PoseTrack,
+    frame_stamp: float,
+    profile: ChirpProfile,
+    body_T_radar: np.ndarray,
+    max_gap: float,
+    time_offset: float = 0.0,
+    interpolation: str = 'cubic',
+) -> np.ndarray:
+    """
+    world_T_radar (loops, slots, 4, 4) at each chirp's start.
+
+    Raises PoseError when not bracketed.
 
     ``frame_stamp`` [s] is the frame start on the radar clock; ``time_offset``
     [s] converts it to the odometry clock; ``interpolation``: see :meth:`PoseTrack.at`.
@@ -27,5 +37,9 @@ def extrinsic_matrix(extrinsic_T, extrinsic_R) -> np.ndarray:
 
 
 def mid_frame_pose(radar_poses: np.ndarray) -> np.ndarray:
-    """The frame's reference pose: loop ``L // 2``, TX slot ``S // 2`` of world_T_radar (L, S, 4, 4)."""
+    """
+    Return the frame's reference pose.
+
+    Loop ``L // 2``, TX slot ``S // 2`` of world_T_radar (L, S, 4, 4).
+    """
     return radar_poses[radar_poses.shape[0] // 2, radar_poses.shape[1] // 2]

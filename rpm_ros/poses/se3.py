@@ -1,4 +1,5 @@
 """Small SE(3) helpers on numpy arrays: rotations, quaternions (x, y, z, w), 4x4 transforms."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -9,15 +10,28 @@ def rot_z(yaw: np.ndarray | float) -> np.ndarray:
     yaw = np.asarray(yaw, dtype=np.float64)
     c, s = np.cos(yaw), np.sin(yaw)
     z, o = np.zeros_like(yaw), np.ones_like(yaw)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+    return np.stack(
+        [np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2
+    )
 
 
 def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """Rotation matrix from roll, pitch, yaw [rad] (R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    cr, sr, cp, sp, cy, sy = (
+        np.cos(roll),
+        np.sin(roll),
+        np.cos(pitch),
+        np.sin(pitch),
+        np.cos(yaw),
+        np.sin(yaw),
+    )
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def transform(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
@@ -34,16 +48,16 @@ def invert(T: np.ndarray) -> np.ndarray:
     """Inverse of (..., 4, 4) rigid transforms."""
     R = T[..., :3, :3]
     Rt = np.swapaxes(R, -1, -2)
-    return transform(Rt, -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3]))
+    return transform(Rt, -np.einsum('...ij,...j->...i', Rt, T[..., :3, 3]))
 
 
 def apply(T: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Apply (..., 4, 4) transforms to (..., 3) points (broadcasting)."""
-    return np.einsum("...ij,...j->...i", T[..., :3, :3], points) + T[..., :3, 3]
+    return np.einsum('...ij,...j->...i', T[..., :3, :3], points) + T[..., :3, 3]
 
 
 def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Unit quaternions (x, y, z, w) of (..., 3, 3) rotations, w >= 0."""
+    """Return unit quaternions (x, y, z, w) of (..., 3, 3) rotations, w >= 0."""
     R = np.asarray(R, dtype=np.float64)
     m = R.reshape(-1, 3, 3)
     q = np.empty((len(m), 4))
@@ -51,14 +65,19 @@ def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
         tr = np.trace(r)
         if tr > 0:
             s = 2.0 * np.sqrt(tr + 1.0)
-            q[i] = [(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, 0.25 * s]
+            q[i] = [
+                (r[2, 1] - r[1, 2]) / s,
+                (r[0, 2] - r[2, 0]) / s,
+                (r[1, 0] - r[0, 1]) / s,
+                0.25 * s,
+            ]
         else:
             k = int(np.argmax(np.diag(r)))
-            j, l = (k + 1) % 3, (k + 2) % 3
-            s = 2.0 * np.sqrt(1.0 + r[k, k] - r[j, j] - r[l, l])
+            j, h = (k + 1) % 3, (k + 2) % 3
+            s = 2.0 * np.sqrt(1.0 + r[k, k] - r[j, j] - r[h, h])
             v = np.empty(3)
-            v[k], v[j], v[l] = 0.25 * s, (r[j, k] + r[k, j]) / s, (r[l, k] + r[k, l]) / s
-            q[i] = [*v, (r[l, j] - r[j, l]) / s]
+            v[k], v[j], v[h] = 0.25 * s, (r[j, k] + r[k, j]) / s, (r[h, k] + r[k, h]) / s
+            q[i] = [*v, (r[h, j] - r[j, h]) / s]
     q *= np.where(q[:, 3:] < 0, -1.0, 1.0)
     return q.reshape(R.shape[:-2] + (4,))
 
@@ -68,10 +87,14 @@ def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, dtype=np.float64)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     x, y, z, w = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, u: np.ndarray) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""The radar layer: what the TI MMWCAS cascade records and how to read it.
+"""
+The radar layer: what the TI MMWCAS cascade records and how to read it.
 
 - :mod:`.profile`: chirp profile from ``*.mmwave.json`` and derived timing.
 - :mod:`.antenna`: TX/RX positions, firing order, RX permutation, subsets.

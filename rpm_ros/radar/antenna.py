@@ -1,4 +1,5 @@
-"""Antenna layout of the MMWCAS-RF-EVM cascade board (TI's layout).
+"""
+Antenna layout of the MMWCAS-RF-EVM cascade board (TI's layout).
 
 Radar frame: x boresight, y left, z up. Positions are derived from the
 half-wavelength grid indices that TI documents, mapped to metres the way the
@@ -12,26 +13,33 @@ Indexing conventions used throughout rpm_ros:
   RX into the array order whose azimuth positions are 0-3, 11-14, 46-49, 50-53.
 - TX id ``i`` belongs to chip ``i // 3`` (the master carries the elevation TX).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-
 from rpm_ros.errors import ConfigError
 
+
 HALF_WAVELENGTH = 1.953125e-3  # [m] grid pitch of the reference's metric offsets
-CHIP_NAMES = ("master", "slave1", "slave2", "slave3")
+CHIP_NAMES = ('master', 'slave1', 'slave2', 'slave3')
 TX_AZIMUTH_BY_ID = (11, 10, 9, 32, 28, 24, 20, 16, 12, 8, 4, 0)
 TX_ELEVATION_BY_ID = (6, 4, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0)
 RX_AZIMUTH_BY_RAW = (11, 12, 13, 14, 50, 51, 52, 53, 46, 47, 48, 49, 0, 1, 2, 3)
 RX_PERMUTATION = (12, 13, 14, 15, 0, 1, 2, 3, 8, 9, 10, 11, 4, 5, 6, 7)
 _TX_Y0, _RX_Y0, _RX_Z = 16, 31, -34  # grid offsets reproducing the reference's mm values
-PATTERN_EXPONENT = 0.75  # one-way amplitude pattern cos(azimuth)^0.75: about +-60 deg two-way 6 dB width
+PATTERN_EXPONENT = (
+    0.75  # one-way amplitude pattern cos(azimuth)^0.75: about +-60 deg two-way 6 dB width
+)
 
 
 def antenna_pattern(cos_azimuth: np.ndarray) -> np.ndarray:
-    """One-way amplitude pattern of a board antenna [1] for the cosine of the azimuth; zero behind the board."""
+    """
+    One-way amplitude pattern of a board antenna [1] for the cosine of the azimuth.
+
+    Zero behind the board.
+    """
     return np.clip(cos_azimuth, 0.0, 1.0) ** PATTERN_EXPONENT
 
 
@@ -42,7 +50,8 @@ def tx_id_of_slot(slot: int) -> int:
 
 @dataclass(frozen=True)
 class AntennaLayout:
-    """Which chips, TX slots and RX channels of the cascade take part.
+    """
+    Which chips, TX slots and RX channels of the cascade take part.
 
     ``chips``: chip indices recorded (0 master .. 3 slave3). ``tx_slots`` and
     ``rx``: slots and raw RX indices used; ``None`` selects all those that
@@ -54,19 +63,31 @@ class AntennaLayout:
     rx: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
-        if not self.chips or any(c not in range(4) for c in self.chips) or len(set(self.chips)) != len(self.chips):
-            raise ConfigError(f"antenna.chips must be distinct indices in 0..3, found {self.chips}")
-        for name, allowed in (("tx_slots", self.chip_tx_slots()), ("rx", self.chip_rx())):
+        if (
+            not self.chips
+            or any(c not in range(4) for c in self.chips)
+            or len(set(self.chips)) != len(self.chips)
+        ):
+            raise ConfigError(
+                f'antenna.chips must be distinct indices in 0..3, found {self.chips}'
+            )
+        for name, allowed in (('tx_slots', self.chip_tx_slots()), ('rx', self.chip_rx())):
             chosen = getattr(self, name)
             if chosen is not None and (not chosen or any(v not in allowed for v in chosen)):
-                raise ConfigError(f"antenna.{name} must be a non-empty subset of {list(allowed)} "
-                                  f"(those of chips {list(self.chips)}), found {list(chosen)}")
+                raise ConfigError(
+                    f'antenna.{name} must be a non-empty subset of {list(allowed)} '
+                    f'(those of chips {list(self.chips)}), found {list(chosen)}'
+                )
 
     @classmethod
-    def devices(cls, n: int) -> "AntennaLayout":
-        """The first ``n`` chips (1..4) with their own TX and RX, as in the paper's ablation."""
+    def devices(cls, n: int) -> 'AntennaLayout':
+        """
+        Return the first ``n`` chips (1..4) with their own TX and RX.
+
+        As in the paper's ablation.
+        """
         if n not in (1, 2, 3, 4):
-            raise ConfigError(f"number of devices must be 1..4, found {n}")
+            raise ConfigError(f'number of devices must be 1..4, found {n}')
         return cls(chips=tuple(range(n)))
 
     def chip_tx_slots(self) -> tuple[int, ...]:
@@ -79,7 +100,9 @@ class AntennaLayout:
 
     def selected_tx_slots(self) -> np.ndarray:
         """TX slots used, ascending."""
-        return np.array(sorted(self.tx_slots if self.tx_slots is not None else self.chip_tx_slots()))
+        return np.array(
+            sorted(self.tx_slots if self.tx_slots is not None else self.chip_tx_slots())
+        )
 
     def selected_rx(self) -> np.ndarray:
         """Raw RX indices used, ascending."""
@@ -111,7 +134,10 @@ def virtual_azimuth_index() -> np.ndarray:
 
 
 def aperture_taper(azimuth_index: np.ndarray) -> np.ndarray:
-    """Per-channel weights that make the array's azimuth aperture a Hann window; mean 1 over the channels given.
+    """
+    Per-channel weights that make the array's azimuth aperture a Hann window.
+
+    Mean 1 over the channels given.
 
     ``azimuth_index``: each channel's virtual azimuth index [half wavelengths]
     (any shape). The cascade's virtual array repeats some positions up to
@@ -136,7 +162,8 @@ def virtual_elevation_index() -> np.ndarray:
 
 
 def virtual_positions() -> np.ndarray:
-    """Virtual element positions ``p_tx + p_rx``, shape (12 slots, 16 raw RX, 3) [m].
+    """
+    Virtual element positions ``p_tx + p_rx``, shape (12 slots, 16 raw RX, 3) [m].
 
     The far-field phase of a (TX, RX) pair is that of a monostatic element at
     half this vector; the array's geometry is this sum.
@@ -145,7 +172,8 @@ def virtual_positions() -> np.ndarray:
 
 
 def unique_azimuth_channels() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The elevation-0 channels forming the 86-element uniform linear array.
+    """
+    Return the elevation-0 channels forming the 86-element uniform linear array.
 
     Returns (slots, raw rx, azimuth index), each of length 86, sorted by
     azimuth index; where two channels share a position the first found wins.

@@ -1,4 +1,5 @@
-"""Reading MMWCAS capture folders (docs/dataset.md).
+"""
+Reading MMWCAS capture folders (docs/dataset.md).
 
 A capture folder holds, per chip, ``<chip>_NNNN_data.bin`` and
 ``<chip>_NNNN_idx.bin`` (chip = master, slave1, slave2, slave3; NNNN counts
@@ -10,23 +11,24 @@ chirps in firing order (loop-major, then TX slot), RX in raw order
 ``4 * chip + local RX`` over the chips present, samples fastest. The int16
 I/Q form :meth:`Capture.frame_iq` has shape ``(loops, slots, rx, samples, 2)``.
 """
+
 from __future__ import annotations
 
-import re
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+import re
+import warnings
 
 import numpy as np
-
 from rpm_ros.errors import CaptureError
 from rpm_ros.radar.antenna import CHIP_NAMES
 from rpm_ros.radar.idx_file import FrameIndex, read_idx
 from rpm_ros.radar.profile import ChirpProfile
 
-FILE_PATTERN = re.compile(r"^(master|slave1|slave2|slave3)_(\d{4})_(data|idx)\.bin$")
-START_TIME_FILE = "start_time.txt"
-_TICK_UNITS = {"us": 1e-6, "ns": 1e-9}
+
+FILE_PATTERN = re.compile(r'^(master|slave1|slave2|slave3)_(\d{4})_(data|idx)\.bin$')
+START_TIME_FILE = 'start_time.txt'
+_TICK_UNITS = {'us': 1e-6, 'ns': 1e-9}
 
 
 @dataclass
@@ -41,12 +43,19 @@ class _Segment:
 
 
 def find_profile(folder: Path, problems: list[str] | None = None) -> ChirpProfile | None:
-    """The chirp profile of the single ``*.mmwave.json`` in ``folder``, or ``None`` if there is none; what the
-    file leaves to assumption (no chirp table) is appended to ``problems``."""
-    found = sorted(folder.glob("*.mmwave.json"))
+    """
+    Return the chirp profile of the single ``*.mmwave.json`` in ``folder``.
+
+    Or ``None`` if there is none; what the file leaves to assumption (no chirp table) is appended
+    to ``problems``.
+    """
+    found = sorted(folder.glob('*.mmwave.json'))
     if len(found) > 1:
-        raise CaptureError(f"{folder}: found {len(found)} *.mmwave.json files ({', '.join(p.name for p in found)}); "
-                           "pass the chirp configuration explicitly")
+        raise CaptureError(
+            f'{folder}: found {len(found)} *.mmwave.json files '
+            f'({", ".join(p.name for p in found)}); '
+            'pass the chirp configuration explicitly'
+        )
     return ChirpProfile.from_mmwave_json(found[0], problems) if found else None
 
 
@@ -56,12 +65,15 @@ def read_start_time(path: Path) -> float:
         token = path.read_text().split()[-1]
         return float(token)
     except (IndexError, ValueError):
-        raise CaptureError(f"{path}: expected the capture start time in seconds (a number), "
-                           f"found {path.read_text()[:60]!r}") from None
+        raise CaptureError(
+            f'{path}: expected the capture start time in seconds (a number), '
+            f'found {path.read_text()[:60]!r}'
+        ) from None
 
 
 class Capture:
-    """An MMWCAS capture folder, memory-mapped.
+    """
+    An MMWCAS capture folder, memory-mapped.
 
     ``profile``: the chirp profile; by default the folder's ``*.mmwave.json``,
     else the paper's default (noted in :attr:`problems`). ``start_time`` [s]:
@@ -69,21 +81,36 @@ class Capture:
     in the folder, else 0 (noted in :attr:`problems`).
     """
 
-    def __init__(self, folder: str | Path, profile: ChirpProfile | None = None,
-                 start_time: float | None = None) -> None:
+    def __init__(
+        self,
+        folder: str | Path,
+        profile: ChirpProfile | None = None,
+        start_time: float | None = None,
+    ) -> None:
         self.folder = Path(folder)
         if not self.folder.is_dir():
-            raise CaptureError(f"{self.folder}: capture folder not found")
+            raise CaptureError(f'{self.folder}: capture folder not found')
         self.problems: list[str] = []
-        self.profile = profile or find_profile(self.folder, self.problems) or self._default_profile()
+        self.profile = (
+            profile or find_profile(self.folder, self.problems) or self._default_profile()
+        )
         files = self._discover()
         self.chips = tuple(sorted(files))
-        self._segments = {chip: [self._open_segment(chip, seq, paths) for seq, paths in sorted(files[chip].items())]
-                          for chip in self.chips}
+        self._segments = {
+            chip: [
+                self._open_segment(chip, seq, paths) for seq, paths in sorted(files[chip].items())
+            ]
+            for chip in self.chips
+        }
         self._check_chips_agree()
-        self._locations = [(k, j) for k, seg in enumerate(self._segments[self.chips[0]]) for j in range(seg.frames)]
+        self._locations = [
+            (k, j)
+            for k, seg in enumerate(self._segments[self.chips[0]])
+            for j in range(seg.frames)
+        ]
         self.board_timestamps = np.concatenate(
-            [seg.index.timestamps[:seg.frames] for seg in self._segments[self.chips[0]]])
+            [seg.index.timestamps[: seg.frames] for seg in self._segments[self.chips[0]]]
+        )
         self.tick = self._detect_tick_unit()
         self.start_time = self._resolve_start_time(start_time)
         rel = (self.board_timestamps - (self.board_timestamps[0] if len(self) else 0)) * self.tick
@@ -96,11 +123,16 @@ class Capture:
     @property
     def files(self) -> list[Path]:
         """Every data and index file used, in chip then split order."""
-        return [p for chip in self.chips for seg in self._segments[chip] for p in (seg.data_path, seg.index.path)]
+        return [
+            p
+            for chip in self.chips
+            for seg in self._segments[chip]
+            for p in (seg.data_path, seg.index.path)
+        ]
 
     @property
     def num_rx(self) -> int:
-        """Number of RX channels in a frame (4 per chip present)."""
+        """Return number of RX channels in a frame (4 per chip present)."""
         return 4 * len(self.chips)
 
     @property
@@ -110,38 +142,47 @@ class Capture:
         return (p.num_loops, p.n_tx_slots, self.num_rx, p.num_samples)
 
     def frame_iq(self, i: int) -> np.ndarray:
-        """Frame ``i`` as C-contiguous int16 I/Q, shape (loops, slots, rx, samples, 2).
+        """
+        Frame ``i`` as C-contiguous int16 I/Q, shape (loops, slots, rx, samples, 2).
 
-        One copy per chip out of the memory map, each I/Q pair moved as one 32-bit unit (a tenth of the
-        time of moving the int16 halves apart)."""
+        One copy per chip out of the memory map, each I/Q pair moved as one 32-bit unit (a tenth of
+        the time of moving the int16 halves apart).
+        """
         loops, slots, rx, samples = self.frame_shape
-        out = np.empty((loops, slots, rx, samples, 2), dtype="<i2")
-        pairs = out.view("<i4")[..., 0]                                    # (loops, slots, rx, samples)
+        out = np.empty((loops, slots, rx, samples, 2), dtype='<i2')
+        pairs = out.view('<i4')[..., 0]  # (loops, slots, rx, samples)
         for k, words in enumerate(self._chip_words(i)):
-            pairs[:, :, 4 * k:4 * k + 4] = words.view("<i4")[..., 0].transpose(0, 1, 3, 2)
+            pairs[:, :, 4 * k: 4 * k + 4] = words.view('<i4')[..., 0].transpose(0, 1, 3, 2)
         return out
 
     def _chip_words(self, i: int) -> list[np.ndarray]:
-        """Frame ``i`` of each recorded chip, memory-mapped: (loops, slots, samples, 4 rx, 2) int16 each."""
+        """
+        Frame ``i`` of each recorded chip, memory-mapped.
+
+        (loops, slots, samples, 4 rx, 2) int16 each.
+        """
         if not -len(self) <= i < len(self):
-            raise IndexError(f"{self.folder}: frame {i} out of range, the capture has {len(self)} frames")
+            raise IndexError(
+                f'{self.folder}: frame {i} out of range, the capture has {len(self)} frames'
+            )
         k, j = self._locations[i]
         p = self.profile
         per_chip = []
         for chip in self.chips:
             seg = self._segments[chip][k]
             if seg.mmap is None:
-                seg.mmap = np.memmap(seg.data_path, dtype="<i2", mode="r")
+                seg.mmap = np.memmap(seg.data_path, dtype='<i2', mode='r')
             start = int(seg.index.offsets[j]) // 2
-            words = seg.mmap[start:start + p.frame_bytes_per_chip // 2]
+            words = seg.mmap[start: start + p.frame_bytes_per_chip // 2]
             per_chip.append(words.reshape(p.num_loops, p.n_tx_slots, p.num_samples, 4, 2))
         return per_chip
 
     def frame(self, i: int) -> np.ndarray:
-        """Frame ``i`` as C-contiguous complex64, shape (loops, slots, rx, samples).
+        """
+        Frame ``i`` as C-contiguous complex64, shape (loops, slots, rx, samples).
 
-        Each chip's samples go straight from the memory map into their place (C, ``sar/backproject.c``)
-        where the kernels are built; otherwise through :meth:`frame_iq`.
+        Each chip's samples go straight from the memory map into their place (C,
+        ``sar/backproject.c``) where the kernels are built; otherwise through :meth:`frame_iq`.
         """
         from rpm_ros.sar import native
 
@@ -150,26 +191,32 @@ class Capture:
         chips = self._chip_words(i)
         out = np.empty(self.frame_shape, np.complex64)
         for k, words in enumerate(chips):
-            native.iq_to_complex(words.transpose(0, 1, 3, 2, 4), out[:, :, 4 * k:4 * k + 4], threads=2)
+            native.iq_to_complex(
+                words.transpose(0, 1, 3, 2, 4), out[:, :, 4 * k: 4 * k + 4], threads=2
+            )
         return out
 
     def summary(self) -> dict:
-        """A JSON-ready description (what ``rpm-ros capture-info`` prints)."""
+        """Return a JSON-ready description (what ``rpm-ros capture-info`` prints)."""
         period = float(np.median(np.diff(self.timestamps))) if len(self) > 1 else None
-        return {"folder": str(self.folder),
-                "chips": [CHIP_NAMES[c] for c in self.chips],
-                "files": [p.name for p in self.files],
-                "frames": len(self),
-                "chirp_config": self.profile.summary(),
-                "first_stamp": float(self.timestamps[0]) if len(self) else None,
-                "last_stamp": float(self.timestamps[-1]) if len(self) else None,
-                "frame_period": period,
-                "timestamp_unit": next(k for k, v in _TICK_UNITS.items() if v == self.tick),
-                "problems": list(self.problems)}
+        return {
+            'folder': str(self.folder),
+            'chips': [CHIP_NAMES[c] for c in self.chips],
+            'files': [p.name for p in self.files],
+            'frames': len(self),
+            'chirp_config': self.profile.summary(),
+            'first_stamp': float(self.timestamps[0]) if len(self) else None,
+            'last_stamp': float(self.timestamps[-1]) if len(self) else None,
+            'frame_period': period,
+            'timestamp_unit': next(k for k, v in _TICK_UNITS.items() if v == self.tick),
+            'problems': list(self.problems),
+        }
 
     # --- opening --------------------------------------------------------
     def _default_profile(self) -> ChirpProfile:
-        self.problems.append(f"{self.folder}: no *.mmwave.json; assumed the paper's default chirp profile")
+        self.problems.append(
+            f"{self.folder}: no *.mmwave.json; assumed the paper's default chirp profile"
+        )
         return ChirpProfile()
 
     def _discover(self) -> dict[int, dict[int, dict[str, Path]]]:
@@ -180,58 +227,81 @@ class Capture:
                 chip = CHIP_NAMES.index(m.group(1))
                 files.setdefault(chip, {}).setdefault(int(m.group(2)), {})[m.group(3)] = path
         if not files:
-            raise CaptureError(f"{self.folder}: no MMWCAS files (expected master_0000_data.bin and "
-                               "master_0000_idx.bin, and slave1..3 files for a cascade)")
+            raise CaptureError(
+                f'{self.folder}: no MMWCAS files (expected master_0000_data.bin and '
+                'master_0000_idx.bin, and slave1..3 files for a cascade)'
+            )
         chips = sorted(files)
         if chips != list(range(len(chips))):
             missing = [CHIP_NAMES[c] for c in range(max(chips) + 1) if c not in files]
-            raise CaptureError(f"{self.folder}: missing chip files for {', '.join(missing)}; found "
-                               f"{', '.join(CHIP_NAMES[c] for c in chips)} (a capture of n chips holds the first n "
-                               f"of {', '.join(CHIP_NAMES)})")
+            raise CaptureError(
+                f'{self.folder}: missing chip files for {", ".join(missing)}; found '
+                f'{", ".join(CHIP_NAMES[c] for c in chips)} (a capture of n chips holds the first '
+                'n '
+                f'of {", ".join(CHIP_NAMES)})'
+            )
         expected = sorted(files[0])
         for chip, seqs in files.items():
             if sorted(seqs) != expected:
-                raise CaptureError(f"{self.folder}: {CHIP_NAMES[chip]} has split files {sorted(seqs)}, "
-                                   f"master has {expected}")
+                raise CaptureError(
+                    f'{self.folder}: {CHIP_NAMES[chip]} has split files {sorted(seqs)}, '
+                    f'master has {expected}'
+                )
             for seq, kinds in seqs.items():
-                for kind in ("data", "idx"):
+                for kind in ('data', 'idx'):
                     if kind not in kinds:
-                        raise CaptureError(f"{self.folder}: {CHIP_NAMES[chip]}_{seq:04d}_{kind}.bin is missing "
-                                           f"(its {'idx' if kind == 'data' else 'data'} file is present)")
+                        raise CaptureError(
+                            f'{self.folder}: {CHIP_NAMES[chip]}_{seq:04d}_{kind}.bin is missing '
+                            f'(its {"idx" if kind == "data" else "data"} file is present)'
+                        )
         if expected != list(range(len(expected))):
-            raise CaptureError(f"{self.folder}: split files must be numbered 0000, 0001, ... without gaps, "
-                               f"found {[f'{s:04d}' for s in expected]}")
+            raise CaptureError(
+                f'{self.folder}: split files must be numbered 0000, 0001, ... without gaps, '
+                f'found {[f"{s:04d}" for s in expected]}'
+            )
         return files
 
     def _open_segment(self, chip: int, seq: int, paths: dict[str, Path]) -> _Segment:
-        data_path, index = paths["data"], read_idx(paths["idx"])
+        data_path, index = paths['data'], read_idx(paths['idx'])
         fb = self.profile.frame_bytes_per_chip
         size = data_path.stat().st_size
         n_idx = len(index.sizes)
         bad = np.flatnonzero(index.sizes != fb)
         if bad.size:
             p = self.profile
-            raise CaptureError(f"{index.path}: frame {int(bad[0])} has {int(index.sizes[bad[0]])} bytes, the chirp "
-                               f"profile expects {fb} ({p.num_samples} samples x {p.n_tx_slots} TX slots x "
-                               f"{p.num_loops} loops x 4 RX x I/Q x 2 bytes); check the *.mmwave.json")
+            raise CaptureError(
+                f'{index.path}: frame {int(bad[0])} has {int(index.sizes[bad[0]])} bytes, the '
+                'chirp '
+                f'profile expects {fb} ({p.num_samples} samples x {p.n_tx_slots} TX slots x '
+                f'{p.num_loops} loops x 4 RX x I/Q x 2 bytes); check the *.mmwave.json'
+            )
         off = np.flatnonzero(index.offsets != np.arange(n_idx) * fb)
         if off.size:
-            raise CaptureError(f"{index.path}: frame {int(off[0])} starts at byte {int(index.offsets[off[0]])} of "
-                               f"{data_path.name}, expected {int(off[0]) * fb} (frames stored back to back)")
+            raise CaptureError(
+                f'{index.path}: frame {int(off[0])} starts at byte {int(index.offsets[off[0]])} '
+                'of '
+                f'{data_path.name}, expected {int(off[0]) * fb} (frames stored back to back)'
+            )
         complete, rest = divmod(size, fb)
         if rest == 0 and complete == n_idx:
             if index.data_size != size:
-                raise CaptureError(f"{index.path}: header gives data size {index.data_size} bytes, "
-                                   f"{data_path.name} has {size}")
+                raise CaptureError(
+                    f'{index.path}: header gives data size {index.data_size} bytes, '
+                    f'{data_path.name} has {size}'
+                )
             return _Segment(data_path, index, complete)
         if rest and complete in (n_idx, n_idx - 1):
-            msg = (f"{data_path}: last frame truncated ({rest} of {fb} bytes); dropped it, "
-                   f"{complete} complete frames remain")
+            msg = (
+                f'{data_path}: last frame truncated ({rest} of {fb} bytes); dropped it, '
+                f'{complete} complete frames remain'
+            )
             warnings.warn(msg, stacklevel=3)
             self.problems.append(msg)
             return _Segment(data_path, index, complete, truncated=True)
-        raise CaptureError(f"{index.path}: lists {n_idx} frames of {fb} bytes, but {data_path.name} holds "
-                           f"{size / fb:.3f} frames ({size} bytes)")
+        raise CaptureError(
+            f'{index.path}: lists {n_idx} frames of {fb} bytes, but {data_path.name} holds '
+            f'{size / fb:.3f} frames ({size} bytes)'
+        )
 
     def _check_chips_agree(self) -> None:
         master = self._segments[0]
@@ -240,25 +310,32 @@ class Capture:
                 if a.frames == b.frames:
                     continue
                 if not (a.truncated or b.truncated):
-                    raise CaptureError(f"{self.folder}: chips disagree on the frame count of split {k:04d}: "
-                                       f"{a.data_path.name} has {a.frames}, {b.data_path.name} has {b.frames}")
+                    raise CaptureError(
+                        f'{self.folder}: chips disagree on the frame count of split {k:04d}: '
+                        f'{a.data_path.name} has {a.frames}, {b.data_path.name} has {b.frames}'
+                    )
                 n = min(a.frames, b.frames)
-                self.problems.append(f"{self.folder}: split {k:04d} truncated differently per chip; using the "
-                                     f"first {n} frames of every chip")
+                self.problems.append(
+                    f'{self.folder}: split {k:04d} truncated differently per chip; using the '
+                    f'first {n} frames of every chip'
+                )
                 for segs in self._segments.values():
                     segs[k].frames = n
 
     def _detect_tick_unit(self) -> float:
         if len(self) < 2:
-            return _TICK_UNITS["us"]
+            return _TICK_UNITS['us']
         step = float(np.median(np.diff(self.board_timestamps)))
         period = self.profile.frame_period
         for name, tick in _TICK_UNITS.items():
             if abs(step * tick / period - 1.0) < 0.25:
                 return tick
-        self.problems.append(f"{self.folder}: idx timestamps step by {step:g} ticks, which matches the frame period "
-                             f"{period} s neither in us nor in ns; assumed us")
-        return _TICK_UNITS["us"]
+        self.problems.append(
+            f'{self.folder}: idx timestamps step by {step:g} ticks, which matches the frame '
+            'period '
+            f'{period} s neither in us nor in ns; assumed us'
+        )
+        return _TICK_UNITS['us']
 
     def _resolve_start_time(self, start_time: float | None) -> float:
         if start_time is not None:
@@ -266,11 +343,16 @@ class Capture:
         path = self.folder / START_TIME_FILE
         if path.exists():
             return read_start_time(path)
-        self.problems.append(f"{self.folder}: no {START_TIME_FILE} and no start time given; stamps start at 0 s")
+        self.problems.append(
+            f'{self.folder}: no {START_TIME_FILE} and no start time given; stamps start at 0 s'
+        )
         return 0.0
 
 
 def complex_from_iq(iq: np.ndarray) -> np.ndarray:
-    """int16 I/Q pairs (..., 2) as C-contiguous complex64 (...): one float32 copy read as complex, no complex128
-    temporary."""
-    return iq.astype(np.float32, order="C").view(np.complex64)[..., 0]
+    """
+    int16 I/Q pairs (..., 2) as C-contiguous complex64 (...).
+
+    One float32 copy read as complex, no complex128 temporary.
+    """
+    return iq.astype(np.float32, order='C').view(np.complex64)[..., 0]

@@ -1,4 +1,5 @@
-"""Range spectrum of each chirp (docs/method.md).
+"""
+Range spectrum of each chirp (docs/method.md).
 
 Remove the sample mean, apply a Hann window, FFT zero-padded by an
 upsampling factor. With ``centred=True`` the spectrum is referred to the
@@ -7,19 +8,26 @@ bins of an off-bin tone are in phase and linear interpolation between bins
 does not null a target that falls mid-bin; the back-projection phase must
 then use :attr:`ChirpProfile.centre_sample_freq`.
 """
+
 from __future__ import annotations
 
 import functools
 
 import numpy as np
+from rpm_ros.radar.profile import ChirpProfile
 import scipy.fft
 
-from rpm_ros.radar.profile import ChirpProfile
 
-
-def range_spectrum(chirps: np.ndarray, upsample: int = 1, centred: bool = True, workers: int = 2,
-                   out: np.ndarray | None = None, row_gain: np.ndarray | None = None) -> np.ndarray:
-    """Range FFT over the last axis (samples); returns (..., N * upsample) complex64.
+def range_spectrum(
+    chirps: np.ndarray,
+    upsample: int = 1,
+    centred: bool = True,
+    workers: int = 2,
+    out: np.ndarray | None = None,
+    row_gain: np.ndarray | None = None,
+) -> np.ndarray:
+    """
+    Range FFT over the last axis (samples); returns (..., N * upsample) complex64.
 
     Normalised by the window's sum, so a tone of amplitude ``a`` [ADC counts]
     peaks at ``a``: spectrum values are in ADC counts of an equivalent tone.
@@ -35,7 +43,12 @@ def range_spectrum(chirps: np.ndarray, upsample: int = 1, centred: bool = True, 
 
     n = chirps.shape[-1]
     shape = chirps.shape[:-1] + (n * upsample,)
-    if out is None or out.shape != shape or out.dtype != np.complex64 or not out.flags.c_contiguous:
+    if (
+        out is None
+        or out.shape != shape
+        or out.dtype != np.complex64
+        or not out.flags.c_contiguous
+    ):
         out = np.empty(shape, np.complex64)
     if not native.available():
         out[...] = range_spectrum_numpy(chirps, upsample, centred, workers, row_gain)
@@ -49,12 +62,21 @@ def range_spectrum(chirps: np.ndarray, upsample: int = 1, centred: bool = True, 
     return out
 
 
-def range_spectrum_numpy(chirps: np.ndarray, upsample: int = 1, centred: bool = True, workers: int = 2,
-                         row_gain: np.ndarray | None = None) -> np.ndarray:
-    """:func:`range_spectrum` in numpy: remove the mean, window (and row gain), zero-pad, FFT, centre."""
+def range_spectrum_numpy(
+    chirps: np.ndarray,
+    upsample: int = 1,
+    centred: bool = True,
+    workers: int = 2,
+    row_gain: np.ndarray | None = None,
+) -> np.ndarray:
+    """
+    :func:`range_spectrum` in numpy.
+
+    Remove the mean, window (and row gain), zero-pad, FFT, centre.
+    """
     n = chirps.shape[-1]
     padded = np.zeros(chirps.shape[:-1] + (n * upsample,), np.complex64)
-    x = padded[..., :n]                      # in place: the mean removed, windowed, zero-padded
+    x = padded[..., :n]  # in place: the mean removed, windowed, zero-padded
     x[...] = chirps
     x -= x.mean(axis=-1, keepdims=True)
     x *= scaled_window(n)
@@ -68,7 +90,7 @@ def range_spectrum_numpy(chirps: np.ndarray, upsample: int = 1, centred: bool = 
 
 @functools.lru_cache(maxsize=8)
 def scaled_window(num_samples: int) -> np.ndarray:
-    """The Hann window divided by its sum (float32, read-only)."""
+    """Return the Hann window divided by its sum (float32, read-only)."""
     window = np.hanning(num_samples).astype(np.float32)
     window /= window.sum()
     window.setflags(write=False)
@@ -79,7 +101,9 @@ def scaled_window(num_samples: int) -> np.ndarray:
 def centring_ramp(num_samples: int, upsample: int = 1) -> np.ndarray:
     """Phase ramp ``exp(+j 2 pi k (N-1) / (2 N up))`` moving the time origin to mid-window."""
     k = np.arange(num_samples * upsample)
-    ramp = np.exp(2j * np.pi * k * (num_samples - 1) / (2.0 * num_samples * upsample)).astype(np.complex64)
+    ramp = np.exp(2j * np.pi * k * (num_samples - 1) / (2.0 * num_samples * upsample)).astype(
+        np.complex64
+    )
     ramp.setflags(write=False)
     return ramp
 

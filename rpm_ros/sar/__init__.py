@@ -1,1 +1,5 @@
-"""Incremental SAR back-projection (docs/method.md): tiles, field-of-view cells, kernels, the SAR map."""
+"""
+Incremental SAR back-projection (docs/method.md).
+
+tiles, field-of-view cells, kernels, the SAR map.
+"""

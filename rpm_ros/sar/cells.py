@@ -1,19 +1,31 @@
 """Which grid cells a radar frame back-projects onto: the SAR range and azimuth gates."""
+
 from __future__ import annotations
 
 import numpy as np
 
 
-def cells_in_fov(origin_xy: np.ndarray, boresight_yaw: float, range_min: float, range_max: float,
-                 fov_deg: float, resolution: float) -> tuple[np.ndarray, np.ndarray]:
-    """Global indices (ix, iy) of cells whose centres lie within the gates.
+def cells_in_fov(
+    origin_xy: np.ndarray,
+    boresight_yaw: float,
+    range_min: float,
+    range_max: float,
+    fov_deg: float,
+    resolution: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Global indices (ix, iy) of cells whose centres lie within the gates.
 
     ``origin_xy`` [m] and ``boresight_yaw`` [rad] are the radar's position and
     heading in the map frame; ranges [m]; ``fov_deg`` is the half angle.
     """
     x, y = float(origin_xy[0]), float(origin_xy[1])
-    ix = np.arange(int(np.floor((x - range_max) / resolution)), int(np.ceil((x + range_max) / resolution)) + 1)
-    iy = np.arange(int(np.floor((y - range_max) / resolution)), int(np.ceil((y + range_max) / resolution)) + 1)
+    ix = np.arange(
+        int(np.floor((x - range_max) / resolution)), int(np.ceil((x + range_max) / resolution)) + 1
+    )
+    iy = np.arange(
+        int(np.floor((y - range_max) / resolution)), int(np.ceil((y + range_max) / resolution)) + 1
+    )
     gx, gy = np.meshgrid(ix, iy)
     dx = (gx + 0.5) * resolution - x
     dy = (gy + 0.5) * resolution - y

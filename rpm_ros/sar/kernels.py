@@ -1,4 +1,5 @@
-"""Back-projection kernels (docs/method.md), one function for CPU and CUDA.
+"""
+Back-projection kernels (docs/method.md), one function for CPU and CUDA.
 
 For chirp-channels c and cells q, in frame-local float32 coordinates:
 ``d = (|p_tx - q| + |p_rx - q|) / 2`` (exact bistatic), fractional bin
@@ -11,19 +12,28 @@ The sum over chirp-channels comes back per cell; the caller adds it to the map.
 same arithmetic through ``torch.compile`` (one fused loop, no per-update
 intermediates in memory) when asked and available.
 """
+
 from __future__ import annotations
 
 import math
 
 import torch
 
+
 _COMPILED = {}
 
 
-def _kernel(spec_r: torch.Tensor, spec_i: torch.Tensor, tx: torch.Tensor, rx: torch.Tensor, cells: torch.Tensor,
-            inv_bin: float, turns_per_m: float) -> tuple[torch.Tensor, torch.Tensor]:
+def _kernel(
+    spec_r: torch.Tensor,
+    spec_i: torch.Tensor,
+    tx: torch.Tensor,
+    rx: torch.Tensor,
+    cells: torch.Tensor,
+    inv_bin: float,
+    turns_per_m: float,
+) -> tuple[torch.Tensor, torch.Tensor]:
     n_bins = spec_r.shape[1]
-    dt = torch.sqrt(((tx[:, None, :] - cells[None, :, :]) ** 2).sum(-1))     # (C, Q) [m]
+    dt = torch.sqrt(((tx[:, None, :] - cells[None, :, :]) ** 2).sum(-1))  # (C, Q) [m]
     dr = torch.sqrt(((rx[:, None, :] - cells[None, :, :]) ** 2).sum(-1))
     d = 0.5 * (dt + dr)
     k = d * inv_bin
@@ -43,11 +53,24 @@ def _kernel(spec_r: torch.Tensor, spec_i: torch.Tensor, tx: torch.Tensor, rx: to
 
 
 def backproject_eager(spec_r, spec_i, tx, rx, cells, inv_bin: float, turns_per_m: float):
-    """Reference implementation: sum over chirp-channels of the back-projected spectrum at each cell."""
+    """
+    Return reference implementation.
+
+    Sum over chirp-channels of the back-projected spectrum at each cell.
+    """
     return _kernel(spec_r, spec_i, tx, rx, cells, inv_bin, turns_per_m)
 
 
-def backproject(spec_r, spec_i, tx, rx, cells, inv_bin: float, turns_per_m: float, compile: bool = True):
+def backproject(
+    spec_r,
+    spec_i,
+    tx,
+    rx,
+    cells,
+    inv_bin: float,
+    turns_per_m: float,
+    compile: bool = True,  # noqa: A002
+):
     """As :func:`backproject_eager`, through ``torch.compile`` when ``compile``."""
     if not compile:
         return _kernel(spec_r, spec_i, tx, rx, cells, inv_bin, turns_per_m)

@@ -1,116 +1,190 @@
-"""The exact CPU back-projection kernel in C (``backproject.c``), built once with the system C compiler.
+"""
+The exact CPU back-projection kernel in C (``backproject.c``).
+
+Built once with the system C compiler.
 
 torch.compile on the CPU already needs a C compiler; this kernel uses the same one, through ctypes
-(no build step at install time, nothing added to the dependencies). The shared library is cached
-in ``$RPM_ROS_CACHE`` (default ``~/.cache/rpm_ros``) under a name that hashes the source, the
-flags, the compiler and its version and the CPU (x86 model and flags, ARM part and features), so an
-edited kernel, another compiler or another machine rebuilds it. It is built for the CPU it runs on
-(``-march=native``, else ``-mcpu=native``, else the compiler's default target: AVX-512, else AVX2 with
-FMA, else scalar code); ``$RPM_ROS_KERNEL_FLAGS`` replaces those targets, for example
+(no build step at install time, nothing added to the dependencies). The shared library is cached in
+``$RPM_ROS_CACHE`` (default ``~/.cache/rpm_ros``) under a name that hashes the source, the flags,
+the compiler and its version and the CPU (x86 model and flags, ARM part and features), so an edited
+kernel, another compiler or another machine rebuilds it. It is built for the CPU it runs on
+(``-march=native``, else ``-mcpu=native``, else the compiler's default target: AVX-512, else AVX2
+with FMA, else scalar code); ``$RPM_ROS_KERNEL_FLAGS`` replaces those targets, for example
 ``-march=x86-64-v3`` for AVX2 on a CPU that has AVX-512. Cells are split between
 ``torch.get_num_threads()`` threads; ctypes releases the GIL while the kernel runs.
 
 :func:`available` tells whether the kernel could be built; :func:`build_error` says why not.
 """
+
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 import ctypes
 import hashlib
 import os
+from pathlib import Path
 import platform
 import shutil
 import subprocess
 import tempfile
 import threading
-from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import numpy as np
 
-SOURCE = Path(__file__).with_name("backproject.c")
-FLAGS = ["-O3", "-fno-math-errno", "-fno-trapping-math", "-fPIC", "-shared"]
-TARGETS = ("-march=native", "-mcpu=native", "")   # tried in turn unless $RPM_ROS_KERNEL_FLAGS names one
-TILE = 256                      # cells per tile in backproject.c: thread chunks are whole tiles
-MAX_NU = 1024                   # Doppler points per group plane, MAX_NU in backproject.c
+
+SOURCE = Path(__file__).with_name('backproject.c')
+FLAGS = ['-O3', '-fno-math-errno', '-fno-trapping-math', '-fPIC', '-shared']
+TARGETS = (
+    '-march=native',
+    '-mcpu=native',
+    '',
+)  # tried in turn unless $RPM_ROS_KERNEL_FLAGS names one
+TILE = 256  # cells per tile in backproject.c: thread chunks are whole tiles
+MAX_NU = 1024  # Doppler points per group plane, MAX_NU in backproject.c
 
 _lock = threading.Lock()
 _state: dict = {}
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("RPM_ROS_CACHE") or Path.home() / ".cache" / "rpm_ros")
+    return Path(os.environ.get('RPM_ROS_CACHE') or Path.home() / '.cache' / 'rpm_ros')
 
 
-CPU_FIELDS = ("model name", "flags", "CPU implementer", "CPU architecture", "CPU variant", "CPU part",
-              "CPU revision", "Features")   # x86 and ARM: what tells one CPU's instruction set from another's
+CPU_FIELDS = (
+    'model name',
+    'flags',
+    'CPU implementer',
+    'CPU architecture',
+    'CPU variant',
+    'CPU part',
+    'CPU revision',
+    'Features',
+)  # x86 and ARM: what tells one CPU's instruction set from another's
 
 
 def cpu_tag(cpuinfo: str | None = None) -> str:
-    """What identifies this CPU for the kernel cache: the machine and every :data:`CPU_FIELDS` line of
-    ``/proc/cpuinfo`` (``cpuinfo``: its text; read when None)."""
+    """
+    Return what identifies this CPU for the kernel cache.
+
+    The machine and every :data:`CPU_FIELDS` line of ``/proc/cpuinfo`` (``cpuinfo``: its text; read
+    when None).
+    """
     if cpuinfo is None:
         try:
-            cpuinfo = Path("/proc/cpuinfo").read_text()
+            cpuinfo = Path('/proc/cpuinfo').read_text()
         except OSError:
-            cpuinfo = ""
-    lines = sorted({line.strip() for line in cpuinfo.splitlines() if line.split(":")[0].strip() in CPU_FIELDS})
-    return platform.machine() + "\n" + "\n".join(lines)
+            cpuinfo = ''
+    lines = sorted(
+        {line.strip() for line in cpuinfo.splitlines() if line.split(':')[0].strip() in CPU_FIELDS}
+    )
+    return platform.machine() + '\n' + '\n'.join(lines)
 
 
 def _compiler_version(compiler: str) -> str:
     try:
-        done = subprocess.run([compiler, "--version"], capture_output=True, text=True, timeout=30)
-        return done.stdout.splitlines()[0] if done.stdout else ""
+        done = subprocess.run([compiler, '--version'], capture_output=True, text=True, timeout=30)
+        return done.stdout.splitlines()[0] if done.stdout else ''
     except (OSError, subprocess.SubprocessError):
-        return ""
+        return ''
 
 
 def targets() -> list[str]:
-    """Target flags to try, in order: ``$RPM_ROS_KERNEL_FLAGS`` alone where set, else ``-march=native``, then
-    ``-mcpu=native`` (compilers that reject -march=native on AArch64), then none (the compiler's default)."""
-    given = os.environ.get("RPM_ROS_KERNEL_FLAGS")
+    """
+    Target flags to try, in order.
+
+    ``$RPM_ROS_KERNEL_FLAGS`` alone where set, else ``-march=native``, then ``-mcpu=native``
+    (compilers that reject -march=native on AArch64), then none (the compiler's default).
+    """
+    given = os.environ.get('RPM_ROS_KERNEL_FLAGS')
     return [given] if given else list(TARGETS)
 
 
 def _build() -> ctypes.CDLL:
-    compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    compiler = os.environ.get('CC') or shutil.which('cc') or shutil.which('gcc')
     if compiler is None:
-        raise OSError("no C compiler found (set CC, or install gcc)")
+        raise OSError('no C compiler found (set CC, or install gcc)')
     if not shutil.which(compiler):
-        raise OSError(f"the C compiler {compiler!r} (CC) is not an executable; set CC, or install gcc")
+        raise OSError(
+            f'the C compiler {compiler!r} (CC) is not an executable; set CC, or install gcc'
+        )
     version, errors = _compiler_version(compiler), []
     for target in targets():
         flags = FLAGS + target.split()
-        key = hashlib.sha256(SOURCE.read_bytes() + " ".join(flags).encode() + compiler.encode() + version.encode()
-                             + cpu_tag().encode()).hexdigest()[:16]
-        lib = cache_dir() / f"backproject-{key}.so"
+        key = hashlib.sha256(
+            SOURCE.read_bytes()
+            + ' '.join(flags).encode()
+            + compiler.encode()
+            + version.encode()
+            + cpu_tag().encode()
+        ).hexdigest()[:16]
+        lib = cache_dir() / f'backproject-{key}.so'
         if not lib.exists():
             try:
                 lib.parent.mkdir(parents=True, exist_ok=True)
             except OSError as exc:
-                raise OSError(f"cannot create the kernel cache folder {lib.parent} ({exc.strerror}); "
-                              "set RPM_ROS_CACHE to a writable folder") from exc
+                raise OSError(
+                    f'cannot create the kernel cache folder {lib.parent} ({exc.strerror}); '
+                    'set RPM_ROS_CACHE to a writable folder'
+                ) from exc
             with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
                 part = Path(tmp) / lib.name
-                done = subprocess.run([compiler, *flags, "-o", str(part), str(SOURCE), "-lm"], capture_output=True,
-                                      text=True)
+                done = subprocess.run(
+                    [compiler, *flags, '-o', str(part), str(SOURCE), '-lm'],
+                    capture_output=True,
+                    text=True,
+                )
                 if done.returncode != 0:
-                    errors.append(f"{target or '(no target flag)'}: {done.stderr.strip()[-300:]}")
+                    errors.append(f'{target or "(no target flag)"}: {done.stderr.strip()[-300:]}')
                     continue
-                os.replace(part, lib)      # atomic: concurrent builders never load a half-written library
-        _state["flags"] = target
+                os.replace(
+                    part, lib
+                )  # atomic: concurrent builders never load a half-written library
+        _state['flags'] = target
         break
     else:
-        raise OSError(f"{compiler} could not build {SOURCE} with any target flag: " + "; ".join(errors))
+        raise OSError(
+            f'{compiler} could not build {SOURCE} with any target flag: ' + '; '.join(errors)
+        )
     dll = ctypes.CDLL(str(lib))
     f = dll.rpm_backproject
     ptr, i64, f32 = ctypes.c_void_p, ctypes.c_int64, ctypes.c_float
     f.argtypes = [ptr, i64, i64, ptr, ptr, ptr, i64, i64, f32, f32, ptr]
     f.restype = None
-    dll.rpm_group_dft.argtypes = [ptr, i64, i64, ptr, ptr, i64, i64, ptr, i64, i64, i64, i64, i64, ptr]
+    dll.rpm_group_dft.argtypes = [
+        ptr,
+        i64,
+        i64,
+        ptr,
+        ptr,
+        i64,
+        i64,
+        ptr,
+        i64,
+        i64,
+        i64,
+        i64,
+        i64,
+        ptr,
+    ]
     dll.rpm_group_dft.restype = ctypes.c_int
-    dll.rpm_backproject_grouped.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr, ptr, i64, i64, f32, f32, f32, f32,
-                                            f32, ptr]
+    dll.rpm_backproject_grouped.argtypes = [
+        ptr,
+        i64,
+        i64,
+        i64,
+        i64,
+        ptr,
+        ptr,
+        ptr,
+        i64,
+        i64,
+        f32,
+        f32,
+        f32,
+        f32,
+        f32,
+        ptr,
+    ]
     dll.rpm_backproject_grouped.restype = None
     dll.rpm_range_prep.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr, i64, ptr]
     dll.rpm_range_prep.restype = None
@@ -123,39 +197,41 @@ def _build() -> ctypes.CDLL:
 
 def _library():
     with _lock:
-        if "dll" not in _state and "error" not in _state:
+        if 'dll' not in _state and 'error' not in _state:
             try:
-                _state["dll"] = _build()
+                _state['dll'] = _build()
             except OSError as exc:
-                _state["error"] = str(exc)
-        return _state.get("dll")
+                _state['error'] = str(exc)
+        return _state.get('dll')
 
 
 def _loaded() -> ctypes.CDLL:
-    """The built library, or OSError saying why it could not be built."""
+    """Return the built library, or OSError saying why it could not be built."""
     dll = _library()
     if dll is None:
-        raise OSError(_state["error"])
+        raise OSError(_state['error'])
     return dll
 
 
 def available() -> bool:
-    """True when the C kernel is built (or could be built now)."""
+    """Return True when the C kernel is built (or could be built now)."""
     return _library() is not None
 
 
 def build_error() -> str | None:
     """Why the C kernel is unavailable, or None."""
     _library()
-    return _state.get("error")
+    return _state.get('error')
 
 
 def _pool(threads: int) -> ThreadPoolExecutor:
     with _lock:
-        pool = _state.get("pool")
-        if pool is None or _state.get("threads") != threads:
-            pool = _state["pool"] = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="rpm_bp")
-            _state["threads"] = threads
+        pool = _state.get('pool')
+        if pool is None or _state.get('threads') != threads:
+            pool = _state['pool'] = ThreadPoolExecutor(
+                max_workers=threads, thread_name_prefix='rpm_bp'
+            )
+            _state['threads'] = threads
         return pool
 
 
@@ -170,32 +246,46 @@ def _run_parts(bounds: list[int], fn) -> None:
     if len(bounds) == 2:
         fn(bounds[0], bounds[1])
     else:
-        list(_pool(len(bounds) - 1).map(lambda k: fn(bounds[k], bounds[k + 1]), range(len(bounds) - 1)))
+        list(
+            _pool(len(bounds) - 1).map(
+                lambda k: fn(bounds[k], bounds[k + 1]), range(len(bounds) - 1)
+            )
+        )
 
 
 _local = threading.local()
 
 
 def _scratch(shape: tuple[int, ...]) -> np.ndarray:
-    """A float32 work array of ``shape``, reused by this thread's next call (fresh pages cost ~20 ms per 85 MB)."""
+    """
+    Return a float32 work array of ``shape``.
+
+    Reused by this thread's next call (fresh pages cost ~20 ms per 85 MB).
+    """
     size = int(np.prod(shape))
-    buf = getattr(_local, "buf", None)
+    buf = getattr(_local, 'buf', None)
     if buf is None or buf.size < size:
         buf = _local.buf = np.empty(size, np.float32)
     return buf[:size].reshape(shape)
 
 
 def _over_cells(cells: np.ndarray, ranges: np.ndarray, threads: int, kernel) -> np.ndarray:
-    """Run ``kernel(sorted_cells_ptr, begin, end, out_ptr)`` over tiles of cells split between threads.
-
-    Cells go in order of ``ranges`` [m] (distance from the frame origin): a tile of cells then reads a
-    narrow band of every spectrum row, which stays in cache. Returns the (Q,) complex128 sums in the
-    callers' cell order.
     """
-    order = np.argsort(ranges, kind="stable")
+    Run ``kernel(sorted_cells_ptr, begin, end, out_ptr)`` over tiles.
+
+    Of cells split between threads.
+
+    Cells go in order of ``ranges`` [m] (distance from the frame origin): a tile of cells then
+    reads a narrow band of every spectrum row, which stays in cache. Returns the (Q,) complex128
+    sums in the callers' cell order.
+    """
+    order = np.argsort(ranges, kind='stable')
     ordered = np.ascontiguousarray(cells[order])
     out = np.zeros((len(cells), 2), np.float64)
-    _run_parts(_split(len(cells), threads, TILE), lambda a, b: kernel(ordered.ctypes.data, a, b, out.ctypes.data))
+    _run_parts(
+        _split(len(cells), threads, TILE),
+        lambda a, b: kernel(ordered.ctypes.data, a, b, out.ctypes.data),
+    )
     result = np.empty(len(cells), np.complex128)
     result[order] = out[:, 0] + 1j * out[:, 1]
     return result
@@ -203,88 +293,168 @@ def _over_cells(cells: np.ndarray, ranges: np.ndarray, threads: int, kernel) -> 
 
 def _ranges(cells: np.ndarray) -> np.ndarray:
     """Distance of each frame-local cell from the frame origin [m]."""
-    return np.sqrt(np.einsum("ij,ij->i", cells, cells))
+    return np.sqrt(np.einsum('ij,ij->i', cells, cells))
 
 
 def iq_to_complex(iq: np.ndarray, out: np.ndarray, threads: int = 1) -> None:
-    """``out[...] = iq[..., 0] + 1j iq[..., 1]`` (``backproject.c``, rpm_iq_to_complex).
+    """
+    ``out[...] = iq[..., 0] + 1j iq[..., 1]`` (``backproject.c``, rpm_iq_to_complex).
 
-    ``iq``: int16 (A, B, C, N, 2), any strides with I and Q adjacent; ``out``: complex64 (A, B, C, N), any
-    strides with the samples contiguous (a slice of a larger frame, for instance).
+    ``iq``: int16 (A, B, C, N, 2), any strides with I and Q adjacent; ``out``: complex64 (A, B, C,
+    N), any strides with the samples contiguous (a slice of a larger frame, for instance).
     """
     dll = _loaded()
     if iq.dtype != np.int16 or iq.ndim != 5 or iq.shape[-1] != 2 or iq.strides[-1] != 2:
-        raise ValueError(f"iq_to_complex: expected int16 (A, B, C, N, 2) with I, Q adjacent, found {iq.dtype} {iq.shape}")
+        raise ValueError(
+            f'iq_to_complex: expected int16 (A, B, C, N, 2) with I, Q adjacent, found {iq.dtype} '
+            f'{iq.shape}'
+        )
     if out.dtype != np.complex64 or out.shape != iq.shape[:-1] or out.strides[-1] != 8:
-        raise ValueError(f"iq_to_complex: out {out.dtype} {out.shape} does not match {iq.shape[:-1]} complex64")
+        raise ValueError(
+            f'iq_to_complex: out {out.dtype} {out.shape} does not match {iq.shape[:-1]} complex64'
+        )
     ss = np.array([st // 2 for st in iq.strides[:4]], np.int64)
     ds = np.array([st // 4 for st in out.strides[:3]], np.int64)
     a, b, c, n = out.shape
-    _run_parts(_split(a, threads), lambda lo, hi: dll.rpm_iq_to_complex(
-        iq.ctypes.data, b, c, n, ss.ctypes.data, out.ctypes.data, ds.ctypes.data, lo, hi))
+    _run_parts(
+        _split(a, threads),
+        lambda lo, hi: dll.rpm_iq_to_complex(
+            iq.ctypes.data, b, c, n, ss.ctypes.data, out.ctypes.data, ds.ctypes.data, lo, hi
+        ),
+    )
 
 
-def range_prep(chirps: np.ndarray, window: np.ndarray, out: np.ndarray, threads: int = 1,
-               row_gain: np.ndarray | None = None) -> None:
-    """``out[..., :N] = (chirps - mean) * window * gain``, ``out[..., N:] = 0`` (``backproject.c``, rpm_range_prep).
+def range_prep(
+    chirps: np.ndarray,
+    window: np.ndarray,
+    out: np.ndarray,
+    threads: int = 1,
+    row_gain: np.ndarray | None = None,
+) -> None:
+    """
+    ``out[..., :N] = (chirps - mean) * window * gain``.
 
-    ``chirps`` (..., N) and ``out`` (..., M >= N) complex64, ``out`` C-contiguous; ``window`` (N,) float32;
-    ``row_gain`` (P,): row ``r`` (of the rows ``chirps`` flattens to) is scaled by ``row_gain[r % P]``.
+    ``out[..., N:] = 0`` (``backproject.c``, rpm_range_prep).
+
+    ``chirps`` (..., N) and ``out`` (..., M >= N) complex64, ``out`` C-contiguous; ``window`` (N,)
+    float32; ``row_gain`` (P,): row ``r`` (of the rows ``chirps`` flattens to) is scaled by
+    ``row_gain[r % P]``.
     """
     dll = _loaded()
     x = np.ascontiguousarray(chirps, np.complex64)
     w = np.ascontiguousarray(window, np.float32)
-    g = np.ones(1, np.float32) if row_gain is None else np.ascontiguousarray(row_gain, np.float32).ravel()
+    g = (
+        np.ones(1, np.float32)
+        if row_gain is None
+        else np.ascontiguousarray(row_gain, np.float32).ravel()
+    )
     n, m = x.shape[-1], out.shape[-1]
     rows = x.size // n
-    if out.dtype != np.complex64 or not out.flags.c_contiguous or out.size != rows * m or m < n or w.size != n:
-        raise ValueError(f"range_prep: out {out.shape} {out.dtype} does not hold {rows} rows of >= {n} complex64")
+    if (
+        out.dtype != np.complex64
+        or not out.flags.c_contiguous
+        or out.size != rows * m
+        or m < n
+        or w.size != n
+    ):
+        raise ValueError(
+            f'range_prep: out {out.shape} {out.dtype} does not hold {rows} rows of >= {n} '
+            'complex64'
+        )
     if g.size == 0 or rows % g.size:
-        raise ValueError(f"range_prep: {g.size} row gains do not divide {rows} rows")
-    _run_parts(_split(rows, threads), lambda a, b: dll.rpm_range_prep(x.ctypes.data, a, b, n, m, w.ctypes.data,
-                                                                       g.ctypes.data, g.size, out.ctypes.data))
+        raise ValueError(f'range_prep: {g.size} row gains do not divide {rows} rows')
+    _run_parts(
+        _split(rows, threads),
+        lambda a, b: dll.rpm_range_prep(
+            x.ctypes.data, a, b, n, m, w.ctypes.data, g.ctypes.data, g.size, out.ctypes.data
+        ),
+    )
 
 
 def rows_times(x: np.ndarray, ramp: np.ndarray, threads: int = 1) -> None:
-    """``x *= ramp`` in place over the last axis (``backproject.c``, rpm_rows_times); complex64, contiguous."""
+    """
+    ``x *= ramp`` in place over the last axis (``backproject.c``, rpm_rows_times).
+
+    complex64, contiguous.
+    """
     dll = _loaded()
     r = np.ascontiguousarray(ramp, np.complex64)
     m = x.shape[-1]
     if x.dtype != np.complex64 or not x.flags.c_contiguous or r.size != m:
-        raise ValueError(f"rows_times: x {x.shape} {x.dtype} and ramp {r.shape} do not match")
-    _run_parts(_split(x.size // m, threads), lambda a, b: dll.rpm_rows_times(x.ctypes.data, a, b, m, r.ctypes.data))
+        raise ValueError(f'rows_times: x {x.shape} {x.dtype} and ramp {r.shape} do not match')
+    _run_parts(
+        _split(x.size // m, threads),
+        lambda a, b: dll.rpm_rows_times(x.ctypes.data, a, b, m, r.ctypes.data),
+    )
 
 
-def backproject(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, cells: np.ndarray, inv_bin: float,
-                turns_per_m: float, threads: int = 1) -> np.ndarray:
-    """Sum over chirp-channels of the back-projected spectrum at each cell (complex128, (Q,)).
+def backproject(
+    spectrum: np.ndarray,
+    tx: np.ndarray,
+    rx: np.ndarray,
+    cells: np.ndarray,
+    inv_bin: float,
+    turns_per_m: float,
+    threads: int = 1,
+) -> np.ndarray:
+    """
+    Sum over chirp-channels of the back-projected spectrum at each cell (complex128, (Q,)).
 
-    ``spectrum``: (C, K) complex64; ``tx``, ``rx``: (C, 3) and ``cells``: (Q, 3) float32 frame-local
-    positions [m]; ``inv_bin`` [1/m]: range bins per metre; ``turns_per_m``: phase turns per metre of
-    bistatic range (2 f / c).
+    ``spectrum``: (C, K) complex64; ``tx``, ``rx``: (C, 3) and ``cells``: (Q, 3) float32
+    frame-local positions [m]; ``inv_bin`` [1/m]: range bins per metre; ``turns_per_m``: phase
+    turns per metre of bistatic range (2 f / c).
     """
     dll = _loaded()
     spec = np.ascontiguousarray(spectrum, np.complex64)
     tx, rx, cells = (np.ascontiguousarray(a, np.float32) for a in (tx, rx, cells))
     n_c, n_k = spec.shape
-    return _over_cells(cells, _ranges(cells), threads, lambda q, a, b, out: dll.rpm_backproject(
-        spec.ctypes.data, n_c, n_k, tx.ctypes.data, rx.ctypes.data, q, a, b, inv_bin, turns_per_m, out))
+    return _over_cells(
+        cells,
+        _ranges(cells),
+        threads,
+        lambda q, a, b, out: dll.rpm_backproject(
+            spec.ctypes.data,
+            n_c,
+            n_k,
+            tx.ctypes.data,
+            rx.ctypes.data,
+            q,
+            a,
+            b,
+            inv_bin,
+            turns_per_m,
+            out,
+        ),
+    )
 
 
-def backproject_grouped(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, cells: np.ndarray, inv_bin: float,
-                        turns_per_m: float, loops: int, group: int, oversample: int = 4,
-                        threads: int = 1) -> np.ndarray:
-    """The accelerated back-projection (``backproject.c``, grouped): as :func:`backproject`, approximately.
+def backproject_grouped(
+    spectrum: np.ndarray,
+    tx: np.ndarray,
+    rx: np.ndarray,
+    cells: np.ndarray,
+    inv_bin: float,
+    turns_per_m: float,
+    loops: int,
+    group: int,
+    oversample: int = 4,
+    threads: int = 1,
+) -> np.ndarray:
+    """
+    Return the accelerated back-projection (``backproject.c``, grouped).
 
-    The chirp-channels must be ordered loop-major, ``(loops, V)`` with ``V`` virtual channels per loop.
-    ``group``: loops per group (one range-Doppler lookup per cell, virtual channel and group);
-    ``oversample``: slow-time DFT points per unit of ``1/group`` in Doppler [turns per loop].
+    As :func:`backproject`, approximately.
+
+    The chirp-channels must be ordered loop-major, ``(loops, V)`` with ``V`` virtual channels per
+    loop. ``group``: loops per group (one range-Doppler lookup per cell, virtual channel and
+    group); ``oversample``: slow-time DFT points per unit of ``1/group`` in Doppler [turns per
+    loop].
     """
     dll = _loaded()
     spec = np.ascontiguousarray(spectrum, np.complex64)
     n_c, n_k = spec.shape
     if n_c % loops:
-        raise ValueError(f"{n_c} chirp-channels are not {loops} loops of equal size")
+        raise ValueError(f'{n_c} chirp-channels are not {loops} loops of equal size')
     n_v, group = n_c // loops, max(1, min(group, loops))
     starts = np.arange(0, loops, group, dtype=np.int32)
     lens = np.minimum(group, loops - starts).astype(np.int32)
@@ -292,22 +462,32 @@ def backproject_grouped(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, ce
     txv, rxv = (np.asarray(a, np.float64).reshape(loops, n_v, 3) for a in (tx, rx))
     last = starts + lens - 1
     inv_span = np.where(lens > 1, 1.0 / np.maximum(lens - 1, 1), 0.0)
-    ends = np.stack([txv[starts], rxv[starts], txv[last], rxv[last]], axis=2)          # (G, V, 4, 3)
-    ends = np.ascontiguousarray(ends.transpose(1, 0, 2, 3), np.float32)                 # (V, G, 4, 3)
+    ends = np.stack([txv[starts], rxv[starts], txv[last], rxv[last]], axis=2)  # (G, V, 4, 3)
+    ends = np.ascontiguousarray(ends.transpose(1, 0, 2, 3), np.float32)  # (V, G, 4, 3)
     # Doppler grid: |delta| per loop is at most the antennas' mean displacement per loop
-    step = 0.5 * (np.linalg.norm(txv[last] - txv[starts], axis=-1) + np.linalg.norm(rxv[last] - rxv[starts], axis=-1))
+    step = 0.5 * (
+        np.linalg.norm(txv[last] - txv[starts], axis=-1)
+        + np.linalg.norm(rxv[last] - rxv[starts], axis=-1)
+    )
     nu_max = float((step * inv_span[:, None]).max()) * turns_per_m
-    # (not reduced modulo one turn: the centred DFT changes sign over one turn when the group is even)
+    # (not reduced modulo one turn: the centred DFT changes sign over one turn when the group is
+    # even)
     dnu = 1.0 / (oversample * group)
     nu0 = -(nu_max + 2 * dnu)
-    n_nu = -(-(int(np.ceil(-2 * nu0 / dnu)) + 2) // 8) * 8       # a multiple of 8: the DFT's vector blocks
+    n_nu = (
+        -(-(int(np.ceil(-2 * nu0 / dnu)) + 2) // 8) * 8
+    )  # a multiple of 8: the DFT's vector blocks
     if n_nu > MAX_NU:
-        raise ValueError(f"grouped back-projection: {n_nu} Doppler points (at most {MAX_NU}); "
-                         "lower doppler_oversample or group_loops")
+        raise ValueError(
+            f'grouped back-projection: {n_nu} Doppler points (at most {MAX_NU}); '
+            'lower doppler_oversample or group_loops'
+        )
     nus = nu0 + dnu * np.arange(n_nu)
-    centred = np.arange(group)[None, :] - 0.5 * (lens[:, None] - 1)                     # (G groups, group)
-    w = np.exp(-2j * np.pi * centred[:, :, None] * nus)                                  # (G groups, group, n_nu)
-    twiddle = np.ascontiguousarray(np.stack([w.real, w.imag], axis=2), np.float32)       # real, imag apart
+    centred = np.arange(group)[None, :] - 0.5 * (lens[:, None] - 1)  # (G groups, group)
+    w = np.exp(-2j * np.pi * centred[:, :, None] * nus)  # (G groups, group, n_nu)
+    twiddle = np.ascontiguousarray(
+        np.stack([w.real, w.imag], axis=2), np.float32
+    )  # real, imag apart
     # range band of the bins any cell can read
     cells = np.ascontiguousarray(cells, np.float32)
     r = _ranges(cells)
@@ -316,10 +496,46 @@ def backproject_grouped(spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, ce
     k_hi = int(min(n_k - 1, np.ceil((r.max() + reach) * inv_bin) + 2))
     n_kb = max(2, k_hi - k_lo + 1)
     x = _scratch((n_v * n_g, n_kb, n_nu, 2))
-    _run_parts(_split(n_v * n_g, threads), lambda a, b: dll.rpm_group_dft(
-        spec.ctypes.data, n_v, n_k, starts.ctypes.data, lens.ctypes.data, n_g, group, twiddle.ctypes.data, n_nu, k_lo,
-        n_kb, a, b, x.ctypes.data))
+    _run_parts(
+        _split(n_v * n_g, threads),
+        lambda a, b: dll.rpm_group_dft(
+            spec.ctypes.data,
+            n_v,
+            n_k,
+            starts.ctypes.data,
+            lens.ctypes.data,
+            n_g,
+            group,
+            twiddle.ctypes.data,
+            n_nu,
+            k_lo,
+            n_kb,
+            a,
+            b,
+            x.ctypes.data,
+        ),
+    )
     span = np.ascontiguousarray(inv_span, np.float32)
-    return _over_cells(cells, r, threads, lambda q, a, b, out: dll.rpm_backproject_grouped(
-        x.ctypes.data, n_v * n_g, n_g, n_kb, n_nu, ends.ctypes.data, span.ctypes.data, q, a, b,
-        inv_bin, turns_per_m, float(k_lo), nu0, 1.0 / dnu, out))
+    return _over_cells(
+        cells,
+        r,
+        threads,
+        lambda q, a, b, out: dll.rpm_backproject_grouped(
+            x.ctypes.data,
+            n_v * n_g,
+            n_g,
+            n_kb,
+            n_nu,
+            ends.ctypes.data,
+            span.ctypes.data,
+            q,
+            a,
+            b,
+            inv_bin,
+            turns_per_m,
+            float(k_lo),
+            nu0,
+            1.0 / dnu,
+            out,
+        ),
+    )

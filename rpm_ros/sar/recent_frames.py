@@ -1,4 +1,5 @@
-"""The SAR image of one radar's last few frames: what it sees from where it is now.
+"""
+The SAR image of one radar's last few frames: what it sees from where it is now.
 
 The map ``M`` sums every view of a cell, from whichever side the radar saw
 it. An occupancy ray from pose t can cross an obstacle the radar does not
@@ -10,10 +11,10 @@ the same frames the focus delay waits for, so its returns are returns seen
 from pose t's side. The occupancy update asks it which returns back a ray's
 free evidence (:func:`rpm_ros.occupancy.log_odds.backed_by_a_return`).
 """
+
 from __future__ import annotations
 
 import numpy as np
-
 from rpm_ros.occupancy.amplitude import normalised_amplitude
 from rpm_ros.sar.tiles import TiledLayer
 
@@ -26,7 +27,11 @@ class RecentFrames:
         self.count = TiledLayer(tile_cells, np.float64, 0.0)
 
     def add(self, cells) -> None:
-        """Add one frame's contribution: ``cells`` has ``ix``, ``iy``, ``values`` (complex) and ``n``."""
+        """
+        Add one frame's contribution.
+
+        ``cells`` has ``ix``, ``iy``, ``values`` (complex) and ``n``.
+        """
         self.sum.add(cells.ix, cells.iy, cells.values)
         self.count.add(cells.ix, cells.iy, cells.n)
 
@@ -35,10 +40,16 @@ class RecentFrames:
         self.sum.add(cells.ix, cells.iy, -np.asarray(cells.values))
         self.count.add(cells.ix, cells.iy, -cells.n)
         for key in [k for k, c in self.count.tiles.items() if not np.any(c > 0.5)]:
-            del self.count.tiles[key]            # nothing left in the tile: memory stays bounded
+            del self.count.tiles[key]  # nothing left in the tile: memory stays bounded
             self.sum.tiles.pop(key, None)
 
     def normalised_amplitude(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
-        """``|M_recent| / (Mn_recent + 1)`` [ADC counts] (the ``mean`` normalisation: the recent count hardly
-        varies), 0 where no recent frame contributed."""
-        return normalised_amplitude(np.abs(self.sum.get(ix, iy)), self.count.get(ix, iy), 0.5, 1.0, "mean")
+        """
+        ``|M_recent| / (Mn_recent + 1)`` [ADC counts].
+
+        (the ``mean`` normalisation: the recent count hardly varies), 0 where no recent frame
+        contributed.
+        """
+        return normalised_amplitude(
+            np.abs(self.sum.get(ix, iy)), self.count.get(ix, iy), 0.5, 1.0, 'mean'
+        )

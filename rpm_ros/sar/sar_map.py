@@ -1,4 +1,5 @@
-"""The incremental SAR map: a complex sum ``M`` and a contribution count ``Mn`` per cell.
+"""
+The incremental SAR map: a complex sum ``M`` and a contribution count ``Mn`` per cell.
 
 Each frame's chirp-channels are back-projected onto the cells inside the
 SAR gates of the radar's mid-frame pose; the frame's sum is formed on its
@@ -6,29 +7,31 @@ own (float32, frame-local coordinates about the radar's position, so a
 run 1 km from the origin focuses like one at the origin) and then added to
 the float64 map.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-import torch
-
 from rpm_ros.config import SarConfig
 from rpm_ros.occupancy.amplitude import normalised_amplitude
 from rpm_ros.radar.antenna import antenna_pattern
-from rpm_ros.radar.profile import SPEED_OF_LIGHT, ChirpProfile
-from rpm_ros.sar.cells import cell_centres, cells_in_fov
+from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 from rpm_ros.sar import native
+from rpm_ros.sar.cells import cell_centres, cells_in_fov
 from rpm_ros.sar.kernels import backproject
 from rpm_ros.sar.tiles import TiledLayer
+import torch
 
-CELL_BLOCK = 2048      # cells per kernel call (fixed shapes: compiled once)
-CHANNEL_BLOCK = 768    # chirp-channels per kernel call
+
+CELL_BLOCK = 2048  # cells per kernel call (fixed shapes: compiled once)
+CHANNEL_BLOCK = 768  # chirp-channels per kernel call
 
 
 @dataclass(frozen=True)
 class FrameCells:
-    """The cells one frame updated: global indices, and the frame's own contribution to each.
+    """
+    The cells one frame updated: global indices, and the frame's own contribution to each.
 
     ``values``: what the frame added to ``M`` (complex128, per cell); ``n``:
     what it added to ``Mn`` (chirp-channels, the same for every cell).
@@ -48,47 +51,70 @@ class SarMap:
         self.sum = TiledLayer(config.tile_cells, np.complex128, 0)
         self.count = TiledLayer(config.tile_cells, np.float64, 0.0)
         self.device = torch.device(config.device)
-        if self.device.type == "cuda" and not torch.cuda.is_available():
+        if self.device.type == 'cuda' and not torch.cuda.is_available():
             from rpm_ros.errors import ConfigError
-            raise ConfigError("sar.device is 'cuda' but torch sees no CUDA device; use sar.device: cpu")
+
+            raise ConfigError(
+                "sar.device is 'cuda' but torch sees no CUDA device; use sar.device: cpu"
+            )
         self.kernel = self._choose_kernel()
 
     def _choose_kernel(self) -> str:
-        """``native`` (the C kernel), ``compiled`` (torch.compile) or ``eager``, from backend and device."""
+        """
+        ``native`` (the C kernel), ``compiled`` (torch.compile) or ``eager``.
+
+        From backend and device.
+        """
         cfg = self.config
-        if cfg.backend == "eager":
-            return "eager"
-        if cfg.backend == "grouped":
+        if cfg.backend == 'eager':
+            return 'eager'
+        if cfg.backend == 'grouped':
             from rpm_ros.errors import ConfigError
-            if self.device.type != "cpu":
-                raise ConfigError("sar.backend 'grouped' runs on the CPU; on CUDA use sar.backend: exact")
+
+            if self.device.type != 'cpu':
+                raise ConfigError(
+                    "sar.backend 'grouped' runs on the CPU; on CUDA use sar.backend: exact"
+                )
             if not native.available():
-                raise ConfigError(f"sar.backend 'grouped' needs the C kernel, which could not be built: "
-                                  f"{native.build_error()}")
-            return "grouped"
-        if cfg.backend == "exact" and self.device.type == "cpu":
+                raise ConfigError(
+                    f"sar.backend 'grouped' needs the C kernel, which could not be built: "
+                    f'{native.build_error()}'
+                )
+            return 'grouped'
+        if cfg.backend == 'exact' and self.device.type == 'cpu':
             if native.available():
-                return "native"
+                return 'native'
             if compile_unavailable(self.device) is None and cfg.compile:
-                _warn(f"sar.backend exact: the C kernel is unavailable ({native.build_error()}); using "
-                      "torch.compile, about 3x slower")
-                return "compiled"
+                _warn(
+                    f'sar.backend exact: the C kernel is unavailable ({native.build_error()}); '
+                    'using '
+                    'torch.compile, about 3x slower'
+                )
+                return 'compiled'
         if not cfg.compile:
-            return "eager"
+            return 'eager'
         why = compile_unavailable(self.device)
         if why is not None:
-            _warn(f"sar.backend {cfg.backend}: {why}; back-projecting with eager torch, much slower")
-            return "eager"
-        return "compiled"
+            _warn(
+                f'sar.backend {cfg.backend}: {why}; back-projecting with eager torch, much slower'
+            )
+            return 'eager'
+        return 'compiled'
 
     def warm_up(self) -> float:
-        """Run the chosen kernel once on a tiny frame (builds the C kernel, compiles torch.compile's graph);
-        returns the seconds it took. A node calls it before it accepts frames: a first torch.compile call
-        takes tens of seconds on a CPU."""
+        """
+        Run the chosen kernel once on a tiny frame.
+
+        (builds the C kernel, compiles torch.compile's graph); returns the seconds it took. A node
+        calls it before it accepts frames: a first torch.compile call takes tens of seconds on a
+        CPU.
+        """
         import time
 
         start = time.monotonic()
-        profile = ChirpProfile(num_loops=self.config.group_loops if self.kernel == "grouped" else 1)
+        profile = ChirpProfile(
+            num_loops=self.config.group_loops if self.kernel == 'grouped' else 1
+        )
         n = profile.num_loops * profile.n_tx_slots
         spectrum = np.zeros((n, profile.num_samples * self.config.upsample), np.complex64)
         tx = np.zeros((n, 3), np.float32)
@@ -96,9 +122,18 @@ class SarMap:
         self._backproject(spectrum, tx, tx.copy(), cells, profile)
         return time.monotonic() - start
 
-    def integrate(self, spectrum: np.ndarray, tx: np.ndarray, rx: np.ndarray, radar_pose: np.ndarray,
-                  profile: ChirpProfile) -> FrameCells:
-        """Back-project one frame and add it to the map (chirp-channels loop-major: loops, then slots, then RX).
+    def integrate(
+        self,
+        spectrum: np.ndarray,
+        tx: np.ndarray,
+        rx: np.ndarray,
+        radar_pose: np.ndarray,
+        profile: ChirpProfile,
+    ) -> FrameCells:
+        """
+        Back-project one frame and add it to the map.
+
+        (chirp-channels loop-major: loops, then slots, then RX).
 
         ``spectrum``: (C, K) complex64 centred range spectra of the selected
         chirp-channels; ``tx``/``rx``: (C, 3) world antenna positions [m] at
@@ -107,13 +142,20 @@ class SarMap:
         cfg = self.config
         origin = radar_pose[:3, 3].astype(np.float64)
         yaw = float(np.arctan2(radar_pose[1, 0], radar_pose[0, 0]))
-        ix, iy = cells_in_fov(origin[:2], yaw, cfg.range_min, cfg.range_max, cfg.fov_deg, cfg.resolution)
+        ix, iy = cells_in_fov(
+            origin[:2], yaw, cfg.range_min, cfg.range_max, cfg.fov_deg, cfg.resolution
+        )
         if ix.size == 0:
             return FrameCells(ix, iy, np.zeros(0, np.complex128), 0.0)
         local = cell_centres(ix, iy, cfg.resolution) - origin[:2]
         cells = np.c_[local, np.full(len(local), -origin[2])].astype(np.float32)
-        values = self._backproject(spectrum, (tx - origin).astype(np.float32), (rx - origin).astype(np.float32),
-                                   cells, profile)
+        values = self._backproject(
+            spectrum,
+            (tx - origin).astype(np.float32),
+            (rx - origin).astype(np.float32),
+            cells,
+            profile,
+        )
         if cfg.antenna_pattern:
             r = np.linalg.norm(local, axis=1)
             cos_az = (local @ np.array([np.cos(yaw), np.sin(yaw)])) / np.maximum(r, 1e-12)
@@ -127,23 +169,43 @@ class SarMap:
         upsample = spectrum.shape[1] // profile.num_samples
         inv_bin = float(1.0 / profile.range_bin_spacing(upsample))
         turns = float(2.0 * profile.centre_sample_freq / SPEED_OF_LIGHT)
-        if self.kernel == "native":
-            return native.backproject(spectrum, tx, rx, cells, inv_bin, turns, threads=torch.get_num_threads())
-        if self.kernel == "grouped":
-            return native.backproject_grouped(spectrum, tx, rx, cells, inv_bin, turns, profile.num_loops,
-                                              self.config.group_loops, self.config.doppler_oversample,
-                                              threads=torch.get_num_threads())
-        if self.kernel == "compiled":
+        if self.kernel == 'native':
+            return native.backproject(
+                spectrum, tx, rx, cells, inv_bin, turns, threads=torch.get_num_threads()
+            )
+        if self.kernel == 'grouped':
+            return native.backproject_grouped(
+                spectrum,
+                tx,
+                rx,
+                cells,
+                inv_bin,
+                turns,
+                profile.num_loops,
+                self.config.group_loops,
+                self.config.doppler_oversample,
+                threads=torch.get_num_threads(),
+            )
+        if self.kernel == 'compiled':
             try:
-                return self._backproject_torch(spectrum, tx, rx, cells, inv_bin, turns, compile=True)
-            except Exception as exc:            # a compiler or Triton failing at the first real call
-                _compile_failures.append(f"torch.compile failed here before ({type(exc).__name__})")
-                _warn(f"torch.compile failed ({type(exc).__name__}: {str(exc)[:300]}); back-projecting with "
-                      "eager torch from now on")
-                self.kernel = "eager"
+                return self._backproject_torch(
+                    spectrum, tx, rx, cells, inv_bin, turns, compile=True
+                )
+            except Exception as exc:  # a compiler or Triton failing at the first real call
+                _compile_failures.append(
+                    f'torch.compile failed here before ({type(exc).__name__})'
+                )
+                _warn(
+                    f'torch.compile failed ({type(exc).__name__}: {str(exc)[:300]}); '
+                    'back-projecting with '
+                    'eager torch from now on'
+                )
+                self.kernel = 'eager'
         return self._backproject_torch(spectrum, tx, rx, cells, inv_bin, turns, compile=False)
 
-    def _backproject_torch(self, spectrum, tx, rx, cells, inv_bin: float, turns: float, compile: bool) -> np.ndarray:
+    def _backproject_torch(
+        self, spectrum, tx, rx, cells, inv_bin: float, turns: float, compile: bool  # noqa: A002
+    ) -> np.ndarray:
         dev = self.device
         n_q = len(cells)
         spec = torch.from_numpy(np.ascontiguousarray(spectrum))
@@ -155,56 +217,109 @@ class SarMap:
         re = torch.zeros(q_all.shape[0], dtype=torch.float64, device=dev)
         im = torch.zeros_like(re)
         for q0 in range(0, q_all.shape[0], CELL_BLOCK):
-            q = q_all[q0:q0 + CELL_BLOCK]
+            q = q_all[q0: q0 + CELL_BLOCK]
             for c0 in range(0, sr_all.shape[0], CHANNEL_BLOCK):
                 sl = slice(c0, c0 + CHANNEL_BLOCK)
-                a, b = backproject(sr_all[sl], si_all[sl], tx_all[sl], rx_all[sl], q, inv_bin, turns,
-                                   compile=compile)
-                re[q0:q0 + CELL_BLOCK] += a.double()
-                im[q0:q0 + CELL_BLOCK] += b.double()
+                a, b = backproject(
+                    sr_all[sl],
+                    si_all[sl],
+                    tx_all[sl],
+                    rx_all[sl],
+                    q,
+                    inv_bin,
+                    turns,
+                    compile=compile,
+                )
+                re[q0: q0 + CELL_BLOCK] += a.double()
+                im[q0: q0 + CELL_BLOCK] += b.double()
         return (re[:n_q] + 1j * im[:n_q]).cpu().numpy()
 
-    def normalised_amplitude(self, ix: np.ndarray, iy: np.ndarray, min_count: float, frame_count: float,
-                             normalisation: str) -> np.ndarray:
-        """``A`` of the cells (:func:`rpm_ros.occupancy.amplitude.normalised_amplitude`), 0 where ``Mn <= min_count``."""
-        return normalised_amplitude(np.abs(self.sum.get(ix, iy)), self.count.get(ix, iy), min_count, frame_count,
-                                    normalisation)
+    def normalised_amplitude(
+        self,
+        ix: np.ndarray,
+        iy: np.ndarray,
+        min_count: float,
+        frame_count: float,
+        normalisation: str,
+    ) -> np.ndarray:
+        """
+        Return ``A`` of the cells (:func:`rpm_ros.occupancy.amplitude.normalised_amplitude`).
 
-    def amplitude_window(self, ix0: int, iy0: int, width: int, height: int, frame_count: float,
-                         normalisation: str) -> tuple[np.ndarray, np.ndarray]:
-        """``A`` [ADC counts] and ``Mn`` over a window of cells (rows = y), 0 where nothing was counted: the pictures."""
+        0 where ``Mn <= min_count``.
+        """
+        return normalised_amplitude(
+            np.abs(self.sum.get(ix, iy)),
+            self.count.get(ix, iy),
+            min_count,
+            frame_count,
+            normalisation,
+        )
+
+    def amplitude_window(
+        self, ix0: int, iy0: int, width: int, height: int, frame_count: float, normalisation: str
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Return ``A`` [ADC counts] and ``Mn`` over a window of cells (rows = y).
+
+        0 where nothing was counted: the pictures.
+        """
         n = self.count.dense(ix0, iy0, width, height)
-        return normalised_amplitude(np.abs(self.sum.dense(ix0, iy0, width, height)), n, 0.0, frame_count,
-                                    normalisation), n
+        return normalised_amplitude(
+            np.abs(self.sum.dense(ix0, iy0, width, height)), n, 0.0, frame_count, normalisation
+        ), n
 
 
-_compile_failures: list[str] = []   # once torch.compile has failed in this process, later maps start eager
+_compile_failures: list[
+    str
+] = []  # once torch.compile has failed in this process, later maps start eager
 
 
 def compile_unavailable(device: torch.device) -> str | None:
-    """Why torch.compile cannot run on ``device``, or None: on the CPU it needs a C compiler, on CUDA Triton."""
+    """
+    Why torch.compile cannot run on ``device``, or None.
+
+    On the CPU it needs a C compiler, on CUDA Triton.
+    """
     import importlib.util
     import os
     import shutil
 
     if _compile_failures:
         return _compile_failures[0]
-    if device.type == "cuda":
-        return None if importlib.util.find_spec("triton") is not None else "torch.compile on CUDA needs Triton"
-    compiler = os.environ.get("CXX") or os.environ.get("CC") or shutil.which("c++") or shutil.which("g++") \
-        or shutil.which("cc") or shutil.which("gcc")
+    if device.type == 'cuda':
+        return (
+            None
+            if importlib.util.find_spec('triton') is not None
+            else 'torch.compile on CUDA needs Triton'
+        )
+    compiler = (
+        os.environ.get('CXX')
+        or os.environ.get('CC')
+        or shutil.which('c++')
+        or shutil.which('g++')
+        or shutil.which('cc')
+        or shutil.which('gcc')
+    )
     if compiler is None or not shutil.which(compiler):
-        return "torch.compile on the CPU needs a C/C++ compiler, and none was found (set CC, or install gcc)"
+        return (
+            'torch.compile on the CPU needs a C/C++ compiler, and none was found '
+            '(set CC, or install gcc)'
+        )
     return None
 
 
 def _warn(message: str) -> None:
     import warnings
+
     warnings.warn(message, RuntimeWarning, stacklevel=4)
 
 
 def _pad_rows(t: torch.Tensor, block: int) -> torch.Tensor:
-    """Pad the first axis to a multiple of ``block``; padded spectrum rows are zero and add nothing."""
+    """
+    Pad the first axis to a multiple of ``block``.
+
+    Padded spectrum rows are zero and add nothing.
+    """
     extra = (-t.shape[0]) % block
     if extra == 0:
         return t
@@ -212,7 +327,10 @@ def _pad_rows(t: torch.Tensor, block: int) -> torch.Tensor:
 
 
 class AmplitudeCopy:
-    """What the occupancy step reads of a SAR map (``|M|`` and ``Mn`` per cell), kept from update messages.
+    """
+    What the occupancy step reads of a SAR map (``|M|`` and ``Mn`` per cell).
+
+    Kept from update messages.
 
     Each update carries a cell's totals after a frame; totals only replace
     older ones (``Mn`` grows with every contribution), so updates may arrive
@@ -223,15 +341,28 @@ class AmplitudeCopy:
         self.magnitude = TiledLayer(tile_cells, np.float64, 0.0)
         self.count = TiledLayer(tile_cells, np.float64, 0.0)
 
-    def apply(self, ix: np.ndarray, iy: np.ndarray, magnitude: np.ndarray, count: np.ndarray) -> None:
+    def apply(
+        self, ix: np.ndarray, iy: np.ndarray, magnitude: np.ndarray, count: np.ndarray
+    ) -> None:
         newer = count > self.count.get(ix, iy)
         self.magnitude.set(ix[newer], iy[newer], magnitude[newer])
         self.count.set(ix[newer], iy[newer], count[newer])
 
-    def normalised_amplitude(self, ix: np.ndarray, iy: np.ndarray, min_count: float, frame_count: float,
-                             normalisation: str) -> np.ndarray:
-        return normalised_amplitude(self.magnitude.get(ix, iy), self.count.get(ix, iy), min_count, frame_count,
-                                    normalisation)
+    def normalised_amplitude(
+        self,
+        ix: np.ndarray,
+        iy: np.ndarray,
+        min_count: float,
+        frame_count: float,
+        normalisation: str,
+    ) -> np.ndarray:
+        return normalised_amplitude(
+            self.magnitude.get(ix, iy),
+            self.count.get(ix, iy),
+            min_count,
+            frame_count,
+            normalisation,
+        )
 
     def clear(self) -> None:
         self.magnitude.clear()

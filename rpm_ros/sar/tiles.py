@@ -1,9 +1,11 @@
-"""A layer of values on an unbounded grid, stored in square tiles allocated on first touch.
+"""
+A layer of values on an unbounded grid, stored in square tiles allocated on first touch.
 
 Cells are addressed by global integer indices (ix, iy): cell (ix, iy)
 covers [ix r, (ix+1) r) x [iy r, (iy+1) r) of the map frame. Memory grows
 with the area seen, not with a bounding box.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,7 +22,7 @@ class TiledLayer:
         t = self.tile
         kx, ky = np.floor_divide(ix, t), np.floor_divide(iy, t)
         key = (kx.astype(np.int64) << 32) + (ky.astype(np.int64) & 0xFFFFFFFF)
-        order = np.argsort(key, kind="stable")
+        order = np.argsort(key, kind='stable')
         uniq, start = np.unique(key[order], return_index=True)
         bounds = np.append(start, len(order))
         for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
@@ -40,7 +42,7 @@ class TiledLayer:
         for key, sel, r, c in self._groups(np.asarray(ix), np.asarray(iy)):
             np.add.at(self._tile(key), (r, c), values[sel])
 
-    def set(self, ix: np.ndarray, iy: np.ndarray, values) -> None:
+    def set(self, ix: np.ndarray, iy: np.ndarray, values) -> None:  # noqa: A003 (get / set)
         """Write ``values`` at cells (ix, iy)."""
         values = np.broadcast_to(np.asarray(values, self.dtype), np.shape(ix))
         for key, sel, r, c in self._groups(np.asarray(ix), np.asarray(iy)):
@@ -57,16 +59,24 @@ class TiledLayer:
         return out
 
     def bounds(self) -> tuple[int, int, int, int] | None:
-        """(ix0, iy0, ix1, iy1) cell bounds (end exclusive) of all tiles, or None when empty."""
+        """Return the cell bounds of all tiles: ix0, iy0, ix1, iy1 (end exclusive), or None."""
         if not self.tiles:
             return None
         keys = np.array(list(self.tiles))
         t = self.tile
-        return (int(keys[:, 0].min() * t), int(keys[:, 1].min() * t),
-                int((keys[:, 0].max() + 1) * t), int((keys[:, 1].max() + 1) * t))
+        return (
+            int(keys[:, 0].min() * t),
+            int(keys[:, 1].min() * t),
+            int((keys[:, 0].max() + 1) * t),
+            int((keys[:, 1].max() + 1) * t),
+        )
 
     def dense(self, ix0: int, iy0: int, width: int, height: int) -> np.ndarray:
-        """The window of cells [ix0, ix0+width) x [iy0, iy0+height) as (height, width), row 0 = iy0."""
+        """
+        Return the window of cells [ix0, ix0+width) x [iy0, iy0+height) as (height, width).
+
+        Row 0 = iy0.
+        """
         out = np.full((height, width), self.fill, self.dtype)
         t = self.tile
         for (kx, ky), tile in self.tiles.items():
@@ -74,7 +84,7 @@ class TiledLayer:
             xs, ys = max(x0, 0), max(y0, 0)
             xe, ye = min(x0 + t, width), min(y0 + t, height)
             if xs < xe and ys < ye:
-                out[ys:ye, xs:xe] = tile[ys - y0:ye - y0, xs - x0:xe - x0]
+                out[ys:ye, xs:xe] = tile[ys - y0: ye - y0, xs - x0: xe - x0]
         return out
 
     @property

@@ -1,4 +1,5 @@
-"""The simulator: a scene file becomes a recorded run (raw ADC, odometry, LiDAR ground truth).
+"""
+The simulator: a scene file becomes a recorded run (raw ADC, odometry, LiDAR ground truth).
 
 - :mod:`.scene`: the scene file format (docs/simulator.md), validated key by key.
 - :mod:`.materials`: reflectivity and specularity per material.

@@ -1,20 +1,33 @@
-"""Switchable effects beyond the geometry: clutter, noise, ADC limits, channel mismatch, timing error.
+"""
+Switchable effects beyond the geometry.
+
+clutter, noise, ADC limits, channel mismatch, timing error.
 
 See :class:`rpm_ros.sim.scene.Effects` for the switches and their defaults.
 """
+
 from __future__ import annotations
 
 import numpy as np
-
 from rpm_ros.sim.scene import Effects
 from rpm_ros.sim.surfaces import Scatterers, Segments
+
 
 _KEEP_CLEAR = 0.3  # clutter objects keep this far from surfaces and the path [m]
 
 
-def clutter_scatterers(segments: Segments, path_xy: np.ndarray, effects: Effects, rng: np.random.Generator,
-                       radar_z: float = 0.0) -> Scatterers:
-    """Floor scatterers (seen at grazing angles) and small low objects, inside the scene's extent."""
+def clutter_scatterers(
+    segments: Segments,
+    path_xy: np.ndarray,
+    effects: Effects,
+    rng: np.random.Generator,
+    radar_z: float = 0.0,
+) -> Scatterers:
+    """
+    Floor scatterers (seen at grazing angles) and small low objects.
+
+    Inside the scene's extent.
+    """
     pts = np.concatenate([segments.a, segments.b, path_xy]) if len(segments) else path_xy
     lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
     area = float(np.prod(hi - lo))
@@ -29,33 +42,55 @@ def clutter_scatterers(segments: Segments, path_xy: np.ndarray, effects: Effects
         xy = rng.uniform(lo, hi, (n, 2))
         far = _clearance(xy, segments, path_xy) > _KEEP_CLEAR
         xy = xy[far]
-        parts.append((xy, np.full(len(xy), radar_z + effects.floor_height + 0.15),
-                      rng.uniform(0.05, 0.2, len(xy))))
+        parts.append(
+            (
+                xy,
+                np.full(len(xy), radar_z + effects.floor_height + 0.15),
+                rng.uniform(0.05, 0.2, len(xy)),
+            )
+        )
     if not parts:
         z = np.zeros(0)
-        return Scatterers(np.zeros((0, 3)), np.zeros((0, 2)), z.astype(int), z.astype(bool), z.astype(int), z, z)
+        return Scatterers(
+            np.zeros((0, 3)), np.zeros((0, 2)), z.astype(int), z.astype(bool), z.astype(int), z, z
+        )
     xy = np.concatenate([p[0] for p in parts])
     z = np.concatenate([p[1] for p in parts])
     strength = np.concatenate([p[2] for p in parts])
     n = len(xy)
-    return Scatterers(np.c_[xy, z], np.zeros((n, 2)), np.full(n, -1), np.ones(n, bool), np.zeros(n, int),
-                      strength, rng.uniform(-np.pi, np.pi, n))
+    return Scatterers(
+        np.c_[xy, z],
+        np.zeros((n, 2)),
+        np.full(n, -1),
+        np.ones(n, bool),
+        np.zeros(n, int),
+        strength,
+        rng.uniform(-np.pi, np.pi, n),
+    )
 
 
 def _clearance(xy: np.ndarray, segments: Segments, path_xy: np.ndarray) -> np.ndarray:
     d = np.min(np.linalg.norm(xy[:, None] - path_xy[None, ::5], axis=-1), axis=1)
     if len(segments):
         ab = segments.b - segments.a
-        t = np.clip(np.einsum("pwj,wj->pw", xy[:, None] - segments.a[None], ab) / np.sum(ab * ab, 1), 0, 1)
+        t = np.clip(
+            np.einsum('pwj,wj->pw', xy[:, None] - segments.a[None], ab) / np.sum(ab * ab, 1), 0, 1
+        )
         closest = segments.a[None] + t[..., None] * ab[None]
         d = np.minimum(d, np.min(np.linalg.norm(xy[:, None] - closest, axis=-1), axis=1))
     return d
 
 
 def add_noise(frame: np.ndarray, effects: Effects, rng: np.random.Generator) -> np.ndarray:
-    """Thermal noise (complex Gaussian, ``noise_std`` per I and Q) and ADC clipping; returns complex64."""
+    """
+    Thermal noise (complex Gaussian, ``noise_std`` per I and Q) and ADC clipping.
+
+    Returns complex64.
+    """
     if effects.noise_std > 0:
-        noise = rng.standard_normal(frame.shape + (2,), dtype=np.float32) * np.float32(effects.noise_std)
+        noise = rng.standard_normal(frame.shape + (2,), dtype=np.float32) * np.float32(
+            effects.noise_std
+        )
         frame = frame + (noise[..., 0] + 1j * noise[..., 1])
     if effects.saturation is not None:
         s = np.float32(effects.saturation)
@@ -64,7 +99,11 @@ def add_noise(frame: np.ndarray, effects: Effects, rng: np.random.Generator) -> 
 
 
 def channel_mismatch(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per-channel gain [1], phase [rad] and delay [s], (TX id, raw RX); channel (0, 0) is the reference."""
+    """
+    Per-channel gain [1], phase [rad] and delay [s], (TX id, raw RX).
+
+    Channel (0, 0) is the reference.
+    """
     gain = rng.uniform(0.8, 1.25, (12, 16))
     phase = rng.uniform(-np.pi, np.pi, (12, 16))
     delay = rng.uniform(0.0, 0.3e-9, (12, 16))
@@ -74,5 +113,7 @@ def channel_mismatch(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, 
 
 def frame_stamp_errors(n: int, effects: Effects, rng: np.random.Generator) -> np.ndarray:
     """Radar stamp minus true time for ``n`` frames [s]: constant offset plus jitter."""
-    jitter = rng.normal(0.0, effects.timing_jitter, n) if effects.timing_jitter > 0 else np.zeros(n)
+    jitter = (
+        rng.normal(0.0, effects.timing_jitter, n) if effects.timing_jitter > 0 else np.zeros(n)
+    )
     return effects.timing_offset + jitter

@@ -1,4 +1,5 @@
-"""LiDAR ground truth built the way the paper built it.
+"""
+LiDAR ground truth built the way the paper built it.
 
 A 2-D LiDAR at the body origin is swept along the *true* trajectory; every
 scan is inserted into OctoMap itself (``pyoctomap``: hit 0.7, miss 0.4,
@@ -7,20 +8,25 @@ plane becomes a 2-D grid with free, occupied and unknown cells. Maps are in
 the odometry frame (``camera_init``: the body's start pose), the frame the
 radar map is built in.
 """
+
 from __future__ import annotations
 
 import numpy as np
-
 from rpm_ros.occupancy.grid_map import GridMap
-from rpm_ros.occupancy.octomap_grid import RESOLUTION, insert_scan, new_octree, project
+from rpm_ros.occupancy.octomap_grid import insert_scan, new_octree, project, RESOLUTION
 from rpm_ros.poses.se3 import apply, invert
-from rpm_ros.sim.surfaces import Segments, first_hit
+from rpm_ros.sim.surfaces import first_hit, Segments
+
 
 SCAN_Z = 0.05  # scan plane height in the odometry frame: the centre of voxel layer [0, 0.1) m
 
 
 def lidar_scan(origin: np.ndarray, segments: Segments, beams: int, max_range: float) -> np.ndarray:
-    """End points (beams, 2) [m] of one 360-degree scan; beams with no hit end beyond ``max_range``."""
+    """
+    End points (beams, 2) [m] of one 360-degree scan.
+
+    Beams with no hit end beyond ``max_range``.
+    """
     ang = np.arange(beams) * (2 * np.pi / beams)
     far = origin + (max_range * 1.5) * np.stack([np.cos(ang), np.sin(ang)], 1)
     t = first_hit(np.broadcast_to(origin, far.shape), far, segments)
@@ -28,8 +34,9 @@ def lidar_scan(origin: np.ndarray, segments: Segments, beams: int, max_range: fl
     return origin + t[:, None] * (far - origin)
 
 
-def build_ground_truth(world_poses: np.ndarray, segments: Segments, beams: int, max_range: float,
-                       margin: float = 1.0) -> GridMap:
+def build_ground_truth(
+    world_poses: np.ndarray, segments: Segments, beams: int, max_range: float, margin: float = 1.0
+) -> GridMap:
     """Occupancy grid (odometry frame) from LiDAR scans at body poses ``world_poses`` (n, 4, 4)."""
     tree = new_octree(RESOLUTION)
     odom_T_world = invert(world_poses[0])

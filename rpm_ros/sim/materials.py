@@ -1,4 +1,5 @@
-"""Radar properties of the scene materials.
+"""
+Radar properties of the scene materials.
 
 ``reflectivity``: amplitude reflectivity of a surface patch [1]; ``specular``:
 share of the return in the lobe about the surface normal [0..1];
@@ -7,6 +8,7 @@ return at all angles; smooth ones (glass, metal, painted drywall) mostly near
 normal incidence. Values are chosen so that metal dominates, glass is weak
 off-normal, and drywall and concrete sit in between, as in indoor radar data.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -30,9 +32,9 @@ class Material:
 
 
 MATERIALS = {
-    "drywall": Material(0.35, 0.6, 12.0),
-    "concrete": Material(0.6, 0.35, 18.0),
-    "glass": Material(0.3, 0.9, 6.0),
-    "metal": Material(1.0, 0.8, 8.0),
-    "wood": Material(0.4, 0.25, 25.0),
+    'drywall': Material(0.35, 0.6, 12.0),
+    'concrete': Material(0.6, 0.35, 18.0),
+    'glass': Material(0.3, 0.9, 6.0),
+    'metal': Material(1.0, 0.8, 8.0),
+    'wood': Material(0.4, 0.25, 25.0),
 }

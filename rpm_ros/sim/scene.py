@@ -1,17 +1,18 @@
-"""Scene files (docs/simulator.md): YAML in metres and degrees, world frame z up.
+"""
+Scene files (docs/simulator.md): YAML in metres and degrees, world frame z up.
 
 Every key is checked: unknown keys and bad values raise :class:`SceneError`
 naming the key path (``walls[1].points``) and what was expected. Optional
 keys (``trajectory.turn_radius``, ``lidar.rate``, ``lidar.beams``, ``effects``)
 have defaults; see :class:`Effects` for the realism switches.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
 from rpm_ros.errors import SceneError
 from rpm_ros.io.files import read_yaml
 from rpm_ros.sim.materials import MATERIALS
@@ -20,56 +21,57 @@ from rpm_ros.sim.materials import MATERIALS
 @dataclass(frozen=True)
 class Wall:
     points: np.ndarray  # (k, 2) [m]
-    material: str = "drywall"
+    material: str = 'drywall'
 
 
 @dataclass(frozen=True)
 class Box:
     center: np.ndarray  # (2,) [m]
-    size: np.ndarray    # (2,) length along yaw, width [m]
+    size: np.ndarray  # (2,) length along yaw, width [m]
     yaw_deg: float = 0.0
-    material: str = "wood"
+    material: str = 'wood'
 
 
 @dataclass(frozen=True)
 class Circle:
     center: np.ndarray
     radius: float
-    material: str = "metal"
+    material: str = 'metal'
 
 
 @dataclass(frozen=True)
 class Trajectory:
-    waypoints: np.ndarray      # (k, 2) [m]
-    speed: float = 1.0         # [m/s]
+    waypoints: np.ndarray  # (k, 2) [m]
+    speed: float = 1.0  # [m/s]
     start_time: float = 1.7e9  # [s]
-    turn_radius: float = 0.6   # [m] largest fillet at a corner (Ackermann-like turns)
+    turn_radius: float = 0.6  # [m] largest fillet at a corner (Ackermann-like turns)
 
 
 @dataclass(frozen=True)
 class RadarMount:
     name: str
-    xyz: np.ndarray          # radar position in the body frame [m]
-    rpy_deg: np.ndarray      # radar orientation in the body frame [deg]
+    xyz: np.ndarray  # radar position in the body frame [m]
+    rpy_deg: np.ndarray  # radar orientation in the body frame [deg]
 
 
 @dataclass(frozen=True)
 class Odometry:
-    rate: float = 10.0             # [Hz]
-    drift_xy_per_m: float = 0.0    # position error per metre travelled [m/m]
+    rate: float = 10.0  # [Hz]
+    drift_xy_per_m: float = 0.0  # position error per metre travelled [m/m]
     drift_yaw_deg_per_m: float = 0.0
 
 
 @dataclass(frozen=True)
 class Lidar:
-    range: float = 10.0   # [m]
-    rate: float = 10.0    # [Hz]
-    beams: int = 1440     # per 360 deg scan
+    range: float = 10.0  # noqa: A003 [m] (the scene format's key)
+    rate: float = 10.0  # [Hz]
+    beams: int = 1440  # per 360 deg scan
 
 
 @dataclass(frozen=True)
 class Effects:
-    """Switchable effects that make simulated radar data look like real indoor data.
+    """
+    Switchable effects that make simulated radar data look like real indoor data.
 
     Defaults are on at moderate levels: thermal noise of a few ADC counts,
     first-order multipath off the walls, floor clutter seen at grazing
@@ -78,18 +80,18 @@ class Effects:
     configuration on the mapper's side to be undone.
     """
 
-    noise_std: float = 6.0                 # thermal noise per I and per Q [ADC counts]
-    signal_scale: float = 4.0e4            # ADC counts of a unit-reflectivity patch at 1 m x 1 m
-    multipath: bool = True                 # first-order ghosts off walls
-    multipath_gain: float = 0.35           # amplitude of a bounce relative to the direct return [1]
-    floor_clutter: float = 1.5             # floor scatterers per square metre (0: off)
-    floor_height: float = -0.45            # floor below the radar [m]
-    floor_strength: float = 0.15           # floor scatterer reflectivity [1]
-    clutter_objects: float = 0.08          # small objects (legs, cables) per square metre (0: off)
-    saturation: float | None = None        # ADC clip level [counts]; None: int16 limits only
-    channel_mismatch: bool = False         # per-channel gain/phase/delay error (writes calib.mat)
-    timing_offset: float = 0.0             # radar clock minus odometry clock [s]
-    timing_jitter: float = 0.0             # std of per-frame stamp error [s]
+    noise_std: float = 6.0  # thermal noise per I and per Q [ADC counts]
+    signal_scale: float = 4.0e4  # ADC counts of a unit-reflectivity patch at 1 m x 1 m
+    multipath: bool = True  # first-order ghosts off walls
+    multipath_gain: float = 0.35  # amplitude of a bounce relative to the direct return [1]
+    floor_clutter: float = 1.5  # floor scatterers per square metre (0: off)
+    floor_height: float = -0.45  # floor below the radar [m]
+    floor_strength: float = 0.15  # floor scatterer reflectivity [1]
+    clutter_objects: float = 0.08  # small objects (legs, cables) per square metre (0: off)
+    saturation: float | None = None  # ADC clip level [counts]; None: int16 limits only
+    channel_mismatch: bool = False  # per-channel gain/phase/delay error (writes calib.mat)
+    timing_offset: float = 0.0  # radar clock minus odometry clock [s]
+    timing_jitter: float = 0.0  # std of per-frame stamp error [s]
 
 
 @dataclass(frozen=True)
@@ -101,18 +103,21 @@ class Scene:
     circles: tuple[Circle, ...]
     trajectory: Trajectory
     radars: tuple[RadarMount, ...]
-    radar_config: str = "default"
+    radar_config: str = 'default'
     odometry: Odometry = field(default_factory=Odometry)
     lidar: Lidar = field(default_factory=Lidar)
     effects: Effects = field(default_factory=Effects)
-    source: str = "<memory>"
+    source: str = '<memory>'
 
     def radar(self, name: str) -> RadarMount:
-        """The radar called ``name``."""
+        """Return the radar called ``name``."""
         for r in self.radars:
             if r.name == name:
                 return r
-        raise SceneError(f"{self.source}: no radar named {name!r}; the scene has {[r.name for r in self.radars]}")
+        raise SceneError(
+            f'{self.source}: no radar named {name!r}; the scene has '
+            f'{[r.name for r in self.radars]}'
+        )
 
 
 class _Reader:
@@ -122,26 +127,31 @@ class _Reader:
         self.source = source
 
     def fail(self, key: str, message: str):
-        raise SceneError(f"{self.source}: {key}: {message}")
+        raise SceneError(f'{self.source}: {key}: {message}')
 
     def mapping(self, node, key: str, allowed: set[str], required: set[str] = frozenset()) -> dict:
         if not isinstance(node, dict):
-            self.fail(key, f"expected a mapping, found {type(node).__name__}")
+            self.fail(key, f'expected a mapping, found {type(node).__name__}')
         unknown = sorted(set(node) - allowed)
         if unknown:
-            self.fail(f"{key}.{unknown[0]}" if key else unknown[0], f"unknown key (allowed: {', '.join(sorted(allowed))})")
+            self.fail(
+                f'{key}.{unknown[0]}' if key else unknown[0],
+                f'unknown key (allowed: {", ".join(sorted(allowed))})',
+            )
         missing = sorted(required - set(node))
         if missing:
-            self.fail(f"{key}.{missing[0]}" if key else missing[0], "required key is missing")
+            self.fail(f'{key}.{missing[0]}' if key else missing[0], 'required key is missing')
         return node
 
-    def number(self, node, key: str, lo: float = -np.inf, hi: float = np.inf, strict_lo: bool = False) -> float:
+    def number(
+        self, node, key: str, lo: float = -np.inf, hi: float = np.inf, strict_lo: bool = False
+    ) -> float:
         if isinstance(node, bool) or not isinstance(node, (int, float)):
-            self.fail(key, f"expected a number, found {node!r}")
+            self.fail(key, f'expected a number, found {node!r}')
         value = float(node)
         if not np.isfinite(value) or value < lo or value > hi or (strict_lo and value <= lo):
-            bound = f"> {lo}" if strict_lo else f"in [{lo}, {hi}]"
-            self.fail(key, f"expected a number {bound}, found {value}")
+            bound = f'> {lo}' if strict_lo else f'in [{lo}, {hi}]'
+            self.fail(key, f'expected a number {bound}, found {value}')
         return value
 
     def points(self, node, key: str, n: int | None = None, min_len: int = 1) -> np.ndarray:
@@ -149,145 +159,207 @@ class _Reader:
         try:
             values = np.array(node, dtype=np.float64)
         except (TypeError, ValueError):
-            self.fail(key, f"expected numbers, found {node!r}")
+            self.fail(key, f'expected numbers, found {node!r}')
         if arr.dtype == object and any(isinstance(v, bool) for v in np.ravel(values.tolist())):
-            self.fail(key, f"expected numbers, found {node!r}")
+            self.fail(key, f'expected numbers, found {node!r}')
         if n is None:
             if values.ndim != 2 or values.shape[1] != 2 or len(values) < min_len:
-                self.fail(key, f"expected a list of at least {min_len} [x, y] points, found {node!r}")
+                self.fail(
+                    key, f'expected a list of at least {min_len} [x, y] points, found {node!r}'
+                )
         elif values.shape != (n,):
-            self.fail(key, f"expected {n} numbers, found {node!r}")
+            self.fail(key, f'expected {n} numbers, found {node!r}')
         if not np.all(np.isfinite(values)):
-            self.fail(key, f"expected finite numbers, found {node!r}")
+            self.fail(key, f'expected finite numbers, found {node!r}')
         return values
 
     def material(self, node, key: str) -> str:
         if node not in MATERIALS:
-            self.fail(key, f"unknown material {node!r} (known: {', '.join(MATERIALS)})")
+            self.fail(key, f'unknown material {node!r} (known: {", ".join(MATERIALS)})')
         return node
 
 
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene file."""
     path = Path(path)
-    doc = read_yaml(path, SceneError, "scene file")
+    doc = read_yaml(path, SceneError, 'scene file')
     scene = parse_scene(doc, source=str(path))
-    if scene.radar_config != "default" and not Path(scene.radar_config).is_absolute():
+    if scene.radar_config != 'default' and not Path(scene.radar_config).is_absolute():
         resolved = (path.parent / scene.radar_config).resolve()
-        scene = Scene(**{**scene.__dict__, "radar_config": str(resolved)})
+        scene = Scene(**{**scene.__dict__, 'radar_config': str(resolved)})
     return scene
 
 
-def parse_scene(doc, source: str = "<memory>") -> Scene:
+def parse_scene(doc, source: str = '<memory>') -> Scene:
     """Validate a scene given as parsed YAML."""
     r = _Reader(source)
-    top = r.mapping(doc, "", {"name", "seed", "walls", "boxes", "circles", "trajectory", "radars", "radar_config",
-                              "odometry", "lidar", "effects"}, {"name", "trajectory", "radars"})
-    name = top["name"]
-    if not isinstance(name, str) or not name or any(c in name for c in "/\\ "):
-        r.fail("name", f"expected a non-empty name without spaces or slashes, found {name!r}")
-    seed = top.get("seed", 0)
+    top = r.mapping(
+        doc,
+        '',
+        {
+            'name',
+            'seed',
+            'walls',
+            'boxes',
+            'circles',
+            'trajectory',
+            'radars',
+            'radar_config',
+            'odometry',
+            'lidar',
+            'effects',
+        },
+        {'name', 'trajectory', 'radars'},
+    )
+    name = top['name']
+    if not isinstance(name, str) or not name or any(c in name for c in '/\\ '):
+        r.fail('name', f'expected a non-empty name without spaces or slashes, found {name!r}')
+    seed = top.get('seed', 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        r.fail("seed", f"expected a non-negative integer, found {seed!r}")
-    walls = tuple(_wall(r, w, f"walls[{i}]") for i, w in enumerate(_list(r, top.get("walls", []), "walls")))
-    boxes = tuple(_box(r, b, f"boxes[{i}]") for i, b in enumerate(_list(r, top.get("boxes", []), "boxes")))
-    circles = tuple(_circle(r, c, f"circles[{i}]") for i, c in enumerate(_list(r, top.get("circles", []), "circles")))
-    radars = tuple(_radar(r, m, f"radars[{i}]") for i, m in enumerate(_list(r, top["radars"], "radars")))
+        r.fail('seed', f'expected a non-negative integer, found {seed!r}')
+    walls = tuple(
+        _wall(r, w, f'walls[{i}]') for i, w in enumerate(_list(r, top.get('walls', []), 'walls'))
+    )
+    boxes = tuple(
+        _box(r, b, f'boxes[{i}]') for i, b in enumerate(_list(r, top.get('boxes', []), 'boxes'))
+    )
+    circles = tuple(
+        _circle(r, c, f'circles[{i}]')
+        for i, c in enumerate(_list(r, top.get('circles', []), 'circles'))
+    )
+    radars = tuple(
+        _radar(r, m, f'radars[{i}]') for i, m in enumerate(_list(r, top['radars'], 'radars'))
+    )
     if not radars:
-        r.fail("radars", "expected at least one radar")
+        r.fail('radars', 'expected at least one radar')
     names = [m.name for m in radars]
     if len(set(names)) != len(names):
-        r.fail("radars", f"radar names must be unique, found {names}")
-    config = top.get("radar_config", "default")
+        r.fail('radars', f'radar names must be unique, found {names}')
+    config = top.get('radar_config', 'default')
     if not isinstance(config, str):
-        r.fail("radar_config", f"expected 'default' or a path to a *.mmwave.json, found {config!r}")
-    return Scene(name, seed, walls, boxes, circles, _trajectory(r, top["trajectory"]), radars, config,
-                 _odometry(r, top.get("odometry", {})), _lidar(r, top.get("lidar", {})),
-                 _effects(r, top.get("effects", {})), source)
+        r.fail(
+            'radar_config', f"expected 'default' or a path to a *.mmwave.json, found {config!r}"
+        )
+    return Scene(
+        name,
+        seed,
+        walls,
+        boxes,
+        circles,
+        _trajectory(r, top['trajectory']),
+        radars,
+        config,
+        _odometry(r, top.get('odometry', {})),
+        _lidar(r, top.get('lidar', {})),
+        _effects(r, top.get('effects', {})),
+        source,
+    )
 
 
 def _list(r: _Reader, node, key: str) -> list:
     if node is None:
         return []
     if not isinstance(node, list):
-        r.fail(key, f"expected a list, found {type(node).__name__}")
+        r.fail(key, f'expected a list, found {type(node).__name__}')
     return node
 
 
 def _wall(r, node, key) -> Wall:
-    m = r.mapping(node, key, {"points", "material"}, {"points"})
-    pts = r.points(m["points"], f"{key}.points", min_len=2)
+    m = r.mapping(node, key, {'points', 'material'}, {'points'})
+    pts = r.points(m['points'], f'{key}.points', min_len=2)
     if np.any(np.linalg.norm(np.diff(pts, axis=0), axis=1) < 1e-6):
-        r.fail(f"{key}.points", "two consecutive points coincide")
-    return Wall(pts, r.material(m.get("material", "drywall"), f"{key}.material"))
+        r.fail(f'{key}.points', 'two consecutive points coincide')
+    return Wall(pts, r.material(m.get('material', 'drywall'), f'{key}.material'))
 
 
 def _box(r, node, key) -> Box:
-    m = r.mapping(node, key, {"center", "size", "yaw", "material"}, {"center", "size"})
-    size = r.points(m["size"], f"{key}.size", n=2)
+    m = r.mapping(node, key, {'center', 'size', 'yaw', 'material'}, {'center', 'size'})
+    size = r.points(m['size'], f'{key}.size', n=2)
     if np.any(size <= 0):
-        r.fail(f"{key}.size", f"expected positive length and width, found {size.tolist()}")
-    return Box(r.points(m["center"], f"{key}.center", n=2), size, r.number(m.get("yaw", 0.0), f"{key}.yaw"),
-               r.material(m.get("material", "wood"), f"{key}.material"))
+        r.fail(f'{key}.size', f'expected positive length and width, found {size.tolist()}')
+    return Box(
+        r.points(m['center'], f'{key}.center', n=2),
+        size,
+        r.number(m.get('yaw', 0.0), f'{key}.yaw'),
+        r.material(m.get('material', 'wood'), f'{key}.material'),
+    )
 
 
 def _circle(r, node, key) -> Circle:
-    m = r.mapping(node, key, {"center", "radius", "material"}, {"center", "radius"})
-    return Circle(r.points(m["center"], f"{key}.center", n=2), r.number(m["radius"], f"{key}.radius", 0.0, 100.0, True),
-                  r.material(m.get("material", "metal"), f"{key}.material"))
+    m = r.mapping(node, key, {'center', 'radius', 'material'}, {'center', 'radius'})
+    return Circle(
+        r.points(m['center'], f'{key}.center', n=2),
+        r.number(m['radius'], f'{key}.radius', 0.0, 100.0, True),
+        r.material(m.get('material', 'metal'), f'{key}.material'),
+    )
 
 
 def _trajectory(r, node) -> Trajectory:
-    m = r.mapping(node, "trajectory", {"waypoints", "speed", "start_time", "turn_radius"}, {"waypoints"})
-    return Trajectory(r.points(m["waypoints"], "trajectory.waypoints", min_len=2),
-                      r.number(m.get("speed", 1.0), "trajectory.speed", 0.0, 20.0, True),
-                      r.number(m.get("start_time", 1.7e9), "trajectory.start_time", 0.0),
-                      r.number(m.get("turn_radius", 0.6), "trajectory.turn_radius", 0.0, 50.0))
+    m = r.mapping(
+        node, 'trajectory', {'waypoints', 'speed', 'start_time', 'turn_radius'}, {'waypoints'}
+    )
+    return Trajectory(
+        r.points(m['waypoints'], 'trajectory.waypoints', min_len=2),
+        r.number(m.get('speed', 1.0), 'trajectory.speed', 0.0, 20.0, True),
+        r.number(m.get('start_time', 1.7e9), 'trajectory.start_time', 0.0),
+        r.number(m.get('turn_radius', 0.6), 'trajectory.turn_radius', 0.0, 50.0),
+    )
 
 
 def _radar(r, node, key) -> RadarMount:
-    m = r.mapping(node, key, {"name", "extrinsic"}, {"name"})
-    if not isinstance(m["name"], str) or not m["name"].isidentifier():
-        r.fail(f"{key}.name", f"expected a name usable as a ROS namespace (letters, digits, _), found {m['name']!r}")
-    ext = r.mapping(m.get("extrinsic", {}), f"{key}.extrinsic", {"xyz", "rpy"})
-    return RadarMount(m["name"], r.points(ext.get("xyz", [0, 0, 0]), f"{key}.extrinsic.xyz", n=3),
-                      r.points(ext.get("rpy", [0, 0, 0]), f"{key}.extrinsic.rpy", n=3))
+    m = r.mapping(node, key, {'name', 'extrinsic'}, {'name'})
+    if not isinstance(m['name'], str) or not m['name'].isidentifier():
+        r.fail(
+            f'{key}.name',
+            f'expected a name usable as a ROS namespace (letters, digits, _), found {m["name"]!r}',
+        )
+    ext = r.mapping(m.get('extrinsic', {}), f'{key}.extrinsic', {'xyz', 'rpy'})
+    return RadarMount(
+        m['name'],
+        r.points(ext.get('xyz', [0, 0, 0]), f'{key}.extrinsic.xyz', n=3),
+        r.points(ext.get('rpy', [0, 0, 0]), f'{key}.extrinsic.rpy', n=3),
+    )
 
 
 def _odometry(r, node) -> Odometry:
-    m = r.mapping(node, "odometry", {"rate", "drift"})
-    d = r.mapping(m.get("drift", {}), "odometry.drift", {"xy_per_m", "yaw_deg_per_m"})
-    return Odometry(r.number(m.get("rate", 10.0), "odometry.rate", 0.0, 1000.0, True),
-                    r.number(d.get("xy_per_m", 0.0), "odometry.drift.xy_per_m", 0.0, 1.0),
-                    r.number(d.get("yaw_deg_per_m", 0.0), "odometry.drift.yaw_deg_per_m", -90.0, 90.0))
+    m = r.mapping(node, 'odometry', {'rate', 'drift'})
+    d = r.mapping(m.get('drift', {}), 'odometry.drift', {'xy_per_m', 'yaw_deg_per_m'})
+    return Odometry(
+        r.number(m.get('rate', 10.0), 'odometry.rate', 0.0, 1000.0, True),
+        r.number(d.get('xy_per_m', 0.0), 'odometry.drift.xy_per_m', 0.0, 1.0),
+        r.number(d.get('yaw_deg_per_m', 0.0), 'odometry.drift.yaw_deg_per_m', -90.0, 90.0),
+    )
 
 
 def _lidar(r, node) -> Lidar:
-    m = r.mapping(node, "lidar", {"range", "rate", "beams"})
-    beams = m.get("beams", 1440)
+    m = r.mapping(node, 'lidar', {'range', 'rate', 'beams'})
+    beams = m.get('beams', 1440)
     if isinstance(beams, bool) or not isinstance(beams, int) or not 16 <= beams <= 100_000:
-        r.fail("lidar.beams", f"expected an integer in [16, 100000], found {beams!r}")
-    return Lidar(r.number(m.get("range", 10.0), "lidar.range", 0.0, 200.0, True),
-                 r.number(m.get("rate", 10.0), "lidar.rate", 0.0, 100.0, True), beams)
+        r.fail('lidar.beams', f'expected an integer in [16, 100000], found {beams!r}')
+    return Lidar(
+        r.number(m.get('range', 10.0), 'lidar.range', 0.0, 200.0, True),
+        r.number(m.get('rate', 10.0), 'lidar.rate', 0.0, 100.0, True),
+        beams,
+    )
 
 
 def _effects(r, node) -> Effects:
     defaults = Effects()
     names = set(Effects.__dataclass_fields__)
-    m = r.mapping(node, "effects", names)
+    m = r.mapping(node, 'effects', names)
     values = {}
     for name in names:
         value = m.get(name, getattr(defaults, name))
         default = getattr(defaults, name)
         if isinstance(default, bool):
             if not isinstance(value, bool):
-                r.fail(f"effects.{name}", f"expected true or false, found {value!r}")
-        elif name == "saturation":
+                r.fail(f'effects.{name}', f'expected true or false, found {value!r}')
+        elif name == 'saturation':
             if value is not None:
-                value = r.number(value, "effects.saturation", 1.0, 32767.0)
-        elif name in ("timing_offset", "floor_height"):
-            value = r.number(value, f"effects.{name}", -10.0, 10.0)
+                value = r.number(value, 'effects.saturation', 1.0, 32767.0)
+        elif name in ('timing_offset', 'floor_height'):
+            value = r.number(value, f'effects.{name}', -10.0, 10.0)
         else:
-            value = r.number(value, f"effects.{name}", 0.0)
+            value = r.number(value, f'effects.{name}', 0.0)
         values[name] = value
     return Effects(**values)

@@ -1,4 +1,5 @@
-"""Scene surfaces as 2-D segments and as radar scatterers; line-of-sight tests.
+"""
+Scene surfaces as 2-D segments and as radar scatterers; line-of-sight tests.
 
 Walls are two-sided polylines; boxes and circles (16-gons) are closed
 outlines whose normals point outwards and which return only from their
@@ -6,14 +7,15 @@ outside. Scatterers sit along every segment at ``spacing`` (a third of the
 6 cm range resolution by default, so surfaces look continuous), jittered
 along the segment, with a fixed random phase each (a rough surface).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-
 from rpm_ros.sim.materials import MATERIALS
 from rpm_ros.sim.scene import Scene
+
 
 CIRCLE_SIDES = 16
 _MATERIAL_NAMES = tuple(MATERIALS)
@@ -21,8 +23,12 @@ _MATERIAL_NAMES = tuple(MATERIALS)
 
 @dataclass(frozen=True)
 class Segments:
-    """Surface segments: endpoints ``a``, ``b`` (S, 2) [m], outward ``normal`` (S, 2), ``two_sided`` (S,),
-    ``material`` index into ``MATERIALS`` (S,), ``is_wall`` (S,)."""
+    """
+    Surface segments.
+
+    Endpoints ``a``, ``b`` (S, 2) [m], outward ``normal`` (S, 2), ``two_sided`` (S,), ``material``
+    index into ``MATERIALS`` (S,), ``is_wall`` (S,).
+    """
 
     a: np.ndarray
     b: np.ndarray
@@ -38,8 +44,12 @@ class Segments:
 
 @dataclass(frozen=True)
 class Scatterers:
-    """Point scatterers: ``xyz`` (P, 3) [m], ``normal`` (P, 2), ``segment`` (P,) index or -1 for clutter,
-    ``two_sided`` (P,), ``material`` (P,), ``strength`` (P,) [1] (patch size included), ``phase`` (P,) [rad]."""
+    """
+    Point scatterers.
+
+    ``xyz`` (P, 3) [m], ``normal`` (P, 2), ``segment`` (P,) index or -1 for clutter, ``two_sided``
+    (P,), ``material`` (P,), ``strength`` (P,) [1] (patch size included), ``phase`` (P,) [rad].
+    """
 
     xyz: np.ndarray
     normal: np.ndarray
@@ -52,10 +62,15 @@ class Scatterers:
     def __len__(self) -> int:
         return len(self.xyz)
 
-    def concat(self, other: "Scatterers") -> "Scatterers":
-        return Scatterers(*(np.concatenate([getattr(self, f), getattr(other, f)]) for f in self.__dataclass_fields__))
+    def concat(self, other: 'Scatterers') -> 'Scatterers':
+        return Scatterers(
+            *(
+                np.concatenate([getattr(self, f), getattr(other, f)])
+                for f in self.__dataclass_fields__
+            )
+        )
 
-    def subset(self, keep: np.ndarray) -> "Scatterers":
+    def subset(self, keep: np.ndarray) -> 'Scatterers':
         return Scatterers(*(getattr(self, f)[keep] for f in self.__dataclass_fields__))
 
 
@@ -66,28 +81,39 @@ def scene_segments(scene: Scene) -> Segments:
     for k, wall in enumerate(scene.walls):
         for p, q in zip(wall.points[:-1], wall.points[1:]):
             rows.append((p, q, None, True, wall.material, True))
-            labels.append(f"walls[{k}]")
+            labels.append(f'walls[{k}]')
     for k, box in enumerate(scene.boxes):
         c, s = np.cos(np.radians(box.yaw_deg)), np.sin(np.radians(box.yaw_deg))
         hx, hy = box.size / 2
-        corners = box.center + np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]]) @ np.array([[c, s], [-s, c]])
+        corners = box.center + np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]]) @ np.array(
+            [[c, s], [-s, c]]
+        )
         rows += _closed(corners, box.center, box.material)
-        labels += [f"boxes[{k}]"] * 4
+        labels += [f'boxes[{k}]'] * 4
     for k, circle in enumerate(scene.circles):
         ang = np.linspace(0, 2 * np.pi, CIRCLE_SIDES, endpoint=False)
         corners = circle.center + circle.radius * np.stack([np.cos(ang), np.sin(ang)], 1)
         rows += _closed(corners, circle.center, circle.material)
-        labels += [f"circles[{k}]"] * CIRCLE_SIDES
+        labels += [f'circles[{k}]'] * CIRCLE_SIDES
     if not rows:
         empty = np.zeros((0, 2))
-        return Segments(empty, empty, empty, np.zeros(0, bool), np.zeros(0, int), np.zeros(0, bool))
+        return Segments(
+            empty, empty, empty, np.zeros(0, bool), np.zeros(0, int), np.zeros(0, bool)
+        )
     a = np.array([r[0] for r in rows], float)
     b = np.array([r[1] for r in rows], float)
     d = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
     left = np.stack([-d[:, 1], d[:, 0]], 1)
     normal = np.array([left[i] if r[2] is None else r[2] for i, r in enumerate(rows)])
-    return Segments(a, b, normal, np.array([r[3] for r in rows]), np.array([_MATERIAL_NAMES.index(r[4]) for r in rows]),
-                    np.array([r[5] for r in rows]), tuple(labels))
+    return Segments(
+        a,
+        b,
+        normal,
+        np.array([r[3] for r in rows]),
+        np.array([_MATERIAL_NAMES.index(r[4]) for r in rows]),
+        np.array([r[5] for r in rows]),
+        tuple(labels),
+    )
 
 
 def _closed(corners: np.ndarray, centre: np.ndarray, material: str) -> list:
@@ -101,7 +127,9 @@ def _closed(corners: np.ndarray, centre: np.ndarray, material: str) -> list:
     return rows
 
 
-def surface_scatterers(segments: Segments, rng: np.random.Generator, spacing: float = 0.02) -> Scatterers:
+def surface_scatterers(
+    segments: Segments, rng: np.random.Generator, spacing: float = 0.02
+) -> Scatterers:
     """Scatterers along every segment, ``spacing`` [m] apart on average, at z = 0."""
     parts = []
     for i in range(len(segments)):
@@ -109,24 +137,43 @@ def surface_scatterers(segments: Segments, rng: np.random.Generator, spacing: fl
         n = max(1, int(np.ceil(length / spacing)))
         u = (np.arange(n) + rng.uniform(0.0, 1.0, n)) / n
         xy = segments.a[i] + u[:, None] * (segments.b[i] - segments.a[i])
-        rough = rng.rayleigh(1.0 / np.sqrt(np.pi / 2), n)  # mean 1, a speckle-like spread of patch strengths
+        rough = rng.rayleigh(
+            1.0 / np.sqrt(np.pi / 2), n
+        )  # mean 1, a speckle-like spread of patch strengths
         parts.append((xy, np.full(n, i), np.sqrt(length / n) * rough))
     if not parts:
         return _empty()
     xy = np.concatenate([p[0] for p in parts])
     seg = np.concatenate([p[1] for p in parts])
-    strength = np.concatenate([p[2] for p in parts]) * np.array([MATERIALS[m].reflectivity for m in _MATERIAL_NAMES])[segments.material[seg]]
-    return Scatterers(np.c_[xy, np.zeros(len(xy))], segments.normal[seg], seg, segments.two_sided[seg],
-                      segments.material[seg], strength, rng.uniform(-np.pi, np.pi, len(xy)))
+    strength = (
+        np.concatenate([p[2] for p in parts])
+        * np.array([MATERIALS[m].reflectivity for m in _MATERIAL_NAMES])[segments.material[seg]]
+    )
+    return Scatterers(
+        np.c_[xy, np.zeros(len(xy))],
+        segments.normal[seg],
+        seg,
+        segments.two_sided[seg],
+        segments.material[seg],
+        strength,
+        rng.uniform(-np.pi, np.pi, len(xy)),
+    )
 
 
 def _empty() -> Scatterers:
     z = np.zeros(0)
-    return Scatterers(np.zeros((0, 3)), np.zeros((0, 2)), z.astype(int), z.astype(bool), z.astype(int), z, z)
+    return Scatterers(
+        np.zeros((0, 3)), np.zeros((0, 2)), z.astype(int), z.astype(bool), z.astype(int), z, z
+    )
 
 
-def first_hit(origins: np.ndarray, ends: np.ndarray, segments: Segments, exclude: np.ndarray | None = None) -> np.ndarray:
-    """Fraction along each ray ``origin -> end`` (R, 2) where it first crosses a segment; inf if none.
+def first_hit(
+    origins: np.ndarray, ends: np.ndarray, segments: Segments, exclude: np.ndarray | None = None
+) -> np.ndarray:
+    """
+    Fraction along each ray ``origin -> end`` (R, 2) where it first crosses a segment.
+
+    Inf if none.
 
     ``exclude``: a segment index per ray to ignore (R,) (the scatterer's own surface, -1 for none),
     or a mask (R, S) of segments to ignore per ray.
@@ -139,19 +186,29 @@ def first_hit(origins: np.ndarray, ends: np.ndarray, segments: Segments, exclude
     s = (segments.b - segments.a)[None]
     denom = r[..., 0] * s[..., 1] - r[..., 1] * s[..., 0]
     qp = a - o
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide='ignore', invalid='ignore'):
         t = (qp[..., 0] * s[..., 1] - qp[..., 1] * s[..., 0]) / denom
         u = (qp[..., 0] * r[..., 1] - qp[..., 1] * r[..., 0]) / denom
     hit = (np.abs(denom) > 1e-12) & (t > 1e-9) & (u >= 0.0) & (u <= 1.0)
     if exclude is not None:
         exclude = np.asarray(exclude)
-        hit &= ~exclude if exclude.ndim == 2 else np.arange(len(segments))[None, :] != exclude[:, None]
+        hit &= (
+            ~exclude
+            if exclude.ndim == 2
+            else np.arange(len(segments))[None, :] != exclude[:, None]
+        )
     t = np.where(hit, t, np.inf)
     return t.min(axis=1)
 
 
-def visible(origin: np.ndarray, points: np.ndarray, segments: Segments, own: np.ndarray) -> np.ndarray:
-    """Whether each point (P, 2) is in line of sight of ``origin`` (2,), ignoring its own segment."""
+def visible(
+    origin: np.ndarray, points: np.ndarray, segments: Segments, own: np.ndarray
+) -> np.ndarray:
+    """
+    Whether each point (P, 2) is in line of sight of ``origin`` (2,).
+
+    Ignoring its own segment.
+    """
     if len(points) == 0:
         return np.zeros(0, bool)
     t = first_hit(np.broadcast_to(origin, points.shape), points, segments, exclude=own)
