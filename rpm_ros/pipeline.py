@@ -100,9 +100,8 @@ class Mapper:
             for name, (slots, _, raw) in self._selection.items()
         }
         self.recorder = None  # an occupancy.replay.UpdateRecorder keeps what every update reads
-        self.odometry_frame: str | None = (
-            None  # the frame the poses are in (the map's, unless export.frame_id)
-        )
+        # the frame the poses are in (the map's, unless export.frame_id)
+        self.odometry_frame: str | None = None
         self.recent: dict[
             str, RecentFrames
         ] = {}  # each radar's frames waiting for their update (the focus delay)

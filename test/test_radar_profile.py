@@ -192,9 +192,8 @@ def test_a_capture_that_fires_another_order_is_refused_by_file_chirp_and_tx(tmp_
     ):
         ChirpProfile.from_mmwave_json(path)
     doc = _ti_json()
-    doc['mmWaveDevices'][0]['rfConfig']['rlChirps'][11]['rlChirpCfg_t']['txEnable'] = (
-        '0x3'  # TX ids 0 and 1
-    )
+    # TX ids 0 and 1
+    doc['mmWaveDevices'][0]['rfConfig']['rlChirps'][11]['rlChirpCfg_t']['txEnable'] = '0x3'
     with pytest.raises(ConfigError, match=r'chirp 11 fires 2 TX \(TX id 0, TX id 1\)'):
         ChirpProfile.from_mmwave_json(_write(tmp_path / 'two.mmwave.json', doc))
     doc['mmWaveDevices'][0]['rfConfig']['rlChirps'][11]['rlChirpCfg_t']['txEnable'] = 'one'

@@ -27,9 +27,8 @@ METHODS = (
     'cfar',
 )  # the method and its two baselines, as rpm-ros map --method names them
 MAPPED = 'mapped.json'  # a map folder's record: input, method and configuration it was mapped from
-EVALUATED = (
-    'evaluated.json'  # its evaluation's record: the map, the ground truth, the planning settings
-)
+# its evaluation's record: the map, the ground truth, the planning settings
+EVALUATED = 'evaluated.json'
 
 
 def parse_methods(text: str) -> list[str]:

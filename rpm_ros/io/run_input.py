@@ -49,9 +49,8 @@ class RunInput:
     frames: Callable[[], Iterator[FrameRef]]
     params: RunParams
     problems: list[str]
-    frame_poses: Callable[[FrameRef], np.ndarray] | None = (
-        None  # per-chirp world_T_radar, when given directly
-    )
+    # per-chirp world_T_radar, when given directly
+    frame_poses: Callable[[FrameRef], np.ndarray] | None = None
 
 
 def open_input(

@@ -27,9 +27,8 @@ def export_window(
     return ix0, iy0, ix1 - ix0, iy1 - iy0
 
 
-ODOMETRY_FRAME = (
-    'camera_init'  # FAST-LIO's odometry frame: the map's frame before any pose names one
-)
+# FAST-LIO's odometry frame: the map's frame before any pose names one
+ODOMETRY_FRAME = 'camera_init'
 
 
 def map_frame(export: ExportConfig, odometry_frame: str | None = None) -> str:

@@ -60,9 +60,8 @@ class RecordedUpdate:
     pose: np.ndarray
     counted: np.ndarray | None = None
     amplitudes: np.ndarray | None = None
-    seen: np.ndarray | None = (
-        None  # amplitudes of the radar's recent image (None: the update had none)
-    )
+    # amplitudes of the radar's recent image (None: the update had none)
+    seen: np.ndarray | None = None
 
 
 @dataclass

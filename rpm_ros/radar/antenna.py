@@ -29,9 +29,8 @@ TX_ELEVATION_BY_ID = (6, 4, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0)
 RX_AZIMUTH_BY_RAW = (11, 12, 13, 14, 50, 51, 52, 53, 46, 47, 48, 49, 0, 1, 2, 3)
 RX_PERMUTATION = (12, 13, 14, 15, 0, 1, 2, 3, 8, 9, 10, 11, 4, 5, 6, 7)
 _TX_Y0, _RX_Y0, _RX_Z = 16, 31, -34  # grid offsets reproducing the reference's mm values
-PATTERN_EXPONENT = (
-    0.75  # one-way amplitude pattern cos(azimuth)^0.75: about +-60 deg two-way 6 dB width
-)
+# one-way amplitude pattern cos(azimuth)^0.75: about +-60 deg two-way 6 dB width
+PATTERN_EXPONENT = 0.75
 
 
 def antenna_pattern(cos_azimuth: np.ndarray) -> np.ndarray:

@@ -21,9 +21,8 @@ from rpm_ros.sim.surfaces import first_hit, Scatterers, Segments, visible
 
 
 _MATS = tuple(MATERIALS.values())
-ELEVATION_EXPONENT = (
-    4.0  # one-way elevation amplitude pattern cos(el)^4: about +-25 deg two-way 6 dB
-)
+# one-way elevation amplitude pattern cos(el)^4: about +-25 deg two-way 6 dB
+ELEVATION_EXPONENT = 4.0
 MULTIPATH_SOURCES = 48  # brightest direct returns that spawn ghosts
 
 

@@ -43,9 +43,8 @@ import yaml
 RADAR_START_DELAY = 0.05  # first radar frame after the first odometry sample [s]
 # what a run folder holds besides one folder per radar (the module docstring describes each)
 PARAMS_FILE, ODOMETRY_FILE, GT_FOLDER, BAG_FOLDER = 'params.yaml', 'odometry.csv', 'gt', 'run'
-RECORD_FILE = (
-    'simulated.json'  # what was simulated: scene name, seed, fingerprint, duration, loops
-)
+# what was simulated: scene name, seed, fingerprint, duration, loops
+RECORD_FILE = 'simulated.json'
 BOARD_T0_US = 3_600_000_000  # board clock at the first frame: an hour of uptime [us]
 
 
