@@ -69,7 +69,7 @@ def main() -> int:
     ap.add_argument('--out', help='work folder (default: a temporary one, removed afterwards)')
     args = ap.parse_args()
 
-    from rpm_ros.nodes.probe import BIN, GraphProbe, start, stop
+    from rpm_ros.nodes.probe import BIN, GraphProbe, private_domain, start, stop
     from rpm_ros.sim.run import simulate
     from rpm_ros.sim.scene import load_scene
 
@@ -85,6 +85,7 @@ def main() -> int:
         )
         simulate(scene, sim, duration=args.duration, loops=args.loops)
     radars = [r.name for r in scene.radars]
+    print(f'DDS domain {private_domain()} (this bench alone)', file=sys.stderr)
     params = ['-p', 'loop:=true', '-p', f'save_dir:={work / "map"}']
     for key, value in sar_settings(args.sar).items():
         params += ['-p', f'sar.{key}:={value}']

@@ -117,13 +117,14 @@ def graph(
     rclpy.
     """
     try:
-        from rpm_ros.nodes.probe import BIN, GraphProbe, start, stop
+        from rpm_ros.nodes.probe import BIN, GraphProbe, private_domain, start, stop
     except ImportError:
         return None
     from rpm_ros.io.launch_plan import command_line, node_specs
     from rpm_ros.radar.capture import Capture
 
     frames = sum(len(Capture(sim / r)) for r in radars)
+    private_domain()
     out.mkdir(parents=True, exist_ok=True)
     params = ['-p', f'queue_depth:={frames + 10}', '-p', f'save_dir:={out}']
     for key, value in sar_settings(backend).items():

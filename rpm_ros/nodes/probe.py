@@ -18,9 +18,21 @@ import time
 import numpy as np
 
 
-BIN = Path(
-    sys.executable
-).parent  # the environment's console scripts (rpm-ros, the node executables)
+# the environment's console scripts (rpm-ros, the node executables)
+BIN = Path(sys.executable).parent
+
+
+def private_domain() -> int:
+    """
+    Put this process and the graphs it starts on a DDS domain of their own; return its id.
+
+    ``ROS_DOMAIN_ID`` becomes 100 + (pid mod 100), before ``rclpy.init``: a test run or a bench
+    on a shared machine then never hears another's topics (a latched ``chirp_config`` of another
+    run would reconfigure its nodes), nor disturbs a robot on the default domain.
+    """
+    domain = 100 + os.getpid() % 100
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    return domain
 
 
 def nav2_checks(msg) -> list[str]:

@@ -52,7 +52,8 @@ def clutter_scatterers(
     if not parts:
         z = np.zeros(0)
         return Scatterers(
-            np.zeros((0, 3)), np.zeros((0, 2)), z.astype(int), z.astype(bool), z.astype(int), z, z
+            np.zeros((0, 3)), np.zeros((0, 2)), z.astype(int), z.astype(bool), z.astype(int), z, z,
+            z,
         )
     xy = np.concatenate([p[0] for p in parts])
     z = np.concatenate([p[1] for p in parts])
@@ -66,6 +67,7 @@ def clutter_scatterers(
         np.zeros(n, int),
         strength,
         rng.uniform(-np.pi, np.pi, n),
+        np.zeros(n),
     )
 
 

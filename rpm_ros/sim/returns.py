@@ -2,11 +2,15 @@
 What one radar sees from one pose: direct returns, multipath ghosts and their amplitudes.
 
 Amplitude of a direct return [ADC counts]:
-``scale * strength * material gain(incidence) * pattern(azimuth)^2 / (R_tx R_rx)``
-with a fixed random phase per scatterer. Scatterers hidden behind another
-surface, behind the radar, facing away, or beyond the maximum range return
-nothing. A first-order ghost is the image of a bright scatterer mirrored in
-a wall, on the TX leg, the RX leg, or both (double bounce).
+``scale * strength * backscatter(incidence) * pattern(azimuth)^2 * T^2 / (R_tx R_rx)``
+with a fixed random phase per scatterer: the backscatter of its material
+(rpm_ros.sim.materials: Fresnel reflection, its coherent and diffuse parts),
+and ``T`` the one-way transmittance of the walls between (0 through solids and
+metal). Scatterers behind the radar, facing away, or beyond the maximum range
+return nothing. A first-order ghost is the image of a bright scatterer mirrored
+in a wall, on the TX leg, the RX leg, or both (double bounce), weighted by the
+wall's coherent reflection at the bounce. The ``clean`` preset keeps the former
+ad-hoc material gains, opaque walls and a constant bounce gain.
 """
 
 from __future__ import annotations
@@ -15,12 +19,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from rpm_ros.radar.antenna import antenna_pattern as pattern
-from rpm_ros.sim.materials import MATERIALS
+from rpm_ros.sim.materials import ament_factor, backscatter, fresnel, LEGACY, MATERIALS
 from rpm_ros.sim.scene import Effects
-from rpm_ros.sim.surfaces import first_hit, Scatterers, Segments, visible
+from rpm_ros.sim.surfaces import first_hit, Scatterers, Segments, transmittance, visible
 
 
 _MATS = tuple(MATERIALS.values())
+_LEGACY = tuple(LEGACY[name] for name in MATERIALS)
 # one-way elevation amplitude pattern cos(el)^4: about +-25 deg two-way 6 dB
 ELEVATION_EXPONENT = 4.0
 MULTIPATH_SOURCES = 48  # brightest direct returns that spawn ghosts
@@ -51,11 +56,12 @@ def radar_returns(
     segments: Segments,
     effects: Effects,
     max_range: float,
+    freq_hz: float = 78.0e9,
 ) -> Returns:
     """
     Return what a radar at ``origin`` (3,) [m] sees looking along ``boresight``.
 
-    ``boresight``: (2,), a unit vector in the xy plane.
+    ``boresight``: (2,), a unit vector in the xy plane; ``freq_hz``: the chirp's centre [Hz].
     """
     rel = scat.xyz - origin
     r = np.linalg.norm(rel, axis=1)
@@ -66,27 +72,40 @@ def radar_returns(
     surface = scat.segment >= 0
     keep &= ~surface | np.where(scat.two_sided, np.abs(cos_inc) > 0.02, cos_inc > 0.02)
     idx = np.flatnonzero(keep)
-    los = visible(origin[:2], scat.xyz[idx, :2], segments, scat.segment[idx])
-    idx = idx[los]
+    if effects.transmission:
+        through = transmittance(
+            origin[:2], scat.xyz[idx, :2], segments, scat.segment[idx], freq_hz,
+            effects.polarisation,
+        )
+        seen = through > 1e-4  # below -80 dB two-way ... -160 dB: nothing the ADC resolves
+        idx, through = idx[seen], through[seen]
+    else:
+        idx = idx[visible(origin[:2], scat.xyz[idx, :2], segments, scat.segment[idx])]
+        through = np.ones(len(idx))
     gain = np.empty(len(idx))
     surf = surface[idx]
     mats = scat.material[idx]
     for m in np.unique(mats[surf]):
         sel = surf & (mats == m)
-        gain[sel] = _MATS[m].gain(cos_inc[idx][sel])
+        if effects.fresnel:
+            gain[sel] = backscatter(
+                _MATS[m], cos_inc[idx][sel], freq_hz, scat.patch[idx][sel], effects.polarisation
+            )
+        else:
+            gain[sel] = _LEGACY[m].gain(cos_inc[idx][sel])
     grazing = (
         np.abs(rel[idx, 2]) / r[idx]
     )  # clutter below the radar: return grows with grazing angle
     gain[~surf] = np.maximum(grazing[~surf], 0.05)
     cos_el = r_xy[idx] / r[idx]
     beam = pattern(cos_az[idx]) * cos_el**ELEVATION_EXPONENT  # one-way, azimuth and elevation
-    amp = effects.signal_scale * scat.strength[idx] * gain * beam**2 / r[idx] ** 2
+    amp = effects.signal_scale * scat.strength[idx] * gain * beam**2 * through**2 / r[idx] ** 2
     amplitude = amp * np.exp(1j * scat.phase[idx])
     a = b = scat.xyz[idx]
     direct = Returns(a, b, amplitude, len(idx), scat.segment[idx])
     if not effects.multipath or len(idx) == 0:
         return direct
-    return _with_ghosts(direct, origin, boresight, segments, effects, max_range)
+    return _with_ghosts(direct, origin, boresight, segments, effects, max_range, freq_hz)
 
 
 def _with_ghosts(
@@ -96,6 +115,7 @@ def _with_ghosts(
     segments: Segments,
     effects: Effects,
     max_range: float,
+    freq_hz: float,
 ) -> Returns:
     walls = np.flatnonzero(segments.is_wall)
     if len(walls) == 0:
@@ -150,8 +170,8 @@ def _with_ghosts(
         r_direct[keep],
         r_image[keep],
     )
-    spec = np.array(
-        [_MATS[m].specular * _MATS[m].reflectivity for m in segments.material[walls[w_idx]]]
+    spec = _bounce_reflection(
+        segments, walls[w_idx], img[:, :2] - origin[:2], effects, freq_hz
     )
     # the bounced leg leaves the board towards the image: weight it by the pattern there instead
     cos_direct = (
@@ -165,11 +185,38 @@ def _with_ghosts(
         / np.maximum(np.linalg.norm(img[:, :2] - origin[:2], axis=1), 1e-9)
     )
     leg = pattern(cos_image) / np.maximum(pattern(cos_direct), 1e-6)
-    base = direct.amplitude[top][p_idx] * effects.multipath_gain * spec * leg
+    base = direct.amplitude[top][p_idx] * spec * leg
     one = base * r_direct / r_image  # TX -> wall -> q -> RX, and the reverse
-    two = one * effects.multipath_gain * spec * leg * r_direct / r_image  # double bounce
+    two = one * spec * leg * r_direct / r_image  # double bounce
     src = q[p_idx]
     a = np.concatenate([direct.a, img, src, img])
     b = np.concatenate([direct.b, src, img, img])
     amplitude = np.concatenate([direct.amplitude, one, one, two])
     return Returns(a, b, amplitude, direct.n_direct)
+
+
+def _bounce_reflection(
+    segments: Segments, wall: np.ndarray, towards: np.ndarray, effects: Effects, freq_hz: float
+) -> np.ndarray:
+    """
+    Return the field a wall mirrors at each bounce (P,) [1].
+
+    Its coherent reflection ``|Gamma(theta)| rho(theta)`` at the incidence of the ray
+    ``towards`` (P, 2) the image; the ``clean`` preset's constant ``multipath_gain`` times the
+    former specular reflectivity.
+    """
+    mats = segments.material[wall]
+    if not effects.fresnel:
+        return effects.multipath_gain * np.array(
+            [_LEGACY[m].specular * _LEGACY[m].reflectivity for m in mats]
+        )
+    d = towards / np.maximum(np.linalg.norm(towards, axis=1, keepdims=True), 1e-9)
+    cos_b = np.abs(np.einsum('ij,ij->i', d, segments.normal[wall]))
+    out = np.empty(len(wall))
+    for m in np.unique(mats):
+        sel = mats == m
+        mat = _MATS[m]
+        out[sel] = np.abs(fresnel(mat, cos_b[sel], freq_hz, effects.polarisation)) * ament_factor(
+            mat.roughness_mm, cos_b[sel], freq_hz
+        )
+    return out

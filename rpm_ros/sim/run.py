@@ -172,7 +172,7 @@ def simulate(
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng([scene.seed, 1])
     path_xy, _ = p.path.at(np.linspace(0, p.path.length, max(2, int(p.path.length / 0.05))))
-    scatterers = surface_scatterers(segments, rng).concat(
+    scatterers = surface_scatterers(segments, rng, legacy=not scene.effects.fresnel).concat(
         fx.clutter_scatterers(segments, path_xy, scene.effects, rng)
     )
     odom = _odometry(scene, p)
@@ -331,6 +331,7 @@ def _frame(
         segments,
         scene.effects,
         profile.max_range,
+        profile.centre_sample_freq,
     )
     gain, delay = mismatch if mismatch is not None else (None, None)
     frame = synthesize(profile, tx, rx, ret.a, ret.b, ret.amplitude, gain, delay)

@@ -9,7 +9,7 @@ have defaults; see :class:`Effects` for the realism switches.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +22,8 @@ from rpm_ros.sim.materials import MATERIALS
 class Wall:
     points: np.ndarray  # (k, 2) [m]
     material: str = 'drywall'
+    thickness: float | None = None  # one sheet [m]; None: the material's (rpm_ros.sim.materials)
+    sheets: int | None = None  # sheets in the wall; None: the material's (a stud partition: 2)
 
 
 @dataclass(frozen=True)
@@ -78,6 +80,10 @@ class Effects:
     angles, and small clutter objects. Saturation, channel mismatch and
     timing error are off by default because they need calibration or
     configuration on the mapper's side to be undone.
+
+    Materials (``fresnel``) reflect as their measured permittivity and roughness say, and walls
+    pass what their sheets let through (``transmission``); ``preset: clean`` turns both off
+    (the ad-hoc material table and opaque walls) unless the file sets them.
     """
 
     noise_std: float = 6.0  # thermal noise per I and per Q [ADC counts]
@@ -92,6 +98,10 @@ class Effects:
     channel_mismatch: bool = False  # per-channel gain/phase/delay error (writes calib.mat)
     timing_offset: float = 0.0  # radar clock minus odometry clock [s]
     timing_jitter: float = 0.0  # std of per-frame stamp error [s]
+    preset: str = 'realistic'  # realistic | clean: the defaults of the switches below
+    fresnel: bool = True  # reflection from ITU-R P.2040 permittivity, Fresnel and roughness
+    transmission: bool = True  # walls pass power (slab transmission); off: opaque
+    polarisation: str = 'te'  # te (vertical E on vertical walls) | tm
 
 
 @dataclass(frozen=True)
@@ -265,11 +275,21 @@ def _list(r: _Reader, node, key: str) -> list:
 
 
 def _wall(r, node, key) -> Wall:
-    m = r.mapping(node, key, {'points', 'material'}, {'points'})
+    m = r.mapping(node, key, {'points', 'material', 'thickness', 'sheets'}, {'points'})
     pts = r.points(m['points'], f'{key}.points', min_len=2)
     if np.any(np.linalg.norm(np.diff(pts, axis=0), axis=1) < 1e-6):
         r.fail(f'{key}.points', 'two consecutive points coincide')
-    return Wall(pts, r.material(m.get('material', 'drywall'), f'{key}.material'))
+    sheets = m.get('sheets')
+    if sheets is not None and (
+        isinstance(sheets, bool) or not isinstance(sheets, int) or not 1 <= sheets <= 10
+    ):
+        r.fail(f'{key}.sheets', f'expected an integer in [1, 10], found {sheets!r}')
+    thickness = m.get('thickness')
+    if thickness is not None:
+        thickness = r.number(thickness, f'{key}.thickness', 0.0, 2.0, True)
+    return Wall(
+        pts, r.material(m.get('material', 'drywall'), f'{key}.material'), thickness, sheets
+    )
 
 
 def _box(r, node, key) -> Box:
@@ -343,15 +363,26 @@ def _lidar(r, node) -> Lidar:
     )
 
 
+PRESETS = {'realistic': {}, 'clean': {'fresnel': False, 'transmission': False}}
+_CHOICES = {'preset': tuple(PRESETS), 'polarisation': ('te', 'tm')}
+
+
 def _effects(r, node) -> Effects:
-    defaults = Effects()
     names = set(Effects.__dataclass_fields__)
     m = r.mapping(node, 'effects', names)
+    preset = m.get('preset', Effects.preset)
+    if preset not in PRESETS:
+        r.fail('effects.preset', f'expected one of {", ".join(PRESETS)}, found {preset!r}')
+    defaults = replace(Effects(), preset=preset, **PRESETS[preset])
     values = {}
     for name in names:
         value = m.get(name, getattr(defaults, name))
         default = getattr(defaults, name)
-        if isinstance(default, bool):
+        if name in _CHOICES:
+            if value not in _CHOICES[name]:
+                r.fail(f'effects.{name}', f'expected one of {", ".join(_CHOICES[name])}, '
+                       f'found {value!r}')
+        elif isinstance(default, bool):
             if not isinstance(value, bool):
                 r.fail(f'effects.{name}', f'expected true or false, found {value!r}')
         elif name == 'saturation':

@@ -10,10 +10,10 @@ along the segment, with a fixed random phase each (a rough surface).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
-from rpm_ros.sim.materials import MATERIALS
+from rpm_ros.sim.materials import LEGACY, MATERIALS, wall_transmission
 from rpm_ros.sim.scene import Scene
 
 
@@ -27,7 +27,8 @@ class Segments:
     Surface segments.
 
     Endpoints ``a``, ``b`` (S, 2) [m], outward ``normal`` (S, 2), ``two_sided`` (S,), ``material``
-    index into ``MATERIALS`` (S,), ``is_wall`` (S,).
+    index into ``MATERIALS`` (S,), ``is_wall`` (S,); ``thickness`` of one sheet [m] and ``sheets``
+    (S,) of a wall (0 for the outline of a box or circle: a solid, opaque).
     """
 
     a: np.ndarray
@@ -37,6 +38,8 @@ class Segments:
     material: np.ndarray
     is_wall: np.ndarray
     label: tuple[str, ...] = ()
+    thickness: np.ndarray | None = None
+    sheets: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.a)
@@ -48,7 +51,8 @@ class Scatterers:
     Point scatterers.
 
     ``xyz`` (P, 3) [m], ``normal`` (P, 2), ``segment`` (P,) index or -1 for clutter, ``two_sided``
-    (P,), ``material`` (P,), ``strength`` (P,) [1] (patch size included), ``phase`` (P,) [rad].
+    (P,), ``material`` (P,), ``strength`` (P,) [1] (patch size included), ``phase`` (P,) [rad],
+    ``patch`` (P,): the length of surface each stands for [m] (0 for clutter).
     """
 
     xyz: np.ndarray
@@ -58,6 +62,7 @@ class Scatterers:
     material: np.ndarray
     strength: np.ndarray
     phase: np.ndarray
+    patch: np.ndarray
 
     def __len__(self) -> int:
         return len(self.xyz)
@@ -77,11 +82,13 @@ class Scatterers:
 def scene_segments(scene: Scene) -> Segments:
     """All surfaces of the scene as segments."""
     rows = []  # (a, b, outward normal or None, two_sided, material, is_wall)
-    labels = []
+    labels, build = [], []  # build: (sheet thickness [m], sheets) per segment
     for k, wall in enumerate(scene.walls):
+        mat = MATERIALS[wall.material]
         for p, q in zip(wall.points[:-1], wall.points[1:]):
             rows.append((p, q, None, True, wall.material, True))
             labels.append(f'walls[{k}]')
+            build.append((wall.thickness or mat.thickness_m, wall.sheets or mat.sheets))
     for k, box in enumerate(scene.boxes):
         c, s = np.cos(np.radians(box.yaw_deg)), np.sin(np.radians(box.yaw_deg))
         hx, hy = box.size / 2
@@ -90,15 +97,18 @@ def scene_segments(scene: Scene) -> Segments:
         )
         rows += _closed(corners, box.center, box.material)
         labels += [f'boxes[{k}]'] * 4
+        build += [(0.0, 0)] * 4
     for k, circle in enumerate(scene.circles):
         ang = np.linspace(0, 2 * np.pi, CIRCLE_SIDES, endpoint=False)
         corners = circle.center + circle.radius * np.stack([np.cos(ang), np.sin(ang)], 1)
         rows += _closed(corners, circle.center, circle.material)
         labels += [f'circles[{k}]'] * CIRCLE_SIDES
+        build += [(0.0, 0)] * CIRCLE_SIDES
     if not rows:
         empty = np.zeros((0, 2))
         return Segments(
-            empty, empty, empty, np.zeros(0, bool), np.zeros(0, int), np.zeros(0, bool)
+            empty, empty, empty, np.zeros(0, bool), np.zeros(0, int), np.zeros(0, bool), (),
+            np.zeros(0), np.zeros(0, int),
         )
     a = np.array([r[0] for r in rows], float)
     b = np.array([r[1] for r in rows], float)
@@ -113,6 +123,8 @@ def scene_segments(scene: Scene) -> Segments:
         np.array([_MATERIAL_NAMES.index(r[4]) for r in rows]),
         np.array([r[5] for r in rows]),
         tuple(labels),
+        np.array([b[0] for b in build], float),
+        np.array([b[1] for b in build], int),
     )
 
 
@@ -128,9 +140,15 @@ def _closed(corners: np.ndarray, centre: np.ndarray, material: str) -> list:
 
 
 def surface_scatterers(
-    segments: Segments, rng: np.random.Generator, spacing: float = 0.02
+    segments: Segments, rng: np.random.Generator, spacing: float = 0.02, legacy: bool = False
 ) -> Scatterers:
-    """Scatterers along every segment, ``spacing`` [m] apart on average, at z = 0."""
+    """
+    Return scatterers along every segment, ``spacing`` [m] apart on average, at z = 0.
+
+    Their strength is the patch's size and speckle; its material's reflection is applied where
+    it returns (rpm_ros.sim.returns). ``legacy`` (the ``clean`` preset) also folds in the former
+    ad-hoc reflectivity, which the ``clean`` gain applies a second time, as the simulator did.
+    """
     parts = []
     for i in range(len(segments)):
         length = float(np.linalg.norm(segments.b[i] - segments.a[i]))
@@ -140,15 +158,17 @@ def surface_scatterers(
         rough = rng.rayleigh(
             1.0 / np.sqrt(np.pi / 2), n
         )  # mean 1, a speckle-like spread of patch strengths
-        parts.append((xy, np.full(n, i), np.sqrt(length / n) * rough))
+        parts.append((xy, np.full(n, i), np.sqrt(length / n) * rough, np.full(n, length / n)))
     if not parts:
         return _empty()
     xy = np.concatenate([p[0] for p in parts])
     seg = np.concatenate([p[1] for p in parts])
-    strength = (
-        np.concatenate([p[2] for p in parts])
-        * np.array([MATERIALS[m].reflectivity for m in _MATERIAL_NAMES])[segments.material[seg]]
-    )
+    strength = np.concatenate([p[2] for p in parts])
+    if legacy:
+        strength = (
+            strength
+            * np.array([LEGACY[m].reflectivity for m in _MATERIAL_NAMES])[segments.material[seg]]
+        )
     return Scatterers(
         np.c_[xy, np.zeros(len(xy))],
         segments.normal[seg],
@@ -157,13 +177,14 @@ def surface_scatterers(
         segments.material[seg],
         strength,
         rng.uniform(-np.pi, np.pi, len(xy)),
+        np.concatenate([p[3] for p in parts]),
     )
 
 
 def _empty() -> Scatterers:
     z = np.zeros(0)
     return Scatterers(
-        np.zeros((0, 3)), np.zeros((0, 2)), z.astype(int), z.astype(bool), z.astype(int), z, z
+        np.zeros((0, 3)), np.zeros((0, 2)), z.astype(int), z.astype(bool), z.astype(int), z, z, z
     )
 
 
@@ -213,3 +234,58 @@ def visible(
         return np.zeros(0, bool)
     t = first_hit(np.broadcast_to(origin, points.shape), points, segments, exclude=own)
     return t >= 1.0 - 1e-6
+
+
+def transmittance(
+    origin: np.ndarray,
+    points: np.ndarray,
+    segments: Segments,
+    own: np.ndarray,
+    freq_hz: float,
+    polarisation: str = 'te',
+) -> np.ndarray:
+    """
+    Return the one-way field transmittance from ``origin`` (2,) to each point (P, 2) [1].
+
+    The product of :func:`rpm_ros.sim.materials.wall_transmission` over every wall the ray
+    crosses, at the ray's incidence on it; 0 through a box or circle (solid) or a conductor. The
+    point's own segment is not crossed.
+    """
+    if len(points) == 0 or len(segments) == 0:
+        return np.ones(len(points))
+    o = origin[None, None, :]
+    r = (points - origin)[:, None, :]
+    a = segments.a[None]
+    s = (segments.b - segments.a)[None]
+    denom = r[..., 0] * s[..., 1] - r[..., 1] * s[..., 0]
+    qp = a - o
+    with np.errstate(divide='ignore', invalid='ignore'):
+        t = (qp[..., 0] * s[..., 1] - qp[..., 1] * s[..., 0]) / denom
+        u = (qp[..., 0] * r[..., 1] - qp[..., 1] * r[..., 0]) / denom
+    hit = (np.abs(denom) > 1e-12) & (t > 1e-9) & (t < 1.0 - 1e-6) & (u >= 0.0) & (u <= 1.0)
+    hit &= np.arange(len(segments))[None, :] != np.asarray(own)[:, None]
+    out = np.ones(len(points))
+    rays, segs = np.nonzero(hit)
+    if len(rays) == 0:
+        return out
+    d = r[rays, 0] / np.linalg.norm(r[rays, 0], axis=1, keepdims=True)
+    cos_inc = np.abs(np.einsum('ij,ij->i', d, segments.normal[segs]))
+    trans = np.zeros(len(rays))  # solids and conductors stay 0
+    for k in np.unique(segs):
+        sel = segs == k
+        trans[sel] = _wall_transmission(segments, int(k), cos_inc[sel], freq_hz, polarisation)
+    np.multiply.at(out, rays, trans)
+    return out
+
+
+def _wall_transmission(segments: Segments, k: int, cos_inc, freq_hz: float, polarisation: str):
+    """Return segment ``k``'s one-way |T| at incidences ``cos_inc`` (0 for a solid's outline)."""
+    sheets = int(segments.sheets[k]) if segments.sheets is not None else 0
+    if sheets == 0:
+        return np.zeros(len(cos_inc))
+    wall = replace(
+        MATERIALS[_MATERIAL_NAMES[segments.material[k]]],
+        thickness_m=float(segments.thickness[k]),
+        sheets=sheets,
+    )
+    return wall_transmission(wall, cos_inc, freq_hz, polarisation)

@@ -1,0 +1,152 @@
+"""Materials at 77-81 GHz against hand values: ITU-R P.2040-3 permittivity, Fresnel, roughness, slabs.
+
+The hand values are the recommendation's formulas evaluated at 78 GHz: |Gamma| of a half-space at
+0 / 20 / 40 / 60 / 80 deg, the bulk loss per centimetre, and a slab by an independent transfer
+matrix; then two simulated frames: a metal plate against a drywall one, and a target behind a
+drywall partition.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rpm_ros.sim.materials import (
+    ament_factor,
+    bulk_loss_db_per_m,
+    fresnel,
+    MATERIALS,
+    slab_transmission,
+    wall_transmission,
+)
+
+F = 78.0e9
+C = 299792458.0
+ANGLES = (0, 20, 40, 60, 80)
+# |Gamma| at 78 GHz (TE, TM) at ANGLES, and the bulk loss [dB/cm], worked from ITU-R P.2040-3
+HAND = {
+    'drywall': ((0.25, 0.27, 0.33, 0.48, 0.77), (0.25, 0.23, 0.16, 0.02, 0.47), 5.0),
+    'concrete': ((0.39, 0.41, 0.48, 0.62, 0.85), (0.39, 0.37, 0.29, 0.11, 0.39), 9.9),
+    'glass': ((0.43, 0.45, 0.52, 0.65, 0.86), (0.43, 0.41, 0.33, 0.15, 0.36), 8.0),
+    'wood': ((0.17, 0.19, 0.24, 0.38, 0.71), (0.17, 0.16, 0.10, 0.06, 0.49), 5.8),
+}
+
+
+@pytest.mark.parametrize('name', sorted(HAND))
+def test_fresnel_reflection_and_bulk_loss_match_the_recommendations_values(name):
+    mat = MATERIALS[name]
+    te, tm, loss = HAND[name]
+    eps = mat.permittivity(F)
+    normal = abs((1 - np.sqrt(eps)) / (1 + np.sqrt(eps)))
+    assert abs(fresnel(mat, 1.0, F)) == pytest.approx(normal, rel=1e-9)
+    cos = np.cos(np.radians(ANGLES))
+    np.testing.assert_allclose(np.abs(fresnel(mat, cos, F, 'te')), te, atol=0.006)
+    np.testing.assert_allclose(np.abs(fresnel(mat, cos, F, 'tm')), tm, atol=0.006)
+    assert bulk_loss_db_per_m(mat, F) / 100 == pytest.approx(loss, abs=0.1)
+
+
+def test_metal_is_a_perfect_conductor_that_mirrors_everything_and_passes_nothing():
+    metal = MATERIALS['metal']
+    np.testing.assert_allclose(np.abs(fresnel(metal, np.array([1.0, 0.5, 0.1]), F)), 1.0)
+    assert wall_transmission(metal, np.array([1.0]), F)[0] == 0.0
+
+
+def _transfer_matrix_slab(eps: complex, d: float, theta: float) -> float:
+    """|T| of a slab in air by the characteristic-matrix method (Born and Wolf, TE)."""
+    k0 = 2 * np.pi * F / C
+    n_cos_air = np.cos(theta)
+    n_cos = np.sqrt(eps - np.sin(theta) ** 2 + 0j)
+    delta = k0 * d * n_cos
+    m = np.array([[np.cos(delta), 1j * np.sin(delta) / n_cos], [1j * n_cos * np.sin(delta),
+                                                                np.cos(delta)]])
+    t = 2 * n_cos_air / (
+        (m[0, 0] + m[0, 1] * n_cos_air) * n_cos_air + (m[1, 0] + m[1, 1] * n_cos_air)
+    )
+    return abs(t)
+
+
+@pytest.mark.parametrize('name,thickness', [('drywall', 0.0125), ('glass', 0.006), ('wood', 0.02)])
+@pytest.mark.parametrize('angle', [0.0, 30.0, 60.0])
+def test_slab_transmission_agrees_with_an_independent_transfer_matrix(name, thickness, angle):
+    mat = MATERIALS[name]
+    theta = np.radians(angle)
+    ours = slab_transmission(mat, np.array([np.cos(theta)]), F, thickness, 'te')[0]
+    assert ours == pytest.approx(_transfer_matrix_slab(mat.permittivity(F), thickness, theta),
+                                 rel=1e-6)
+
+
+def test_a_stud_partition_costs_about_14_db_and_a_pane_of_glass_about_6_one_way():
+    drywall = -20 * np.log10(wall_transmission(MATERIALS['drywall'], np.array([1.0]), F)[0])
+    glass = -20 * np.log10(wall_transmission(MATERIALS['glass'], np.array([1.0]), F)[0])
+    assert 12.5 < drywall < 15.0 and 5.5 < glass < 7.5
+
+
+def test_the_ament_factor_is_the_hand_value_and_only_smooth_surfaces_stay_specular():
+    k = 2 * np.pi * F / C
+    assert ament_factor(0.15, 1.0, F) == pytest.approx(np.exp(-2 * (k * 0.15e-3) ** 2))
+    assert ament_factor(0.15, 0.5, F) == pytest.approx(np.exp(-2 * (k * 0.15e-3 * 0.5) ** 2))
+    assert ament_factor(MATERIALS['glass'].roughness_mm, 1.0, F) > 0.999
+    assert ament_factor(MATERIALS['brick'].roughness_mm, 1.0, F) < 0.1
+
+
+def _plate_scene(tmp_path: Path, wall: dict, target: bool = False) -> Path:
+    """A radar looking +y at a wall 2 m away, and optionally a metal pole 4 m away behind it."""
+    from rpm_ros.sim.run import simulate
+    from rpm_ros.sim.scene import parse_scene
+
+    doc = {
+        'name': 'plate',
+        'seed': 3,
+        'walls': [wall] if wall else [],
+        'circles': [{'center': [0.05, 4.0], 'radius': 0.1, 'material': 'metal'}] if target else [],
+        'trajectory': {'waypoints': [[0, 0], [0.2, 0]], 'speed': 0.5},
+        'radars': [{'name': 'radar0', 'extrinsic': {'xyz': [0, 0, 0], 'rpy': [0, 0, 90]}}],
+        'effects': {'noise_std': 0.0, 'multipath': False, 'floor_clutter': 0.0,
+                    'clutter_objects': 0.0},
+    }
+    out = tmp_path / f'run_{len(list(tmp_path.iterdir()))}'
+    simulate(parse_scene(doc), out, duration=0.3, loops=1)
+    return out
+
+
+def _range_spectrum(run: Path):
+    """The first frame's complex range spectrum (loops, slots, rx, bins), and each bin's range."""
+    from rpm_ros.radar.capture import Capture
+    from rpm_ros.radar.range_fft import range_spectrum
+
+    cap = Capture(run / 'radar0')
+    spec = range_spectrum(cap.frame(0))
+    return spec, np.arange(spec.shape[-1]) * cap.profile.range_resolution
+
+
+def _range_profile(run: Path):
+    """Mean |range FFT| over the first frame's channels, and the range of each bin [m]."""
+    spec, r = _range_spectrum(run)
+    return np.abs(spec).mean(axis=(0, 1, 2)), r
+
+
+def test_a_metal_plate_returns_about_12_db_more_than_drywall_at_normal_incidence(tmp_path):
+    plate = {'points': [[-0.5, 2.0], [0.7, 2.0]]}
+    metal, r = _range_profile(_plate_scene(tmp_path, {**plate, 'material': 'metal'}))
+    drywall, _ = _range_profile(_plate_scene(tmp_path, {**plate, 'material': 'drywall'}))
+    near = np.abs(r - 2.0) < 0.3
+    ratio_db = 20 * np.log10(metal[near].max() / drywall[near].max())
+    gamma = MATERIALS['drywall'].permittivity(F)
+    expected = -20 * np.log10(abs((1 - np.sqrt(gamma)) / (1 + np.sqrt(gamma))))
+    assert expected == pytest.approx(12.1, abs=0.2)
+    assert ratio_db == pytest.approx(expected, abs=0.5)
+
+
+def test_a_target_behind_a_drywall_partition_comes_back_down_by_twice_the_one_way_loss(tmp_path):
+    def target_echo(y: float):
+        """The pole's echo alone (the partition's own, simulated without the pole, taken away)."""
+        partition = {'points': [[-3.0, y], [3.0, y]], 'material': 'drywall'}
+        both, r = _range_spectrum(_plate_scene(tmp_path, partition, target=True))
+        wall, _ = _range_spectrum(_plate_scene(tmp_path, partition))
+        return np.abs(both - wall).mean(axis=(0, 1, 2)), r
+
+    through, r = target_echo(2.0)     # the partition between the radar and the pole
+    clear, _ = target_echo(6.0)       # the same partition (the same speckle draws) behind it
+    at_target = np.abs(r - 3.9) < 0.2
+    measured_db = 20 * np.log10(through[at_target].max() / clear[at_target].max())
+    one_way_db = -20 * np.log10(wall_transmission(MATERIALS['drywall'], np.array([1.0]), F)[0])
+    assert measured_db == pytest.approx(-2 * one_way_db, abs=1.0)
