@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 import platform
-
-import os
 
 import numpy as np
 import pytest

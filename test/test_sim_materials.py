@@ -1,4 +1,5 @@
-"""Materials at 77-81 GHz against hand values: ITU-R P.2040-3 permittivity, Fresnel, roughness, slabs.
+"""
+Materials at 77-81 GHz against hand values: ITU-R P.2040-3 permittivity, Fresnel, roughness.
 
 The hand values are the recommendation's formulas evaluated at 78 GHz: |Gamma| of a half-space at
 0 / 20 / 40 / 60 / 80 deg, the bulk loss per centimetre, and a slab by an independent transfer
@@ -89,7 +90,7 @@ def test_the_ament_factor_is_the_hand_value_and_only_smooth_surfaces_stay_specul
 
 
 def _plate_scene(tmp_path: Path, wall: dict, target: bool = False) -> Path:
-    """A radar looking +y at a wall 2 m away, and optionally a metal pole 4 m away behind it."""
+    """Simulate a radar looking +y at a wall (if any) and, with ``target``, a metal pole 4 m away."""
     from rpm_ros.sim.run import simulate
     from rpm_ros.sim.scene import parse_scene
 
@@ -109,7 +110,7 @@ def _plate_scene(tmp_path: Path, wall: dict, target: bool = False) -> Path:
 
 
 def _range_spectrum(run: Path):
-    """The first frame's complex range spectrum (loops, slots, rx, bins), and each bin's range."""
+    """Return the first frame's range spectrum (loops, slots, rx, bins) and each bin's range [m]."""
     from rpm_ros.radar.capture import Capture
     from rpm_ros.radar.range_fft import range_spectrum
 
@@ -119,7 +120,7 @@ def _range_spectrum(run: Path):
 
 
 def _range_profile(run: Path):
-    """Mean |range FFT| over the first frame's channels, and the range of each bin [m]."""
+    """Return the mean |range FFT| over the first frame's channels, and each bin's range [m]."""
     spec, r = _range_spectrum(run)
     return np.abs(spec).mean(axis=(0, 1, 2)), r
 
@@ -138,7 +139,7 @@ def test_a_metal_plate_returns_about_12_db_more_than_drywall_at_normal_incidence
 
 def test_a_target_behind_a_drywall_partition_comes_back_down_by_twice_the_one_way_loss(tmp_path):
     def target_echo(y: float):
-        """The pole's echo alone (the partition's own, simulated without the pole, taken away)."""
+        """Return the pole's echo alone (the partition's own, simulated without the pole, taken away)."""
         partition = {'points': [[-3.0, y], [3.0, y]], 'material': 'drywall'}
         both, r = _range_spectrum(_plate_scene(tmp_path, partition, target=True))
         wall, _ = _range_spectrum(_plate_scene(tmp_path, partition))
