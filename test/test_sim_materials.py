@@ -90,7 +90,7 @@ def test_the_ament_factor_is_the_hand_value_and_only_smooth_surfaces_stay_specul
 
 
 def _plate_scene(tmp_path: Path, wall: dict, target: bool = False) -> Path:
-    """Simulate a radar looking +y at a wall (if any) and, with ``target``, a metal pole 4 m away."""
+    """Simulate a radar looking +y at ``wall`` (if any) and, with ``target``, a pole 4 m off."""
     from rpm_ros.sim.run import simulate
     from rpm_ros.sim.scene import parse_scene
 
@@ -110,7 +110,7 @@ def _plate_scene(tmp_path: Path, wall: dict, target: bool = False) -> Path:
 
 
 def _range_spectrum(run: Path):
-    """Return the first frame's range spectrum (loops, slots, rx, bins) and each bin's range [m]."""
+    """Return the first frame's range spectrum (loops, slots, rx, bins), each bin's range [m]."""
     from rpm_ros.radar.capture import Capture
     from rpm_ros.radar.range_fft import range_spectrum
 
@@ -139,7 +139,7 @@ def test_a_metal_plate_returns_about_12_db_more_than_drywall_at_normal_incidence
 
 def test_a_target_behind_a_drywall_partition_comes_back_down_by_twice_the_one_way_loss(tmp_path):
     def target_echo(y: float):
-        """Return the pole's echo alone (the partition's own, simulated without the pole, taken away)."""
+        """Return the pole's echo alone (the partition's own, simulated alone, taken away)."""
         partition = {'points': [[-3.0, y], [3.0, y]], 'material': 'drywall'}
         both, r = _range_spectrum(_plate_scene(tmp_path, partition, target=True))
         wall, _ = _range_spectrum(_plate_scene(tmp_path, partition))
