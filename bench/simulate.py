@@ -2,8 +2,9 @@
 Simulator speed.
 
 The example corridor, 10 s, radar0 only, at 64 and 8 chirp loops (targets: under 5 minutes and
-under 1 minute on 2 cores), plus the factorised FMCW synthesis against a direct evaluation of the
-signal model in this process (the reference).
+under 1 minute on 2 cores), in the realistic physics and in the ``clean`` preset (the reference:
+the realistic physics may cost at most 1.5x its time), plus the factorised FMCW synthesis against
+a direct evaluation of the signal model in this process.
 
     .venv/bin/python bench/simulate.py [--loops 64 8] [--duration 10]
 """
@@ -11,6 +12,7 @@ signal model in this process (the reference).
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 import shutil
 import tempfile
@@ -20,7 +22,7 @@ import numpy as np
 from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 from rpm_ros.sim.fmcw import synthesize
 from rpm_ros.sim.run import simulate
-from rpm_ros.sim.scene import load_scene
+from rpm_ros.sim.scene import load_scene, PRESETS
 
 
 SCENE = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes' / 'corridor.yaml'
@@ -67,24 +69,33 @@ def main() -> None:
     ap.add_argument('--duration', type=float, default=10.0)
     args = ap.parse_args()
     synthesis_ratio()
-    scene = load_scene(SCENE)
+    realistic = load_scene(SCENE)
+    clean = replace(realistic, effects=replace(realistic.effects, **PRESETS['clean']))
     figures = []
     for loops in args.loops:
-        out = Path(tempfile.mkdtemp(prefix=f'rpm_sim_{loops}_'))
-        t0 = time.perf_counter()
-        simulate(scene, out, duration=args.duration, loops=loops, radars=['radar0'])
-        elapsed = time.perf_counter() - t0
-        target = TARGETS.get(loops)
-        figures.append(f'loops{loops}_s={elapsed:.1f}')
-        print(
-            f'corridor {args.duration:g} s, radar0, {loops} loops: {elapsed:.1f} s'
-            + (
-                f' (target {target:.0f} s: {"met" if elapsed <= target else "MISSED"})'
-                if target
-                else ''
+        seconds = {}
+        for name, scene in (('clean', clean), ('realistic', realistic)):
+            out = Path(tempfile.mkdtemp(prefix=f'rpm_sim_{loops}_'))
+            t0 = time.perf_counter()
+            simulate(scene, out, duration=args.duration, loops=loops, radars=['radar0'])
+            seconds[name] = elapsed = time.perf_counter() - t0
+            shutil.rmtree(out)
+            target = TARGETS.get(loops)
+            print(
+                f'corridor {args.duration:g} s, radar0, {loops} loops, {name}: {elapsed:.1f} s'
+                + (
+                    f' (target {target:.0f} s: {"met" if elapsed <= target else "MISSED"})'
+                    if target
+                    else ''
+                )
             )
+        ratio = seconds['realistic'] / seconds['clean']
+        print(f'  realistic physics: {ratio:.2f}x the clean preset (at most 1.5x)')
+        figures.append(
+            f'loops{loops}_s={seconds["realistic"]:.1f} '
+            f'loops{loops}_clean_s={seconds["clean"]:.1f} '
+            f'loops{loops}_realistic_vs_clean={ratio:.3f}'
         )
-        shutil.rmtree(out)
     print(' '.join(figures))
 
 

@@ -59,12 +59,18 @@ def map_run(
         from rpm_ros.baselines.range_azimuth import RangeAzimuthMapper
 
         mapper = RangeAzimuthMapper(config, run.setups)
+    elif method == 'ra-paper':
+        from rpm_ros.baselines.ra_paper import PaperRangeAzimuthMapper
+
+        mapper = PaperRangeAzimuthMapper(config, run.setups)
     elif method == 'cfar':
         from rpm_ros.baselines.cfar_mapper import CfarMapper
 
         mapper = CfarMapper(config, run.setups)
     else:
-        raise ConfigError(f"--method must be 'sar', 'ra' or 'cfar', found {method!r}")
+        raise ConfigError(
+            f"--method must be 'sar', 'ra', 'ra-paper' or 'cfar', found {method!r}"
+        )
     tracker = None
     if recorder is not None:
         if not hasattr(mapper, 'recorder'):
@@ -115,7 +121,7 @@ def map_run_estimating_sigma(
 
     Map once recording the updates (into ``out/recorded``), estimate ``sigma_a`` from the rays'
     peaks, replay the updates with it into ``out``; returns the stats with the estimate under
-    ``sigma_a_estimate``.
+    ``sigma_a_estimate``. ``ra-paper`` takes ``ra``'s estimate (the same images), then maps again.
     """
     from dataclasses import replace
 
@@ -136,14 +142,17 @@ def map_run_estimating_sigma(
         input_path,
         out / 'recorded',
         config,
-        method=method,
+        method='ra' if method == 'ra-paper' else method,
         recorder=recorder,
         progress=progress,
         **kwargs,
     )
     estimate = estimate_sigma_a(recorder.ray_peaks(config.occupancy, config.sar.resolution))
     tuned = replace(config, occupancy=replace(config.occupancy, sigma_a=estimate['sigma_a']))
-    write_replayed(out, recorder, config, tuned)
+    if method == 'ra-paper':
+        stats = map_run(input_path, out, tuned, method=method, progress=progress, **kwargs)
+    else:
+        write_replayed(out, recorder, config, tuned)
     stats = {**stats, 'sigma_a_estimate': estimate}
     (out / 'stats.json').write_text(json.dumps(stats, indent=2))
     return stats

@@ -51,12 +51,11 @@ def test_backprojection_bench_prints_its_rates_and_ratio():
     assert float(keys['exact_cpu_updates_per_s']) > 0 and float(keys['fast_ser_db']) > 20
 
 
-def test_simulate_bench_prints_its_times_and_the_synthesis_ratio():
+def test_simulate_bench_prints_its_times_against_the_clean_preset_and_the_synthesis_ratio():
     out = _bench('simulate.py', '--loops', '2', '--duration', '0.3')
-    assert (
-        'synthesis, 2 loops x 800 scatterers: direct' in out
-        and float(_last_line_keys(out)['loops2_s']) > 0
-    )
+    keys = _last_line_keys(out)
+    assert 'synthesis, 2 loops x 800 scatterers: direct' in out and float(keys['loops2_s']) > 0
+    assert float(keys['loops2_clean_s']) > 0 and float(keys['loops2_realistic_vs_clean']) > 0
 
 
 def test_pipeline_bench_runs_the_real_time_setting_offline_in_one_process_and_in_one_per_node(

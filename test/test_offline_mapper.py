@@ -146,6 +146,22 @@ def test_range_azimuth_baseline_maps_the_same_run(corridor_run, tmp_path):
     assert metrics['n_map'] > 30 and metrics['precision'] > 0.5
 
 
+def test_the_papers_range_azimuth_maps_the_run_with_ras_sigma_estimate(corridor_run, tmp_path):
+    out = tmp_path / 'ra-paper'
+    args = ['map', str(corridor_run / 'sim'), '--method', 'ra-paper', '--sigma-a', 'auto']
+    assert cli([*args, '--out', str(out), '--quiet']) == 0
+    stats = json.loads((out / 'stats.json').read_text())
+    assert cli([*args[:-2], '--method', 'ra', '--out', str(tmp_path / 'ra'), '--sigma-a', 'auto',
+                '--quiet']) == 0
+    ra = json.loads((tmp_path / 'ra' / 'stats.json').read_text())
+    assert stats['sigma_a_estimate']['sigma_a'] == ra['sigma_a_estimate']['sigma_a']
+    used = yaml.safe_load((out / 'config.yaml').read_text())['occupancy']['sigma_a']
+    assert used == pytest.approx(stats['sigma_a_estimate']['sigma_a'])
+    gt = read_npz(corridor_run / 'sim' / 'gt' / 'map.npz')
+    metrics = fidelity(gt, read_map_server(out / 'map.yaml'))
+    assert metrics['n_map'] > 10 and metrics['precision'] > 0.5
+
+
 def test_cfar_baseline_maps_the_same_run_and_writes_its_point_cloud(corridor_run, tmp_path):
     assert (
         cli(

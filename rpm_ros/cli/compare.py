@@ -43,7 +43,9 @@ def register(sub) -> None:
     )
     p.add_argument('--out', required=True, help='output folder')
     p.add_argument(
-        '--methods', default=','.join(tasks.METHODS), help='comma-separated subset of sar,ra,cfar'
+        '--methods',
+        default=','.join(tasks.METHODS),
+        help='comma-separated subset of sar,ra,ra-paper,cfar',
     )
     p.add_argument(
         '--loops',

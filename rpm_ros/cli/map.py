@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
+from rpm_ros.cli import tasks
 from rpm_ros.cli.progress import progress_for
 from rpm_ros.config import load_config, MapperConfig, OccupancyConfig, SarConfig
 from rpm_ros.errors import ConfigError
@@ -31,9 +32,10 @@ def register(sub) -> None:
     p.add_argument('--radars', help='comma-separated radar names (default: all)')
     p.add_argument(
         '--method',
-        choices=('sar', 'ra', 'cfar'),
+        choices=tasks.METHODS,
         default='sar',
-        help='SAR (the method), or the range-azimuth or CFAR + OctoMap baseline (docs/method.md)',
+        help="SAR (the method), or a baseline: range-azimuth (ra), the paper's own range-azimuth "
+        'mapping (ra-paper), CFAR + OctoMap (cfar); docs/method.md',
     )
     p.add_argument(
         '--devices',

@@ -21,11 +21,8 @@ from rpm_ros.errors import ConfigError
 from rpm_ros.fanout import once
 
 
-METHODS = (
-    'sar',
-    'ra',
-    'cfar',
-)  # the method and its two baselines, as rpm-ros map --method names them
+# the method and its baselines, as rpm-ros map --method names them
+METHODS = ('sar', 'ra', 'ra-paper', 'cfar')
 MAPPED = 'mapped.json'  # a map folder's record: input, method and configuration it was mapped from
 # its evaluation's record: the map, the ground truth, the planning settings
 EVALUATED = 'evaluated.json'

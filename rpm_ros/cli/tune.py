@@ -53,7 +53,7 @@ def register(sub) -> None:
         required=True,
         help='output folder (one map per value, tune.json, tune.md, tune.png)',
     )
-    p.add_argument('--method', choices=('sar', 'ra', 'cfar'), default='sar')
+    p.add_argument('--method', choices=tasks.METHODS, default='sar')
     p.add_argument(
         '--pairs', type=int, default=100, help='planning pairs per value (0: skip planning)'
     )
@@ -94,14 +94,17 @@ def run(args) -> int:
     sweep = _sweep(base, args.param, args.values)
     out = Path(args.out)
     section, _, name = args.param.partition('.')
-    replayable = args.method != 'cfar' and section == 'occupancy' and name in REPLAYABLE
+    # ra-paper's own update has no replay; its sigma_a estimate is ra's (the same images)
+    replayable = (
+        args.method not in ('cfar', 'ra-paper') and section == 'occupancy' and name in REPLAYABLE
+    )
     recorder = UpdateRecorder() if args.method != 'cfar' else None
     if recorder is not None and (replayable or not args.values):
         map_run(
             args.input,
             out / 'recorded',
             base_config,
-            method=args.method,
+            method='ra' if args.method == 'ra-paper' else args.method,
             recorder=recorder,
             progress=progress_for('recording', args.quiet),
         )
