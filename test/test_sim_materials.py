@@ -89,7 +89,7 @@ def test_the_ament_factor_is_the_hand_value_and_only_smooth_surfaces_stay_specul
     assert ament_factor(MATERIALS['brick'].roughness_mm, 1.0, F) < 0.1
 
 
-def _plate_scene(tmp_path: Path, wall: dict, target: bool = False) -> Path:
+def _plate_scene(tmp_path: Path, wall: dict, target: bool = False, **effects) -> Path:
     """Simulate a radar looking +y at ``wall`` (if any) and, with ``target``, a pole 4 m off."""
     from rpm_ros.sim.run import simulate
     from rpm_ros.sim.scene import parse_scene
@@ -102,7 +102,7 @@ def _plate_scene(tmp_path: Path, wall: dict, target: bool = False) -> Path:
         'trajectory': {'waypoints': [[0, 0], [0.2, 0]], 'speed': 0.5},
         'radars': [{'name': 'radar0', 'extrinsic': {'xyz': [0, 0, 0], 'rpy': [0, 0, 90]}}],
         'effects': {'noise_std': 0.0, 'multipath': False, 'floor_clutter': 0.0,
-                    'clutter_objects': 0.0},
+                    'clutter_objects': 0.0, **effects},
     }
     out = tmp_path / f'run_{len(list(tmp_path.iterdir()))}'
     simulate(parse_scene(doc), out, duration=0.3, loops=1)
@@ -137,17 +137,42 @@ def test_a_metal_plate_returns_about_12_db_more_than_drywall_at_normal_incidence
     assert ratio_db == pytest.approx(expected, abs=0.5)
 
 
-def test_a_target_behind_a_drywall_partition_comes_back_down_by_twice_the_one_way_loss(tmp_path):
-    def target_echo(y: float):
-        """Return the pole's echo alone (the partition's own, simulated alone, taken away)."""
-        partition = {'points': [[-3.0, y], [3.0, y]], 'material': 'drywall'}
-        both, r = _range_spectrum(_plate_scene(tmp_path, partition, target=True))
-        wall, _ = _range_spectrum(_plate_scene(tmp_path, partition))
-        return np.abs(both - wall).mean(axis=(0, 1, 2)), r
+def _target_echo(tmp_path: Path, y: float, **effects):
+    """Return the pole's echo alone (the partition at ``y``'s own, simulated alone, taken away)."""
+    partition = {'points': [[-3.0, y], [3.0, y]], 'material': 'drywall'}
+    both, r = _range_spectrum(_plate_scene(tmp_path, partition, target=True, **effects))
+    wall, _ = _range_spectrum(_plate_scene(tmp_path, partition, **effects))
+    return np.abs(both - wall).mean(axis=(0, 1, 2)), r
 
-    through, r = target_echo(2.0)     # the partition between the radar and the pole
-    clear, _ = target_echo(6.0)       # the same partition (the same speckle draws) behind it
+
+def test_a_target_behind_a_drywall_partition_comes_back_down_by_twice_the_one_way_loss(tmp_path):
+    through, r = _target_echo(tmp_path, 2.0)     # the partition between the radar and the pole
+    clear, _ = _target_echo(tmp_path, 6.0)       # the same partition (same speckle) behind it
     at_target = np.abs(r - 3.9) < 0.2
     measured_db = 20 * np.log10(through[at_target].max() / clear[at_target].max())
     one_way_db = -20 * np.log10(wall_transmission(MATERIALS['drywall'], np.array([1.0]), F)[0])
     assert measured_db == pytest.approx(-2 * one_way_db, abs=1.0)
+    hidden, _ = _target_echo(tmp_path, 2.0, transmission=False)    # opaque walls: nothing but
+    assert hidden[at_target].max() < 1e-2 * clear[at_target].max()  # the wall's own sidelobes
+
+
+def test_the_clean_preset_turns_the_materials_physics_off_unless_a_switch_is_set():
+    from rpm_ros.errors import SceneError
+    from rpm_ros.sim.scene import parse_scene, with_effects
+
+    doc = {'name': 'p', 'trajectory': {'waypoints': [[0, 0], [1, 0]]},
+           'radars': [{'name': 'radar0'}]}
+    realistic = parse_scene(doc).effects
+    assert (realistic.preset, realistic.fresnel, realistic.transmission) == (
+        'realistic', True, True)
+    clean = parse_scene({**doc, 'effects': {'preset': 'clean'}}).effects
+    assert (clean.fresnel, clean.transmission, clean.multipath) == (False, False, True)
+    mixed = parse_scene({**doc, 'effects': {'preset': 'clean', 'transmission': True}}).effects
+    assert (mixed.fresnel, mixed.transmission) == (False, True)
+    scene = with_effects(parse_scene(doc), ['preset=clean', 'transmission=true', 'noise_std=2'])
+    assert (scene.effects.fresnel, scene.effects.transmission, scene.effects.noise_std) == (
+        False, True, 2.0)
+    with pytest.raises(SceneError, match="--effect 'polarization=te': expected KEY=VALUE"):
+        with_effects(parse_scene(doc), ['polarization=te'])
+    with pytest.raises(SceneError, match='effects.preset: expected one of realistic, clean'):
+        parse_scene({**doc, 'effects': {'preset': 'dirty'}})

@@ -54,6 +54,14 @@ def register(sub) -> None:
     )
     p.add_argument('--duration', type=float, help='simulate only the first S seconds [s]')
     p.add_argument(
+        '--effect',
+        action='append',
+        default=[],
+        metavar='KEY=VALUE',
+        help='override a simulator effect of every scene, e.g. preset=clean or transmission=false '
+        '(repeatable; docs/simulator.md)',
+    )
+    p.add_argument(
         '--seeds',
         help='comma-separated scene seeds: simulate each scene YAML once per seed (surface '
         'roughness, noise, clutter) into OUT/<name>_s<seed> and add a table across seeds',
@@ -104,6 +112,7 @@ def run(args) -> int:
                 args.duration,
                 args.loops,
                 show,
+                args.effect,
             )
         )
         gt = str(sim / 'gt' / 'map.yaml')
@@ -244,13 +253,7 @@ def _run_folder(
                 'gt/map.yaml)'
             )
         return path.name, path, None
-    from dataclasses import replace
-
-    from rpm_ros.sim.scene import load_scene
-
-    scene = load_scene(path)
-    if seed is not None:
-        scene = replace(scene, seed=seed, name=f'{scene.name}_s{seed}')
+    scene = tasks.scene_variant(str(path), seed, args.effect)
     sim = out / scene.name / 'sim'
     if (sim / 'params.yaml').is_file() and (sim / 'gt' / 'map.yaml').is_file():
         _check_reused(sim, scene, args.loops, args.duration)

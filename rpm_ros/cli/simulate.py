@@ -7,7 +7,7 @@ import time
 
 from rpm_ros.cli.progress import progress_for
 from rpm_ros.sim.run import simulate
-from rpm_ros.sim.scene import load_scene
+from rpm_ros.sim.scene import load_scene, with_effects
 
 
 def register(sub) -> None:
@@ -28,12 +28,20 @@ def register(sub) -> None:
     p.add_argument(
         '--no-bag', action='store_true', help='skip the rosbag2 (captures and ground truth only)'
     )
+    p.add_argument(
+        '--effect',
+        action='append',
+        default=[],
+        metavar='KEY=VALUE',
+        help='override a simulator effect of the scene, e.g. preset=clean or transmission=false '
+        '(repeatable; docs/simulator.md)',
+    )
     p.add_argument('--quiet', action='store_true', help='no progress bar')
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
-    scene = load_scene(args.scene)
+    scene = with_effects(load_scene(args.scene), args.effect)
     start = time.monotonic()
     out = simulate(
         scene,

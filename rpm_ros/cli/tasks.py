@@ -62,6 +62,23 @@ def input_fingerprint(path: str | Path) -> dict:
     return {'path': str(path), 'files': files}
 
 
+def scene_variant(scene_path: str, seed: int | None = None, effects: list[str] = ()):
+    """
+    Return the scene of ``scene_path`` as a comparison simulates it.
+
+    With ``seed``, that seed under the name ``<name>_s<seed>``; ``effects``: ``KEY=VALUE``
+    overrides of its effects (:func:`rpm_ros.sim.scene.with_effects`).
+    """
+    from dataclasses import replace
+
+    from rpm_ros.sim.scene import load_scene, with_effects
+
+    scene = with_effects(load_scene(scene_path), list(effects))
+    if seed is not None:
+        scene = replace(scene, seed=seed, name=f'{scene.name}_s{seed}')
+    return scene
+
+
 def simulate_scene(
     scene_path: str,
     seed: int | None,
@@ -69,23 +86,17 @@ def simulate_scene(
     duration: float | None,
     loops: int | None,
     show_progress: bool,
+    effects: list[str] = (),
 ) -> str:
     """
-    Simulate the scene YAML ``scene_path``.
-
-    (with ``seed``, named ``<name>_s<seed>``) into ``sim``.
+    Simulate :func:`scene_variant` of ``scene_path`` into ``sim``.
 
     A folder left by a simulation that stopped halfway (no ``params.yaml`` or ground truth yet) is
     this task's own output: it is removed and simulated anew. Returns ``sim``.
     """
-    from dataclasses import replace
-
     from rpm_ros.sim.run import simulate
-    from rpm_ros.sim.scene import load_scene
 
-    scene = load_scene(scene_path)
-    if seed is not None:
-        scene = replace(scene, seed=seed, name=f'{scene.name}_s{seed}')
+    scene = scene_variant(scene_path, seed, effects)
     folder = Path(sim)
     if folder.exists() and not (
         (folder / 'params.yaml').is_file() and (folder / 'gt' / 'map.yaml').is_file()

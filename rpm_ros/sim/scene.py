@@ -394,3 +394,32 @@ def _effects(r, node) -> Effects:
             value = r.number(value, f'effects.{name}', 0.0)
         values[name] = value
     return Effects(**values)
+
+
+def with_effects(scene: Scene, items: list[str], source: str = '--effect') -> Scene:
+    """
+    Return ``scene`` with its effects overridden by ``KEY=VALUE`` items (values in YAML).
+
+    ``preset=NAME`` first resets the switches that preset decides (``fresnel``, ``transmission``)
+    to its values; the other items then apply in order. Each is checked as the scene file's
+    ``effects`` key would be, and an error names the item.
+    """
+    if not items:
+        return scene
+    import yaml
+
+    given = {}
+    for item in items:
+        key, sep, text = item.partition('=')
+        if not sep or key not in Effects.__dataclass_fields__:
+            raise SceneError(
+                f'{source} {item!r}: expected KEY=VALUE with KEY one of '
+                f'{", ".join(sorted(Effects.__dataclass_fields__))}'
+            )
+        given[key] = yaml.safe_load(text) if text else None
+    checked = _effects(_Reader(source), given)   # every value checked as in a scene file
+    values = dict(scene.effects.__dict__)
+    if 'preset' in given:
+        values.update(preset=checked.preset, **PRESETS[checked.preset])
+    values.update({k: getattr(checked, k) for k in given})
+    return replace(scene, effects=Effects(**values))
