@@ -35,6 +35,10 @@ def main() -> None:
     ap.add_argument('--duration', type=float, help='simulate only the first S seconds')
     ap.add_argument('--pairs', type=int, default=200)
     ap.add_argument(
+        '--effect', action='append', default=[], metavar='KEY=VALUE',
+        help='a simulator effect for the scene (as rpm-ros simulate --effect)',
+    )
+    ap.add_argument(
         '--workers', type=int, default=None, help='local Dask workers (1: one after another)'
     )
     ap.add_argument('--out', default='out/ablation')
@@ -54,6 +58,8 @@ def main() -> None:
         ]
         if args.duration:
             sim += ['--duration', str(args.duration)]
+        for item in args.effect:
+            sim += ['--effect', item]
         if cli(sim) != 0:
             raise SystemExit('simulation failed')
     fan = Fanout(args.workers, progress=True)

@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
-# Remakes the figures in docs/figures/ from the example corridor (whole run, 8 chirp loops, both radars):
+# Remakes the figures in docs/figures/ from the example corridor (whole run, 8 chirp loops, both radars,
+# the simulator's clean preset, as docs/results.md's tables):
 #   bash bench/figures.sh [WORK_DIR]      (default out/figures; about 15 minutes on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/figures}
 run=$out/corridor
 rpm=.venv/bin/rpm-ros
-[ -f "$run/simulated.json" ] || $rpm simulate rpm_ros/data/scenes/corridor.yaml --out "$run" --loops 8 --no-bag --quiet
+[ -f "$run/simulated.json" ] || $rpm simulate rpm_ros/data/scenes/corridor.yaml --out "$run" --loops 8 --no-bag --quiet \
+  --effect preset=clean
 $rpm map "$run" --out "$out/map" --quiet
 $rpm compare "$run" --out "$out/compare" --quiet
 $rpm tune "$run" --values 20,30,40,50,60,70,80,100,120,150,200,300 --gt "$run/gt/map.yaml" --out "$out/tune" --quiet
