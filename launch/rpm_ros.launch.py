@@ -4,12 +4,14 @@ Launch the rpm_ros graph on a full ROS 2 install.
 (pip-installed ROS has no launch: use `rpm-ros run`).
 
     ros2 launch rpm_ros rpm_ros.launch.py params_file:=/path/params.yaml [namespace:=robot1] \
-        [log_level:=debug] [use_sim_time:=true] [ingest:=false]
+        [log_level:=debug] [use_sim_time:=true] [ingest:=false] [one_process:=false]
 
 The radars are those of the parameter file (`radars`): one mmwcas_ingest per radar in
 `<namespace>/<radar>` (its capture folder is `<radar>.capture`) unless `ingest:=false` (frames from
-a bag), then pose_interpolator, sar_backprojection and occupancy_mapper in `<namespace>`. Each node
-is its own process; `rpm-ros run` runs the four in one (raw frames then skip DDS).
+a bag), then pose_interpolator, sar_backprojection and occupancy_mapper in `<namespace>`. By
+default they run in one process (`rpm-ros run`), which hands each radar's raw frames (12.6 MB at
+10 Hz) to back-projection without DDS: one process per node (`one_process:=false`) costs the
+serialisation of every frame, measured in docs/performance.md.
 """
 
 from launch import LaunchDescription
@@ -28,6 +30,7 @@ def _nodes(context):
         value('log_level'),
         ingest=value('ingest').lower() == 'true',
         use_sim_time=value('use_sim_time').lower() == 'true',
+        one_process=value('one_process').lower() == 'true',
     )
     return [Node(package='rpm_ros', output='screen', **spec) for spec in specs]
 
@@ -52,6 +55,12 @@ def generate_launch_description():
             ),
             DeclareLaunchArgument(
                 'ingest', default_value='true', description='start an mmwcas_ingest per radar'
+            ),
+            DeclareLaunchArgument(
+                'one_process',
+                default_value='true',
+                description='the nodes in one process (rpm-ros run: raw frames skip DDS); false: '
+                'a process per node',
             ),
             OpaqueFunction(function=_nodes),
         ]

@@ -188,6 +188,12 @@ def test_the_launch_plan_takes_its_radars_from_the_parameter_file_with_namespace
         '-p',
         'rate:=2.0',
     ]
+    one = node_specs(tmp_path / 'p.yaml', namespace='robot1', use_sim_time=True, one_process=True)
+    assert command_line(one[0], '/opt/bin') == [
+        '/opt/bin/rpm-ros', 'run', '--params', str(tmp_path / 'p.yaml'), '--namespace', '/robot1',
+        '--use-sim-time', '--ros-args', '--log-level', 'info']
+    bag = node_specs(tmp_path / 'p.yaml', ingest=False, one_process=True)[0]
+    assert bag['arguments'][-1] == '--no-ingest' and bag['arguments'][4] == ''
     with pytest.raises(ConfigError, match='log_level must be one of'):
         node_specs(tmp_path / 'p.yaml', log_level='loud')
     with pytest.raises(

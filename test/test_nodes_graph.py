@@ -260,3 +260,25 @@ def test_a_recorded_bag_replayed_through_the_nodes_builds_the_offline_map(run):
         if graph is not None:
             stop(graph, signal.SIGKILL, 5)
         probe.close()
+
+
+def test_one_process_in_a_namespace_keeps_each_radars_ingest_in_its_own(run):
+    from rpm_ros.io.launch_plan import command_line, node_specs
+
+    spec = node_specs(run / 'sim' / 'params.yaml', 'robot1', use_sim_time=True, one_process=True)
+    graph = start(command_line(spec[0], BIN), run / 'ns.log', run)
+    probe = GraphProbe()
+    try:
+        n = probe.node
+        assert probe.spin_until(
+            lambda: n.count_publishers('/robot1/radar0/adc_raw') == 1
+            and n.count_publishers('/robot1/map') == 1
+            and n.count_subscribers('/robot1/radar0/chirp_poses') == 2,
+            120,
+        ), (run / 'ns.log').read_text()[-3000:]
+        names = dict(n.get_node_names_and_namespaces())
+        assert names.get('mmwcas_ingest') == '/robot1/radar0'
+        assert names.get('sar_backprojection') == '/robot1'
+    finally:
+        probe.close()
+        stop(graph, signal.SIGINT)

@@ -28,6 +28,12 @@ def register(sub) -> None:
     )
     p.add_argument('--use-sim-time', action='store_true', help='follow /clock')
     p.add_argument(
+        '--namespace',
+        default='',
+        help="namespace of the nodes (each ingest node in NAMESPACE/<radar>), as the launch "
+        "file's",
+    )
+    p.add_argument(
         '--ros-args',
         dest='ros_args',
         nargs=argparse.REMAINDER,
@@ -45,4 +51,5 @@ def run(args) -> int:
         ingest=not args.no_ingest,
         use_sim_time=args.use_sim_time,
         ros_args=list(args.ros_args),
+        namespace=args.namespace,
     )

@@ -22,14 +22,16 @@ def node_specs(
     log_level: str = 'info',
     ingest: bool = True,
     use_sim_time: bool = False,
+    one_process: bool = False,
 ) -> list[dict]:
     """
-    One dict per node.
+    Return one dict per process to start (launch_ros ``Node`` keyword arguments).
 
-    (``executable``, ``name``, ``namespace``, ``parameters``, ``ros_arguments``): an
-    ``mmwcas_ingest`` per radar of ``params_file`` that names a capture (namespace
-    ``<namespace>/<radar>``), unless ``ingest`` is false (frames from a bag), then the pose, SAR
-    and occupancy nodes in ``namespace``.
+    ``executable``, ``name``, ``namespace``, ``parameters``, ``ros_arguments`` (and
+    ``arguments``): an ``mmwcas_ingest`` per radar of ``params_file`` that names a capture
+    (namespace ``<namespace>/<radar>``), unless ``ingest`` is false (frames from a bag), then the
+    pose, SAR and occupancy nodes in ``namespace``. With ``one_process``, a single ``rpm-ros run``
+    holding them all, which hands the raw frames over in process instead of through DDS.
     """
     if log_level.lower() not in LOG_LEVELS:
         raise ConfigError(f'log_level must be one of {", ".join(LOG_LEVELS)}, found {log_level!r}')
@@ -43,9 +45,23 @@ def node_specs(
         if missing:
             raise ConfigError(
                 f"{params_file}: radar(s) {', '.join(missing)} have no '<radar>.capture' folder "
-                'for '
-                'mmwcas_ingest; set it, or launch with ingest:=false (frames from a bag)'
+                'for mmwcas_ingest; set it, or launch with ingest:=false (frames from a bag)'
             )
+    if one_process:
+        flags = (['--use-sim-time'] if use_sim_time else []) + ([] if ingest else ['--no-ingest'])
+        return [
+            {
+                'executable': 'rpm-ros',
+                'name': None,  # neither remapped: ``__ns`` would move each radar's ingest node
+                'namespace': None,
+                'parameters': [],
+                'arguments': [
+                    'run', '--params', str(Path(params_file).resolve()), '--namespace', ns, *flags
+                ],
+                'ros_arguments': args,
+            }
+        ]
+    if ingest:
         nodes += [
             {
                 'executable': 'mmwcas_ingest',
@@ -92,15 +108,12 @@ def command_line(spec: dict, bin_dir: str | Path, extra: list[str] = ()) -> list
     ``extra`` ROS arguments last (``-p key:=value`` ...). For starting the launch file's processes
     where ROS has no launch (pip).
     """
-    argv = [
-        str(Path(bin_dir) / spec['executable']),
-        '--ros-args',
-        '-r',
-        f'__node:={spec["name"]}',
-        '-r',
-        f'__ns:={spec["namespace"]}',
-        *spec['ros_arguments'],
-    ]
+    argv = [str(Path(bin_dir) / spec['executable']), *spec.get('arguments', []), '--ros-args']
+    if spec['name']:
+        argv += ['-r', f'__node:={spec["name"]}']
+    if spec['namespace']:
+        argv += ['-r', f'__ns:={spec["namespace"]}']
+    argv += spec['ros_arguments']
     for item in spec['parameters']:
         if isinstance(item, dict):
             for key, value in item.items():

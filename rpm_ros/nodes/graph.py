@@ -76,11 +76,11 @@ def run_nodes(args, classes: list, kwargs_per_class: list[dict] | None = None) -
     return 0
 
 
-def build_graph(params_path, ingest: bool = True):
+def build_graph(params_path, ingest: bool = True, namespace: str = ''):
     """
     Return the four nodes for a run parameter file (``rclpy.init`` already called with it).
 
-    None after an error.
+    In ``namespace`` (each ingest node in ``<namespace>/<radar>``); None after an error.
     """
     from rclpy.parameter import Parameter
     from rpm_ros.io.launch_plan import ingest_parameters
@@ -90,6 +90,7 @@ def build_graph(params_path, ingest: bool = True):
     from rpm_ros.nodes.pose import PoseInterpolator
     from rpm_ros.nodes.sar import SarBackprojection
 
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
     nodes = []
     try:
         run = load_params(params_path)
@@ -98,13 +99,17 @@ def build_graph(params_path, ingest: bool = True):
                 if r.capture is not None:
                     nodes.append(
                         MmwcasIngest(
-                            namespace=r.name,
+                            namespace=f'{ns}/{r.name}' if ns else r.name,
                             parameter_overrides=[
                                 Parameter(k, value=v) for k, v in ingest_parameters(r).items()
                             ],
                         )
                     )
-        nodes += [PoseInterpolator(), SarBackprojection(), OccupancyMapper()]
+        nodes += [
+            PoseInterpolator(namespace=ns or '/'),
+            SarBackprojection(namespace=ns or '/'),
+            OccupancyMapper(namespace=ns or '/'),
+        ]
         link_in_process(nodes)
     except (RpmError, ParameterException, NameValidationException) as exc:
         print(f'rpm_ros: error: {exc}', file=sys.stderr)
@@ -143,7 +148,11 @@ def link_in_process(nodes: list) -> None:
 
 
 def run_graph(
-    params_path, ingest: bool = True, use_sim_time: bool = False, ros_args: list[str] | None = None
+    params_path,
+    ingest: bool = True,
+    use_sim_time: bool = False,
+    ros_args: list[str] | None = None,
+    namespace: str = '',
 ) -> int:
     """
     ``rpm-ros run``: init rclpy with the parameter file, build the four nodes.
@@ -154,7 +163,7 @@ def run_graph(
     if use_sim_time:
         args += ['-p', 'use_sim_time:=true']
     rclpy.init(args=args + list(ros_args or []))
-    nodes = build_graph(params_path, ingest=ingest)
+    nodes = build_graph(params_path, ingest=ingest, namespace=namespace)
     if nodes is None:
         return 2
     spin(nodes)
