@@ -30,8 +30,7 @@ def register(sub) -> None:
     p.add_argument(
         '--namespace',
         default='',
-        help="namespace of the nodes (each ingest node in NAMESPACE/<radar>), as the launch "
-        "file's",
+        help='namespace of the nodes (each ingest node in NAMESPACE/<radar>), as in the launch file',
     )
     p.add_argument(
         '--ros-args',
