@@ -30,7 +30,7 @@ def register(sub) -> None:
     p.add_argument(
         '--namespace',
         default='',
-        help='namespace of the nodes (each ingest node in NAMESPACE/<radar>), as in the launch file',
+        help='namespace of the nodes (each ingest node in NAMESPACE/<radar>), as launched',
     )
     p.add_argument(
         '--ros-args',
