@@ -270,9 +270,9 @@ def with_overrides(
     config: 'MapperConfig', items: list[str], source: str = '--set'
 ) -> 'MapperConfig':
     """
-    ``config`` with ``PARAM=VALUE`` items.
+    Return ``config`` with ``PARAM=VALUE`` items applied and validated.
 
-    (dotted names, as the ROS parameters) applied and validated.
+    PARAM is a dotted name, as the ROS parameters are.
     """
     flat = config.flat()
     for item in items:
@@ -381,9 +381,9 @@ def from_flat(values: dict[str, Any], source: str = '<parameters>') -> MapperCon
 
 def load_config(path: str | Path | None) -> MapperConfig:
     """
-    Return a config YAML.
+    Read a mapper configuration from a YAML file.
 
-    (nested sections, or a ROS params file whose ``ros__parameters`` hold them).
+    Nested sections, or a ROS params file whose ``ros__parameters`` hold them.
     """
     if path is None:
         return MapperConfig()

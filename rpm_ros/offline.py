@@ -162,10 +162,10 @@ def write_replayed(
     out: str | Path, recorder, recorded_with: MapperConfig, config: MapperConfig
 ) -> None:
     """
-    Replay ``recorder``'s updates.
+    Replay ``recorder``'s updates with ``config``'s occupancy settings into a map folder.
 
-    (recorded with ``recorded_with``) with ``config``'s occupancy settings into a map folder:
-    map_server YAML + PGM, npz, picture and the resolved config.
+    They were recorded with ``recorded_with``; the folder gets map_server YAML + PGM, npz,
+    picture and the resolved config.
     """
     from rpm_ros.occupancy.export import to_grid
     from rpm_ros.occupancy.replay import replay

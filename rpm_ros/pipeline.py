@@ -111,9 +111,9 @@ class Mapper:
 
     def _select(self, setup: RadarSetup) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """
-        TX slots, RX.
+        Return the TX slots, RX and raw RX ids the device subset uses.
 
-        (indices into the frame's RX axis) and their raw RX ids for the device subset.
+        RX as indices into the frame's RX axis.
         """
         sar = self.config.sar
         chips = tuple(c for c in range(sar.devices) if c in setup.chips) or setup.chips[:1]

@@ -141,9 +141,9 @@ def test_export_grows_in_large_aligned_steps_and_thresholds_trinary():
 
 def _faded_wall_map(wide: bool) -> LogOddsMap:
     """
-    One update of a wall at x in [3.0, 3.1) whose cell on the ray axis.
+    Update once with a wall at x in [3.0, 3.1) whose cell on the ray axis is speckle-faded.
 
-    (iy = 0) is speckle-faded.
+    That cell is iy = 0.
     """
     cfg = OccupancyConfig(
         sigma_a=10.0,
@@ -185,9 +185,9 @@ def test_a_speckle_faded_wall_cell_lets_rays_through_unless_occlusion_is_widened
 
 def _open_ray_map(free_needs_return: bool, wall_amplitude: float) -> LogOddsMap:
     """
-    One update along +x.
+    Update once along +x, one ray.
 
-    (one ray) with a return of ``wall_amplitude`` at x in [3.0, 3.1) and nothing else.
+    A return of ``wall_amplitude`` at x in [3.0, 3.1) and nothing else.
     """
     cfg = OccupancyConfig(
         sigma_a=1.0,
@@ -236,9 +236,9 @@ def test_a_ray_that_nothing_absorbs_clears_only_up_to_its_last_return():
 
 def test_a_wider_occlusion_closes_a_wider_speckle_hole():
     """
-    A wall at x in [3.0, 3.1) (R = 0.90) with a hole three cells wide.
+    A wall at x in [3.0, 3.1) (R = 0.90) with a hole three cells wide about the +x axis.
 
-    (iy = -1..1) around the +x axis.
+    The hole: iy = -1..1.
     """
 
     def axis_behind(cells_across: int) -> np.ndarray:

@@ -527,9 +527,9 @@ def test_walls_stay_opaque_over_a_long_run(tmp_path):
 
 def test_compare_reuses_a_run_only_when_it_was_made_as_asked(corridor_run, tmp_path, capsys):
     """
-    Chirp loops, duration and the scene itself.
+    Chirp loops, duration and the scene itself must match before a run is mapped again.
 
-    (here its seed) must match before a run is mapped again.
+    Here the scene differs by its seed.
     """
     (tmp_path / 'corridor').mkdir()
     (tmp_path / 'corridor' / 'sim').symlink_to(corridor_run / 'sim')  # 4 s at 4 loops, seed 1

@@ -410,9 +410,9 @@ def paired_table(paired: dict) -> str:
 
 def across_seeds(rows: list[dict], verdicts: dict) -> list[dict]:
     """
-    Per scene and method over its seeds.
+    Return, per scene and method, its figures over the seeds.
 
-    mean, sample standard deviation, min and max of CD, F and RoL, and (SAR's rows) in how many
+    Mean, sample standard deviation, min and max of CD, F and RoL, and (SAR's rows) in how many
     seeds SAR beat both baselines on CD and on RoL.
     """
     out = []

@@ -126,7 +126,7 @@ def map_input(
     """
     Map ``source`` with ``method`` into ``folder``: the run's configuration with ``overrides``.
 
-    (``PARAM=VALUE`` strings); SAR and RA with ``sigma_a`` [ADC counts], with their own estimate
+    ``overrides``: ``PARAM=VALUE`` strings; SAR and RA with ``sigma_a`` [ADC counts], with their own estimate
     from the run (``"auto"``) or as configured (None). Returns ``{"map": folder, "sigma_a": used,
     "seconds_per_frame": ...}``; skipped when ``folder`` already holds this very map.
     """
@@ -170,10 +170,10 @@ def evaluate_map(
     mapped: dict, gt_path: str, pairs: int, seed: int, allow_pickle: bool = False
 ) -> dict:
     """
-    Fidelity and.
+    Score ``mapped["map"]`` against the ground truth ``gt_path``.
 
-    (``pairs`` > 0) planning of ``mapped["map"]`` against the ground truth ``gt_path``: ``mapped``
-    with the metrics added. Skipped when the same map was evaluated the same way.
+    Fidelity, and planning when ``pairs`` > 0: ``mapped`` with the metrics added. Skipped when the
+    same map was evaluated the same way.
     """
     folder = Path(mapped['map'])
     key = {

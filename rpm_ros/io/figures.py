@@ -316,9 +316,9 @@ def overview_figure(
 
 def paths_figure(path: str | Path, gt: GridMap, est: GridMap, examples: list) -> Path:
     """
-    Ground truth and radar map with example paths planned on each.
+    Draw the ground truth and the radar map with example paths planned on each.
 
-    (:func:`planning_metrics`' examples, cells of the two maps' common window).
+    The examples are :func:`planning_metrics`', in cells of the two maps' common window.
     """
     from rpm_ros.evaluation.planning import common_window
 

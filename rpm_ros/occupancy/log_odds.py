@@ -31,9 +31,9 @@ def exclusive_transmittance(r: np.ndarray) -> np.ndarray:
 
 def wedge_cells(radar_pose: np.ndarray, cfg: OccupancyConfig, resolution: float):
     """
-    Return the rays of one update.
+    Return the rays of one update from world_T_radar (4x4).
 
-    (angles (rays,) [rad], ix, iy, valid (rays, M)) from world_T_radar (4x4).
+    ``angles`` (rays,) [rad], ``ix``, ``iy``, ``valid`` (rays, M).
     """
     yaw = float(np.arctan2(radar_pose[1, 0], radar_pose[0, 0]))
     angles = wedge_angles(yaw, cfg.fov_deg, cfg.ray_step_deg)

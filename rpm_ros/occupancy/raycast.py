@@ -31,9 +31,9 @@ def traverse(
     origin: np.ndarray, angles: np.ndarray, r0: float, r1: float, resolution: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
-    Cells crossed by rays from ``origin``.
+    Return the cells crossed by rays from ``origin`` (2,) [m] at ``angles``.
 
-    (2,) [m] at ``angles`` between ranges ``r0`` and ``r1`` [m].
+    Between ranges ``r0`` and ``r1`` [m].
 
     Returns ``ix``, ``iy`` (rays, M) global cell indices in order along each
     ray and ``valid`` (rays, M); invalid entries pad the shorter rays.

@@ -227,9 +227,9 @@ def read_run_record(folder: Path) -> dict | None:
 
 def _odometry(scene: Scene, p: Plan) -> list[tuple[float, np.ndarray]]:
     """
-    FAST-LIO-style odometry.
+    Return FAST-LIO-style odometry, with the scene's drift if any.
 
-    (stamp, camera_init_T_body) at the scan ends, with optional drift.
+    ``(stamp, camera_init_T_body)`` at the scan ends.
     """
     rate = scene.odometry.rate
     n = int(np.ceil((p.t_end - p.t0) * rate)) + 2
