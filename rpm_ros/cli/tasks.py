@@ -126,9 +126,10 @@ def map_input(
     """
     Map ``source`` with ``method`` into ``folder``: the run's configuration with ``overrides``.
 
-    ``overrides``: ``PARAM=VALUE`` strings; SAR and RA with ``sigma_a`` [ADC counts], with their own estimate
-    from the run (``"auto"``) or as configured (None). Returns ``{"map": folder, "sigma_a": used,
-    "seconds_per_frame": ...}``; skipped when ``folder`` already holds this very map.
+    ``overrides``: ``PARAM=VALUE`` strings; SAR and RA with ``sigma_a`` [ADC counts], with
+    their own estimate from the run (``"auto"``) or as configured (None). Returns ``{"map":
+    folder, "sigma_a": used, "seconds_per_frame": ...}``; skipped when ``folder`` already holds
+    this very map.
     """
     from dataclasses import replace
 
