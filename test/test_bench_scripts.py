@@ -148,3 +148,14 @@ def test_long_run_bench_samples_the_graphs_memory_over_laps_of_a_looped_run(tmp_
     )
     assert int(keys['laps']) >= 2 and int(keys['frames']) > 0
     assert 100 < float(keys['rss_warm_mb']) <= float(keys['peak_mb'])
+
+
+def test_gpu_script_dry_run_maps_on_the_cpu_and_prints_its_figures(tmp_path):
+    done = subprocess.run(['bash', str(ROOT / 'bench' / 'gpu.sh'), 'dry-run', str(tmp_path)],
+                          capture_output=True, text=True, timeout=900, cwd=ROOT,
+                          env={**os.environ, 'PYTHON': sys.executable})
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    keys = _last_line_keys(done.stdout)
+    assert keys['device'] == 'cpu' and float(keys['exact_map_f_vs_cpu']) == 1.0
+    assert float(keys['grouped_two_radar_rtf']) > 0 and float(keys['exact_two_radar_rtf']) > 0
+    assert 'exact_cpu_updates_per_s=' in done.stdout
