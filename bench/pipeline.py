@@ -179,16 +179,24 @@ def graph(
         ):
             raise RuntimeError(f'the graph processed no frames; see the logs in {out}')
         warm = time.monotonic()
-        if not probe.spin_until(
-            lambda: probe.count('/sar_backprojection', 'processed') >= frames, 3600
-        ):
-            raise RuntimeError(
-                f'the graph processed {probe.count("/sar_backprojection", "processed")} of '
-                f'{frames} '
-                f'frames; see the logs in {out}'
-            )
+
+        def dropped() -> int:
+            sar = probe.counts.get('/sar_backprojection', {})
+            return sum(int(float(v)) for k, v in sar.items() if k.startswith('dropped'))
+
+        def processed() -> int:
+            return probe.count('/sar_backprojection', 'processed')
+
+        last, since = -1, time.monotonic()
+        while processed() + dropped() < frames:   # every frame mapped or dropped (and counted)
+            probe.spin_until(lambda: False, 1.0)
+            if processed() + dropped() != last:
+                last, since = processed() + dropped(), time.monotonic()
+            elif time.monotonic() - since > 120:
+                raise RuntimeError(f'the graph stopped at {processed()} mapped and {dropped()} '
+                                   f'dropped of {frames} frames; see the logs in {out}')
         seconds = time.monotonic() - started
-        steady = (time.monotonic() - warm) / (frames - WARM)
+        steady = (time.monotonic() - warm) / max(processed() - WARM, 1)
         player.wait(60)
         peak = sum(status_mb(p.pid) for p in procs)
         return {
@@ -196,6 +204,7 @@ def graph(
             'frames': frames,
             'steady_per_frame': steady,
             'peak_rss_mb': peak,
+            'dropped': dropped(),
         }
     finally:
         probe.close()
@@ -307,7 +316,8 @@ def main() -> int:
                     f'{res["seconds"]:.1f} s '
                     f'({res["steady_per_frame"]:.3f} s/frame after the first {WARM}) for '
                     f'{recorded:.1f} s recorded: '
-                    f'real-time factor {res["rtf"]:.2f}, peak RSS {res["peak_rss_mb"]:.0f} MB',
+                    f'real-time factor {res["rtf"]:.2f}, peak RSS {res["peak_rss_mb"]:.0f} MB'
+                    + (f', {res["dropped"]} frames dropped' if res.get('dropped') else ''),
                     flush=True,
                 )
     ref = rows[0]
@@ -324,6 +334,7 @@ def main() -> int:
         return r['backend'].replace('+', '_').replace('=', '')  # key=value safe
 
     figures = ' '.join(
+        f'{name(r)}_{r["kind"]}{r["radars"]}_dropped={r.get("dropped", 0)} '
         f'{name(r)}_{r["kind"]}{r["radars"]}_rtf={r["rtf"]:.3f} '
         f'{name(r)}_{r["kind"]}{r["radars"]}_peak_mb={r["peak_rss_mb"]:.0f}'
         for r in rows
