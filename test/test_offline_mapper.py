@@ -300,7 +300,7 @@ def test_compare_tabulates_every_method_and_draws_each_scene(corridor_run, tmp_p
     )
     summary = json.loads((tmp_path / 'c' / 'compare.json').read_text())
     assert [(r['scene'], r['method']) for r in summary['rows']] == [
-        ('sim', m) for m in ('sar', 'ra', 'cfar')
+        ('sim', m) for m in ('sar', 'ra', 'ra-paper', 'cfar')
     ]
     assert set(summary['sar_beats_baselines']['sim']) == {
         'chamfer',
@@ -313,10 +313,10 @@ def test_compare_tabulates_every_method_and_draws_each_scene(corridor_run, tmp_p
         text.count('| sim | cfar |') == 3 and 'RoL' in text and 'CD [m]' in text
     )  # fidelity, planning, paired
     paired = summary['paired_with_sar']['sim']
-    assert set(paired) == {'ra', 'cfar'} and paired['ra']['pairs'] == 20
+    assert set(paired) == {'ra', 'ra-paper', 'cfar'} and paired['ra']['pairs'] == 20
     assert 'on the same pairs' in text
     assert (tmp_path / 'c' / 'sim' / 'compare.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
-    for method in ('sar', 'ra', 'cfar'):
+    for method in ('sar', 'ra', 'ra-paper', 'cfar'):
         assert (tmp_path / 'c' / 'sim' / method / 'map.yaml').is_file()
     capsys.readouterr()
     assert (
@@ -562,6 +562,8 @@ def test_compare_across_seeds_simulates_each_seed_and_summarises_them(tmp_path, 
                 '2',
                 '--out',
                 str(out),
+                '--methods',
+                'sar,ra,cfar',
                 '--pairs',
                 '10',
                 '--quiet',
