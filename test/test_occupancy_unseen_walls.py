@@ -4,7 +4,8 @@ Free space needs a return seen from the pose.
 Rays do not clear a room whose walls the radar cannot see.
 
 A loop corridor around a drywall block: from the corridor the block's inside is
-never seen (the scene takes the simulator's clean preset, whose walls occlude), but its smooth walls return little
+never seen (the scene takes the simulator's clean preset, whose walls occlude),
+but its smooth walls return little
 at grazing incidence and have speckle holes, and the SAR map knows each wall
 from both sides. Method.md's ray then runs through a hole, meets the block's
 far wall (known from the other side of the loop) and marks the whole inside
