@@ -18,7 +18,7 @@ def _doc(name='corridor'):
     return yaml.safe_load((SCENES / f'{name}.yaml').read_text())
 
 
-@pytest.mark.parametrize('name', ['corridor', 'hall', 'square'])
+@pytest.mark.parametrize('name', ['corridor', 'hall', 'square', 'office'])
 def test_example_scenes_load(name):
     scene = load_scene(SCENES / f'{name}.yaml')
     assert scene.name == name and len(scene.radars) == 2
