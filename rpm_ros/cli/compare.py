@@ -34,7 +34,9 @@ from rpm_ros.io.map_files import read_map_server
 
 def register(sub) -> None:
     p = sub.add_parser(
-        'compare', help="map scenes with SAR, RA and CFAR and tabulate the paper's metrics"
+        'compare',
+        help="map scenes with SAR and the baselines (RA, the paper's RA, CFAR) and tabulate the "
+        "paper's metrics",
     )
     p.add_argument(
         'scenes',
