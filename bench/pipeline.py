@@ -196,7 +196,11 @@ def graph(
                 raise RuntimeError(f'the graph stopped at {processed()} mapped and {dropped()} '
                                    f'dropped of {frames} frames; see the logs in {out}')
         seconds = time.monotonic() - started
-        steady = (time.monotonic() - warm) / max(processed() - WARM, 1)
+        whole = not (time.monotonic() - warm > 2.5 and processed() > WARM)
+        if not whole:
+            steady = (time.monotonic() - warm) / (processed() - WARM)
+        else:  # all done within one /diagnostics period (2 s): only the whole run's figure
+            steady = seconds / max(processed(), 1)
         player.wait(60)
         peak = sum(status_mb(p.pid) for p in procs)
         return {
@@ -205,6 +209,7 @@ def graph(
             'steady_per_frame': steady,
             'peak_rss_mb': peak,
             'dropped': dropped(),
+            'whole_run': whole,
         }
     finally:
         probe.close()
@@ -311,10 +316,11 @@ def main() -> int:
                     rtf=res['steady_per_frame'] * res['frames'] / recorded,
                 )
                 rows.append(res)
+                span = 'over the whole run' if res.get('whole_run') else f'after the first {WARM}'
                 print(
                     f'{backend:8s} {kind:9s} {len(radars)} radar(s): {res["frames"]} frames in '
                     f'{res["seconds"]:.1f} s '
-                    f'({res["steady_per_frame"]:.3f} s/frame after the first {WARM}) for '
+                    f'({res["steady_per_frame"]:.3f} s/frame {span}) for '
                     f'{recorded:.1f} s recorded: '
                     f'real-time factor {res["rtf"]:.2f}, peak RSS {res["peak_rss_mb"]:.0f} MB'
                     + (f', {res["dropped"]} frames dropped' if res.get('dropped') else ''),
