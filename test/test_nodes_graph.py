@@ -276,9 +276,8 @@ def test_one_process_in_a_namespace_keeps_each_radars_ingest_in_its_own(run):
             and n.count_subscribers('/robot1/radar0/chirp_poses') == 2,
             120,
         ), (run / 'ns.log').read_text()[-3000:]
-        names = dict(n.get_node_names_and_namespaces())
-        assert names.get('mmwcas_ingest') == '/robot1/radar0'
-        assert names.get('sar_backprojection') == '/robot1'
+        names = set(n.get_node_names_and_namespaces())   # (another test's graph may linger)
+        assert {('mmwcas_ingest', '/robot1/radar0'), ('sar_backprojection', '/robot1')} <= names
     finally:
         probe.close()
         stop(graph, signal.SIGINT)
