@@ -270,14 +270,17 @@ def test_one_process_in_a_namespace_keeps_each_radars_ingest_in_its_own(run):
     probe = GraphProbe()
     try:
         n = probe.node
-        assert probe.spin_until(
-            lambda: n.count_publishers('/robot1/radar0/adc_raw') == 1
-            and n.count_publishers('/robot1/map') == 1
-            and n.count_subscribers('/robot1/radar0/chirp_poses') == 2,
-            120,
-        ), (run / 'ns.log').read_text()[-3000:]
-        names = set(n.get_node_names_and_namespaces())   # (another test's graph may linger)
-        assert {('mmwcas_ingest', '/robot1/radar0'), ('sar_backprojection', '/robot1')} <= names
+        wanted = {('mmwcas_ingest', '/robot1/radar0'), ('sar_backprojection', '/robot1')}
+
+        def ready() -> bool:
+            return (
+                n.count_publishers('/robot1/radar0/adc_raw') == 1
+                and n.count_publishers('/robot1/map') == 1
+                and n.count_subscribers('/robot1/radar0/chirp_poses') == 2
+                and wanted <= set(n.get_node_names_and_namespaces())  # among any others
+            )
+
+        assert probe.spin_until(ready, 120), (run / 'ns.log').read_text()[-3000:]
     finally:
         probe.close()
         stop(graph, signal.SIGINT)
