@@ -16,8 +16,8 @@ and the rms height of its surface [mm]. From these:
   (ITU-R P.2040-3 section 2.4, one layer, multiple reflections included).
 
 Metal is a perfect conductor: reflection 1, transmission 0. Brick's coefficients are given for
-1-40 GHz only and are extrapolated here. :data:`LEGACY` keeps the simulator's former ad-hoc table
-(the ``clean`` preset).
+1-40 GHz only and are extrapolated here. :data:`LEGACY` is the ``clean`` preset's ad-hoc table
+(amplitude reflectivity and a specular lobe, no measured source).
 """
 
 from __future__ import annotations

@@ -9,8 +9,8 @@ and ``T`` the one-way transmittance of the walls between (0 through solids and
 metal). Scatterers behind the radar, facing away, or beyond the maximum range
 return nothing. A first-order ghost is the image of a bright scatterer mirrored
 in a wall, on the TX leg, the RX leg, or both (double bounce), weighted by the
-wall's coherent reflection at the bounce. The ``clean`` preset keeps the former
-ad-hoc material gains, opaque walls and a constant bounce gain.
+wall's coherent reflection at the bounce. The ``clean`` preset has ad-hoc
+material gains, opaque walls and a constant bounce gain instead.
 """
 
 from __future__ import annotations
@@ -202,8 +202,8 @@ def _bounce_reflection(
     Return the field a wall mirrors at each bounce (P,) [1].
 
     Its coherent reflection ``|Gamma(theta)| rho(theta)`` at the incidence of the ray
-    ``towards`` (P, 2) the image; the ``clean`` preset's constant ``multipath_gain`` times the
-    former specular reflectivity.
+    ``towards`` (P, 2) the image; in the ``clean`` preset the constant ``multipath_gain`` times
+    the ad-hoc table's specular reflectivity.
     """
     mats = segments.material[wall]
     if not effects.fresnel:

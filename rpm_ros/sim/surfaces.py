@@ -146,8 +146,8 @@ def surface_scatterers(
     Return scatterers along every segment, ``spacing`` [m] apart on average, at z = 0.
 
     Their strength is the patch's size and speckle; its material's reflection is applied where
-    it returns (rpm_ros.sim.returns). ``legacy`` (the ``clean`` preset) also folds in the former
-    ad-hoc reflectivity, which the ``clean`` gain applies a second time, as the simulator did.
+    it returns (rpm_ros.sim.returns). ``legacy`` (the ``clean`` preset) also folds in the ad-hoc
+    table's reflectivity, which that preset's gain applies a second time.
     """
     parts = []
     for i in range(len(segments)):
