@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 import platform
 
 import numpy as np
 import pytest
+from rpm_ros.nodes.probe import private_domain
 from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 
-# the ROS tests' graphs on a DDS domain of this test run's own, as private_domain() in
-# rpm_ros.nodes.probe does for the benches (importing that module here would import rclpy)
-os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
+# the ROS tests' graphs on a DDS domain of this test run's own (the module imports no rclpy)
+private_domain()
 
 
 @pytest.fixture

@@ -22,7 +22,7 @@ units, which do not carry over: ``sigma`` is the run's (``occupancy.sigma_a``, e
 from __future__ import annotations
 
 import numpy as np
-from rpm_ros.baselines.range_azimuth import ANGLE_BINS, range_azimuth
+from rpm_ros.baselines.range_azimuth import ANGLE_BINS, local_polar, range_azimuth
 from rpm_ros.poses.chirp_poses import mid_frame_pose
 from scipy.ndimage import map_coordinates
 
@@ -98,11 +98,7 @@ class PaperRangeAzimuthMapper:
         cx, cy = int(np.floor(x0 / res)), int(np.floor(y0 / res))
         ix, iy = np.meshgrid(np.arange(cx - n, cx + n + 1), np.arange(cy - n, cy + n + 1))
         ix, iy = ix.ravel(), iy.ravel()
-        world = np.stack([(ix + 0.5) * res, (iy + 0.5) * res, np.full(ix.shape, pose[2, 3])], -1)
-        inv = np.linalg.inv(pose)
-        local = world @ inv[:3, :3].T + inv[:3, 3]
-        r = np.hypot(local[:, 0], local[:, 1])
-        return ix, iy, r, local[:, 1] / np.maximum(r, 1e-9), local[:, 0] > 0
+        return ix, iy, *local_polar(np.linalg.inv(pose), ix, iy, res, pose[2, 3])
 
     def flush(self) -> None:
         """Nothing is queued: RA has no focus delay."""

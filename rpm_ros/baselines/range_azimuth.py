@@ -70,6 +70,20 @@ def range_azimuth(
     return PolarImage(amp, profile.range_resolution, 2.0 * k / ANGLE_BINS)
 
 
+def local_polar(radar_T_world: np.ndarray, ix, iy, resolution: float, height: float):
+    """
+    Return where the centres of cells (ix, iy) lie for a radar: range [m], azimuth sine, in front.
+
+    ``radar_T_world`` (4x4), the inverse of the radar's pose; the cells at ``height`` [m].
+    """
+    world = np.stack(
+        [(ix + 0.5) * resolution, (iy + 0.5) * resolution, np.full(np.shape(ix), height)], -1
+    )
+    local = world @ radar_T_world[:3, :3].T + radar_T_world[:3, 3]
+    r = np.hypot(local[..., 0], local[..., 1])
+    return r, local[..., 1] / np.maximum(r, 1e-9), local[..., 0] > 0
+
+
 class RangeAzimuthMapper:
     """
     The RA baseline with the Mapper's interface.
@@ -100,12 +114,7 @@ class RangeAzimuthMapper:
         inv = np.linalg.inv(pose)
 
         def polar(ix, iy):
-            world = np.stack(
-                [(ix + 0.5) * res, (iy + 0.5) * res, np.full(np.shape(ix), pose[2, 3])], -1
-            )
-            local = world @ inv[:3, :3].T + inv[:3, 3]
-            r = np.hypot(local[..., 0], local[..., 1])
-            return r, local[..., 1] / np.maximum(r, 1e-9), local[..., 0] > 0
+            return local_polar(inv, ix, iy, res, pose[2, 3])
 
         def amplitude_of(ix, iy):
             r, s, front = polar(ix, iy)

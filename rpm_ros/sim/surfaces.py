@@ -188,19 +188,16 @@ def _empty() -> Scatterers:
     )
 
 
-def first_hit(
+def crossings(
     origins: np.ndarray, ends: np.ndarray, segments: Segments, exclude: np.ndarray | None = None
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """
-    Fraction along each ray ``origin -> end`` (R, 2) where it first crosses a segment.
+    Return where each ray ``origin -> end`` (R, 2) crosses each segment: (t, hit), both (R, S).
 
-    Inf if none.
-
+    ``t``: the fraction along the ray; ``hit``: the ray crosses the segment ahead of its origin.
     ``exclude``: a segment index per ray to ignore (R,) (the scatterer's own surface, -1 for none),
     or a mask (R, S) of segments to ignore per ray.
     """
-    if len(segments) == 0:
-        return np.full(len(origins), np.inf)
     o = origins[:, None, :]
     r = (ends - origins)[:, None, :]
     a = segments.a[None]
@@ -218,8 +215,21 @@ def first_hit(
             if exclude.ndim == 2
             else np.arange(len(segments))[None, :] != exclude[:, None]
         )
-    t = np.where(hit, t, np.inf)
-    return t.min(axis=1)
+    return t, hit
+
+
+def first_hit(
+    origins: np.ndarray, ends: np.ndarray, segments: Segments, exclude: np.ndarray | None = None
+) -> np.ndarray:
+    """
+    Fraction along each ray ``origin -> end`` (R, 2) where it first crosses a segment.
+
+    Inf if none. ``exclude`` as for :func:`crossings`.
+    """
+    if len(segments) == 0:
+        return np.full(len(origins), np.inf)
+    t, hit = crossings(origins, ends, segments, exclude)
+    return np.where(hit, t, np.inf).min(axis=1)
 
 
 def visible(
@@ -253,22 +263,13 @@ def transmittance(
     """
     if len(points) == 0 or len(segments) == 0:
         return np.ones(len(points))
-    o = origin[None, None, :]
-    r = (points - origin)[:, None, :]
-    a = segments.a[None]
-    s = (segments.b - segments.a)[None]
-    denom = r[..., 0] * s[..., 1] - r[..., 1] * s[..., 0]
-    qp = a - o
-    with np.errstate(divide='ignore', invalid='ignore'):
-        t = (qp[..., 0] * s[..., 1] - qp[..., 1] * s[..., 0]) / denom
-        u = (qp[..., 0] * r[..., 1] - qp[..., 1] * r[..., 0]) / denom
-    hit = (np.abs(denom) > 1e-12) & (t > 1e-9) & (t < 1.0 - 1e-6) & (u >= 0.0) & (u <= 1.0)
-    hit &= np.arange(len(segments))[None, :] != np.asarray(own)[:, None]
+    t, hit = crossings(np.broadcast_to(origin, points.shape), points, segments, own)
     out = np.ones(len(points))
-    rays, segs = np.nonzero(hit)
+    rays, segs = np.nonzero(hit & (t < 1.0 - 1e-6))  # walls between, not beyond the point
     if len(rays) == 0:
         return out
-    d = r[rays, 0] / np.linalg.norm(r[rays, 0], axis=1, keepdims=True)
+    ray = points[rays] - origin
+    d = ray / np.linalg.norm(ray, axis=1, keepdims=True)
     cos_inc = np.abs(np.einsum('ij,ij->i', d, segments.normal[segs]))
     trans = np.zeros(len(rays))  # solids and conductors stay 0
     for k in np.unique(segs):
