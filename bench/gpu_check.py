@@ -39,7 +39,7 @@ def agreement(run: Path, device: str, backend: str, work: Path) -> dict:
 
     base = open_input(run).params.config
     seconds, grids = {}, {}
-    for where in ('cpu', device):
+    for where in dict.fromkeys(('cpu', device)):  # a dry run on the CPU maps once
         config = replace(base, sar=replace(base.sar, backend=backend, device=where))
         out = work / f'{backend}_{where}'
         stats = map_run(run, out, config)
