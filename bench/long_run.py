@@ -4,7 +4,8 @@ Memory over a long live run.
 The four nodes in one process (`rpm-ros run`), both radars, for ``--minutes``.
 
 Simulates a short run of a shipped scene (default: 10 s of the corridor at 8 chirp loops, both
-radars), then plays it again and again for the wall-clock time asked: the ingest nodes replay their
+radars), then plays it again and again for the wall-clock time asked, counted from the first
+back-projected frame (start-up is not part of it): the ingest nodes replay their
 captures with ``loop`` and ``rpm-ros play`` replays the odometry with ``/clock`` lap after lap
 (each lap's clock jumps back to the run's start; the pose node resets its buffer as it does for a
 looped bag), so the graph maps the same corridor over and over as a robot patrolling it would.
@@ -35,6 +36,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / 'bench'))
 
 from pipeline import sar_settings, status_mb  # noqa: E402  (the bench folder's own helper)
+
+FIRST_FRAME_TIMEOUT_S = 600.0  # start-up allowance: discovery and the kernels' compilation
 
 
 def growth(minutes: np.ndarray, rss: np.ndarray, warm: float) -> tuple[float, float, float]:
@@ -107,9 +110,9 @@ def main() -> int:
     try:
         if not probe.wait_for_graph(radars):
             raise RuntimeError(f'the nodes did not come up; see {work / "graph.log"}')
-        t0 = time.monotonic()
-        end, next_sample = t0 + 60.0 * args.minutes, t0
-        while time.monotonic() < end:
+
+        def play_on() -> None:
+            nonlocal player, laps
             if player is None or player.poll() is not None:
                 if player is not None and player.returncode != 0:
                     raise RuntimeError(f'rpm-ros play failed; see {work / "play.log"}')
@@ -126,7 +129,27 @@ def main() -> int:
                     work,
                 )
                 laps += 1
+
+        # The run's clock starts at the first back-projected frame: discovery and the
+        # kernels' compilation are start-up, not the memory a long run grows by.
+        first_by = time.monotonic() + FIRST_FRAME_TIMEOUT_S
+        while probe.count('/sar_backprojection', 'processed') == 0:
+            if time.monotonic() > first_by:
+                raise RuntimeError(
+                    f'no frame back-projected in {FIRST_FRAME_TIMEOUT_S:.0f} s; '
+                    f'see {work / "graph.log"}'
+                )
+            play_on()
             probe.spin_until(lambda: False, 0.5)
+        t0 = time.monotonic()
+        end, next_sample = t0 + 60.0 * args.minutes, t0
+        while True:
+            now = time.monotonic()
+            if now >= end:
+                next_sample = now  # one last sample at the end
+            else:
+                play_on()
+                probe.spin_until(lambda: False, 0.5)
             if time.monotonic() >= next_sample:
                 minute = (time.monotonic() - t0) / 60.0
                 samples.append(
@@ -142,6 +165,8 @@ def main() -> int:
                     flush=True,
                 )
                 next_sample += args.sample
+            if now >= end:
+                break
         dropped = {
             k: v
             for k, v in probe.counts.get('/sar_backprojection', {}).items()
