@@ -45,3 +45,7 @@ class BagError(RpmError):
 
 class FrameError(RpmError):
     """A radar frame does not match its radar's configuration (shape, layout, stamp)."""
+
+
+class MessageError(RpmError, ValueError):
+    """A ROS message's fields or sizes are not what its topic carries."""

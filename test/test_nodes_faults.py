@@ -12,7 +12,13 @@ import rclpy
 from rclpy.parameter import Parameter
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.radar_frames import chirp_config_json
-from rpm_ros.nodes.messages import image_from_frame, InProcessFrame, poses_to_msg, to_time
+from rpm_ros.nodes.messages import (
+    image_from_frame,
+    InProcessFrame,
+    poses_from_msg,
+    poses_to_msg,
+    to_time,
+)
 from rpm_ros.radar.profile import ChirpProfile
 from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
@@ -90,7 +96,7 @@ def test_frames_wait_for_late_odometry_instead_of_extrapolating():
     assert len(sent) == 1
     node._on_odom(_odom(0.2, 0.2))  # late odometry arrives
     assert len(sent) == 2
-    x = [p.position.x for p in sent[1].poses]
+    x = poses_from_msg(sent[1])[:, 0, 3]
     np.testing.assert_allclose(x[0], 0.15, atol=1e-9)
     node.destroy_node()
 
@@ -161,6 +167,14 @@ def test_mislabelled_or_truncated_frames_are_dropped_and_good_ones_still_mapped(
     assert 'radar0/adc_raw (in process): a frame of shape (1, 12, 8, 64, 2)' in said[-1], said
     feed(InProcessFrame(Header(frame_id='radar0'), good), 1.5)
     assert len(sent) == 2 and sent[1].width > 0
+    # poses that are not a pose cloud: the frame is dropped, naming the topic
+    good_poses, poses = poses, sent[0]  # an update cloud where poses belong
+    feed(image_from_frame(good, 1.6, 'radar0'), 1.6)
+    assert len(sent) == 2 and node.diag.counts['dropped_bad_frame'] == 5
+    assert said[-1].startswith('radar0/chirp_poses: fields'), said[-1]
+    poses = good_poses
+    feed(image_from_frame(good, 1.7, 'radar0'), 1.7)
+    assert len(sent) == 3
     node.destroy_node()
 
 

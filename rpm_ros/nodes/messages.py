@@ -10,9 +10,9 @@ import array
 from dataclasses import dataclass
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Pose, PoseArray
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 import numpy as np
+from rpm_ros.errors import MessageError
 from rpm_ros.io import radar_frames
 from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.poses.se3 import matrix_to_quaternion, quaternion_to_matrix, transform
@@ -31,6 +31,8 @@ UPDATE_DTYPE = np.dtype(
         ('frame_im', '<f8'),
     ]
 )
+# one chirp pose: world_T_radar as position [m] and unit quaternion (x, y, z, w)
+POSE_DTYPE = np.dtype([(n, '<f8') for n in ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw')])
 
 
 def to_time(t: float) -> Time:
@@ -77,27 +79,26 @@ def image_from_frame(frame_iq: np.ndarray, stamp: float, frame_id: str) -> Image
     return msg
 
 
-def poses_to_msg(poses: np.ndarray, stamp: Time, frame_id: str) -> PoseArray:
-    """(n, 4, 4) transforms as a PoseArray."""
-    msg = PoseArray()
-    msg.header.stamp, msg.header.frame_id = stamp, frame_id
+def poses_to_msg(poses: np.ndarray, stamp: Time, frame_id: str) -> PointCloud2:
+    """
+    Return (n, 4, 4) transforms as a PointCloud2 of poses (fields ``POSE_DTYPE``).
+
+    One record per pose, float64: position [m] and unit quaternion. A cloud of 768 records builds
+    and serialises in well under a millisecond, where a PoseArray of 768 Pose objects costs tens
+    of milliseconds at each end; RViz shows the positions as points.
+    """
+    rec = np.empty(len(poses), POSE_DTYPE)
+    rec['x'], rec['y'], rec['z'] = poses[:, 0, 3], poses[:, 1, 3], poses[:, 2, 3]
     q = matrix_to_quaternion(poses[:, :3, :3])
-    out = []
-    for T, qq in zip(poses, q):
-        p = Pose()
-        p.position.x, p.position.y, p.position.z = (float(v) for v in T[:3, 3])
-        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (float(v) for v in qq)
-        out.append(p)
-    msg.poses = out
-    return msg
+    rec['qx'], rec['qy'], rec['qz'], rec['qw'] = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    return records_to_cloud(rec, stamp, frame_id)
 
 
-def poses_from_msg(msg: PoseArray) -> np.ndarray:
-    pos = np.array([[p.position.x, p.position.y, p.position.z] for p in msg.poses])
-    q = np.array(
-        [[p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w] for p in msg.poses]
-    )
-    return transform(quaternion_to_matrix(q), pos)
+def poses_from_msg(msg: PointCloud2, topic: str = 'chirp_poses') -> np.ndarray:
+    """Return the (n, 4, 4) transforms of a :func:`poses_to_msg` cloud."""
+    rec = records_from_cloud(msg, POSE_DTYPE, topic)
+    q = np.stack([rec['qx'], rec['qy'], rec['qz'], rec['qw']], axis=1)
+    return transform(quaternion_to_matrix(q), np.stack([rec['x'], rec['y'], rec['z']], axis=1))
 
 
 def sar_update_msg(
@@ -118,36 +119,59 @@ def sar_update_msg(
         frame_count,
     )
     rec['frame_re'], rec['frame_im'] = np.real(frame_values), np.imag(frame_values)
+    return records_to_cloud(rec, stamp, frame_id)
+
+
+def sar_update_from_msg(msg: PointCloud2, topic: str = 'sar_update') -> np.ndarray:
+    """Return the records of a :func:`sar_update_msg` cloud (read-only)."""
+    return records_from_cloud(msg, UPDATE_DTYPE, topic)
+
+
+_POINT_TYPES = {np.dtype('<i4'): PointField.INT32, np.dtype('<f8'): PointField.FLOAT64}
+
+
+def records_to_cloud(rec: np.ndarray, stamp: Time, frame_id: str) -> PointCloud2:
+    """Return a structured array (int32 / float64 fields) as one unorganised PointCloud2."""
+    dtype = rec.dtype
     msg = PointCloud2(
         height=1,
         width=len(rec),
         is_bigendian=False,
-        point_step=UPDATE_DTYPE.itemsize,
-        row_step=UPDATE_DTYPE.itemsize * len(rec),
+        point_step=dtype.itemsize,
+        row_step=dtype.itemsize * len(rec),
         is_dense=True,
     )
     msg.fields = [
         PointField(
-            name=n,
-            offset=UPDATE_DTYPE.fields[n][1],
-            datatype=PointField.INT32 if n in ('ix', 'iy') else PointField.FLOAT64,
-            count=1,
+            name=n, offset=dtype.fields[n][1], datatype=_POINT_TYPES[dtype.fields[n][0]], count=1
         )
-        for n in UPDATE_DTYPE.names
+        for n in dtype.names
     ]
     msg.header.stamp, msg.header.frame_id = stamp, frame_id
-    msg.data = array.array('B', rec.tobytes())
+    msg.data = array.array('B', np.ascontiguousarray(rec).tobytes())
     return msg
 
 
-def sar_update_from_msg(msg: PointCloud2) -> np.ndarray:
+def records_from_cloud(msg: PointCloud2, dtype: np.dtype, topic: str) -> np.ndarray:
+    """
+    Return the records of ``msg`` as a read-only structured array of ``dtype``.
+
+    Raises :class:`MessageError`, naming ``topic``, unless its fields, point step and data size
+    are those of ``dtype``.
+    """
     names = [f.name for f in msg.fields]
-    if names != list(UPDATE_DTYPE.names) or msg.point_step != UPDATE_DTYPE.itemsize:
-        raise ValueError(
-            f'sar update fields {names} / point_step {msg.point_step}, expected '
-            f'{list(UPDATE_DTYPE.names)} / {UPDATE_DTYPE.itemsize}'
+    if names != list(dtype.names) or msg.point_step != dtype.itemsize:
+        raise MessageError(
+            f'{topic}: fields {names} with point_step {msg.point_step}, expected '
+            f'{list(dtype.names)} with point_step {dtype.itemsize}'
         )
-    return np.frombuffer(msg.data, UPDATE_DTYPE, count=msg.width * msg.height)
+    n = msg.width * msg.height
+    if len(msg.data) != n * dtype.itemsize:
+        raise MessageError(
+            f'{topic}: {len(msg.data)} bytes of data, {n} points of {dtype.itemsize} bytes '
+            f'need {n * dtype.itemsize}'
+        )
+    return np.frombuffer(msg.data, dtype, count=n)
 
 
 def occupancy_grid(

@@ -28,13 +28,12 @@ from pathlib import Path
 import sys
 import threading
 
-from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.node import Node
 from rpm_ros import node_params as node_keys
-from rpm_ros.errors import ConfigError, RpmError
+from rpm_ros.errors import ConfigError, MessageError, RpmError
 from rpm_ros.io import map_files
 from rpm_ros.io.radar_frames import CONFIG_TOPIC, parse_chirp_config
 from rpm_ros.nodes import qos
@@ -104,7 +103,7 @@ class OccupancyMapper(Node):
                 callback_group=Serial(),
             )
             self.create_subscription(
-                PoseArray,
+                PointCloud2,
                 f'{r}/{POSES_TOPIC}',
                 lambda m, r=r: self._on_poses(r, m),
                 qos.UPDATES,
@@ -169,7 +168,7 @@ class OccupancyMapper(Node):
         with self.lock:
             self.slots[radar] = slots
 
-    def _on_poses(self, radar: str, msg: PoseArray) -> None:
+    def _on_poses(self, radar: str, msg: PointCloud2) -> None:
         with self.lock:
             table = self.mid_poses[radar]
             table[stamp_key(msg.header.stamp)] = msg
@@ -212,9 +211,9 @@ class OccupancyMapper(Node):
 
     def _apply(self, radar: str, msg: PointCloud2, pose_msg, slots) -> None:
         try:
-            rec = sar_update_from_msg(msg)
+            rec = sar_update_from_msg(msg, f'{radar}/{UPDATE_TOPIC}')
         except ValueError as exc:
-            self.diag.drop('bad_update', f'{radar}/{UPDATE_TOPIC}: {exc}')
+            self.diag.drop('bad_update', str(exc))
             return
         ix, iy = rec['ix'].astype(np.int64), rec['iy'].astype(np.int64)
         self.copy.apply(
@@ -234,7 +233,11 @@ class OccupancyMapper(Node):
             return
         self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
         self.last_stamps[radar] = from_time(msg.header.stamp)
-        mid = mid_pose(poses_from_msg(pose_msg), slots)
+        try:
+            mid = mid_pose(poses_from_msg(pose_msg, f'{radar}/{POSES_TOPIC}'), slots)
+        except MessageError as exc:
+            self.diag.drop('bad_poses', str(exc))
+            return
         self.mapper.queue_update(
             Pending(
                 radar,

@@ -3,8 +3,9 @@
 
 Subscribes to odometry (``/Odometry``, FAST-LIO frames) and each radar's
 ``<radar>/frame_info`` and ``<radar>/chirp_config``; publishes
-``<radar>/chirp_poses`` (geometry_msgs/PoseArray, loops x slots poses in
-firing order, stamped with the frame). A frame waits for odometry newer
+``<radar>/chirp_poses`` (sensor_msgs/PointCloud2 of poses: x, y, z [m] and
+qx, qy, qz, qw, float64; loops x slots poses in firing order, stamped with
+the frame). A frame waits for odometry newer
 than its last chirp (no extrapolation); frames whose odometry bracket is too
 wide, or still without newer odometry after ``odometry_timeout`` (wall
 time), are dropped with a warning; frames a radar never announced (a stamp
@@ -24,7 +25,6 @@ import itertools
 import threading
 import time
 
-from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
@@ -40,6 +40,7 @@ from rpm_ros.nodes.messages import from_time, poses_to_msg
 from rpm_ros.nodes.parameters import declare_node, declare_radar
 from rpm_ros.poses.chirp_poses import chirp_radar_poses
 from rpm_ros.poses.interpolation import PoseTrack
+from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header, String
 
 
@@ -63,7 +64,7 @@ class PoseInterpolator(Node):
         self.frame_id = 'camera_init'
         self.diag = Diagnostics(self)
         self.pubs = {
-            r: self.create_publisher(PoseArray, f'{r}/{POSES_TOPIC}', qos.UPDATES) for r in radars
+            r: self.create_publisher(PointCloud2, f'{r}/{POSES_TOPIC}', qos.UPDATES) for r in radars
         }
         self.odom_topic = odom_topic
         self.create_subscription(

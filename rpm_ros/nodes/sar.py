@@ -24,7 +24,6 @@ import threading
 import time
 import warnings
 
-from geometry_msgs.msg import PoseArray
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.node import Node
@@ -99,7 +98,7 @@ class SarBackprojection(Node):
                 callback_group=Serial(),
             )
             self.create_subscription(
-                PoseArray,
+                PointCloud2,
                 f'{r}/{POSES_TOPIC}',
                 lambda m, r=r: self._on_poses(r, m),
                 qos.UPDATES,
@@ -200,7 +199,7 @@ class SarBackprojection(Node):
         self.destroy_subscription(self.frame_subs.pop(radar))
         return lambda msg: self._on_frame(radar, msg)
 
-    def _on_poses(self, radar: str, msg: PoseArray) -> None:
+    def _on_poses(self, radar: str, msg: PointCloud2) -> None:
         self._store(self.poses[radar], radar, stamp_key(msg.header.stamp), msg)
 
     def _store(self, table: OrderedDict, radar: str, key, msg) -> None:
@@ -310,7 +309,7 @@ class SarBackprojection(Node):
         return response
 
     def _back_project(
-        self, radar: str, setup: RadarSetup, frame_msg: Image | InProcessFrame, pose_msg: PoseArray
+        self, radar: str, setup: RadarSetup, frame_msg: Image | InProcessFrame, pose_msg: PointCloud2
     ) -> None:
         start = time.monotonic()
         try:
@@ -329,7 +328,7 @@ class SarBackprojection(Node):
                     setup.n_rx,
                     f'{radar}/{ADC_TOPIC}',
                 )
-            poses = poses_from_msg(pose_msg)
+            poses = poses_from_msg(pose_msg, f'{radar}/{POSES_TOPIC}')
             p = setup.profile
             if len(poses) != p.num_loops * p.n_tx_slots:
                 raise RpmError(

@@ -57,27 +57,44 @@ def apply(T: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Return unit quaternions (x, y, z, w) of (..., 3, 3) rotations, w >= 0."""
+    """
+    Return unit quaternions (x, y, z, w) of (..., 3, 3) rotations, w >= 0.
+
+    Shepperd's method, vectorised: each rotation takes the branch of its largest of ``trace``
+    and the diagonal, so no square root is of a small number.
+    """
     R = np.asarray(R, dtype=np.float64)
     m = R.reshape(-1, 3, 3)
+    diag = np.diagonal(m, axis1=1, axis2=2)
+    tr = diag.sum(axis=1)
     q = np.empty((len(m), 4))
-    for i, r in enumerate(m):
-        tr = np.trace(r)
-        if tr > 0:
-            s = 2.0 * np.sqrt(tr + 1.0)
-            q[i] = [
-                (r[2, 1] - r[1, 2]) / s,
-                (r[0, 2] - r[2, 0]) / s,
-                (r[1, 0] - r[0, 1]) / s,
+    by_trace = tr > 0
+    if by_trace.any():
+        r = m[by_trace]
+        s = 2.0 * np.sqrt(tr[by_trace] + 1.0)
+        q[by_trace] = np.stack(
+            [
+                (r[:, 2, 1] - r[:, 1, 2]) / s,
+                (r[:, 0, 2] - r[:, 2, 0]) / s,
+                (r[:, 1, 0] - r[:, 0, 1]) / s,
                 0.25 * s,
-            ]
-        else:
-            k = int(np.argmax(np.diag(r)))
-            j, h = (k + 1) % 3, (k + 2) % 3
-            s = 2.0 * np.sqrt(1.0 + r[k, k] - r[j, j] - r[h, h])
-            v = np.empty(3)
-            v[k], v[j], v[h] = 0.25 * s, (r[j, k] + r[k, j]) / s, (r[h, k] + r[k, h]) / s
-            q[i] = [*v, (r[h, j] - r[j, h]) / s]
+            ],
+            axis=1,
+        )
+    largest = np.argmax(diag, axis=1)
+    for k in range(3):
+        sel = ~by_trace & (largest == k)
+        if not sel.any():
+            continue
+        j, h = (k + 1) % 3, (k + 2) % 3
+        r = m[sel]
+        s = 2.0 * np.sqrt(1.0 + r[:, k, k] - r[:, j, j] - r[:, h, h])
+        v = np.empty((len(r), 4))
+        v[:, k] = 0.25 * s
+        v[:, j] = (r[:, j, k] + r[:, k, j]) / s
+        v[:, h] = (r[:, h, k] + r[:, k, h]) / s
+        v[:, 3] = (r[:, h, j] - r[:, j, h]) / s
+        q[sel] = v
     q *= np.where(q[:, 3:] < 0, -1.0, 1.0)
     return q.reshape(R.shape[:-2] + (4,))
 
