@@ -64,7 +64,8 @@ class PoseInterpolator(Node):
         self.frame_id = 'camera_init'
         self.diag = Diagnostics(self)
         self.pubs = {
-            r: self.create_publisher(PointCloud2, f'{r}/{POSES_TOPIC}', qos.UPDATES) for r in radars
+            r: self.create_publisher(PointCloud2, f'{r}/{POSES_TOPIC}', qos.UPDATES)
+            for r in radars
         }
         self.odom_topic = odom_topic
         self.create_subscription(

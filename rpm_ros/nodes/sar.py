@@ -309,7 +309,11 @@ class SarBackprojection(Node):
         return response
 
     def _back_project(
-        self, radar: str, setup: RadarSetup, frame_msg: Image | InProcessFrame, pose_msg: PointCloud2
+        self,
+        radar: str,
+        setup: RadarSetup,
+        frame_msg: Image | InProcessFrame,
+        pose_msg: PointCloud2,
     ) -> None:
         start = time.monotonic()
         try:
