@@ -20,6 +20,7 @@ from rpm_ros.io.run_input import open_input, RunInput
 from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.pipeline import Mapper
 from rpm_ros.poses.chirp_poses import chirp_radar_poses
+from rpm_ros.stage_times import StageTimes
 import yaml
 
 
@@ -212,23 +213,27 @@ def _map_frames(
         'frames_dropped': [],
         'problems': list(run.problems),
     }
+    stages = getattr(mapper, 'stages', None) or StageTimes()
     start = time.monotonic()
     for k, ref in enumerate(frames):
         setup = setups[ref.radar]
         try:
-            if run.frame_poses is not None:
-                poses = run.frame_poses(ref)
-            else:
-                poses = chirp_radar_poses(
-                    run.track,
-                    ref.stamp,
-                    setup.profile,
-                    setup.body_T_radar,
-                    config.pose.max_gap,
-                    config.pose.time_offset,
-                    config.pose.interpolation,
-                )
-            mapper.integrate(ref.radar, ref.load(), poses)
+            with stages.stage('pose_interpolation'):
+                if run.frame_poses is not None:
+                    poses = run.frame_poses(ref)
+                else:
+                    poses = chirp_radar_poses(
+                        run.track,
+                        ref.stamp,
+                        setup.profile,
+                        setup.body_T_radar,
+                        config.pose.max_gap,
+                        config.pose.time_offset,
+                        config.pose.interpolation,
+                    )
+            with stages.stage('capture_read'):
+                frame = ref.load()
+            mapper.integrate(ref.radar, frame, poses)
             stats['frames_used'][ref.radar] += 1
             last[ref.radar] = ref.stamp
         except (PoseError, FrameError) as exc:
@@ -240,6 +245,9 @@ def _map_frames(
     used = sum(stats['frames_used'].values())
     stats['seconds'] = time.monotonic() - start
     stats['seconds_per_frame'] = stats['seconds'] / max(used, 1)
+    times = stages.snapshot()  # where the time went, stage by stage [s] (docs/performance.md)
+    stats['stage_seconds'] = {name: sec for name, (sec, _) in times.items()}
+    stats['stage_calls'] = {name: calls for name, (_, calls) in times.items()}
     sar = getattr(mapper, 'sar', None)
     if sar is not None:
         stats['kernel'] = sar.kernel  # native (C), grouped, compiled (torch.compile) or eager

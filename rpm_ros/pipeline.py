@@ -32,6 +32,7 @@ from rpm_ros.radar.profile import ChirpProfile
 from rpm_ros.radar.range_fft import range_spectrum
 from rpm_ros.sar.recent_frames import RecentFrames
 from rpm_ros.sar.sar_map import FrameCells, SarMap
+from rpm_ros.stage_times import StageTimes
 
 
 @dataclass(frozen=True)
@@ -85,10 +86,13 @@ class MapperStats:
 class Mapper:
     """Incremental SAR + occupancy map for any number of radars."""
 
-    def __init__(self, config: MapperConfig, radars: list[RadarSetup]) -> None:
+    def __init__(
+        self, config: MapperConfig, radars: list[RadarSetup], stages: StageTimes | None = None
+    ) -> None:
         self.config = config
         self.radars = {r.name: r for r in radars}
-        self.sar = SarMap(config.sar)
+        self.stages = stages or StageTimes()  # where each frame's time goes
+        self.sar = SarMap(config.sar, self.stages)
         self.logodds = LogOddsMap(config.occupancy, config.sar.resolution, config.sar.tile_cells)
         self.queues: dict[str, deque[Pending]] = {r.name: deque() for r in radars}
         self.stats = MapperStats({r.name: 0 for r in radars})
@@ -169,23 +173,26 @@ class Mapper:
         """
         self.check_frame(radar, frame)
         setup = self.radars[radar]
-        frame = setup.calibrated(frame)
         slots, rx_idx, rx_raw = self._selection[radar]
-        if not (
-            np.array_equal(slots, np.arange(frame.shape[1]))
-            and np.array_equal(rx_idx, np.arange(frame.shape[2]))
-        ):
-            frame = frame[:, slots][:, :, rx_idx]  # a subset (the device ablation)
-        spectrum = self._spectra[radar] = range_spectrum(
-            frame,
-            upsample=self.config.sar.upsample,
-            out=self._spectra.get(radar),  # reused: 50 MB
-            row_gain=self._taper[radar],
-        )
-        poses = radar_poses[:, slots]
-        tx = apply(poses, tx_positions()[slots])  # (L, S, 3)
-        rx = apply(poses[:, :, None], rx_positions()[rx_raw])  # (L, S, R, 3)
-        tx = np.broadcast_to(tx[:, :, None, :], rx.shape)
+        with self.stages.stage('calibration'):
+            frame = setup.calibrated(frame)
+            if not (
+                np.array_equal(slots, np.arange(frame.shape[1]))
+                and np.array_equal(rx_idx, np.arange(frame.shape[2]))
+            ):
+                frame = frame[:, slots][:, :, rx_idx]  # a subset (the device ablation)
+        with self.stages.stage('range_fft'):
+            spectrum = self._spectra[radar] = range_spectrum(
+                frame,
+                upsample=self.config.sar.upsample,
+                out=self._spectra.get(radar),  # reused: 50 MB
+                row_gain=self._taper[radar],
+            )
+        with self.stages.stage('antenna_positions'):
+            poses = radar_poses[:, slots]
+            tx = apply(poses, tx_positions()[slots])  # (L, S, 3)
+            rx = apply(poses[:, :, None], rx_positions()[rx_raw])  # (L, S, R, 3)
+            tx = np.broadcast_to(tx[:, :, None, :], rx.shape)
         n = spectrum.shape[0] * spectrum.shape[1] * spectrum.shape[2]
         mid = mid_frame_pose(radar_poses)
         self.last_cells = self.sar.integrate(
@@ -237,9 +244,10 @@ class Mapper:
             amplitude_of, count_ok_of, seen_of = self.recorder.wrap(
                 item.pose, amplitude_of, count_ok_of, seen_of
             )
-        self.logodds.update(amplitude_of, count_ok_of, item.pose, seen_of)
-        if item.cells is not None:
-            self._recent(item.radar).remove(item.cells)
+        with self.stages.stage('occupancy'):
+            self.logodds.update(amplitude_of, count_ok_of, item.pose, seen_of)
+            if item.cells is not None:
+                self._recent(item.radar).remove(item.cells)
         self.stats.occupancy_updates += 1
 
     def flush(self) -> None:

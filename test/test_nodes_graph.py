@@ -128,6 +128,11 @@ def _check_graph(
     )
     for name in ('pose_interpolator', 'sar_backprojection', 'occupancy_mapper'):
         assert probe.count(f'/{name}', 'dropped_pose') == 0
+    # each node says where its time went: the SAR node ran the kernel once per frame it mapped
+    sar = '/sar_backprojection'
+    assert probe.count(sar, 'stage_kernel_calls') == probe.count(sar, 'processed') >= FRAMES
+    assert probe.count('/pose_interpolator', 'stage_poses_message_calls') >= FRAMES
+    assert probe.count('/occupancy_mapper', 'stage_sar_update_read_calls') >= FRAMES
     if raw_over_dds:  # every raw frame went out with the SAR node's reader matched
         assert probe.count('/radar0/mmwcas_ingest', 'raw_readers') >= 1
         assert probe.count('/radar0/mmwcas_ingest', 'published_unread') == 0

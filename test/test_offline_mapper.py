@@ -61,6 +61,14 @@ def test_map_folder_holds_every_documented_output(corridor_run):
     assert frames['radar0'] == 40  # 4 s at 10 Hz, the first frame 50 ms after the start
     assert stats['frames_used'] == frames
     assert stats['frames_dropped'] == []
+    # where the time went: every frame passed each stage once, the occupancy update of all but
+    # the last two of each radar (the focus delay; the rest run at the end)
+    n = sum(frames.values())
+    calls = stats['stage_calls']
+    for stage in ('capture_read', 'pose_interpolation', 'range_fft', 'kernel', 'sar_map_add'):
+        assert calls[stage] == n, stage
+    assert calls['occupancy'] == n - 2 * len(frames)
+    assert 0 < stats['stage_seconds']['kernel'] < stats['seconds']
     with np.load(m / 'map.npz') as z:
         for key in ('probability', 'logodds', 'sar_amplitude', 'counts', 'origin', 'resolution'):
             assert key in z

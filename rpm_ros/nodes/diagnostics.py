@@ -19,6 +19,7 @@ class Diagnostics:
         self.values: dict[str, float] = {}
         # key -> callable returning the value at publish time, or None for none yet
         self.watched: dict = {}
+        self.watched_many: list = []  # callables returning {key: value} at publish time
         self.pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.timer = node.create_timer(period, self.publish, clock=steady_clock())
 
@@ -31,6 +32,10 @@ class Diagnostics:
     def watch(self, key: str, read) -> None:
         """Publish ``read()`` under ``key`` each period (skipped while it returns None)."""
         self.watched[key] = read
+
+    def watch_many(self, read) -> None:
+        """Publish every ``{key: value}`` that ``read()`` returns, each period."""
+        self.watched_many.append(read)
 
     def drop(self, reason: str, message: str) -> None:
         """Count a dropped input and log why (throttled by rclpy's logger)."""
@@ -50,6 +55,8 @@ class Diagnostics:
             value = read()
             if value is not None:
                 self.values[key] = float(value)
+        for read in self.watched_many:
+            self.values.update((k, float(v)) for k, v in read().items())
         status.values = [
             KeyValue(key=k, value=str(v))
             for k, v in sorted({**self.counts, **self.values}.items())

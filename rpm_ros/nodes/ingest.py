@@ -30,6 +30,7 @@ from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.radar.calibration import load_calibration
 from rpm_ros.radar.capture import Capture
 from rpm_ros.radar.capture_writer import to_iq_int16
+from rpm_ros.stage_times import StageTimes
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header, String
 
@@ -65,6 +66,8 @@ class MmwcasIngest(Node):
         self.info_pub = self.create_publisher(Header, FRAME_INFO_TOPIC, qos.UPDATES)
         self.config_pub = self.create_publisher(String, CONFIG_TOPIC, qos.LATCHED)
         self.diag = Diagnostics(self)
+        self.stages = StageTimes()
+        self.stages.watch_on(self.diag)
         # who reads the raw frames: DDS subscriptions matched to adc_raw, and consumers in this
         # process
         self.diag.watch(
@@ -172,14 +175,15 @@ class MmwcasIngest(Node):
 
     def _publish(self, i: int, stamp: float) -> None:
         try:
-            frame = self.capture.frame_iq(i)
-            if self.calibration is not None:
-                z = self.capture.frame(i)
-                frame = to_iq_int16(
-                    self.calibration.apply(
-                        z, self.capture.profile, rx=np.arange(self.capture.num_rx)
+            with self.stages.stage('capture_read'):
+                frame = self.capture.frame_iq(i)
+                if self.calibration is not None:
+                    z = self.capture.frame(i)
+                    frame = to_iq_int16(
+                        self.calibration.apply(
+                            z, self.capture.profile, rx=np.arange(self.capture.num_rx)
+                        )
                     )
-                )
         except (RpmError, OSError, ValueError) as exc:
             self.diag.drop('read', f'{self.folder} frame {i}: {exc}')
             return
@@ -200,7 +204,8 @@ class MmwcasIngest(Node):
                 throttle_duration_sec=5.0,
             )
         if not self.in_process or readers > 0:  # in process: DDS only for others (a recorder)
-            self.pub.publish(image_from_frame(frame, stamp, self.frame_id))
+            with self.stages.stage('frame_message'):
+                self.pub.publish(image_from_frame(frame, stamp, self.frame_id))
         self.info_pub.publish(header)
         self.diag.count('published')
 

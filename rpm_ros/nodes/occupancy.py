@@ -55,6 +55,7 @@ from rpm_ros.occupancy.sigma_estimate import RayPeakTracker
 from rpm_ros.pipeline import Mapper, Pending
 from rpm_ros.poses.chirp_poses import mid_frame_pose
 from rpm_ros.sar.sar_map import AmplitudeCopy, FrameCells
+from rpm_ros.stage_times import StageTimes
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -76,12 +77,14 @@ class OccupancyMapper(Node):
         self.p, radars, _, self.config = declare_node(
             self, node_keys.OCCUPANCY, ('sar', 'occupancy', 'export'), RUNTIME
         )
-        self.mapper = Mapper(self.config, [])
+        self.stages = StageTimes()
+        self.mapper = Mapper(self.config, [], self.stages)
         self.mapper.recorder = RayPeakTracker(self.config.occupancy, self.config.sar.resolution)
         self.copy = AmplitudeCopy(self.config.sar.tile_cells)
         self.mid_poses: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
         self.changed, self.published_once, self.saved = False, False, False
         self.diag = Diagnostics(self)
+        self.stages.watch_on(self.diag)
         self.diag.watch('sigma_a_estimate', self.sigma_a_estimate)
         self.lock = threading.Lock()
         self.work: deque = deque()
@@ -215,10 +218,9 @@ class OccupancyMapper(Node):
         except ValueError as exc:
             self.diag.drop('bad_update', str(exc))
             return
-        ix, iy = rec['ix'].astype(np.int64), rec['iy'].astype(np.int64)
-        self.copy.apply(
-            ix, iy, rec['magnitude'], rec['count']
-        )  # the SAR totals, with or without an update
+        with self.stages.stage('sar_update_read'):  # the SAR totals, with or without an update
+            ix, iy = rec['ix'].astype(np.int64), rec['iy'].astype(np.int64)
+            self.copy.apply(ix, iy, rec['magnitude'], rec['count'])
         if pose_msg is None:
             self.diag.drop(
                 'no_pose',
@@ -276,7 +278,7 @@ class OccupancyMapper(Node):
         """
         if not force and not self.changed and self.published_once:
             return
-        with self.map_lock:
+        with self.map_lock, self.stages.stage('map_message'):
             _, msg, info = self.grid_message(grid)
             window = (info.width, info.height, info.origin.position.x, info.origin.position.y)
             data = np.frombuffer(msg.data, np.int8).reshape(info.height, info.width)

@@ -40,6 +40,7 @@ from rpm_ros.nodes.messages import from_time, poses_to_msg
 from rpm_ros.nodes.parameters import declare_node, declare_radar
 from rpm_ros.poses.chirp_poses import chirp_radar_poses
 from rpm_ros.poses.interpolation import PoseTrack
+from rpm_ros.stage_times import StageTimes
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header, String
 
@@ -63,6 +64,8 @@ class PoseInterpolator(Node):
         self.odom: deque[tuple[float, np.ndarray, np.ndarray]] = deque()
         self.frame_id = 'camera_init'
         self.diag = Diagnostics(self)
+        self.stages = StageTimes()
+        self.stages.watch_on(self.diag)
         self.pubs = {
             r: self.create_publisher(PointCloud2, f'{r}/{POSES_TOPIC}', qos.UPDATES)
             for r in radars
@@ -220,23 +223,25 @@ class PoseInterpolator(Node):
             self.pending.remove(item)
             t, radar, header, _ = item
             try:
-                poses = chirp_radar_poses(
-                    self._track_around(
-                        stamps, t + self.config.time_offset, self._last_chirp(item)
-                    ),
-                    t,
-                    self.profiles[radar],
-                    self.extrinsics[radar],
-                    self.config.max_gap,
-                    self.config.time_offset,
-                    self.config.interpolation,
-                )
+                with self.stages.stage('pose_interpolation'):
+                    poses = chirp_radar_poses(
+                        self._track_around(
+                            stamps, t + self.config.time_offset, self._last_chirp(item)
+                        ),
+                        t,
+                        self.profiles[radar],
+                        self.extrinsics[radar],
+                        self.config.max_gap,
+                        self.config.time_offset,
+                        self.config.interpolation,
+                    )
             except PoseError as exc:
                 self.diag.drop('pose', f'{radar} frame {t:.6f}: {exc}')
                 continue
-            self.pubs[radar].publish(
-                poses_to_msg(poses.reshape(-1, 4, 4), header.stamp, self.frame_id)
-            )
+            with self.stages.stage('poses_message'):
+                self.pubs[radar].publish(
+                    poses_to_msg(poses.reshape(-1, 4, 4), header.stamp, self.frame_id)
+                )
             self.diag.count('published')
 
     def _track_around(self, stamps: np.ndarray, first: float, last: float) -> PoseTrack:

@@ -52,6 +52,7 @@ from rpm_ros.nodes.worker import Worker
 from rpm_ros.occupancy.export import map_frame
 from rpm_ros.pipeline import Mapper, RadarSetup
 from rpm_ros.sar.sar_map import SarMap
+from rpm_ros.stage_times import StageTimes
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -76,6 +77,8 @@ class SarBackprojection(Node):
         self.load: float | None = None
         self.lock = threading.Lock()
         self.diag = Diagnostics(self)
+        self.stages = StageTimes()
+        self.stages.watch_on(self.diag)
         self._warm_up()  # before any subscription exists: no frame waits on a compiler
         self.pubs = {
             r: self.create_publisher(PointCloud2, f'{r}/{UPDATE_TOPIC}', qos.UPDATES)
@@ -177,7 +180,7 @@ class SarBackprojection(Node):
         with self.lock:
             self.setups[radar] = RadarSetup(radar, profile, self.extrinsics[radar], chips)
             if set(self.setups) == set(self.radar_names) and self.mapper is None:
-                self.mapper = Mapper(self.config, list(self.setups.values()))
+                self.mapper = Mapper(self.config, list(self.setups.values()), self.stages)
                 if self.p['resume_from']:
                     self._resume(self.p['resume_from'])
         self.worker.notify()
@@ -317,22 +320,27 @@ class SarBackprojection(Node):
     ) -> None:
         start = time.monotonic()
         try:
-            if isinstance(frame_msg, InProcessFrame):
-                frame = frame_from_iq(
-                    frame_msg.iq, setup.profile, setup.n_rx, f'{radar}/{ADC_TOPIC} (in process)'
-                )
-            else:
-                frame = frame_from_image(
-                    frame_msg.height,
-                    frame_msg.width,
-                    frame_msg.encoding,
-                    frame_msg.step,
-                    frame_msg.data,
-                    setup.profile,
-                    setup.n_rx,
-                    f'{radar}/{ADC_TOPIC}',
-                )
-            poses = poses_from_msg(pose_msg, f'{radar}/{POSES_TOPIC}')
+            with self.stages.stage('frame_read'):
+                if isinstance(frame_msg, InProcessFrame):
+                    frame = frame_from_iq(
+                        frame_msg.iq,
+                        setup.profile,
+                        setup.n_rx,
+                        f'{radar}/{ADC_TOPIC} (in process)',
+                    )
+                else:
+                    frame = frame_from_image(
+                        frame_msg.height,
+                        frame_msg.width,
+                        frame_msg.encoding,
+                        frame_msg.step,
+                        frame_msg.data,
+                        setup.profile,
+                        setup.n_rx,
+                        f'{radar}/{ADC_TOPIC}',
+                    )
+            with self.stages.stage('poses_read'):
+                poses = poses_from_msg(pose_msg, f'{radar}/{POSES_TOPIC}')
             p = setup.profile
             if len(poses) != p.num_loops * p.n_tx_slots:
                 raise RpmError(
@@ -347,21 +355,22 @@ class SarBackprojection(Node):
             return
         self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
         self.last_stamps[radar] = from_time(frame_msg.header.stamp)
-        cells = self.mapper.last_cells
-        mag = np.abs(self.mapper.sar.sum.get(cells.ix, cells.iy))
-        cnt = self.mapper.sar.count.get(cells.ix, cells.iy)
-        self.pubs[radar].publish(
-            sar_update_msg(
-                cells.ix,
-                cells.iy,
-                mag,
-                cnt,
-                pending.contributions,
-                cells.values,
-                frame_msg.header.stamp,
-                pose_msg.header.frame_id,
+        with self.stages.stage('sar_update_message'):
+            cells = self.mapper.last_cells
+            mag = np.abs(self.mapper.sar.sum.get(cells.ix, cells.iy))
+            cnt = self.mapper.sar.count.get(cells.ix, cells.iy)
+            self.pubs[radar].publish(
+                sar_update_msg(
+                    cells.ix,
+                    cells.iy,
+                    mag,
+                    cnt,
+                    pending.contributions,
+                    cells.values,
+                    frame_msg.header.stamp,
+                    pose_msg.header.frame_id,
+                )
             )
-        )
         self.diag.count('processed')
         self._check_rate(time.monotonic() - start)
         self.diag.set(

@@ -439,6 +439,7 @@ def backproject_grouped(
     group: int,
     oversample: int = 4,
     threads: int = 1,
+    stages=None,
 ) -> np.ndarray:
     """
     Return the accelerated back-projection (``backproject.c``, grouped).
@@ -448,8 +449,12 @@ def backproject_grouped(
     The chirp-channels must be ordered loop-major, ``(loops, V)`` with ``V`` virtual channels per
     loop. ``group``: loops per group (one range-Doppler lookup per cell, virtual channel and
     group); ``oversample``: slow-time DFT points per unit of ``1/group`` in Doppler [turns per
-    loop].
+    loop]. ``stages``: a :class:`~rpm_ros.stage_times.StageTimes` that gets the slow-time DFT
+    (``group_dft``) and the lookups (``kernel``) apart.
     """
+    from rpm_ros.stage_times import StageTimes
+
+    stages = stages or StageTimes()
     dll = _loaded()
     spec = np.ascontiguousarray(spectrum, np.complex64)
     n_c, n_k = spec.shape
@@ -496,46 +501,48 @@ def backproject_grouped(
     k_hi = int(min(n_k - 1, np.ceil((r.max() + reach) * inv_bin) + 2))
     n_kb = max(2, k_hi - k_lo + 1)
     x = _scratch((n_v * n_g, n_kb, n_nu, 2))
-    _run_parts(
-        _split(n_v * n_g, threads),
-        lambda a, b: dll.rpm_group_dft(
-            spec.ctypes.data,
-            n_v,
-            n_k,
-            starts.ctypes.data,
-            lens.ctypes.data,
-            n_g,
-            group,
-            twiddle.ctypes.data,
-            n_nu,
-            k_lo,
-            n_kb,
-            a,
-            b,
-            x.ctypes.data,
-        ),
-    )
+    with stages.stage('group_dft'):
+        _run_parts(
+            _split(n_v * n_g, threads),
+            lambda a, b: dll.rpm_group_dft(
+                spec.ctypes.data,
+                n_v,
+                n_k,
+                starts.ctypes.data,
+                lens.ctypes.data,
+                n_g,
+                group,
+                twiddle.ctypes.data,
+                n_nu,
+                k_lo,
+                n_kb,
+                a,
+                b,
+                x.ctypes.data,
+            ),
+        )
     span = np.ascontiguousarray(inv_span, np.float32)
-    return _over_cells(
-        cells,
-        r,
-        threads,
-        lambda q, a, b, out: dll.rpm_backproject_grouped(
-            x.ctypes.data,
-            n_v * n_g,
-            n_g,
-            n_kb,
-            n_nu,
-            ends.ctypes.data,
-            span.ctypes.data,
-            q,
-            a,
-            b,
-            inv_bin,
-            turns_per_m,
-            float(k_lo),
-            nu0,
-            1.0 / dnu,
-            out,
-        ),
-    )
+    with stages.stage('kernel'):
+        return _over_cells(
+            cells,
+            r,
+            threads,
+            lambda q, a, b, out: dll.rpm_backproject_grouped(
+                x.ctypes.data,
+                n_v * n_g,
+                n_g,
+                n_kb,
+                n_nu,
+                ends.ctypes.data,
+                span.ctypes.data,
+                q,
+                a,
+                b,
+                inv_bin,
+                turns_per_m,
+                float(k_lo),
+                nu0,
+                1.0 / dnu,
+                out,
+            ),
+        )

@@ -21,6 +21,7 @@ from rpm_ros.sar import native
 from rpm_ros.sar.cells import cell_centres, cells_in_fov
 from rpm_ros.sar.kernels import backproject
 from rpm_ros.sar.tiles import TiledLayer
+from rpm_ros.stage_times import StageTimes
 import torch
 
 
@@ -46,8 +47,9 @@ class FrameCells:
 class SarMap:
     """``M`` (complex128) and ``Mn`` (float64) on an unbounded tiled grid."""
 
-    def __init__(self, config: SarConfig) -> None:
+    def __init__(self, config: SarConfig, stages: StageTimes | None = None) -> None:
         self.config = config
+        self.stages = stages or StageTimes()
         self.sum = TiledLayer(config.tile_cells, np.complex128, 0)
         self.count = TiledLayer(config.tile_cells, np.float64, 0.0)
         self.device = torch.device(config.device)
@@ -142,13 +144,14 @@ class SarMap:
         cfg = self.config
         origin = radar_pose[:3, 3].astype(np.float64)
         yaw = float(np.arctan2(radar_pose[1, 0], radar_pose[0, 0]))
-        ix, iy = cells_in_fov(
-            origin[:2], yaw, cfg.range_min, cfg.range_max, cfg.fov_deg, cfg.resolution
-        )
-        if ix.size == 0:
-            return FrameCells(ix, iy, np.zeros(0, np.complex128), 0.0)
-        local = cell_centres(ix, iy, cfg.resolution) - origin[:2]
-        cells = np.c_[local, np.full(len(local), -origin[2])].astype(np.float32)
+        with self.stages.stage('cells_in_view'):
+            ix, iy = cells_in_fov(
+                origin[:2], yaw, cfg.range_min, cfg.range_max, cfg.fov_deg, cfg.resolution
+            )
+            if ix.size == 0:
+                return FrameCells(ix, iy, np.zeros(0, np.complex128), 0.0)
+            local = cell_centres(ix, iy, cfg.resolution) - origin[:2]
+            cells = np.c_[local, np.full(len(local), -origin[2])].astype(np.float32)
         values = self._backproject(
             spectrum,
             (tx - origin).astype(np.float32),
@@ -156,13 +159,14 @@ class SarMap:
             cells,
             profile,
         )
-        if cfg.antenna_pattern:
-            r = np.linalg.norm(local, axis=1)
-            cos_az = (local @ np.array([np.cos(yaw), np.sin(yaw)])) / np.maximum(r, 1e-12)
-            values = values * antenna_pattern(cos_az) ** 2
-        values = values.astype(np.complex128)
-        self.sum.add(ix, iy, values)
-        self.count.add(ix, iy, float(spectrum.shape[0]))
+        with self.stages.stage('sar_map_add'):
+            if cfg.antenna_pattern:
+                r = np.linalg.norm(local, axis=1)
+                cos_az = (local @ np.array([np.cos(yaw), np.sin(yaw)])) / np.maximum(r, 1e-12)
+                values = values * antenna_pattern(cos_az) ** 2
+            values = values.astype(np.complex128)
+            self.sum.add(ix, iy, values)
+            self.count.add(ix, iy, float(spectrum.shape[0]))
         return FrameCells(ix, iy, values, float(spectrum.shape[0]))
 
     def _backproject(self, spectrum, tx, rx, cells, profile: ChirpProfile) -> np.ndarray:
@@ -170,9 +174,10 @@ class SarMap:
         inv_bin = float(1.0 / profile.range_bin_spacing(upsample))
         turns = float(2.0 * profile.centre_sample_freq / SPEED_OF_LIGHT)
         if self.kernel == 'native':
-            return native.backproject(
-                spectrum, tx, rx, cells, inv_bin, turns, threads=torch.get_num_threads()
-            )
+            with self.stages.stage('kernel'):
+                return native.backproject(
+                    spectrum, tx, rx, cells, inv_bin, turns, threads=torch.get_num_threads()
+                )
         if self.kernel == 'grouped':
             return native.backproject_grouped(
                 spectrum,
@@ -185,12 +190,14 @@ class SarMap:
                 self.config.group_loops,
                 self.config.doppler_oversample,
                 threads=torch.get_num_threads(),
+                stages=self.stages,
             )
         if self.kernel == 'compiled':
             try:
-                return self._backproject_torch(
-                    spectrum, tx, rx, cells, inv_bin, turns, compile=True
-                )
+                with self.stages.stage('kernel'):
+                    return self._backproject_torch(
+                        spectrum, tx, rx, cells, inv_bin, turns, compile=True
+                    )
             except Exception as exc:  # a compiler or Triton failing at the first real call
                 _compile_failures.append(
                     f'torch.compile failed here before ({type(exc).__name__})'
@@ -201,7 +208,10 @@ class SarMap:
                     'eager torch from now on'
                 )
                 self.kernel = 'eager'
-        return self._backproject_torch(spectrum, tx, rx, cells, inv_bin, turns, compile=False)
+        with self.stages.stage('kernel'):
+            return self._backproject_torch(
+                spectrum, tx, rx, cells, inv_bin, turns, compile=False
+            )
 
     def _backproject_torch(
         self, spectrum, tx, rx, cells, inv_bin: float, turns: float, compile: bool  # noqa: A002
