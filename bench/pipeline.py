@@ -1,25 +1,34 @@
 """
-Real-time factor and peak memory of the whole mapper.
-
-offline, and through the ROS node graph.
+Real-time factor, peak memory and where the time goes: the whole mapper, offline and in the graph.
 
 Simulates a run of a shipped scene (default: 4 s of the corridor at the paper's 64 loops, both
 radars), then maps it with one radar and with two, each in a fresh child process: the offline
 mapper (`rpm_ros.offline.map_run`) and, where rclpy is installed, the four nodes fed by `rpm-ros
-play` with a queue deep enough that no frame is dropped: in one process (`rpm-ros run`, raw frames
-handed over in process) and one process per node as the launch file starts them (raw frames, 12.6
-MB at 64 loops, cross DDS). Prints, per configuration, the seconds of processing, the real-time
-factor (processing time / recorded time: below 1 keeps up) and the peak resident memory of what
-mapped (the sum over the processes; the real-time factor is the steady state: the clock starts
-after the first two frames, which carry torch.compile's one-off compilation); the ratio of each
-against the offline one-radar run of the first backend (the reference, in this same invocation).
-Each ``--backends`` value (sar.backend: exact, grouped, ...) runs every kind; a value may add other
-``sar`` settings after ``+`` (``grouped+upsample=1``: the real-time setting). Last line: key=value
-figures.
+play` at the recorded rate with a queue deep enough that no frame is dropped: in one process
+(`rpm-ros run`, raw frames handed over in process) and one process per node as the launch file
+starts them (raw frames, 12.6 MB at 64 loops, cross DDS).
+
+The real-time factor is processing time / recorded time (below 1 keeps up), in the steady state
+after the first two frames (torch.compile's one-off compilation, first allocations). Offline:
+from the end of the second frame to the end of the last (the pictures written afterwards are not
+counted). In the graph: the slower of the two workers' busy time per frame, as the SAR node
+(``stage_frame_s``) and the occupancy node (``stage_update_s``) publish it on /diagnostics;
+both share the cores with the rest of the graph. Peak resident memory is that of what mapped
+(the sum over the processes).
+
+Prints a line per run, each run's ratio against the offline one-radar run of the first backend
+(the reference, in this same invocation), a table of each stage's milliseconds per call (capture
+read, messages, pose interpolation, range FFT, slow-time DFT, kernel, occupancy update; the
+stage times the mapper and the nodes keep), and the real-time setting's map against the first
+backend's (exact back-projection with 2x padding: F-score and Chamfer distance against the
+ground truth, offline, two radars). Each ``--backends`` value (sar.backend: exact, grouped, ...)
+runs every kind; a value may add other ``sar`` settings after ``+`` (``grouped+upsample=1``: the
+real-time setting). Last line: key=value figures, ending ``graph_two_radar_rtf=...
+offline_two_radar_rtf=... map_delta_f=... map_delta_cd_m=...``.
 
     .venv/bin/python bench/pipeline.py [--duration 4] [--loops 64]
-        [--backends exact,grouped,grouped+upsample=1] [--kinds offline,graph,processes] [--out DIR]
-        [--no-graph]
+        [--backends exact,grouped+upsample=1] [--realtime grouped+upsample=1]
+        [--kinds offline,graph,processes] [--out DIR] [--no-graph]
 """
 
 from __future__ import annotations
@@ -85,8 +94,12 @@ def _offline_child(sim: str, out: str, radars: list[str], backend: str, queue) -
         {
             'seconds': end - start,
             'frames': frames,
-            'steady_per_frame': (end - marks[WARM]) / (frames - WARM),
+            # from the end of frame WARM to the end of the last: the frames, not the pictures
+            'steady_per_frame': (marks[frames] - marks[WARM]) / (frames - WARM),
             'peak_rss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+            'stages': {
+                k: (v, stats['stage_calls'][k]) for k, v in stats['stage_seconds'].items()
+            },
         }
     )
 
@@ -159,7 +172,6 @@ def graph(
         if not probe.wait_for_graph(radars, raw_over_dds=processes):
             raise RuntimeError(f'the nodes did not come up; see the logs in {out}')
         started = time.monotonic()
-        warm = None
         player = start(
             [
                 str(BIN / 'rpm-ros'),
@@ -174,11 +186,7 @@ def graph(
             out / 'play.log',
             out,
         )
-        if not probe.spin_until(
-            lambda: probe.count('/sar_backprojection', 'processed') >= WARM, 3600
-        ):
-            raise RuntimeError(f'the graph processed no frames; see the logs in {out}')
-        warm = time.monotonic()
+        busy = BusyClock(probe)
 
         def dropped() -> int:
             sar = probe.counts.get('/sar_backprojection', {})
@@ -187,34 +195,88 @@ def graph(
         def processed() -> int:
             return probe.count('/sar_backprojection', 'processed')
 
+        def updated() -> int:
+            return probe.count('/occupancy_mapper', 'stage_update_calls')
+
         last, since = -1, time.monotonic()
-        while processed() + dropped() < frames:   # every frame mapped or dropped (and counted)
-            probe.spin_until(lambda: False, 1.0)
-            if processed() + dropped() != last:
-                last, since = processed() + dropped(), time.monotonic()
+        # every frame mapped or dropped (and counted), every mapped frame's occupancy update in
+        while processed() + dropped() < frames or updated() < processed():
+            probe.spin_until(busy.sample, 1.0)
+            if (processed() + dropped(), updated()) != last:
+                last, since = (processed() + dropped(), updated()), time.monotonic()
             elif time.monotonic() - since > 120:
                 raise RuntimeError(f'the graph stopped at {processed()} mapped and {dropped()} '
                                    f'dropped of {frames} frames; see the logs in {out}')
         seconds = time.monotonic() - started
-        whole = not (time.monotonic() - warm > 2.5 and processed() > WARM)
-        if not whole:
-            steady = (time.monotonic() - warm) / (processed() - WARM)
-        else:  # all done within one /diagnostics period (2 s): only the whole run's figure
-            steady = seconds / max(processed(), 1)
         player.wait(60)
         peak = sum(status_mb(p.pid) for p in procs)
         return {
             'seconds': seconds,
             'frames': frames,
-            'steady_per_frame': steady,
+            'steady_per_frame': busy.per_frame(),
             'peak_rss_mb': peak,
             'dropped': dropped(),
-            'whole_run': whole,
+            'stages': graph_stages(probe.counts),
         }
     finally:
         probe.close()
         for p in procs:
             stop(p, signal.SIGINT)
+
+
+class BusyClock:
+    """
+    The graph's steady-state seconds per frame, from the nodes' own busy time.
+
+    The SAR node's worker sums each mapped frame's wall time (``stage_frame_s`` over
+    ``stage_frame_calls`` on /diagnostics), the occupancy node's worker each update's
+    (``stage_update_s``); both share the cores with everything else in the graph, so their time
+    is what the frames cost there. A frame's cost is the slower worker's (they run side by side),
+    counted from the first /diagnostics message past ``WARM`` frames to the last.
+    """
+
+    WORKERS = {'/sar_backprojection': 'frame', '/occupancy_mapper': 'update'}
+
+    def __init__(self, probe) -> None:
+        self.probe = probe
+        self.first: dict[str, tuple[float, int]] = {}
+        self.last: dict[str, tuple[float, int]] = {}
+
+    def sample(self) -> bool:
+        """Keep each worker's (seconds, calls) as /diagnostics says them; never done."""
+        for node, stage in self.WORKERS.items():
+            values = self.probe.counts.get(node, {})
+            if f'stage_{stage}_calls' not in values:
+                continue
+            now = (float(values[f'stage_{stage}_s']), int(float(values[f'stage_{stage}_calls'])))
+            if node not in self.first and now[1] >= WARM:
+                self.first[node] = now
+            self.last[node] = now
+        return False
+
+    def per_frame(self) -> float:
+        """Return the slower worker's seconds per frame after warm-up (over all, if too short)."""
+        self.sample()
+        out = 0.0
+        for node in self.WORKERS:
+            (s0, n0), (s1, n1) = self.first.get(node, (0.0, 0)), self.last.get(node, (0.0, 0))
+            if n1 - n0 < 2:  # warm-up and the end in the same /diagnostics message
+                s0, n0 = 0.0, 0
+            out = max(out, (s1 - s0) / max(n1 - n0, 1))
+        return out
+
+
+def graph_stages(counts: dict) -> dict[str, tuple[float, int]]:
+    """Return {stage: (seconds, calls)} summed over the graph's nodes, from /diagnostics."""
+    out: dict[str, tuple[float, int]] = {}
+    for values in counts.values():
+        for key, value in values.items():
+            if key.startswith('stage_') and key.endswith('_s'):
+                name = key[len('stage_'): -len('_s')]
+                calls = int(float(values.get(f'stage_{name}_calls', 0)))
+                s0, n0 = out.get(name, (0.0, 0))
+                out[name] = (s0 + float(value), n0 + calls)
+    return out
 
 
 def _params_for(sim: Path, radars: list[str]) -> Path:
@@ -268,8 +330,14 @@ def main() -> int:
     )
     ap.add_argument(
         '--backends',
-        default='exact,grouped',
+        default='exact,grouped+upsample=1',
         help='sar.backend values to run (the first is the reference)',
+    )
+    ap.add_argument(
+        '--realtime',
+        default='grouped+upsample=1',
+        help='the --backends value whose two-radar figures end the last line (the real-time '
+        'setting); its map is compared with that of the first backend (exact, 2x padding)',
     )
     args = ap.parse_args()
 
@@ -315,12 +383,12 @@ def main() -> int:
                     recorded_s=recorded,
                     rtf=res['steady_per_frame'] * res['frames'] / recorded,
                 )
+                res['folder'] = folder
                 rows.append(res)
-                span = 'over the whole run' if res.get('whole_run') else f'after the first {WARM}'
                 print(
                     f'{backend:8s} {kind:9s} {len(radars)} radar(s): {res["frames"]} frames in '
                     f'{res["seconds"]:.1f} s '
-                    f'({res["steady_per_frame"]:.3f} s/frame {span}) for '
+                    f'({res["steady_per_frame"]:.3f} s/frame after the first {WARM}) for '
                     f'{recorded:.1f} s recorded: '
                     f'real-time factor {res["rtf"]:.2f}, peak RSS {res["peak_rss_mb"]:.0f} MB'
                     + (f', {res["dropped"]} frames dropped' if res.get('dropped') else ''),
@@ -333,6 +401,8 @@ def main() -> int:
             "reference's real-time factor, "
             f'{r["peak_rss_mb"] / ref["peak_rss_mb"]:.2f}x its memory'
         )
+    print_stages(rows)
+    delta_f, delta_cd = map_delta(sim, rows, args.backends.split(',')[0], args.realtime)
     if not args.out:
         shutil.rmtree(work, ignore_errors=True)
 
@@ -345,8 +415,100 @@ def main() -> int:
         f'{name(r)}_{r["kind"]}{r["radars"]}_peak_mb={r["peak_rss_mb"]:.0f}'
         for r in rows
     )
-    print(f'loops={args.loops} cpus={os.cpu_count()} {figures}')
+    summary = {
+        f'{kind}_two_radar_rtf': next(
+            (
+                f'{r["rtf"]:.3f}'
+                for r in rows
+                if r['backend'] == args.realtime and r['kind'] == kind and r['radars'] == 2
+            ),
+            'nan',
+        )
+        for kind in ('graph', 'offline')
+    }
+    peak = next(
+        (
+            r['peak_rss_mb']
+            for r in rows
+            if r['backend'] == args.realtime and r['kind'] == 'graph' and r['radars'] == 2
+        ),
+        float('nan'),
+    )
+    print(
+        f'loops={args.loops} cpus={os.cpu_count()} {figures} '
+        f'graph_two_radar_peak_mb={peak:.0f} '
+        + ' '.join(f'{k}={v}' for k, v in summary.items())
+        + f' map_delta_f={delta_f:.4f} map_delta_cd_m={delta_cd:.4f}'
+    )
     return 0
+
+
+STAGE_ORDER = (
+    'capture_read',
+    'frame_message',
+    'frame_read',
+    'pose_interpolation',
+    'poses_message',
+    'poses_read',
+    'calibration',
+    'range_fft',
+    'antenna_positions',
+    'cells_in_view',
+    'group_dft',
+    'kernel',
+    'sar_map_add',
+    'sar_update_message',
+    'sar_update_read',
+    'occupancy',
+    'map_message',
+    'frame',
+    'update',
+)
+
+
+def print_stages(rows: list[dict]) -> None:
+    """Print each stage's milliseconds per call, one column per run (where the time goes)."""
+    rows = [r for r in rows if r.get('stages')]
+    if not rows:
+        return
+    names = [n for n in STAGE_ORDER if any(n in r['stages'] for r in rows)]
+    names += sorted({n for r in rows for n in r['stages']} - set(names))
+    heads = [f'{r["backend"]} {r["kind"]} x{r["radars"]}' for r in rows]
+    print('ms per call (calls per frame and radar: 1, map_message: per publication)')
+    print(f'{"stage":20s}' + ''.join(f'{h:>32s}' for h in heads))
+    for n in names:
+        cells = []
+        for r in rows:
+            sec, calls = r['stages'].get(n, (0.0, 0))
+            cells.append(f'{1e3 * sec / calls:8.2f} ms x{calls:<5d}' if calls else '-')
+        print(f'{n:20s}' + ''.join(f'{c:>32s}' for c in cells))
+
+
+def map_delta(sim: Path, rows: list[dict], reference: str, realtime: str) -> tuple[float, float]:
+    """
+    Return F-score and Chamfer distance [m] of the real-time setting's map less the reference's.
+
+    Both offline with two radars, each against the run's ground truth; NaN without both maps.
+    """
+    from rpm_ros.evaluation.fidelity import fidelity
+    from rpm_ros.io.map_files import read_map_server, read_npz
+
+    def scores(backend: str) -> dict | None:
+        for r in rows:
+            if r['backend'] == backend and r['kind'] == 'offline' and r['radars'] == 2:
+                gt = read_map_server(sim / 'gt' / 'map.yaml')
+                return fidelity(gt, read_npz(r['folder'] / 'map.npz'))
+        return None
+
+    ref, rt = scores(reference), scores(realtime)
+    if ref is None or rt is None or reference == realtime:
+        return float('nan'), float('nan')
+    print(
+        f'map of {realtime} against {reference} (offline, two radars, each against the ground '
+        f'truth): F {rt["fscore"]:.3f} / {ref["fscore"]:.3f}, Chamfer distance '
+        f'{rt["chamfer"]:.3f} / {ref["chamfer"]:.3f} m'
+    )
+    return rt['fscore'] - ref['fscore'], rt['chamfer'] - ref['chamfer']
 
 
 def scene_frame_period(sim: Path, radar: str) -> float:

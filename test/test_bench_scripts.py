@@ -80,8 +80,30 @@ def test_pipeline_bench_runs_the_real_time_setting_offline_in_one_process_and_in
         f'grouped_upsample1_{kind}{n}_rtf'
         for kind in ('offline', 'graph', 'processes')
         for n in (1, 2)
-    } == set(rtf)
+    } | {'graph_two_radar_rtf', 'offline_two_radar_rtf'} == set(rtf)
     assert all(v > 0 for v in rtf.values())
+    assert rtf['graph_two_radar_rtf'] == pytest.approx(
+        rtf['grouped_upsample1_graph2_rtf'], abs=1e-3
+    )
+    # the real-time setting's map against exact back-projection, on the same simulated run
+    out = _bench(
+        'pipeline.py',
+        '--duration',
+        '0.6',
+        '--loops',
+        '2',
+        '--backends',
+        'exact,grouped+upsample=1',
+        '--kinds',
+        'offline',
+        '--out',
+        str(tmp_path),
+    )
+    keys = _last_line_keys(out)
+    assert abs(float(keys['map_delta_f'])) <= 1.0 and float(keys['map_delta_cd_m']) == float(
+        keys['map_delta_cd_m']
+    )  # a number, not NaN
+    assert 'kernel' in out and 'range_fft' in out  # the stage table
 
 
 def test_fanout_bench_finds_the_serial_and_the_fanned_tables_identical(tmp_path):

@@ -208,7 +208,7 @@ class OccupancyMapper(Node):
         item = self._take()
         if item is None:
             return False
-        with self.map_lock:
+        with self.map_lock, self.stages.stage('update'):  # one update, all of it
             self._apply(*item)
         return True
 

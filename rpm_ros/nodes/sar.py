@@ -372,6 +372,7 @@ class SarBackprojection(Node):
                 )
             )
         self.diag.count('processed')
+        self.stages.add('frame', time.monotonic() - start)  # one mapped frame, all of it
         self._check_rate(time.monotonic() - start)
         self.diag.set(
             'latency_s',
