@@ -73,6 +73,33 @@ def test_odometry_drift_grows_with_distance_travelled(tmp_path):
     np.testing.assert_allclose(err, 0.01 * travelled, atol=1e-3)
 
 
+def test_odometry_jitter_is_white_noise_of_the_asked_size_and_leaves_the_radar_data_alone(
+    tmp_path,
+):
+    from rpm_ros.poses.se3 import yaw_of
+    from rpm_ros.sim.scene import with_effects
+
+    base = _scene(tmp_path, 'corridor')
+    jittered = with_effects(base, ['odometry.jitter.xy=0.002', 'odometry.jitter.yaw_deg=0.1'])
+    for name, scene in (('still', base), ('shaky', jittered)):
+        simulate(scene, tmp_path / name, duration=8.0, loops=1, radars=['radar0'], write_bag=False)
+    still = read_poses_csv(tmp_path / 'still' / 'odometry.csv')
+    shaky = read_poses_csv(tmp_path / 'shaky' / 'odometry.csv')
+    assert np.array_equal(still.stamps, shaky.stamps)
+    t = still.stamps
+    a, b = still.at(t), shaky.at(t)
+    # the error in the body frame, per axis: 2 mm and 0.1 deg (std of ~80 samples: within 25 %)
+    local = np.einsum('nji,nj->ni', a[:, :3, :3], b[:, :3, 3] - a[:, :3, 3])
+    assert np.std(local[:, :2], axis=0) == pytest.approx([0.002, 0.002], rel=0.25)
+    dyaw = np.angle(np.exp(1j * (yaw_of(b) - yaw_of(a))))
+    assert np.std(np.degrees(dyaw)) == pytest.approx(0.1, rel=0.25)
+    # white: neighbouring samples' errors are not correlated
+    assert abs(np.corrcoef(local[:-1, 0], local[1:, 0])[0, 1]) < 0.3
+    # the radar saw the true path either way
+    frames = [Capture(tmp_path / name / 'radar0').frame(3) for name in ('still', 'shaky')]
+    assert np.array_equal(*frames)
+
+
 def test_timing_offset_shifts_the_radar_stamps(tmp_path):
     scene = _scene(tmp_path, 'corridor', **{'effects.timing_offset': 0.02})
     simulate(scene, tmp_path / 'run', duration=0.5, loops=1, radars=['radar0'], write_bag=False)

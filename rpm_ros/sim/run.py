@@ -227,7 +227,7 @@ def read_run_record(folder: Path) -> dict | None:
 
 def _odometry(scene: Scene, p: Plan) -> list[tuple[float, np.ndarray]]:
     """
-    Return FAST-LIO-style odometry, with the scene's drift if any.
+    Return FAST-LIO-style odometry, with the scene's drift and jitter if any.
 
     ``(stamp, camera_init_T_body)`` at the scan ends.
     """
@@ -244,7 +244,14 @@ def _odometry(scene: Scene, p: Plan) -> list[tuple[float, np.ndarray]]:
         rot_z(drift_yaw),
         np.c_[scene.odometry.drift_xy_per_m * s[:, None] * direction, np.zeros(n)],
     )
-    return list(zip(stamps.tolist(), err @ rel))
+    poses = err @ rel
+    jitter = scene.odometry
+    if jitter.jitter_xy > 0 or jitter.jitter_yaw_deg > 0:  # white, in the body frame
+        rng = np.random.default_rng([scene.seed, 6])
+        dyaw = np.radians(jitter.jitter_yaw_deg) * rng.standard_normal(n)
+        dxy = jitter.jitter_xy * rng.standard_normal((n, 2))
+        poses = poses @ transform(rot_z(dyaw), np.c_[dxy, np.zeros(n)])
+    return list(zip(stamps.tolist(), poses))
 
 
 def _record(scene, p: Plan, segments, scatterers, odom, out: Path, bag, progress) -> None:

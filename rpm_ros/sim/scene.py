@@ -61,6 +61,8 @@ class Odometry:
     rate: float = 10.0  # [Hz]
     drift_xy_per_m: float = 0.0  # position error per metre travelled [m/m]
     drift_yaw_deg_per_m: float = 0.0
+    jitter_xy: float = 0.0  # white position noise of each odometry pose, per axis [m] (std)
+    jitter_yaw_deg: float = 0.0  # white heading noise of each odometry pose [deg] (std)
 
 
 @dataclass(frozen=True)
@@ -342,13 +344,34 @@ def _radar(r, node, key) -> RadarMount:
 
 
 def _odometry(r, node) -> Odometry:
-    m = r.mapping(node, 'odometry', {'rate', 'drift'})
+    m = r.mapping(node, 'odometry', {'rate', 'drift', 'jitter'})
     d = r.mapping(m.get('drift', {}), 'odometry.drift', {'xy_per_m', 'yaw_deg_per_m'})
+    j = r.mapping(m.get('jitter', {}), 'odometry.jitter', {'xy', 'yaw_deg'})
     return Odometry(
         r.number(m.get('rate', 10.0), 'odometry.rate', 0.0, 1000.0, True),
         r.number(d.get('xy_per_m', 0.0), 'odometry.drift.xy_per_m', 0.0, 1.0),
         r.number(d.get('yaw_deg_per_m', 0.0), 'odometry.drift.yaw_deg_per_m', -90.0, 90.0),
+        r.number(j.get('xy', 0.0), 'odometry.jitter.xy', 0.0, 0.5),
+        r.number(j.get('yaw_deg', 0.0), 'odometry.jitter.yaw_deg', 0.0, 10.0),
     )
+
+
+# the odometry's keys that ``--effect`` may set, and the Odometry field each one is
+ODOMETRY_KEYS = {
+    'odometry.drift.xy_per_m': 'drift_xy_per_m',
+    'odometry.drift.yaw_deg_per_m': 'drift_yaw_deg_per_m',
+    'odometry.jitter.xy': 'jitter_xy',
+    'odometry.jitter.yaw_deg': 'jitter_yaw_deg',
+}
+
+
+def _odometry_with(odometry: Odometry, items: dict, source: str) -> Odometry:
+    """Return ``odometry`` with ``items`` ({scene-file key path: value}) set, checked."""
+    node: dict = {'rate': odometry.rate, 'drift': {}, 'jitter': {}}
+    for path, name in ODOMETRY_KEYS.items():
+        _, group, key = path.split('.')
+        node[group][key] = items.get(path, getattr(odometry, name))
+    return _odometry(_Reader(source), node)
 
 
 def _lidar(r, node) -> Lidar:
@@ -402,21 +425,28 @@ def with_effects(scene: Scene, items: list[str], source: str = '--effect') -> Sc
 
     ``preset=NAME`` first resets the switches that preset decides (``fresnel``, ``transmission``)
     to its values; the other items then apply in order. Each is checked as the scene file's
-    ``effects`` key would be, and an error names the item.
+    ``effects`` key would be, and an error names the item. The odometry's imperfections are
+    items too, named by their path in the scene file (``odometry.jitter.xy=0.001``,
+    ``odometry.drift.yaw_deg_per_m=0.01``).
     """
     if not items:
         return scene
     import yaml
 
-    given = {}
+    given, odometry = {}, {}
     for item in items:
         key, sep, text = item.partition('=')
+        if sep and key in ODOMETRY_KEYS:
+            odometry[key] = yaml.safe_load(text) if text else None
+            continue
         if not sep or key not in Effects.__dataclass_fields__:
             raise SceneError(
                 f'{source} {item!r}: expected KEY=VALUE with KEY one of '
-                f'{", ".join(sorted(Effects.__dataclass_fields__))}'
+                f'{", ".join(sorted(Effects.__dataclass_fields__) + sorted(ODOMETRY_KEYS))}'
             )
         given[key] = yaml.safe_load(text) if text else None
+    if odometry:
+        scene = replace(scene, odometry=_odometry_with(scene.odometry, odometry, source))
     checked = _effects(_Reader(source), given)   # every value checked as in a scene file
     values = dict(scene.effects.__dict__)
     if 'preset' in given:
