@@ -61,7 +61,7 @@ def register(sub) -> None:
         default=[],
         metavar='KEY=VALUE',
         help='override a simulator effect of every scene, e.g. preset=clean or transmission=false '
-        '(repeatable; docs/simulator.md)',
+        'or odometry.jitter.xy=0.001 (repeatable; docs/simulator.md)',
     )
     p.add_argument(
         '--seeds',

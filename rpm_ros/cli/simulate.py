@@ -34,7 +34,7 @@ def register(sub) -> None:
         default=[],
         metavar='KEY=VALUE',
         help='override a simulator effect of the scene, e.g. preset=clean or transmission=false '
-        '(repeatable; docs/simulator.md)',
+        'or odometry.jitter.xy=0.001 (repeatable; docs/simulator.md)',
     )
     p.add_argument('--quiet', action='store_true', help='no progress bar')
     p.set_defaults(run=run)
