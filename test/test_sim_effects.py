@@ -141,3 +141,102 @@ def test_multipath_adds_the_mirror_images_of_a_reflector_in_the_wall():
     assert np.abs(on.amplitude[ghosts]).max() < np.abs(on.amplitude[: on.n_direct][post]).max()
     single, double = (np.hypot(0.5, 1.0) + np.hypot(0.5, 3.0)) / 2, np.hypot(0.5, 3.0)
     assert np.any(np.abs(half_path - double) < 0.06) and np.any(np.abs(half_path - single) < 0.06)
+
+
+def _ghosts_of(doc: dict, **effects):
+    """Return the direct returns and the bounce returns of one pose at the origin, looking +y."""
+    from rpm_ros.sim.returns import radar_returns
+    from rpm_ros.sim.scene import Effects, parse_scene
+    from rpm_ros.sim.surfaces import scene_segments, surface_scatterers
+
+    doc = {
+        'name': 'mirror',
+        'trajectory': {'waypoints': [[-0.2, 0], [0.8, 0]]},
+        'radars': [{'name': 'radar0', 'extrinsic': {'rpy': [0, 0, 90]}}],
+        **doc,
+    }
+    segments = scene_segments(parse_scene(doc))
+    scat = surface_scatterers(segments, np.random.default_rng(0))
+    got = radar_returns(
+        np.zeros(3), np.array([0.0, 1.0]), scat, segments, Effects(**effects), 15.0
+    )
+    return got, slice(got.n_direct, None)
+
+
+def test_a_box_face_mirrors_a_reflector_as_a_wall_does_and_the_clean_preset_does_not():
+    # a metal post at (0.5, 1) before a metal box whose face is the line y = 2
+    doc = {
+        'boxes': [{'center': [0, 2.5], 'size': [2, 1], 'material': 'metal'}],
+        'circles': [{'center': [0.5, 1], 'radius': 0.05, 'material': 'metal'}],
+    }
+    on, ghosts = _ghosts_of(doc)
+    image_y = np.concatenate([on.a[ghosts, 1], on.b[ghosts, 1]])
+    assert np.any(np.abs(image_y - 3.0) < 0.06)  # the post's image behind the face
+    off, _ = _ghosts_of(doc, solid_mirrors=False)
+    assert len(off) == off.n_direct
+
+
+def test_the_specular_point_on_a_circle_makes_equal_angles_and_the_shortest_path():
+    from rpm_ros.sim.returns import circle_specular_point
+
+    rng = np.random.default_rng(3)
+    centre, radius, origin = np.array([0.4, 2.0]), 0.3, np.zeros(2)
+    q = np.c_[rng.uniform(-2, 2, 40), rng.uniform(0.2, 1.5, 40)]
+    points, valid = circle_specular_point(origin, q, centre, radius)
+    assert valid.all()
+    n = (points - centre) / radius
+    to_o = (origin - points) / np.linalg.norm(origin - points, axis=1, keepdims=True)
+    to_q = (q - points) / np.linalg.norm(q - points, axis=1, keepdims=True)
+    # the law of reflection: the normal bisects the directions to the radar and to the source
+    np.testing.assert_allclose(
+        np.einsum('ij,ij->i', n, to_o), np.einsum('ij,ij->i', n, to_q), atol=2e-4
+    )
+    # and the path is the shortest over the circle, from a dense search
+    phi = np.linspace(-np.pi, np.pi, 200_000)
+    p = centre + radius * np.c_[np.cos(phi), np.sin(phi)]
+    for k in range(0, 40, 7):
+        dense = (np.linalg.norm(p - origin, axis=1) + np.linalg.norm(p - q[k], axis=1)).min()
+        mine = np.linalg.norm(points[k] - origin) + np.linalg.norm(points[k] - q[k])
+        assert mine == pytest.approx(dense, abs=1e-7)
+
+
+def test_a_metal_cylinder_mirrors_weaker_than_a_plate_by_the_divergence_factor():
+    # a source at (1, 1); a metal cylinder of radius 0.3; a metal plate tangent to it at the
+    # specular point: the same bounce and image, the cylinder's field weaker by
+    # sqrt((s1 + s2) / (s1 + s2 + 2 s1 s2 / (a cos theta))) (by hand below), the plate's by 1
+    from rpm_ros.sim.returns import _circle_bounces, _flat_bounces, circle_specular_point
+    from rpm_ros.sim.scene import parse_scene
+    from rpm_ros.sim.surfaces import scene_segments
+
+    source, centre, radius = np.array([1.0, 1.0]), np.array([-0.2, 2.4]), 0.3
+    p, _ = circle_specular_point(np.zeros(2), source[None], centre, radius)
+    p = p[0]
+    n = (p - centre) / radius
+    s1, s2 = np.linalg.norm(p), np.linalg.norm(source - p)
+    cos_t = float(np.dot(p / s1, -n))
+    by_hand = np.sqrt((s1 + s2) / (s1 + s2 + 2 * s1 * s2 / (radius * cos_t)))
+
+    def segments(**doc):
+        return scene_segments(parse_scene({
+            'name': 'mirror',
+            'trajectory': {'waypoints': [[-0.2, 0], [0.8, 0]]},
+            'radars': [{'name': 'radar0'}],
+            **doc,
+        }))
+
+    q = np.array([[*source, 0.0]])
+    cylinder = segments(circles=[{'center': centre.tolist(), 'radius': radius}])
+    got = _circle_bounces(q, np.zeros(3), cylinder)
+    plate = {'center': (p - 0.05 * n).tolist(), 'size': [1.0, 0.1],
+             'yaw': float(np.degrees(np.arctan2(n[1], n[0])) + 90.0), 'material': 'metal'}
+    flat_segments = segments(boxes=[plate])
+    flat = _flat_bounces(q, np.zeros(3), flat_segments, np.arange(len(flat_segments)))
+    assert len(got[0]) == 1
+    # the plate's face through p (its far face's bounce is behind it: the legs' check drops it)
+    k = int(np.argmin(np.linalg.norm(flat[2] - p, axis=1)))
+    np.testing.assert_allclose(got[2][0], p, atol=1e-9)  # the bounce
+    np.testing.assert_allclose(flat[2][k], p, atol=1e-5)  # 10 um: 0.03 rad at 77 GHz
+    np.testing.assert_allclose(got[3][0], flat[3][k], atol=1e-5)  # the same image
+    np.testing.assert_allclose(got[4][0], n, atol=1e-9)  # the normal at the bounce
+    assert got[5][0] == pytest.approx(by_hand, rel=1e-9) and flat[5][k] == 1.0
+    assert by_hand < 0.8

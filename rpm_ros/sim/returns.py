@@ -8,9 +8,11 @@ with a fixed random phase per scatterer: the backscatter of its material
 and ``T`` the one-way transmittance of the walls between (0 through solids and
 metal). Scatterers behind the radar, facing away, or beyond the maximum range
 return nothing. A first-order ghost is the image of a bright scatterer mirrored
-in a wall, on the TX leg, the RX leg, or both (double bounce), weighted by the
-wall's coherent reflection at the bounce. The ``clean`` preset has ad-hoc
-material gains, opaque walls and a constant bounce gain instead.
+in a wall or a box face, or at a circle's specular point (weakened by the convex
+mirror's divergence factor), on the TX leg, the RX leg, or both (double
+bounce), weighted by the mirror's coherent reflection at the bounce. The
+``clean`` preset has ad-hoc material gains, opaque walls, a constant bounce gain
+and only walls for mirrors instead.
 """
 
 from __future__ import annotations
@@ -117,12 +119,75 @@ def _with_ghosts(
     max_range: float,
     freq_hz: float,
 ) -> Returns:
-    walls = np.flatnonzero(segments.is_wall)
-    if len(walls) == 0:
-        return direct
     top = np.argsort(-np.abs(direct.amplitude))[:MULTIPATH_SOURCES]
     q = direct.a[top]
-    a_w, b_w, n_w = segments.a[walls], segments.b[walls], segments.normal[walls]
+    labels = np.array(segments.label + ('',))
+    flat = np.flatnonzero(
+        segments.is_wall
+        | (effects.solid_mirrors & np.char.startswith(labels[:-1], 'boxes['))
+    )
+    parts = [_flat_bounces(q, origin, segments, flat)]
+    if effects.solid_mirrors:
+        parts.append(_circle_bounces(q, origin, segments))
+    p_idx, seg, bounce, image, normal, divergence = (
+        np.concatenate([part[n] for part in parts]) for n in range(6)
+    )
+    if len(p_idx) == 0:
+        return direct
+    # the mirror does not block the legs to and from its bounce (a circle: none of its sides),
+    # nor does the outline of the object the source belongs to block the leg to it (the bounced
+    # wave lights it from the mirror's side)
+    mirror = np.zeros((len(p_idx), len(segments)), bool)
+    mirror[np.arange(len(p_idx)), seg] = True
+    curved = np.char.startswith(labels[seg], 'circles[')
+    mirror[curved] |= labels[None, :-1] == labels[seg][curved][:, None]
+    own = labels[direct.segment[top][p_idx]]
+    mask = (labels[None, :-1] == own[:, None]) & (direct.segment[top][p_idx] >= 0)[:, None]
+    clear = first_hit(np.broadcast_to(origin[:2], bounce.shape), bounce, segments, exclude=mirror)
+    clear = clear >= 1 - 1e-6
+    clear &= first_hit(bounce, q[p_idx, :2], segments, exclude=mask | mirror) >= 1 - 1e-6
+    img = np.c_[image, q[p_idx, 2]]
+    r_direct = np.linalg.norm(q[p_idx] - origin, axis=1)
+    r_image = np.linalg.norm(img - origin, axis=1)
+    keep = clear & (r_image < max_range)
+    p_idx, seg, img, normal, divergence, r_direct, r_image = (
+        x[keep] for x in (p_idx, seg, img, normal, divergence, r_direct, r_image)
+    )
+    spec = divergence * _bounce_reflection(
+        segments.material[seg], normal, img[:, :2] - origin[:2], effects, freq_hz
+    )
+    # the bounced leg leaves the board towards the image: weight it by the pattern there instead
+    cos_direct = (
+        (q[p_idx, :2] - origin[:2])
+        @ boresight
+        / np.maximum(np.linalg.norm(q[p_idx, :2] - origin[:2], axis=1), 1e-9)
+    )
+    cos_image = (
+        (img[:, :2] - origin[:2])
+        @ boresight
+        / np.maximum(np.linalg.norm(img[:, :2] - origin[:2], axis=1), 1e-9)
+    )
+    leg = pattern(cos_image) / np.maximum(pattern(cos_direct), 1e-6)
+    base = direct.amplitude[top][p_idx] * spec * leg
+    one = base * r_direct / r_image  # TX -> mirror -> q -> RX, and the reverse
+    two = one * spec * leg * r_direct / r_image  # double bounce
+    src = q[p_idx]
+    a = np.concatenate([direct.a, img, src, img])
+    b = np.concatenate([direct.b, src, img, img])
+    amplitude = np.concatenate([direct.amplitude, one, one, two])
+    return Returns(a, b, amplitude, direct.n_direct)
+
+
+def _flat_bounces(q: np.ndarray, origin: np.ndarray, segments: Segments, mirrors: np.ndarray):
+    """
+    Return the bounces of the sources ``q`` (P, 3) off the flat ``mirrors`` (segment indices).
+
+    (source, segment, bounce point (B, 2), image (B, 2), normal (B, 2), divergence (B,) = 1):
+    the image of each source mirrored in each segment's line, where the ray from the radar at
+    ``origin`` to the image crosses the segment itself, the source and the radar on the same
+    side of it.
+    """
+    a_w, b_w, n_w = segments.a[mirrors], segments.b[mirrors], segments.normal[mirrors]
     side_q = np.einsum('pwj,wj->pw', q[:, None, :2] - a_w[None], n_w)  # (P, W)
     side_o = np.einsum('wj,wj->w', origin[:2] - a_w, n_w)  # (W,)
     image = q[:, None, :2] - 2 * side_q[..., None] * n_w[None]  # (P, W, 2)
@@ -142,77 +207,122 @@ def _with_ghosts(
         & (u <= 1)
     )
     p_idx, w_idx = np.nonzero(ok)
-    if len(p_idx) == 0:
-        return direct
     bounce = origin[:2] + t[p_idx, w_idx][:, None] * d[p_idx, w_idx]
-    clear = (
-        first_hit(
-            np.broadcast_to(origin[:2], bounce.shape), bounce, segments, exclude=walls[w_idx]
+    return (
+        p_idx,
+        mirrors[w_idx],
+        bounce,
+        image[p_idx, w_idx],
+        n_w[w_idx],
+        np.ones(len(p_idx)),
+    )
+
+
+def circle_specular_point(
+    origin: np.ndarray, q: np.ndarray, centre: np.ndarray, radius: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return where rays from ``origin`` (2,) to each ``q`` (P, 2) mirror off a circle.
+
+    (points (P, 2) [m], valid (P,)): the point of the arc facing both that makes the path
+    ``|origin - p| + |p - q|`` stationary (angle of incidence = angle of reflection; for a convex
+    mirror the shortest such path), found on 64 angles and refined twice by a parabola through
+    the best angle and its neighbours. Not valid where no point of the circle faces both.
+    """
+    phi = np.linspace(-np.pi, np.pi, 64, endpoint=False)
+    step = phi[1] - phi[0]
+
+    def path(angles: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """Path lengths (P, K) via the circle at ``angles`` (P, K) to ``ends``; inf: not facing."""
+        n = np.stack([np.cos(angles), np.sin(angles)], -1)  # (P, K, 2)
+        p = centre + radius * n
+        to_o, to_q = origin - p, ends[:, None] - p
+        faces = (np.einsum('pkj,pkj->pk', n, to_o) > 0) & (np.einsum('pkj,pkj->pk', n, to_q) > 0)
+        length = np.linalg.norm(to_o, axis=-1) + np.linalg.norm(to_q, axis=-1)
+        return np.where(faces, length, np.inf)
+
+    coarse = path(np.broadcast_to(phi, (len(q), len(phi))), q)
+    valid = np.isfinite(coarse).any(axis=1)
+    best = phi[np.argmin(coarse, axis=1)]  # an invalid row keeps phi[0]
+    for h in (step, step / 8):
+        around = best[valid, None] + h * np.array([-1.0, 0.0, 1.0])
+        f = path(around, q[valid])
+        f = np.where(np.isfinite(f), f, f[:, 1:2])  # an edge of the arc: no step across it
+        curv = f[:, 0] - 2 * f[:, 1] + f[:, 2]
+        shift = np.where(curv > 0, 0.5 * (f[:, 0] - f[:, 2]) / np.maximum(curv, 1e-30), 0.0)
+        best[valid] += h * np.clip(shift, -1.0, 1.0)
+    points = centre + radius * np.stack([np.cos(best), np.sin(best)], -1)
+    return points, valid
+
+
+def _circle_bounces(q: np.ndarray, origin: np.ndarray, segments: Segments):
+    """
+    Return the bounces of the sources ``q`` (P, 3) off the scene's circles, as _flat_bounces.
+
+    The bounce is the circle's specular point (:func:`circle_specular_point`); the image lies
+    on the incident ray, ``|p - q|`` beyond the bounce (the path length at the radar); the
+    reflected field is weakened by the convex mirror's divergence factor
+    ``sqrt((s1 + s2) / (s1 + s2 + 2 s1 s2 / (a cos theta)))`` (geometrical optics, the in-plane
+    curvature ``1 / a``; 1 for a flat mirror).
+    """
+    labels = np.array(segments.label)
+    out = [[] for _ in range(6)]
+    for name in sorted({lab for lab in segments.label if lab.startswith('circles[')}):
+        facets = np.flatnonzero(labels == name)
+        centre = segments.a[facets].mean(axis=0)
+        radius = float(np.linalg.norm(segments.a[facets[0]] - centre))
+        points, valid = circle_specular_point(origin[:2], q[:, :2], centre, radius)
+        p_idx = np.flatnonzero(valid)
+        bounce = points[p_idx]
+        normal = (bounce - centre) / radius
+        s1 = np.linalg.norm(bounce - origin[:2], axis=1)
+        s2 = np.linalg.norm(q[p_idx, :2] - bounce, axis=1)
+        incident = (bounce - origin[:2]) / np.maximum(s1[:, None], 1e-9)
+        cos_t = np.clip(-np.einsum('ij,ij->i', incident, normal), 1e-3, 1.0)
+        divergence = np.sqrt((s1 + s2) / (s1 + s2 + 2.0 * s1 * s2 / (radius * cos_t)))
+        nearest = facets[
+            np.argmin(
+                np.linalg.norm(
+                    0.5 * (segments.a[facets] + segments.b[facets])[None] - bounce[:, None],
+                    axis=-1,
+                ),
+                axis=1,
+            )
+        ]
+        image = bounce + incident * s2[:, None]
+        for lst, x in zip(out, (p_idx, nearest, bounce, image, normal, divergence)):
+            lst.append(x)
+    if not out[0]:
+        return (
+            np.zeros(0, int), np.zeros(0, int), np.zeros((0, 2)), np.zeros((0, 2)),
+            np.zeros((0, 2)), np.zeros(0),
         )
-        >= 1 - 1e-6
-    )
-    # the bounced wave lights the source's object from the wall side: its own outline does not
-    # block it
-    labels = np.array(segments.label + ('',))
-    own = labels[direct.segment[top][p_idx]]
-    mask = (labels[None, :-1] == own[:, None]) & (direct.segment[top][p_idx] >= 0)[:, None]
-    mask[np.arange(len(w_idx)), walls[w_idx]] = True
-    clear &= first_hit(bounce, q[p_idx, :2], segments, exclude=mask) >= 1 - 1e-6
-    p_idx, w_idx = p_idx[clear], w_idx[clear]
-    img = np.c_[image[p_idx, w_idx], q[p_idx, 2]]
-    r_direct = np.linalg.norm(q[p_idx] - origin, axis=1)
-    r_image = np.linalg.norm(img - origin, axis=1)
-    keep = r_image < max_range
-    p_idx, w_idx, img, r_direct, r_image = (
-        p_idx[keep],
-        w_idx[keep],
-        img[keep],
-        r_direct[keep],
-        r_image[keep],
-    )
-    spec = _bounce_reflection(
-        segments, walls[w_idx], img[:, :2] - origin[:2], effects, freq_hz
-    )
-    # the bounced leg leaves the board towards the image: weight it by the pattern there instead
-    cos_direct = (
-        (q[p_idx, :2] - origin[:2])
-        @ boresight
-        / np.maximum(np.linalg.norm(q[p_idx, :2] - origin[:2], axis=1), 1e-9)
-    )
-    cos_image = (
-        (img[:, :2] - origin[:2])
-        @ boresight
-        / np.maximum(np.linalg.norm(img[:, :2] - origin[:2], axis=1), 1e-9)
-    )
-    leg = pattern(cos_image) / np.maximum(pattern(cos_direct), 1e-6)
-    base = direct.amplitude[top][p_idx] * spec * leg
-    one = base * r_direct / r_image  # TX -> wall -> q -> RX, and the reverse
-    two = one * spec * leg * r_direct / r_image  # double bounce
-    src = q[p_idx]
-    a = np.concatenate([direct.a, img, src, img])
-    b = np.concatenate([direct.b, src, img, img])
-    amplitude = np.concatenate([direct.amplitude, one, one, two])
-    return Returns(a, b, amplitude, direct.n_direct)
+    return tuple(np.concatenate(lst) for lst in out)
 
 
 def _bounce_reflection(
-    segments: Segments, wall: np.ndarray, towards: np.ndarray, effects: Effects, freq_hz: float
+    materials: np.ndarray,
+    normal: np.ndarray,
+    towards: np.ndarray,
+    effects: Effects,
+    freq_hz: float,
 ) -> np.ndarray:
     """
-    Return the field a wall mirrors at each bounce (P,) [1].
+    Return the field a mirror reflects at each bounce (P,) [1].
 
-    Its coherent reflection ``|Gamma(theta)| rho(theta)`` at the incidence of the ray
-    ``towards`` (P, 2) the image; in the ``clean`` preset the constant ``multipath_gain`` times
-    the ad-hoc table's specular reflectivity.
+    Its coherent reflection ``|Gamma(theta)| rho(theta)`` (material indices ``materials``, unit
+    ``normal`` (P, 2) at the bounce) at the incidence of the ray ``towards`` (P, 2) the image; in
+    the ``clean`` preset the constant ``multipath_gain`` times the ad-hoc table's specular
+    reflectivity.
     """
-    mats = segments.material[wall]
+    mats = materials
     if not effects.fresnel:
         return effects.multipath_gain * np.array(
             [_LEGACY[m].specular * _LEGACY[m].reflectivity for m in mats]
         )
     d = towards / np.maximum(np.linalg.norm(towards, axis=1, keepdims=True), 1e-9)
-    cos_b = np.abs(np.einsum('ij,ij->i', d, segments.normal[wall]))
-    out = np.empty(len(wall))
+    cos_b = np.abs(np.einsum('ij,ij->i', d, normal))
+    out = np.empty(len(mats))
     for m in np.unique(mats):
         sel = mats == m
         mat = _MATS[m]

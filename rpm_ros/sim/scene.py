@@ -104,6 +104,7 @@ class Effects:
     fresnel: bool = True  # reflection from ITU-R P.2040 permittivity, Fresnel and roughness
     transmission: bool = True  # walls pass power (slab transmission); off: opaque
     polarisation: str = 'te'  # te (vertical E on vertical walls) | tm
+    solid_mirrors: bool = True  # boxes and circles mirror bright returns too (walls always do)
 
 
 @dataclass(frozen=True)
@@ -386,7 +387,10 @@ def _lidar(r, node) -> Lidar:
     )
 
 
-PRESETS = {'realistic': {}, 'clean': {'fresnel': False, 'transmission': False}}
+PRESETS = {
+    'realistic': {},
+    'clean': {'fresnel': False, 'transmission': False, 'solid_mirrors': False},
+}
 _CHOICES = {'preset': tuple(PRESETS), 'polarisation': ('te', 'tm')}
 
 
@@ -423,8 +427,8 @@ def with_effects(scene: Scene, items: list[str], source: str = '--effect') -> Sc
     """
     Return ``scene`` with its effects overridden by ``KEY=VALUE`` items (values in YAML).
 
-    ``preset=NAME`` first resets the switches that preset decides (``fresnel``, ``transmission``)
-    to its values; the other items then apply in order. Each is checked as the scene file's
+    ``preset=NAME`` first resets the switches that preset decides (``fresnel``, ``transmission``,
+    ``solid_mirrors``) to its values; the other items then apply in order. Each is checked as the scene file's
     ``effects`` key would be, and an error names the item. The odometry's imperfections are
     items too, named by their path in the scene file (``odometry.jitter.xy=0.001``,
     ``odometry.drift.yaw_deg_per_m=0.01``).
