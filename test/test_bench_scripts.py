@@ -62,19 +62,8 @@ def test_pipeline_bench_runs_the_real_time_setting_offline_in_one_process_and_in
     tmp_path,
 ):
     pytest.importorskip('rclpy')
-    keys = _last_line_keys(
-        _bench(
-            'pipeline.py',
-            '--duration',
-            '0.6',
-            '--loops',
-            '2',
-            '--backends',
-            'grouped+upsample=1',
-            '--out',
-            str(tmp_path),
-        )
-    )
+    tiny = ['pipeline.py', '--duration', '0.6', '--loops', '2', '--out', str(tmp_path)]
+    keys = _last_line_keys(_bench(*tiny, '--backends', 'grouped+upsample=1'))
     rtf = {k: float(v) for k, v in keys.items() if k.endswith('rtf')}
     assert {
         f'grouped_upsample1_{kind}{n}_rtf'
@@ -86,23 +75,10 @@ def test_pipeline_bench_runs_the_real_time_setting_offline_in_one_process_and_in
         rtf['grouped_upsample1_graph2_rtf'], abs=1e-3
     )
     # the real-time setting's map against exact back-projection, on the same simulated run
-    out = _bench(
-        'pipeline.py',
-        '--duration',
-        '0.6',
-        '--loops',
-        '2',
-        '--backends',
-        'exact,grouped+upsample=1',
-        '--kinds',
-        'offline',
-        '--out',
-        str(tmp_path),
-    )
+    out = _bench(*tiny, '--backends', 'exact,grouped+upsample=1', '--kinds', 'offline')
     keys = _last_line_keys(out)
-    assert abs(float(keys['map_delta_f'])) <= 1.0 and float(keys['map_delta_cd_m']) == float(
-        keys['map_delta_cd_m']
-    )  # a number, not NaN
+    delta_f, delta_cd = float(keys['map_delta_f']), float(keys['map_delta_cd_m'])
+    assert abs(delta_f) <= 1.0 and delta_cd == delta_cd  # numbers, not NaN
     assert 'kernel' in out and 'range_fft' in out  # the stage table
 
 

@@ -102,7 +102,7 @@ def _plate_scene(tmp_path: Path, wall: dict, target: bool = False, **effects) ->
         'trajectory': {'waypoints': [[0, 0], [0.2, 0]], 'speed': 0.5},
         'radars': [{'name': 'radar0', 'extrinsic': {'xyz': [0, 0, 0], 'rpy': [0, 0, 90]}}],
         'effects': {'noise_std': 0.0, 'multipath': False, 'floor_clutter': 0.0,
-                    'clutter_objects': 0.0, **effects},
+                    'clutter_objects': 0.0, 'studs': False, **effects},  # a bare sheet's physics
     }
     out = tmp_path / f'run_{len(list(tmp_path.iterdir()))}'
     simulate(parse_scene(doc), out, duration=0.3, loops=1)
@@ -176,3 +176,56 @@ def test_the_clean_preset_turns_the_materials_physics_off_unless_a_switch_is_set
         with_effects(parse_scene(doc), ['polarization=te'])
     with pytest.raises(SceneError, match='effects.preset: expected one of realistic, clean'):
         parse_scene({**doc, 'effects': {'preset': 'dirty'}})
+
+
+def _stud_wall():
+    from rpm_ros.sim.scene import parse_scene
+    from rpm_ros.sim.surfaces import scene_segments
+
+    return scene_segments(parse_scene({
+        'name': 'studs',
+        'walls': [{'points': [[-1.0, 2.0], [1.0, 2.0]], 'material': 'drywall'}],
+        'trajectory': {'waypoints': [[0, 0], [0.2, 0]]},
+        'radars': [{'name': 'radar0'}],
+    }))
+
+
+def test_studs_stand_every_0_4_m_inside_drywall_and_block_what_is_behind_them():
+    from rpm_ros.sim.surfaces import transmittance
+
+    segments = _stud_wall()
+    studs = [i for i, lab in enumerate(segments.label) if lab == 'walls[0].studs']
+    centres = 0.5 * (segments.a[studs] + segments.b[studs])
+    np.testing.assert_allclose(centres[:, 0], [-0.8, -0.4, 0.0, 0.4, 0.8], atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(segments.b[studs] - segments.a[studs], axis=1), 0.05)
+    own = np.array([-1, -1])
+    t = transmittance(np.zeros(2), np.array([[0.0, 4.0], [0.2, 4.0]]), segments, own, F)
+    bare = _transfer_matrix_slab(MATERIALS['drywall'].permittivity(F), 0.0125, 0.0) ** 2
+    assert t[0] == 0.0  # behind a metal stud
+    assert t[1] == pytest.approx(bare, rel=0.02)  # between studs: the two sheets (at 2.9 deg)
+
+
+def test_a_stud_comes_back_through_one_sheet_two_ways():
+    from dataclasses import replace
+
+    from rpm_ros.sim.returns import radar_returns
+    from rpm_ros.sim.scene import Effects
+    from rpm_ros.sim.surfaces import surface_scatterers
+
+    segments = _stud_wall()
+    scat = surface_scatterers(segments, np.random.default_rng(0))
+    quiet = Effects(noise_std=0.0, multipath=False)
+    origin, boresight = np.zeros(3), np.array([0.0, 1.0])
+    covered = radar_returns(origin, boresight, scat, segments, quiet, 15.0)
+    bare = radar_returns(
+        origin, boresight, scat, replace(segments, cover=np.full(len(segments), -1)), quiet, 15.0
+    )
+    centre_stud = [i for i, lab in enumerate(segments.label) if lab == 'walls[0].studs'][2]
+    at = (covered.segment == centre_stud)
+    assert at.sum() >= 2 and np.array_equal(covered.segment, bare.segment)
+    ratio_db = 20 * np.log10(np.abs(covered.amplitude[at]) / np.abs(bare.amplitude[at]))
+    one_sheet = -20 * np.log10(
+        _transfer_matrix_slab(MATERIALS['drywall'].permittivity(F), 0.0125, 0.0)
+    )
+    np.testing.assert_allclose(ratio_db, -2 * one_sheet, atol=0.05)  # within 0.7 deg of normal
+    assert 6.0 < one_sheet < 7.5

@@ -23,7 +23,14 @@ import numpy as np
 from rpm_ros.radar.antenna import antenna_pattern as pattern
 from rpm_ros.sim.materials import ament_factor, backscatter, fresnel, LEGACY, MATERIALS
 from rpm_ros.sim.scene import Effects
-from rpm_ros.sim.surfaces import first_hit, Scatterers, Segments, transmittance, visible
+from rpm_ros.sim.surfaces import (
+    cover_transmission,
+    first_hit,
+    Scatterers,
+    Segments,
+    transmittance,
+    visible,
+)
 
 
 _MATS = tuple(MATERIALS.values())
@@ -84,6 +91,15 @@ def radar_returns(
     else:
         idx = idx[visible(origin[:2], scat.xyz[idx, :2], segments, scat.segment[idx])]
         through = np.ones(len(idx))
+    if segments.cover is not None and np.any(segments.cover >= 0):  # studs behind a sheet
+        stud = np.flatnonzero(surface[idx] & (segments.cover[scat.segment[idx]] >= 0))
+        if effects.transmission:
+            through[stud] *= cover_transmission(
+                segments, scat.segment[idx][stud], cos_inc[idx][stud], freq_hz,
+                effects.polarisation,
+            )
+        else:
+            through[stud] = 0.0  # inside an opaque wall
     gain = np.empty(len(idx))
     surf = surface[idx]
     mats = scat.material[idx]

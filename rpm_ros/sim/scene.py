@@ -24,6 +24,7 @@ class Wall:
     material: str = 'drywall'
     thickness: float | None = None  # one sheet [m]; None: the material's (rpm_ros.sim.materials)
     sheets: int | None = None  # sheets in the wall; None: the material's (a stud partition: 2)
+    studs: float | None = None  # metal stud spacing inside the wall [m]; None: 0.4 for drywall
 
 
 @dataclass(frozen=True)
@@ -105,6 +106,7 @@ class Effects:
     transmission: bool = True  # walls pass power (slab transmission); off: opaque
     polarisation: str = 'te'  # te (vertical E on vertical walls) | tm
     solid_mirrors: bool = True  # boxes and circles mirror bright returns too (walls always do)
+    studs: bool = True  # metal studs inside drywall walls, seen through one sheet
 
 
 @dataclass(frozen=True)
@@ -278,7 +280,7 @@ def _list(r: _Reader, node, key: str) -> list:
 
 
 def _wall(r, node, key) -> Wall:
-    m = r.mapping(node, key, {'points', 'material', 'thickness', 'sheets'}, {'points'})
+    m = r.mapping(node, key, {'points', 'material', 'thickness', 'sheets', 'studs'}, {'points'})
     pts = r.points(m['points'], f'{key}.points', min_len=2)
     if np.any(np.linalg.norm(np.diff(pts, axis=0), axis=1) < 1e-6):
         r.fail(f'{key}.points', 'two consecutive points coincide')
@@ -290,8 +292,11 @@ def _wall(r, node, key) -> Wall:
     thickness = m.get('thickness')
     if thickness is not None:
         thickness = r.number(thickness, f'{key}.thickness', 0.0, 2.0, True)
+    studs = m.get('studs')
+    if studs is not None:
+        studs = r.number(studs, f'{key}.studs', 0.0, 10.0)
     return Wall(
-        pts, r.material(m.get('material', 'drywall'), f'{key}.material'), thickness, sheets
+        pts, r.material(m.get('material', 'drywall'), f'{key}.material'), thickness, sheets, studs
     )
 
 
@@ -389,7 +394,7 @@ def _lidar(r, node) -> Lidar:
 
 PRESETS = {
     'realistic': {},
-    'clean': {'fresnel': False, 'transmission': False, 'solid_mirrors': False},
+    'clean': {'fresnel': False, 'transmission': False, 'solid_mirrors': False, 'studs': False},
 }
 _CHOICES = {'preset': tuple(PRESETS), 'polarisation': ('te', 'tm')}
 
@@ -428,8 +433,8 @@ def with_effects(scene: Scene, items: list[str], source: str = '--effect') -> Sc
     Return ``scene`` with its effects overridden by ``KEY=VALUE`` items (values in YAML).
 
     ``preset=NAME`` first resets the switches that preset decides (``fresnel``, ``transmission``,
-    ``solid_mirrors``) to its values; the other items then apply in order. Each is checked as the scene file's
-    ``effects`` key would be, and an error names the item. The odometry's imperfections are
+    ``solid_mirrors``, ``studs``) to its values; the other items then apply in order. Each is
+    checked as the scene file's ``effects`` key would be, and an error names the item. The odometry's imperfections are
     items too, named by their path in the scene file (``odometry.jitter.xy=0.001``,
     ``odometry.drift.yaw_deg_per_m=0.01``).
     """

@@ -18,6 +18,10 @@ from rpm_ros.sim.scene import Scene
 
 
 CIRCLE_SIDES = 16
+# metal studs inside a stud partition: one every 0.4 m (16 in centres, the common framing), their
+# flange 50 mm wide; spacing by wall material (a wall's ``studs`` key overrides it)
+STUD_SPACING = {'drywall': 0.4}
+STUD_FLANGE = 0.05
 _MATERIAL_NAMES = tuple(MATERIALS)
 
 
@@ -28,7 +32,9 @@ class Segments:
 
     Endpoints ``a``, ``b`` (S, 2) [m], outward ``normal`` (S, 2), ``two_sided`` (S,), ``material``
     index into ``MATERIALS`` (S,), ``is_wall`` (S,); ``thickness`` of one sheet [m] and ``sheets``
-    (S,) of a wall (0 for the outline of a box or circle: a solid, opaque).
+    (S,) of a wall (0 for the outline of a box or circle: a solid, opaque); ``cover`` (S,): for
+    a stud inside a wall, the wall's segment (one of its sheets lies in front of the stud on
+    either side), -1 for every other segment.
     """
 
     a: np.ndarray
@@ -40,6 +46,7 @@ class Segments:
     label: tuple[str, ...] = ()
     thickness: np.ndarray | None = None
     sheets: np.ndarray | None = None
+    cover: np.ndarray | None = None  # (S,) the wall segment whose sheet covers a stud, else -1
 
     def __len__(self) -> int:
         return len(self.a)
@@ -104,11 +111,22 @@ def scene_segments(scene: Scene) -> Segments:
         rows += _closed(corners, circle.center, circle.material)
         labels += [f'circles[{k}]'] * CIRCLE_SIDES
         build += [(0.0, 0)] * CIRCLE_SIDES
+    cover = [-1] * len(rows)
+    if scene.effects.studs:  # after everything else: the other surfaces keep their scatterers
+        wall_rows = [i for i, lab in enumerate(labels) if lab.startswith('walls[')]
+        for k, wall in enumerate(scene.walls):
+            spacing = wall.studs if wall.studs is not None else STUD_SPACING.get(wall.material, 0)
+            pieces = [i for i in wall_rows if labels[i] == f'walls[{k}]']
+            for i, a, b in _studs(wall.points, spacing, STUD_FLANGE):
+                rows.append((a, b, None, True, 'metal', False))
+                labels.append(f'walls[{k}].studs')
+                build.append((0.0, 0))
+                cover.append(pieces[i])
     if not rows:
         empty = np.zeros((0, 2))
         return Segments(
             empty, empty, empty, np.zeros(0, bool), np.zeros(0, int), np.zeros(0, bool), (),
-            np.zeros(0), np.zeros(0, int),
+            np.zeros(0), np.zeros(0, int), np.zeros(0, int),
         )
     a = np.array([r[0] for r in rows], float)
     b = np.array([r[1] for r in rows], float)
@@ -125,7 +143,28 @@ def scene_segments(scene: Scene) -> Segments:
         tuple(labels),
         np.array([b[0] for b in build], float),
         np.array([b[1] for b in build], int),
+        np.array(cover, int),
     )
+
+
+def _studs(points: np.ndarray, spacing: float, flange: float):
+    """
+    Yield (piece, a, b) for the studs of a wall polyline: flanges ``flange`` [m] wide on its line.
+
+    Centred every ``spacing`` [m] along the polyline from ``spacing / 2``; ``piece``: the index of
+    the straight piece the stud stands in; a stud that would straddle a corner is left out.
+    """
+    if spacing <= 0:
+        return
+    lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    starts = np.concatenate([[0.0], np.cumsum(lengths)])
+    for centre in np.arange(spacing / 2, starts[-1], spacing):
+        i = int(np.searchsorted(starts, centre, side='right')) - 1
+        u0, u1 = centre - flange / 2 - starts[i], centre + flange / 2 - starts[i]
+        if u0 < 0 or u1 > lengths[i]:
+            continue
+        d = (points[i + 1] - points[i]) / lengths[i]
+        yield i, points[i] + u0 * d, points[i] + u1 * d
 
 
 def _closed(corners: np.ndarray, centre: np.ndarray, material: str) -> list:
@@ -276,6 +315,30 @@ def transmittance(
         sel = segs == k
         trans[sel] = _wall_transmission(segments, int(k), cos_inc[sel], freq_hz, polarisation)
     np.multiply.at(out, rays, trans)
+    return out
+
+
+def cover_transmission(
+    segments: Segments, seg: np.ndarray, cos_inc: np.ndarray, freq_hz: float, polarisation: str
+) -> np.ndarray:
+    """
+    Return the one-way |T| of the sheet in front of each scatterer of segments ``seg`` (P,) [1].
+
+    One sheet of the covering wall (``segments.cover``) at incidences ``cos_inc`` for a stud, 1
+    for every other surface.
+    """
+    out = np.ones(len(seg))
+    if segments.cover is None or len(seg) == 0:
+        return out
+    cover = segments.cover[seg]
+    for k in np.unique(cover[cover >= 0]):
+        sel = cover == k
+        wall = replace(
+            MATERIALS[_MATERIAL_NAMES[segments.material[k]]],
+            thickness_m=float(segments.thickness[k]),
+            sheets=1,
+        )
+        out[sel] = wall_transmission(wall, np.abs(cos_inc[sel]), freq_hz, polarisation)
     return out
 
 
