@@ -434,9 +434,9 @@ def with_effects(scene: Scene, items: list[str], source: str = '--effect') -> Sc
 
     ``preset=NAME`` first resets the switches that preset decides (``fresnel``, ``transmission``,
     ``solid_mirrors``, ``studs``) to its values; the other items then apply in order. Each is
-    checked as the scene file's ``effects`` key would be, and an error names the item. The odometry's imperfections are
-    items too, named by their path in the scene file (``odometry.jitter.xy=0.001``,
-    ``odometry.drift.yaw_deg_per_m=0.01``).
+    checked as the scene file's ``effects`` key would be, and an error names the item. The
+    odometry's imperfections are items too, named by their path in the scene file
+    (``odometry.jitter.xy=0.001``, ``odometry.drift.yaw_deg_per_m=0.01``).
     """
     if not items:
         return scene
