@@ -294,9 +294,9 @@ class Mapper:
 
     def frame_contributions(self, radar: str) -> float:
         """
-        ``n_f``: the chirp-channels one frame of ``radar`` adds to a cell.
+        Return ``n_f``, the chirp-channels one frame of ``radar`` adds to a cell.
 
-        (loops x selected TX slots x RX).
+        Loops x selected TX slots x RX.
         """
         slots, rx_idx, _ = self._selection[radar]
         return float(self.radars[radar].profile.num_loops * len(slots) * len(rx_idx))

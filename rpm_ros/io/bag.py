@@ -126,9 +126,9 @@ class RunBagWriter:
         self, radar: str, t: float, frame_iq: np.ndarray, frame_id: str | None = None
     ) -> None:
         """
-        Return the frame on ``/<radar>/adc_raw`` and its header on ``/<radar>/frame_info``.
+        Write the frame on ``/<radar>/adc_raw`` and its header on ``/<radar>/frame_info``.
 
-        (what the ingest node sends).
+        As the ingest node sends them.
         """
         fields = radar_frames.image_fields(frame_iq)
         head = header(t, frame_id or radar)

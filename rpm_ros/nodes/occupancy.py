@@ -255,9 +255,9 @@ class OccupancyMapper(Node):
 
     def sigma_a_estimate(self) -> float | None:
         """
-        ``sigma_a`` [ADC counts] from this run's ray peaks.
+        Return ``sigma_a`` [ADC counts] from this run's ray peaks, or None.
 
-        (:mod:`rpm_ros.occupancy.sigma_estimate`), or None.
+        The estimate of :mod:`rpm_ros.occupancy.sigma_estimate`.
         """
         with self.map_lock:
             est = self.mapper.recorder.estimate()
@@ -271,10 +271,10 @@ class OccupancyMapper(Node):
 
     def _publish(self, force: bool = False, grid=None) -> None:
         """
-        Publish the map when it changed.
+        Publish the map when it changed, whether or not anyone subscribes.
 
-        (whether or not anyone subscribes: the latched message is what a late subscriber gets
-        first). ``grid``: publish this one (the map just saved) instead of the live one.
+        The latched message is what a late subscriber gets first. ``grid``: publish this one (the
+        map just saved) instead of the live one.
         """
         if not force and not self.changed and self.published_once:
             return
@@ -331,10 +331,10 @@ class OccupancyMapper(Node):
 
     def save_state(self, folder: str | None = None) -> Path:
         """
-        Write this node's part of the state.
+        Write this node's part of the state into ``folder`` (default ``state_dir``).
 
-        (log-odds, recent images, the focus queue, its copy of ``|M|`` and ``Mn``) into ``folder``
-        (default ``state_dir``); the SAR node's ``~/save_state`` writes the rest.
+        The log-odds, the recent images, the focus queue and its copy of ``|M|`` and ``Mn``; the
+        SAR node's ``~/save_state`` writes the rest.
         """
         from rpm_ros.mapper_state import OCCUPANCY_FILE, save_state
 

@@ -169,7 +169,7 @@ class PoseInterpolator(Node):
         """
         Count frames missing between this radar's previous announced stamp and ``t``.
 
-        (lost in transport?).
+        Frames lost in transport, or never captured.
         """
         last, profile = self.last_frame.get(radar), self.profiles.get(radar)
         self.last_frame[radar] = t if last is None else max(last, t)

@@ -92,7 +92,7 @@ class GraphProbe:
         """
         Wait until the topics between the four nodes have both their ends.
 
-        (discovery is slow under load).
+        Discovery is slow under load.
 
         Raw frames need only their publisher: in one process the SAR node takes them without DDS
         (it is there when ``chirp_poses`` has its two subscribers, SAR and occupancy). With

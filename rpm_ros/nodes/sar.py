@@ -144,7 +144,7 @@ class SarBackprojection(Node):
         """
         Apply ``image_period`` when ``ros2 param set`` changes it.
 
-        (every other parameter is read-only).
+        Every other parameter is read-only while the node runs.
         """
         if name == 'image_period':
             self._image_every(float(value))
@@ -152,10 +152,10 @@ class SarBackprojection(Node):
 
     def _warm_up(self) -> None:
         """
-        Build or compile the back-projection kernel now.
+        Build or compile the back-projection kernel now, and say so in the log.
 
-        (torch.compile's first call takes tens of seconds on a CPU; the C kernel's build about
-        one), and say so in the log.
+        torch.compile's first call takes tens of seconds on a CPU, the C kernel's build about
+        one: better before the first frame than on it.
         """
         self.get_logger().info(
             f'warming up the {self.config.sar.backend} back-projection kernel on '
@@ -277,9 +277,9 @@ class SarBackprojection(Node):
 
     def save_state(self, folder: str | None = None) -> Path:
         """
-        Write ``M`` and ``Mn`` (the SAR node's part of the state) into ``folder``.
+        Write ``M`` and ``Mn``, the SAR node's part of the state, into ``folder``.
 
-        (default ``state_dir``).
+        ``folder`` defaults to ``state_dir``.
         """
         from rpm_ros.mapper_state import SAR_FILE, save_state
 
@@ -383,7 +383,7 @@ class SarBackprojection(Node):
         """
         Say so when back-projection is slower than the radars deliver frames.
 
-        (frames will be dropped).
+        Frames will then be dropped once the queue is full.
         """
         self.diag.set('seconds_per_frame', seconds)
         self.load = (

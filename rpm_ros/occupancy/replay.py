@@ -97,7 +97,7 @@ class UpdateRecorder:
         """
         Return the strongest amplitude each ray of each update read [ADC counts].
 
-        (0: it read none).
+        0 for a ray that read none.
         """
         peaks = [ray_peaks_of(rec, config, resolution) for rec in self.updates]
         return np.concatenate(peaks) if peaks else np.zeros(0)

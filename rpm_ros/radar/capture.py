@@ -157,9 +157,9 @@ class Capture:
 
     def _chip_words(self, i: int) -> list[np.ndarray]:
         """
-        Frame ``i`` of each recorded chip, memory-mapped.
+        Return frame ``i`` of each recorded chip, memory-mapped.
 
-        (loops, slots, samples, 4 rx, 2) int16 each.
+        Each is (loops, slots, samples, 4 rx, 2) int16.
         """
         if not -len(self) <= i < len(self):
             raise IndexError(

@@ -45,10 +45,9 @@ class RecentFrames:
 
     def normalised_amplitude(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
         """
-        ``|M_recent| / (Mn_recent + 1)`` [ADC counts].
+        Return ``|M_recent| / (Mn_recent + 1)`` [ADC counts], 0 where no recent frame contributed.
 
-        (the ``mean`` normalisation: the recent count hardly varies), 0 where no recent frame
-        contributed.
+        The ``mean`` normalisation: the recent count hardly varies.
         """
         return normalised_amplitude(
             np.abs(self.sum.get(ix, iy)), self.count.get(ix, iy), 0.5, 1.0, 'mean'

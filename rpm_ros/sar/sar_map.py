@@ -105,9 +105,9 @@ class SarMap:
 
     def warm_up(self) -> float:
         """
-        Run the chosen kernel once on a tiny frame.
+        Run the chosen kernel once on a tiny frame; return the seconds it took.
 
-        (builds the C kernel, compiles torch.compile's graph); returns the seconds it took. A node
+        That builds the C kernel or compiles torch.compile's graph. A node
         calls it before it accepts frames: a first torch.compile call takes tens of seconds on a
         CPU.
         """

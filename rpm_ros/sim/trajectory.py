@@ -82,9 +82,9 @@ class Path2D:
 
     def at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """
-        Positions (..., 2) [m] and headings (...) [rad] at arc lengths ``s`` [m].
+        Return positions (..., 2) [m] and headings (...) [rad] at arc lengths ``s`` [m].
 
-        (clamped to the path).
+        Arc lengths beyond the path are clamped to its ends.
         """
         s = np.clip(np.asarray(s, dtype=np.float64), 0.0, self.length)
         k = np.clip(np.searchsorted(self.cumulative, s, side='right') - 1, 0, len(self.pieces) - 1)
