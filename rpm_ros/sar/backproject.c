@@ -203,6 +203,7 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
                      const float *cells, int64_t q_begin, int64_t q_end, float inv_bin, float turns_per_m,
                      double *out) {
     float frac[TILE], cs[TILE], sn[TILE], ar[TILE] = {0}, ai[TILE] = {0}, cx[TILE], cy[TILE], cz[TILE];
+    float dtx[TILE];                              /* |p_tx - q| of the tile's cells for the last TX position */
     int32_t idx[TILE];
     const float last_pair = (float)(n_bins - 2);
     for (int64_t q0 = q_begin; q0 < q_end; q0 += TILE) {
@@ -210,11 +211,16 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
         for (int j = 0; j < n; j++) {            /* the tile's cells, one array per coordinate */
             cx[j] = cells[3 * (q0 + j)]; cy[j] = cells[3 * (q0 + j) + 1]; cz[j] = cells[3 * (q0 + j) + 2];
         }
+        int have_tx = 0;                          /* dtx holds the distances to (ptx0, ptx1, ptx2) */
+        float ptx0 = 0.0f, ptx1 = 0.0f, ptx2 = 0.0f;
         for (int64_t c0 = 0; c0 < n_channels; c0 += CHANNEL_BLOCK) {
             const int64_t c1 = (c0 + CHANNEL_BLOCK < n_channels) ? c0 + CHANNEL_BLOCK : n_channels;
             for (int64_t c = c0; c < c1; c++) {
                 const float tx0 = tx[3 * c], tx1 = tx[3 * c + 1], tx2 = tx[3 * c + 2];
                 const float rx0 = rx[3 * c], rx1 = rx[3 * c + 1], rx2 = rx[3 * c + 2];
+                /* the 16 RX of one chirp share its TX position: its distances are computed once */
+                const int same_tx = have_tx && tx0 == ptx0 && tx1 == ptx1 && tx2 == ptx2;
+                have_tx = 1; ptx0 = tx0; ptx1 = tx1; ptx2 = tx2;
                 /* pass 1: geometry, bin and phase (no memory access but the tile's cells) */
                 int j = 0;
 #ifdef VW
@@ -222,9 +228,15 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
                 const vf r0 = v_set(rx0), r1 = v_set(rx1), r2 = v_set(rx2);
                 for (; j + VW <= n; j += VW) {
                     const vf x = v_load(cx + j), y = v_load(cy + j), z = v_load(cz + j);
-                    const vf ax = v_sub(x, t0), ay = v_sub(y, t1), az = v_sub(z, t2);
+                    vf da;
+                    if (same_tx) {
+                        da = v_load(dtx + j);
+                    } else {
+                        const vf ax = v_sub(x, t0), ay = v_sub(y, t1), az = v_sub(z, t2);
+                        da = v_sqrt(v_fma(az, az, v_fma(ay, ay, v_mul(ax, ax))));
+                        v_store(dtx + j, da);
+                    }
                     const vf bx = v_sub(x, r0), by = v_sub(y, r1), bz = v_sub(z, r2);
-                    const vf da = v_sqrt(v_fma(az, az, v_fma(ay, ay, v_mul(ax, ax))));
                     const vf db = v_sqrt(v_fma(bz, bz, v_fma(by, by, v_mul(bx, bx))));
                     const vf d = v_mul(v_set(0.5f), v_add(da, db));
                     const vf k = v_mul(d, v_set(inv_bin)), k0 = v_floor(k);
@@ -237,7 +249,8 @@ void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, cons
                 for (; j < n; j++) {
                     const float ax = cx[j] - tx0, ay = cy[j] - tx1, az = cz[j] - tx2;
                     const float bx = cx[j] - rx0, by = cy[j] - rx1, bz = cz[j] - rx2;
-                    const float d = 0.5f * (sqrtf(ax * ax + ay * ay + az * az) + sqrtf(bx * bx + by * by + bz * bz));
+                    if (!same_tx) dtx[j] = sqrtf(ax * ax + ay * ay + az * az);
+                    const float d = 0.5f * (dtx[j] + sqrtf(bx * bx + by * by + bz * bz));
                     const float k = d * inv_bin, k0 = floorf(k);
                     const float valid = (k0 <= last_pair) ? 1.0f : 0.0f;
                     idx[j] = (int32_t)(k0 <= last_pair ? k0 : 0.0f);
