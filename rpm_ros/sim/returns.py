@@ -264,8 +264,9 @@ def circle_specular_point(
         around = best[valid, None] + h * np.array([-1.0, 0.0, 1.0])
         f = path(around, q[valid])
         f = np.where(np.isfinite(f), f, f[:, 1:2])  # an edge of the arc: no step across it
-        curv = f[:, 0] - 2 * f[:, 1] + f[:, 2]
-        shift = np.where(curv > 0, 0.5 * (f[:, 0] - f[:, 2]) / np.maximum(curv, 1e-30), 0.0)
+        with np.errstate(invalid='ignore'):  # a centre off the arc (inf): no step, as curv <= 0
+            curv = f[:, 0] - 2 * f[:, 1] + f[:, 2]
+            shift = np.where(curv > 0, 0.5 * (f[:, 0] - f[:, 2]) / np.maximum(curv, 1e-30), 0.0)
         best[valid] += h * np.clip(shift, -1.0, 1.0)
     points = centre + radius * np.stack([np.cos(best), np.sin(best)], -1)
     return points, valid
