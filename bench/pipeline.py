@@ -415,32 +415,24 @@ def main() -> int:
         f'{name(r)}_{r["kind"]}{r["radars"]}_peak_mb={r["peak_rss_mb"]:.0f}'
         for r in rows
     )
-    summary = {
-        f'{kind}_two_radar_rtf': next(
-            (
-                f'{r["rtf"]:.3f}'
-                for r in rows
-                if r['backend'] == args.realtime and r['kind'] == kind and r['radars'] == 2
-            ),
-            'nan',
-        )
-        for kind in ('graph', 'offline')
-    }
-    peak = next(
-        (
-            r['peak_rss_mb']
-            for r in rows
-            if r['backend'] == args.realtime and r['kind'] == 'graph' and r['radars'] == 2
-        ),
-        float('nan'),
-    )
+    graph2 = find_row(rows, args.realtime, 'graph', 2) or {}
+    offline2 = find_row(rows, args.realtime, 'offline', 2) or {}
     print(
         f'loops={args.loops} cpus={os.cpu_count()} {figures} '
-        f'graph_two_radar_peak_mb={peak:.0f} '
-        + ' '.join(f'{k}={v}' for k, v in summary.items())
-        + f' map_delta_f={delta_f:.4f} map_delta_cd_m={delta_cd:.4f}'
+        f'graph_two_radar_peak_mb={graph2.get("peak_rss_mb", float("nan")):.0f} '
+        f'graph_two_radar_rtf={graph2.get("rtf", float("nan")):.3f} '
+        f'offline_two_radar_rtf={offline2.get("rtf", float("nan")):.3f} '
+        f'map_delta_f={delta_f:.4f} map_delta_cd_m={delta_cd:.4f}'
     )
     return 0
+
+
+def find_row(rows: list[dict], backend: str, kind: str, radars: int) -> dict | None:
+    """Return the run of ``backend`` and ``kind`` with ``radars`` radars, or None."""
+    return next(
+        (r for r in rows if (r['backend'], r['kind'], r['radars']) == (backend, kind, radars)),
+        None,
+    )
 
 
 STAGE_ORDER = (
@@ -494,11 +486,11 @@ def map_delta(sim: Path, rows: list[dict], reference: str, realtime: str) -> tup
     from rpm_ros.io.map_files import read_map_server, read_npz
 
     def scores(backend: str) -> dict | None:
-        for r in rows:
-            if r['backend'] == backend and r['kind'] == 'offline' and r['radars'] == 2:
-                gt = read_map_server(sim / 'gt' / 'map.yaml')
-                return fidelity(gt, read_npz(r['folder'] / 'map.npz'))
-        return None
+        r = find_row(rows, backend, 'offline', 2)
+        if r is None:
+            return None
+        gt = read_map_server(sim / 'gt' / 'map.yaml')
+        return fidelity(gt, read_npz(r['folder'] / 'map.npz'))
 
     ref, rt = scores(reference), scores(realtime)
     if ref is None or rt is None or reference == realtime:

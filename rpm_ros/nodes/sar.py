@@ -372,8 +372,9 @@ class SarBackprojection(Node):
                 )
             )
         self.diag.count('processed')
-        self.stages.add('frame', time.monotonic() - start)  # one mapped frame, all of it
-        self._check_rate(time.monotonic() - start)
+        seconds = time.monotonic() - start
+        self.stages.add('frame', seconds)  # one mapped frame, all of it
+        self._check_rate(seconds)
         self.diag.set(
             'latency_s',
             self.get_clock().now().nanoseconds * 1e-9 - from_time(frame_msg.header.stamp),

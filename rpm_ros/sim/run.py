@@ -245,11 +245,11 @@ def _odometry(scene: Scene, p: Plan) -> list[tuple[float, np.ndarray]]:
         np.c_[scene.odometry.drift_xy_per_m * s[:, None] * direction, np.zeros(n)],
     )
     poses = err @ rel
-    jitter = scene.odometry
-    if jitter.jitter_xy > 0 or jitter.jitter_yaw_deg > 0:  # white, in the body frame
+    odo = scene.odometry
+    if odo.jitter_xy > 0 or odo.jitter_yaw_deg > 0:  # white, in the body frame
         rng = np.random.default_rng([scene.seed, 6])
-        dyaw = np.radians(jitter.jitter_yaw_deg) * rng.standard_normal(n)
-        dxy = jitter.jitter_xy * rng.standard_normal((n, 2))
+        dyaw = np.radians(odo.jitter_yaw_deg) * rng.standard_normal(n)
+        dxy = odo.jitter_xy * rng.standard_normal((n, 2))
         poses = poses @ transform(rot_z(dyaw), np.c_[dxy, np.zeros(n)])
     return list(zip(stamps.tolist(), poses))
 

@@ -333,18 +333,27 @@ def cover_transmission(
     cover = segments.cover[seg]
     for k in np.unique(cover[cover >= 0]):
         sel = cover == k
-        wall = replace(
-            MATERIALS[_MATERIAL_NAMES[segments.material[k]]],
-            thickness_m=float(segments.thickness[k]),
-            sheets=1,
+        out[sel] = _wall_transmission(
+            segments, int(k), np.abs(cos_inc[sel]), freq_hz, polarisation, sheets=1
         )
-        out[sel] = wall_transmission(wall, np.abs(cos_inc[sel]), freq_hz, polarisation)
     return out
 
 
-def _wall_transmission(segments: Segments, k: int, cos_inc, freq_hz: float, polarisation: str):
-    """Return segment ``k``'s one-way |T| at incidences ``cos_inc`` (0 for a solid's outline)."""
-    sheets = int(segments.sheets[k]) if segments.sheets is not None else 0
+def _wall_transmission(
+    segments: Segments,
+    k: int,
+    cos_inc,
+    freq_hz: float,
+    polarisation: str,
+    sheets: int | None = None,
+):
+    """
+    Return segment ``k``'s one-way |T| at incidences ``cos_inc`` (0 for a solid's outline).
+
+    ``sheets``: that many of its sheets instead of all of them (the one in front of a stud).
+    """
+    if sheets is None:
+        sheets = int(segments.sheets[k]) if segments.sheets is not None else 0
     if sheets == 0:
         return np.zeros(len(cos_inc))
     wall = replace(
