@@ -240,3 +240,109 @@ def test_a_metal_cylinder_mirrors_weaker_than_a_plate_by_the_divergence_factor()
     np.testing.assert_allclose(got[4][0], n, atol=1e-9)  # the normal at the bounce
     assert got[5][0] == pytest.approx(by_hand, rel=1e-9) and flat[5][k] == 1.0
     assert by_hand < 0.8
+
+
+def test_a_wall_seen_square_on_comes_back_at_twice_its_range_via_the_radars_own_face():
+    # a metal wall at y = R = 2 before the radar at the origin looking +y; the face (0.2 m wide)
+    # mirrors the wall's return back to it: a patch at (s, R) is seen via its image in the face
+    # (s, -R) and then in the wall (s, 3R), on one leg; the ray meets the face at 2 s / 3, so
+    # only patches with |s| <= 0.15 m have the ghost, at half path (hypot(s, R) + hypot(s, 3R)) / 2
+    from rpm_ros.radar.antenna import antenna_pattern
+    from rpm_ros.sim.materials import ament_factor, MATERIALS
+
+    wall = {'walls': [{'points': [[-2, 2], [2, 2]], 'material': 'metal'}]}
+    on, ghosts = _ghosts_of(wall)
+    a, b, amp = on.a[ghosts], on.b[ghosts], on.amplitude[ghosts]
+    face = (np.abs(a[:, 1] - 6.0) < 1e-9) != (np.abs(b[:, 1] - 6.0) < 1e-9)  # one leg via both
+    assert face.sum() >= 10
+    src = np.where((np.abs(a[:, 1] - 6.0) < 1e-9)[:, None], b, a)[face]
+    img = np.where((np.abs(a[:, 1] - 6.0) < 1e-9)[:, None], a, b)[face]
+    np.testing.assert_allclose(src[:, 1], 2.0)  # sources on the wall
+    np.testing.assert_allclose(img[:, 0], src[:, 0])  # their images straight behind
+    assert np.abs(src[:, 0]).max() <= 0.15 + 1e-9
+    half_path = 0.5 * (np.linalg.norm(src, axis=1) + np.linalg.norm(img, axis=1))
+    np.testing.assert_allclose(half_path, 0.5 * (np.hypot(src[:, 0], 2) + np.hypot(src[:, 0], 6)))
+    # the ghost's field against the same patch's direct one, by the image method: the face's
+    # reflectivity, the wall's coherent reflection, the pattern on the bounced leg and the
+    # spreading of that leg over 3 R instead of R
+    direct = {
+        tuple(np.round(p[:2], 9)): x
+        for p, x in zip(on.a[: on.n_direct], on.amplitude[: on.n_direct])
+    }
+    s = src[:, 0]
+    ratio = np.abs(amp[face]) / np.abs([direct[tuple(np.round(p[:2], 9))] for p in src])
+    cos_img = 6.0 / np.hypot(s, 6.0)
+    by_hand = (
+        0.5 * ament_factor(MATERIALS['metal'].roughness_mm, cos_img, 78.0e9)
+        * antenna_pattern(cos_img) / antenna_pattern(2.0 / np.hypot(s, 2.0))
+        * np.hypot(s, 2.0) / np.hypot(s, 6.0)
+    )
+    np.testing.assert_allclose(ratio, by_hand, rtol=1e-9)
+    assert by_hand.max() == pytest.approx(0.5 / 3, rel=0.01)
+    narrow, g = _ghosts_of(wall, face_width=0.05)
+    keep = np.abs(narrow.a[g, 1] - 6.0) < 1e-9
+    assert 0 < keep.sum() and np.abs(narrow.b[g][keep, 0]).max() <= 0.0375 + 1e-9
+    for off in ({'face_ghost': False}, {'face_reflectivity': 0.0}):
+        got, g = _ghosts_of(wall, **off)
+        assert not np.any(np.abs(np.r_[got.a[g, 1], got.b[g, 1]] - 6.0) < 1e-9)
+
+
+def test_calibration_leaves_the_angle_of_arrival_bias_users_report(tmp_path):
+    # a metal pole 3 m straight ahead; beamformed over the elevation-0 virtual array at its
+    # range bin, it peaks at 0 deg with nothing left by calibration and at the residue's
+    # +-2.5 deg with it (the phase ramp of a calibration target that far off boresight)
+    from rpm_ros.radar.antenna import virtual_elevation_index, virtual_positions
+    from rpm_ros.radar.range_fft import range_spectrum
+    from rpm_ros.sim.scene import parse_scene
+
+    def peak_deg(residue: float) -> float:
+        doc = {
+            'name': 'pole', 'seed': 2,
+            'circles': [{'center': [0.0, 3.0], 'radius': 0.05, 'material': 'metal'}],
+            'trajectory': {'waypoints': [[0, 0], [0.2, 0]], 'speed': 0.5},
+            'radars': [{'name': 'radar0', 'extrinsic': {'rpy': [0, 0, 90]}}],
+            'effects': {'noise_std': 0.0, 'multipath': False, 'floor_clutter': 0.0,
+                        'clutter_objects': 0.0, 'residue_aoa_deg': residue},
+        }
+        out = simulate(parse_scene(doc), tmp_path / f'r{residue}', duration=0.3, loops=1,
+                       write_bag=False)
+        cap = Capture(out / 'radar0')
+        spec = range_spectrum(cap.frame(0))[0]  # (slots, rx, bins)
+        k_bin = int(np.argmax(np.abs(spec).sum(axis=(0, 1))))
+        flat = virtual_elevation_index() == 0
+        x, y = spec[..., k_bin][flat], virtual_positions()[..., 1][flat]
+        k = 2 * np.pi * cap.profile.centre_sample_freq / 299792458.0
+        angles = np.radians(np.arange(-8.0, 8.0, 0.02))
+        beam = np.abs(np.exp(1j * k * np.sin(angles)[:, None] * y[None]) @ x)
+        return float(np.degrees(angles[np.argmax(beam)]))
+
+    assert peak_deg(0.0) == pytest.approx(0.0, abs=0.1)
+    assert abs(peak_deg(2.5)) == pytest.approx(2.5, abs=0.15)
+
+
+def test_the_calibration_residue_is_a_phase_ramp_chip_steps_and_channel_errors():
+    from rpm_ros.radar.antenna import virtual_positions
+    from rpm_ros.sim.effects import calibration_residue
+    from rpm_ros.sim.scene import Effects
+
+    f = 78.0e9
+    k = 2 * np.pi * f / 299792458.0
+    y = virtual_positions()[..., 1]
+    assert calibration_residue(Effects(residue_aoa_deg=0.0), f, np.random.default_rng(0)) is None
+    ramp = calibration_residue(Effects(residue_aoa_deg=2.0), f, np.random.default_rng(0))
+    sign = np.sign(np.angle(ramp[0, 1] * np.conj(ramp[0, 0])) * (y[0, 0] - y[0, 1]))
+    np.testing.assert_allclose(ramp, np.exp(-1j * k * y * np.sin(np.radians(2.0) * sign)))
+    chips = calibration_residue(
+        Effects(residue_aoa_deg=0.0, residue_chip_phase_deg=20.0), f, np.random.default_rng(1)
+    )
+    phase = np.angle(chips)
+    np.testing.assert_allclose(np.abs(chips), 1.0)
+    # one step per chip, on its TX and its RX: the same within a chip's four RX
+    np.testing.assert_allclose(np.ptp(phase.reshape(12, 4, 4), axis=2), 0.0, atol=1e-12)
+    assert np.ptp(phase[0]) > np.radians(1.0)
+    noisy = calibration_residue(
+        Effects(residue_aoa_deg=0.0, residue_phase_deg=5.0, residue_gain_db=1.0), f,
+        np.random.default_rng(2),
+    )
+    assert np.std(np.angle(noisy)) == pytest.approx(np.radians(5.0), rel=0.2)
+    assert np.std(20 * np.log10(np.abs(noisy))) == pytest.approx(1.0, rel=0.2)

@@ -229,3 +229,20 @@ def test_a_stud_comes_back_through_one_sheet_two_ways():
     )
     np.testing.assert_allclose(ratio_db, -2 * one_sheet, atol=0.05)  # within 0.7 deg of normal
     assert 6.0 < one_sheet < 7.5
+
+
+def test_a_metal_wall_in_a_simulated_frame_has_its_ghost_at_twice_its_range(tmp_path):
+    # a metal wall 2 m ahead, square to the radar: the radar's face sends its return back to it,
+    # one more round trip, a peak at 4 m. By the image method each patch's ghost is 0.5 (the
+    # face) x 1/3 (the bounced leg's spreading, 6 m instead of 2) of its direct field, once on
+    # the TX leg and once on the RX leg, in phase: 10 dB below; fewer patches than the wall's
+    # own peak gathers are within the face's reach (|s| <= 0.15 m), so a little more
+    wall = {'points': [[-1.0, 2.0], [1.0, 2.0]], 'material': 'metal'}
+    on, r = _range_profile(_plate_scene(tmp_path, wall, multipath=True))
+    off, _ = _range_profile(_plate_scene(tmp_path, wall, multipath=True, face_ghost=False))
+    at_wall, ghost = np.abs(r - 2.0) < 0.15, np.abs(r - 4.0) < 0.15
+    rise_db = 20 * np.log10(on[ghost].max() / off[ghost].max())
+    below_wall_db = 20 * np.log10(on[at_wall].max() / on[ghost].max())
+    assert rise_db > 10.0
+    assert 10.0 < below_wall_db < 30.0
+    assert r[ghost][np.argmax(on[ghost])] == pytest.approx(4.0, abs=0.1)

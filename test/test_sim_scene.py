@@ -40,6 +40,32 @@ def test_negative_radius_is_named():
         parse_scene(doc, 's.yaml')
 
 
+@pytest.mark.parametrize('edit, message', [
+    ({'colour': 'white'}, r'ceiling\.colour: unknown key'),
+    ({'height': 0.1}, r'ceiling\.height: expected a number in \[0\.5, 20\.0\], found 0\.1'),
+    ({'lights': [{'center': [0, 0], 'size': [0.6, -1]}]},
+     r'ceiling\.lights\[0\]\.size: expected positive sizes'),
+    ({'ducts': [{'points': [[0, 0], [1, 0]], 'radius': 0.2, 'height': 9.0}]},
+     r'ceiling\.ducts\[0\]\.height: expected a number in \[0\.2, 4\.7\], found 9\.0'),
+    ({'ducts': [{'points': [[0, 0]], 'radius': 0.2}]},
+     r'ceiling\.ducts\[0\]\.points: expected a list of at least 2'),
+    ({'material': 'cheese'}, r"ceiling\.material: unknown material 'cheese'"),
+])
+def test_a_bad_ceiling_key_is_named_with_what_was_expected(edit, message):
+    doc = _doc('office')
+    doc['ceiling'] = {**doc['ceiling'], **edit}
+    with pytest.raises(SceneError, match=message):
+        parse_scene(doc, 's.yaml')
+
+
+def test_the_office_ceiling_loads_with_its_lights_and_ducts_above_the_tiles():
+    ceiling = load_scene(SCENES / 'office.yaml').ceiling
+    assert (ceiling.height, ceiling.material, ceiling.grid) == (2.7, 'ceiling_board', 0.6)
+    assert len(ceiling.lights) == 9 and len(ceiling.ducts) == 2
+    assert all(ceiling.duct_height(d) > ceiling.height for d in ceiling.ducts)
+    assert load_scene(SCENES / 'corridor.yaml').ceiling is None
+
+
 def test_unknown_material_is_named():
     doc = _doc()
     doc['walls'][1]['material'] = 'cheese'

@@ -1,7 +1,7 @@
 """
 Switchable effects beyond the geometry.
 
-clutter, noise, ADC limits, channel mismatch, timing error.
+clutter, noise, ADC limits, channel mismatch and what calibration leaves of it, timing error.
 
 See :class:`rpm_ros.sim.scene.Effects` for the switches and their defaults.
 """
@@ -9,6 +9,8 @@ See :class:`rpm_ros.sim.scene.Effects` for the switches and their defaults.
 from __future__ import annotations
 
 import numpy as np
+from rpm_ros.radar.antenna import tx_id_of_slot, virtual_positions
+from rpm_ros.radar.profile import SPEED_OF_LIGHT
 from rpm_ros.sim.scene import Effects
 from rpm_ros.sim.surfaces import Scatterers, Segments
 
@@ -111,6 +113,32 @@ def channel_mismatch(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, 
     delay = rng.uniform(0.0, 0.3e-9, (12, 16))
     gain[0, 0], phase[0, 0], delay[0, 0] = 1.0, 0.0, 0.0
     return gain, phase, delay
+
+
+def calibration_residue(
+    effects: Effects, freq_hz: float, rng: np.random.Generator
+) -> np.ndarray | None:
+    """
+    Return the per-channel complex gain calibration leaves (12 TX slots, 16 raw RX) [1].
+
+    None where it leaves nothing. An angle-of-arrival bias ``residue_aoa_deg`` (sign drawn) is
+    the phase ramp a calibration target that far off boresight leaves across the virtual
+    array, ``exp(-j k y sin b)`` with ``y`` each channel's virtual azimuth position; a phase
+    step per chip (``residue_chip_phase_deg``, on the TX and RX of that chip) and each
+    channel's own phase and gain (``residue_phase_deg``, ``residue_gain_db``) are Gaussian.
+    """
+    if not any((effects.residue_aoa_deg, effects.residue_chip_phase_deg,
+                effects.residue_phase_deg, effects.residue_gain_db)):
+        return None
+    k = 2.0 * np.pi * freq_hz / SPEED_OF_LIGHT
+    bias = np.radians(effects.residue_aoa_deg) * rng.choice([-1.0, 1.0])
+    phase = -k * virtual_positions()[..., 1] * np.sin(bias)
+    steps = rng.normal(0.0, np.radians(effects.residue_chip_phase_deg), 4)
+    tx_chip = np.array([tx_id_of_slot(s) // 3 for s in range(12)])
+    phase = phase + steps[tx_chip][:, None] + steps[np.arange(16) // 4][None, :]
+    phase = phase + rng.normal(0.0, np.radians(effects.residue_phase_deg), (12, 16))
+    gain = 10.0 ** (rng.normal(0.0, effects.residue_gain_db, (12, 16)) / 20.0)
+    return gain * np.exp(1j * phase)
 
 
 def frame_stamp_errors(n: int, effects: Effects, rng: np.random.Generator) -> np.ndarray:

@@ -11,8 +11,11 @@ return nothing. A first-order ghost is the image of a bright scatterer mirrored
 in a wall or a box face, or at a circle's specular point (weakened by the convex
 mirror's divergence factor), on the TX leg, the RX leg, or both (double
 bounce), weighted by the mirror's coherent reflection at the bounce. The
-``clean`` preset has ad-hoc material gains, opaque walls, a constant bounce gain
-and only walls for mirrors instead.
+radar-wall-radar ghost is the same with two mirrors on the leg: the wave goes
+to a wall, back to the radar's own face, which mirrors it to the wall again
+(twice the range of the wall seen square on). The ``clean`` preset has ad-hoc
+material gains, opaque walls, a constant bounce gain and only walls for mirrors
+instead.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from rpm_ros.radar.antenna import antenna_pattern as pattern
+from rpm_ros.sim.ceiling import ceiling_returns, CeilingScatterers
 from rpm_ros.sim.materials import ament_factor, backscatter, fresnel, LEGACY, MATERIALS
 from rpm_ros.sim.scene import Effects
 from rpm_ros.sim.surfaces import (
@@ -66,11 +70,13 @@ def radar_returns(
     effects: Effects,
     max_range: float,
     freq_hz: float = 78.0e9,
+    above: CeilingScatterers | None = None,
 ) -> Returns:
     """
     Return what a radar at ``origin`` (3,) [m] sees looking along ``boresight``.
 
-    ``boresight``: (2,), a unit vector in the xy plane; ``freq_hz``: the chirp's centre [Hz].
+    ``boresight``: (2,), a unit vector in the xy plane; ``freq_hz``: the chirp's centre [Hz];
+    ``above``: what hangs above the scan plane (rpm_ros.sim.ceiling), seen directly.
     """
     rel = scat.xyz - origin
     r = np.linalg.norm(rel, axis=1)
@@ -121,7 +127,15 @@ def radar_returns(
     amplitude = amp * np.exp(1j * scat.phase[idx])
     a = b = scat.xyz[idx]
     direct = Returns(a, b, amplitude, len(idx), scat.segment[idx])
-    if not effects.multipath or len(idx) == 0:
+    if above is not None and effects.ceiling and len(above):
+        xyz, amp_up = ceiling_returns(
+            origin, boresight, above, segments, effects, max_range, freq_hz, ELEVATION_EXPONENT
+        )
+        direct = Returns(
+            np.r_[a, xyz], np.r_[b, xyz], np.r_[amplitude, amp_up], len(idx) + len(xyz),
+            np.r_[scat.segment[idx], np.full(len(xyz), -1)],
+        )
+    if not effects.multipath or direct.n_direct == 0:
         return direct
     return _with_ghosts(direct, origin, boresight, segments, effects, max_range, freq_hz)
 
@@ -145,6 +159,13 @@ def _with_ghosts(
     parts = [_flat_bounces(q, origin, segments, flat)]
     if effects.solid_mirrors:
         parts.append(_circle_bounces(q, origin, segments))
+    if effects.face_ghost and effects.face_reflectivity > 0:
+        parts.append(
+            _face_bounces(
+                q, origin, boresight, segments, flat, effects.face_width,
+                effects.face_reflectivity,
+            )
+        )
     p_idx, seg, bounce, image, normal, divergence = (
         np.concatenate([part[n] for part in parts]) for n in range(6)
     )
@@ -231,6 +252,42 @@ def _flat_bounces(q: np.ndarray, origin: np.ndarray, segments: Segments, mirrors
         image[p_idx, w_idx],
         n_w[w_idx],
         np.ones(len(p_idx)),
+    )
+
+
+def _face_bounces(
+    q: np.ndarray,
+    origin: np.ndarray,
+    boresight: np.ndarray,
+    segments: Segments,
+    mirrors: np.ndarray,
+    face_width: float,
+    face_reflectivity: float,
+):
+    """
+    Return the bounces of ``q`` (P, 3) via a wall and the radar's face, as _flat_bounces does.
+
+    The face is a mirror ``face_width`` [m] wide through ``origin``, square to ``boresight`` (2,).
+    The leg from the radar goes to a wall (the bounce returned), back to the face, and from it
+    to the source: its unfolded length is the distance to the source mirrored in the face and
+    then in the wall (the image returned). Kept where the ray meets the face within half its
+    width of the centre; the face's ``face_reflectivity`` [1] is returned as the divergence.
+    """
+    ahead = (q[:, :2] - origin[:2]) @ boresight
+    behind = q[:, :2] - 2.0 * ahead[:, None] * boresight  # the sources mirrored in the face
+    p_idx, seg, bounce, image, normal, _ = _flat_bounces(
+        np.c_[behind, q[:, 2]], origin, segments, mirrors
+    )
+    # from the bounce the wave heads for the mirrored source: where it crosses the face's line
+    src = behind[p_idx]
+    h_b, h_s = (bounce - origin[:2]) @ boresight, (src - origin[:2]) @ boresight
+    ok = (ahead[p_idx] > 0) & (h_b > 0) & (h_s < 0)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        at = bounce + (h_b / (h_b - h_s))[:, None] * (src - bounce)
+    ok &= np.linalg.norm(at - origin[:2], axis=1) <= 0.5 * face_width
+    return (
+        p_idx[ok], seg[ok], bounce[ok], image[ok], normal[ok],
+        np.full(int(ok.sum()), face_reflectivity),
     )
 
 

@@ -31,6 +31,7 @@ from rpm_ros.radar.calibration import calibration_for_errors, write_calibration
 from rpm_ros.radar.capture_writer import CaptureWriter
 from rpm_ros.radar.profile import ChirpProfile
 from rpm_ros.sim import effects as fx
+from rpm_ros.sim.ceiling import ceiling_scatterers
 from rpm_ros.sim.fmcw import synthesize
 from rpm_ros.sim.ground_truth import build_ground_truth
 from rpm_ros.sim.returns import radar_returns
@@ -175,12 +176,18 @@ def simulate(
     scatterers = surface_scatterers(segments, rng, legacy=not scene.effects.fresnel).concat(
         fx.clutter_scatterers(segments, path_xy, scene.effects, rng)
     )
+    above = None
+    if scene.ceiling is not None and scene.effects.ceiling:
+        above = ceiling_scatterers(
+            scene.ceiling, segments, path_xy, scene.effects.floor_height,
+            np.random.default_rng([scene.seed, 7]),
+        )
     odom = _odometry(scene, p)
     _write_odometry_csv(out / ODOMETRY_FILE, odom)
     _write_trajectory(out / GT_FOLDER, p, scene)
     bag = RunBagWriter(out / BAG_FOLDER) if write_bag else None
     try:
-        _record(scene, p, segments, scatterers, odom, out, bag, progress)
+        _record(scene, p, segments, (scatterers, above), odom, out, bag, progress)
     finally:
         if bag is not None:
             bag.close()
@@ -312,19 +319,36 @@ def _record(scene, p: Plan, segments, scatterers, odom, out: Path, bag, progress
 
 
 def _mismatch(scene: Scene, k: int, folder: Path, profile: ChirpProfile):
+    """
+    Return radar ``k``'s channel errors (complex gain, delay) by TX slot and raw RX, or None.
+
+    The mismatch ``calib.mat`` removes (written here) and what calibration leaves of it.
+    """
+    residue = fx.calibration_residue(
+        scene.effects, profile.centre_sample_freq, np.random.default_rng([scene.seed, 8, k])
+    )
+    slots = profile.n_tx_slots
+    if residue is not None:
+        residue = residue[:slots]
     if not scene.effects.channel_mismatch:
-        return None
+        return None if residue is None else (residue, np.zeros(residue.shape))
     gain, phase, delay = fx.channel_mismatch(np.random.default_rng([scene.seed, 4, k]))
     folder.mkdir(parents=True, exist_ok=True)
     write_calibration(folder / 'calib.mat', calibration_for_errors(profile, gain, phase, delay))
-    rows = [tx_id_of_slot(s) for s in range(profile.n_tx_slots)]
-    return (gain * np.exp(1j * phase))[rows], delay[rows]
+    rows = [tx_id_of_slot(s) for s in range(slots)]
+    error = (gain * np.exp(1j * phase))[rows]
+    return (error if residue is None else error * residue), delay[rows]
 
 
 def _frame(
     scene, p: Plan, mount, k: int, i: int, t_start: float, segments, scatterers, mismatch
 ) -> np.ndarray:
-    """One frame of raw ADC for radar ``mount`` starting at true time ``t_start``."""
+    """
+    One frame of raw ADC for radar ``mount`` starting at true time ``t_start``.
+
+    ``scatterers``: the scene's (surfaces and clutter, what is above the scan plane or None).
+    """
+    surface, above = scatterers
     profile = p.profile
     chirp_t = t_start + profile.chirp_start_times()  # (L, S)
     radar_T = body_poses(p.path, p.arc_length(chirp_t)) @ radar_extrinsic(mount)
@@ -334,15 +358,36 @@ def _frame(
     ret = radar_returns(
         mid[:3, 3],
         mid[:2, 0] / np.linalg.norm(mid[:2, 0]),
-        scatterers,
+        surface,
         segments,
         scene.effects,
         profile.max_range,
         profile.centre_sample_freq,
+        above,
     )
+    a, b, amplitude = ret.a, ret.b, ret.amplitude
+    if not scene.effects.faint_paths and scene.effects.noise_std > 0:
+        samples = rx.size // 3 * profile.num_samples  # chirp-channels x ADC samples
+        loud = np.abs(amplitude) >= faint_amplitude(scene.effects.noise_std, samples)
+        a, b, amplitude = a[loud], b[loud], amplitude[loud]
     gain, delay = mismatch if mismatch is not None else (None, None)
-    frame = synthesize(profile, tx, rx, ret.a, ret.b, ret.amplitude, gain, delay)
+    frame = synthesize(profile, tx, rx, a, b, amplitude, gain, delay)
     return fx.add_noise(frame, scene.effects, np.random.default_rng([scene.seed, 5, k, i]))
+
+
+FAINT_DB = -30.0  # a path this far below the noise after a whole frame's coherent gain
+
+
+def faint_amplitude(noise_std: float, samples: int) -> float:
+    """
+    Return the path amplitude [ADC counts] below which a frame need not synthesise it.
+
+    A path of amplitude ``A`` summed coherently over all ``samples`` of a frame (every chirp,
+    channel and ADC sample) stands ``A sqrt(samples) / (sqrt(2) noise_std)`` above the summed
+    complex noise of ``noise_std`` per I and Q; below ``FAINT_DB`` the back-projection of tens
+    of frames still leaves it under the noise, and under the sidelobes of every wall.
+    """
+    return 10 ** (FAINT_DB / 20) * np.sqrt(2.0) * noise_std / np.sqrt(samples)
 
 
 def _write_odometry_csv(path: Path, odom) -> None:

@@ -43,6 +43,33 @@ class Circle:
 
 
 @dataclass(frozen=True)
+class Light:
+    center: np.ndarray  # (2,) [m]
+    size: np.ndarray  # (2,) along x, along y [m]
+
+
+@dataclass(frozen=True)
+class Duct:
+    points: np.ndarray  # (k, 2) its axis [m]
+    radius: float  # [m]
+    height: float | None = None  # its axis above the floor [m]; None: just below the ceiling;
+    # above the ceiling's height: above the tiles, seen through them
+
+
+@dataclass(frozen=True)
+class Ceiling:
+    height: float = 2.7  # above the floor [m]
+    material: str = 'ceiling_board'  # its tiles
+    grid: float = 0.6  # metal T-bar grid spacing [m] (0: none)
+    lights: tuple[Light, ...] = ()  # metal light fittings set in the grid
+    ducts: tuple[Duct, ...] = ()  # metal ducts below it
+
+    def duct_height(self, duct: Duct) -> float:
+        """Return the height of ``duct``'s axis above the floor [m]."""
+        return self.height - duct.radius if duct.height is None else duct.height
+
+
+@dataclass(frozen=True)
 class Trajectory:
     waypoints: np.ndarray  # (k, 2) [m]
     speed: float = 1.0  # [m/s]
@@ -99,6 +126,10 @@ class Effects:
     clutter_objects: float = 0.08  # small objects (legs, cables) per square metre (0: off)
     saturation: float | None = None  # ADC clip level [counts]; None: int16 limits only
     channel_mismatch: bool = False  # per-channel gain/phase/delay error (writes calib.mat)
+    residue_aoa_deg: float = 2.5  # angle-of-arrival bias left after calibration [deg]
+    residue_chip_phase_deg: float = 0.0  # std of a phase step per chip left after it [deg]
+    residue_phase_deg: float = 0.0  # std of each channel's phase left after it [deg]
+    residue_gain_db: float = 0.0  # std of each channel's gain left after it [dB]
     timing_offset: float = 0.0  # radar clock minus odometry clock [s]
     timing_jitter: float = 0.0  # std of per-frame stamp error [s]
     preset: str = 'realistic'  # realistic | clean: the defaults of the switches below
@@ -107,6 +138,11 @@ class Effects:
     polarisation: str = 'te'  # te (vertical E on vertical walls) | tm
     solid_mirrors: bool = True  # boxes and circles mirror bright returns too (walls always do)
     studs: bool = True  # metal studs inside drywall walls, seen through one sheet
+    ceiling: bool = True  # the scene's ceiling, its T-bar grid, lights and ducts (if it has one)
+    faint_paths: bool = False  # also synthesise paths that stay far below the noise (below)
+    face_ghost: bool = True  # radar-wall-radar ghost: a wall's return mirrored by the radar's face
+    face_reflectivity: float = 0.5  # amplitude reflection of the radar's face [1] (a choice)
+    face_width: float = 0.2  # width of that face in the scan plane [m] (the board's)
 
 
 @dataclass(frozen=True)
@@ -123,6 +159,7 @@ class Scene:
     lidar: Lidar = field(default_factory=Lidar)
     effects: Effects = field(default_factory=Effects)
     source: str = '<memory>'
+    ceiling: Ceiling | None = None
 
     def radar(self, name: str) -> RadarMount:
         """Return the radar called ``name``."""
@@ -223,6 +260,7 @@ def parse_scene(doc, source: str = '<memory>') -> Scene:
             'odometry',
             'lidar',
             'effects',
+            'ceiling',
         },
         {'name', 'trajectory', 'radars'},
     )
@@ -268,6 +306,7 @@ def parse_scene(doc, source: str = '<memory>') -> Scene:
         _lidar(r, top.get('lidar', {})),
         _effects(r, top.get('effects', {})),
         source,
+        _ceiling(r, top['ceiling']) if top.get('ceiling') is not None else None,
     )
 
 
@@ -319,6 +358,38 @@ def _circle(r, node, key) -> Circle:
         r.points(m['center'], f'{key}.center', n=2),
         r.number(m['radius'], f'{key}.radius', 0.0, 100.0, True),
         r.material(m.get('material', 'metal'), f'{key}.material'),
+    )
+
+
+def _ceiling(r, node) -> Ceiling:
+    m = r.mapping(node, 'ceiling', {'height', 'material', 'grid', 'lights', 'ducts'})
+    height = r.number(m.get('height', Ceiling.height), 'ceiling.height', 0.5, 20.0)
+    lights = []
+    for i, node_i in enumerate(_list(r, m.get('lights', []), 'ceiling.lights')):
+        key = f'ceiling.lights[{i}]'
+        li = r.mapping(node_i, key, {'center', 'size'}, {'center', 'size'})
+        size = r.points(li['size'], f'{key}.size', n=2)
+        if np.any(size <= 0):
+            r.fail(f'{key}.size', f'expected positive sizes, found {size.tolist()}')
+        lights.append(Light(r.points(li['center'], f'{key}.center', n=2), size))
+    ducts = []
+    for i, node_i in enumerate(_list(r, m.get('ducts', []), 'ceiling.ducts')):
+        key = f'ceiling.ducts[{i}]'
+        d = r.mapping(node_i, key, {'points', 'radius', 'height'}, {'points', 'radius'})
+        radius = r.number(d['radius'], f'{key}.radius', 0.0, 2.0, True)
+        axis = d.get('height')
+        if axis is not None:  # above the tiles: seen through them
+            axis = r.number(axis, f'{key}.height', radius, height + 2.0)
+        elif radius > height / 2:
+            r.fail(f'{key}.radius', f'expected a duct below the ceiling ({height} m), '
+                   f'found a radius of {radius}')
+        ducts.append(Duct(r.points(d['points'], f'{key}.points', min_len=2), radius, axis))
+    return Ceiling(
+        height,
+        r.material(m.get('material', Ceiling.material), 'ceiling.material'),
+        r.number(m.get('grid', Ceiling.grid), 'ceiling.grid', 0.0, 10.0),
+        tuple(lights),
+        tuple(ducts),
     )
 
 
@@ -394,7 +465,10 @@ def _lidar(r, node) -> Lidar:
 
 PRESETS = {
     'realistic': {},
-    'clean': {'fresnel': False, 'transmission': False, 'solid_mirrors': False, 'studs': False},
+    'clean': {
+        'fresnel': False, 'transmission': False, 'solid_mirrors': False, 'studs': False,
+        'face_ghost': False, 'ceiling': False, 'faint_paths': True, 'residue_aoa_deg': 0.0,
+    },
 }
 _CHOICES = {'preset': tuple(PRESETS), 'polarisation': ('te', 'tm')}
 
@@ -422,6 +496,8 @@ def _effects(r, node) -> Effects:
                 value = r.number(value, 'effects.saturation', 1.0, 32767.0)
         elif name in ('timing_offset', 'floor_height'):
             value = r.number(value, f'effects.{name}', -10.0, 10.0)
+        elif name == 'face_reflectivity':
+            value = r.number(value, 'effects.face_reflectivity', 0.0, 1.0)
         else:
             value = r.number(value, f'effects.{name}', 0.0)
         values[name] = value
@@ -432,10 +508,10 @@ def with_effects(scene: Scene, items: list[str], source: str = '--effect') -> Sc
     """
     Return ``scene`` with its effects overridden by ``KEY=VALUE`` items (values in YAML).
 
-    ``preset=NAME`` first resets the switches that preset decides (``fresnel``, ``transmission``,
-    ``solid_mirrors``, ``studs``) to its values; the other items then apply in order. Each is
-    checked as the scene file's ``effects`` key would be, and an error names the item. The
-    odometry's imperfections are items too, named by their path in the scene file
+    ``preset=NAME`` first resets the switches that preset decides (``PRESETS``) to its values;
+    the other items then apply in order. Each is checked as the scene file's ``effects`` key
+    would be, and an error names the item. The odometry's imperfections are items too, named by
+    their path in the scene file
     (``odometry.jitter.xy=0.001``, ``odometry.drift.yaw_deg_per_m=0.01``).
     """
     if not items:

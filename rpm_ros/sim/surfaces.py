@@ -292,13 +292,15 @@ def transmittance(
     own: np.ndarray,
     freq_hz: float,
     polarisation: str = 'te',
+    cos_el: np.ndarray | None = None,
 ) -> np.ndarray:
     """
     Return the one-way field transmittance from ``origin`` (2,) to each point (P, 2) [1].
 
     The product of :func:`rpm_ros.sim.materials.wall_transmission` over every wall the ray
-    crosses, at the ray's incidence on it; 0 through a box or circle (solid) or a conductor. The
-    point's own segment is not crossed.
+    crosses, at the ray's incidence on it (``cos_el`` (P,): the cosine of each ray's elevation,
+    for rays out of the scan plane; the walls are vertical); 0 through a box or circle (solid)
+    or a conductor. The point's own segment is not crossed.
     """
     if len(points) == 0 or len(segments) == 0:
         return np.ones(len(points))
@@ -310,6 +312,8 @@ def transmittance(
     ray = points[rays] - origin
     d = ray / np.linalg.norm(ray, axis=1, keepdims=True)
     cos_inc = np.abs(np.einsum('ij,ij->i', d, segments.normal[segs]))
+    if cos_el is not None:
+        cos_inc = cos_inc * cos_el[rays]
     trans = np.zeros(len(rays))  # solids and conductors stay 0
     for k in np.unique(segs):
         sel = segs == k

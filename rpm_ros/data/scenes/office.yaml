@@ -1,6 +1,7 @@
 # An office floor as a radar meets it: a corridor between a drywall partition with
 # rooms behind it and a glass section and a zigzag wall (oblique to the path) on the
-# other side; the robot turns through a doorway and drives on inside a room.
+# other side; a suspended ceiling with lights and ducts above it; the robot turns
+# through a doorway and drives on inside a room.
 name: office
 seed: 11
 walls:
@@ -26,6 +27,23 @@ boxes:
   - {center: [12.5, 2.6], size: [0.6, 0.6], yaw: 20, material: metal}      # a locker, next room
 circles:
   - {center: [6.0, 3.6], radius: 0.15, material: metal}                    # a coat stand
+ceiling:                                       # suspended: 600 mm tiles on a metal T-bar grid
+  height: 2.7
+  material: ceiling_board
+  grid: 0.6
+  lights:                                      # recessed fittings, corridor and rooms
+    - {center: [1.5, 0.0], size: [0.6, 1.2]}
+    - {center: [4.5, 0.0], size: [0.6, 1.2]}
+    - {center: [10.5, 0.0], size: [0.6, 1.2]}
+    - {center: [2.1, 2.7], size: [0.6, 1.2]}
+    - {center: [6.3, 3.3], size: [0.6, 1.2]}
+    - {center: [9.3, 2.7], size: [0.6, 1.2]}
+    - {center: [12.3, 3.3], size: [0.6, 1.2]}
+    - {center: [3.9, -2.1], size: [1.2, 0.6]}
+    - {center: [9.3, -2.1], size: [1.2, 0.6]}
+  ducts:                                       # supply ducts above the tiles
+    - {points: [[-1, 3.6], [14, 3.6]], radius: 0.2, height: 3.05}
+    - {points: [[-1, -2.3], [14, -2.3]], radius: 0.15, height: 3.0}
 trajectory:
   waypoints: [[0, 0], [7.5, 0], [7.5, 2.8], [10.0, 2.8]]
   speed: 0.8
