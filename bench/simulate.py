@@ -6,7 +6,9 @@ under 1 minute on 2 cores), in the realistic physics and in the ``clean`` preset
 the realistic physics may cost at most 1.5x its time), plus the factorised FMCW synthesis against
 a direct evaluation of the signal model in this process.
 
-    .venv/bin/python bench/simulate.py [--loops 64 8] [--duration 10]
+    .venv/bin/python bench/simulate.py [--loops 64 8] [--duration 10] [--scene office]
+
+``--scene`` takes another example scene (the targets are the corridor's).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from rpm_ros.sim.run import simulate
 from rpm_ros.sim.scene import load_scene, PRESETS
 
 
-SCENE = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes' / 'corridor.yaml'
+SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
 TARGETS = {64: 300.0, 8: 60.0}
 
 
@@ -67,9 +69,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--loops', type=int, nargs='+', default=[64, 8])
     ap.add_argument('--duration', type=float, default=10.0)
+    ap.add_argument('--scene', default='corridor', help='an example scene: corridor, hall, ...')
     args = ap.parse_args()
     synthesis_ratio()
-    realistic = load_scene(SCENE)
+    realistic = load_scene(SCENES / f'{args.scene}.yaml')
     clean = replace(realistic, effects=replace(realistic.effects, **PRESETS['clean']))
     figures = []
     for loops in args.loops:
@@ -80,9 +83,9 @@ def main() -> None:
             simulate(scene, out, duration=args.duration, loops=loops, radars=['radar0'])
             seconds[name] = elapsed = time.perf_counter() - t0
             shutil.rmtree(out)
-            target = TARGETS.get(loops)
+            target = TARGETS.get(loops) if args.scene == 'corridor' else None
             print(
-                f'corridor {args.duration:g} s, radar0, {loops} loops, {name}: {elapsed:.1f} s'
+                f'{args.scene} {args.duration:g} s, radar0, {loops} loops, {name}: {elapsed:.1f} s'
                 + (
                     f' (target {target:.0f} s: {"met" if elapsed <= target else "MISSED"})'
                     if target

@@ -58,12 +58,12 @@ def test_a_bad_ceiling_key_is_named_with_what_was_expected(edit, message):
         parse_scene(doc, 's.yaml')
 
 
-def test_the_office_ceiling_loads_with_its_lights_and_ducts_above_the_tiles():
+def test_the_office_ceiling_loads_with_its_lights_and_ducts_above_the_tiles_the_hall_bare():
     ceiling = load_scene(SCENES / 'office.yaml').ceiling
     assert (ceiling.height, ceiling.material, ceiling.grid) == (2.7, 'ceiling_board', 0.6)
     assert len(ceiling.lights) == 9 and len(ceiling.ducts) == 2
     assert all(ceiling.duct_height(d) > ceiling.height for d in ceiling.ducts)
-    assert load_scene(SCENES / 'corridor.yaml').ceiling is None
+    assert load_scene(SCENES / 'hall.yaml').ceiling.material == 'concrete'  # a bare slab
 
 
 def test_unknown_material_is_named():
