@@ -63,3 +63,31 @@ def c_kernel_target(request, monkeypatch) -> str:
         monkeypatch.setenv('RPM_ROS_KERNEL_FLAGS', flags)
         monkeypatch.setattr(native, '_state', {})
     return request.param
+
+
+@pytest.fixture(scope='session')
+def corridor_run(tmp_path_factory):
+    """Simulate 4 s of the example corridor at 4 loops and map it with the defaults."""
+    from rpm_ros.cli import main as cli
+
+    scenes = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
+    out = tmp_path_factory.mktemp('corridor')
+    assert (
+        cli(
+            [
+                'simulate',
+                str(scenes / 'corridor.yaml'),
+                '--out',
+                str(out / 'sim'),
+                '--duration',
+                '4',
+                '--loops',
+                '4',
+                '--quiet',
+            ]
+        )
+        == 0
+    )
+    # the default sigma_a: with the noise normalisation one value serves a 4 s run and a whole one
+    assert cli(['map', str(out / 'sim'), '--out', str(out / 'map'), '--quiet']) == 0
+    return out
