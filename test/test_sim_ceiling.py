@@ -20,7 +20,6 @@ from rpm_ros.sim.materials import (
     slab_transmission,
     wall_transmission,
 )
-from rpm_ros.sim.returns import ELEVATION_EXPONENT
 from rpm_ros.sim.scene import Effects, parse_scene
 from rpm_ros.sim.surfaces import scene_segments
 
@@ -45,8 +44,7 @@ def _seen(scene, origin=np.zeros(3), effects=None):
     path = np.c_[np.linspace(-2, 2, 81), np.zeros(81)]
     above = ceiling_scatterers(scene.ceiling, segments, path, -0.45, np.random.default_rng(0))
     xyz, amp = ceiling_returns(
-        origin, np.array([0.0, 1.0]), above, segments, effects or scene.effects, 10.0, F,
-        ELEVATION_EXPONENT,
+        origin, np.array([0.0, 1.0]), above, segments, effects or scene.effects, 10.0, F
     )
     where = {tuple(p): k for k, p in enumerate(above.xyz)}
     k = np.array([where[tuple(p)] for p in xyz], int)

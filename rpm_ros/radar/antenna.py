@@ -31,6 +31,8 @@ RX_PERMUTATION = (12, 13, 14, 15, 0, 1, 2, 3, 8, 9, 10, 11, 4, 5, 6, 7)
 _TX_Y0, _RX_Y0, _RX_Z = 16, 31, -34  # grid offsets reproducing the reference's mm values
 # one-way amplitude pattern cos(azimuth)^0.75: about +-60 deg two-way 6 dB width
 PATTERN_EXPONENT = 0.75
+# one-way elevation amplitude pattern cos(el)^4: about +-25 deg two-way 6 dB
+ELEVATION_EXPONENT = 4.0
 
 
 def antenna_pattern(cos_azimuth: np.ndarray) -> np.ndarray:
@@ -40,6 +42,11 @@ def antenna_pattern(cos_azimuth: np.ndarray) -> np.ndarray:
     Zero behind the board.
     """
     return np.clip(cos_azimuth, 0.0, 1.0) ** PATTERN_EXPONENT
+
+
+def board_pattern(cos_azimuth: np.ndarray, cos_elevation: np.ndarray) -> np.ndarray:
+    """One-way amplitude pattern of a board antenna [1] in azimuth and elevation (cosines)."""
+    return antenna_pattern(cos_azimuth) * np.asarray(cos_elevation) ** ELEVATION_EXPONENT
 
 
 def tx_id_of_slot(slot: int) -> int:

@@ -26,7 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from rpm_ros.radar.antenna import antenna_pattern as pattern
+from rpm_ros.radar.antenna import board_pattern
 from rpm_ros.radar.profile import SPEED_OF_LIGHT
 from rpm_ros.sim.materials import (
     ament_factor,
@@ -158,14 +158,13 @@ def ceiling_returns(
     effects: Effects,
     max_range: float,
     freq_hz: float,
-    elevation_exponent: float,
 ):
     """
     Return the points (Q, 3) and complex amplitudes (Q,) [ADC counts] seen from ``origin``.
 
-    As :func:`rpm_ros.sim.returns.radar_returns`: 1/(R_tx R_rx) spreading, the azimuth pattern
-    and ``cos(el)^elevation_exponent`` one way, and the walls between passed through (boxes and
-    circles stand lower than the ceiling and do not block it).
+    As :func:`rpm_ros.sim.returns.radar_returns`: 1/(R_tx R_rx) spreading, the board's pattern
+    in azimuth and elevation one way, and the walls between passed through (boxes and circles
+    stand lower than the ceiling and do not block it).
     """
     rel = above.xyz - origin
     r = np.linalg.norm(rel, axis=1)
@@ -219,6 +218,6 @@ def ceiling_returns(
         through[hidden] *= slab_transmission(
             board, sin_el[hidden], freq_hz, None, effects.polarisation
         )
-    beam = pattern(cos_az) * (r_xy / r) ** elevation_exponent
+    beam = board_pattern(cos_az, r_xy / r)
     amp = effects.signal_scale * above.strength[idx] * gain * beam**2 * through**2 / r**2
     return above.xyz[idx], amp * np.exp(1j * above.phase[idx])

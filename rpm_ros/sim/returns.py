@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from rpm_ros.radar.antenna import antenna_pattern as pattern
+from rpm_ros.radar.antenna import antenna_pattern as pattern, board_pattern
 from rpm_ros.sim.ceiling import ceiling_returns, CeilingScatterers
 from rpm_ros.sim.materials import ament_factor, backscatter, fresnel, LEGACY, MATERIALS
 from rpm_ros.sim.scene import Effects
@@ -39,8 +39,6 @@ from rpm_ros.sim.surfaces import (
 
 _MATS = tuple(MATERIALS.values())
 _LEGACY = tuple(LEGACY[name] for name in MATERIALS)
-# one-way elevation amplitude pattern cos(el)^4: about +-25 deg two-way 6 dB
-ELEVATION_EXPONENT = 4.0
 MULTIPATH_SOURCES = 48  # brightest direct returns that spawn ghosts
 
 
@@ -122,14 +120,14 @@ def radar_returns(
     )  # clutter below the radar: return grows with grazing angle
     gain[~surf] = np.maximum(grazing[~surf], 0.05)
     cos_el = r_xy[idx] / r[idx]
-    beam = pattern(cos_az[idx]) * cos_el**ELEVATION_EXPONENT  # one-way, azimuth and elevation
+    beam = board_pattern(cos_az[idx], cos_el)  # one-way, azimuth and elevation
     amp = effects.signal_scale * scat.strength[idx] * gain * beam**2 * through**2 / r[idx] ** 2
     amplitude = amp * np.exp(1j * scat.phase[idx])
     a = b = scat.xyz[idx]
     direct = Returns(a, b, amplitude, len(idx), scat.segment[idx])
     if above is not None and effects.ceiling and len(above):
         xyz, amp_up = ceiling_returns(
-            origin, boresight, above, segments, effects, max_range, freq_hz, ELEVATION_EXPONENT
+            origin, boresight, above, segments, effects, max_range, freq_hz
         )
         direct = Returns(
             np.r_[a, xyz], np.r_[b, xyz], np.r_[amplitude, amp_up], len(idx) + len(xyz),
