@@ -231,6 +231,48 @@ def test_a_stud_comes_back_through_one_sheet_two_ways():
     assert 6.0 < one_sheet < 7.5
 
 
+def test_the_roughness_scale_moves_a_walls_return_between_its_mirror_and_its_diffuse_part():
+    from rpm_ros.sim.returns import radar_returns
+    from rpm_ros.sim.scene import Effects, parse_scene
+    from rpm_ros.sim.surfaces import scene_segments, surface_scatterers
+
+    segments = scene_segments(parse_scene({
+        'name': 'rough',
+        'walls': [{'points': [[-3.0, 2.0], [3.0, 2.0]], 'material': 'concrete'}],
+        'trajectory': {'waypoints': [[0, 0], [0.2, 0]]},
+        'radars': [{'name': 'radar0'}],
+    }))
+    scat = surface_scatterers(segments, np.random.default_rng(0))
+    origin, boresight = np.zeros(3), np.array([0.0, 1.0])
+
+    def seen(scale):
+        quiet = Effects(noise_std=0.0, multipath=False, roughness_scale=scale)
+        found = radar_returns(origin, boresight, scat, segments, quiet, 15.0)
+        return found.a[:found.n_direct], found.amplitude[:found.n_direct]
+
+    at, measured = seen(1.0)
+    patch = scat.patch[0]
+    assert np.ptp(scat.patch) < 1e-12
+    k, lam = 2 * np.pi * F / C, C / F
+    cos_t = 2.0 / np.linalg.norm(at[:, :2], axis=1)    # the wall's normal is -y, 2 m off
+
+    def by_hand(sigma_mm):      # Ament's share in the patch's lobe, the rest Lambertian
+        rho = np.exp(-2 * (k * sigma_mm * 1e-3 * cos_t) ** 2)
+        lobe = np.abs(np.sinc(k * patch * np.sqrt(1 - cos_t**2) / np.pi))
+        return rho * lobe + np.sqrt(1 - rho**2) * np.sqrt(lam / (np.pi * patch)) * cos_t
+
+    sigma = MATERIALS['concrete'].roughness_mm
+    for scale in (0.0, 0.3, 3.0):
+        at_s, amp = seen(scale)
+        assert np.array_equal(at_s, at)
+        np.testing.assert_allclose(
+            np.abs(amp) / np.abs(measured), by_hand(scale * sigma) / by_hand(sigma), rtol=1e-9
+        )
+    oblique = cos_t < np.cos(np.radians(45))
+    mirror = np.abs(seen(0.0)[1])
+    assert np.median(mirror[oblique] / np.abs(measured[oblique])) < 0.25   # a mirror: dark
+
+
 def test_a_metal_wall_in_a_simulated_frame_has_its_ghost_at_twice_its_range(tmp_path):
     # a metal wall 2 m ahead, square to the radar: the radar's face sends its return back to it,
     # one more round trip, a peak at 4 m. By the image method each patch's ghost is 0.5 (the

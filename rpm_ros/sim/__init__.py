@@ -7,6 +7,7 @@ The simulator: a scene file becomes a recorded run (raw ADC, odometry, LiDAR gro
 - :mod:`.trajectory`: smoothed waypoint path at constant speed.
 - :mod:`.surfaces`: walls, boxes and circles as segments and scatterers; occlusion, transmission.
 - :mod:`.ceiling`: what hangs above the scan plane: tiles, T-bar grid, lights, ducts.
+- :mod:`.echo`: where a point lies in a radar's view and the amplitude it returns.
 - :mod:`.returns`: what a radar sees from one pose: direct returns and multipath ghosts.
 - :mod:`.effects`: floor clutter, noise, channel mismatch, calibration residue, timing.
 - :mod:`.fmcw`: synthesis of every chirp of every (loop, TX, RX) (docs/method.md).

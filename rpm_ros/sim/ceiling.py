@@ -26,12 +26,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from rpm_ros.radar.antenna import board_pattern
 from rpm_ros.radar.profile import SPEED_OF_LIGHT
+from rpm_ros.sim.echo import echo_amplitude, sight
 from rpm_ros.sim.materials import (
     ament_factor,
     fresnel,
     MATERIALS,
+    roughened,
     slab_transmission,
     specular_lobe,
 )
@@ -166,18 +167,17 @@ def ceiling_returns(
     in azimuth and elevation one way, and the walls between passed through (boxes and circles
     stand lower than the ceiling and do not block it).
     """
-    rel = above.xyz - origin
-    r = np.linalg.norm(rel, axis=1)
-    r_xy = np.maximum(np.linalg.norm(rel[:, :2], axis=1), 1e-9)
-    cos_az = rel[:, :2] @ boresight / r_xy
-    idx = np.flatnonzero((r > 0.1) & (r < max_range) & (cos_az > 0.0))
-    rel, r, r_xy, cos_az = rel[idx], r[idx], r_xy[idx], cos_az[idx]
+    view = sight(above.xyz, origin, boresight)
+    idx = np.flatnonzero(view.in_front(max_range))
+    view = view[idx]
+    rel, r, r_xy = view.rel, view.r, view.r_xy
     kind = above.kind[idx]
     sin_el = np.abs(rel[:, 2]) / r
     gain = np.zeros(len(idx))
     wavelength = SPEED_OF_LIGHT / freq_hz
     tiles = kind == TILE
-    board = MATERIALS[_NAMES[above.material]]
+    table = dict(zip(MATERIALS, roughened(effects.roughness_scale)))
+    board = table[_NAMES[above.material]]
     rho = ament_factor(board.roughness_mm, sin_el[tiles], freq_hz)
     gain[tiles] = (
         np.abs(fresnel(board, sin_el[tiles], freq_hz, effects.polarisation))
@@ -185,7 +185,7 @@ def ceiling_returns(
     )
     lights = kind == LIGHT
     gain[lights] = np.sqrt(wavelength / np.pi) * sin_el[lights]
-    metal = MATERIALS['metal'].roughness_mm
+    metal = table['metal'].roughness_mm
     bars = kind == BAR
     if np.any(bars):
         normal = np.c_[-above.axis[idx][bars, 1], above.axis[idx][bars, 0]]
@@ -218,6 +218,5 @@ def ceiling_returns(
         through[hidden] *= slab_transmission(
             board, sin_el[hidden], freq_hz, None, effects.polarisation
         )
-    beam = board_pattern(cos_az, r_xy / r)
-    amp = effects.signal_scale * above.strength[idx] * gain * beam**2 * through**2 / r**2
+    amp = echo_amplitude(effects.signal_scale, above.strength[idx], gain, view, through)
     return above.xyz[idx], amp * np.exp(1j * above.phase[idx])

@@ -12,6 +12,7 @@ and the rms height of its surface [mm]. From these:
 - :func:`lambertian_backscatter`: the incoherent remainder, ``sqrt(1 - rho^2)`` of the reflected
   field, scattered with Degli-Esposti's Lambertian pattern (IEEE TAP 55(1), 2007), which is
   ``cos theta`` in amplitude back towards a monostatic radar.
+- :func:`roughened`: the table with every rms height scaled, to sweep what no measurement fixes.
 - :func:`slab_transmission`: the field passing through a wall sheet of a given thickness
   (ITU-R P.2040-3 section 2.4, one layer, multiple reflections included).
 
@@ -22,7 +23,8 @@ Metal is a perfect conductor: reflection 1, transmission 0. Brick's coefficients
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 from rpm_ros.radar.profile import SPEED_OF_LIGHT
@@ -186,6 +188,18 @@ MATERIALS = {
     'ceiling_board': Material(1.48, 0.0, 0.0011, 1.075, 0.5, 0.015),
     'chipboard': Material(2.58, 0.0, 0.0217, 0.78, 0.1, 0.018),
 }
+
+
+@lru_cache(maxsize=8)
+def roughened(scale: float) -> tuple[Material, ...]:
+    """
+    Return :data:`MATERIALS`' values in order, each rms roughness times ``scale`` [1].
+
+    1 gives the table as it stands; 0 makes every surface a mirror (no diffuse part).
+    """
+    if scale < 0.0:
+        raise ValueError(f'roughness scale: expected >= 0, found {scale}')
+    return tuple(replace(m, roughness_mm=m.roughness_mm * scale) for m in MATERIALS.values())
 
 
 @dataclass(frozen=True)

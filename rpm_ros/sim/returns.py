@@ -23,9 +23,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from rpm_ros.radar.antenna import antenna_pattern as pattern, board_pattern
+from rpm_ros.radar.antenna import antenna_pattern as pattern
 from rpm_ros.sim.ceiling import ceiling_returns, CeilingScatterers
-from rpm_ros.sim.materials import ament_factor, backscatter, fresnel, LEGACY, MATERIALS
+from rpm_ros.sim.echo import echo_amplitude, sight
+from rpm_ros.sim.materials import (
+    ament_factor,
+    backscatter,
+    fresnel,
+    LEGACY,
+    MATERIALS,
+    roughened,
+)
 from rpm_ros.sim.scene import Effects
 from rpm_ros.sim.surfaces import (
     cover_transmission,
@@ -37,7 +45,6 @@ from rpm_ros.sim.surfaces import (
 )
 
 
-_MATS = tuple(MATERIALS.values())
 _LEGACY = tuple(LEGACY[name] for name in MATERIALS)
 MULTIPATH_SOURCES = 48  # brightest direct returns that spawn ghosts
 
@@ -76,12 +83,9 @@ def radar_returns(
     ``boresight``: (2,), a unit vector in the xy plane; ``freq_hz``: the chirp's centre [Hz];
     ``above``: what hangs above the scan plane (rpm_ros.sim.ceiling), seen directly.
     """
-    rel = scat.xyz - origin
-    r = np.linalg.norm(rel, axis=1)
-    r_xy = np.maximum(np.linalg.norm(rel[:, :2], axis=1), 1e-9)
-    cos_az = rel[:, :2] @ boresight / r_xy
-    keep = (r > 0.1) & (r < max_range) & (cos_az > 0.0)
-    cos_inc = np.einsum('ij,ij->i', scat.normal, -rel[:, :2]) / r_xy
+    view = sight(scat.xyz, origin, boresight)
+    keep = view.in_front(max_range)
+    cos_inc = np.einsum('ij,ij->i', scat.normal, -view.rel[:, :2]) / view.r_xy
     surface = scat.segment >= 0
     keep &= ~surface | np.where(scat.two_sided, np.abs(cos_inc) > 0.02, cos_inc > 0.02)
     idx = np.flatnonzero(keep)
@@ -107,21 +111,19 @@ def radar_returns(
     gain = np.empty(len(idx))
     surf = surface[idx]
     mats = scat.material[idx]
+    table = roughened(effects.roughness_scale)
     for m in np.unique(mats[surf]):
         sel = surf & (mats == m)
         if effects.fresnel:
             gain[sel] = backscatter(
-                _MATS[m], cos_inc[idx][sel], freq_hz, scat.patch[idx][sel], effects.polarisation
+                table[m], cos_inc[idx][sel], freq_hz, scat.patch[idx][sel], effects.polarisation
             )
         else:
             gain[sel] = _LEGACY[m].gain(cos_inc[idx][sel])
-    grazing = (
-        np.abs(rel[idx, 2]) / r[idx]
-    )  # clutter below the radar: return grows with grazing angle
+    view = view[idx]
+    grazing = np.abs(view.rel[:, 2]) / view.r  # clutter below: the return grows with grazing
     gain[~surf] = np.maximum(grazing[~surf], 0.05)
-    cos_el = r_xy[idx] / r[idx]
-    beam = board_pattern(cos_az[idx], cos_el)  # one-way, azimuth and elevation
-    amp = effects.signal_scale * scat.strength[idx] * gain * beam**2 * through**2 / r[idx] ** 2
+    amp = echo_amplitude(effects.signal_scale, scat.strength[idx], gain, view, through)
     amplitude = amp * np.exp(1j * scat.phase[idx])
     a = b = scat.xyz[idx]
     direct = Returns(a, b, amplitude, len(idx), scat.segment[idx])
@@ -395,9 +397,10 @@ def _bounce_reflection(
     d = towards / np.maximum(np.linalg.norm(towards, axis=1, keepdims=True), 1e-9)
     cos_b = np.abs(np.einsum('ij,ij->i', d, normal))
     out = np.empty(len(mats))
+    table = roughened(effects.roughness_scale)
     for m in np.unique(mats):
         sel = mats == m
-        mat = _MATS[m]
+        mat = table[m]
         out[sel] = np.abs(fresnel(mat, cos_b[sel], freq_hz, effects.polarisation)) * ament_factor(
             mat.roughness_mm, cos_b[sel], freq_hz
         )

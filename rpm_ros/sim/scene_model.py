@@ -131,6 +131,7 @@ class Effects:
     fresnel: bool = True  # reflection from ITU-R P.2040 permittivity, Fresnel and roughness
     transmission: bool = True  # walls pass power (slab transmission); off: opaque
     polarisation: str = 'te'  # te (vertical E on vertical walls) | tm
+    roughness_scale: float = 1.0  # every material's rms roughness times this [1] (to sweep)
     solid_mirrors: bool = True  # boxes and circles mirror bright returns too (walls always do)
     studs: bool = True  # metal studs inside drywall walls, seen through one sheet
     ceiling: bool = True  # the scene's ceiling, its T-bar grid, lights and ducts (if it has one)
