@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
+from ros_helpers import PROFILE, published, ros  # noqa: F401 (ros: the module's rclpy context)
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.radar_frames import chirp_config_json
 from rpm_ros.nodes.messages import (
@@ -19,30 +20,15 @@ from rpm_ros.nodes.messages import (
     poses_to_msg,
     to_time,
 )
-from rpm_ros.radar.profile import ChirpProfile
 from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 
 
-PROFILE = ChirpProfile(num_loops=1, num_samples=64, ramp_end_us=20.0)
 EXTRINSIC = [
     Parameter('radars', value=['radar0']),
     Parameter('radar0.extrinsic_T', value=[0.0, 0.0, 0.0]),
     Parameter('radar0.extrinsic_R', value=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]),
 ]
-
-
-@pytest.fixture(scope='module', autouse=True)
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
-
-
-def _capture(pub):
-    sent = []
-    pub.publish = sent.append
-    return sent
 
 
 def _odom(t, x):
@@ -61,7 +47,7 @@ def _pose_node(**overrides):
         parameter_overrides=EXTRINSIC + [Parameter(k, value=v) for k, v in overrides.items()]
     )
     node._on_config('radar0', String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
-    return node, _capture(node.pubs['radar0'])
+    return node, published(node.pubs['radar0'])
 
 
 def _frame_info(t):
@@ -135,7 +121,7 @@ def test_mislabelled_or_truncated_frames_are_dropped_and_good_ones_still_mapped(
     )
     node.worker.stop()  # the test drives node._process itself
     node._on_config('radar0', String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
-    sent = _capture(node.pubs['radar0'])
+    sent = published(node.pubs['radar0'])
     rng = np.random.default_rng(0)
     good = rng.integers(-100, 100, (1, 12, 16, 64, 2)).astype(np.int16)
     poses = poses_to_msg(np.broadcast_to(np.eye(4), (12, 4, 4)), to_time(1.0), 'camera_init')
@@ -187,7 +173,7 @@ def test_a_failing_sar_image_is_counted_and_back_projection_goes_on():
     )
     node.worker.stop()  # the test drives node._process itself
     node._on_config('radar0', String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
-    sent, pictures = _capture(node.pubs['radar0']), _capture(node.image_pub)
+    sent, pictures = published(node.pubs['radar0']), published(node.image_pub)
     node.image_pub.get_subscription_count = lambda: 1
     frames = np.random.default_rng(1).integers(-100, 100, (2, 1, 12, 16, 64, 2)).astype(np.int16)
     poses = poses_to_msg(np.broadcast_to(np.eye(4), (12, 4, 4)), to_time(1.0), 'camera_init')
@@ -210,116 +196,6 @@ def test_a_failing_sar_image_is_counted_and_back_projection_goes_on():
     node.mapper.amplitude_window = window
     node._publish_image()
     assert len(pictures) == 1 and pictures[0].width > 0 and max(pictures[0].data) == 255
-    node.destroy_node()
-
-
-def _following(folder, seed: int):
-    """
-    Return a capture of one frame being written into ``folder``, an ingest node following it.
-
-    And what it sends.
-    """
-    from rpm_ros.nodes.ingest import MmwcasIngest
-    from rpm_ros.radar.capture_writer import CaptureWriter
-
-    rng = np.random.default_rng(seed)
-    writer = CaptureWriter(folder, PROFILE, n_chips=1, start_time=50.0)
-    writer.write(rng.integers(-9, 9, (1, 12, 4, 64, 2)).astype(np.int16))
-    node = MmwcasIngest(
-        parameter_overrides=[
-            Parameter('capture_dir', value=str(folder)),
-            Parameter('follow', value=True),
-            Parameter('radar', value='radar0'),
-        ]
-    )
-    return rng, writer, node, _capture(node.pub)
-
-
-def test_ingest_follows_a_capture_that_is_still_being_written(tmp_path):
-    rng, writer, node, sent = _following(tmp_path, 1)
-    node._tick()
-    assert len(sent) == 1
-    for _ in range(2):
-        writer.write(rng.integers(-9, 9, (1, 12, 4, 64, 2)).astype(np.int16))
-    node._tick()
-    assert [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in sent] == pytest.approx(
-        [50.0, 50.1, 50.2]
-    )
-    assert (
-        node.diag.watched['raw_readers']() == 0
-    )  # nobody subscribed: each frame was sent to no one ...
-    assert node.diag.counts['published_unread'] == 3  # ... and counted (and logged) as such
-    writer.close()
-    node.destroy_node()
-
-
-def test_ingest_applies_the_calibration_the_parameter_file_names_for_its_radar(tmp_path):
-    from rpm_ros.nodes.ingest import MmwcasIngest
-    from rpm_ros.radar.calibration import calibration_for_errors, write_calibration
-    from rpm_ros.radar.capture import Capture
-    from rpm_ros.radar.capture_writer import CaptureWriter, to_iq_int16
-
-    rng = np.random.default_rng(3)
-    writer = CaptureWriter(tmp_path / 'cap', PROFILE, n_chips=1, start_time=50.0)
-    writer.write(rng.integers(-900, 900, (1, 12, 4, 64, 2)).astype(np.int16))
-    writer.close()
-    calib = calibration_for_errors(
-        PROFILE, rng.uniform(0.5, 2.0, (12, 16)), rng.uniform(-3, 3, (12, 16)), np.zeros((12, 16))
-    )
-    write_calibration(tmp_path / 'calib.mat', calib)
-    node = MmwcasIngest(
-        parameter_overrides=[
-            Parameter('radar', value='radar0'),
-            Parameter('radar0.capture', value=str(tmp_path / 'cap')),
-            Parameter('radar0.calibration', value=str(tmp_path / 'calib.mat')),
-        ]
-    )
-    sent = _capture(node.pub)
-    node._publish(0, 50.0)
-    raw = Capture(tmp_path / 'cap')
-    expected = to_iq_int16(calib.apply(raw.frame(0), raw.profile, rx=np.arange(4)))
-    got = np.frombuffer(bytes(sent[0].data), np.int16).reshape(expected.shape)
-    assert np.array_equal(got, expected) and not np.array_equal(got, raw.frame_iq(0))
-    node.destroy_node()
-
-
-def test_a_looped_replay_in_sim_time_starts_again_when_the_clock_jumps_back_not_while_it_runs_on(
-    tmp_path,
-):
-    from types import SimpleNamespace
-
-    from rpm_ros.nodes.ingest import MmwcasIngest
-    from rpm_ros.radar.capture_writer import CaptureWriter
-
-    writer = CaptureWriter(tmp_path, PROFILE, n_chips=1, start_time=50.0)
-    for _ in range(2):
-        writer.write(np.zeros((1, 12, 4, 64, 2), np.int16))
-    writer.close()
-    node = MmwcasIngest(
-        parameter_overrides=[
-            Parameter('capture_dir', value=str(tmp_path)),
-            Parameter('loop', value=True),
-            Parameter('radar', value='radar0'),
-            Parameter('use_sim_time', value=True),
-        ]
-    )
-    sent, clock = _capture(node.pub), SimpleNamespace(t=0.0)
-    node.get_clock = lambda: SimpleNamespace(
-        now=lambda: SimpleNamespace(nanoseconds=int(clock.t * 1e9))
-    )
-    published = []
-    for clock.t in (
-        50.05,
-        50.2,
-        50.3,
-        50.4,
-        50.0,
-        50.0,
-        50.15,
-    ):  # the bag runs on past the end, then loops
-        node._tick()
-        published.append(len(sent))
-    assert published == [1, 2, 2, 2, 2, 3, 4]
     node.destroy_node()
 
 
@@ -394,44 +270,6 @@ def test_a_raw_frame_whose_poses_never_come_is_dropped_after_the_timeout():
         and node.diag.counts['dropped_unmatched'] == 2
     )
     assert node.work == []
-    node.destroy_node()
-
-
-def test_following_reopens_the_capture_only_when_its_files_grow(tmp_path):
-    rng, writer, node, sent = _following(tmp_path, 2)
-    for _ in range(5):
-        node._tick()
-    assert (
-        len(sent) == 1 and node.diag.counts.get('reopened', 0) == 0
-    )  # five polls, nothing new: no re-open
-    writer.write(rng.integers(-9, 9, (1, 12, 4, 64, 2)).astype(np.int16))
-    node._tick()
-    node._tick()
-    assert len(sent) == 2 and node.diag.counts['reopened'] == 1
-    writer.close()
-    node.destroy_node()
-
-
-def test_a_capture_without_a_start_time_is_named_in_the_log_at_start(tmp_path):
-    from rpm_ros.nodes.ingest import MmwcasIngest
-    from rpm_ros.radar.capture_writer import CaptureWriter
-
-    writer = CaptureWriter(tmp_path, PROFILE, n_chips=1, start_time=50.0)
-    writer.write(np.zeros((1, 12, 4, 64, 2), np.int16))
-    writer.close()
-    (tmp_path / 'start_time.txt').unlink()
-    node = MmwcasIngest(
-        parameter_overrides=[
-            Parameter('capture_dir', value=str(tmp_path)),
-            Parameter('radar', value='radar0'),
-        ]
-    )
-    logged = []
-    node.get_logger().warning = logged.append  # what _open reports goes through the node's logger
-    node._open(report=True)
-    assert any(
-        'no start_time.txt and no start time given; stamps start at 0 s' in m for m in logged
-    ), logged
     node.destroy_node()
 
 
