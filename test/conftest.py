@@ -48,7 +48,7 @@ _C_TARGETS = {
 @pytest.fixture(params=list(_C_TARGETS))
 def c_kernel_target(request, monkeypatch) -> str:
     """Build rpm_ros.sar.native's kernels for each code path in turn (RPM_ROS_KERNEL_FLAGS)."""
-    from rpm_ros.sar import native
+    from rpm_ros.sar import kernel_build
 
     flags, needs = _C_TARGETS[request.param]
     if flags is not None:
@@ -61,7 +61,7 @@ def c_kernel_target(request, monkeypatch) -> str:
         if f' {needs}' not in cpu:
             pytest.skip(f'this CPU has no {needs}: the {request.param} build cannot run here')
         monkeypatch.setenv('RPM_ROS_KERNEL_FLAGS', flags)
-        monkeypatch.setattr(native, '_state', {})
+        monkeypatch.setattr(kernel_build, '_state', {})
     return request.param
 
 

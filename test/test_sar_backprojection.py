@@ -271,10 +271,10 @@ def test_without_the_c_kernel_exact_falls_back_to_torch_with_a_warning_and_group
     monkeypatch,
 ):
     from rpm_ros.errors import ConfigError
-    from rpm_ros.sar import native
+    from rpm_ros.sar import kernel_build
 
     monkeypatch.setattr(
-        native, '_state', {'error': 'no C compiler found (set CC, or install gcc)'}
+        kernel_build, '_state', {'error': 'no C compiler found (set CC, or install gcc)'}
     )
     with pytest.warns(RuntimeWarning, match='C kernel is unavailable.*no C compiler'):
         assert SarMap(_cfg(backend='exact', compile=True)).kernel == 'compiled'
@@ -299,11 +299,11 @@ def _tiny_frame():
 def test_with_no_compiler_at_all_exact_back_projects_with_eager_torch_and_says_so_once(
     monkeypatch, tmp_path
 ):
-    from rpm_ros.sar import native
+    from rpm_ros.sar import kernel_build, native
 
     monkeypatch.setenv('CC', str(tmp_path / 'no-cc'))
     monkeypatch.setenv('CXX', str(tmp_path / 'no-cxx'))
-    monkeypatch.setattr(native, '_state', {})
+    monkeypatch.setattr(kernel_build, '_state', {})
     with pytest.warns(
         RuntimeWarning, match='needs a C/C\\+\\+ compiler, and none was found'
     ) as caught:
@@ -315,9 +315,9 @@ def test_with_no_compiler_at_all_exact_back_projects_with_eager_torch_and_says_s
 
 
 def test_a_torch_compile_failure_at_the_first_frame_switches_to_eager_for_good(monkeypatch):
-    from rpm_ros.sar import native, sar_map
+    from rpm_ros.sar import kernel_build, sar_map
 
-    monkeypatch.setattr(native, '_state', {'error': 'not built in this test'})
+    monkeypatch.setattr(kernel_build, '_state', {'error': 'not built in this test'})
     monkeypatch.setattr(sar_map, '_compile_failures', [])
     real = sar_map.backproject
 
@@ -346,14 +346,14 @@ def test_a_torch_compile_failure_at_the_first_frame_switches_to_eager_for_good(m
 
 
 def test_the_c_kernel_builds_with_the_next_target_flag_when_one_is_refused(monkeypatch, tmp_path):
-    from rpm_ros.sar import native
+    from rpm_ros.sar import kernel_build, native
 
     monkeypatch.delenv('RPM_ROS_KERNEL_FLAGS', raising=False)
     monkeypatch.setenv('RPM_ROS_CACHE', str(tmp_path))
-    monkeypatch.setattr(native, 'TARGETS', ('-march=no-such-cpu', '-mcpu=no-such-cpu', ''))
-    monkeypatch.setattr(native, '_state', {})
+    monkeypatch.setattr(kernel_build, 'TARGETS', ('-march=no-such-cpu', '-mcpu=no-such-cpu', ''))
+    monkeypatch.setattr(kernel_build, '_state', {})
     assert native.available(), native.build_error()
-    assert native._state['flags'] == ''
+    assert kernel_build._state['flags'] == ''
     spectrum, tx, rx, cells, profile = _tiny_frame()
     out = native.backproject(
         spectrum,
@@ -367,7 +367,7 @@ def test_the_c_kernel_builds_with_the_next_target_flag_when_one_is_refused(monke
 
 
 def test_the_kernel_cache_tells_cpus_apart_by_what_arm_and_x86_report():
-    from rpm_ros.sar.native import cpu_tag
+    from rpm_ros.sar.kernel_build import cpu_tag
 
     arm = (
         'processor\t: 0\nBogoMIPS\t: 50.00\nFeatures\t: fp asimd evtstrm aes\n'
