@@ -154,7 +154,7 @@ def _with_ghosts(
     labels = np.array(segments.label + ('',))
     flat = np.flatnonzero(
         segments.is_wall
-        | (effects.solid_mirrors & np.char.startswith(labels[:-1], 'boxes['))
+        | (effects.solid_mirrors & segments.of_kind('boxes'))
     )
     parts = [_flat_bounces(q, origin, segments, flat)]
     if effects.solid_mirrors:
@@ -176,7 +176,7 @@ def _with_ghosts(
     # wave lights it from the mirror's side)
     mirror = np.zeros((len(p_idx), len(segments)), bool)
     mirror[np.arange(len(p_idx)), seg] = True
-    curved = np.char.startswith(labels[seg], 'circles[')
+    curved = segments.of_kind('circles')[seg]
     mirror[curved] |= labels[None, :-1] == labels[seg][curved][:, None]
     own = labels[direct.segment[top][p_idx]]
     mask = (labels[None, :-1] == own[:, None]) & (direct.segment[top][p_idx] >= 0)[:, None]

@@ -51,6 +51,10 @@ class Segments:
     def __len__(self) -> int:
         return len(self.a)
 
+    def of_kind(self, kind: str) -> np.ndarray:
+        """Return which segments outline a ``kind`` of object: 'boxes', 'circles', 'walls' (S,)."""
+        return np.array([lab.startswith(f'{kind}[') for lab in self.label], bool)
+
 
 @dataclass(frozen=True)
 class Scatterers:
