@@ -48,6 +48,7 @@ DUCT_SPACING = 0.05  # duct patch length [m]: its lobe holds the same power as 2
 BAR_WEB_M = 0.038  # a T-bar's web height [m] (the common 38 mm profile)
 WALL_PATCH_M = 0.02  # the walls' patch length (rpm_ros.sim.surfaces) [m]
 _NAMES = tuple(MATERIALS)
+_METAL = _NAMES.index('metal')
 
 
 @dataclass(frozen=True)
@@ -176,8 +177,8 @@ def ceiling_returns(
     gain = np.zeros(len(idx))
     wavelength = SPEED_OF_LIGHT / freq_hz
     tiles = kind == TILE
-    table = dict(zip(MATERIALS, roughened(effects.roughness_scale)))
-    board = table[_NAMES[above.material]]
+    table = roughened(effects.roughness_scale)
+    board = table[above.material]
     rho = ament_factor(board.roughness_mm, sin_el[tiles], freq_hz)
     gain[tiles] = (
         np.abs(fresnel(board, sin_el[tiles], freq_hz, effects.polarisation))
@@ -185,7 +186,7 @@ def ceiling_returns(
     )
     lights = kind == LIGHT
     gain[lights] = np.sqrt(wavelength / np.pi) * sin_el[lights]
-    metal = table['metal'].roughness_mm
+    metal = table[_METAL].roughness_mm
     bars = kind == BAR
     if np.any(bars):
         normal = np.c_[-above.axis[idx][bars, 1], above.axis[idx][bars, 0]]

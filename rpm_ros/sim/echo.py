@@ -50,7 +50,7 @@ def echo_amplitude(
     signal_scale: float,
     strength: np.ndarray,
     gain: np.ndarray,
-    seen: Sight,
+    view: Sight,
     through: np.ndarray,
 ) -> np.ndarray:
     """
@@ -58,7 +58,8 @@ def echo_amplitude(
 
     ``signal_scale``: a unit-reflectivity 1 m x 1 m patch at 1 m [ADC counts]; ``strength``,
     ``gain`` [1]: the scatterer's weight and its reflection towards the radar; ``through`` [1]:
-    one-way transmittance; the board's pattern applies on both legs.
+    one-way transmittance; ``view``: where the points lie; the board's pattern applies on both
+    legs.
     """
-    beam = board_pattern(seen.cos_az, seen.r_xy / seen.r)  # one-way, azimuth and elevation
-    return signal_scale * strength * gain * beam**2 * through**2 / seen.r**2
+    beam = board_pattern(view.cos_az, view.r_xy / view.r)  # one-way, azimuth and elevation
+    return signal_scale * strength * gain * beam**2 * through**2 / view.r**2
