@@ -35,7 +35,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / 'bench'))
 
-from pipeline import sar_settings, status_mb  # noqa: E402  (the bench folder's own helper)
+from graph_timing import status_mb  # noqa: E402, I100  (the bench folder's own modules)
+from pipeline import sar_settings  # noqa: E402
 
 FIRST_FRAME_TIMEOUT_S = 600.0  # start-up allowance: discovery and the kernels' compilation
 

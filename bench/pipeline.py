@@ -39,14 +39,14 @@ import os
 from pathlib import Path
 import resource
 import shutil
-import signal
 import sys
 import tempfile
 import time
 
+from graph_timing import graph, WARM  # the bench folder's own module
+
 
 REPO = Path(__file__).resolve().parents[1]
-WARM = 2  # frames before the steady-state clock starts (torch.compile, first allocations)
 
 
 def sar_settings(spec: str) -> dict:
@@ -119,199 +119,6 @@ def offline(sim: Path, out: Path, radars: list[str], backend: str) -> dict:
     return result
 
 
-def graph(
-    sim: Path, out: Path, radars: list[str], backend: str, processes: bool = False
-) -> dict | None:
-    """
-    Return the four nodes fed by ``rpm-ros play`` (sim time).
-
-    In one process (``rpm-ros run``), or with ``processes`` each in its own as the launch file
-    starts them (raw frames over DDS; peak memory is then the sum of the processes'); None without
-    rclpy.
-    """
-    try:
-        from rpm_ros.nodes.probe import BIN, GraphProbe, private_domain, start, stop
-    except ImportError:
-        return None
-    from rpm_ros.io.launch_plan import command_line, node_specs
-    from rpm_ros.radar.capture import Capture
-
-    frames = sum(len(Capture(sim / r)) for r in radars)
-    private_domain()
-    out.mkdir(parents=True, exist_ok=True)
-    params = ['-p', f'queue_depth:={frames + 10}', '-p', f'save_dir:={out}']
-    for key, value in sar_settings(backend).items():
-        params += ['-p', f'sar.{key}:={value}']
-    if processes:
-        procs = [
-            start(
-                command_line(spec, BIN, params),
-                out / f'{spec["namespace"].strip("/")}_{spec["name"]}.log',
-                out,
-            )
-            for spec in node_specs(_params_for(sim, radars), use_sim_time=True)
-        ]
-    else:
-        procs = [
-            start(
-                [
-                    str(BIN / 'rpm-ros'),
-                    'run',
-                    '--params',
-                    str(_params_for(sim, radars)),
-                    '--use-sim-time',
-                    '--ros-args',
-                    *params,
-                ],
-                out / 'graph.log',
-                out,
-            )
-        ]
-    probe = GraphProbe()
-    try:
-        if not probe.wait_for_graph(radars, raw_over_dds=processes):
-            raise RuntimeError(f'the nodes did not come up; see the logs in {out}')
-        started = time.monotonic()
-        player = start(
-            [
-                str(BIN / 'rpm-ros'),
-                'play',
-                str(sim / 'run'),
-                '--clock',
-                '--wait-subscribers',
-                '60',
-                '--topics',
-                '/Odometry',
-            ],
-            out / 'play.log',
-            out,
-        )
-        busy = BusyClock(probe)
-
-        def dropped() -> int:
-            sar = probe.counts.get('/sar_backprojection', {})
-            return sum(int(float(v)) for k, v in sar.items() if k.startswith('dropped'))
-
-        def processed() -> int:
-            return probe.count('/sar_backprojection', 'processed')
-
-        def updated() -> int:
-            return probe.count('/occupancy_mapper', 'stage_update_calls')
-
-        last, since = -1, time.monotonic()
-        # every frame mapped or dropped (and counted), every mapped frame's occupancy update in
-        while processed() + dropped() < frames or updated() < processed():
-            probe.spin_until(busy.sample, 1.0)
-            if (processed() + dropped(), updated()) != last:
-                last, since = (processed() + dropped(), updated()), time.monotonic()
-            elif time.monotonic() - since > 120:
-                raise RuntimeError(f'the graph stopped at {processed()} mapped and {dropped()} '
-                                   f'dropped of {frames} frames; see the logs in {out}')
-        seconds = time.monotonic() - started
-        player.wait(60)
-        peak = sum(status_mb(p.pid) for p in procs)
-        return {
-            'seconds': seconds,
-            'frames': frames,
-            'steady_per_frame': busy.per_frame(),
-            'peak_rss_mb': peak,
-            'dropped': dropped(),
-            'stages': graph_stages(probe.counts),
-        }
-    finally:
-        probe.close()
-        for p in procs:
-            stop(p, signal.SIGINT)
-
-
-class BusyClock:
-    """
-    The graph's steady-state seconds per frame, from the nodes' own busy time.
-
-    The SAR node's worker sums each mapped frame's wall time (``stage_frame_s`` over
-    ``stage_frame_calls`` on /diagnostics), the occupancy node's worker each update's
-    (``stage_update_s``); both share the cores with everything else in the graph, so their time
-    is what the frames cost there. A frame's cost is the slower worker's (they run side by side),
-    counted from the first /diagnostics message past ``WARM`` frames to the last.
-    """
-
-    WORKERS = {'/sar_backprojection': 'frame', '/occupancy_mapper': 'update'}
-
-    def __init__(self, probe) -> None:
-        self.probe = probe
-        self.first: dict[str, tuple[float, int]] = {}
-        self.last: dict[str, tuple[float, int]] = {}
-
-    def sample(self) -> bool:
-        """Keep each worker's (seconds, calls) as /diagnostics says them; never done."""
-        for node, stage in self.WORKERS.items():
-            values = self.probe.counts.get(node, {})
-            if f'stage_{stage}_calls' not in values:
-                continue
-            now = (float(values[f'stage_{stage}_s']), int(float(values[f'stage_{stage}_calls'])))
-            if node not in self.first and now[1] >= WARM:
-                self.first[node] = now
-            self.last[node] = now
-        return False
-
-    def per_frame(self) -> float:
-        """Return the slower worker's seconds per frame after warm-up (over all, if too short)."""
-        self.sample()
-        out = 0.0
-        for node in self.WORKERS:
-            (s0, n0), (s1, n1) = self.first.get(node, (0.0, 0)), self.last.get(node, (0.0, 0))
-            if n1 - n0 < 2:  # warm-up and the end in the same /diagnostics message
-                s0, n0 = 0.0, 0
-            out = max(out, (s1 - s0) / max(n1 - n0, 1))
-        return out
-
-
-def graph_stages(counts: dict) -> dict[str, tuple[float, int]]:
-    """Return {stage: (seconds, calls)} summed over the graph's nodes, from /diagnostics."""
-    out: dict[str, tuple[float, int]] = {}
-    for values in counts.values():
-        for key, value in values.items():
-            if key.startswith('stage_') and key.endswith('_s'):
-                name = key[len('stage_'): -len('_s')]
-                calls = int(float(values.get(f'stage_{name}_calls', 0)))
-                s0, n0 = out.get(name, (0.0, 0))
-                out[name] = (s0 + float(value), n0 + calls)
-    return out
-
-
-def _params_for(sim: Path, radars: list[str]) -> Path:
-    """
-    Return a copy of the run's parameter file naming only ``radars``.
-
-    (beside it: its paths are relative).
-    """
-    import yaml
-
-    doc = yaml.safe_load((sim / 'params.yaml').read_text())
-    section = doc['/**']['ros__parameters']
-    for name in set(section['radars']) - set(radars):
-        section.pop(name, None)
-    section['radars'] = list(radars)
-    path = sim / f'params_{"_".join(radars)}.yaml'
-    path.write_text(yaml.safe_dump(doc, sort_keys=False))
-    return path
-
-
-def status_mb(pid: int, field: str = 'VmHWM') -> float:
-    """
-    Return a memory figure of a running process [MB] (Linux).
-
-    VmHWM (peak resident) or VmRSS (resident now); NaN once the process has gone.
-    """
-    try:
-        for line in Path(f'/proc/{pid}/status').read_text().splitlines():
-            if line.startswith(f'{field}:'):
-                return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return float('nan')
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--scene', default=str(REPO / 'rpm_ros' / 'data' / 'scenes' / 'corridor.yaml'))
@@ -371,7 +178,10 @@ def main() -> int:
                 if kind == 'offline':
                     res = offline(sim, folder, radars, backend)
                 else:
-                    res = graph(sim, folder, radars, backend, processes=kind == 'processes')
+                    res = graph(
+                        sim, folder, radars, sar_settings(backend),
+                        processes=kind == 'processes',
+                    )
                 if res is None:
                     print('graph: rclpy is not installed; skipped', file=sys.stderr)
                     continue
