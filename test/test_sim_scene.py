@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from rpm_ros.errors import SceneError
 from rpm_ros.sim.ground_truth import build_ground_truth
-from rpm_ros.sim.run import plan, simulate
+from rpm_ros.sim.run import check_path_clear, plan, simulate
 from rpm_ros.sim.scene import load_scene, parse_scene
 from rpm_ros.sim.surfaces import scene_segments
 from rpm_ros.sim.trajectory import body_poses
@@ -18,10 +18,27 @@ def _doc(name='corridor'):
     return yaml.safe_load((SCENES / f'{name}.yaml').read_text())
 
 
-@pytest.mark.parametrize('name', ['corridor', 'hall', 'square', 'office'])
-def test_example_scenes_load(name):
+SHIPPED = sorted(p.stem for p in SCENES.glob('*.yaml'))
+
+
+def test_the_package_ships_its_five_example_scenes():
+    assert SHIPPED == ['corridor', 'hall', 'lab', 'office', 'square']
+
+
+@pytest.mark.parametrize('name', SHIPPED)
+def test_example_scenes_load_with_a_path_clear_of_every_surface(name):
     scene = load_scene(SCENES / f'{name}.yaml')
     assert scene.name == name and len(scene.radars) == 2
+    path = plan(scene).path
+    check_path_clear(path, scene_segments(scene), name)  # raises where the path crosses one
+    xy, _ = path.at(np.linspace(0.0, path.length, 200))
+    seg = scene_segments(scene)
+    ab = seg.b - seg.a
+    t = np.clip(
+        np.einsum('psk,sk->ps', xy[:, None] - seg.a, ab) / np.einsum('sk,sk->s', ab, ab), 0, 1
+    )
+    gap = np.linalg.norm(seg.a + t[..., None] * ab - xy[:, None], axis=-1).min()
+    assert gap > 0.3, f'{name}: the path passes {gap:.2f} m from a surface'
 
 
 def test_unknown_key_is_named():

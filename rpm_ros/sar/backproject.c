@@ -423,25 +423,43 @@ void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int
                              int64_t q_end, float inv_bin, float turns_per_m, float k_lo, float nu0, float inv_dnu,
                              double *out) {
     float fk[TILE], fn[TILE], cs[TILE], sn[TILE], ar[TILE] = {0}, ai[TILE] = {0}, cx[TILE], cy[TILE], cz[TILE];
+    float dta[TILE], dtb[TILE];          /* |p_tx - q| at the group's ends for the last TX positions */
     int32_t idx[TILE];
     const float last_k = (float)(n_kb - 2), last_n = (float)(n_nu - 2);
+    const int64_t n_v = n_vg / n_groups;
     for (int64_t q0 = q_begin; q0 < q_end; q0 += TILE) {
         const int n = (int)((q_end - q0) < TILE ? (q_end - q0) : TILE);
         for (int j = 0; j < n; j++) {
             cx[j] = cells[3 * (q0 + j)]; cy[j] = cells[3 * (q0 + j) + 1]; cz[j] = cells[3 * (q0 + j) + 2];
         }
-        for (int64_t vg = 0; vg < n_vg; vg++) {
+        /* groups outer, virtual channels inner: the 16 RX of one TX slot share its positions at the
+         * group's ends, so their TX distances are computed once */
+        int have_tx = 0;
+        float ptx[6] = {0};
+        for (int64_t g = 0; g < n_groups; g++)
+        for (int64_t v = 0; v < n_v; v++) {
+            const int64_t vg = v * n_groups + g;
             const float *e = ends + 12 * vg;
-            const float span = inv_span[vg % n_groups];
+            const float span = inv_span[g];
+            const int same_tx = have_tx && e[0] == ptx[0] && e[1] == ptx[1] && e[2] == ptx[2] && e[6] == ptx[3]
+                                && e[7] == ptx[4] && e[8] == ptx[5];
+            have_tx = 1;
+            ptx[0] = e[0]; ptx[1] = e[1]; ptx[2] = e[2]; ptx[3] = e[6]; ptx[4] = e[7]; ptx[5] = e[8];
             int j = 0;
 #ifdef VW
             for (; j + VW <= n; j += VW) {
                 const vf x = v_load(cx + j), y = v_load(cy + j), z = v_load(cz + j);
                 vf dd[4];
                 for (int a = 0; a < 4; a++) {
+                    if (same_tx && (a & 1) == 0) continue;          /* a = 0, 2: the TX ends, kept */
                     const vf ex = v_sub(x, v_set(e[3 * a])), ey = v_sub(y, v_set(e[3 * a + 1]));
                     const vf ez = v_sub(z, v_set(e[3 * a + 2]));
                     dd[a] = v_sqrt(v_fma(ez, ez, v_fma(ey, ey, v_mul(ex, ex))));
+                }
+                if (same_tx) {
+                    dd[0] = v_load(dta + j); dd[2] = v_load(dtb + j);
+                } else {
+                    v_store(dta + j, dd[0]); v_store(dtb + j, dd[2]);
                 }
                 const vf da = v_mul(v_set(0.5f), v_add(dd[0], dd[1])), db = v_mul(v_set(0.5f), v_add(dd[2], dd[3]));
                 const vf mid = v_mul(v_set(0.5f), v_add(da, db));
@@ -459,8 +477,14 @@ void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int
             for (; j < n; j++) {
                 float dd[4];
                 for (int a = 0; a < 4; a++) {
+                    if (same_tx && (a & 1) == 0) continue;
                     const float ex = cx[j] - e[3 * a], ey = cy[j] - e[3 * a + 1], ez = cz[j] - e[3 * a + 2];
                     dd[a] = sqrtf(ex * ex + ey * ey + ez * ez);
+                }
+                if (same_tx) {
+                    dd[0] = dta[j]; dd[2] = dtb[j];
+                } else {
+                    dta[j] = dd[0]; dtb[j] = dd[2];
                 }
                 const float da = 0.5f * (dd[0] + dd[1]), db = 0.5f * (dd[2] + dd[3]);
                 const float k = 0.5f * (da + db) * inv_bin - k_lo;
