@@ -7,7 +7,13 @@ import sys
 
 from rpm_ros.cli import tasks
 from rpm_ros.cli.progress import progress_for
-from rpm_ros.config import load_config, MapperConfig, OccupancyConfig, SarConfig
+from rpm_ros.config import (
+    load_config,
+    MapperConfig,
+    OccupancyConfig,
+    SarConfig,
+    with_overrides,
+)
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.run_input import open_input
 from rpm_ros.offline import map_run, map_run_estimating_sigma
@@ -49,6 +55,14 @@ def register(sub) -> None:
         '(map once, then replay the updates with the estimate; sar and ra)',
     )
     p.add_argument(
+        '--set',
+        action='append',
+        default=[],
+        metavar='PARAM=VALUE',
+        help='override a mapper parameter, e.g. occupancy.seen_sigma_a=60 (repeatable; after '
+        '--config, --device, --devices and --sigma-a)',
+    )
+    p.add_argument(
         '--poses',
         choices=('lio', 'pickle'),
         default='lio',
@@ -87,7 +101,7 @@ def run(args) -> int:
         raise ConfigError(
             '--sigma-a auto: the cfar method has no sigma_a (it maps CFAR points into OctoMap)'
         )
-    if sar_over or sigma is not None or auto:
+    if sar_over or sigma is not None or auto or args.set:
         base = (
             config
             or open_input(
@@ -101,6 +115,7 @@ def run(args) -> int:
             base.pose,
             base.export,
         )
+        config = with_overrides(config, args.set)
     mapper = map_run_estimating_sigma if auto else map_run
     stats = mapper(
         args.input,
