@@ -98,7 +98,7 @@
       l_min: -2.0
       transmittance_cut: 0.2
       free_needs_return: true
-      seen_sigma_a: 90.0
+      seen_sigma_a: 60.0
       ray_peaks_only: true
       wide_occlusion: true
       occlusion_cells: 1

@@ -159,7 +159,7 @@ class OccupancyConfig(_Validated):
         'false: the paper as written',
     )
     seen_sigma_a: float = param(
-        90.0,
+        60.0,
         "Rayleigh scale of the radar's recent image (its frames t..t+delay), whose returns back "
         "a ray's free evidence: coherent over a short aperture and mean-normalised (its count "
         "hardly varies), its echoes run 10-50x the map's amplitude under the mean normalisation",

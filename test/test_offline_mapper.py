@@ -386,9 +386,9 @@ def test_a_state_is_resumed_only_with_the_settings_it_was_made_with(
 def test_map_set_overrides_a_parameter_and_names_a_bad_one(corridor_run, tmp_path, capsys):
     out = tmp_path / 'set'
     args = ['map', str(corridor_run / 'sim'), '--out', str(out), '--quiet']
-    assert cli([*args, '--set', 'occupancy.seen_sigma_a=60', '--sigma-a', '12']) == 0
+    assert cli([*args, '--set', 'occupancy.seen_sigma_a=90', '--sigma-a', '12']) == 0
     used = yaml.safe_load((out / 'config.yaml').read_text())['occupancy']
-    assert used['seen_sigma_a'] == 60.0 and used['sigma_a'] == 12.0
-    assert MapperConfig().occupancy.seen_sigma_a != 60.0  # so the override is what set it
+    assert used['seen_sigma_a'] == 90.0 and used['sigma_a'] == 12.0
+    assert MapperConfig().occupancy.seen_sigma_a != 90.0  # so the override is what set it
     assert cli([*args, '--set', 'occupancy.seen_sigma=60']) == 2
     assert "--set 'occupancy.seen_sigma=60': expected PARAM=VALUE" in capsys.readouterr().err

@@ -59,7 +59,7 @@ def register(sub) -> None:
         action='append',
         default=[],
         metavar='PARAM=VALUE',
-        help='override a mapper parameter, e.g. occupancy.seen_sigma_a=60 (repeatable; after '
+        help='override a mapper parameter, e.g. occupancy.ray_peaks_only=false (repeatable; after '
         '--config, --device, --devices and --sigma-a)',
     )
     p.add_argument(
