@@ -6,7 +6,7 @@ from rpm_ros.errors import SceneError
 from rpm_ros.sim.ground_truth import build_ground_truth
 from rpm_ros.sim.run import check_path_clear, plan, simulate
 from rpm_ros.sim.scene import load_scene, parse_scene
-from rpm_ros.sim.surfaces import scene_segments
+from rpm_ros.sim.surfaces import distance_to_segments, scene_segments, Segments
 from rpm_ros.sim.trajectory import body_poses
 import yaml
 
@@ -29,16 +29,26 @@ def test_the_package_ships_its_five_example_scenes():
 def test_example_scenes_load_with_a_path_clear_of_every_surface(name):
     scene = load_scene(SCENES / f'{name}.yaml')
     assert scene.name == name and len(scene.radars) == 2
-    path = plan(scene).path
-    check_path_clear(path, scene_segments(scene), name)  # raises where the path crosses one
+    path, segments = plan(scene).path, scene_segments(scene)
+    check_path_clear(path, segments, name)  # raises where the path crosses one
     xy, _ = path.at(np.linspace(0.0, path.length, 200))
-    seg = scene_segments(scene)
-    ab = seg.b - seg.a
-    t = np.clip(
-        np.einsum('psk,sk->ps', xy[:, None] - seg.a, ab) / np.einsum('sk,sk->s', ab, ab), 0, 1
-    )
-    gap = np.linalg.norm(seg.a + t[..., None] * ab - xy[:, None], axis=-1).min()
+    gap = distance_to_segments(xy, segments).min()
     assert gap > 0.3, f'{name}: the path passes {gap:.2f} m from a surface'
+
+
+def _segments(a, b) -> Segments:
+    a, b = np.asarray(a, float).reshape(-1, 2), np.asarray(b, float).reshape(-1, 2)
+    n = len(a)
+    return Segments(a, b, np.zeros((n, 2)), np.ones(n, bool), np.zeros(n, int), np.ones(n, bool))
+
+
+def test_distance_to_segments_by_hand():
+    wall = _segments([[-1.0, 0.0]], [[1.0, 0.0]])
+    np.testing.assert_allclose(
+        distance_to_segments(np.array([[0.0, 1.0], [3.0, 0.0], [-2.0, -2.0]]), wall),
+        [1.0, 2.0, np.sqrt(5.0)],  # above its middle, past its end, off its corner
+    )
+    assert np.isinf(distance_to_segments(np.zeros((1, 2)), _segments([], []))).all()
 
 
 def test_unknown_key_is_named():

@@ -12,7 +12,7 @@ import numpy as np
 from rpm_ros.radar.antenna import tx_id_of_slot, virtual_positions
 from rpm_ros.radar.profile import SPEED_OF_LIGHT
 from rpm_ros.sim.scene import Effects
-from rpm_ros.sim.surfaces import Scatterers, Segments
+from rpm_ros.sim.surfaces import distance_to_segments, Scatterers, Segments
 
 
 _KEEP_CLEAR = 0.3  # clutter objects keep this far from surfaces and the path [m]
@@ -75,14 +75,7 @@ def clutter_scatterers(
 
 def _clearance(xy: np.ndarray, segments: Segments, path_xy: np.ndarray) -> np.ndarray:
     d = np.min(np.linalg.norm(xy[:, None] - path_xy[None, ::5], axis=-1), axis=1)
-    if len(segments):
-        ab = segments.b - segments.a
-        t = np.clip(
-            np.einsum('pwj,wj->pw', xy[:, None] - segments.a[None], ab) / np.sum(ab * ab, 1), 0, 1
-        )
-        closest = segments.a[None] + t[..., None] * ab[None]
-        d = np.minimum(d, np.min(np.linalg.norm(xy[:, None] - closest, axis=-1), axis=1))
-    return d
+    return np.minimum(d, distance_to_segments(xy, segments))
 
 
 def add_noise(frame: np.ndarray, effects: Effects, rng: np.random.Generator) -> np.ndarray:

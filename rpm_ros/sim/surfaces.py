@@ -261,6 +261,18 @@ def crossings(
     return t, hit
 
 
+def distance_to_segments(xy: np.ndarray, segments: Segments) -> np.ndarray:
+    """Distance of each point ``xy`` (P, 2) to the nearest segment [m] (P,); inf without any."""
+    if not len(segments):
+        return np.full(len(xy), np.inf)
+    ab = segments.b - segments.a
+    t = np.clip(
+        np.einsum('pwj,wj->pw', xy[:, None] - segments.a[None], ab) / np.sum(ab * ab, 1), 0, 1
+    )
+    closest = segments.a[None] + t[..., None] * ab[None]
+    return np.min(np.linalg.norm(xy[:, None] - closest, axis=-1), axis=1)
+
+
 def first_hit(
     origins: np.ndarray, ends: np.ndarray, segments: Segments, exclude: np.ndarray | None = None
 ) -> np.ndarray:
