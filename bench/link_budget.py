@@ -1,35 +1,34 @@
 """
 The simulator's noise against the cascade's link budget.
 
-A flat metal wall square to the radar's boresight is simulated without noise at each range; its
-per-sample power, over the first frame's samples and channels, against the complex noise of
-``noise_std`` per I and Q is its SNR in the simulator. The link budget of
+A flat metal wall square to the radar's boresight is simulated without noise at each range; the
+per-sample power its paths carry (on average over its surface's speckle), against the complex
+noise of ``noise_std`` per I and Q, is its SNR in the simulator. The link budget of
 :mod:`rpm_ros.sim.link_budget` (TI's stated detection range for the board, TI's CFAR threshold,
 the radar equation) gives the SNR a real wall of metal there has; the ``noise_std`` at which the
 two agree is printed per range, with the antenna gain the reference design implies.
 
-    .venv/bin/python bench/link_budget.py [--ranges 1,2,3,4,6,8]
+    .venv/bin/python bench/link_budget.py [--ranges 1,2,3,4,6,8] [--seeds 16]
 """
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
-import tempfile
 
 import numpy as np
-from rpm_ros.radar.capture import Capture
 from rpm_ros.sim import link_budget as lb
-from rpm_ros.sim.run import simulate
+from rpm_ros.sim.returns import radar_returns
+from rpm_ros.sim.run import plan
 from rpm_ros.sim.scene import parse_scene
 from rpm_ros.sim.scene_model import Effects
+from rpm_ros.sim.surfaces import scene_segments, surface_scatterers
 
 
-def wall_scene(range_m: float) -> dict:
+def wall_scene(range_m: float, seed: int = 1) -> dict:
     """Return a radar looking +y at a 3.2 m metal wall ``range_m`` [m] away, nothing else."""
     return {
         'name': 'metal_wall',
-        'seed': 1,
+        'seed': seed,
         'walls': [{'points': [[-1.5, range_m], [1.7, range_m]], 'material': 'metal'}],
         'trajectory': {'waypoints': [[0, 0], [0.2, 0]], 'speed': 0.5},
         'radars': [{'name': 'radar0', 'extrinsic': {'xyz': [0, 0, 0], 'rpy': [0, 0, 90]}}],
@@ -40,22 +39,32 @@ def wall_scene(range_m: float) -> dict:
     }
 
 
-def simulated_power(range_m: float, folder: Path) -> tuple[float, float, float]:
-    """Return the wall's mean per-sample power [counts^2], sample rate [Hz], frequency [Hz]."""
-    out = folder / f'wall_{range_m:g}'
-    simulate(parse_scene(wall_scene(range_m)), out, duration=0.3, loops=1)
-    cap = Capture(out / 'radar0')
-    frame = np.asarray(cap.frame(0))
-    return (
-        float(np.mean(np.abs(frame) ** 2)),
-        cap.profile.sample_rate,
-        cap.profile.centre_sample_freq,
-    )
+def simulated_power(range_m: float, seeds: int) -> tuple[float, float, float]:
+    """
+    Return the wall's per-sample power [counts^2], sample rate [Hz], frequency [Hz].
+
+    The power the simulator's frames hold on average over the speckle of the wall's surface:
+    the sum of its paths' powers, averaged over ``seeds`` draws of its scatterers (one frame's
+    per-sample power scatters a few dB about it: its patches add with random phases).
+    """
+    powers = []
+    for seed in range(1, seeds + 1):
+        scene = parse_scene(wall_scene(range_m, seed))
+        profile = plan(scene, 0.3, 1).profile
+        segments = scene_segments(scene)
+        scat = surface_scatterers(segments, np.random.default_rng([seed, 1]))
+        found = radar_returns(
+            np.zeros(3), np.array([0.0, 1.0]), scat, segments, scene.effects,
+            profile.max_range, profile.centre_sample_freq,
+        )
+        powers.append(float(np.sum(np.abs(found.amplitude) ** 2)))
+    return float(np.mean(powers)), profile.sample_rate, profile.centre_sample_freq
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--ranges', default='1,2,3,4,6,8', help='wall ranges [m], comma-separated')
+    ap.add_argument('--seeds', type=int, default=16, help='speckle draws averaged per range')
     args = ap.parse_args()
     ref = lb.REFERENCE
     snr_det = lb.detection_snr_per_sample_db(ref['cfar_k0'], ref['samples'], ref['chirps'])
@@ -74,14 +83,13 @@ def main() -> None:
           '| noise_std for the link budget [ADC counts] |')
     print('|---|---|---|---|')
     figures = {'noise_std_default': f'{noise_std:g}'}
-    with tempfile.TemporaryDirectory() as tmp:
-        for r in [float(v) for v in args.ranges.split(',')]:
-            power, fs, freq = simulated_power(r, Path(tmp))
-            simulated = 10 * np.log10(power / (2 * noise_std**2))
-            link = lb.mirror_snr_per_sample_db(c, r, fs, freq)
-            matching = np.sqrt(power / (2 * 10 ** (link / 10)))
-            print(f'| {r:g} | {simulated:.1f} | {link:.1f} | {matching:.1f} |', flush=True)
-            figures[f'noise_std_link_{r:g}m'] = f'{matching:.1f}'
+    for r in [float(v) for v in args.ranges.split(',')]:
+        power, fs, freq = simulated_power(r, args.seeds)
+        simulated = 10 * np.log10(power / (2 * noise_std**2))
+        link = lb.mirror_snr_per_sample_db(c, r, fs, freq)
+        matching = np.sqrt(power / (2 * 10 ** (link / 10)))
+        print(f'| {r:g} | {simulated:.1f} | {link:.1f} | {matching:.1f} |', flush=True)
+        figures[f'noise_std_link_{r:g}m'] = f'{matching:.1f}'
     print(' '.join(f'{k}={v}' for k, v in figures.items()))
 
 

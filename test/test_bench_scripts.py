@@ -63,7 +63,8 @@ def test_link_budget_bench_prints_the_noise_that_matches_the_link_budget_per_ran
     keys = _last_line_keys(out)
     assert 'reference design: 10 m^2 at 150 m' in out and '| 4 |' in out
     assert float(keys['noise_std_default']) > 0
-    assert float(keys['noise_std_link_2m']) > 0 and float(keys['noise_std_link_4m']) > 0
+    two, four = float(keys['noise_std_link_2m']), float(keys['noise_std_link_4m'])
+    assert two > 0 and four == pytest.approx(two, rel=0.1)  # walls in height: one level
 
 
 def test_pipeline_bench_runs_the_real_time_setting_offline_in_one_process_and_in_one_per_node(

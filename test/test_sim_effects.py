@@ -263,8 +263,9 @@ def test_a_wall_seen_square_on_comes_back_at_twice_its_range_via_the_radars_own_
     half_path = 0.5 * (np.linalg.norm(src, axis=1) + np.linalg.norm(img, axis=1))
     np.testing.assert_allclose(half_path, 0.5 * (np.hypot(src[:, 0], 2) + np.hypot(src[:, 0], 6)))
     # the ghost's field against the same patch's direct one, by the image method: the face's
-    # reflectivity, the wall's coherent reflection, the pattern on the bounced leg and the
-    # spreading of that leg over 3 R instead of R
+    # reflectivity, the wall's coherent reflection, the pattern on the bounced leg, the
+    # spreading of that leg over 3 R instead of R, and the wall's column over the path's Fresnel
+    # zone (stationary phase of exp(-j k z^2 (1 / r1 + 1 / r2) / 2) against the direct 2 / R)
     direct = {
         tuple(np.round(p[:2], 9)): x
         for p, x in zip(on.a[: on.n_direct], on.amplitude[: on.n_direct])
@@ -276,9 +277,11 @@ def test_a_wall_seen_square_on_comes_back_at_twice_its_range_via_the_radars_own_
         0.5 * ament_factor(MATERIALS['metal'].roughness_mm, cos_img, 78.0e9)
         * antenna_pattern(cos_img) / antenna_pattern(2.0 / np.hypot(s, 2.0))
         * np.hypot(s, 2.0) / np.hypot(s, 6.0)
+        * np.sqrt((1 / np.hypot(s, 2.0) + 1 / np.hypot(s, 2.0))
+                  / (1 / np.hypot(s, 2.0) + 1 / np.hypot(s, 6.0)))
     )
     np.testing.assert_allclose(ratio, by_hand, rtol=1e-9)
-    assert by_hand.max() == pytest.approx(0.5 / 3, rel=0.01)
+    assert by_hand.max() == pytest.approx(0.5 / 3 * np.sqrt(1.5), rel=0.01)
     narrow, g = _ghosts_of(wall, face_width=0.05)
     keep = np.abs(narrow.a[g, 1] - 6.0) < 1e-9
     assert 0 < keep.sum() and np.abs(narrow.b[g][keep, 0]).max() <= 0.0375 + 1e-9

@@ -246,7 +246,9 @@ def test_the_roughness_scale_moves_a_walls_return_between_its_mirror_and_its_dif
     origin, boresight = np.zeros(3), np.array([0.0, 1.0])
 
     def seen(scale):
-        quiet = Effects(noise_std=0.0, multipath=False, roughness_scale=scale)
+        quiet = Effects(  # the patch alone (its column in height: test_sim_height)
+            noise_std=0.0, multipath=False, roughness_scale=scale, vertical_extent=False
+        )
         found = radar_returns(origin, boresight, scat, segments, quiet, 15.0)
         return found.a[:found.n_direct], found.amplitude[:found.n_direct]
 

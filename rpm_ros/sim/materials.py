@@ -114,20 +114,23 @@ def backscatter(
     freq_hz: float,
     patch_m: float,
     polarisation: str = 'te',
+    coherent_scale: np.ndarray | float = 1.0,
+    diffuse_scale: np.ndarray | float = 1.0,
 ) -> np.ndarray:
     """
     Return a wall patch's amplitude back to the radar per unit incident field [1].
 
-    ``|Gamma(theta)| (rho lobe(theta) + sqrt(1 - rho^2) D(theta))``: the coherent part in the
-    patch's specular lobe and the diffuse part in the Lambertian pattern; reflectivity applied
-    once, here.
+    ``|Gamma(theta)| (rho lobe(theta) c + sqrt(1 - rho^2) D(theta) d)``: the coherent part in
+    the patch's specular lobe and the diffuse part in the Lambertian pattern; reflectivity applied
+    once, here. ``coherent_scale`` c and ``diffuse_scale`` d [1]: what the patch's column adds to
+    each part (rpm_ros.sim.height; 1 for the patch alone).
     """
     gamma = np.abs(fresnel(material, cos_theta, freq_hz, polarisation))
     rho = ament_factor(material.roughness_mm, cos_theta, freq_hz)
     diffuse = np.sqrt(np.maximum(1.0 - rho**2, 0.0))
     return gamma * (
-        rho * specular_lobe(cos_theta, patch_m, freq_hz)
-        + diffuse * lambertian_backscatter(cos_theta, patch_m, freq_hz)
+        rho * specular_lobe(cos_theta, patch_m, freq_hz) * coherent_scale
+        + diffuse * lambertian_backscatter(cos_theta, patch_m, freq_hz) * diffuse_scale
     )
 
 

@@ -26,6 +26,7 @@ import numpy as np
 from rpm_ros.radar.antenna import antenna_pattern as pattern
 from rpm_ros.sim.ceiling import ceiling_returns, CeilingScatterers
 from rpm_ros.sim.echo import echo_amplitude, sight
+from rpm_ros.sim.height import bistatic_range, coherent_column, diffuse_column
 from rpm_ros.sim.materials import (
     ament_factor,
     backscatter,
@@ -35,6 +36,7 @@ from rpm_ros.sim.materials import (
     roughened,
 )
 from rpm_ros.sim.scene import Effects
+from rpm_ros.sim.scene_model import Ceiling
 from rpm_ros.sim.surfaces import (
     cover_transmission,
     first_hit,
@@ -76,12 +78,14 @@ def radar_returns(
     max_range: float,
     freq_hz: float = 78.0e9,
     above: CeilingScatterers | None = None,
+    room_height: float = Ceiling.height,
 ) -> Returns:
     """
     Return what a radar at ``origin`` (3,) [m] sees looking along ``boresight``.
 
     ``boresight``: (2,), a unit vector in the xy plane; ``freq_hz``: the chirp's centre [Hz];
-    ``above``: what hangs above the scan plane (rpm_ros.sim.ceiling), seen directly.
+    ``above``: what hangs above the scan plane (rpm_ros.sim.ceiling), seen directly;
+    ``room_height``: floor to ceiling [m], the height the surfaces stand (``vertical_extent``).
     """
     view = sight(scat.xyz, origin, boresight)
     keep = view.in_front(max_range)
@@ -112,15 +116,17 @@ def radar_returns(
     surf = surface[idx]
     mats = scat.material[idx]
     table = roughened(effects.roughness_scale)
+    view = view[idx]
+    coherent, diffuse = _columns(view.r, surf, effects, room_height)
     for m in np.unique(mats[surf]):
         sel = surf & (mats == m)
         if effects.fresnel:
             gain[sel] = backscatter(
-                table[m], cos_inc[idx][sel], freq_hz, scat.patch[idx][sel], effects.polarisation
+                table[m], cos_inc[idx][sel], freq_hz, scat.patch[idx][sel], effects.polarisation,
+                coherent[sel], diffuse[sel],
             )
-        else:
-            gain[sel] = _LEGACY[m].gain(cos_inc[idx][sel])
-    view = view[idx]
+        else:  # the ad-hoc table's lobe, as one coherent part
+            gain[sel] = _LEGACY[m].gain(cos_inc[idx][sel]) * coherent[sel]
     grazing = np.abs(view.rel[:, 2]) / view.r  # clutter below: the return grows with grazing
     gain[~surf] = np.maximum(grazing[~surf], 0.05)
     amp = echo_amplitude(effects.signal_scale, scat.strength[idx], gain, view, through)
@@ -138,6 +144,23 @@ def radar_returns(
     if not effects.multipath or direct.n_direct == 0:
         return direct
     return _with_ghosts(direct, origin, boresight, segments, effects, max_range, freq_hz)
+
+
+def _columns(
+    r: np.ndarray, surface: np.ndarray, effects: Effects, room_height: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return the column factors (coherent, diffuse) of returns at ranges ``r`` [m] (each (N,)).
+
+    Those of a surface's column between the floor and the ceiling (rpm_ros.sim.height) where
+    ``surface`` and ``vertical_extent``, 1 elsewhere (clutter, the patch alone).
+    """
+    coherent, diffuse = np.ones(len(r)), np.ones(len(r))
+    if effects.vertical_extent and np.any(surface):
+        z_low = effects.floor_height
+        coherent[surface] = coherent_column(r[surface])
+        diffuse[surface] = diffuse_column(r[surface], z_low, z_low + room_height)
+    return coherent, diffuse
 
 
 def _with_ghosts(
@@ -208,6 +231,10 @@ def _with_ghosts(
     base = direct.amplitude[top][p_idx] * spec * leg
     one = base * r_direct / r_image  # TX -> mirror -> q -> RX, and the reverse
     two = one * spec * leg * r_direct / r_image  # double bounce
+    if effects.vertical_extent:  # a surface's column over the longer path's Fresnel zone
+        column = direct.segment[top][p_idx] >= 0
+        one[column] *= np.sqrt(bistatic_range(r_image, r_direct)[column] / r_direct[column])
+        two[column] *= np.sqrt(r_image[column] / r_direct[column])
     src = q[p_idx]
     a = np.concatenate([direct.a, img, src, img])
     b = np.concatenate([direct.b, src, img, img])

@@ -35,7 +35,7 @@ from rpm_ros.sim.ceiling import ceiling_scatterers
 from rpm_ros.sim.fmcw import synthesize
 from rpm_ros.sim.ground_truth import build_ground_truth
 from rpm_ros.sim.returns import radar_returns
-from rpm_ros.sim.scene import RadarMount, Scene
+from rpm_ros.sim.scene import Ceiling, RadarMount, Scene
 from rpm_ros.sim.surfaces import first_hit, scene_segments, Segments, surface_scatterers
 from rpm_ros.sim.trajectory import body_poses, Path2D
 import yaml
@@ -364,6 +364,7 @@ def _frame(
         profile.max_range,
         profile.centre_sample_freq,
         above,
+        (scene.ceiling or Ceiling()).height,
     )
     a, b, amplitude = ret.a, ret.b, ret.amplitude
     if not scene.effects.faint_paths and scene.effects.noise_std > 0:

@@ -140,6 +140,7 @@ class Effects:
     face_ghost: bool = True  # radar-wall-radar ghost: a wall's return mirrored by the radar's face
     face_reflectivity: float = 0.5  # amplitude reflection of the radar's face [1] (a choice)
     face_width: float = 0.2  # width of that face in the scan plane [m] (the board's)
+    vertical_extent: bool = True  # surfaces stand floor to ceiling: returns sum their column
 
 
 @dataclass(frozen=True)
@@ -174,6 +175,6 @@ PRESETS = {
     'clean': {
         'fresnel': False, 'transmission': False, 'solid_mirrors': False, 'studs': False,
         'face_ghost': False, 'ceiling': False, 'faint_paths': True, 'residue_aoa_deg': 0.0,
-        'noise_std': 6.0,
+        'noise_std': 6.0, 'vertical_extent': False,
     },
 }
