@@ -8,7 +8,7 @@ noise of ``noise_std`` per I and Q, is its SNR in the simulator. The link budget
 the radar equation) gives the SNR a real wall of metal there has; the ``noise_std`` at which the
 two agree is printed per range, with the antenna gain the reference design implies.
 
-    .venv/bin/python bench/link_budget.py [--ranges 1,2,3,4,6,8] [--seeds 16]
+    .venv/bin/python bench/link_budget.py [--ranges 1,2,3,4,6,8] [--seeds 16] [--effect KEY=VALUE]
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 from rpm_ros.sim import link_budget as lb
 from rpm_ros.sim.returns import radar_returns
 from rpm_ros.sim.run import plan
-from rpm_ros.sim.scene import parse_scene
+from rpm_ros.sim.scene import parse_scene, with_effects
 from rpm_ros.sim.scene_model import Effects
 from rpm_ros.sim.surfaces import scene_segments, surface_scatterers
 
@@ -39,17 +39,20 @@ def wall_scene(range_m: float, seed: int = 1) -> dict:
     }
 
 
-def simulated_power(range_m: float, seeds: int) -> tuple[float, float, float]:
+def simulated_power(
+    range_m: float, seeds: int, effects: list[str] = ()
+) -> tuple[float, float, float]:
     """
     Return the wall's per-sample power [counts^2], sample rate [Hz], frequency [Hz].
 
     The power the simulator's frames hold on average over the speckle of the wall's surface:
     the sum of its paths' powers, averaged over ``seeds`` draws of its scatterers (one frame's
     per-sample power scatters a few dB about it: its patches add with random phases).
+    ``effects``: ``KEY=VALUE`` settings over the scene's, as ``rpm-ros simulate --effect``.
     """
     powers = []
     for seed in range(1, seeds + 1):
-        scene = parse_scene(wall_scene(range_m, seed))
+        scene = with_effects(parse_scene(wall_scene(range_m, seed)), list(effects))
         profile = plan(scene, 0.3, 1).profile
         segments = scene_segments(scene)
         scat = surface_scatterers(segments, np.random.default_rng([seed, 1]))
@@ -65,6 +68,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--ranges', default='1,2,3,4,6,8', help='wall ranges [m], comma-separated')
     ap.add_argument('--seeds', type=int, default=16, help='speckle draws averaged per range')
+    ap.add_argument('--effect', action='append', default=[], metavar='KEY=VALUE',
+                    help='a simulator effect over the default (repeatable)')
     args = ap.parse_args()
     ref = lb.REFERENCE
     snr_det = lb.detection_snr_per_sample_db(ref['cfar_k0'], ref['samples'], ref['chirps'])
@@ -84,7 +89,7 @@ def main() -> None:
     print('|---|---|---|---|')
     figures = {'noise_std_default': f'{noise_std:g}'}
     for r in [float(v) for v in args.ranges.split(',')]:
-        power, fs, freq = simulated_power(r, args.seeds)
+        power, fs, freq = simulated_power(r, args.seeds, args.effect)
         simulated = 10 * np.log10(power / (2 * noise_std**2))
         link = lb.mirror_snr_per_sample_db(c, r, fs, freq)
         matching = np.sqrt(power / (2 * 10 ** (link / 10)))
