@@ -83,11 +83,14 @@ def main() -> None:
             f'  the antenna gain it implies at 13 dBm and NF {nf:g} dB: '
             f'{lb.antenna_gain_dbi(c, 13.0, nf):.1f} dBi'
         )
-    noise_std = Effects().noise_std
+    # the wall's own scene is noiseless: the noise it is set against is the default's, or the
+    # one --effect names
+    noise_std = with_effects(parse_scene(wall_scene(1.0)), args.effect).effects.noise_std
+    noise_std = noise_std or Effects().noise_std
     print(f'\n| wall range [m] | simulated SNR at noise_std {noise_std:g} [dB] | link budget [dB] '
           '| noise_std for the link budget [ADC counts] |')
     print('|---|---|---|---|')
-    figures = {'noise_std_default': f'{noise_std:g}'}
+    figures = {'noise_std': f'{noise_std:g}'}
     for r in [float(v) for v in args.ranges.split(',')]:
         power, fs, freq = simulated_power(r, args.seeds, args.effect)
         simulated = 10 * np.log10(power / (2 * noise_std**2))

@@ -62,7 +62,7 @@ def test_link_budget_bench_prints_the_noise_that_matches_the_link_budget_per_ran
     out = _bench('link_budget.py', '--ranges', '2,4')
     keys = _last_line_keys(out)
     assert 'reference design: 10 m^2 at 150 m' in out and '| 4 |' in out
-    assert float(keys['noise_std_default']) > 0
+    assert float(keys['noise_std']) > 0
     two, four = float(keys['noise_std_link_2m']), float(keys['noise_std_link_4m'])
     assert two > 0 and four == pytest.approx(two, rel=0.1)  # walls in height: one level
 
