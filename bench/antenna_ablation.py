@@ -5,7 +5,7 @@ One run mapped with the first 1, 2, 3 and all 4 cascade chips (``sar.devices``),
 ``sigma_a`` estimate, evaluated against the run's ground truth; writes ``ablation.md``,
 ``ablation.json`` and ``ablation.png`` (F-score, Chamfer distance and LoR against the chips used).
 
-    .venv/bin/python bench/antenna_ablation.py [--run RUN_DIR | --scene corridor --loops 8]
+    .venv/bin/python bench/antenna_ablation.py [--run RUN_DIR | --scene simple/corridor --loops 8]
         [--out out/ablation]
 """
 
@@ -30,7 +30,9 @@ def main() -> None:
         '--run',
         help='a run folder written by rpm-ros simulate (default: simulate --scene into OUT/sim)',
     )
-    ap.add_argument('--scene', default='corridor')
+    ap.add_argument(
+        '--scene', default='simple/corridor', help='a shipped scene: simple/corridor, lab, ...'
+    )
     ap.add_argument('--loops', type=int, default=8)
     ap.add_argument('--duration', type=float, help='simulate only the first S seconds')
     ap.add_argument('--pairs', type=int, default=200)

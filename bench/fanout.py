@@ -1,12 +1,12 @@
 """
-``rpm-ros compare`` of the three example scenes.
+``rpm-ros compare`` of the three simple example scenes.
 
 (simulation, mapping with SAR, RA and CFAR, evaluation) run serially (``--workers 1``, the
 reference) and on a local Dask cluster of ``--workers`` workers, in fresh folders each; prints each
 wall time, the speed-up, and whether the tables are the same to the last digit.
 
     .venv/bin/python bench/fanout.py [--duration 10] [--loops 8] [--workers 2]
-        [--scenes corridor,hall,square] [--out out/bench_fanout]
+        [--scenes simple/corridor,simple/hall,simple/square] [--out out/bench_fanout]
 """
 
 from __future__ import annotations
@@ -71,7 +71,8 @@ def main() -> None:
     ap.add_argument('--workers', type=int, default=2)
     ap.add_argument('--pairs', type=int, default=200)
     ap.add_argument(
-        '--scenes', default='corridor,hall,square', help='comma-separated example scenes'
+        '--scenes', default='simple/corridor,simple/hall,simple/square',
+        help='comma-separated shipped scenes (simple/: walls along the path)',
     )
     ap.add_argument('--out', default='out/bench_fanout')
     args = ap.parse_args()

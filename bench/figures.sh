@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 out=${1:-out/figures}
 run=$out/corridor
 rpm=.venv/bin/rpm-ros
-[ -f "$run/simulated.json" ] || $rpm simulate rpm_ros/data/scenes/corridor.yaml --out "$run" --loops 8 --no-bag --quiet \
+[ -f "$run/simulated.json" ] || $rpm simulate rpm_ros/data/scenes/simple/corridor.yaml --out "$run" --loops 8 --no-bag --quiet \
   --effect preset=clean
 $rpm map "$run" --out "$out/map" --sigma-a 50 --quiet
 $rpm compare "$run" --out "$out/compare" --set occupancy.sigma_a_rule=peak --quiet

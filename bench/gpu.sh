@@ -14,7 +14,7 @@ case "${1:-}" in
   prepare)
     rm -rf .gpu/run
     grep -qx '/.gpu/' .git/info/exclude 2>/dev/null || echo '/.gpu/' >> .git/info/exclude
-    $py -m rpm_ros.cli simulate rpm_ros/data/scenes/corridor.yaml --out .gpu/run --duration 1.5 \
+    $py -m rpm_ros.cli simulate rpm_ros/data/scenes/simple/corridor.yaml --out .gpu/run --duration 1.5 \
       --loops 4 --no-bag --quiet
     du -sh .gpu ;;
   run)
@@ -23,7 +23,7 @@ case "${1:-}" in
     $py bench/gpu_check.py --run .gpu/run --device cuda --loops 64 --frames 12 ;;
   dry-run)
     out=${2:-$(mktemp -d)}
-    [ -f "$out/run/params.yaml" ] || $py -m rpm_ros.cli simulate rpm_ros/data/scenes/corridor.yaml \
+    [ -f "$out/run/params.yaml" ] || $py -m rpm_ros.cli simulate rpm_ros/data/scenes/simple/corridor.yaml \
       --out "$out/run" --duration 0.4 --loops 2 --no-bag --quiet
     $py bench/backprojection.py --device cpu --loops 2 --repeat 1 --kernels eager,exact,grouped
     $py bench/gpu_check.py --run "$out/run" --device cpu --loops 2 --frames 2 ;;

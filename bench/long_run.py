@@ -57,7 +57,9 @@ def growth(minutes: np.ndarray, rss: np.ndarray, warm: float) -> tuple[float, fl
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
-    ap.add_argument('--scene', default=str(REPO / 'rpm_ros' / 'data' / 'scenes' / 'corridor.yaml'))
+    ap.add_argument(
+        '--scene', default=str(REPO / 'rpm_ros' / 'data' / 'scenes' / 'simple' / 'corridor.yaml')
+    )
     ap.add_argument(
         '--minutes', type=float, default=30.0, help='wall-clock length of the live run [min]'
     )

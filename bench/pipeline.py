@@ -121,7 +121,9 @@ def offline(sim: Path, out: Path, radars: list[str], backend: str) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
-    ap.add_argument('--scene', default=str(REPO / 'rpm_ros' / 'data' / 'scenes' / 'corridor.yaml'))
+    ap.add_argument(
+        '--scene', default=str(REPO / 'rpm_ros' / 'data' / 'scenes' / 'simple' / 'corridor.yaml')
+    )
     ap.add_argument('--duration', type=float, default=4.0, help='recorded seconds to simulate')
     ap.add_argument('--loops', type=int, default=64, help='chirp loops per frame (paper: 64)')
     ap.add_argument('--out', help='work folder (default: a temporary one, removed afterwards)')

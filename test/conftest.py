@@ -70,7 +70,7 @@ def corridor_run(tmp_path_factory):
     """Simulate 4 s of the example corridor at 4 loops and map it with the defaults."""
     from rpm_ros.cli import main as cli
 
-    scenes = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
+    scenes = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes' / 'simple'
     out = tmp_path_factory.mktemp('corridor')
     assert (
         cli(

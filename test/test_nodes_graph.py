@@ -15,7 +15,8 @@ from rpm_ros.cli import main as cli
 from rpm_ros.io.map_files import read_map_server, read_npz
 
 
-SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
+# the simple scenes (walls along the path, nothing behind them): quick runs of clean geometry
+SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes' / 'simple'
 FRAMES = 30
 
 

@@ -15,7 +15,8 @@ from rpm_ros.radar.capture import Capture
 import yaml
 
 
-SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
+# the simple scenes (walls along the path, nothing behind them): quick runs of clean geometry
+SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes' / 'simple'
 
 
 def test_evaluate_prints_the_documented_keys(corridor_run, capsys, tmp_path):

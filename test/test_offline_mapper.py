@@ -18,7 +18,8 @@ from rpm_ros.radar.capture import Capture
 import yaml
 
 
-SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
+# the simple scenes (walls along the path, nothing behind them): quick runs of clean geometry
+SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes' / 'simple'
 
 
 def test_map_folder_holds_every_documented_output(corridor_run):

@@ -9,7 +9,8 @@ from rpm_ros.io.map_files import read_map_server, read_npz
 import yaml
 
 
-SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
+# the simple scenes (walls along the path, nothing behind them): quick runs of clean geometry
+SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes' / 'simple'
 
 
 def _map(sim: Path, out: Path, backend: str, **sar) -> dict:

@@ -4,7 +4,8 @@ from pathlib import Path
 from rpm_ros.cli import main as cli
 
 
-SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
+# the simple scenes (walls along the path, nothing behind them): quick runs of clean geometry
+SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes' / 'simple'
 
 
 def _digest(folder: Path) -> dict:

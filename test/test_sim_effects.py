@@ -17,10 +17,11 @@ import yaml
 
 
 SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
+SIMPLE = SCENES / 'simple'  # walls along the path, nothing behind them
 
 
 def _scene(tmp_path, name='hall', **edits):
-    doc = yaml.safe_load((SCENES / f'{name}.yaml').read_text())
+    doc = yaml.safe_load((SIMPLE / f'{name}.yaml').read_text())
     for key, value in edits.items():
         section, _, field = key.partition('.')
         doc.setdefault(section, {})[field] = value

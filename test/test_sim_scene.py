@@ -1,3 +1,4 @@
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -6,29 +7,33 @@ from rpm_ros.errors import SceneError
 from rpm_ros.sim.ground_truth import build_ground_truth
 from rpm_ros.sim.run import check_path_clear, plan, simulate
 from rpm_ros.sim.scene import load_scene, parse_scene
-from rpm_ros.sim.surfaces import distance_to_segments, scene_segments, Segments
+from rpm_ros.sim.materials import MATERIALS
+from rpm_ros.sim.surfaces import crossings, distance_to_segments, scene_segments, Segments
 from rpm_ros.sim.trajectory import body_poses
 import yaml
 
 
 SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
+SIMPLE = SCENES / 'simple'  # walls along the path, nothing behind them
 
 
-def _doc(name='corridor'):
+def _doc(name='simple/corridor'):
     return yaml.safe_load((SCENES / f'{name}.yaml').read_text())
 
 
-SHIPPED = sorted(p.stem for p in SCENES.glob('*.yaml'))
+EXAMPLES = sorted(p.stem for p in SCENES.glob('*.yaml'))
+SHIPPED = EXAMPLES + sorted(f'simple/{p.stem}' for p in SIMPLE.glob('*.yaml'))
 
 
-def test_the_package_ships_its_five_example_scenes():
-    assert SHIPPED == ['corridor', 'hall', 'lab', 'office', 'square']
+def test_the_package_ships_five_example_scenes_and_three_simple_ones():
+    assert EXAMPLES == ['corridor', 'hall', 'lab', 'office', 'square']
+    assert SHIPPED[5:] == ['simple/corridor', 'simple/hall', 'simple/square']
 
 
 @pytest.mark.parametrize('name', SHIPPED)
 def test_example_scenes_load_with_a_path_clear_of_every_surface(name):
     scene = load_scene(SCENES / f'{name}.yaml')
-    assert scene.name == name and len(scene.radars) == 2
+    assert scene.name == name.removeprefix('simple/') and len(scene.radars) == 2
     path, segments = plan(scene).path, scene_segments(scene)
     check_path_clear(path, segments, name)  # raises where the path crosses one
     xy, _ = path.at(np.linspace(0.0, path.length, 200))
@@ -126,6 +131,66 @@ def test_missing_required_key_is_named():
         parse_scene(doc, 's.yaml')
 
 
+def _headings(path) -> np.ndarray:
+    """Heading of the path every 0.1 m [rad] (unwrapped)."""
+    xy, _ = path.at(np.arange(0.0, path.length, 0.1))
+    d = np.diff(xy, axis=0)
+    return np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+
+
+def _oblique_walls(scene, path, reach=4.0) -> list[str]:
+    """Walls with a segment 20-70 deg to a straight part of the path within ``reach`` [m]."""
+    xy, _ = path.at(np.arange(0.0, path.length, 0.1))
+    heading = _headings(path)
+    straight = np.abs(np.convolve(np.gradient(heading), np.ones(11), 'same')) < np.radians(1.0)
+    found = []
+    for k, wall in enumerate(scene.walls):
+        for p, q in zip(wall.points[:-1], wall.points[1:]):
+            one = _segments([p], [q])
+            near = (distance_to_segments(xy[:-1], one) < reach) & straight
+            angle = np.degrees(np.arctan2(q[1] - p[1], q[0] - p[0]) - heading[near])
+            angle = np.abs((angle + 90.0) % 180.0 - 90.0)  # 0-90 deg between two lines
+            if np.any((angle > 20.0) & (angle < 70.0)):
+                found.append(f'walls[{k}]')
+    return found
+
+
+def _rooms_behind(scene, path) -> int:
+    """Count of rays from the path through a drywall or glass wall that meet another surface."""
+    segments = scene_segments(replace(scene, effects=replace(scene.effects, studs=False)))
+    xy, _ = path.at(np.arange(0.0, path.length, 0.5))
+    ang = np.radians(np.arange(0.0, 360.0, 5.0))
+    ends = (xy[:, None] + 10.0 * np.stack([np.cos(ang), np.sin(ang)], 1)[None]).reshape(-1, 2)
+    t, hit = crossings(np.repeat(xy, len(ang), axis=0), ends, segments)
+    t = np.where(hit, t, np.inf)
+    first = np.argmin(t, axis=1)
+    seen = np.isfinite(t[np.arange(len(t)), first])
+    passes = seen & segments.is_wall[first] & np.isin(
+        np.array(list(MATERIALS))[segments.material[first]], ['drywall', 'glass']
+    )
+    label = np.array(segments.label)
+    behind = np.where(label[None, :] == label[first][:, None], np.inf, t).min(axis=1)
+    return int(np.sum(passes & np.isfinite(behind)))
+
+
+@pytest.mark.parametrize('name', EXAMPLES)
+def test_each_example_scene_holds_what_real_rooms_do(name):
+    scene = load_scene(SCENES / f'{name}.yaml')
+    path = plan(scene).path
+    assert scene.ceiling is not None and scene.ceiling.lights
+    assert _oblique_walls(scene, path), f'{name}: no wall oblique to the path'
+    assert _rooms_behind(scene, path) > 100, f'{name}: nothing behind its partitions'
+    assert np.degrees(np.ptp(_headings(path))) > 25.0, f'{name}: the path never turns'
+
+
+def test_the_simple_scenes_run_their_walls_along_the_path_with_nothing_behind():
+    for name in ('corridor', 'hall', 'square'):
+        scene = load_scene(SIMPLE / f'{name}.yaml')
+        assert not _oblique_walls(scene, plan(scene).path), name
+    scene = load_scene(SIMPLE / 'corridor.yaml')
+    assert _rooms_behind(scene, plan(scene).path) == 0
+
+
 def _gt(name):
     scene = load_scene(SCENES / f'{name}.yaml')
     p = plan(scene)
@@ -148,7 +213,7 @@ def _value(grid, world0, x, y):
 
 
 def test_corridor_ground_truth_matches_its_geometry():
-    scene, grid, world = _gt('corridor')
+    scene, grid, world = _gt('simple/corridor')
     for x in (2.0, 8.0, 14.0):
         assert _value(grid, world[0], x, 1.25) > 0.6  # wall cells (y = 1.2 lies on a cell edge)
         assert _value(grid, world[0], x, -1.25) > 0.6
@@ -158,14 +223,14 @@ def test_corridor_ground_truth_matches_its_geometry():
 
 
 def test_square_ground_truth_keeps_the_central_block_unknown():
-    scene, grid, world = _gt('square')
+    scene, grid, world = _gt('simple/square')
     assert np.isnan(_value(grid, world[0], 6.0, 5.0))  # inside the block: never seen
     assert _value(grid, world[0], 6.0, -0.5) < 0.3  # the loop corridor
     assert _value(grid, world[0], 6.0, 1.05) > 0.6  # the block's wall
 
 
 def test_hall_ground_truth_sees_the_furniture():
-    scene, grid, world = _gt('hall')
+    scene, grid, world = _gt('simple/hall')
     assert (
         _value(grid, world[0], 7.0, -1.3 + 0.35) > 0.6
         or _value(grid, world[0], 7.0, -1.3 + 0.25) > 0.6
@@ -176,7 +241,7 @@ def test_hall_ground_truth_sees_the_furniture():
 def test_simulating_into_a_folder_that_holds_a_run_is_refused_before_any_work(tmp_path):
     from rpm_ros.errors import ConfigError
 
-    scene = load_scene(SCENES / 'corridor.yaml')
+    scene = load_scene(SIMPLE / 'corridor.yaml')
     out = simulate(scene, tmp_path / 'run', duration=0.3, loops=1, radars=['radar0'])
     before = {p: p.stat().st_mtime_ns for p in out.rglob('*') if p.is_file()}
     left = r'params.yaml, odometry.csv, gt, run, simulated.json, radar0'
