@@ -17,7 +17,9 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*', 'bench']),
-    package_data={PACKAGE: ['data/scenes/*.yaml', 'data/scenes/simple/*.yaml', 'sar/backproject.c']},
+    package_data={
+        PACKAGE: ['data/scenes/*.yaml', 'data/scenes/simple/*.yaml', 'sar/backproject.c']
+    },
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml', 'LICENSE']),

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from rpm_ros.errors import SceneError
 from rpm_ros.sim.ground_truth import build_ground_truth
+from rpm_ros.sim.materials import MATERIALS
 from rpm_ros.sim.run import check_path_clear, plan, simulate
 from rpm_ros.sim.scene import load_scene, parse_scene
-from rpm_ros.sim.materials import MATERIALS
 from rpm_ros.sim.surfaces import crossings, distance_to_segments, scene_segments, Segments
 from rpm_ros.sim.trajectory import body_poses
 import yaml
