@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Remakes the figures in docs/figures/ from the example corridor (whole run, 8 chirp loops, both radars,
+# Remakes the figures in docs/figures/ from the simple corridor (whole run, 8 chirp loops, both radars,
 # the simulator's clean preset, sigma_a estimated with the peak rule, as docs/results.md's tables;
 # the overview at 50, inside every clean plateau):
 #   bash bench/figures.sh [WORK_DIR]      (default out/figures; about 15 minutes on 2 cores)

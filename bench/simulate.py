@@ -3,8 +3,8 @@ Simulator speed.
 
 The example corridor, 10 s, radar0 only, at 64 and 8 chirp loops (targets: under 5 minutes and
 under 1 minute on 2 cores), in the realistic physics and in the ``clean`` preset (the reference:
-the realistic physics may cost at most 1.5x its time), plus the factorised FMCW synthesis against
-a direct evaluation of the signal model in this process.
+the realistic physics may cost at most 1.5x its time), plus the factorised FMCW synthesis (the C
+kernel and the torch products) against a direct evaluation of the signal model in this process.
 
     .venv/bin/python bench/simulate.py [--loops 64 8] [--duration 10] [--scene office]
 
@@ -55,14 +55,18 @@ def synthesis_ratio() -> None:
     t0 = time.perf_counter()
     ref = direct(p, tx, rx, q, amp)
     t_ref = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    fast = synthesize(p, tx, rx, q, q, amp)
-    t_fast = time.perf_counter() - t0
-    err = np.abs(fast - ref).max() / np.abs(ref).max()
-    print(
-        f'synthesis, 2 loops x 800 scatterers: direct {t_ref:.2f} s, factorised {t_fast:.3f} s, '
-        f'ratio {t_ref / t_fast:.1f}x, max error {err:.1e} of peak'
-    )
+    figures = {}
+    for backend in ('torch', 'native'):
+        synthesize(p, tx, rx, q[:8], q[:8], amp[:8], backend=backend)  # builds, warms up
+        t0 = time.perf_counter()
+        fast = synthesize(p, tx, rx, q, q, amp, backend=backend)
+        figures[backend] = t_fast = time.perf_counter() - t0
+        err = np.abs(fast - ref).max() / np.abs(ref).max()
+        print(
+            f'synthesis, 2 loops x 800 scatterers: direct {t_ref:.2f} s, factorised '
+            f'({backend}) {t_fast:.3f} s, ratio {t_ref / t_fast:.1f}x, max error {err:.1e} of peak'
+        )
+    print(f'  the C kernel: {figures["torch"] / figures["native"]:.1f}x the torch products')
 
 
 def main() -> None:

@@ -5,9 +5,11 @@ The synthesised ADC samples obey the signal model of docs/method.md.
 """
 
 import numpy as np
+import pytest
 from rpm_ros.radar.antenna import rx_positions, tx_positions
 from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 from rpm_ros.radar.range_fft import bin_ranges, range_spectrum
+from rpm_ros.sar import native
 from rpm_ros.sim.fmcw import synthesize
 
 
@@ -17,21 +19,45 @@ def _static_antennas(profile):
     return tx, rx
 
 
-def test_synthesis_matches_the_signal_model_sample_by_sample():
-    p = ChirpProfile(num_loops=2)
+@pytest.mark.parametrize('samples', [256, 61])
+def test_the_c_synthesis_matches_the_signal_model_sample_by_sample(c_kernel_target, samples):
+    if not native.available():
+        pytest.skip(f'the C kernels do not build here: {native.build_error()}')
+    _matches_the_signal_model('native', samples)
+
+
+@pytest.mark.parametrize('samples', [256, 61])
+def test_the_torch_synthesis_matches_the_signal_model_sample_by_sample(samples):
+    _matches_the_signal_model('torch', samples)
+
+
+def _matches_the_signal_model(backend, samples):
+    p = ChirpProfile(num_loops=2, num_samples=samples)
     rng = np.random.default_rng(3)
     q = np.c_[rng.uniform(1, 8, (20, 2)), np.zeros(20)]
+    b = q + rng.normal(size=q.shape) * 0.3  # a bistatic leg, as a multipath bounce has
     amp = rng.normal(size=20) + 1j * rng.normal(size=20)
     tx = rng.normal(size=(2, 12, 3)) * 0.05
     rx = rng.normal(size=(2, 12, 16, 3)) * 0.05
-    out = synthesize(p, tx, rx, q, q, amp)
+    delay = rng.normal(size=(12, 16)) * 2e-11  # [s]
+    out = synthesize(p, tx, rx, q, b, amp, channel_delay=delay, backend=backend)
     m = np.arange(p.num_samples)
-    L = np.linalg.norm(tx[:, :, None, None] - q, axis=-1) + np.linalg.norm(
-        rx[:, :, :, None] - q, axis=-1
+    L = (
+        np.linalg.norm(tx[:, :, None, None] - q, axis=-1)
+        + np.linalg.norm(rx[:, :, :, None] - b, axis=-1)
+        + delay[None, :, :, None] * SPEED_OF_LIGHT
     )
     f = p.first_sample_freq + p.slope * m / p.sample_rate
     ref = np.einsum('p,lsrpm->lsrm', amp, np.exp(2j * np.pi * f * L[..., None] / SPEED_OF_LIGHT))
+    assert out.shape == ref.shape and out.dtype == np.complex64
     assert np.abs(out - ref).max() < 1e-4 * np.abs(ref).max()
+
+
+def test_an_unknown_synthesis_backend_is_named():
+    p = ChirpProfile(num_loops=1)
+    with pytest.raises(ValueError, match="backend must be one of .* found 'cuda'"):
+        synthesize(p, np.zeros((1, 12, 3)), np.zeros((1, 12, 16, 3)), np.ones((1, 3)),
+                   np.ones((1, 3)), np.ones(1), backend='cuda')
 
 
 def test_point_scatterer_peaks_at_its_range_with_the_geometric_phase_in_every_channel():

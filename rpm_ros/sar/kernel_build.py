@@ -185,6 +185,11 @@ def _build() -> ctypes.CDLL:
     dll.rpm_rows_times.restype = None
     dll.rpm_iq_to_complex.argtypes = [ptr, i64, i64, i64, ptr, ptr, ptr, i64, i64]
     dll.rpm_iq_to_complex.restype = None
+    f64 = ctypes.c_double
+    dll.rpm_synthesize.argtypes = [
+        ptr, i64, i64, i64, ptr, ptr, ptr, ptr, ptr, ptr, ptr, i64, f64, f64,
+    ]
+    dll.rpm_synthesize.restype = ctypes.c_int
     return dll
 
 

@@ -345,3 +345,44 @@ def backproject_grouped(
                 out,
             ),
         )
+
+
+MAX_SAMPLES = 4096  # SYN_MAX_SAMPLES in backproject.c
+
+
+def synthesize(
+    tx: np.ndarray,
+    rx: np.ndarray,
+    extra: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    mag: np.ndarray,
+    psi: np.ndarray,
+    n: int,
+    carrier: float,
+    beat: float,
+    threads: int = 1,
+) -> np.ndarray:
+    """
+    FMCW samples of C chirp-channels, complex64 (C, n) (``backproject.c``, rpm_synthesize).
+
+    ``tx``, ``rx`` (C, 3) and ``a``, ``b`` (P, 3) [m]; ``extra`` (C,) path added per channel [m];
+    ``mag`` (P,) [counts]; ``psi`` (P,) path phase [turns]; ``carrier`` [turns/m] and ``beat``
+    [turns per sample per m]. Chirp-channels are split between ``threads``.
+    """
+    dll = _loaded()
+    if not 1 <= n <= MAX_SAMPLES:
+        raise ValueError(f'synthesize: expected 1 to {MAX_SAMPLES} samples per chirp, found {n}')
+    tx, rx, extra, a, b, psi = (
+        np.ascontiguousarray(x, np.float64) for x in (tx, rx, extra, a, b, psi)
+    )
+    mag = np.ascontiguousarray(mag, np.float32)
+    out = np.empty((len(tx), n), np.complex64)
+    _run_parts(
+        _split(len(tx), threads),
+        lambda lo, hi: dll.rpm_synthesize(
+            out.ctypes.data, lo, hi, n, tx.ctypes.data, rx.ctypes.data, extra.ctypes.data,
+            a.ctypes.data, b.ctypes.data, mag.ctypes.data, psi.ctypes.data, len(a), carrier, beat,
+        ),
+    )
+    return out

@@ -11,9 +11,11 @@ with ``f_s`` the frequency at the first ADC sample. Paths are computed in
 float64 and the phase reduced in turns before float32 trigonometry.
 
 Speed: writing ``m = V u + v`` factorises ``exp(j 2 pi w m)`` into
-``exp(j 2 pi w V u) * exp(j 2 pi w v)``, so the sum over scatterers of every
-chirp-channel becomes one (U x P) @ (P x V) complex matrix product: exact,
-with ``U + V`` complex exponentials per scatterer instead of ``N``.
+``exp(j 2 pi w V u) * exp(j 2 pi w v)``: ``U + V`` complex exponentials per
+scatterer instead of ``N``, exact. The C kernel (``rpm_synthesize`` in
+``rpm_ros/sar/backproject.c``, one vector of ``V`` lanes per block of
+samples) sums them in one pass; without a C compiler the same sum runs as
+one (U x P) @ (P x V) complex matrix product per chirp-channel in torch.
 """
 
 from __future__ import annotations
@@ -22,7 +24,10 @@ import math
 
 import numpy as np
 from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
+from rpm_ros.sar import native
 import torch
+
+BACKENDS = ('auto', 'native', 'torch')
 
 
 def _split(n: int) -> tuple[int, int]:
@@ -39,6 +44,7 @@ def synthesize(
     amplitude: np.ndarray,
     channel_gain: np.ndarray | None = None,
     channel_delay: np.ndarray | None = None,
+    backend: str = 'auto',
 ) -> np.ndarray:
     """
     ADC samples of one frame, complex64 (loops, slots, rx, samples) [ADC counts].
@@ -47,26 +53,56 @@ def synthesize(
     slots, n_rx, 3) [m], each at its chirp's own time. ``a``/``b``: (P, 3)
     scatterer points seen by the TX/RX leg [m]; ``amplitude``: (P,) complex
     [counts]. ``channel_gain`` (slots, n_rx) complex and ``channel_delay``
-    (slots, n_rx) [s]: optional per-channel hardware mismatch.
+    (slots, n_rx) [s]: optional per-channel hardware mismatch. ``backend``: 'native' (the C
+    kernel), 'torch', or 'auto' (the C kernel where it builds).
     """
+    if backend not in BACKENDS:
+        raise ValueError(f'synthesize: backend must be one of {BACKENDS}, found {backend!r}')
     loops, slots, n_rx = rx.shape[:3]
     n = profile.num_samples
     out = np.zeros((loops, slots, n_rx, n), np.complex64)
     if len(a) == 0:
         return out
+    extra = np.zeros((slots, n_rx))
+    if channel_delay is not None:
+        extra = np.asarray(channel_delay, np.float64) * SPEED_OF_LIGHT  # [m]
+    amplitude = np.asarray(amplitude, np.complex128)
+    native_ok = n <= native.MAX_SAMPLES and native.available()
+    if backend == 'native' or (backend == 'auto' and native_ok):
+        tx_c = np.broadcast_to(np.asarray(tx, np.float64)[:, :, None, :], rx.shape).reshape(-1, 3)
+        out = native.synthesize(
+            tx_c,
+            np.asarray(rx, np.float64).reshape(-1, 3),
+            np.broadcast_to(extra[None], (loops, slots, n_rx)).reshape(-1),
+            a,
+            b,
+            np.abs(amplitude),
+            np.angle(amplitude) / (2 * np.pi),
+            n,
+            profile.first_sample_freq / SPEED_OF_LIGHT,
+            profile.slope / (SPEED_OF_LIGHT * profile.sample_rate),
+            torch.get_num_threads(),
+        ).reshape(loops, slots, n_rx, n)
+    else:
+        _torch_sum(profile, tx, rx, a, b, amplitude, extra, out)
+    if channel_gain is not None:
+        out *= np.asarray(channel_gain, np.complex64)[None, :, :, None]
+    return out
+
+
+def _torch_sum(profile, tx, rx, a, b, amplitude, extra, out) -> None:
+    """Write the sum over paths into ``out`` (loops, slots, rx, samples): torch matrix products."""
+    loops, slots, n_rx, n = out.shape
     U, V = _split(n)
     u_turns = torch.arange(U, dtype=torch.float32)[:, None] * V  # (U, 1)
     v_turns = torch.arange(V, dtype=torch.float32)  # (V,)
-    amplitude = np.asarray(amplitude, np.complex128)
     mag = torch.from_numpy(np.abs(amplitude).astype(np.float32))
     psi = torch.from_numpy((np.angle(amplitude) / (2 * np.pi)).astype(np.float64))
     a_t, b_t = (
         torch.from_numpy(np.asarray(a, np.float64)),
         torch.from_numpy(np.asarray(b, np.float64)),
     )
-    extra = torch.zeros(slots, n_rx, 1, dtype=torch.float64)
-    if channel_delay is not None:
-        extra = torch.from_numpy(np.asarray(channel_delay, np.float64) * SPEED_OF_LIGHT)[..., None]
+    extra = torch.from_numpy(np.asarray(extra, np.float64))[..., None]  # (S, R, 1) [m]
     carrier = profile.first_sample_freq / SPEED_OF_LIGHT  # [turns/m]
     beat = profile.slope / (SPEED_OF_LIGHT * profile.sample_rate)  # [turns/sample per m]
     for loop in range(loops):
@@ -86,6 +122,3 @@ def synthesize(
         imag = torch.bmm(xc, bs).add_(torch.bmm(xs, bc))
         block = torch.complex(real, imag).reshape(slots, n_rx, U * V)[..., :n]
         out[loop] = block.numpy()
-    if channel_gain is not None:
-        out *= np.asarray(channel_gain, np.complex64)[None, :, :, None]
-    return out
