@@ -2,8 +2,9 @@
 Simulator speed.
 
 The example corridor, 10 s, radar0 only, at 64 and 8 chirp loops (targets: under 5 minutes and
-under 1 minute on 2 cores), in the realistic physics and in the ``clean`` preset (the reference:
-the realistic physics may cost at most 1.5x its time), plus the factorised FMCW synthesis (the C
+under 1 minute on 2 cores), in the realistic physics and in the ``clean`` preset, the latter also
+with the torch synthesis (the reference: the simulator the ``clean`` preset reproduces; the
+realistic physics may cost at most 1.5x its time), plus the factorised FMCW synthesis (the C
 kernel and the torch products) against a direct evaluation of the signal model in this process.
 
     .venv/bin/python bench/simulate.py [--loops 64 8] [--duration 10] [--scene office]
@@ -79,15 +80,20 @@ def main() -> None:
     realistic = load_scene(SCENES / f'{args.scene}.yaml')
     clean = replace(realistic, effects=replace(realistic.effects, **PRESETS['clean']))
     figures = []
+    runs = (('clean, torch synthesis', clean, 'torch'), ('clean', clean, 'auto'),
+            ('realistic', realistic, 'auto'))
     for loops in args.loops:
         seconds = {}
-        for name, scene in (('clean', clean), ('realistic', realistic)):
+        for name, scene, synthesis in runs:
             out = Path(tempfile.mkdtemp(prefix=f'rpm_sim_{loops}_'))
             t0 = time.perf_counter()
-            simulate(scene, out, duration=args.duration, loops=loops, radars=['radar0'])
+            simulate(
+                scene, out, duration=args.duration, loops=loops, radars=['radar0'],
+                synthesis=synthesis,
+            )
             seconds[name] = elapsed = time.perf_counter() - t0
             shutil.rmtree(out)
-            target = TARGETS.get(loops) if args.scene == 'corridor' else None
+            target = TARGETS.get(loops) if (args.scene, name) == ('corridor', 'realistic') else None
             print(
                 f'{args.scene} {args.duration:g} s, radar0, {loops} loops, {name}: {elapsed:.1f} s'
                 + (
@@ -97,11 +103,17 @@ def main() -> None:
                 )
             )
         ratio = seconds['realistic'] / seconds['clean']
-        print(f'  realistic physics: {ratio:.2f}x the clean preset (at most 1.5x)')
+        reference = seconds['realistic'] / seconds['clean, torch synthesis']
+        print(
+            f'  realistic physics: {ratio:.2f}x the clean preset with the same synthesis; '
+            f'{reference:.2f}x the clean preset with the torch synthesis (at most 1.5x)'
+        )
         figures.append(
             f'loops{loops}_s={seconds["realistic"]:.1f} '
             f'loops{loops}_clean_s={seconds["clean"]:.1f} '
-            f'loops{loops}_realistic_vs_clean={ratio:.3f}'
+            f'loops{loops}_clean_torch_s={seconds["clean, torch synthesis"]:.1f} '
+            f'loops{loops}_realistic_vs_clean={ratio:.3f} '
+            f'loops{loops}_realistic_vs_clean_torch={reference:.3f}'
         )
     print(' '.join(figures))
 

@@ -4,6 +4,8 @@ The synthesised ADC samples obey the signal model of docs/method.md.
 (checked against direct numpy evaluation).
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from rpm_ros.radar.antenna import rx_positions, tx_positions
@@ -11,6 +13,9 @@ from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 from rpm_ros.radar.range_fft import bin_ranges, range_spectrum
 from rpm_ros.sar import native
 from rpm_ros.sim.fmcw import synthesize
+
+
+SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
 
 
 def _static_antennas(profile):
@@ -78,3 +83,26 @@ def test_point_scatterer_peaks_at_its_range_with_the_geometric_phase_in_every_ch
     expected = 4 * np.pi * p.centre_sample_freq * (d - d[0, 0]) / SPEED_OF_LIGHT
     err = np.angle(np.exp(1j * (measured - expected)))
     assert np.abs(err).max() < 0.05  # [rad]; the range gradient across the array is < 2 mm
+
+
+def test_a_run_synthesised_in_c_equals_the_torch_one_to_the_adc_count(tmp_path):
+    from rpm_ros.radar.capture import Capture
+    from rpm_ros.sim.run import simulate
+    from rpm_ros.sim.scene import load_scene
+
+    if not native.available():
+        pytest.skip(f'the C kernels do not build here: {native.build_error()}')
+    scene = load_scene(SCENES / 'office.yaml')  # rooms behind walls, ceiling, ghosts
+    frames = {}
+    for backend in ('native', 'torch'):
+        out = simulate(scene, tmp_path / backend, duration=0.25, loops=1, radars=['radar0'],
+                       write_bag=False, synthesis=backend)
+        capture = Capture(out / 'radar0')
+        frames[backend] = np.stack([capture.frame(i) for i in range(len(capture))])
+    c, t = frames['native'], frames['torch']
+    assert c.shape == t.shape and len(c) >= 1
+    signal = np.sqrt(np.mean(np.abs(t.astype(complex)) ** 2))
+    assert signal > 10.0  # counts: the frames hold the scene, not just quiet noise
+    diff = np.abs(c.astype(complex) - t.astype(complex))
+    assert diff.max() <= 1.5  # one int16 step in I or Q, where rounding falls either way
+    assert np.mean(diff > 0) < 0.05

@@ -141,13 +141,15 @@ def simulate(
     radars: list[str] | None = None,
     write_bag: bool = True,
     progress=None,
+    synthesis: str = 'auto',
 ) -> Path:
     """
     Write the run folder for ``scene`` into ``out``; returns ``out``.
 
     Refuses (before any work) a folder that already holds a run: its files
     would be overwritten piecemeal, and a radar or bag left from the older
-    run would read as part of the new one.
+    run would read as part of the new one. ``synthesis``: the FMCW synthesis
+    backend (:func:`rpm_ros.sim.fmcw.synthesize`: auto, native or torch).
     """
     out = Path(out)
     p = plan(scene, duration, loops, radars)
@@ -187,7 +189,7 @@ def simulate(
     _write_trajectory(out / GT_FOLDER, p, scene)
     bag = RunBagWriter(out / BAG_FOLDER) if write_bag else None
     try:
-        _record(scene, p, segments, (scatterers, above), odom, out, bag, progress)
+        _record(scene, p, segments, (scatterers, above), odom, out, bag, progress, synthesis)
     finally:
         if bag is not None:
             bag.close()
@@ -261,7 +263,9 @@ def _odometry(scene: Scene, p: Plan) -> list[tuple[float, np.ndarray]]:
     return list(zip(stamps.tolist(), poses))
 
 
-def _record(scene, p: Plan, segments, scatterers, odom, out: Path, bag, progress) -> None:
+def _record(
+    scene, p: Plan, segments, scatterers, odom, out: Path, bag, progress, synthesis='auto'
+) -> None:
     profile = p.profile
     period = profile.frame_period
     n_frames = (
@@ -304,7 +308,8 @@ def _record(scene, p: Plan, segments, scatterers, odom, out: Path, bag, progress
                 continue
             k, mount, true_starts, stamps, mismatch = states[name]
             frame = _frame(
-                scene, p, mount, k, i, float(true_starts[i]), segments, scatterers, mismatch
+                scene, p, mount, k, i, float(true_starts[i]), segments, scatterers, mismatch,
+                synthesis,
             )
             board_us = BOARD_T0_US + int(round((stamps[i] - stamps[0]) * 1e6))
             iq = writers[name].write(frame, board_time_us=board_us)
@@ -341,7 +346,8 @@ def _mismatch(scene: Scene, k: int, folder: Path, profile: ChirpProfile):
 
 
 def _frame(
-    scene, p: Plan, mount, k: int, i: int, t_start: float, segments, scatterers, mismatch
+    scene, p: Plan, mount, k: int, i: int, t_start: float, segments, scatterers, mismatch,
+    synthesis: str = 'auto',
 ) -> np.ndarray:
     """
     One frame of raw ADC for radar ``mount`` starting at true time ``t_start``.
@@ -372,7 +378,7 @@ def _frame(
         loud = np.abs(amplitude) >= faint_amplitude(scene.effects.noise_std, samples)
         a, b, amplitude = a[loud], b[loud], amplitude[loud]
     gain, delay = mismatch if mismatch is not None else (None, None)
-    frame = synthesize(profile, tx, rx, a, b, amplitude, gain, delay)
+    frame = synthesize(profile, tx, rx, a, b, amplitude, gain, delay, backend=synthesis)
     return fx.add_noise(frame, scene.effects, np.random.default_rng([scene.seed, 5, k, i]))
 
 
