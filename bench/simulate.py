@@ -93,7 +93,8 @@ def main() -> None:
             )
             seconds[name] = elapsed = time.perf_counter() - t0
             shutil.rmtree(out)
-            target = TARGETS.get(loops) if (args.scene, name) == ('corridor', 'realistic') else None
+            timed = (args.scene, name) == ('corridor', 'realistic')
+            target = TARGETS.get(loops) if timed else None
             print(
                 f'{args.scene} {args.duration:g} s, radar0, {loops} loops, {name}: {elapsed:.1f} s'
                 + (
