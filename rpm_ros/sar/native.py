@@ -1,5 +1,8 @@
 """
-The CPU back-projection kernels in C (``backproject.c``), split over threads.
+The CPU kernels in C (``backproject.c``), split over threads.
+
+Back-projection, exact and grouped, the range FFT's preparation, int16 samples to complex, and
+the simulator's FMCW synthesis (:func:`synthesize`).
 
 The library is built once with the system C compiler (rpm_ros.sar.kernel_build: cached per source,
 flags, compiler and CPU). Cells are split between ``torch.get_num_threads()`` threads; ctypes
