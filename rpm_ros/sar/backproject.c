@@ -583,7 +583,10 @@ int rpm_synthesize(float *out, int64_t c_begin, int64_t c_end, int64_t n, const 
     const int64_t padded = (blocks + SYN_LANES - 1) / SYN_LANES * SYN_LANES;  /* block starts, whole vectors */
     float acc_re[SYN_MAX_SAMPLES], acc_im[SYN_MAX_SAMPLES];
     float start[SYN_BLOCKS + SYN_LANES], start_sin[SYN_BLOCKS + SYN_LANES], start_cos[SYN_BLOCKS + SYN_LANES];
-    float lane[SYN_LANES], lane_sin[SYN_LANES], lane_cos[SYN_LANES];
+    float lane[SYN_LANES];
+#ifndef VW
+    float lane_sin[SYN_LANES], lane_cos[SYN_LANES];
+#endif
     for (int64_t k = blocks; k < padded; k++) start[k] = 0.0f;
     for (int64_t c = c_begin; c < c_end; c++) {
         for (int64_t m = 0; m < blocks * SYN_LANES; m++) acc_re[m] = acc_im[m] = 0.0f;
@@ -649,7 +652,5 @@ int rpm_synthesize(float *out, int64_t c_begin, int64_t c_end, int64_t n, const 
             o[2 * m + 1] = acc_im[m];
         }
     }
-    (void)lane_sin;
-    (void)lane_cos;
     return 0;
 }

@@ -60,13 +60,16 @@ def synthesize(
         raise ValueError(f'synthesize: backend must be one of {BACKENDS}, found {backend!r}')
     loops, slots, n_rx = rx.shape[:3]
     n = profile.num_samples
-    out = np.zeros((loops, slots, n_rx, n), np.complex64)
     if len(a) == 0:
-        return out
+        return np.zeros((loops, slots, n_rx, n), np.complex64)
     extra = np.zeros((slots, n_rx))
     if channel_delay is not None:
         extra = np.asarray(channel_delay, np.float64) * SPEED_OF_LIGHT  # [m]
     amplitude = np.asarray(amplitude, np.complex128)
+    mag = np.abs(amplitude).astype(np.float32)  # [counts]
+    psi = np.angle(amplitude) / (2 * np.pi)  # [turns]
+    carrier = profile.first_sample_freq / SPEED_OF_LIGHT  # [turns/m]
+    beat = profile.slope / (SPEED_OF_LIGHT * profile.sample_rate)  # [turns/sample per m]
     native_ok = n <= native.MAX_SAMPLES and native.available()
     if backend == 'native' or (backend == 'auto' and native_ok):
         tx_c = np.broadcast_to(np.asarray(tx, np.float64)[:, :, None, :], rx.shape).reshape(-1, 3)
@@ -76,35 +79,39 @@ def synthesize(
             np.broadcast_to(extra[None], (loops, slots, n_rx)).reshape(-1),
             a,
             b,
-            np.abs(amplitude),
-            np.angle(amplitude) / (2 * np.pi),
+            mag,
+            psi,
             n,
-            profile.first_sample_freq / SPEED_OF_LIGHT,
-            profile.slope / (SPEED_OF_LIGHT * profile.sample_rate),
+            carrier,
+            beat,
             torch.get_num_threads(),
         ).reshape(loops, slots, n_rx, n)
     else:
-        _torch_sum(profile, tx, rx, a, b, amplitude, extra, out)
+        out = np.zeros((loops, slots, n_rx, n), np.complex64)
+        _torch_sum(tx, rx, a, b, mag, psi, extra, carrier, beat, out)
     if channel_gain is not None:
         out *= np.asarray(channel_gain, np.complex64)[None, :, :, None]
     return out
 
 
-def _torch_sum(profile, tx, rx, a, b, amplitude, extra, out) -> None:
-    """Write the sum over paths into ``out`` (loops, slots, rx, samples): torch matrix products."""
+def _torch_sum(tx, rx, a, b, mag, psi, extra, carrier, beat, out) -> None:
+    """
+    Write the sum over paths into ``out`` (loops, slots, rx, samples): torch matrix products.
+
+    ``mag`` [counts], ``psi`` [turns] (P,); ``extra`` (slots, rx) [m]; ``carrier`` [turns/m],
+    ``beat`` [turns per sample per m].
+    """
     loops, slots, n_rx, n = out.shape
     U, V = _split(n)
     u_turns = torch.arange(U, dtype=torch.float32)[:, None] * V  # (U, 1)
     v_turns = torch.arange(V, dtype=torch.float32)  # (V,)
-    mag = torch.from_numpy(np.abs(amplitude).astype(np.float32))
-    psi = torch.from_numpy((np.angle(amplitude) / (2 * np.pi)).astype(np.float64))
+    mag = torch.from_numpy(mag)
+    psi = torch.from_numpy(np.asarray(psi, np.float64))
     a_t, b_t = (
         torch.from_numpy(np.asarray(a, np.float64)),
         torch.from_numpy(np.asarray(b, np.float64)),
     )
     extra = torch.from_numpy(np.asarray(extra, np.float64))[..., None]  # (S, R, 1) [m]
-    carrier = profile.first_sample_freq / SPEED_OF_LIGHT  # [turns/m]
-    beat = profile.slope / (SPEED_OF_LIGHT * profile.sample_rate)  # [turns/sample per m]
     for loop in range(loops):
         t = torch.from_numpy(np.array(tx[loop], np.float64))  # (S, 3)
         r = torch.from_numpy(np.array(rx[loop], np.float64))  # (S, R, 3)
