@@ -108,14 +108,14 @@ def main() -> None:
                 doppler_oversample=args.doppler_oversample,
             )
         )
-        sar.integrate(spec, txf, rxf, mid, profile)  # warm-up (and compile)
+        sar.integrate(spec, txf, rxf, mid, profile, layout=rx.shape[1:3])  # warm-up (and compile)
         times = []
         for _ in range(args.repeat):
             sar.sum.clear(), sar.count.clear()
             if args.device == 'cuda':
                 torch.cuda.synchronize()
             t0 = time.perf_counter()
-            sar.integrate(spec, txf, rxf, mid, profile)
+            sar.integrate(spec, txf, rxf, mid, profile, layout=rx.shape[1:3])
             if args.device == 'cuda':
                 torch.cuda.synchronize()
             times.append(time.perf_counter() - t0)

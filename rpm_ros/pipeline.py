@@ -196,7 +196,12 @@ class Mapper:
         n = spectrum.shape[0] * spectrum.shape[1] * spectrum.shape[2]
         mid = mid_frame_pose(radar_poses)
         self.last_cells = self.sar.integrate(
-            spectrum.reshape(n, -1), tx.reshape(n, 3), rx.reshape(n, 3), mid, setup.profile
+            spectrum.reshape(n, -1),
+            tx.reshape(n, 3),
+            rx.reshape(n, 3),
+            mid,
+            setup.profile,
+            layout=spectrum.shape[1:3],
         )
         self.stats.frames[radar] += 1
         return Pending(

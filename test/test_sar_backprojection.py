@@ -267,6 +267,88 @@ def test_c_kernel_matches_float64_back_projection_over_every_phase_and_bin(c_ker
             )
 
 
+def _moving_array(speed: float, loops: int = 3):
+    """
+    TX and RX positions (loops, 12, 16, 3) of the cascade's array at every chirp, frame-local.
+
+    The radar drives at ``speed`` [m/s] along x while turning at 1 rad/s.
+    """
+    profile = ChirpProfile(num_loops=loops)
+    t = profile.chirp_start_times() - profile.chirp_start_times().mean()
+    poses = transform(
+        rot_z(np.pi / 2 + 1.0 * t), np.stack([speed * t, np.zeros_like(t), np.zeros_like(t)], -1)
+    )
+    rx = apply(poses[:, :, None], rx_positions())
+    tx = np.broadcast_to(apply(poses, tx_positions())[:, :, None], rx.shape)
+    return tx.reshape(-1, 3).astype(np.float32), rx.reshape(-1, 3).astype(np.float32)
+
+
+def _float64_back_projection(spec, tx, rx, cells, inv_bin, turns):
+    d = 0.5 * (
+        np.linalg.norm(tx[:, None].astype(float) - cells[None], axis=-1)
+        + np.linalg.norm(rx[:, None].astype(float) - cells[None], axis=-1)
+    )
+    k = d * inv_bin
+    k0 = np.floor(k).astype(int)
+    valid = k0 <= spec.shape[1] - 2
+    k0c = np.where(valid, k0, 0)
+    rows = np.arange(len(spec))[:, None]
+    s = spec[rows, k0c] + (k - k0) * (spec[rows, k0c + 1] - spec[rows, k0c])
+    return (np.where(valid, s, 0) * np.exp(-2j * np.pi * turns * d)).sum(0)
+
+
+def test_c_kernel_sharing_each_antennas_distance_over_a_loop_stays_exact_to_float32(
+    c_kernel_target,
+):
+    """
+    The legs computed once per loop (RX interpolated over the slots) against float64.
+
+    A radar driving at 1 m/s while turning takes the shared path; at 8 m/s the chord error of
+    the interpolation would pass its tolerance, so every leg is computed exactly; where the TX
+    differs between the RX of a slot, every channel is. Each matches float64 back-projection.
+    """
+    from rpm_ros.sar import native
+
+    rng = np.random.default_rng(5)
+    n_q = 613
+    r, az = rng.uniform(0.2, 4.0, n_q), rng.uniform(-np.pi / 2, np.pi / 2, n_q)
+    cells = np.c_[r * np.cos(az + np.pi / 2), r * np.sin(az + np.pi / 2), np.full(n_q, -0.1)]
+    cells = cells.astype(np.float32)
+    inv_bin, turns = 1 / 0.03, 2 * 78.3e9 / 299_792_458.0
+    for speed, shared in ((1.0, (3, 12, 16)), (8.0, (36, 1, 16)), (1.0, (576, 1, 1))):
+        tx, rx = _moving_array(speed)
+        if shared[2] == 1:
+            tx = tx + rng.normal(scale=1e-3, size=tx.shape).astype(np.float32)
+        assert native.channel_layout(tx, rx, (12, 16), 0.2) == shared
+        spec = (rng.standard_normal((len(tx), 160)) + 1j * rng.standard_normal((len(tx), 160)))
+        spec = spec.astype(np.complex64)
+        reference = _float64_back_projection(spec, tx, rx, cells, inv_bin, turns)
+        got = native.backproject(spec, tx, rx, cells, inv_bin, turns, threads=2, layout=(12, 16))
+        ser = 10 * np.log10(np.sum(np.abs(reference) ** 2) / np.sum(np.abs(got - reference) ** 2))
+        assert ser > 60, f'{c_kernel_target}, {speed} m/s, layout {shared}: SER {ser:.1f} dB'
+
+
+def test_the_slot_interpolation_bound_is_the_chord_error_of_a_straight_pass():
+    """A straight pass past a point: the RX leg's chord error is D^2 / (8 d) at closest approach."""
+    from rpm_ros.sar import native
+
+    slots, d, shift = 12, 0.05, 0.6e-3  # 0.6 mm in a loop, 5 cm from the nearest cell
+    x = np.linspace(-shift / 2, shift / 2, slots)
+    rx = np.zeros((1, slots, 1, 3))
+    rx[..., 0] = x[None, :, None]
+    leg = np.hypot(x, d)
+    chord = leg[0] + (leg[-1] - leg[0]) * np.arange(slots) / (slots - 1)
+    worst = float(np.abs(chord - leg).max())  # at the middle, where the pass is closest
+    assert worst == pytest.approx(shift**2 / (8 * d), rel=0.05)
+    tx = np.zeros_like(rx)
+    ok = np.sqrt(8 * d * native.SLOT_TOLERANCE_M)  # the displacement at the tolerance
+    for shift_m, expected in ((0.9 * ok, (1, slots, 1)), (1.1 * ok, (slots, 1, 1))):
+        rx[..., 0] = np.linspace(-shift_m / 2, shift_m / 2, slots)[None, :, None]
+        reach = float(np.abs(rx).max() * np.sqrt(3.0))
+        got = native.channel_layout(tx.reshape(-1, 3), rx.reshape(-1, 3), (slots, 1), d + reach)
+        assert got == expected
+
+
 def test_without_the_c_kernel_exact_falls_back_to_torch_with_a_warning_and_grouped_says_why(
     monkeypatch,
 ):

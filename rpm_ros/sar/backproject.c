@@ -7,12 +7,13 @@
  *   u = t - rint(t), t = d * turns_per_m                   phase in turns, reduced to [-1/2, 1/2]
  *   M[q] += s * exp(-j 2 pi u)
  *
- * Cells are processed in tiles of TILE; inside a tile the chirp-channels are the outer loop. Pass 1 is
- * pure arithmetic over the tile, VW cells per vector (two square roots and a polynomial sine/cosine of
- * u); pass 2 loads each cell's bin pair (16 bytes), transposes eight cells' pairs into planes and
- * accumulates. A tile's accumulators and one spectrum row stay in L1.
- * Each channel block's float sums are added to double accumulators, so the error does not grow with
- * the number of chirp-channels.
+ * Cells are processed in tiles; inside a tile the chirp-channels are the outer loop. Pass 1 is pure
+ * arithmetic over the tile, VW cells per vector: the bin, and the rotation exp(-j 2 pi u) as the product
+ * of the TX leg's and the RX leg's (each leg's square root and polynomial sine/cosine shared between the
+ * channels it serves, see rpm_backproject); pass 2 loads each cell's bin pair (16 bytes), transposes
+ * eight cells' pairs into planes and accumulates. A tile's accumulators and one spectrum row stay in L1.
+ * Each loop's float sums are added to double accumulators, so the error does not grow with the number
+ * of chirp-channels.
  */
 #include <math.h>
 #include <stdint.h>
@@ -27,7 +28,6 @@
 #endif
 
 #define TILE 256
-#define CHANNEL_BLOCK 512
 
 /* sin(2 pi u), cos(2 pi u) for |u| <= 1/2: u = h - v with h in {0, +-1/2} and |v| <= 1/4, then minimax
  * polynomials in w = v^2 (error below 1.4e-6 of full scale; float32 phase rounding is larger). */
@@ -197,76 +197,121 @@ static inline void accumulate(const float *row, const int32_t *idx, const float 
     }
 }
 
-/* spec: (C, K, 2) float32 (complex interleaved); tx, rx: (C, 3); cells: (Q, 3); out: (Q, 2) float64,
- * accumulated into (+=) for cells [q_begin, q_end). */
-void rpm_backproject(const float *spec, int64_t n_channels, int64_t n_bins, const float *tx, const float *rx,
-                     const float *cells, int64_t q_begin, int64_t q_end, float inv_bin, float turns_per_m,
-                     double *out) {
-    float frac[TILE], cs[TILE], sn[TILE], ar[TILE] = {0}, ai[TILE] = {0}, cx[TILE], cy[TILE], cz[TILE];
-    float dtx[TILE];                              /* |p_tx - q| of the tile's cells for the last TX position */
+/* |p - q| [m] of the tile's cells and, where cs is given, (cos, sin)(2 pi h |p - q|) (h: turns per metre). */
+static void leg(const float *p, const float *cx, const float *cy, const float *cz, int n, float h, float *d,
+                float *cs, float *sn) {
+    int j = 0;
+#ifdef VW
+    const vf px = v_set(p[0]), py = v_set(p[1]), pz = v_set(p[2]);
+    for (; j + VW <= n; j += VW) {
+        const vf ex = v_sub(v_load(cx + j), px), ey = v_sub(v_load(cy + j), py), ez = v_sub(v_load(cz + j), pz);
+        const vf dv = v_sqrt(v_fma(ez, ez, v_fma(ey, ey, v_mul(ex, ex))));
+        v_store(d + j, dv);
+        if (cs) {
+            const vf t = v_mul(dv, v_set(h));
+            vf sv, cv;
+            v_sincos_turns(v_sub(t, v_rint(t)), &sv, &cv);
+            v_store(sn + j, sv);
+            v_store(cs + j, cv);
+        }
+    }
+#endif
+    for (; j < n; j++) {
+        const float ex = cx[j] - p[0], ey = cy[j] - p[1], ez = cz[j] - p[2];
+        d[j] = sqrtf(ex * ex + ey * ey + ez * ez);
+        if (cs) {
+            const float t = d[j] * h;
+            sincos_turns(t - rintf(t), sn + j, cs + j);
+        }
+    }
+}
+
+/* spec: (C, K, 2) float32 (complex interleaved), C = n_loops * n_slots * n_rx chirp-channels, loop-major: the
+ * n_rx channels of one (loop, slot) share its TX position. tx, rx: (C, 3); cells: (Q, 3); out: (Q, 2) float64,
+ * accumulated into (+=) for cells [q_begin, q_end). Returns 0, or -1 without 1 to MAX_SLOTS slots.
+ *
+ * The two legs apart: per loop, each TX slot's leg |p_tx - q| and rotation once (n_slots square roots and
+ * sines), each RX's leg at the loop's first and last slot (two square roots, two sines); in between the RX leg
+ * is interpolated linearly in the slot, d_rx(s) = d_rx(0) + s g, its rotation advanced by exp(-j 2 pi h g)
+ * from slot to slot (h = turns_per_m / 2). Within one loop (n_slots chirps, half a millisecond) an RX moves on
+ * a straight line at constant speed, so the interpolation's error is the chord's, at most D^2 / (8 d) for a
+ * displacement D at a distance d: the caller bounds it (rpm_ros/sar/native.py) and passes n_slots = 1 where it
+ * would show, which makes every leg exact. Per chirp-channel what is left is an addition, the bin, the
+ * product of the two legs' rotations (pass 1) and the interpolated lookup (pass 2). */
+#define MAX_SLOTS 16
+int rpm_backproject(const float *spec, int64_t n_loops, int64_t n_slots, int64_t n_rx, int64_t n_bins,
+                    const float *tx, const float *rx, const float *cells, int64_t q_begin, int64_t q_end,
+                    float inv_bin, float turns_per_m, double *out) {
+    if (n_slots < 1 || n_slots > MAX_SLOTS) return -1;
+    float cx[TILE], cy[TILE], cz[TILE], ar[TILE] = {0}, ai[TILE] = {0};
+    float dtx[MAX_SLOTS][TILE], tcs[MAX_SLOTS][TILE], tsn[MAX_SLOTS][TILE];
+    float d0[TILE], grow[TILE], rcs[TILE], rsn[TILE], ucs[TILE], usn[TILE];
+    float frac[TILE], cs[TILE], sn[TILE];
     int32_t idx[TILE];
-    const float last_pair = (float)(n_bins - 2);
+    const float h = 0.5f * turns_per_m, hb = 0.5f * inv_bin, last_pair = (float)(n_bins - 2);
+    const int64_t S = n_slots, R = n_rx;
     for (int64_t q0 = q_begin; q0 < q_end; q0 += TILE) {
         const int n = (int)((q_end - q0) < TILE ? (q_end - q0) : TILE);
         for (int j = 0; j < n; j++) {            /* the tile's cells, one array per coordinate */
             cx[j] = cells[3 * (q0 + j)]; cy[j] = cells[3 * (q0 + j) + 1]; cz[j] = cells[3 * (q0 + j) + 2];
         }
-        int have_tx = 0;                          /* dtx holds the distances to (ptx0, ptx1, ptx2) */
-        float ptx0 = 0.0f, ptx1 = 0.0f, ptx2 = 0.0f;
-        for (int64_t c0 = 0; c0 < n_channels; c0 += CHANNEL_BLOCK) {
-            const int64_t c1 = (c0 + CHANNEL_BLOCK < n_channels) ? c0 + CHANNEL_BLOCK : n_channels;
-            for (int64_t c = c0; c < c1; c++) {
-                const float tx0 = tx[3 * c], tx1 = tx[3 * c + 1], tx2 = tx[3 * c + 2];
-                const float rx0 = rx[3 * c], rx1 = rx[3 * c + 1], rx2 = rx[3 * c + 2];
-                /* the 16 RX of one chirp share its TX position: its distances are computed once */
-                const int same_tx = have_tx && tx0 == ptx0 && tx1 == ptx1 && tx2 == ptx2;
-                have_tx = 1; ptx0 = tx0; ptx1 = tx1; ptx2 = tx2;
-                /* pass 1: geometry, bin and phase (no memory access but the tile's cells) */
-                int j = 0;
-#ifdef VW
-                const vf t0 = v_set(tx0), t1 = v_set(tx1), t2 = v_set(tx2);
-                const vf r0 = v_set(rx0), r1 = v_set(rx1), r2 = v_set(rx2);
-                for (; j + VW <= n; j += VW) {
-                    const vf x = v_load(cx + j), y = v_load(cy + j), z = v_load(cz + j);
-                    vf da;
-                    if (same_tx) {
-                        da = v_load(dtx + j);
-                    } else {
-                        const vf ax = v_sub(x, t0), ay = v_sub(y, t1), az = v_sub(z, t2);
-                        da = v_sqrt(v_fma(az, az, v_fma(ay, ay, v_mul(ax, ax))));
-                        v_store(dtx + j, da);
+        for (int64_t l = 0; l < n_loops; l++) {
+            for (int64_t s = 0; s < S; s++) leg(tx + 3 * ((l * S + s) * R), cx, cy, cz, n, h, dtx[s], tcs[s], tsn[s]);
+            for (int64_t r = 0; r < R; r++) {
+                leg(rx + 3 * (l * S * R + r), cx, cy, cz, n, h, d0, rcs, rsn);
+                if (S > 1) {                      /* the leg's growth per slot, and its rotation */
+                    leg(rx + 3 * ((l * S + S - 1) * R + r), cx, cy, cz, n, 0.0f, grow, 0, 0);
+                    const float per_slot = 1.0f / (float)(S - 1);
+                    for (int j = 0; j < n; j++) {
+                        grow[j] = (grow[j] - d0[j]) * per_slot;
+                        sincos_turns(grow[j] * h, usn + j, ucs + j);
                     }
-                    const vf bx = v_sub(x, r0), by = v_sub(y, r1), bz = v_sub(z, r2);
-                    const vf db = v_sqrt(v_fma(bz, bz, v_fma(by, by, v_mul(bx, bx))));
-                    const vf d = v_mul(v_set(0.5f), v_add(da, db));
-                    const vf k = v_mul(d, v_set(inv_bin)), k0 = v_floor(k);
-                    const vmask valid = v_le(k0, v_set(last_pair));
-                    v_store_int(idx + j, v_keep(valid, k0));
-                    v_store(frac + j, v_sub(k, k0));
-                    store_rotation(v_mul(d, v_set(turns_per_m)), valid, sn + j, cs + j);
+                } else {
+                    for (int j = 0; j < n; j++) grow[j] = 0.0f;
                 }
+                for (int64_t s = 0; s < S; s++) {
+                    const float fs = (float)s;
+                    const float *dt = dtx[s], *tc = tcs[s], *ts = tsn[s];
+                    int j = 0;
+#ifdef VW
+                    for (; j + VW <= n; j += VW) {   /* pass 1: bin and rotation of (loop, slot s, RX r) */
+                        const vf d = v_add(v_load(dt + j), v_fma(v_set(fs), v_load(grow + j), v_load(d0 + j)));
+                        const vf k = v_mul(d, v_set(hb)), k0 = v_floor(k);
+                        const vmask valid = v_le(k0, v_set(last_pair));
+                        v_store_int(idx + j, v_keep(valid, k0));
+                        v_store(frac + j, v_sub(k, k0));
+                        const vf ac = v_load(tc + j), as = v_load(ts + j), bc = v_load(rcs + j), bs = v_load(rsn + j);
+                        v_store(cs + j, v_keep(valid, v_fnma(as, bs, v_mul(ac, bc))));
+                        v_store(sn + j, v_keep(valid, v_fma(as, bc, v_mul(ac, bs))));
+                        if (s + 1 < S) {             /* the RX leg's rotation one slot on */
+                            const vf gc = v_load(ucs + j), gs = v_load(usn + j);
+                            v_store(rcs + j, v_fnma(bs, gs, v_mul(bc, gc)));
+                            v_store(rsn + j, v_fma(bs, gc, v_mul(bc, gs)));
+                        }
+                    }
 #endif
-                for (; j < n; j++) {
-                    const float ax = cx[j] - tx0, ay = cy[j] - tx1, az = cz[j] - tx2;
-                    const float bx = cx[j] - rx0, by = cy[j] - rx1, bz = cz[j] - rx2;
-                    if (!same_tx) dtx[j] = sqrtf(ax * ax + ay * ay + az * az);
-                    const float d = 0.5f * (dtx[j] + sqrtf(bx * bx + by * by + bz * bz));
-                    const float k = d * inv_bin, k0 = floorf(k);
-                    const float valid = (k0 <= last_pair) ? 1.0f : 0.0f;
-                    idx[j] = (int32_t)(k0 <= last_pair ? k0 : 0.0f);
-                    frac[j] = k - k0;
-                    const float t = d * turns_per_m;
-                    float s, co;
-                    sincos_turns(t - rintf(t), &s, &co);
-                    sn[j] = s * valid;
-                    cs[j] = co * valid;
+                    for (; j < n; j++) {
+                        const float d = dt[j] + d0[j] + fs * grow[j];
+                        const float k = d * hb, k0 = floorf(k);
+                        const float valid = (k0 <= last_pair) ? 1.0f : 0.0f;
+                        idx[j] = (int32_t)(k0 <= last_pair ? k0 : 0.0f);
+                        frac[j] = k - k0;
+                        const float bc = rcs[j], bs = rsn[j];
+                        cs[j] = valid * (tc[j] * bc - ts[j] * bs);
+                        sn[j] = valid * (ts[j] * bc + tc[j] * bs);
+                        if (s + 1 < S) {
+                            rcs[j] = bc * ucs[j] - bs * usn[j];
+                            rsn[j] = bs * ucs[j] + bc * usn[j];
+                        }
+                    }
+                    /* pass 2: load, interpolate, rotate by exp(-j 2 pi u), accumulate */
+                    accumulate(spec + 2 * n_bins * ((l * S + s) * R + r), idx, frac, cs, sn, ar, ai, n);
                 }
-                /* pass 2: load, interpolate, rotate by exp(-j 2 pi u), accumulate */
-                accumulate(spec + 2 * n_bins * c, idx, frac, cs, sn, ar, ai, n);
             }
-            add_tile(out + 2 * q0, ar, ai, n);
+            add_tile(out + 2 * q0, ar, ai, n);    /* each loop's float sums into the double accumulators */
         }
     }
+    return 0;
 }
 
 /* ---- Grouped back-projection (sar.backend: grouped), the accelerated mode -------------------------------

@@ -141,8 +141,8 @@ def _build() -> ctypes.CDLL:
     dll = ctypes.CDLL(str(lib))
     f = dll.rpm_backproject
     ptr, i64, f32 = ctypes.c_void_p, ctypes.c_int64, ctypes.c_float
-    f.argtypes = [ptr, i64, i64, ptr, ptr, ptr, i64, i64, f32, f32, ptr]
-    f.restype = None
+    f.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr, ptr, i64, i64, f32, f32, ptr]
+    f.restype = ctypes.c_int
     dll.rpm_group_dft.argtypes = [
         ptr,
         i64,

@@ -190,6 +190,10 @@ def rows_times(x: np.ndarray, ramp: np.ndarray, threads: int = 1) -> None:
     )
 
 
+SLOT_TOLERANCE_M = 1e-6  # largest RX leg error the slot interpolation may make [m]
+MAX_SLOTS = 16  # MAX_SLOTS in backproject.c
+
+
 def backproject(
     spectrum: np.ndarray,
     tx: np.ndarray,
@@ -198,25 +202,33 @@ def backproject(
     inv_bin: float,
     turns_per_m: float,
     threads: int = 1,
+    layout: tuple[int, int] | None = None,
 ) -> np.ndarray:
     """
     Sum over chirp-channels of the back-projected spectrum at each cell (complex128, (Q,)).
 
     ``spectrum``: (C, K) complex64; ``tx``, ``rx``: (C, 3) and ``cells``: (Q, 3) float32
     frame-local positions [m]; ``inv_bin`` [1/m]: range bins per metre; ``turns_per_m``: phase
-    turns per metre of bistatic range (2 f / c).
+    turns per metre of bistatic range (2 f / c). ``layout``: (TX slots, RX) per loop when the
+    channels are loop-major (loops, slots, RX) with one TX position per (loop, slot); the kernel
+    then computes each leg once per loop (:func:`channel_layout`). Without it every channel is
+    computed on its own.
     """
     dll = _loaded()
     spec = np.ascontiguousarray(spectrum, np.complex64)
     tx, rx, cells = (np.ascontiguousarray(a, np.float32) for a in (tx, rx, cells))
     n_c, n_k = spec.shape
+    r = _ranges(cells)
+    loops, slots, n_rx = channel_layout(tx, rx, layout, float(r.min()) if len(r) else 1.0)
     return _over_cells(
         cells,
-        _ranges(cells),
+        r,
         threads,
         lambda q, a, b, out: dll.rpm_backproject(
             spec.ctypes.data,
-            n_c,
+            loops,
+            slots,
+            n_rx,
             n_k,
             tx.ctypes.data,
             rx.ctypes.data,
@@ -228,6 +240,46 @@ def backproject(
             out,
         ),
     )
+
+
+def channel_layout(
+    tx: np.ndarray, rx: np.ndarray, layout: tuple[int, int] | None, range_min: float
+) -> tuple[int, int, int]:
+    """
+    Return (loops, slots, RX) as ``rpm_backproject`` takes them for these antenna positions.
+
+    ``layout`` (slots, RX) is taken where every RX of a (loop, slot) shares its TX position and
+    the linear interpolation of each RX leg between a loop's first and last slot is within
+    :data:`SLOT_TOLERANCE_M`: the RX's deviation from the straight line between the two, plus the
+    chord's error ``D^2 / (8 d)`` for its displacement ``D`` at the nearest distance ``d`` of a
+    cell (``range_min`` [m], the nearest cell's distance from the frame origin, less the
+    antennas' reach). Otherwise each slot is a loop of its own (every leg exact), or each channel
+    where the TX is not shared.
+    """
+    n_c = len(tx)
+    if layout is None:
+        return n_c, 1, 1
+    slots, n_rx = (int(v) for v in layout)
+    if slots < 1 or n_rx < 1 or n_c % (slots * n_rx):
+        raise ValueError(
+            f'backproject: layout {layout} (slots, RX) does not divide {n_c} chirp-channels'
+        )
+    loops = n_c // (slots * n_rx)
+    t = tx.reshape(loops, slots, n_rx, 3)
+    if not np.array_equal(t, np.broadcast_to(t[:, :, :1], t.shape)):
+        return n_c, 1, 1
+    if slots == 1:
+        return loops, 1, n_rx
+    p = rx.reshape(loops, slots, n_rx, 3).astype(np.float64)
+    frac = (np.arange(slots) / (slots - 1))[None, :, None, None]
+    line = p[:, :1] + frac * (p[:, -1:] - p[:, :1])
+    off_line = float(np.linalg.norm(p - line, axis=-1).max())
+    shift = float(np.linalg.norm(p[:, -1] - p[:, 0], axis=-1).max())
+    reach = float(max(np.abs(tx).max(), np.abs(rx).max()) * np.sqrt(3.0))
+    nearest = max(range_min - reach, 0.01)
+    if off_line + shift**2 / (8.0 * nearest) > SLOT_TOLERANCE_M or slots > MAX_SLOTS:
+        return loops * slots, 1, n_rx
+    return loops, slots, n_rx
 
 
 def backproject_grouped(

@@ -131,6 +131,7 @@ class SarMap:
         rx: np.ndarray,
         radar_pose: np.ndarray,
         profile: ChirpProfile,
+        layout: tuple[int, int] | None = None,
     ) -> FrameCells:
         """
         Back-project one frame and add it to the map.
@@ -139,7 +140,9 @@ class SarMap:
 
         ``spectrum``: (C, K) complex64 centred range spectra of the selected
         chirp-channels; ``tx``/``rx``: (C, 3) world antenna positions [m] at
-        each chirp's time; ``radar_pose``: world_T_radar (4, 4) at mid-frame.
+        each chirp's time; ``radar_pose``: world_T_radar (4, 4) at mid-frame; ``layout``: (TX
+        slots, RX) per loop, which lets the exact kernel share each antenna's distances
+        (:func:`rpm_ros.sar.native.channel_layout`).
         """
         cfg = self.config
         origin = radar_pose[:3, 3].astype(np.float64)
@@ -158,6 +161,7 @@ class SarMap:
             (rx - origin).astype(np.float32),
             cells,
             profile,
+            layout,
         )
         with self.stages.stage('sar_map_add'):
             if cfg.antenna_pattern:
@@ -169,14 +173,23 @@ class SarMap:
             self.count.add(ix, iy, float(spectrum.shape[0]))
         return FrameCells(ix, iy, values, float(spectrum.shape[0]))
 
-    def _backproject(self, spectrum, tx, rx, cells, profile: ChirpProfile) -> np.ndarray:
+    def _backproject(
+        self, spectrum, tx, rx, cells, profile: ChirpProfile, layout=None
+    ) -> np.ndarray:
         upsample = spectrum.shape[1] // profile.num_samples
         inv_bin = float(1.0 / profile.range_bin_spacing(upsample))
         turns = float(2.0 * profile.centre_sample_freq / SPEED_OF_LIGHT)
         if self.kernel == 'native':
             with self.stages.stage('kernel'):
                 return native.backproject(
-                    spectrum, tx, rx, cells, inv_bin, turns, threads=torch.get_num_threads()
+                    spectrum,
+                    tx,
+                    rx,
+                    cells,
+                    inv_bin,
+                    turns,
+                    threads=torch.get_num_threads(),
+                    layout=layout,
                 )
         if self.kernel == 'grouped':
             return native.backproject_grouped(
