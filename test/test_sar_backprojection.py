@@ -329,7 +329,7 @@ def test_c_kernel_sharing_each_antennas_distance_over_a_loop_stays_exact_to_floa
 
 
 def test_the_slot_interpolation_bound_is_the_chord_error_of_a_straight_pass():
-    """A straight pass past a point: the RX leg's chord error is D^2 / (8 d) at the closest point."""
+    """A straight pass by a point: the RX leg's chord error is D^2 / (8 d) where it is closest."""
     from rpm_ros.sar import native
 
     slots, d, shift = 12, 0.05, 0.6e-3  # 0.6 mm in a loop, 5 cm from the nearest cell
