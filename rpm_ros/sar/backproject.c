@@ -461,95 +461,130 @@ static inline void lookup(const float *plane, int64_t n_nu, const int32_t *idx, 
     }
 }
 
+/* (cos, sin)(2 pi h (a + b)) of the tile's cells. */
+static void rotation(const float *a, const float *b, float h, int n, float *cs, float *sn) {
+    int j = 0;
+#ifdef VW
+    for (; j + VW <= n; j += VW) {
+        const vf t = v_mul(v_add(v_load(a + j), v_load(b + j)), v_set(h));
+        vf sv, cv;
+        v_sincos_turns(v_sub(t, v_rint(t)), &sv, &cv);
+        v_store(sn + j, sv);
+        v_store(cs + j, cv);
+    }
+#endif
+    for (; j < n; j++) {
+        const float t = (a[j] + b[j]) * h;
+        sincos_turns(t - rintf(t), sn + j, cs + j);
+    }
+}
+
 /* out[q] += sum over (v, g) of exp(-j 2 pi tau d_mid) X_vg(k(d_mid) - k_lo, (tau delta - nu0) / dnu).
- * ends: (V * n_groups, 4, 3) float32 positions tx_a, rx_a, tx_b, rx_b; inv_span[g] = 1 / (len - 1) (0 if 1). */
-void rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int64_t n_kb, int64_t n_nu,
-                             const float *ends, const float *inv_span, const float *cells, int64_t q_begin,
-                             int64_t q_end, float inv_bin, float turns_per_m, float k_lo, float nu0, float inv_dnu,
-                             double *out) {
+ * ends: (V * n_groups, 4, 3) float32 positions tx_a, rx_a, tx_b, rx_b; inv_span[g] = 1 / (len - 1) (0 if 1).
+ * The V virtual channels are blocks of n_slots * n_rx, slot-major, the n_rx of a slot sharing its TX; as in
+ * rpm_backproject each TX leg is computed once per slot and group end, each RX leg at the block's first and
+ * last slot and interpolated in between (n_slots = 1: every leg exact). d_mid = (d_a + d_b) / 2, so the
+ * rotation is the product of exp(-j 2 pi tau (tx_a + tx_b) / 4) and the RX legs' counterpart. Returns 0, or
+ * -1 when the blocks do not divide V or there are more than MAX_SLOTS slots. */
+int rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int64_t n_kb, int64_t n_nu,
+                            int64_t n_slots, int64_t n_rx, const float *ends, const float *inv_span,
+                            const float *cells, int64_t q_begin, int64_t q_end, float inv_bin, float turns_per_m,
+                            float k_lo, float nu0, float inv_dnu, double *out) {
+    const int64_t n_v = n_vg / n_groups, S = n_slots, R = n_rx;
+    if (S < 1 || S > MAX_SLOTS || R < 1 || n_v % (S * R)) return -1;
     float fk[TILE], fn[TILE], cs[TILE], sn[TILE], ar[TILE] = {0}, ai[TILE] = {0}, cx[TILE], cy[TILE], cz[TILE];
-    float dta[TILE], dtb[TILE];          /* |p_tx - q| at the group's ends for the last TX positions */
+    float ta[MAX_SLOTS][TILE], tb[MAX_SLOTS][TILE], tcs[MAX_SLOTS][TILE], tsn[MAX_SLOTS][TILE];
+    float ra[TILE], rb[TILE], ga[TILE], gb[TILE], rcs[TILE], rsn[TILE], ucs[TILE], usn[TILE];
     int32_t idx[TILE];
-    const float last_k = (float)(n_kb - 2), last_n = (float)(n_nu - 2);
-    const int64_t n_v = n_vg / n_groups;
+    const float last_k = (float)(n_kb - 2), last_n = (float)(n_nu - 2), q4 = 0.25f * turns_per_m;
+    const int64_t blocks = n_v / (S * R);
     for (int64_t q0 = q_begin; q0 < q_end; q0 += TILE) {
         const int n = (int)((q_end - q0) < TILE ? (q_end - q0) : TILE);
         for (int j = 0; j < n; j++) {
             cx[j] = cells[3 * (q0 + j)]; cy[j] = cells[3 * (q0 + j) + 1]; cz[j] = cells[3 * (q0 + j) + 2];
         }
-        /* groups outer, virtual channels inner: the 16 RX of one TX slot share its positions at the
-         * group's ends, so their TX distances are computed once */
-        int have_tx = 0;
-        float ptx[6] = {0};
-        for (int64_t g = 0; g < n_groups; g++)
-        for (int64_t v = 0; v < n_v; v++) {
-            const int64_t vg = v * n_groups + g;
-            const float *e = ends + 12 * vg;
-            const float span = inv_span[g];
-            const int same_tx = have_tx && e[0] == ptx[0] && e[1] == ptx[1] && e[2] == ptx[2] && e[6] == ptx[3]
-                                && e[7] == ptx[4] && e[8] == ptx[5];
-            have_tx = 1;
-            ptx[0] = e[0]; ptx[1] = e[1]; ptx[2] = e[2]; ptx[3] = e[6]; ptx[4] = e[7]; ptx[5] = e[8];
-            int j = 0;
+        for (int64_t g = 0; g < n_groups; g++) {
+            const float tau_span = inv_span[g] * turns_per_m;
+            for (int64_t blk = 0; blk < blocks; blk++) {
+                const int64_t v0 = blk * S * R;
+                for (int64_t s = 0; s < S; s++) {  /* the TX legs at the group's ends, and their rotation */
+                    const float *e = ends + 12 * ((v0 + s * R) * n_groups + g);
+                    leg(e, cx, cy, cz, n, 0.0f, ta[s], 0, 0);
+                    leg(e + 6, cx, cy, cz, n, 0.0f, tb[s], 0, 0);
+                    rotation(ta[s], tb[s], q4, n, tcs[s], tsn[s]);
+                }
+                for (int64_t r = 0; r < R; r++) {
+                    const float *e0 = ends + 12 * ((v0 + r) * n_groups + g);
+                    leg(e0 + 3, cx, cy, cz, n, 0.0f, ra, 0, 0);
+                    leg(e0 + 9, cx, cy, cz, n, 0.0f, rb, 0, 0);
+                    if (S > 1) {                  /* the RX legs' growth per slot at both ends */
+                        const float *e1 = ends + 12 * ((v0 + (S - 1) * R + r) * n_groups + g);
+                        leg(e1 + 3, cx, cy, cz, n, 0.0f, ga, 0, 0);
+                        leg(e1 + 9, cx, cy, cz, n, 0.0f, gb, 0, 0);
+                        const float per_slot = 1.0f / (float)(S - 1);
+                        for (int j = 0; j < n; j++) {
+                            ga[j] = (ga[j] - ra[j]) * per_slot;
+                            gb[j] = (gb[j] - rb[j]) * per_slot;
+                        }
+                        rotation(ga, gb, q4, n, ucs, usn);
+                    } else {
+                        for (int j = 0; j < n; j++) { ga[j] = 0.0f; gb[j] = 0.0f; }
+                    }
+                    rotation(ra, rb, q4, n, rcs, rsn);
+                    for (int64_t s = 0; s < S; s++) {
+                        const float fs = (float)s;
+                        const float *pa = ta[s], *pb = tb[s], *tc = tcs[s], *ts = tsn[s];
+                        int j = 0;
 #ifdef VW
-            for (; j + VW <= n; j += VW) {
-                const vf x = v_load(cx + j), y = v_load(cy + j), z = v_load(cz + j);
-                vf dd[4];
-                for (int a = 0; a < 4; a++) {
-                    if (same_tx && (a & 1) == 0) continue;          /* a = 0, 2: the TX ends, kept */
-                    const vf ex = v_sub(x, v_set(e[3 * a])), ey = v_sub(y, v_set(e[3 * a + 1]));
-                    const vf ez = v_sub(z, v_set(e[3 * a + 2]));
-                    dd[a] = v_sqrt(v_fma(ez, ez, v_fma(ey, ey, v_mul(ex, ex))));
-                }
-                if (same_tx) {
-                    dd[0] = v_load(dta + j); dd[2] = v_load(dtb + j);
-                } else {
-                    v_store(dta + j, dd[0]); v_store(dtb + j, dd[2]);
-                }
-                const vf da = v_mul(v_set(0.5f), v_add(dd[0], dd[1])), db = v_mul(v_set(0.5f), v_add(dd[2], dd[3]));
-                const vf mid = v_mul(v_set(0.5f), v_add(da, db));
-                const vf k = v_sub(v_mul(mid, v_set(inv_bin)), v_set(k_lo)), k0 = v_floor(k);
-                const vf nu = v_mul(v_sub(v_mul(v_sub(db, da), v_set(span * turns_per_m)), v_set(nu0)), v_set(inv_dnu));
-                const vf n0 = v_floor(nu);
-                const vmask valid = v_mand(v_mand(v_le(v_set(0.0f), k0), v_le(k0, v_set(last_k))),
-                                           v_mand(v_le(v_set(0.0f), n0), v_le(n0, v_set(last_n))));
-                v_store_int(idx + j, v_keep(valid, v_fma(k0, v_set((float)n_nu), n0)));
-                v_store(fk + j, v_sub(k, k0));
-                v_store(fn + j, v_sub(nu, n0));
-                store_rotation(v_mul(mid, v_set(turns_per_m)), valid, sn + j, cs + j);
-            }
+                        for (; j + VW <= n; j += VW) {
+                            const vf da = v_mul(v_set(0.5f), v_add(v_load(pa + j), v_fma(v_set(fs), v_load(ga + j), v_load(ra + j))));
+                            const vf db = v_mul(v_set(0.5f), v_add(v_load(pb + j), v_fma(v_set(fs), v_load(gb + j), v_load(rb + j))));
+                            const vf mid = v_mul(v_set(0.5f), v_add(da, db));
+                            const vf k = v_sub(v_mul(mid, v_set(inv_bin)), v_set(k_lo)), k0 = v_floor(k);
+                            const vf nu = v_mul(v_sub(v_mul(v_sub(db, da), v_set(tau_span)), v_set(nu0)), v_set(inv_dnu));
+                            const vf n0 = v_floor(nu);
+                            const vmask valid = v_mand(v_mand(v_le(v_set(0.0f), k0), v_le(k0, v_set(last_k))),
+                                                       v_mand(v_le(v_set(0.0f), n0), v_le(n0, v_set(last_n))));
+                            v_store_int(idx + j, v_keep(valid, v_fma(k0, v_set((float)n_nu), n0)));
+                            v_store(fk + j, v_sub(k, k0));
+                            v_store(fn + j, v_sub(nu, n0));
+                            const vf ac = v_load(tc + j), as = v_load(ts + j), bc = v_load(rcs + j), bs = v_load(rsn + j);
+                            v_store(cs + j, v_keep(valid, v_fnma(as, bs, v_mul(ac, bc))));
+                            v_store(sn + j, v_keep(valid, v_fma(as, bc, v_mul(ac, bs))));
+                            if (s + 1 < S) {         /* the RX legs' rotation one slot on */
+                                const vf uc = v_load(ucs + j), us = v_load(usn + j);
+                                v_store(rcs + j, v_fnma(bs, us, v_mul(bc, uc)));
+                                v_store(rsn + j, v_fma(bs, uc, v_mul(bc, us)));
+                            }
+                        }
 #endif
-            for (; j < n; j++) {
-                float dd[4];
-                for (int a = 0; a < 4; a++) {
-                    if (same_tx && (a & 1) == 0) continue;
-                    const float ex = cx[j] - e[3 * a], ey = cy[j] - e[3 * a + 1], ez = cz[j] - e[3 * a + 2];
-                    dd[a] = sqrtf(ex * ex + ey * ey + ez * ez);
+                        for (; j < n; j++) {
+                            const float da = 0.5f * (pa[j] + ra[j] + fs * ga[j]);
+                            const float db = 0.5f * (pb[j] + rb[j] + fs * gb[j]);
+                            const float k = 0.5f * (da + db) * inv_bin - k_lo, k0 = floorf(k);
+                            const float nu = ((db - da) * tau_span - nu0) * inv_dnu;   /* grid units */
+                            const float n0 = floorf(nu);
+                            const float valid = (k0 >= 0.0f && k0 <= last_k && n0 >= 0.0f && n0 <= last_n) ? 1.0f : 0.0f;
+                            idx[j] = (int32_t)(valid != 0.0f ? k0 * (float)n_nu + n0 : 0.0f);
+                            fk[j] = k - k0;
+                            fn[j] = nu - n0;
+                            const float bc = rcs[j], bs = rsn[j];
+                            cs[j] = valid * (tc[j] * bc - ts[j] * bs);
+                            sn[j] = valid * (ts[j] * bc + tc[j] * bs);
+                            if (s + 1 < S) {
+                                rcs[j] = bc * ucs[j] - bs * usn[j];
+                                rsn[j] = bs * ucs[j] + bc * usn[j];
+                            }
+                        }
+                        const int64_t vg = (v0 + s * R + r) * n_groups + g;
+                        lookup(x + 2 * vg * n_kb * n_nu, n_nu, idx, fk, fn, cs, sn, ar, ai, n);
+                    }
                 }
-                if (same_tx) {
-                    dd[0] = dta[j]; dd[2] = dtb[j];
-                } else {
-                    dta[j] = dd[0]; dtb[j] = dd[2];
-                }
-                const float da = 0.5f * (dd[0] + dd[1]), db = 0.5f * (dd[2] + dd[3]);
-                const float k = 0.5f * (da + db) * inv_bin - k_lo;
-                const float k0 = floorf(k);
-                const float nu = ((db - da) * (span * turns_per_m) - nu0) * inv_dnu;   /* grid units */
-                const float n0 = floorf(nu);
-                const float valid = (k0 >= 0.0f && k0 <= last_k && n0 >= 0.0f && n0 <= last_n) ? 1.0f : 0.0f;
-                idx[j] = (int32_t)(valid != 0.0f ? k0 * (float)n_nu + n0 : 0.0f);
-                fk[j] = k - k0;
-                fn[j] = nu - n0;
-                const float t = 0.5f * (da + db) * turns_per_m;
-                float s, co;
-                sincos_turns(t - rintf(t), &s, &co);
-                sn[j] = s * valid;
-                cs[j] = co * valid;
             }
-            lookup(x + 2 * vg * n_kb * n_nu, n_nu, idx, fk, fn, cs, sn, ar, ai, n);
+            add_tile(out + 2 * q0, ar, ai, n);    /* each group's float sums into the double accumulators */
         }
-        add_tile(out + 2 * q0, ar, ai, n);
     }
+    return 0;
 }
 
 /* ---- Range-FFT preparation and centring (rpm_ros/radar/range_fft.py), fused ---------------------------

@@ -294,6 +294,7 @@ def backproject_grouped(
     oversample: int = 4,
     threads: int = 1,
     stages=None,
+    layout: tuple[int, int] | None = None,
 ) -> np.ndarray:
     """
     Return the accelerated back-projection (``backproject.c``, grouped).
@@ -304,7 +305,8 @@ def backproject_grouped(
     loop. ``group``: loops per group (one range-Doppler lookup per cell, virtual channel and
     group); ``oversample``: slow-time DFT points per unit of ``1/group`` in Doppler [turns per
     loop]. ``stages``: a :class:`~rpm_ros.stage_times.StageTimes` that gets the slow-time DFT
-    (``group_dft``) and the lookups (``kernel``) apart.
+    (``group_dft``) and the lookups (``kernel``) apart. ``layout``: (TX slots, RX) of a loop's
+    virtual channels, as for :func:`backproject` (each leg computed once per slot and group end).
     """
     from rpm_ros.stage_times import StageTimes
 
@@ -376,6 +378,15 @@ def backproject_grouped(
             ),
         )
     span = np.ascontiguousarray(inv_span, np.float32)
+    # the group ends as loops of their own: (2 G, V) positions, for the slot interpolation's bound
+    _, slots, n_rx = channel_layout(
+        np.concatenate([txv[starts], txv[last]]).reshape(-1, 3),
+        np.concatenate([rxv[starts], rxv[last]]).reshape(-1, 3),
+        layout,
+        float(r.min()) if len(r) else 1.0,
+    )
+    if slots * n_rx > n_v or n_v % (slots * n_rx):
+        slots, n_rx = 1, 1
     with stages.stage('kernel'):
         return _over_cells(
             cells,
@@ -387,6 +398,8 @@ def backproject_grouped(
                 n_g,
                 n_kb,
                 n_nu,
+                slots,
+                n_rx,
                 ends.ctypes.data,
                 span.ctypes.data,
                 q,

@@ -204,6 +204,7 @@ class SarMap:
                 self.config.doppler_oversample,
                 threads=torch.get_num_threads(),
                 stages=self.stages,
+                layout=layout,
             )
         if self.kernel == 'compiled':
             try:
