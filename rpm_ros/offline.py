@@ -8,6 +8,7 @@ pictures, resolved config, stats).
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 import json
 from pathlib import Path
 import time
@@ -200,6 +201,8 @@ def _map_frames(
     """
     Integrate the run's frames in stamp order.
 
+    The next frame's poses and samples are read while one is mapped.
+
     Those after ``after[radar]`` [s] (a resumed state's last), within the first ``until`` seconds
     of the input.
     """
@@ -216,34 +219,44 @@ def _map_frames(
         'problems': list(run.problems),
     }
     stages = getattr(mapper, 'stages', None) or StageTimes()
-    start = time.monotonic()
-    for k, ref in enumerate(frames):
+
+    def prepare(ref):
+        """The frame's chirp poses and samples (run beside the previous frame's mapping)."""
         setup = setups[ref.radar]
-        try:
-            with stages.stage('pose_interpolation'):
-                if run.frame_poses is not None:
-                    poses = run.frame_poses(ref)
-                else:
-                    poses = chirp_radar_poses(
-                        run.track,
-                        ref.stamp,
-                        setup.profile,
-                        setup.body_T_radar,
-                        config.pose.max_gap,
-                        config.pose.time_offset,
-                        config.pose.interpolation,
-                    )
-            with stages.stage('capture_read'):
-                frame = ref.load()
-            mapper.integrate(ref.radar, frame, poses)
-            stats['frames_used'][ref.radar] += 1
-            last[ref.radar] = ref.stamp
-        except (PoseError, FrameError) as exc:
-            stats['frames_dropped'].append(
-                {'radar': ref.radar, 'frame': ref.index, 'stamp': ref.stamp, 'reason': str(exc)}
+        with stages.stage('pose_interpolation'):
+            if run.frame_poses is not None:
+                poses = run.frame_poses(ref)
+            else:
+                poses = chirp_radar_poses(
+                    run.track,
+                    ref.stamp,
+                    setup.profile,
+                    setup.body_T_radar,
+                    config.pose.max_gap,
+                    config.pose.time_offset,
+                    config.pose.interpolation,
+                )
+        with stages.stage('capture_read'):
+            return poses, ref.load()
+
+    start = time.monotonic()
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix='rpm_read') as reader:
+        ahead = reader.submit(prepare, frames[0]) if frames else None
+        for k, ref in enumerate(frames):
+            current, ahead = ahead, (
+                reader.submit(prepare, frames[k + 1]) if k + 1 < len(frames) else None
             )
-        if progress:
-            progress(k + 1, len(frames))
+            try:
+                poses, frame = current.result()
+                mapper.integrate(ref.radar, frame, poses)
+                stats['frames_used'][ref.radar] += 1
+                last[ref.radar] = ref.stamp
+            except (PoseError, FrameError) as exc:
+                stats['frames_dropped'].append(
+                    {'radar': ref.radar, 'frame': ref.index, 'stamp': ref.stamp, 'reason': str(exc)}
+                )
+            if progress:
+                progress(k + 1, len(frames))
     used = sum(stats['frames_used'].values())
     stats['seconds'] = time.monotonic() - start
     stats['seconds_per_frame'] = stats['seconds'] / max(used, 1)
