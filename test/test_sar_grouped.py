@@ -148,3 +148,9 @@ def test_grouped_kernel_matches_exact_for_uneven_groups_and_fast_motion(c_kernel
         )
         ser = 10 * np.log10(np.sum(np.abs(exact) ** 2) / np.sum(np.abs(fast - exact) ** 2))
         assert ser > 25, f'{c_kernel_target}, {speed} m/s: grouped against exact {ser:.1f} dB'
+        # each antenna's legs shared over its slots and RX: the same sums to float32 rounding
+        shared = native.backproject_grouped(
+            spec, tx, rx, cells, inv_bin, turns, 20, 8, 4, threads=2, layout=(12, 16)
+        )
+        same = 10 * np.log10(np.sum(np.abs(fast) ** 2) / np.sum(np.abs(shared - fast) ** 2))
+        assert same > 70, f'{c_kernel_target}, {speed} m/s: shared legs {same:.1f} dB apart'

@@ -479,6 +479,16 @@ static void rotation(const float *a, const float *b, float h, int n, float *cs, 
     }
 }
 
+/* (a, b) := ((a + b) ka - ca, (b - a) kb - cb) over the tile's cells: the legs at a group's two ends become
+ * their share of the lookup's bin and Doppler point, both affine in the slot. */
+static void affine(float *a, float *b, float ka, float kb, float ca, float cb, int n) {
+    for (int j = 0; j < n; j++) {
+        const float s = a[j] + b[j], d = b[j] - a[j];
+        a[j] = s * ka - ca;
+        b[j] = d * kb - cb;
+    }
+}
+
 /* out[q] += sum over (v, g) of exp(-j 2 pi tau d_mid) X_vg(k(d_mid) - k_lo, (tau delta - nu0) / dnu).
  * ends: (V * n_groups, 4, 3) float32 positions tx_a, rx_a, tx_b, rx_b; inv_span[g] = 1 / (len - 1) (0 if 1).
  * The V virtual channels are blocks of n_slots * n_rx, slot-major, the n_rx of a slot sharing its TX; as in
@@ -504,7 +514,9 @@ int rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int6
             cx[j] = cells[3 * (q0 + j)]; cy[j] = cells[3 * (q0 + j) + 1]; cz[j] = cells[3 * (q0 + j) + 2];
         }
         for (int64_t g = 0; g < n_groups; g++) {
-            const float tau_span = inv_span[g] * turns_per_m;
+            /* a channel's bin is (sum of its four legs) inv_bin / 4 - k_lo, its Doppler point
+             * ((difference of the legs at the two ends) tau / 2 / (len - 1) - nu0) / dnu */
+            const float kq = 0.25f * inv_bin, nh = 0.5f * inv_span[g] * turns_per_m * inv_dnu;
             for (int64_t blk = 0; blk < blocks; blk++) {
                 const int64_t v0 = blk * S * R;
                 for (int64_t s = 0; s < S; s++) {  /* the TX legs at the group's ends, and their rotation */
@@ -512,6 +524,7 @@ int rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int6
                     leg(e, cx, cy, cz, n, 0.0f, ta[s], 0, 0);
                     leg(e + 6, cx, cy, cz, n, 0.0f, tb[s], 0, 0);
                     rotation(ta[s], tb[s], q4, n, tcs[s], tsn[s]);
+                    affine(ta[s], tb[s], kq, nh, 0.0f, 0.0f, n);    /* ta, tb := its bin and Doppler parts */
                 }
                 for (int64_t r = 0; r < R; r++) {
                     const float *e0 = ends + 12 * ((v0 + r) * n_groups + g);
@@ -527,22 +540,21 @@ int rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int6
                             gb[j] = (gb[j] - rb[j]) * per_slot;
                         }
                         rotation(ga, gb, q4, n, ucs, usn);
+                        affine(ga, gb, kq, nh, 0.0f, 0.0f, n);
                     } else {
                         for (int j = 0; j < n; j++) { ga[j] = 0.0f; gb[j] = 0.0f; }
                     }
                     rotation(ra, rb, q4, n, rcs, rsn);
+                    affine(ra, rb, kq, nh, k_lo, nu0 * inv_dnu, n);
                     for (int64_t s = 0; s < S; s++) {
                         const float fs = (float)s;
                         const float *pa = ta[s], *pb = tb[s], *tc = tcs[s], *ts = tsn[s];
                         int j = 0;
 #ifdef VW
                         for (; j + VW <= n; j += VW) {
-                            const vf da = v_mul(v_set(0.5f), v_add(v_load(pa + j), v_fma(v_set(fs), v_load(ga + j), v_load(ra + j))));
-                            const vf db = v_mul(v_set(0.5f), v_add(v_load(pb + j), v_fma(v_set(fs), v_load(gb + j), v_load(rb + j))));
-                            const vf mid = v_mul(v_set(0.5f), v_add(da, db));
-                            const vf k = v_sub(v_mul(mid, v_set(inv_bin)), v_set(k_lo)), k0 = v_floor(k);
-                            const vf nu = v_mul(v_sub(v_mul(v_sub(db, da), v_set(tau_span)), v_set(nu0)), v_set(inv_dnu));
-                            const vf n0 = v_floor(nu);
+                            const vf k = v_add(v_load(pa + j), v_fma(v_set(fs), v_load(ga + j), v_load(ra + j)));
+                            const vf nu = v_add(v_load(pb + j), v_fma(v_set(fs), v_load(gb + j), v_load(rb + j)));
+                            const vf k0 = v_floor(k), n0 = v_floor(nu);
                             const vmask valid = v_mand(v_mand(v_le(v_set(0.0f), k0), v_le(k0, v_set(last_k))),
                                                        v_mand(v_le(v_set(0.0f), n0), v_le(n0, v_set(last_n))));
                             v_store_int(idx + j, v_keep(valid, v_fma(k0, v_set((float)n_nu), n0)));
@@ -559,11 +571,8 @@ int rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int6
                         }
 #endif
                         for (; j < n; j++) {
-                            const float da = 0.5f * (pa[j] + ra[j] + fs * ga[j]);
-                            const float db = 0.5f * (pb[j] + rb[j] + fs * gb[j]);
-                            const float k = 0.5f * (da + db) * inv_bin - k_lo, k0 = floorf(k);
-                            const float nu = ((db - da) * tau_span - nu0) * inv_dnu;   /* grid units */
-                            const float n0 = floorf(nu);
+                            const float k = pa[j] + (ra[j] + fs * ga[j]), k0 = floorf(k);
+                            const float nu = pb[j] + (rb[j] + fs * gb[j]), n0 = floorf(nu);   /* grid units */
                             const float valid = (k0 >= 0.0f && k0 <= last_k && n0 >= 0.0f && n0 <= last_n) ? 1.0f : 0.0f;
                             idx[j] = (int32_t)(valid != 0.0f ? k0 * (float)n_nu + n0 : 0.0f);
                             fk[j] = k - k0;
