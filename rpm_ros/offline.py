@@ -201,10 +201,10 @@ def _map_frames(
     """
     Integrate the run's frames in stamp order.
 
-    The next frame's poses and samples are read while one is mapped.
-
     Those after ``after[radar]`` [s] (a resumed state's last), within the first ``until`` seconds
-    of the input.
+    of the input. While frame k is added to the maps, frame k + 1 is back-projected and frame
+    k + 2 read, each in a thread of its own: the same maps as one frame after another, with the
+    stages that run on one core beside those on two.
     """
     setups = {s.name: s for s in run.setups}
     frames = list(run.frames())
@@ -221,7 +221,7 @@ def _map_frames(
     stages = getattr(mapper, 'stages', None) or StageTimes()
 
     def prepare(ref):
-        """The frame's chirp poses and samples (run beside the previous frame's mapping)."""
+        """Return the frame's chirp poses and samples (read beside the mapping)."""
         setup = setups[ref.radar]
         with stages.stage('pose_interpolation'):
             if run.frame_poses is not None:
@@ -239,21 +239,36 @@ def _map_frames(
         with stages.stage('capture_read'):
             return poses, ref.load()
 
+    def projected(k: int):
+        """Return the k-th frame back-projected with the maps untouched, or read (a baseline)."""
+        poses, frame = reads.pop(k).result()
+        if commit is None:
+            return frame, poses
+        return mapper.project(frames[k].radar, frame, poses)
+
+    commit = getattr(mapper, 'commit', None)  # the baselines integrate a frame at once
+    reads: dict = {}
     start = time.monotonic()
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix='rpm_read') as reader:
-        ahead = reader.submit(prepare, frames[0]) if frames else None
+    with ThreadPoolExecutor(1, 'rpm_read') as reader, ThreadPoolExecutor(1, 'rpm_sar') as sar:
+        # frame k is committed while k + 1 is back-projected and k + 2 read
+        for i in range(min(2, len(frames))):
+            reads[i] = reader.submit(prepare, frames[i])
+        ahead = sar.submit(projected, 0) if frames else None
         for k, ref in enumerate(frames):
-            current, ahead = ahead, (
-                reader.submit(prepare, frames[k + 1]) if k + 1 < len(frames) else None
-            )
+            if k + 2 < len(frames):
+                reads[k + 2] = reader.submit(prepare, frames[k + 2])
+            current, ahead = ahead, (sar.submit(projected, k + 1) if k + 1 < len(frames) else None)
             try:
-                poses, frame = current.result()
-                mapper.integrate(ref.radar, frame, poses)
+                if commit is None:
+                    mapper.integrate(ref.radar, *current.result())
+                else:
+                    commit(current.result())
                 stats['frames_used'][ref.radar] += 1
                 last[ref.radar] = ref.stamp
             except (PoseError, FrameError) as exc:
                 stats['frames_dropped'].append(
-                    {'radar': ref.radar, 'frame': ref.index, 'stamp': ref.stamp, 'reason': str(exc)}
+                    {'radar': ref.radar, 'frame': ref.index, 'stamp': ref.stamp,
+                     'reason': str(exc)}
                 )
             if progress:
                 progress(k + 1, len(frames))

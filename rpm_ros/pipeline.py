@@ -167,9 +167,33 @@ class Mapper:
 
     def back_project(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> Pending:
         """
-        Return the SAR half of :meth:`integrate`.
+        Return the SAR half of :meth:`integrate`: the frame added to the SAR map.
 
         Returns the pending occupancy update of this frame.
+        """
+        item = self.project(radar, frame, radar_poses)
+        self.sar.add(item.cells)
+        self.last_cells = item.cells
+        self.stats.frames[radar] += 1
+        return item
+
+    def commit(self, item: Pending) -> None:
+        """
+        Add a :meth:`project`-ed frame to the SAR map and queue its occupancy update.
+
+        Frames committed in their order map exactly as :meth:`integrate` maps them; the next
+        frame's :meth:`project` may run meanwhile (it reads nothing that this changes).
+        """
+        self.sar.add(item.cells)
+        self.last_cells = item.cells
+        self.stats.frames[item.radar] += 1
+        self.queue_update(item, self.sar)
+
+    def project(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> Pending:
+        """
+        Back-project one frame; the maps are left as they are (:meth:`commit` adds it).
+
+        Returns the pending occupancy update of this frame, its SAR contribution in ``cells``.
         """
         self.check_frame(radar, frame)
         setup = self.radars[radar]
@@ -195,7 +219,7 @@ class Mapper:
             tx = np.broadcast_to(tx[:, :, None, :], rx.shape)
         n = spectrum.shape[0] * spectrum.shape[1] * spectrum.shape[2]
         mid = mid_frame_pose(radar_poses)
-        self.last_cells = self.sar.integrate(
+        cells = self.sar.project(
             spectrum.reshape(n, -1),
             tx.reshape(n, 3),
             rx.reshape(n, 3),
@@ -203,10 +227,7 @@ class Mapper:
             setup.profile,
             layout=spectrum.shape[1:3],
         )
-        self.stats.frames[radar] += 1
-        return Pending(
-            radar, mid, self.config.occupancy.min_count_frames * n, float(n), self.last_cells
-        )
+        return Pending(radar, mid, self.config.occupancy.min_count_frames * n, float(n), cells)
 
     def queue_update(self, item: Pending, amplitudes) -> None:
         """

@@ -393,3 +393,62 @@ def test_map_set_overrides_a_parameter_and_names_a_bad_one(corridor_run, tmp_pat
     assert MapperConfig().occupancy.seen_sigma_a != 90.0  # so the override is what set it
     assert cli([*args, '--set', 'occupancy.seen_sigma=60']) == 2
     assert "--set 'occupancy.seen_sigma=60': expected PARAM=VALUE" in capsys.readouterr().err
+
+
+def test_the_offline_mapper_overlapping_frames_maps_exactly_as_one_frame_after_another(
+    corridor_run, tmp_path
+):
+    """
+    ``map`` back-projects a frame while the previous one is added: the same map bit for bit.
+
+    Against :meth:`Mapper.integrate` frame by frame in stamp order, with a frame whose poses
+    fail in the middle (dropped by both, the rest mapped).
+    """
+    from rpm_ros.errors import PoseError
+    from rpm_ros.io.run_input import open_input
+    from rpm_ros.offline import map_run
+    from rpm_ros.pipeline import Mapper
+    from rpm_ros.poses.chirp_poses import chirp_radar_poses
+
+    sim = corridor_run / 'sim'
+    run = open_input(sim, None, None)
+    config = replace(run.params.config, sar=replace(run.params.config.sar, backend='grouped'))
+    every = list(run.frames())
+    frames = [f for f in every if f.stamp <= every[0].stamp + 0.9]
+    bad, track = frames[9], run.track  # odometry missing for 0.6 s around one frame
+    keep = np.abs(track.stamps - bad.stamp) > 0.3
+    holed = type(track)(track.stamps[keep], track.positions[keep], track.quaternions[keep])
+    setups = {s.name: s for s in run.setups}
+    reference = Mapper(config, run.setups)
+    dropped = 0
+    for ref in frames:
+        s = setups[ref.radar]
+        try:
+            poses = chirp_radar_poses(
+                holed, ref.stamp, s.profile, s.body_T_radar, config.pose.max_gap,
+                config.pose.time_offset, config.pose.interpolation,
+            )
+        except PoseError:
+            dropped += 1
+            continue
+        reference.integrate(ref.radar, ref.load(), poses)
+    reference.flush()
+    assert dropped >= 1
+
+    from rpm_ros import offline
+
+    def holed_input(*args, **kwargs):
+        opened = open_input(*args, **kwargs)
+        opened.track = holed
+        return opened
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(offline, 'open_input', holed_input)
+    try:
+        stats = map_run(sim, tmp_path / 'map', config=config, until=0.9)
+    finally:
+        mp.undo()
+    assert len(stats['frames_dropped']) == dropped
+    got = read_npz(tmp_path / 'map' / 'map.npz')
+    want = reference.grid()
+    np.testing.assert_array_equal(got.probability, want.probability)

@@ -133,8 +133,29 @@ class SarMap:
         profile: ChirpProfile,
         layout: tuple[int, int] | None = None,
     ) -> FrameCells:
+        """Back-project one frame and add it to the map (:meth:`project`, then :meth:`add`)."""
+        cells = self.project(spectrum, tx, rx, radar_pose, profile, layout)
+        self.add(cells)
+        return cells
+
+    def add(self, cells: FrameCells) -> None:
+        """Add a frame's back-projection to ``M`` and ``Mn``."""
+        if cells.ix.size:
+            with self.stages.stage('sar_map_add'):
+                self.sum.add(cells.ix, cells.iy, cells.values)
+                self.count.add(cells.ix, cells.iy, cells.n)
+
+    def project(
+        self,
+        spectrum: np.ndarray,
+        tx: np.ndarray,
+        rx: np.ndarray,
+        radar_pose: np.ndarray,
+        profile: ChirpProfile,
+        layout: tuple[int, int] | None = None,
+    ) -> FrameCells:
         """
-        Back-project one frame and add it to the map.
+        Back-project one frame onto the cells in view; the map is left as it is.
 
         (chirp-channels loop-major: loops, then slots, then RX).
 
@@ -163,15 +184,11 @@ class SarMap:
             profile,
             layout,
         )
-        with self.stages.stage('sar_map_add'):
-            if cfg.antenna_pattern:
-                r = np.linalg.norm(local, axis=1)
-                cos_az = (local @ np.array([np.cos(yaw), np.sin(yaw)])) / np.maximum(r, 1e-12)
-                values = values * antenna_pattern(cos_az) ** 2
-            values = values.astype(np.complex128)
-            self.sum.add(ix, iy, values)
-            self.count.add(ix, iy, float(spectrum.shape[0]))
-        return FrameCells(ix, iy, values, float(spectrum.shape[0]))
+        if cfg.antenna_pattern:
+            r = np.linalg.norm(local, axis=1)
+            cos_az = (local @ np.array([np.cos(yaw), np.sin(yaw)])) / np.maximum(r, 1e-12)
+            values = values * antenna_pattern(cos_az) ** 2
+        return FrameCells(ix, iy, values.astype(np.complex128), float(spectrum.shape[0]))
 
     def _backproject(
         self, spectrum, tx, rx, cells, profile: ChirpProfile, layout=None
