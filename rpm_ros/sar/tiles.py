@@ -19,13 +19,15 @@ class TiledLayer:
         self.tiles: dict[tuple[int, int], np.ndarray] = {}
 
     def _groups(self, ix: np.ndarray, iy: np.ndarray):
+        if ix.size == 0:
+            return
         t = self.tile
         kx, ky = np.floor_divide(ix, t), np.floor_divide(iy, t)
         key = (kx.astype(np.int64) << 32) + (ky.astype(np.int64) & 0xFFFFFFFF)
         order = np.argsort(key, kind='stable')
-        uniq, start = np.unique(key[order], return_index=True)
-        bounds = np.append(start, len(order))
-        for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
+        ordered = key[order]
+        bounds = np.concatenate(([0], np.flatnonzero(ordered[1:] != ordered[:-1]) + 1, [len(key)]))
+        for a, b in zip(bounds[:-1], bounds[1:]):
             sel = order[a:b]
             tk = (int(kx[sel[0]]), int(ky[sel[0]]))
             yield tk, sel, iy[sel] - tk[1] * t, ix[sel] - tk[0] * t
@@ -39,8 +41,17 @@ class TiledLayer:
     def add(self, ix: np.ndarray, iy: np.ndarray, values) -> None:
         """Add ``values`` at cells (ix, iy); repeated cells accumulate."""
         values = np.broadcast_to(np.asarray(values, self.dtype), np.shape(ix))
+        cells = self.tile * self.tile
         for key, sel, r, c in self._groups(np.asarray(ix), np.asarray(iy)):
-            np.add.at(self._tile(key), (r, c), values[sel])
+            flat, v = self._tile(key).reshape(-1), values[sel]
+            if self.dtype.kind == 'c':  # a sum per cell (bincount: np.add.at's result, faster)
+                flat += np.bincount(r * self.tile + c, v.real, cells) + 1j * np.bincount(
+                    r * self.tile + c, v.imag, cells
+                )
+            elif self.dtype.kind == 'f':
+                flat += np.bincount(r * self.tile + c, v, cells)
+            else:
+                np.add.at(flat, r * self.tile + c, v)
 
     def set(self, ix: np.ndarray, iy: np.ndarray, values) -> None:  # noqa: A003 (get / set)
         """Write ``values`` at cells (ix, iy)."""
