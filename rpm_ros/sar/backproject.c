@@ -17,6 +17,7 @@
  */
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 /* The AVX2 paths use FMA too: a build with -mavx2 alone takes the SSE/scalar paths. */
 #if defined(__AVX2__) && defined(__FMA__)
 #define RPM_AVX2 1
@@ -333,6 +334,7 @@ int rpm_backproject(const float *spec, int64_t n_loops, int64_t n_slots, int64_t
  * for vg = v * n_groups + g in [vg_begin, vg_end). S: (L * V, K, 2) interleaved; W: (n_groups, G_max, 2, n_nu),
  * real and imaginary parts apart (the sums over nu vectorise); X: (n_vg, n_kb, n_nu, 2) interleaved. */
 #define MAX_NU 1024
+#define DFT_MAX_BAND 16384   /* complex values of a group's band copied together (128 KB) */
 #if RPM_AVX2
 /* Q range bins kk0..kk0+Q-1 of one (v, g): the Doppler points in blocks of 16 (AVX-512) or 8 stay in
  * registers over the group's loops (4 FMAs per twiddle pair loaded and per spectrum value broadcast). n_nu % 8 == 0. */
@@ -393,12 +395,21 @@ int rpm_group_dft(const float *spec, int64_t n_virtual, int64_t n_bins, const in
     if (n_nu > MAX_NU) return -1;
 #if RPM_AVX2
     if (n_nu % 8 == 0) {
+        /* the group's band of each loop's row, one after another: the loops' rows lie a frame's
+         * channels apart in S, a stride that defeats the prefetcher */
+        static _Thread_local float band[2 * DFT_MAX_BAND];
         for (int64_t vg = vg_begin; vg < vg_end; vg++) {
             const int64_t v = vg / n_groups, g = vg % n_groups;
             const float *col = spec + 2 * (group_start[g] * n_virtual + v) * n_bins + 2 * k_lo;
             const float *w0 = twiddle + 2 * g * g_max * n_nu;
             float *xp = x + 2 * vg * n_kb * n_nu;
-            const int64_t stride = 2 * n_virtual * n_bins;     /* one loop further in S */
+            int64_t stride = 2 * n_virtual * n_bins;     /* one loop further in S */
+            if (group_len[g] * n_kb <= DFT_MAX_BAND) {
+                for (int m = 0; m < group_len[g]; m++)
+                    memcpy(band + 2 * m * n_kb, col + m * stride, 2 * n_kb * sizeof(float));
+                col = band;
+                stride = 2 * n_kb;
+            }
             int64_t kk = 0;
             for (; kk + 4 <= n_kb; kk += 4) group_dft_bins(col, stride, group_len[g], w0, n_nu, kk, 4, xp);
             for (; kk < n_kb; kk++) group_dft_bins(col, stride, group_len[g], w0, n_nu, kk, 1, xp);
