@@ -198,32 +198,50 @@ static inline void accumulate(const float *row, const int32_t *idx, const float 
     }
 }
 
-/* |p - q| [m] of the tile's cells and, where cs is given, (cos, sin)(2 pi h |p - q|) (h: turns per metre). */
-static void leg(const float *p, const float *cx, const float *cy, const float *cz, int n, float h, float *d,
-                float *cs, float *sn) {
+/* |p - q| [m] of the tile's cells. */
+static void leg(const float *p, const float *cx, const float *cy, const float *cz, int n, float *d) {
     int j = 0;
 #ifdef VW
     const vf px = v_set(p[0]), py = v_set(p[1]), pz = v_set(p[2]);
     for (; j + VW <= n; j += VW) {
         const vf ex = v_sub(v_load(cx + j), px), ey = v_sub(v_load(cy + j), py), ez = v_sub(v_load(cz + j), pz);
-        const vf dv = v_sqrt(v_fma(ez, ez, v_fma(ey, ey, v_mul(ex, ex))));
-        v_store(d + j, dv);
-        if (cs) {
-            const vf t = v_mul(dv, v_set(h));
-            vf sv, cv;
-            v_sincos_turns(v_sub(t, v_rint(t)), &sv, &cv);
-            v_store(sn + j, sv);
-            v_store(cs + j, cv);
-        }
+        v_store(d + j, v_sqrt(v_fma(ez, ez, v_fma(ey, ey, v_mul(ex, ex)))));
     }
 #endif
     for (; j < n; j++) {
         const float ex = cx[j] - p[0], ey = cy[j] - p[1], ez = cz[j] - p[2];
         d[j] = sqrtf(ex * ex + ey * ey + ez * ez);
-        if (cs) {
-            const float t = d[j] * h;
-            sincos_turns(t - rintf(t), sn + j, cs + j);
-        }
+    }
+}
+
+/* (cos, sin)(2 pi h (a + b)) of the tile's cells (h: turns per metre); b may be 0 (none). */
+static void rotation(const float *a, const float *b, float h, int n, float *cs, float *sn) {
+    int j = 0;
+#ifdef VW
+    for (; j + VW <= n; j += VW) {
+        const vf t = v_mul(b ? v_add(v_load(a + j), v_load(b + j)) : v_load(a + j), v_set(h));
+        vf sv, cv;
+        v_sincos_turns(v_sub(t, v_rint(t)), &sv, &cv);
+        v_store(sn + j, sv);
+        v_store(cs + j, cv);
+    }
+#endif
+    for (; j < n; j++) {
+        const float t = (b ? a[j] + b[j] : a[j]) * h;
+        sincos_turns(t - rintf(t), sn + j, cs + j);
+    }
+}
+
+/* One cell's rotation (cs, sn) = valid (TX leg's (tc, ts)) (RX leg's (*rc, *rs)), and where next, the RX leg's
+ * rotation advanced one slot by (uc, us). */
+static inline void both_legs(float valid, float tc, float ts, float *rc, float *rs, float uc, float us, int next,
+                             float *cs, float *sn) {
+    const float bc = *rc, bs = *rs;
+    *cs = valid * (tc * bc - ts * bs);
+    *sn = valid * (ts * bc + tc * bs);
+    if (next) {
+        *rc = bc * uc - bs * us;
+        *rs = bs * uc + bc * us;
     }
 }
 
@@ -257,11 +275,15 @@ int rpm_backproject(const float *spec, int64_t n_loops, int64_t n_slots, int64_t
             cx[j] = cells[3 * (q0 + j)]; cy[j] = cells[3 * (q0 + j) + 1]; cz[j] = cells[3 * (q0 + j) + 2];
         }
         for (int64_t l = 0; l < n_loops; l++) {
-            for (int64_t s = 0; s < S; s++) leg(tx + 3 * ((l * S + s) * R), cx, cy, cz, n, h, dtx[s], tcs[s], tsn[s]);
+            for (int64_t s = 0; s < S; s++) {
+                leg(tx + 3 * ((l * S + s) * R), cx, cy, cz, n, dtx[s]);
+                rotation(dtx[s], 0, h, n, tcs[s], tsn[s]);
+            }
             for (int64_t r = 0; r < R; r++) {
-                leg(rx + 3 * (l * S * R + r), cx, cy, cz, n, h, d0, rcs, rsn);
+                leg(rx + 3 * (l * S * R + r), cx, cy, cz, n, d0);
+                rotation(d0, 0, h, n, rcs, rsn);
                 if (S > 1) {                      /* the leg's growth per slot, and its rotation */
-                    leg(rx + 3 * ((l * S + S - 1) * R + r), cx, cy, cz, n, 0.0f, grow, 0, 0);
+                    leg(rx + 3 * ((l * S + S - 1) * R + r), cx, cy, cz, n, grow);
                     const float per_slot = 1.0f / (float)(S - 1);
                     for (int j = 0; j < n; j++) {
                         grow[j] = (grow[j] - d0[j]) * per_slot;
@@ -297,13 +319,7 @@ int rpm_backproject(const float *spec, int64_t n_loops, int64_t n_slots, int64_t
                         const float valid = (k0 <= last_pair) ? 1.0f : 0.0f;
                         idx[j] = (int32_t)(k0 <= last_pair ? k0 : 0.0f);
                         frac[j] = k - k0;
-                        const float bc = rcs[j], bs = rsn[j];
-                        cs[j] = valid * (tc[j] * bc - ts[j] * bs);
-                        sn[j] = valid * (ts[j] * bc + tc[j] * bs);
-                        if (s + 1 < S) {
-                            rcs[j] = bc * ucs[j] - bs * usn[j];
-                            rsn[j] = bs * ucs[j] + bc * usn[j];
-                        }
+                        both_legs(valid, tc[j], ts[j], rcs + j, rsn + j, ucs[j], usn[j], s + 1 < S, cs + j, sn + j);
                     }
                     /* pass 2: load, interpolate, rotate by exp(-j 2 pi u), accumulate */
                     accumulate(spec + 2 * n_bins * ((l * S + s) * R + r), idx, frac, cs, sn, ar, ai, n);
@@ -472,24 +488,6 @@ static inline void lookup(const float *plane, int64_t n_nu, const int32_t *idx, 
     }
 }
 
-/* (cos, sin)(2 pi h (a + b)) of the tile's cells. */
-static void rotation(const float *a, const float *b, float h, int n, float *cs, float *sn) {
-    int j = 0;
-#ifdef VW
-    for (; j + VW <= n; j += VW) {
-        const vf t = v_mul(v_add(v_load(a + j), v_load(b + j)), v_set(h));
-        vf sv, cv;
-        v_sincos_turns(v_sub(t, v_rint(t)), &sv, &cv);
-        v_store(sn + j, sv);
-        v_store(cs + j, cv);
-    }
-#endif
-    for (; j < n; j++) {
-        const float t = (a[j] + b[j]) * h;
-        sincos_turns(t - rintf(t), sn + j, cs + j);
-    }
-}
-
 /* (a, b) := ((a + b) ka - ca, (b - a) kb - cb) over the tile's cells: the legs at a group's two ends become
  * their share of the lookup's bin and Doppler point, both affine in the slot. */
 static void affine(float *a, float *b, float ka, float kb, float ca, float cb, int n) {
@@ -532,19 +530,19 @@ int rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int6
                 const int64_t v0 = blk * S * R;
                 for (int64_t s = 0; s < S; s++) {  /* the TX legs at the group's ends, and their rotation */
                     const float *e = ends + 12 * ((v0 + s * R) * n_groups + g);
-                    leg(e, cx, cy, cz, n, 0.0f, ta[s], 0, 0);
-                    leg(e + 6, cx, cy, cz, n, 0.0f, tb[s], 0, 0);
+                    leg(e, cx, cy, cz, n, ta[s]);
+                    leg(e + 6, cx, cy, cz, n, tb[s]);
                     rotation(ta[s], tb[s], q4, n, tcs[s], tsn[s]);
                     affine(ta[s], tb[s], kq, nh, 0.0f, 0.0f, n);    /* ta, tb := its bin and Doppler parts */
                 }
                 for (int64_t r = 0; r < R; r++) {
                     const float *e0 = ends + 12 * ((v0 + r) * n_groups + g);
-                    leg(e0 + 3, cx, cy, cz, n, 0.0f, ra, 0, 0);
-                    leg(e0 + 9, cx, cy, cz, n, 0.0f, rb, 0, 0);
+                    leg(e0 + 3, cx, cy, cz, n, ra);
+                    leg(e0 + 9, cx, cy, cz, n, rb);
                     if (S > 1) {                  /* the RX legs' growth per slot at both ends */
                         const float *e1 = ends + 12 * ((v0 + (S - 1) * R + r) * n_groups + g);
-                        leg(e1 + 3, cx, cy, cz, n, 0.0f, ga, 0, 0);
-                        leg(e1 + 9, cx, cy, cz, n, 0.0f, gb, 0, 0);
+                        leg(e1 + 3, cx, cy, cz, n, ga);
+                        leg(e1 + 9, cx, cy, cz, n, gb);
                         const float per_slot = 1.0f / (float)(S - 1);
                         for (int j = 0; j < n; j++) {
                             ga[j] = (ga[j] - ra[j]) * per_slot;
@@ -588,13 +586,7 @@ int rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int6
                             idx[j] = (int32_t)(valid != 0.0f ? k0 * (float)n_nu + n0 : 0.0f);
                             fk[j] = k - k0;
                             fn[j] = nu - n0;
-                            const float bc = rcs[j], bs = rsn[j];
-                            cs[j] = valid * (tc[j] * bc - ts[j] * bs);
-                            sn[j] = valid * (ts[j] * bc + tc[j] * bs);
-                            if (s + 1 < S) {
-                                rcs[j] = bc * ucs[j] - bs * usn[j];
-                                rsn[j] = bs * ucs[j] + bc * usn[j];
-                            }
+                            both_legs(valid, tc[j], ts[j], rcs + j, rsn + j, ucs[j], usn[j], s + 1 < S, cs + j, sn + j);
                         }
                         const int64_t vg = (v0 + s * R + r) * n_groups + g;
                         lookup(x + 2 * vg * n_kb * n_nu, n_nu, idx, fk, fn, cs, sn, ar, ai, n);

@@ -124,17 +124,9 @@ class SarMap:
         self._backproject(spectrum, tx, tx.copy(), cells, profile)
         return time.monotonic() - start
 
-    def integrate(
-        self,
-        spectrum: np.ndarray,
-        tx: np.ndarray,
-        rx: np.ndarray,
-        radar_pose: np.ndarray,
-        profile: ChirpProfile,
-        layout: tuple[int, int] | None = None,
-    ) -> FrameCells:
-        """Back-project one frame and add it to the map (:meth:`project`, then :meth:`add`)."""
-        cells = self.project(spectrum, tx, rx, radar_pose, profile, layout)
+    def integrate(self, *frame, **options) -> FrameCells:
+        """Back-project one frame and add it to the map: :meth:`project`, then :meth:`add`."""
+        cells = self.project(*frame, **options)
         self.add(cells)
         return cells
 
@@ -199,14 +191,8 @@ class SarMap:
         if self.kernel == 'native':
             with self.stages.stage('kernel'):
                 return native.backproject(
-                    spectrum,
-                    tx,
-                    rx,
-                    cells,
-                    inv_bin,
-                    turns,
-                    threads=torch.get_num_threads(),
-                    layout=layout,
+                    spectrum, tx, rx, cells, inv_bin, turns,
+                    threads=torch.get_num_threads(), layout=layout,
                 )
         if self.kernel == 'grouped':
             return native.backproject_grouped(
