@@ -103,3 +103,33 @@ def test_a_row_gain_scales_each_slot_and_rx_in_every_loop_in_c_and_numpy():
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-5 * np.abs(expected).max())
     with pytest.raises(ValueError, match='4 row gains do not divide 105 rows'):
         range_spectrum(x, row_gain=np.ones(4, np.float32))
+
+
+def test_the_one_pass_c_range_fft_gives_the_float64_spectrum_for_every_build(c_kernel_target):
+    """
+    Rows of 8 to 1024 samples, a power of two, through rpm_range_fft, against float64 numpy.
+
+    105 chirps (not a multiple of the eight a block holds), a row gain, centred or not. The AVX2
+    builds take the one pass; the others say they cannot, and the three steps run apart.
+    """
+    from rpm_ros.radar.range_fft import centring_ramp, scaled_window
+    from rpm_ros.sar import native
+
+    rng = np.random.default_rng(6)
+    gain = rng.uniform(0.1, 2.0, (5, 7)).astype(np.float32)
+    for n, upsample, centred in ((256, 1, True), (256, 2, True), (64, 4, False), (8, 1, True)):
+        x = rng.normal(size=(3, 5, 7, n)) + 1j * rng.normal(size=(3, 5, 7, n)) + (40 - 25j)
+        x = x.astype(np.complex64)
+        y = x.astype(np.complex128)
+        y = (y - y.mean(axis=-1, keepdims=True)) * np.hanning(n) / np.hanning(n).sum()
+        exact = np.fft.fft(y * gain[..., None], n * upsample, axis=-1)
+        k = np.arange(n * upsample)
+        if centred:
+            exact *= np.exp(2j * np.pi * k * (n - 1) / (2.0 * n * upsample))
+        fast = range_spectrum(x, upsample, centred, row_gain=gain)
+        # float32 rounding of samples 40 counts off zero: 1e-5 of the peak
+        np.testing.assert_allclose(fast, exact, rtol=0, atol=1e-5 * np.abs(exact).max())
+        out = np.empty_like(fast)
+        ramp = centring_ramp(n, upsample)
+        one_pass = native.range_fft(x, scaled_window(n), ramp, out, threads=3, row_gain=gain)
+        assert one_pass == (c_kernel_target in ('native', 'avx2')), c_kernel_target

@@ -32,12 +32,16 @@ def range_spectrum(
     Normalised by the window's sum, so a tone of amplitude ``a`` [ADC counts]
     peaks at ``a``: spectrum values are in ADC counts of an equivalent tone.
     ``out``: a complex64 array of the result's shape to compute into (and
-    return), saving a fresh 50 MB per full frame; otherwise a new one. The
-    mean, window, padding and centring run in C (``sar/backproject.c``) where
-    it is built, in numpy otherwise (:func:`range_spectrum_numpy`, the same
-    arithmetic). ``row_gain``: one gain per chirp-channel of a loop,
-    shaped like the axes just before the samples (slots, rx for the aperture
-    taper), the same for every loop.
+    return), saving a fresh 50 MB per full frame; otherwise a new one. Where
+    the C kernels are built the whole of it runs in C in one pass, eight
+    chirps at a time (``sar/backproject.c``, rpm_range_fft: radix-2
+    butterflies on vectors that hold a sample of eight chirps), for rows of a
+    power of two from 8 to 1024 samples; other lengths take the mean, window,
+    padding and centring in C around scipy's FFT; without the C kernels all
+    of it runs in numpy (:func:`range_spectrum_numpy`, the same arithmetic).
+    ``row_gain``: one gain per chirp-channel of a loop, shaped like the axes
+    just before the samples (slots, rx for the aperture taper), the same for
+    every loop.
     """
     from rpm_ros.sar import native
 
@@ -52,6 +56,9 @@ def range_spectrum(
         out = np.empty(shape, np.complex64)
     if not native.available():
         out[...] = range_spectrum_numpy(chirps, upsample, centred, workers, row_gain)
+        return out
+    ramp = centring_ramp(n, upsample) if centred else np.ones(n * upsample, np.complex64)
+    if native.range_fft(chirps, scaled_window(n), ramp, out, threads=workers, row_gain=row_gain):
         return out
     native.range_prep(chirps, scaled_window(n), out, threads=workers, row_gain=row_gain)
     spec = scipy.fft.fft(out, axis=-1, workers=workers, overwrite_x=True)

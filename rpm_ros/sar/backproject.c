@@ -622,6 +622,114 @@ void rpm_range_prep(const float *x, int64_t r_begin, int64_t r_end, int64_t n, i
     }
 }
 
+/* rpm_range_fft: rpm_range_prep, the FFT of each row and rpm_rows_times in one pass, eight rows at a time (AVX2):
+ * the rows' prepared samples are transposed into planes (one vector holds a sample of the eight rows), in
+ * bit-reversed order, and transformed by radix-2 butterflies on whole vectors (twiddles tw: (m / 2, 2), exp(-j 2
+ * pi k / m)); the spectra are centred (ramp, (m, 2)) and transposed back. m a power of two, 8 <= m <= FFT_MAX.
+ * Rows [r_begin, r_end) of x (rows, n) into out (rows, m); the last rows of a block of eight that pass r_end are
+ * read as zeros and not written. Returns 0, or -1 where this build or m cannot (the caller then takes
+ * rpm_range_prep, a library FFT and rpm_rows_times). */
+#define FFT_MAX 1024
+#if RPM_AVX2
+/* 8 x 8 floats transposed in registers: r[i] lane j becomes r[j] lane i. */
+static inline void transpose8(__m256 r[8]) {
+    const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+    const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+    const __m256 t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
+    const __m256 t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
+    const __m256 u0 = _mm256_shuffle_ps(t0, t2, 0x44), u1 = _mm256_shuffle_ps(t0, t2, 0xEE);
+    const __m256 u2 = _mm256_shuffle_ps(t1, t3, 0x44), u3 = _mm256_shuffle_ps(t1, t3, 0xEE);
+    const __m256 u4 = _mm256_shuffle_ps(t4, t6, 0x44), u5 = _mm256_shuffle_ps(t4, t6, 0xEE);
+    const __m256 u6 = _mm256_shuffle_ps(t5, t7, 0x44), u7 = _mm256_shuffle_ps(t5, t7, 0xEE);
+    r[0] = _mm256_permute2f128_ps(u0, u4, 0x20); r[1] = _mm256_permute2f128_ps(u1, u5, 0x20);
+    r[2] = _mm256_permute2f128_ps(u2, u6, 0x20); r[3] = _mm256_permute2f128_ps(u3, u7, 0x20);
+    r[4] = _mm256_permute2f128_ps(u0, u4, 0x31); r[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
+    r[6] = _mm256_permute2f128_ps(u2, u6, 0x31); r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
+}
+#endif
+
+int rpm_range_fft(const float *x, int64_t r_begin, int64_t r_end, int64_t n, int64_t m, const float *w,
+                  const float *g, int64_t p, const float *tw, const float *ramp, float *out) {
+#if RPM_AVX2
+    if (m < 8 || m > FFT_MAX || (m & (m - 1)) || n > m || n % 4) return -1;
+    static _Thread_local __m256 re[FFT_MAX], im[FFT_MAX];
+    static _Thread_local float prepared[8][2 * FFT_MAX];
+    int bits = 0;
+    while ((1 << bits) < m) bits++;
+    int32_t rev[FFT_MAX];                          /* bit-reversed sample order */
+    for (int64_t j = 0; j < m; j++) {
+        int64_t b = 0;
+        for (int k = 0; k < bits; k++) b |= ((j >> k) & 1) << (bits - 1 - k);
+        rev[j] = (int32_t)b;
+    }
+    for (int64_t r0 = r_begin; r0 < r_end; r0 += 8) {
+        const int rows = (int)(r_end - r0 < 8 ? r_end - r0 : 8);
+        for (int i = 0; i < 8; i++) {            /* mean removed, windowed, the row's gain */
+            float *o = prepared[i];
+            if (i >= rows) { for (int64_t j = 0; j < 2 * n; j++) o[j] = 0.0f; continue; }
+            const int64_t r = r0 + i;
+            const float *xr = x + 2 * r * n;
+            __m256d acc = _mm256_setzero_pd();       /* (re, im, re, im) sums in double */
+            for (int64_t j = 0; j < n; j += 2) acc = _mm256_add_pd(acc, _mm256_cvtps_pd(_mm_loadu_ps(xr + 2 * j)));
+            double sums[4];
+            _mm256_storeu_pd(sums, acc);
+            const float mr = (float)((sums[0] + sums[2]) / (double)n), mi = (float)((sums[1] + sums[3]) / (double)n);
+            const __m256 mean = _mm256_setr_ps(mr, mi, mr, mi, mr, mi, mr, mi), gr = _mm256_set1_ps(g[r % p]);
+            for (int64_t j = 0; j < n; j += 4) {     /* window (w[j] twice per complex sample) times gain */
+                const __m128 w4 = _mm_loadu_ps(w + j);
+                const __m256 ww = _mm256_setr_m128(_mm_unpacklo_ps(w4, w4), _mm_unpackhi_ps(w4, w4));
+                _mm256_storeu_ps(o + 2 * j, _mm256_mul_ps(_mm256_sub_ps(_mm256_loadu_ps(xr + 2 * j), mean),
+                                                          _mm256_mul_ps(ww, gr)));
+            }
+        }
+        for (int64_t j = n; j < m; j++) { re[rev[j]] = _mm256_setzero_ps(); im[rev[j]] = _mm256_setzero_ps(); }
+        for (int64_t j = 0; j < n; j += 4) {      /* four samples of the eight rows into planes */
+            __m256 v[8];
+            for (int i = 0; i < 8; i++) v[i] = _mm256_loadu_ps(prepared[i] + 2 * j);
+            transpose8(v);                       /* v[2 q] = Re sample j + q of the eight rows, v[2 q + 1] = Im */
+            for (int q = 0; q < 4; q++) { re[rev[j + q]] = v[2 * q]; im[rev[j + q]] = v[2 * q + 1]; }
+        }
+        for (int64_t a = 0; a < m; a += 4) {      /* the first two stages at once: twiddles 1 and -j */
+            const __m256 t0r = _mm256_add_ps(re[a], re[a + 1]), t0i = _mm256_add_ps(im[a], im[a + 1]);
+            const __m256 t1r = _mm256_sub_ps(re[a], re[a + 1]), t1i = _mm256_sub_ps(im[a], im[a + 1]);
+            const __m256 t2r = _mm256_add_ps(re[a + 2], re[a + 3]), t2i = _mm256_add_ps(im[a + 2], im[a + 3]);
+            const __m256 t3r = _mm256_sub_ps(re[a + 2], re[a + 3]), t3i = _mm256_sub_ps(im[a + 2], im[a + 3]);
+            re[a] = _mm256_add_ps(t0r, t2r); im[a] = _mm256_add_ps(t0i, t2i);
+            re[a + 2] = _mm256_sub_ps(t0r, t2r); im[a + 2] = _mm256_sub_ps(t0i, t2i);
+            re[a + 1] = _mm256_add_ps(t1r, t3i); im[a + 1] = _mm256_sub_ps(t1i, t3r);    /* t1 + (-j) t3 */
+            re[a + 3] = _mm256_sub_ps(t1r, t3i); im[a + 3] = _mm256_add_ps(t1i, t3r);
+        }
+        for (int64_t half = 4; half < m; half *= 2) {   /* butterflies, twiddle exp(-j 2 pi k / (2 half)) */
+            const int64_t step = m / (2 * half);
+            for (int64_t start = 0; start < m; start += 2 * half)
+                for (int64_t k = 0; k < half; k++) {
+                    const __m256 wr = _mm256_set1_ps(tw[2 * k * step]), wi = _mm256_set1_ps(tw[2 * k * step + 1]);
+                    const int64_t a = start + k, b = a + half;
+                    const __m256 br = _mm256_fmsub_ps(re[b], wr, _mm256_mul_ps(im[b], wi));
+                    const __m256 bi = _mm256_fmadd_ps(re[b], wi, _mm256_mul_ps(im[b], wr));
+                    re[b] = _mm256_sub_ps(re[a], br); im[b] = _mm256_sub_ps(im[a], bi);
+                    re[a] = _mm256_add_ps(re[a], br); im[a] = _mm256_add_ps(im[a], bi);
+                }
+        }
+        for (int64_t k = 0; k < m; k += 4) {      /* centred, and back to rows */
+            __m256 v[8];
+            for (int q = 0; q < 4; q++) {
+                const __m256 cr = _mm256_set1_ps(ramp[2 * (k + q)]), ci = _mm256_set1_ps(ramp[2 * (k + q) + 1]);
+                v[2 * q] = _mm256_fmsub_ps(re[k + q], cr, _mm256_mul_ps(im[k + q], ci));
+                v[2 * q + 1] = _mm256_fmadd_ps(re[k + q], ci, _mm256_mul_ps(im[k + q], cr));
+            }
+            transpose8(v);                       /* v[i] = row i's (re, im) of bins k..k+3 */
+            for (int i = 0; i < rows; i++) _mm256_storeu_ps(out + 2 * ((r0 + i) * m + k), v[i]);
+        }
+    }
+    return 0;
+#else
+    (void)x; (void)r_begin; (void)r_end; (void)n; (void)m; (void)w; (void)g; (void)p; (void)tw; (void)ramp;
+    (void)out;
+    return -1;
+#endif
+}
+
 void rpm_rows_times(float *x, int64_t r_begin, int64_t r_end, int64_t m, const float *ramp) {
     for (int64_t r = r_begin; r < r_end; r++) {
         float *xr = x + 2 * r * m;

@@ -14,6 +14,7 @@ releases the GIL while a kernel runs.
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
+import functools
 import threading
 
 import numpy as np
@@ -171,6 +172,57 @@ def range_prep(
             x.ctypes.data, a, b, n, m, w.ctypes.data, g.ctypes.data, g.size, out.ctypes.data
         ),
     )
+
+
+def range_fft(
+    chirps: np.ndarray,
+    window: np.ndarray,
+    ramp: np.ndarray,
+    out: np.ndarray,
+    threads: int = 1,
+    row_gain: np.ndarray | None = None,
+) -> bool:
+    """
+    :func:`range_prep`, the FFT of each row and :func:`rows_times` by ``ramp`` in one pass.
+
+    (``backproject.c``, rpm_range_fft: eight rows at a time). Returns False, with ``out``
+    untouched, where this build or the row length cannot (``out``'s rows a power of two from 8 to
+    1024 samples, ``chirps``' a multiple of 4, AVX2): then take the three steps apart.
+    """
+    dll = _loaded()
+    x = np.ascontiguousarray(chirps, np.complex64)
+    w = np.ascontiguousarray(window, np.float32)
+    g = (
+        np.ones(1, np.float32)
+        if row_gain is None
+        else np.ascontiguousarray(row_gain, np.float32).ravel()
+    )
+    n, m = x.shape[-1], out.shape[-1]
+    rows = x.size // n
+    if out.dtype != np.complex64 or not out.flags.c_contiguous or out.size != rows * m:
+        raise ValueError(f'range_fft: out {out.shape} {out.dtype} does not hold {rows} rows')
+    if g.size == 0 or rows % g.size:
+        raise ValueError(f'range_fft: {g.size} row gains do not divide {rows} rows')
+    tw, r = _twiddles(m), np.ascontiguousarray(ramp, np.complex64)
+    if r.size != m or w.size != n:
+        raise ValueError(f'range_fft: ramp {r.size} and window {w.size} for {n} -> {m} samples')
+    done = []
+    _run_parts(
+        _split(rows, threads, 8),
+        lambda a, b: done.append(
+            dll.rpm_range_fft(
+                x.ctypes.data, a, b, n, m, w.ctypes.data, g.ctypes.data, g.size,
+                tw.ctypes.data, r.ctypes.data, out.ctypes.data,
+            )
+        ),
+    )
+    return all(rc == 0 for rc in done)
+
+
+@functools.lru_cache(maxsize=8)
+def _twiddles(m: int) -> np.ndarray:
+    """``exp(-j 2 pi k / m)`` for k < m / 2, complex64 (rpm_range_fft's butterflies)."""
+    return np.exp(-2j * np.pi * np.arange(m // 2) / m).astype(np.complex64)
 
 
 def rows_times(x: np.ndarray, ramp: np.ndarray, threads: int = 1) -> None:
