@@ -127,23 +127,13 @@ def iq_to_complex(iq: np.ndarray, out: np.ndarray, threads: int = 1) -> None:
     )
 
 
-def range_prep(
-    chirps: np.ndarray,
-    window: np.ndarray,
-    out: np.ndarray,
-    threads: int = 1,
-    row_gain: np.ndarray | None = None,
-) -> None:
+def _range_rows(chirps, window, out, row_gain, name: str):
     """
-    ``out[..., :N] = (chirps - mean) * window * gain``.
+    Return ``chirps``, ``window`` and the row gains as the range kernels take them.
 
-    ``out[..., N:] = 0`` (``backproject.c``, rpm_range_prep).
-
-    ``chirps`` (..., N) and ``out`` (..., M >= N) complex64, ``out`` C-contiguous; ``window`` (N,)
-    float32; ``row_gain`` (P,): row ``r`` (of the rows ``chirps`` flattens to) is scaled by
-    ``row_gain[r % P]``.
+    With the samples per row in and out and the number of rows; raises ValueError naming
+    ``name`` where ``out`` or the gains do not fit.
     """
-    dll = _loaded()
     x = np.ascontiguousarray(chirps, np.complex64)
     w = np.ascontiguousarray(window, np.float32)
     g = (
@@ -161,11 +151,32 @@ def range_prep(
         or w.size != n
     ):
         raise ValueError(
-            f'range_prep: out {out.shape} {out.dtype} does not hold {rows} rows of >= {n} '
+            f'{name}: out {out.shape} {out.dtype} does not hold {rows} rows of >= {n} '
             'complex64'
         )
     if g.size == 0 or rows % g.size:
-        raise ValueError(f'range_prep: {g.size} row gains do not divide {rows} rows')
+        raise ValueError(f'{name}: {g.size} row gains do not divide {rows} rows')
+    return x, w, g, n, m, rows
+
+
+def range_prep(
+    chirps: np.ndarray,
+    window: np.ndarray,
+    out: np.ndarray,
+    threads: int = 1,
+    row_gain: np.ndarray | None = None,
+) -> None:
+    """
+    ``out[..., :N] = (chirps - mean) * window * gain``.
+
+    ``out[..., N:] = 0`` (``backproject.c``, rpm_range_prep).
+
+    ``chirps`` (..., N) and ``out`` (..., M >= N) complex64, ``out`` C-contiguous; ``window`` (N,)
+    float32; ``row_gain`` (P,): row ``r`` (of the rows ``chirps`` flattens to) is scaled by
+    ``row_gain[r % P]``.
+    """
+    dll = _loaded()
+    x, w, g, n, m, rows = _range_rows(chirps, window, out, row_gain, 'range_prep')
     _run_parts(
         _split(rows, threads),
         lambda a, b: dll.rpm_range_prep(
@@ -190,22 +201,10 @@ def range_fft(
     1024 samples, ``chirps``' a multiple of 4, AVX2): then take the three steps apart.
     """
     dll = _loaded()
-    x = np.ascontiguousarray(chirps, np.complex64)
-    w = np.ascontiguousarray(window, np.float32)
-    g = (
-        np.ones(1, np.float32)
-        if row_gain is None
-        else np.ascontiguousarray(row_gain, np.float32).ravel()
-    )
-    n, m = x.shape[-1], out.shape[-1]
-    rows = x.size // n
-    if out.dtype != np.complex64 or not out.flags.c_contiguous or out.size != rows * m:
-        raise ValueError(f'range_fft: out {out.shape} {out.dtype} does not hold {rows} rows')
-    if g.size == 0 or rows % g.size:
-        raise ValueError(f'range_fft: {g.size} row gains do not divide {rows} rows')
+    x, w, g, n, m, rows = _range_rows(chirps, window, out, row_gain, 'range_fft')
     tw, r = _twiddles(m), np.ascontiguousarray(ramp, np.complex64)
-    if r.size != m or w.size != n:
-        raise ValueError(f'range_fft: ramp {r.size} and window {w.size} for {n} -> {m} samples')
+    if r.size != m:
+        raise ValueError(f'range_fft: a ramp of {r.size} values for rows of {m} samples')
     done = []
     _run_parts(
         _split(rows, threads, 8),
