@@ -646,6 +646,43 @@ static inline void transpose8(__m256 r[8]) {
     r[4] = _mm256_permute2f128_ps(u0, u4, 0x31); r[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
     r[6] = _mm256_permute2f128_ps(u2, u6, 0x31); r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
 }
+/* In place, the FFT of m planes (one vector holds a sample of eight sequences) given in bit-reversed order:
+ * the first two radix-2 stages at once (twiddles 1 and -j), then butterflies with tw[k] = exp(-j 2 pi k / m). */
+static void fft_planes(__m256 *re, __m256 *im, int64_t m, const float *tw) {
+    for (int64_t a = 0; a < m; a += 4) {      /* the first two stages at once: twiddles 1 and -j */
+        const __m256 t0r = _mm256_add_ps(re[a], re[a + 1]), t0i = _mm256_add_ps(im[a], im[a + 1]);
+        const __m256 t1r = _mm256_sub_ps(re[a], re[a + 1]), t1i = _mm256_sub_ps(im[a], im[a + 1]);
+        const __m256 t2r = _mm256_add_ps(re[a + 2], re[a + 3]), t2i = _mm256_add_ps(im[a + 2], im[a + 3]);
+        const __m256 t3r = _mm256_sub_ps(re[a + 2], re[a + 3]), t3i = _mm256_sub_ps(im[a + 2], im[a + 3]);
+        re[a] = _mm256_add_ps(t0r, t2r); im[a] = _mm256_add_ps(t0i, t2i);
+        re[a + 2] = _mm256_sub_ps(t0r, t2r); im[a + 2] = _mm256_sub_ps(t0i, t2i);
+        re[a + 1] = _mm256_add_ps(t1r, t3i); im[a + 1] = _mm256_sub_ps(t1i, t3r);    /* t1 + (-j) t3 */
+        re[a + 3] = _mm256_sub_ps(t1r, t3i); im[a + 3] = _mm256_add_ps(t1i, t3r);
+    }
+    for (int64_t half = 4; half < m; half *= 2) {   /* butterflies, twiddle exp(-j 2 pi k / (2 half)) */
+        const int64_t step = m / (2 * half);
+        for (int64_t start = 0; start < m; start += 2 * half)
+            for (int64_t k = 0; k < half; k++) {
+                const __m256 wr = _mm256_set1_ps(tw[2 * k * step]), wi = _mm256_set1_ps(tw[2 * k * step + 1]);
+                const int64_t a = start + k, b = a + half;
+                const __m256 br = _mm256_fmsub_ps(re[b], wr, _mm256_mul_ps(im[b], wi));
+                const __m256 bi = _mm256_fmadd_ps(re[b], wi, _mm256_mul_ps(im[b], wr));
+                re[b] = _mm256_sub_ps(re[a], br); im[b] = _mm256_sub_ps(im[a], bi);
+                re[a] = _mm256_add_ps(re[a], br); im[a] = _mm256_add_ps(im[a], bi);
+            }
+    }
+}
+
+/* rev[j]: j with its low `bits` bits reversed, log2 m bits. */
+static void bit_reversal(int32_t *rev, int64_t m) {
+    int bits = 0;
+    while ((1 << bits) < m) bits++;
+    for (int64_t j = 0; j < m; j++) {
+        int64_t b = 0;
+        for (int k = 0; k < bits; k++) b |= ((j >> k) & 1) << (bits - 1 - k);
+        rev[j] = (int32_t)b;
+    }
+}
 #endif
 
 int rpm_range_fft(const float *x, int64_t r_begin, int64_t r_end, int64_t n, int64_t m, const float *w,
@@ -654,14 +691,8 @@ int rpm_range_fft(const float *x, int64_t r_begin, int64_t r_end, int64_t n, int
     if (m < 8 || m > FFT_MAX || (m & (m - 1)) || n > m || n % 4) return -1;
     static _Thread_local __m256 re[FFT_MAX], im[FFT_MAX];
     static _Thread_local float prepared[8][2 * FFT_MAX];
-    int bits = 0;
-    while ((1 << bits) < m) bits++;
     int32_t rev[FFT_MAX];                          /* bit-reversed sample order */
-    for (int64_t j = 0; j < m; j++) {
-        int64_t b = 0;
-        for (int k = 0; k < bits; k++) b |= ((j >> k) & 1) << (bits - 1 - k);
-        rev[j] = (int32_t)b;
-    }
+    bit_reversal(rev, m);
     for (int64_t r0 = r_begin; r0 < r_end; r0 += 8) {
         const int rows = (int)(r_end - r0 < 8 ? r_end - r0 : 8);
         for (int i = 0; i < 8; i++) {            /* mean removed, windowed, the row's gain */
@@ -689,28 +720,7 @@ int rpm_range_fft(const float *x, int64_t r_begin, int64_t r_end, int64_t n, int
             transpose8(v);                       /* v[2 q] = Re sample j + q of the eight rows, v[2 q + 1] = Im */
             for (int q = 0; q < 4; q++) { re[rev[j + q]] = v[2 * q]; im[rev[j + q]] = v[2 * q + 1]; }
         }
-        for (int64_t a = 0; a < m; a += 4) {      /* the first two stages at once: twiddles 1 and -j */
-            const __m256 t0r = _mm256_add_ps(re[a], re[a + 1]), t0i = _mm256_add_ps(im[a], im[a + 1]);
-            const __m256 t1r = _mm256_sub_ps(re[a], re[a + 1]), t1i = _mm256_sub_ps(im[a], im[a + 1]);
-            const __m256 t2r = _mm256_add_ps(re[a + 2], re[a + 3]), t2i = _mm256_add_ps(im[a + 2], im[a + 3]);
-            const __m256 t3r = _mm256_sub_ps(re[a + 2], re[a + 3]), t3i = _mm256_sub_ps(im[a + 2], im[a + 3]);
-            re[a] = _mm256_add_ps(t0r, t2r); im[a] = _mm256_add_ps(t0i, t2i);
-            re[a + 2] = _mm256_sub_ps(t0r, t2r); im[a + 2] = _mm256_sub_ps(t0i, t2i);
-            re[a + 1] = _mm256_add_ps(t1r, t3i); im[a + 1] = _mm256_sub_ps(t1i, t3r);    /* t1 + (-j) t3 */
-            re[a + 3] = _mm256_sub_ps(t1r, t3i); im[a + 3] = _mm256_add_ps(t1i, t3r);
-        }
-        for (int64_t half = 4; half < m; half *= 2) {   /* butterflies, twiddle exp(-j 2 pi k / (2 half)) */
-            const int64_t step = m / (2 * half);
-            for (int64_t start = 0; start < m; start += 2 * half)
-                for (int64_t k = 0; k < half; k++) {
-                    const __m256 wr = _mm256_set1_ps(tw[2 * k * step]), wi = _mm256_set1_ps(tw[2 * k * step + 1]);
-                    const int64_t a = start + k, b = a + half;
-                    const __m256 br = _mm256_fmsub_ps(re[b], wr, _mm256_mul_ps(im[b], wi));
-                    const __m256 bi = _mm256_fmadd_ps(re[b], wi, _mm256_mul_ps(im[b], wr));
-                    re[b] = _mm256_sub_ps(re[a], br); im[b] = _mm256_sub_ps(im[a], bi);
-                    re[a] = _mm256_add_ps(re[a], br); im[a] = _mm256_add_ps(im[a], bi);
-                }
-        }
+        fft_planes(re, im, m, tw);
         for (int64_t k = 0; k < m; k += 4) {      /* centred, and back to rows */
             __m256 v[8];
             for (int q = 0; q < 4; q++) {
