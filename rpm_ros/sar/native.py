@@ -1,8 +1,9 @@
 """
 The CPU kernels in C (``backproject.c``), split over threads.
 
-Back-projection, exact and grouped, the range FFT's preparation, int16 samples to complex, and
-the simulator's FMCW synthesis (:func:`synthesize`).
+Back-projection, exact and grouped, the range FFT (in one pass, or its preparation and centring
+around scipy's), int16 samples to complex, and the simulator's FMCW synthesis
+(:func:`synthesize`).
 
 The library is built once with the system C compiler (rpm_ros.sar.kernel_build: cached per source,
 flags, compiler and CPU). Cells are split between ``torch.get_num_threads()`` threads; ctypes
