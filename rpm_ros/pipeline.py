@@ -214,8 +214,10 @@ class Mapper:
             )
         with self.stages.stage('antenna_positions'):
             poses = radar_poses[:, slots]
+            rot, shift = poses[..., :3, :3], poses[..., :3, 3]
             tx = apply(poses, tx_positions()[slots])  # (L, S, 3)
-            rx = apply(poses[:, :, None], rx_positions()[rx_raw])  # (L, S, R, 3)
+            # (L, S, R, 3): one (3, 3) x (3, R) product per chirp
+            rx = np.matmul(rot, rx_positions()[rx_raw].T).swapaxes(-1, -2) + shift[:, :, None]
             tx = np.broadcast_to(tx[:, :, None, :], rx.shape)
         n = spectrum.shape[0] * spectrum.shape[1] * spectrum.shape[2]
         mid = mid_frame_pose(radar_poses)
