@@ -239,6 +239,9 @@ def _map_frames(
         with stages.stage('capture_read'):
             return poses, ref.load()
 
+    commit = getattr(mapper, 'commit', None)  # the baselines integrate a frame at once
+    reads: dict = {}  # frame number: its read, in flight
+
     def projected(k: int):
         """Return the k-th frame back-projected with the maps untouched, or read (a baseline)."""
         poses, frame = reads.pop(k).result()
@@ -246,8 +249,6 @@ def _map_frames(
             return frame, poses
         return mapper.project(frames[k].radar, frame, poses)
 
-    commit = getattr(mapper, 'commit', None)  # the baselines integrate a frame at once
-    reads: dict = {}
     start = time.monotonic()
     with ThreadPoolExecutor(1, 'rpm_read') as reader, ThreadPoolExecutor(1, 'rpm_sar') as sar:
         # frame k is committed while k + 1 is back-projected and k + 2 read

@@ -172,9 +172,7 @@ class Mapper:
         Returns the pending occupancy update of this frame.
         """
         item = self.project(radar, frame, radar_poses)
-        self.sar.add(item.cells)
-        self.last_cells = item.cells
-        self.stats.frames[radar] += 1
+        self._add(item)
         return item
 
     def commit(self, item: Pending) -> None:
@@ -184,10 +182,14 @@ class Mapper:
         Frames committed in their order map exactly as :meth:`integrate` maps them; the next
         frame's :meth:`project` may run meanwhile (it reads nothing that this changes).
         """
+        self._add(item)
+        self.queue_update(item, self.sar)
+
+    def _add(self, item: Pending) -> None:
+        """Add a projected frame's contribution to the SAR map, and count the frame."""
         self.sar.add(item.cells)
         self.last_cells = item.cells
         self.stats.frames[item.radar] += 1
-        self.queue_update(item, self.sar)
 
     def project(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> Pending:
         """

@@ -113,7 +113,7 @@ def test_the_one_pass_c_range_fft_gives_the_float64_spectrum_for_every_build(c_k
     builds take the one pass; the others say they cannot, and the three steps run apart.
     """
     from rpm_ros.radar.range_fft import centring_ramp, scaled_window
-    from rpm_ros.sar import native
+    from rpm_ros.sar import range_kernels
 
     rng = np.random.default_rng(6)
     gain = rng.uniform(0.1, 2.0, (5, 7)).astype(np.float32)
@@ -131,5 +131,7 @@ def test_the_one_pass_c_range_fft_gives_the_float64_spectrum_for_every_build(c_k
         np.testing.assert_allclose(fast, exact, rtol=0, atol=1e-5 * np.abs(exact).max())
         out = np.empty_like(fast)
         ramp = centring_ramp(n, upsample)
-        one_pass = native.range_fft(x, scaled_window(n), ramp, out, threads=3, row_gain=gain)
+        one_pass = range_kernels.range_fft(
+            x, scaled_window(n), ramp, out, threads=3, row_gain=gain
+        )
         assert one_pass == (c_kernel_target in ('native', 'avx2')), c_kernel_target

@@ -43,7 +43,7 @@ def range_spectrum(
     just before the samples (slots, rx for the aperture taper), the same for
     every loop.
     """
-    from rpm_ros.sar import native
+    from rpm_ros.sar import native, range_kernels
 
     n = chirps.shape[-1]
     shape = chirps.shape[:-1] + (n * upsample,)
@@ -58,14 +58,15 @@ def range_spectrum(
         out[...] = range_spectrum_numpy(chirps, upsample, centred, workers, row_gain)
         return out
     ramp = centring_ramp(n, upsample) if centred else np.ones(n * upsample, np.complex64)
-    if native.range_fft(chirps, scaled_window(n), ramp, out, threads=workers, row_gain=row_gain):
+    window = scaled_window(n)
+    if range_kernels.range_fft(chirps, window, ramp, out, threads=workers, row_gain=row_gain):
         return out
-    native.range_prep(chirps, scaled_window(n), out, threads=workers, row_gain=row_gain)
+    range_kernels.range_prep(chirps, window, out, threads=workers, row_gain=row_gain)
     spec = scipy.fft.fft(out, axis=-1, workers=workers, overwrite_x=True)
     if not np.shares_memory(spec, out):
         out[...] = spec
     if centred:
-        native.rows_times(out, centring_ramp(n, upsample), threads=workers)
+        range_kernels.rows_times(out, ramp, threads=workers)
     return out
 
 

@@ -135,13 +135,6 @@ static inline void v_sincos_turns(vf u, vf *sin_out, vf *cos_out) {
     *cos_out = v_xor(c, flip);
 }
 
-/* sn, cs = sin, cos(2 pi t) for a phase of t turns (any size: reduced to [-1/2, 1/2]), 0 where not valid. */
-static inline void store_rotation(vf t, vmask valid, float *sn, float *cs) {
-    vf s, c;
-    v_sincos_turns(v_sub(t, v_rint(t)), &s, &c);
-    v_store(sn, v_keep(valid, s));
-    v_store(cs, v_keep(valid, c));
-}
 #endif
 
 #if RPM_AVX2
@@ -245,6 +238,21 @@ static inline void both_legs(float valid, float tc, float ts, float *rc, float *
     }
 }
 
+#ifdef VW
+/* both_legs for VW cells at j: the masked product stored in (cs, sn), the RX rotation advanced where next. */
+static inline void v_both_legs(vmask valid, const float *tc, const float *ts, float *rc, float *rs, const float *uc,
+                               const float *us, int next, float *cs, float *sn, int j) {
+    const vf ac = v_load(tc + j), as = v_load(ts + j), bc = v_load(rc + j), bs = v_load(rs + j);
+    v_store(cs + j, v_keep(valid, v_fnma(as, bs, v_mul(ac, bc))));
+    v_store(sn + j, v_keep(valid, v_fma(as, bc, v_mul(ac, bs))));
+    if (next) {
+        const vf gc = v_load(uc + j), gs = v_load(us + j);
+        v_store(rc + j, v_fnma(bs, gs, v_mul(bc, gc)));
+        v_store(rs + j, v_fma(bs, gc, v_mul(bc, gs)));
+    }
+}
+#endif
+
 /* spec: (C, K, 2) float32 (complex interleaved), C = n_loops * n_slots * n_rx chirp-channels, loop-major: the
  * n_rx channels of one (loop, slot) share its TX position. tx, rx: (C, 3); cells: (Q, 3); out: (Q, 2) float64,
  * accumulated into (+=) for cells [q_begin, q_end). Returns 0, or -1 without 1 to MAX_SLOTS slots.
@@ -285,12 +293,10 @@ int rpm_backproject(const float *spec, int64_t n_loops, int64_t n_slots, int64_t
                 if (S > 1) {                      /* the leg's growth per slot, and its rotation */
                     leg(rx + 3 * ((l * S + S - 1) * R + r), cx, cy, cz, n, grow);
                     const float per_slot = 1.0f / (float)(S - 1);
-                    for (int j = 0; j < n; j++) {
-                        grow[j] = (grow[j] - d0[j]) * per_slot;
-                        sincos_turns(grow[j] * h, usn + j, ucs + j);
-                    }
-                } else {
-                    for (int j = 0; j < n; j++) grow[j] = 0.0f;
+                    for (int j = 0; j < n; j++) grow[j] = (grow[j] - d0[j]) * per_slot;
+                    rotation(grow, 0, h, n, ucs, usn);
+                } else {                          /* one slot: no growth, no step */
+                    for (int j = 0; j < n; j++) { grow[j] = 0.0f; ucs[j] = 1.0f; usn[j] = 0.0f; }
                 }
                 for (int64_t s = 0; s < S; s++) {
                     const float fs = (float)s;
@@ -303,14 +309,7 @@ int rpm_backproject(const float *spec, int64_t n_loops, int64_t n_slots, int64_t
                         const vmask valid = v_le(k0, v_set(last_pair));
                         v_store_int(idx + j, v_keep(valid, k0));
                         v_store(frac + j, v_sub(k, k0));
-                        const vf ac = v_load(tc + j), as = v_load(ts + j), bc = v_load(rcs + j), bs = v_load(rsn + j);
-                        v_store(cs + j, v_keep(valid, v_fnma(as, bs, v_mul(ac, bc))));
-                        v_store(sn + j, v_keep(valid, v_fma(as, bc, v_mul(ac, bs))));
-                        if (s + 1 < S) {             /* the RX leg's rotation one slot on */
-                            const vf gc = v_load(ucs + j), gs = v_load(usn + j);
-                            v_store(rcs + j, v_fnma(bs, gs, v_mul(bc, gc)));
-                            v_store(rsn + j, v_fma(bs, gc, v_mul(bc, gs)));
-                        }
+                        v_both_legs(valid, tc, ts, rcs, rsn, ucs, usn, s + 1 < S, cs, sn, j);
                     }
 #endif
                     for (; j < n; j++) {
@@ -550,8 +549,8 @@ int rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int6
                         }
                         rotation(ga, gb, q4, n, ucs, usn);
                         affine(ga, gb, kq, nh, 0.0f, 0.0f, n);
-                    } else {
-                        for (int j = 0; j < n; j++) { ga[j] = 0.0f; gb[j] = 0.0f; }
+                    } else {                      /* one slot: no growth, no step */
+                        for (int j = 0; j < n; j++) { ga[j] = 0.0f; gb[j] = 0.0f; ucs[j] = 1.0f; usn[j] = 0.0f; }
                     }
                     rotation(ra, rb, q4, n, rcs, rsn);
                     affine(ra, rb, kq, nh, k_lo, nu0 * inv_dnu, n);
@@ -569,14 +568,7 @@ int rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int6
                             v_store_int(idx + j, v_keep(valid, v_fma(k0, v_set((float)n_nu), n0)));
                             v_store(fk + j, v_sub(k, k0));
                             v_store(fn + j, v_sub(nu, n0));
-                            const vf ac = v_load(tc + j), as = v_load(ts + j), bc = v_load(rcs + j), bs = v_load(rsn + j);
-                            v_store(cs + j, v_keep(valid, v_fnma(as, bs, v_mul(ac, bc))));
-                            v_store(sn + j, v_keep(valid, v_fma(as, bc, v_mul(ac, bs))));
-                            if (s + 1 < S) {         /* the RX legs' rotation one slot on */
-                                const vf uc = v_load(ucs + j), us = v_load(usn + j);
-                                v_store(rcs + j, v_fnma(bs, us, v_mul(bc, uc)));
-                                v_store(rsn + j, v_fma(bs, uc, v_mul(bc, us)));
-                            }
+                            v_both_legs(valid, tc, ts, rcs, rsn, ucs, usn, s + 1 < S, cs, sn, j);
                         }
 #endif
                         for (; j < n; j++) {
@@ -605,19 +597,42 @@ int rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int6
  * out[r, n:m] = 0 (the zero padding of the FFT); g: one gain per row of a period of p rows (the aperture
  * taper, per TX slot and RX; p = 1 and g = {1} without). rpm_rows_times: x[r, :] *= ramp for rows
  * [r_begin, r_end) of x (rows, m). Complex values interleaved (re, im) in float32. */
+/* o[:2 n] = (xr - mean(xr)) w gain for one row of n complex samples (the mean summed in double). */
+static void prepare_row(const float *xr, int64_t n, const float *w, float gain, float *o) {
+    double sr = 0.0, si = 0.0;
+    int64_t j = 0;
+#if RPM_AVX2
+    __m256d acc = _mm256_setzero_pd();            /* (re, im, re, im) */
+    for (; j + 2 <= n; j += 2) acc = _mm256_add_pd(acc, _mm256_cvtps_pd(_mm_loadu_ps(xr + 2 * j)));
+    double sums[4];
+    _mm256_storeu_pd(sums, acc);
+    sr = sums[0] + sums[2];
+    si = sums[1] + sums[3];
+#endif
+    for (; j < n; j++) { sr += xr[2 * j]; si += xr[2 * j + 1]; }
+    const float mr = (float)(sr / (double)n), mi = (float)(si / (double)n);
+    j = 0;
+#if RPM_AVX2
+    const __m256 mean = _mm256_setr_ps(mr, mi, mr, mi, mr, mi, mr, mi), gr = _mm256_set1_ps(gain);
+    for (; j + 4 <= n; j += 4) {                  /* w[j] twice per complex sample */
+        const __m128 w4 = _mm_loadu_ps(w + j);
+        const __m256 ww = _mm256_setr_m128(_mm_unpacklo_ps(w4, w4), _mm_unpackhi_ps(w4, w4));
+        _mm256_storeu_ps(o + 2 * j, _mm256_mul_ps(_mm256_sub_ps(_mm256_loadu_ps(xr + 2 * j), mean),
+                                                  _mm256_mul_ps(ww, gr)));
+    }
+#endif
+    for (; j < n; j++) {
+        const float wj = w[j] * gain;
+        o[2 * j] = (xr[2 * j] - mr) * wj;
+        o[2 * j + 1] = (xr[2 * j + 1] - mi) * wj;
+    }
+}
+
 void rpm_range_prep(const float *x, int64_t r_begin, int64_t r_end, int64_t n, int64_t m, const float *w,
                     const float *g, int64_t p, float *out) {
     for (int64_t r = r_begin; r < r_end; r++) {
-        const float *xr = x + 2 * r * n;
         float *o = out + 2 * r * m;
-        double sr = 0.0, si = 0.0;
-        for (int64_t j = 0; j < n; j++) { sr += xr[2 * j]; si += xr[2 * j + 1]; }
-        const float mr = (float)(sr / (double)n), mi = (float)(si / (double)n), gr = g[r % p];
-        for (int64_t j = 0; j < n; j++) {
-            const float wj = w[j] * gr;
-            o[2 * j] = (xr[2 * j] - mr) * wj;
-            o[2 * j + 1] = (xr[2 * j + 1] - mi) * wj;
-        }
+        prepare_row(x + 2 * r * n, n, w, g[r % p], o);
         for (int64_t j = 2 * n; j < 2 * m; j++) o[j] = 0.0f;
     }
 }
@@ -698,20 +713,7 @@ int rpm_range_fft(const float *x, int64_t r_begin, int64_t r_end, int64_t n, int
         for (int i = 0; i < 8; i++) {            /* mean removed, windowed, the row's gain */
             float *o = prepared[i];
             if (i >= rows) { for (int64_t j = 0; j < 2 * n; j++) o[j] = 0.0f; continue; }
-            const int64_t r = r0 + i;
-            const float *xr = x + 2 * r * n;
-            __m256d acc = _mm256_setzero_pd();       /* (re, im, re, im) sums in double */
-            for (int64_t j = 0; j < n; j += 2) acc = _mm256_add_pd(acc, _mm256_cvtps_pd(_mm_loadu_ps(xr + 2 * j)));
-            double sums[4];
-            _mm256_storeu_pd(sums, acc);
-            const float mr = (float)((sums[0] + sums[2]) / (double)n), mi = (float)((sums[1] + sums[3]) / (double)n);
-            const __m256 mean = _mm256_setr_ps(mr, mi, mr, mi, mr, mi, mr, mi), gr = _mm256_set1_ps(g[r % p]);
-            for (int64_t j = 0; j < n; j += 4) {     /* window (w[j] twice per complex sample) times gain */
-                const __m128 w4 = _mm_loadu_ps(w + j);
-                const __m256 ww = _mm256_setr_m128(_mm_unpacklo_ps(w4, w4), _mm_unpackhi_ps(w4, w4));
-                _mm256_storeu_ps(o + 2 * j, _mm256_mul_ps(_mm256_sub_ps(_mm256_loadu_ps(xr + 2 * j), mean),
-                                                          _mm256_mul_ps(ww, gr)));
-            }
+            prepare_row(x + 2 * (r0 + i) * n, n, w, g[(r0 + i) % p], o);
         }
         for (int64_t j = n; j < m; j++) { re[rev[j]] = _mm256_setzero_ps(); im[rev[j]] = _mm256_setzero_ps(); }
         for (int64_t j = 0; j < n; j += 4) {      /* four samples of the eight rows into planes */

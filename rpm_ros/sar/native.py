@@ -1,9 +1,8 @@
 """
 The CPU kernels in C (``backproject.c``), split over threads.
 
-Back-projection, exact and grouped, the range FFT (in one pass, or its preparation and centring
-around scipy's), int16 samples to complex, and the simulator's FMCW synthesis
-(:func:`synthesize`).
+Back-projection, exact and grouped, int16 samples to complex, and the simulator's FMCW synthesis
+(:func:`synthesize`); the range FFT's kernels are in :mod:`rpm_ros.sar.range_kernels`.
 
 The library is built once with the system C compiler (rpm_ros.sar.kernel_build: cached per source,
 flags, compiler and CPU). Cells are split between ``torch.get_num_threads()`` threads; ctypes
@@ -15,7 +14,6 @@ releases the GIL while a kernel runs.
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
-import functools
 import threading
 
 import numpy as np
@@ -46,15 +44,13 @@ def _split(n: int, parts: int, unit: int = 1) -> list[int]:
     return [min(n, (units * k // parts) * unit) for k in range(parts + 1)]
 
 
-def _run_parts(bounds: list[int], fn) -> None:
+def _run_parts(bounds: list[int], fn) -> list:
+    """Return ``fn(lo, hi)`` of each piece of ``bounds``, the pieces run on the thread pool."""
     if len(bounds) == 2:
-        fn(bounds[0], bounds[1])
-    else:
-        list(
-            _pool(len(bounds) - 1).map(
-                lambda k: fn(bounds[k], bounds[k + 1]), range(len(bounds) - 1)
-            )
-        )
+        return [fn(bounds[0], bounds[1])]
+    return list(
+        _pool(len(bounds) - 1).map(lambda k: fn(bounds[k], bounds[k + 1]), range(len(bounds) - 1))
+    )
 
 
 _local = threading.local()
@@ -86,10 +82,12 @@ def _over_cells(cells: np.ndarray, ranges: np.ndarray, threads: int, kernel) -> 
     order = np.argsort(ranges, kind='stable')
     ordered = np.ascontiguousarray(cells[order])
     out = np.zeros((len(cells), 2), np.float64)
-    _run_parts(
+    codes = _run_parts(
         _split(len(cells), threads, TILE),
         lambda a, b: kernel(ordered.ctypes.data, a, b, out.ctypes.data),
     )
+    if any(codes):
+        raise RuntimeError(f'back-projection kernel refused its arguments (returned {codes})')
     result = np.empty(len(cells), np.complex128)
     result[order] = out[:, 0] + 1j * out[:, 1]
     return result
@@ -125,120 +123,6 @@ def iq_to_complex(iq: np.ndarray, out: np.ndarray, threads: int = 1) -> None:
         lambda lo, hi: dll.rpm_iq_to_complex(
             iq.ctypes.data, b, c, n, ss.ctypes.data, out.ctypes.data, ds.ctypes.data, lo, hi
         ),
-    )
-
-
-def _range_rows(chirps, window, out, row_gain, name: str):
-    """
-    Return ``chirps``, ``window`` and the row gains as the range kernels take them.
-
-    With the samples per row in and out and the number of rows; raises ValueError naming
-    ``name`` where ``out`` or the gains do not fit.
-    """
-    x = np.ascontiguousarray(chirps, np.complex64)
-    w = np.ascontiguousarray(window, np.float32)
-    g = (
-        np.ones(1, np.float32)
-        if row_gain is None
-        else np.ascontiguousarray(row_gain, np.float32).ravel()
-    )
-    n, m = x.shape[-1], out.shape[-1]
-    rows = x.size // n
-    if (
-        out.dtype != np.complex64
-        or not out.flags.c_contiguous
-        or out.size != rows * m
-        or m < n
-        or w.size != n
-    ):
-        raise ValueError(
-            f'{name}: out {out.shape} {out.dtype} does not hold {rows} rows of >= {n} '
-            'complex64'
-        )
-    if g.size == 0 or rows % g.size:
-        raise ValueError(f'{name}: {g.size} row gains do not divide {rows} rows')
-    return x, w, g, n, m, rows
-
-
-def range_prep(
-    chirps: np.ndarray,
-    window: np.ndarray,
-    out: np.ndarray,
-    threads: int = 1,
-    row_gain: np.ndarray | None = None,
-) -> None:
-    """
-    ``out[..., :N] = (chirps - mean) * window * gain``.
-
-    ``out[..., N:] = 0`` (``backproject.c``, rpm_range_prep).
-
-    ``chirps`` (..., N) and ``out`` (..., M >= N) complex64, ``out`` C-contiguous; ``window`` (N,)
-    float32; ``row_gain`` (P,): row ``r`` (of the rows ``chirps`` flattens to) is scaled by
-    ``row_gain[r % P]``.
-    """
-    dll = _loaded()
-    x, w, g, n, m, rows = _range_rows(chirps, window, out, row_gain, 'range_prep')
-    _run_parts(
-        _split(rows, threads),
-        lambda a, b: dll.rpm_range_prep(
-            x.ctypes.data, a, b, n, m, w.ctypes.data, g.ctypes.data, g.size, out.ctypes.data
-        ),
-    )
-
-
-def range_fft(
-    chirps: np.ndarray,
-    window: np.ndarray,
-    ramp: np.ndarray,
-    out: np.ndarray,
-    threads: int = 1,
-    row_gain: np.ndarray | None = None,
-) -> bool:
-    """
-    :func:`range_prep`, the FFT of each row and :func:`rows_times` by ``ramp`` in one pass.
-
-    (``backproject.c``, rpm_range_fft: eight rows at a time). Returns False, with ``out``
-    untouched, where this build or the row length cannot (``out``'s rows a power of two from 8 to
-    1024 samples, ``chirps``' a multiple of 4, AVX2): then take the three steps apart.
-    """
-    dll = _loaded()
-    x, w, g, n, m, rows = _range_rows(chirps, window, out, row_gain, 'range_fft')
-    tw, r = _twiddles(m), np.ascontiguousarray(ramp, np.complex64)
-    if r.size != m:
-        raise ValueError(f'range_fft: a ramp of {r.size} values for rows of {m} samples')
-    done = []
-    _run_parts(
-        _split(rows, threads, 8),
-        lambda a, b: done.append(
-            dll.rpm_range_fft(
-                x.ctypes.data, a, b, n, m, w.ctypes.data, g.ctypes.data, g.size,
-                tw.ctypes.data, r.ctypes.data, out.ctypes.data,
-            )
-        ),
-    )
-    return all(rc == 0 for rc in done)
-
-
-@functools.lru_cache(maxsize=8)
-def _twiddles(m: int) -> np.ndarray:
-    """``exp(-j 2 pi k / m)`` for k < m / 2, complex64 (rpm_range_fft's butterflies)."""
-    return np.exp(-2j * np.pi * np.arange(m // 2) / m).astype(np.complex64)
-
-
-def rows_times(x: np.ndarray, ramp: np.ndarray, threads: int = 1) -> None:
-    """
-    ``x *= ramp`` in place over the last axis (``backproject.c``, rpm_rows_times).
-
-    complex64, contiguous.
-    """
-    dll = _loaded()
-    r = np.ascontiguousarray(ramp, np.complex64)
-    m = x.shape[-1]
-    if x.dtype != np.complex64 or not x.flags.c_contiguous or r.size != m:
-        raise ValueError(f'rows_times: x {x.shape} {x.dtype} and ramp {r.shape} do not match')
-    _run_parts(
-        _split(x.size // m, threads),
-        lambda a, b: dll.rpm_rows_times(x.ctypes.data, a, b, m, r.ctypes.data),
     )
 
 
@@ -322,6 +206,8 @@ def channel_layout(
         return n_c, 1, 1
     if slots == 1:
         return loops, 1, n_rx
+    if slots > MAX_SLOTS:
+        return loops * slots, 1, n_rx
     p = rx.reshape(loops, slots, n_rx, 3).astype(np.float64)
     frac = (np.arange(slots) / (slots - 1))[None, :, None, None]
     line = p[:, :1] + frac * (p[:, -1:] - p[:, :1])
@@ -329,7 +215,7 @@ def channel_layout(
     shift = float(np.linalg.norm(p[:, -1] - p[:, 0], axis=-1).max())
     reach = float(max(np.abs(tx).max(), np.abs(rx).max()) * np.sqrt(3.0))
     nearest = max(range_min - reach, 0.01)
-    if off_line + shift**2 / (8.0 * nearest) > SLOT_TOLERANCE_M or slots > MAX_SLOTS:
+    if off_line + shift**2 / (8.0 * nearest) > SLOT_TOLERANCE_M:
         return loops * slots, 1, n_rx
     return loops, slots, n_rx
 

@@ -43,15 +43,13 @@ class TiledLayer:
         values = np.broadcast_to(np.asarray(values, self.dtype), np.shape(ix))
         cells = self.tile * self.tile
         for key, sel, r, c in self._groups(np.asarray(ix), np.asarray(iy)):
-            flat, v = self._tile(key).reshape(-1), values[sel]
+            flat, v, at = self._tile(key).reshape(-1), values[sel], r * self.tile + c
             if self.dtype.kind == 'c':  # a sum per cell (bincount: np.add.at's result, faster)
-                flat += np.bincount(r * self.tile + c, v.real, cells) + 1j * np.bincount(
-                    r * self.tile + c, v.imag, cells
-                )
+                flat += np.bincount(at, v.real, cells) + 1j * np.bincount(at, v.imag, cells)
             elif self.dtype.kind == 'f':
-                flat += np.bincount(r * self.tile + c, v, cells)
+                flat += np.bincount(at, v, cells)
             else:
-                np.add.at(flat, r * self.tile + c, v)
+                np.add.at(flat, at, v)
 
     def set(self, ix: np.ndarray, iy: np.ndarray, values) -> None:  # noqa: A003 (get / set)
         """Write ``values`` at cells (ix, iy)."""
