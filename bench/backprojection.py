@@ -16,7 +16,7 @@ import argparse
 import time
 
 import numpy as np
-from rpm_ros.config import SarConfig
+from rpm_ros.config import REAL_TIME_SAR, SarConfig
 from rpm_ros.poses.se3 import apply, rot_z, transform
 from rpm_ros.radar.antenna import rx_positions, tx_positions
 from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
@@ -63,17 +63,16 @@ def main() -> None:
     ap.add_argument('--repeat', type=int, default=2)
     ap.add_argument(
         '--kernels',
-        default='eager,torch,exact,grouped',
-        help='comma-separated sar.backend values to time',
+        default='eager,torch,exact,grouped,realtime',
+        help='comma-separated sar.backend values to time; realtime: the real-time setting '
+        '(grouped, whole frames, on the spectrum without padding)',
     )
     ap.add_argument('--group-loops', type=int, default=SarConfig().group_loops)
     ap.add_argument('--doppler-oversample', type=int, default=SarConfig().doppler_oversample)
     args = ap.parse_args()
     profile = ChirpProfile(num_loops=args.loops)
     raw, tx, rx, mid = frame(profile)
-    upsample = 2
-    spec = range_spectrum(raw, upsample=upsample).reshape(-1, profile.num_samples * upsample)
-    n = spec.shape[0]
+    n = raw.shape[0] * raw.shape[1] * raw.shape[2]
     txf = np.broadcast_to(tx[:, :, None], rx.shape).reshape(n, 3)
     rxf = rx.reshape(n, 3)
     ix, iy = cells_in_fov(mid[:2, 3], np.pi / 2, 0.2, 10.0, 90.0, 0.1)
@@ -83,31 +82,38 @@ def main() -> None:
         f'{torch.get_num_threads()}; device {args.device}'
     )
     sub = np.random.default_rng(1).choice(len(ix), 400, replace=False)
-    reference = exact_float64(
-        spec.astype(np.complex128),
-        txf,
-        rxf,
-        np.c_[cell_centres(ix[sub], iy[sub], 0.1), np.zeros(400)],
-        profile,
-        upsample,
-    )
+    spectra, references = {}, {}
+    for upsample in (2, REAL_TIME_SAR['upsample']):  # 2: every kernel but the real-time setting's
+        spectra[upsample] = spec = range_spectrum(raw, upsample=upsample).reshape(n, -1)
+        references[upsample] = exact_float64(
+            spec.astype(np.complex128),
+            txf,
+            rxf,
+            np.c_[cell_centres(ix[sub], iy[sub], 0.1), np.zeros(400)],
+            profile,
+            upsample,
+        )
     results = {}
     kernels = ['eager'] + [
         k for k in args.kernels.split(',') if k != 'eager'
     ]  # eager: the reference
     if args.device != 'cpu':
-        kernels = [k for k in kernels if k != 'grouped']  # grouped: CPU only
+        kernels = [k for k in kernels if k not in ('grouped', 'realtime')]  # grouped: CPU only
     for name in kernels:
+        settings = dict(
+            backend=name,
+            group_loops=args.group_loops,
+            doppler_oversample=args.doppler_oversample,
+            upsample=2,
+        )
+        if name == 'realtime':  # the real-time setting (rpm_ros.config.REAL_TIME_SAR)
+            settings = dict(REAL_TIME_SAR)
         sar = SarMap(
             SarConfig(
-                backend=name,
-                compile=name != 'eager',
-                device=args.device,
-                antenna_pattern=False,
-                group_loops=args.group_loops,
-                doppler_oversample=args.doppler_oversample,
+                compile=name != 'eager', device=args.device, antenna_pattern=False, **settings
             )
         )
+        spec, reference = spectra[sar.config.upsample], references[sar.config.upsample]
         sar.integrate(spec, txf, rxf, mid, profile, layout=rx.shape[1:3])  # warm-up (and compile)
         times = []
         for _ in range(args.repeat):
@@ -129,13 +135,18 @@ def main() -> None:
         )
     eager_t = results['eager'][0]
     exact_t, exact_ser = results.get('exact', (float('nan'), float('nan')))
-    fast = results.get('grouped')
     for name, (t, _) in results.items():
         print(f'ratio {name}/eager: {eager_t / t:.1f}x')
-    fast_fps, fast_ser = (f'{1 / fast[0]:.2f}', f'{fast[1]:.1f}') if fast else ('none', 'none')
+
+    def fps_ser(name):
+        got = results.get(name)
+        return (f'{1 / got[0]:.2f}', f'{got[1]:.1f}') if got else ('none', 'none')
+
+    (fast_fps, fast_ser), (rt_fps, rt_ser) = fps_ser('grouped'), fps_ser('realtime')
     print(
         f'exact_cpu_updates_per_s={updates / exact_t:.3g} ratio_vs_eager={eager_t / exact_t:.2f} '
-        f'fast_fps={fast_fps} fast_ser_db={fast_ser} exact_ser_db={exact_ser:.1f}'
+        f'fast_fps={fast_fps} fast_ser_db={fast_ser} exact_ser_db={exact_ser:.1f} '
+        f'realtime_fps={rt_fps} realtime_ser_db={rt_ser}'
     )
 
 

@@ -15,7 +15,7 @@ minute, and the last sample against the first after warm-up: the reference), the
 frames the SAR node processed and dropped. Last line: key=value figures.
 
     .venv/bin/python bench/long_run.py [--minutes 30] [--duration 10] [--loops 8] [--sample 15]
-        [--warm 5] [--sar grouped+upsample=1] [--out DIR]
+        [--warm 5] [--sar realtime] [--out DIR]
 """
 
 from __future__ import annotations
@@ -70,7 +70,7 @@ def main() -> int:
         '--warm', type=float, default=5.0, help='minutes before the growth is measured'
     )
     ap.add_argument(
-        '--sar', default='grouped+upsample=1', help='sar settings, as bench/pipeline.py --backends'
+        '--sar', default='realtime', help='sar settings, as bench/pipeline.py --backends'
     )
     ap.add_argument('--out', help='work folder (default: a temporary one, removed afterwards)')
     args = ap.parse_args()

@@ -22,12 +22,13 @@ read, messages, pose interpolation, range FFT, slow-time DFT, kernel, occupancy 
 stage times the mapper and the nodes keep), and the real-time setting's map against the first
 backend's (exact back-projection with 2x padding: F-score and Chamfer distance against the
 ground truth, offline, two radars). Each ``--backends`` value (sar.backend: exact, grouped, ...)
-runs every kind; a value may add other ``sar`` settings after ``+`` (``grouped+upsample=1``: the
-real-time setting). Last line: key=value figures, ending ``graph_two_radar_rtf=...
+runs every kind; a value may add other ``sar`` settings after ``+``
+(``grouped+upsample=1``); ``realtime`` is the real-time setting
+(``rpm_ros.config.REAL_TIME_SAR``). Last line: key=value figures, ending ``graph_two_radar_rtf=...
 offline_two_radar_rtf=... map_delta_f=... map_delta_cd_m=...``.
 
     .venv/bin/python bench/pipeline.py [--duration 4] [--loops 64]
-        [--backends exact,grouped+upsample=1] [--realtime grouped+upsample=1]
+        [--backends exact,realtime] [--realtime realtime]
         [--kinds offline,graph,processes] [--out DIR] [--no-graph]
 """
 
@@ -53,15 +54,16 @@ def sar_settings(spec: str) -> dict:
     """
     ``grouped+upsample=1`` -> {"backend": "grouped", "upsample": 1}.
 
-    Typed like SarConfig's fields.
+    Typed like SarConfig's fields; ``realtime`` stands for the real-time setting
+    (``rpm_ros.config.REAL_TIME_SAR``).
     """
     from dataclasses import fields
 
-    from rpm_ros.config import SarConfig, typed_value
+    from rpm_ros.config import REAL_TIME_SAR, SarConfig, typed_value
 
     backend, *extra = spec.split('+')
     defaults = {f.name: f.default for f in fields(SarConfig)}
-    settings = {'backend': backend}
+    settings = dict(REAL_TIME_SAR) if backend == 'realtime' else {'backend': backend}
     for item in extra:
         key, _, value = item.partition('=')
         if key not in defaults or not value:
@@ -139,12 +141,13 @@ def main() -> int:
     )
     ap.add_argument(
         '--backends',
-        default='exact,grouped+upsample=1',
-        help='sar.backend values to run (the first is the reference)',
+        default='exact,realtime',
+        help='sar.backend values to run, with sar settings after +; realtime: the real-time '
+        'setting (the first is the reference)',
     )
     ap.add_argument(
         '--realtime',
-        default='grouped+upsample=1',
+        default='realtime',
         help='the --backends value whose two-radar figures end the last line (the real-time '
         'setting); its map is compared with that of the first backend (exact, 2x padding)',
     )

@@ -80,7 +80,11 @@ class SarConfig(_Validated):
         choices=('exact', 'grouped', 'torch', 'eager'),
     )
     group_loops: int = param(
-        16, 'grouped backend: chirp loops per group (error grows steeply past 32)', 1, 256
+        16,
+        'grouped backend: chirp loops per group at most (shorter near the radar, where a '
+        "cell's range is not linear over the group)",
+        1,
+        256,
     )
     doppler_oversample: int = param(
         4, 'grouped backend: slow-time DFT grid points per 1/group_loops turn per loop', 2, 32
@@ -104,6 +108,11 @@ class SarConfig(_Validated):
     def rx_subset(self) -> tuple[int, ...] | None:
         """``rx`` as a tuple, or None (all)."""
         return int_list(self.rx, 'sar.rx', 0, 15)
+
+
+# The real-time setting on a CPU (README; docs/performance.md): grouped back-projection of whole
+# frames (shorter groups near the radar) on the range spectrum without zero padding.
+REAL_TIME_SAR = {'backend': 'grouped', 'upsample': 1, 'group_loops': 64, 'doppler_oversample': 2}
 
 
 @dataclass(frozen=True)

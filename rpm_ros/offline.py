@@ -236,8 +236,8 @@ def _map_frames(
                     config.pose.time_offset,
                     config.pose.interpolation,
                 )
-        with stages.stage('capture_read'):
-            return poses, ref.load()
+        with stages.stage('capture_read'):  # the SAR mapper's range FFT reads int16 itself
+            return poses, (ref.load_iq or ref.load)() if commit is not None else ref.load()
 
     commit = getattr(mapper, 'commit', None)  # the baselines integrate a frame at once
     reads: dict = {}  # frame number: its read, in flight

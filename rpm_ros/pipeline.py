@@ -28,6 +28,7 @@ from rpm_ros.radar.antenna import (
     virtual_azimuth_index,
 )
 from rpm_ros.radar.calibration import Calibration
+from rpm_ros.radar.capture import complex_from_iq, is_iq
 from rpm_ros.radar.profile import ChirpProfile
 from rpm_ros.radar.range_fft import range_spectrum
 from rpm_ros.sar.recent_frames import RecentFrames
@@ -155,10 +156,10 @@ class Mapper:
             )
         p, setup = self.radars[radar].profile, self.radars[radar]
         expected = (p.num_loops, p.n_tx_slots, setup.n_rx, p.num_samples)
-        if frame.shape != expected:
+        if frame.shape != ((*expected, 2) if is_iq(frame) else expected):
             raise FrameError(
                 f'{radar}: frame shape {frame.shape}, the chirp configuration gives {expected} '
-                '(loops, tx slots, rx, samples)'
+                '(loops, tx slots, rx, samples; or int16 with I/Q last)'
             )
 
     def integrate(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> None:
@@ -201,6 +202,8 @@ class Mapper:
         setup = self.radars[radar]
         slots, rx_idx, rx_raw = self._selection[radar]
         with self.stages.stage('calibration'):
+            if is_iq(frame) and setup.calibration is not None:
+                frame = complex_from_iq(frame)  # otherwise the range FFT reads the int16 itself
             frame = setup.calibrated(frame)
             if not (
                 np.array_equal(slots, np.arange(frame.shape[1]))

@@ -44,11 +44,15 @@ def test_backprojection_bench_prints_its_rates_and_ratio():
             '--repeat',
             '1',
             '--kernels',
-            'eager,exact,grouped',
+            'eager,exact,grouped,realtime',
         )
     )
-    assert {'exact_cpu_updates_per_s', 'ratio_vs_eager', 'fast_fps', 'fast_ser_db'} <= set(keys)
+    assert {
+        'exact_cpu_updates_per_s', 'ratio_vs_eager', 'fast_fps', 'fast_ser_db', 'realtime_fps',
+        'realtime_ser_db',
+    } <= set(keys)
     assert float(keys['exact_cpu_updates_per_s']) > 0 and float(keys['fast_ser_db']) > 20
+    assert float(keys['realtime_fps']) > 0 and float(keys['realtime_ser_db']) > 15
 
 
 def test_simulate_bench_prints_its_times_against_the_clean_preset_and_the_synthesis_ratio():
@@ -72,19 +76,19 @@ def test_pipeline_bench_runs_the_real_time_setting_offline_in_one_process_and_in
 ):
     pytest.importorskip('rclpy')
     tiny = ['pipeline.py', '--duration', '0.6', '--loops', '2', '--out', str(tmp_path)]
-    keys = _last_line_keys(_bench(*tiny, '--backends', 'grouped+upsample=1'))
+    keys = _last_line_keys(_bench(*tiny, '--backends', 'realtime'))
     rtf = {k: float(v) for k, v in keys.items() if k.endswith('rtf')}
     assert {
-        f'grouped_upsample1_{kind}{n}_rtf'
+        f'realtime_{kind}{n}_rtf'
         for kind in ('offline', 'graph', 'processes')
         for n in (1, 2)
     } | {'graph_two_radar_rtf', 'offline_two_radar_rtf'} == set(rtf)
     assert all(v > 0 for v in rtf.values())
     assert rtf['graph_two_radar_rtf'] == pytest.approx(
-        rtf['grouped_upsample1_graph2_rtf'], abs=1e-3
+        rtf['realtime_graph2_rtf'], abs=1e-3
     )
     # the real-time setting's map against exact back-projection, on the same simulated run
-    out = _bench(*tiny, '--backends', 'exact,grouped+upsample=1', '--kinds', 'offline')
+    out = _bench(*tiny, '--backends', 'exact,realtime', '--kinds', 'offline')
     keys = _last_line_keys(out)
     delta_f, delta_cd = float(keys['map_delta_f']), float(keys['map_delta_cd_m'])
     assert abs(delta_f) <= 1.0 and delta_cd == delta_cd  # numbers, not NaN

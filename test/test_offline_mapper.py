@@ -402,7 +402,8 @@ def test_the_offline_mapper_overlapping_frames_maps_exactly_as_one_frame_after_a
     ``map`` back-projects a frame while the previous one is added: the same map bit for bit.
 
     Against :meth:`Mapper.integrate` frame by frame in stamp order, with a frame whose poses
-    fail in the middle (dropped by both, the rest mapped).
+    fail in the middle (dropped by both, the rest mapped). ``map`` hands the range FFT the
+    recorded int16 I/Q, the reference complex64 frames.
     """
     from rpm_ros.errors import PoseError
     from rpm_ros.io.run_input import open_input

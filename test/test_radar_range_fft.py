@@ -135,3 +135,22 @@ def test_the_one_pass_c_range_fft_gives_the_float64_spectrum_for_every_build(c_k
             x, scaled_window(n), ramp, out, threads=3, row_gain=gain
         )
         assert one_pass == (c_kernel_target in ('native', 'avx2')), c_kernel_target
+
+
+def test_range_fft_reads_int16_iq_as_recorded_to_the_same_spectrum(c_kernel_target):
+    """
+    A recorded frame's int16 I/Q pairs (..., samples, 2) give the spectrum of its complex form.
+
+    Bit for bit: the one C pass converts each row as it reads it; the builds without it convert
+    the frame first. Rows of 256 and 96 samples (the second not a power of two: the steps apart).
+    """
+    from rpm_ros.radar.capture import complex_from_iq
+
+    rng = np.random.default_rng(7)
+    gain = rng.uniform(0.1, 2.0, (5, 7)).astype(np.float32)
+    for n in (256, 96):
+        iq = rng.integers(-2048, 2048, (3, 5, 7, n, 2)).astype(np.int16)
+        from_iq = range_spectrum(iq, 2, row_gain=gain)
+        assert from_iq.shape == (3, 5, 7, 2 * n) and from_iq.dtype == np.complex64
+        assert np.array_equal(from_iq, range_spectrum(complex_from_iq(iq), 2, row_gain=gain))
+        assert np.abs(from_iq).max() > 1.0  # a spectrum, not zeros

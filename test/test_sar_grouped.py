@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 from rpm_ros.cli import main as cli
+from rpm_ros.config import REAL_TIME_SAR
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.io.map_files import read_map_server, read_npz
 import yaml
@@ -78,12 +79,12 @@ def test_grouped_back_projection_maps_within_0_02_fscore_and_0_05_m_chamfer_of_e
     assert ea.shape == fa.shape
     ser = 10 * np.log10(np.sum(ea**2) / np.sum((fa - ea) ** 2))
     assert ser > 25, f'grouped SAR amplitude vs exact: {ser:.1f} dB'
-    # the real-time setting (README): grouped on the range spectrum without zero padding, against
-    # exact with it
+    # the real-time setting (README): whole-frame groups (here 32 loops, by an FFT) on the range
+    # spectrum without zero padding, against exact with it
     # (this short run's Chamfer is mostly the unseen far corridor, so it moves with the map's
     # extent by a cell:
     # no worse than exact by 0.05 m, and cell by cell the same walls)
-    quick = _map(tmp_path / 'sim', tmp_path / 'grouped_up1', 'grouped', upsample=1)
+    quick = _map(tmp_path / 'sim', tmp_path / 'grouped_up1', **REAL_TIME_SAR)
     assert abs(quick['fscore'] - exact['fscore']) <= 0.02, (quick, exact)
     assert quick['chamfer'] <= exact['chamfer'] + 0.05, (quick, exact)
     same_quick = fidelity(
@@ -97,11 +98,12 @@ def test_grouped_back_projection_maps_within_0_02_fscore_and_0_05_m_chamfer_of_e
     )
 
 
-def _moving_frame(speed: float, loops: int):
+def _moving_frame(speed: float, loops: int, targets=None, grid=(-2.5, 2.5, 0.5, 6.5, 0.1)):
     """
     Return a simulated frame.
 
-    Of three point targets seen by a radar moving at ``speed`` [m/s] along x.
+    Of point targets (default three) seen by a radar moving at ``speed`` [m/s] along x, and the
+    cells of ``grid`` (x from, x to, y from, y to, step [m]).
     """
     from rpm_ros.poses.se3 import apply, rot_z, transform
     from rpm_ros.radar.antenna import rx_positions, tx_positions
@@ -112,17 +114,19 @@ def _moving_frame(speed: float, loops: int):
     profile = ChirpProfile(num_loops=loops)
     t = profile.chirp_start_times()
     poses = transform(rot_z(np.full(t.shape, np.pi / 2)), np.stack([speed * t, 0 * t, 0 * t], -1))
-    targets = np.array(
-        [[0.4, 1.0, 0.0], [-1.5, 3.0, 0.0], [2.2, 0.8, 0.0]]
-    )  # the last one near the motion axis
+    if targets is None:
+        targets = np.array(
+            [[0.4, 1.0, 0.0], [-1.5, 3.0, 0.0], [2.2, 0.8, 0.0]]
+        )  # the last one near the motion axis
     tx, rx = apply(poses, tx_positions()), apply(poses[:, :, None], rx_positions())
-    raw = synthesize(profile, tx, rx, targets, targets, np.array([20.0, 20.0, 40.0]))
+    raw = synthesize(profile, tx, rx, targets, targets, np.linspace(20.0, 40.0, len(targets)))
     spec = range_spectrum(raw, upsample=2).reshape(-1, profile.num_samples * 2)
     n = spec.shape[0]
     origin = poses[loops // 2, 6][:3, 3]
     tx = (np.broadcast_to(tx[:, :, None], rx.shape).reshape(n, 3) - origin).astype(np.float32)
     rx = (rx.reshape(n, 3) - origin).astype(np.float32)
-    g = np.mgrid[-2.5:2.5:0.1, 0.5:6.5:0.1].reshape(2, -1).T
+    x0, x1, y0, y1, step = grid
+    g = np.mgrid[x0:x1:step, y0:y1:step].reshape(2, -1).T
     cells = np.c_[g, np.zeros(len(g))].astype(np.float32) - origin.astype(np.float32)
     return profile, spec, tx, rx, cells
 
@@ -154,3 +158,106 @@ def test_grouped_kernel_matches_exact_for_uneven_groups_and_fast_motion(c_kernel
         )
         same = 10 * np.log10(np.sum(np.abs(fast) ** 2) / np.sum(np.abs(shared - fast) ** 2))
         assert same > 70, f'{c_kernel_target}, {speed} m/s: shared legs {same:.1f} dB apart'
+
+
+def test_slow_time_fft_tabulates_the_direct_sums_table(c_kernel_target):
+    """
+    40 loops in groups of 32 (32, 8): the FFT of 128 points and the direct sums agree.
+
+    Where the build has no FFT (no AVX2), asking for it is an error that says so and ``auto``
+    takes the sums.
+    """
+    from rpm_ros.radar.profile import SPEED_OF_LIGHT
+    from rpm_ros.sar import native
+
+    profile, spec, tx, rx, cells = _moving_frame(1.0, 40)
+    inv_bin = 1 / profile.range_bin_spacing(2)
+    turns = 2 * profile.centre_sample_freq / SPEED_OF_LIGHT
+
+    def grouped(dft):
+        return native.backproject_grouped(
+            spec, tx, rx, cells, inv_bin, turns, 40, 32, 4, threads=2, layout=(12, 16), dft=dft
+        )
+
+    def agreement(a, b):  # [dB], infinite where equal
+        with np.errstate(divide='ignore'):
+            return 10 * np.log10(np.sum(np.abs(a) ** 2) / np.sum(np.abs(b - a) ** 2))
+
+    direct = grouped('direct')
+    assert np.abs(direct).max() > 100  # the targets are there
+    try:
+        fft = grouped('fft')
+    except ValueError as exc:
+        assert c_kernel_target != 'avx2' and 'no slow-time FFT of 128 points' in str(exc)
+    else:
+        assert c_kernel_target not in ('scalar', 'avx2-without-fma')
+        assert agreement(direct, fft) > 100, f'{c_kernel_target}: FFT against direct sums'
+    assert agreement(direct, grouped('auto')) > 100
+
+
+def test_groups_shorten_near_the_radar_where_the_chord_bound_says():
+    """
+    On a straight, even path the departure is the chord's ``D^2 / (8 d)`` alone.
+
+    Each group's displacement ``D = v (g - 1) T`` (T the loop period), its phase error
+    ``turns D^2 / (8 d)``: the longest group within 1/16 turn, computed by hand.
+    """
+    from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
+    from rpm_ros.sar import native
+
+    profile = ChirpProfile(num_loops=64)
+    period = profile.chirp_start_times()[1, 0] - profile.chirp_start_times()[0, 0]
+    turns = 2 * profile.centre_sample_freq / SPEED_OF_LIGHT
+    speed = 1.0
+    loop_x = speed * period * np.arange(64)
+    antennas = np.array([[0.0, 0.03, 0.0], [0.0, -0.04, -0.066]])  # (2, 3): a TX and an RX
+    p = antennas[None] + np.c_[loop_x, 0 * loop_x, 0 * loop_x][:, None]
+    nearest = np.array([0.05, 0.2, 0.35, 0.8, 1.5, 3.0, 8.0])
+    got = native.group_sizes(p[:, :1], p[:, 1:], 64, nearest, turns)
+    expected = []
+    for d in nearest:
+        size = 64
+        while size > 1 and turns * (speed * (size - 1) * period) ** 2 / (8 * d) > 1 / 16:
+            size //= 2
+        expected.append(size)
+    assert got.tolist() == expected
+    assert got[-1] == 64 and got[0] < 16  # whole frames far out, short groups close in
+    # a path that bends (a turn of 1 m radius) departs from the chord: shorter groups
+    yaw = speed * period * np.arange(64) / 1.0
+    bent = np.stack([np.sin(yaw), 1.0 - np.cos(yaw), 0 * yaw], -1)[:, None] + antennas[None]
+    assert (native.group_sizes(bent[:, :1], bent[:, 1:], 64, nearest, turns) <= got).all()
+    assert native.group_sizes(bent[:, :1], bent[:, 1:], 64, nearest, turns)[-1] < 64
+
+
+def test_whole_frame_groups_keep_cells_near_the_radar_in_focus():
+    """
+    Targets 0.3-0.6 m from a radar at 1 m/s: one group of 64 loops defocuses them.
+
+    Over a frame (34.5 mm of travel) a leg's length at 0.3 m leaves the straight line by 0.5 mm,
+    a third of a turn. The shortened groups near the radar keep the image's signal-to-error
+    against exact back-projection above 15 dB there (2 Doppler points per unit, as the real-time
+    setting); whole frames everywhere (no shortening) fall below 10 dB.
+    """
+    from rpm_ros.radar.profile import SPEED_OF_LIGHT
+    from rpm_ros.sar import native
+
+    targets = np.array([[0.1, 0.3, 0.0], [-0.25, 0.45, 0.0], [0.3, 0.6, 0.0]])
+    profile, spec, tx, rx, cells = _moving_frame(
+        1.0, 64, targets, grid=(-0.7, 0.7, 0.22, 0.8, 0.02)
+    )
+    inv_bin = 1 / profile.range_bin_spacing(2)
+    turns = 2 * profile.centre_sample_freq / SPEED_OF_LIGHT
+    exact = native.backproject(spec, tx, rx, cells, inv_bin, turns, threads=2, layout=(12, 16))
+
+    def ser(tolerance):
+        native.GROUP_TOLERANCE_TURNS, kept = tolerance, native.GROUP_TOLERANCE_TURNS
+        try:
+            got = native.backproject_grouped(
+                spec, tx, rx, cells, inv_bin, turns, 64, 64, 2, threads=2, layout=(12, 16)
+            )
+        finally:
+            native.GROUP_TOLERANCE_TURNS = kept
+        return 10 * np.log10(np.sum(np.abs(exact) ** 2) / np.sum(np.abs(got - exact) ** 2))
+
+    shortened, whole = ser(native.GROUP_TOLERANCE_TURNS), ser(1e9)
+    assert shortened > 15 and whole < 10, (shortened, whole)

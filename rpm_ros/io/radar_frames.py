@@ -71,11 +71,13 @@ def frame_from_image(
     profile: ChirpProfile,
     n_rx: int,
     where: str,
+    as_iq: bool = False,
 ) -> np.ndarray:
     """
     Complex64 frame (loops, slots, rx, samples) from Image fields.
 
-    :class:`BagError` names the bad field.
+    :class:`BagError` names the bad field. ``as_iq``: the int16 I/Q pairs instead (loops, slots,
+    rx, samples, 2), a view of ``data``.
     """
     rows = profile.num_loops * profile.n_tx_slots * n_rx
     expected = {
@@ -103,14 +105,17 @@ def frame_from_image(
         profile,
         n_rx,
         where,
+        as_iq,
     )
 
 
-def frame_from_iq(iq: np.ndarray, profile: ChirpProfile, n_rx: int, where: str) -> np.ndarray:
+def frame_from_iq(
+    iq: np.ndarray, profile: ChirpProfile, n_rx: int, where: str, as_iq: bool = False
+) -> np.ndarray:
     """
     Complex64 frame (loops, slots, rx, samples) from int16 I/Q (..., 2).
 
-    :class:`BagError` on another shape.
+    :class:`BagError` on another shape. ``as_iq``: ``iq`` itself, checked.
     """
     expected = (profile.num_loops, profile.n_tx_slots, n_rx, profile.num_samples, 2)
     if iq.shape != expected:
@@ -118,4 +123,4 @@ def frame_from_iq(iq: np.ndarray, profile: ChirpProfile, n_rx: int, where: str) 
             f'{where}: a frame of shape {iq.shape}, the chirp configuration expects {expected} '
             '(loops, tx slots, rx, samples, I/Q)'
         )
-    return complex_from_iq(iq)
+    return iq if as_iq else complex_from_iq(iq)

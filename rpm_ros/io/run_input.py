@@ -10,6 +10,7 @@ stamp order, so the mapper sees one kind of input.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import heapq
 from pathlib import Path
 from typing import Callable, Iterator
@@ -34,12 +35,18 @@ from rpm_ros.radar.capture import Capture
 
 @dataclass(frozen=True)
 class FrameRef:
-    """A frame to map: its radar, stamp [s] and a loader for its samples."""
+    """
+    A frame to map: its radar, stamp [s] and loaders for its samples.
+
+    ``load``: complex64 (loops, slots, rx, samples); ``load_iq``: the int16 I/Q pairs as recorded
+    (loops, slots, rx, samples, 2), which the SAR mapper's range FFT reads directly.
+    """
 
     stamp: float
     radar: str
     index: int
     load: Callable[[], np.ndarray]
+    load_iq: Callable[[], np.ndarray] | None = None
 
 
 @dataclass
@@ -121,7 +128,13 @@ def _merged(captures: dict) -> Callable[[], Iterator[FrameRef]]:
     def frames() -> Iterator[FrameRef]:
         streams = [
             [
-                FrameRef(float(c.timestamps[i]), name, i, (lambda c=c, i=i: c.frame(i)))
+                FrameRef(
+                    float(c.timestamps[i]),
+                    name,
+                    i,
+                    (lambda c=c, i=i: c.frame(i)),
+                    (lambda c=c, i=i: c.frame_iq(i)),
+                )
                 for i in range(len(c))
             ]
             for name, c in captures.items()
@@ -236,7 +249,7 @@ def _open_bag(bag: Path, params: RunParams, radars: list[str] | None) -> RunInpu
                 where = f'{bag}:{conn.topic} frame {counters[name]}'
                 counters[name] += 1
 
-                def load(msg=msg, setup=setup, where=where):
+                def load(msg=msg, setup=setup, where=where, as_iq=False):
                     return frame_from_image(
                         msg.height,
                         msg.width,
@@ -246,8 +259,11 @@ def _open_bag(bag: Path, params: RunParams, radars: list[str] | None) -> RunInpu
                         setup.profile,
                         setup.n_rx,
                         where,
+                        as_iq=as_iq,
                     )
 
-                yield FrameRef(stamp, name, counters[name] - 1, load)
+                yield FrameRef(
+                    stamp, name, counters[name] - 1, load, functools.partial(load, as_iq=True)
+                )
 
     return RunInput(setups, track, frames, params, problems)

@@ -28,6 +28,7 @@ import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.node import Node
 from rpm_ros import node_params as node_keys
+from rpm_ros.config import REAL_TIME_SAR
 from rpm_ros.errors import ConfigError, RpmError
 from rpm_ros.io.radar_frames import (
     ADC_TOPIC,
@@ -322,11 +323,12 @@ class SarBackprojection(Node):
         try:
             with self.stages.stage('frame_read'):
                 if isinstance(frame_msg, InProcessFrame):
-                    frame = frame_from_iq(
+                    frame = frame_from_iq(  # int16 as it came: the range FFT reads it
                         frame_msg.iq,
                         setup.profile,
                         setup.n_rx,
                         f'{radar}/{ADC_TOPIC} (in process)',
+                        as_iq=True,
                     )
                 else:
                     frame = frame_from_image(
@@ -338,6 +340,7 @@ class SarBackprojection(Node):
                         setup.profile,
                         setup.n_rx,
                         f'{radar}/{ADC_TOPIC}',
+                        as_iq=True,
                     )
             with self.stages.stage('poses_read'):
                 poses = poses_from_msg(pose_msg, f'{radar}/{POSES_TOPIC}')
@@ -399,8 +402,9 @@ class SarBackprojection(Node):
                 f'falling behind: {self.load:.2f} s per frame, the radars deliver {rate:.1f} '
                 'frames/s; whole frames '
                 f"are dropped when {self.p['queue_depth']} wait (sar.backend "
-                f"'{self.config.sar.backend}'; "
-                "'grouped' is the accelerated mode)",
+                f"'{self.config.sar.backend}'; the real-time setting on a CPU: "
+                + ', '.join(f'sar.{k} {v}' for k, v in REAL_TIME_SAR.items())
+                + ')',
                 throttle_duration_sec=10.0,
             )
 

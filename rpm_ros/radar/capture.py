@@ -356,3 +356,8 @@ def complex_from_iq(iq: np.ndarray) -> np.ndarray:
     One float32 copy read as complex, no complex128 temporary.
     """
     return iq.astype(np.float32, order='C').view(np.complex64)[..., 0]
+
+
+def is_iq(frame: np.ndarray) -> bool:
+    """Whether ``frame`` is int16 I/Q pairs (..., samples, 2), as recorded, not complex."""
+    return frame.dtype == np.int16 and frame.ndim >= 2 and frame.shape[-1] == 2

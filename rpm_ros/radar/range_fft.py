@@ -41,12 +41,16 @@ def range_spectrum(
     of it runs in numpy (:func:`range_spectrum_numpy`, the same arithmetic).
     ``row_gain``: one gain per chirp-channel of a loop, shaped like the axes
     just before the samples (slots, rx for the aperture taper), the same for
-    every loop.
+    every loop. ``chirps`` may also be int16 I/Q pairs (..., N, 2) as
+    recorded: the one C pass converts each row as it reads it (half the
+    memory a complex64 copy takes).
     """
+    from rpm_ros.radar.capture import complex_from_iq, is_iq
     from rpm_ros.sar import native, range_kernels
 
-    n = chirps.shape[-1]
-    shape = chirps.shape[:-1] + (n * upsample,)
+    iq = is_iq(chirps)
+    n = chirps.shape[-2 if iq else -1]
+    shape = chirps.shape[: -2 if iq else -1] + (n * upsample,)
     if (
         out is None
         or out.shape != shape
@@ -55,12 +59,16 @@ def range_spectrum(
     ):
         out = np.empty(shape, np.complex64)
     if not native.available():
-        out[...] = range_spectrum_numpy(chirps, upsample, centred, workers, row_gain)
+        out[...] = range_spectrum_numpy(
+            complex_from_iq(chirps) if iq else chirps, upsample, centred, workers, row_gain
+        )
         return out
     ramp = centring_ramp(n, upsample) if centred else np.ones(n * upsample, np.complex64)
     window = scaled_window(n)
     if range_kernels.range_fft(chirps, window, ramp, out, threads=workers, row_gain=row_gain):
         return out
+    if iq:
+        chirps = complex_from_iq(chirps)
     range_kernels.range_prep(chirps, window, out, threads=workers, row_gain=row_gain)
     spec = scipy.fft.fft(out, axis=-1, workers=workers, overwrite_x=True)
     if not np.shares_memory(spec, out):

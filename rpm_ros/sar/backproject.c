@@ -602,10 +602,12 @@ static void prepare_row(const float *xr, int64_t n, const float *w, float gain, 
     double sr = 0.0, si = 0.0;
     int64_t j = 0;
 #if RPM_AVX2
-    __m256d acc = _mm256_setzero_pd();            /* (re, im, re, im) */
-    for (; j + 2 <= n; j += 2) acc = _mm256_add_pd(acc, _mm256_cvtps_pd(_mm_loadu_ps(xr + 2 * j)));
+    __m256d acc[4] = {_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd()};
+    for (; j + 8 <= n; j += 8)                    /* (re, im, re, im), four sums apart: no chain of additions */
+        for (int q = 0; q < 4; q++) acc[q] = _mm256_add_pd(acc[q], _mm256_cvtps_pd(_mm_loadu_ps(xr + 2 * j + 4 * q)));
+    for (; j + 2 <= n; j += 2) acc[0] = _mm256_add_pd(acc[0], _mm256_cvtps_pd(_mm_loadu_ps(xr + 2 * j)));
     double sums[4];
-    _mm256_storeu_pd(sums, acc);
+    _mm256_storeu_pd(sums, _mm256_add_pd(_mm256_add_pd(acc[0], acc[1]), _mm256_add_pd(acc[2], acc[3])));
     sr = sums[0] + sums[2];
     si = sums[1] + sums[3];
 #endif
@@ -639,10 +641,12 @@ void rpm_range_prep(const float *x, int64_t r_begin, int64_t r_end, int64_t n, i
 
 /* rpm_range_fft: rpm_range_prep, the FFT of each row and rpm_rows_times in one pass, eight rows at a time (AVX2):
  * the rows' prepared samples are transposed into planes (one vector holds a sample of the eight rows), in
- * bit-reversed order, and transformed by radix-2 butterflies on whole vectors (twiddles tw: (m / 2, 2), exp(-j 2
- * pi k / m)); the spectra are centred (ramp, (m, 2)) and transposed back. m a power of two, 8 <= m <= FFT_MAX.
- * Rows [r_begin, r_end) of x (rows, n) into out (rows, m); the last rows of a block of eight that pass r_end are
- * read as zeros and not written. Returns 0, or -1 where this build or m cannot (the caller then takes
+ * bit-reversed order, and transformed by radix-2 butterflies, two stages at a time, on whole vectors (twiddles
+ * tw: (m / 2, 2), exp(-j 2 pi k / m)); the spectra are centred (ramp, (m, 2)) and transposed back. m a power of
+ * two, 8 <= m <= FFT_MAX.
+ * Rows [r_begin, r_end) of x (rows, n) into out (rows, m); x complex float32, or int16 I/Q pairs where iq16 is
+ * nonzero (a recorded frame as it comes, converted row by row in L1); the last rows of a block of eight that pass
+ * r_end are read as zeros and not written. Returns 0, or -1 where this build or m cannot (the caller then takes
  * rpm_range_prep, a library FFT and rpm_rows_times). */
 #define FFT_MAX 1024
 #if RPM_AVX2
@@ -661,8 +665,22 @@ static inline void transpose8(__m256 r[8]) {
     r[4] = _mm256_permute2f128_ps(u0, u4, 0x31); r[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
     r[6] = _mm256_permute2f128_ps(u2, u6, 0x31); r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
 }
+/* (r, i) *= (wr + j wi) on eight lanes. */
+static inline void cmul_by(__m256 *r, __m256 *i, float wr, float wi) {
+    const __m256 cr = _mm256_set1_ps(wr), ci = _mm256_set1_ps(wi);
+    const __m256 t = _mm256_fmsub_ps(*r, cr, _mm256_mul_ps(*i, ci));
+    *i = _mm256_fmadd_ps(*r, ci, _mm256_mul_ps(*i, cr));
+    *r = t;
+}
+/* (a, b) := (a + b, a - b) on eight lanes of complex values. */
+static inline void butterfly(__m256 *ar, __m256 *ai, __m256 *br, __m256 *bi) {
+    const __m256 r = *ar, i = *ai;
+    *ar = _mm256_add_ps(r, *br); *ai = _mm256_add_ps(i, *bi);
+    *br = _mm256_sub_ps(r, *br); *bi = _mm256_sub_ps(i, *bi);
+}
 /* In place, the FFT of m planes (one vector holds a sample of eight sequences) given in bit-reversed order:
- * the first two radix-2 stages at once (twiddles 1 and -j), then butterflies with tw[k] = exp(-j 2 pi k / m). */
+ * the first two radix-2 stages at once (twiddles 1 and -j), then the butterflies with tw[k] = exp(-j 2 pi k / m)
+ * two stages at a time (each four values loaded and stored once), the last alone where their number is odd. */
 static void fft_planes(__m256 *re, __m256 *im, int64_t m, const float *tw) {
     for (int64_t a = 0; a < m; a += 4) {      /* the first two stages at once: twiddles 1 and -j */
         const __m256 t0r = _mm256_add_ps(re[a], re[a + 1]), t0i = _mm256_add_ps(im[a], im[a + 1]);
@@ -674,17 +692,34 @@ static void fft_planes(__m256 *re, __m256 *im, int64_t m, const float *tw) {
         re[a + 1] = _mm256_add_ps(t1r, t3i); im[a + 1] = _mm256_sub_ps(t1i, t3r);    /* t1 + (-j) t3 */
         re[a + 3] = _mm256_sub_ps(t1r, t3i); im[a + 3] = _mm256_add_ps(t1i, t3r);
     }
-    for (int64_t half = 4; half < m; half *= 2) {   /* butterflies, twiddle exp(-j 2 pi k / (2 half)) */
+    int64_t half = 4;
+    for (; 4 * half <= m; half *= 4) {              /* two stages at once (half, 2 half): four values in registers */
         const int64_t step = m / (2 * half);
-        for (int64_t start = 0; start < m; start += 2 * half)
+        for (int64_t start = 0; start < m; start += 4 * half)
             for (int64_t k = 0; k < half; k++) {
-                const __m256 wr = _mm256_set1_ps(tw[2 * k * step]), wi = _mm256_set1_ps(tw[2 * k * step + 1]);
-                const int64_t a = start + k, b = a + half;
-                const __m256 br = _mm256_fmsub_ps(re[b], wr, _mm256_mul_ps(im[b], wi));
-                const __m256 bi = _mm256_fmadd_ps(re[b], wi, _mm256_mul_ps(im[b], wr));
-                re[b] = _mm256_sub_ps(re[a], br); im[b] = _mm256_sub_ps(im[a], bi);
-                re[a] = _mm256_add_ps(re[a], br); im[a] = _mm256_add_ps(im[a], bi);
+                const int64_t a0 = start + k, a1 = a0 + half, a2 = a1 + half, a3 = a2 + half;
+                __m256 r0 = re[a0], i0 = im[a0], r1 = re[a1], i1 = im[a1];
+                __m256 r2 = re[a2], i2 = im[a2], r3 = re[a3], i3 = im[a3];
+                cmul_by(&r1, &i1, tw[2 * k * step], tw[2 * k * step + 1]);      /* stage half */
+                cmul_by(&r3, &i3, tw[2 * k * step], tw[2 * k * step + 1]);
+                butterfly(&r0, &i0, &r1, &i1);
+                butterfly(&r2, &i2, &r3, &i3);
+                const float wr = tw[k * step], wi = tw[k * step + 1];    /* stage 2 half: exp(-j pi k / 2 half) */
+                cmul_by(&r2, &i2, wr, wi);
+                cmul_by(&r3, &i3, wi, -wr);                                  /* the twiddle of k + half: -j times */
+                butterfly(&r0, &i0, &r2, &i2);
+                butterfly(&r1, &i1, &r3, &i3);
+                re[a0] = r0; im[a0] = i0; re[a1] = r1; im[a1] = i1;
+                re[a2] = r2; im[a2] = i2; re[a3] = r3; im[a3] = i3;
             }
+    }
+    if (half < m) {                                 /* an odd number of stages: the last alone */
+        for (int64_t k = 0; k < half; k++) {
+            __m256 ra = re[k], ia = im[k], rb = re[k + half], ib = im[k + half];
+            cmul_by(&rb, &ib, tw[2 * k], tw[2 * k + 1]);
+            butterfly(&ra, &ia, &rb, &ib);
+            re[k] = ra; im[k] = ia; re[k + half] = rb; im[k + half] = ib;
+        }
     }
 }
 
@@ -698,10 +733,16 @@ static void bit_reversal(int32_t *rev, int64_t m) {
         rev[j] = (int32_t)b;
     }
 }
+
+/* int16 I/Q pairs to float (re, im) pairs: 2 n values, n % 4 == 0. */
+static inline void iq16_row(const int16_t *s, int64_t n, float *o) {
+    for (int64_t j = 0; j < 2 * n; j += 8)
+        _mm256_storeu_ps(o + j, _mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(s + j)))));
+}
 #endif
 
-int rpm_range_fft(const float *x, int64_t r_begin, int64_t r_end, int64_t n, int64_t m, const float *w,
-                  const float *g, int64_t p, const float *tw, const float *ramp, float *out) {
+int rpm_range_fft(const void *x, int64_t iq16, int64_t r_begin, int64_t r_end, int64_t n, int64_t m,
+                  const float *w, const float *g, int64_t p, const float *tw, const float *ramp, float *out) {
 #if RPM_AVX2
     if (m < 8 || m > FFT_MAX || (m & (m - 1)) || n > m || n % 4) return -1;
     static _Thread_local __m256 re[FFT_MAX], im[FFT_MAX];
@@ -713,7 +754,12 @@ int rpm_range_fft(const float *x, int64_t r_begin, int64_t r_end, int64_t n, int
         for (int i = 0; i < 8; i++) {            /* mean removed, windowed, the row's gain */
             float *o = prepared[i];
             if (i >= rows) { for (int64_t j = 0; j < 2 * n; j++) o[j] = 0.0f; continue; }
-            prepare_row(x + 2 * (r0 + i) * n, n, w, g[(r0 + i) % p], o);
+            if (iq16) {                          /* int16 I/Q: to float in place first */
+                iq16_row((const int16_t *)x + 2 * (r0 + i) * n, n, o);
+                prepare_row(o, n, w, g[(r0 + i) % p], o);
+            } else {
+                prepare_row((const float *)x + 2 * (r0 + i) * n, n, w, g[(r0 + i) % p], o);
+            }
         }
         for (int64_t j = n; j < m; j++) { re[rev[j]] = _mm256_setzero_ps(); im[rev[j]] = _mm256_setzero_ps(); }
         for (int64_t j = 0; j < n; j += 4) {      /* four samples of the eight rows into planes */
@@ -736,8 +782,82 @@ int rpm_range_fft(const float *x, int64_t r_begin, int64_t r_end, int64_t n, int
     }
     return 0;
 #else
-    (void)x; (void)r_begin; (void)r_end; (void)n; (void)m; (void)w; (void)g; (void)p; (void)tw; (void)ramp;
-    (void)out;
+    (void)x; (void)iq16; (void)r_begin; (void)r_end; (void)n; (void)m; (void)w; (void)g; (void)p; (void)tw;
+    (void)ramp; (void)out;
+    return -1;
+#endif
+}
+
+/* rpm_group_fft: the table of rpm_group_dft by an FFT over the group's loops, for long groups. With the grid
+ * nu_i = (i - n0) / n_fft (dnu = 1 / n_fft, n0 an integer), the centred DFT is
+ *   X(k, nu_i) = exp(j 2 pi nu_i (len - 1) / 2) F[(i - n0) mod n_fft],   F = FFT of the group's loops, zero padded,
+ * exactly (the loop index is an integer): one FFT of n_fft points per range bin instead of n_nu sums of len
+ * terms. Eight range bins share a vector (fft_planes, as the range FFT's eight rows). post: (n_groups, n_nu, 2)
+ * the centring factors exp(j 2 pi nu_i (len_g - 1) / 2); first = (-n0) mod n_fft, the FFT index of grid point 0.
+ * Same arguments and output as rpm_group_dft otherwise. Returns 0, or -1 where this build, n_fft or n_nu
+ * cannot (n_fft a power of two, 8 <= n_fft <= FFT_MAX, len <= n_fft, n_nu % 4 == 0). */
+int rpm_group_fft(const float *spec, int64_t n_virtual, int64_t n_bins, const int32_t *group_start,
+                  const int32_t *group_len, int64_t n_groups, int64_t n_fft, const float *tw, int64_t first,
+                  const float *post, int64_t n_nu, int64_t k_lo, int64_t n_kb, int64_t vg_begin, int64_t vg_end,
+                  float *x) {
+#if RPM_AVX2
+    if (n_fft < 8 || n_fft > FFT_MAX || (n_fft & (n_fft - 1)) || n_nu % 4 || n_nu > MAX_NU) return -1;
+    for (int64_t g = 0; g < n_groups; g++)
+        if (group_len[g] > n_fft) return -1;
+    static _Thread_local __m256 re[FFT_MAX], im[FFT_MAX];
+    static _Thread_local float band[2 * DFT_MAX_BAND];
+    static const int lane_bin[8] = {0, 1, 4, 5, 2, 3, 6, 7};   /* the bin each lane holds after the de-interleave */
+    int32_t rev[FFT_MAX];
+    bit_reversal(rev, n_fft);
+    for (int64_t vg = vg_begin; vg < vg_end; vg++) {
+        const int64_t v = vg / n_groups, g = vg % n_groups;
+        const int len = group_len[g];
+        const float *col = spec + 2 * (group_start[g] * n_virtual + v) * n_bins + 2 * k_lo;
+        const float *pg = post + 2 * g * n_nu;
+        float *xp = x + 2 * vg * n_kb * n_nu;
+        int64_t stride = 2 * n_virtual * n_bins;      /* one loop further in S */
+        if (len * n_kb <= DFT_MAX_BAND) {             /* the group's band of each loop's row, together */
+            for (int m = 0; m < len; m++) memcpy(band + 2 * m * n_kb, col + m * stride, 2 * n_kb * sizeof(float));
+            col = band;
+            stride = 2 * n_kb;
+        }
+        for (int64_t kk = 0; kk < n_kb; kk += 8) {
+            const int bins = (int)(n_kb - kk < 8 ? n_kb - kk : 8);
+            for (int64_t j = 0; j < n_fft; j++) { re[j] = _mm256_setzero_ps(); im[j] = _mm256_setzero_ps(); }
+            for (int m = 0; m < len; m++) {           /* eight bins of loop m, real and imaginary parts apart */
+                const float *p = col + m * stride + 2 * kk;
+                __m256 v0, v1;
+                if (bins == 8) {
+                    v0 = _mm256_loadu_ps(p);
+                    v1 = _mm256_loadu_ps(p + 8);
+                } else {
+                    float t[16] = {0};
+                    memcpy(t, p, 2 * (size_t)bins * sizeof(float));
+                    v0 = _mm256_loadu_ps(t);
+                    v1 = _mm256_loadu_ps(t + 8);
+                }
+                re[rev[m]] = _mm256_shuffle_ps(v0, v1, 0x88);
+                im[rev[m]] = _mm256_shuffle_ps(v0, v1, 0xDD);
+            }
+            fft_planes(re, im, n_fft, tw);
+            for (int64_t i = 0; i < n_nu; i += 4) {   /* centred, and back to rows of Doppler points */
+                __m256 o[8];
+                for (int q = 0; q < 4; q++) {
+                    const int64_t f = (first + i + q) & (n_fft - 1);
+                    const __m256 cr = _mm256_set1_ps(pg[2 * (i + q)]), ci = _mm256_set1_ps(pg[2 * (i + q) + 1]);
+                    o[2 * q] = _mm256_fmsub_ps(re[f], cr, _mm256_mul_ps(im[f], ci));
+                    o[2 * q + 1] = _mm256_fmadd_ps(re[f], ci, _mm256_mul_ps(im[f], cr));
+                }
+                transpose8(o);                       /* o[l] = lane l's (re, im) at points i..i+3 */
+                for (int l = 0; l < 8; l++)
+                    if (lane_bin[l] < bins) _mm256_storeu_ps(xp + 2 * ((kk + lane_bin[l]) * n_nu + i), o[l]);
+            }
+        }
+    }
+    return 0;
+#else
+    (void)spec; (void)n_virtual; (void)n_bins; (void)group_start; (void)group_len; (void)n_groups; (void)n_fft;
+    (void)tw; (void)first; (void)post; (void)n_nu; (void)k_lo; (void)n_kb; (void)vg_begin; (void)vg_end; (void)x;
     return -1;
 #endif
 }

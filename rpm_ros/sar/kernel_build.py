@@ -160,13 +160,17 @@ def _build() -> ctypes.CDLL:
         ptr,
     ]
     dll.rpm_group_dft.restype = ctypes.c_int
+    dll.rpm_group_fft.argtypes = [
+        ptr, i64, i64, ptr, ptr, i64, i64, ptr, i64, ptr, i64, i64, i64, i64, i64, ptr,
+    ]
+    dll.rpm_group_fft.restype = ctypes.c_int
     dll.rpm_backproject_grouped.argtypes = [
         ptr, i64, i64, i64, i64, i64, i64, ptr, ptr, ptr, i64, i64, f32, f32, f32, f32, f32, ptr,
     ]
     dll.rpm_backproject_grouped.restype = ctypes.c_int
     dll.rpm_range_prep.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr, i64, ptr]
     dll.rpm_range_prep.restype = None
-    dll.rpm_range_fft.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr, i64, ptr, ptr, ptr]
+    dll.rpm_range_fft.argtypes = [ptr, i64, i64, i64, i64, i64, ptr, ptr, i64, ptr, ptr, ptr]
     dll.rpm_range_fft.restype = ctypes.c_int
     dll.rpm_rows_times.argtypes = [ptr, i64, i64, i64, ptr]
     dll.rpm_rows_times.restype = None

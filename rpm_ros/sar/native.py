@@ -21,6 +21,8 @@ from rpm_ros.sar.kernel_build import available, build_error, loaded as _loaded  
 
 TILE = 256  # cells per tile in backproject.c: thread chunks are whole tiles
 MAX_NU = 1024  # Doppler points per group plane, MAX_NU in backproject.c
+FFT_MIN_GROUP = 32  # loops per group from which the slow-time DFT is tabulated by an FFT
+GROUP_TOLERANCE_TURNS = 1.0 / 16  # the grouped kernel's linear model of a leg, phase error [turns]
 
 _lock = threading.Lock()
 _pools: dict = {}
@@ -82,12 +84,10 @@ def _over_cells(cells: np.ndarray, ranges: np.ndarray, threads: int, kernel) -> 
     order = np.argsort(ranges, kind='stable')
     ordered = np.ascontiguousarray(cells[order])
     out = np.zeros((len(cells), 2), np.float64)
-    codes = _run_parts(
+    _check_codes('back-projection', _run_parts(
         _split(len(cells), threads, TILE),
         lambda a, b: kernel(ordered.ctypes.data, a, b, out.ctypes.data),
-    )
-    if any(codes):
-        raise RuntimeError(f'back-projection kernel refused its arguments (returned {codes})')
+    ))
     result = np.empty(len(cells), np.complex128)
     result[order] = out[:, 0] + 1j * out[:, 1]
     return result
@@ -208,14 +208,10 @@ def channel_layout(
         return loops, 1, n_rx
     if slots > MAX_SLOTS:
         return loops * slots, 1, n_rx
-    p = rx.reshape(loops, slots, n_rx, 3).astype(np.float64)
-    frac = (np.arange(slots) / (slots - 1))[None, :, None, None]
-    line = p[:, :1] + frac * (p[:, -1:] - p[:, :1])
-    off_line = float(np.linalg.norm(p - line, axis=-1).max())
-    shift = float(np.linalg.norm(p[:, -1] - p[:, 0], axis=-1).max())
+    off, shift = off_line(rx.reshape(loops, slots, n_rx, 3).astype(np.float64))
     reach = float(max(np.abs(tx).max(), np.abs(rx).max()) * np.sqrt(3.0))
     nearest = max(range_min - reach, 0.01)
-    if off_line + shift**2 / (8.0 * nearest) > SLOT_TOLERANCE_M:
+    if off + shift**2 / (8.0 * nearest) > SLOT_TOLERANCE_M:
         return loops * slots, 1, n_rx
     return loops, slots, n_rx
 
@@ -233,6 +229,7 @@ def backproject_grouped(
     threads: int = 1,
     stages=None,
     layout: tuple[int, int] | None = None,
+    dft: str = 'auto',
 ) -> np.ndarray:
     """
     Return the accelerated back-projection (``backproject.c``, grouped).
@@ -245,20 +242,102 @@ def backproject_grouped(
     loop]. ``stages``: a :class:`~rpm_ros.stage_times.StageTimes` that gets the slow-time DFT
     (``group_dft``) and the lookups (``kernel``) apart. ``layout``: (TX slots, RX) of a loop's
     virtual channels, as for :func:`backproject` (each leg computed once per slot and group end).
+    Each cell takes the longest groups, ``group`` halved as often as needed, over which its legs
+    grow linearly in the loop to within :data:`GROUP_TOLERANCE_TURNS` of a turn
+    (:func:`group_sizes`): whole frames far out, shorter groups near the radar.
+    ``dft``: how the groups' slow-time DFT is tabulated: ``direct`` (sums), ``fft`` (an FFT of
+    ``oversample * group`` points, a power of two), ``auto`` (the FFT from ``FFT_MIN_GROUP``
+    loops where it can, the same table to float32 rounding).
     """
     from rpm_ros.stage_times import StageTimes
 
     stages = stages or StageTimes()
-    dll = _loaded()
     spec = np.ascontiguousarray(spectrum, np.complex64)
-    n_c, n_k = spec.shape
+    n_c = spec.shape[0]
     if n_c % loops:
         raise ValueError(f'{n_c} chirp-channels are not {loops} loops of equal size')
-    n_v, group = n_c // loops, max(1, min(group, loops))
+    n_v = n_c // loops
+    txv, rxv = (np.asarray(a, np.float64).reshape(loops, n_v, 3) for a in (tx, rx))
+    cells = np.ascontiguousarray(cells, np.float32)
+    r = _ranges(cells)
+    reach = float(max(np.abs(txv).max(), np.abs(rxv).max()) * np.sqrt(3.0))
+    sizes = group_sizes(txv, rxv, max(1, min(group, loops)), r - reach, turns_per_m)
+    out = np.empty(len(cells), np.complex128)
+    tiers = StageTimes()
+    for size in np.unique(sizes)[::-1]:
+        sel = np.flatnonzero(sizes == size)
+        out[sel] = _grouped(
+            spec, txv, rxv, cells[sel], r[sel], reach, inv_bin, turns_per_m, int(size), oversample,
+            threads, tiers, layout, dft,
+        )
+    for name, (seconds, _) in tiers.snapshot().items():  # one call per frame, all sizes together
+        stages.add(name, seconds)
+    return out
+
+
+def group_sizes(
+    txv: np.ndarray, rxv: np.ndarray, group: int, nearest: np.ndarray, turns_per_m: float
+) -> np.ndarray:
+    """
+    Return the loops per group of each cell: ``group``, halved while the linear model fails.
+
+    Within a group the grouped kernel takes each leg's length as linear in the loop index. It
+    departs from that by at most the antennas' departure from a straight, even path plus the
+    chord's error ``D^2 / (8 d)`` for their displacement ``D`` over the group at a cell's
+    distance ``d`` (``nearest`` [m], the cell's distance from the frame origin less the antennas'
+    reach). ``txv``, ``rxv``: (loops, V, 3) antenna positions [m]. The longest group whose
+    departure, in turns of phase, is within :data:`GROUP_TOLERANCE_TURNS` (a 0.1 dB loss at
+    most); 1 (every loop apart, no model) where none is.
+    """
+    loops = len(txv)
+    p = np.concatenate([txv, rxv], axis=1)
+    d = np.maximum(np.asarray(nearest, np.float64), 0.01)
+    sizes = np.ones(len(d), np.int64)
+    left = np.ones(len(d), bool)
+    size = group
+    while size > 1 and left.any():
+        full = loops // size * size
+        parts = [p[:full].reshape(loops // size, size, *p.shape[1:])] if full else []
+        if full < loops:
+            parts.append(p[None, full:])
+        off, shift = (max(v) for v in zip(*(off_line(q) for q in parts)))
+        ok = left & (turns_per_m * (off + shift**2 / (8.0 * d)) <= GROUP_TOLERANCE_TURNS)
+        sizes[ok] = size
+        left &= ~ok
+        size //= 2
+    return sizes
+
+
+def off_line(p: np.ndarray) -> tuple[float, float]:
+    """
+    Return how far antennas leave the straight line between the ends of each segment [m].
+
+    ``p``: (segments, points, ..., 3) positions, the points taken evenly along the line. Returns
+    the largest distance of a point from its place on the line and the largest end-to-end
+    displacement.
+    """
+    n = p.shape[1]
+    if n < 2:
+        return 0.0, 0.0
+    frac = (np.arange(n) / (n - 1)).reshape((1, n) + (1,) * (p.ndim - 2))
+    line = p[:, :1] + frac * (p[:, -1:] - p[:, :1])
+    return (
+        float(np.linalg.norm(p - line, axis=-1).max()),
+        float(np.linalg.norm(p[:, -1] - p[:, 0], axis=-1).max()),
+    )
+
+
+def _grouped(
+    spec, txv, rxv, cells, r, reach, inv_bin, turns_per_m, group, oversample, threads, stages,
+    layout, dft,
+) -> np.ndarray:
+    """Back-project ``cells`` with groups of ``group`` loops (:func:`backproject_grouped`)."""
+    dll = _loaded()
+    loops, n_v = txv.shape[:2]
+    n_k = spec.shape[1]
     starts = np.arange(0, loops, group, dtype=np.int32)
     lens = np.minimum(group, loops - starts).astype(np.int32)
     n_g = len(starts)
-    txv, rxv = (np.asarray(a, np.float64).reshape(loops, n_v, 3) for a in (tx, rx))
     last = starts + lens - 1
     inv_span = np.where(lens > 1, 1.0 / np.maximum(lens - 1, 1), 0.0)
     ends = np.stack([txv[starts], rxv[starts], txv[last], rxv[last]], axis=2)  # (G, V, 4, 3)
@@ -271,50 +350,33 @@ def backproject_grouped(
     nu_max = float((step * inv_span[:, None]).max()) * turns_per_m
     # (not reduced modulo one turn: the centred DFT changes sign over one turn when the group is
     # even)
-    dnu = 1.0 / (oversample * group)
-    nu0 = -(nu_max + 2 * dnu)
-    n_nu = (
-        -(-(int(np.ceil(-2 * nu0 / dnu)) + 2) // 8) * 8
-    )  # a multiple of 8: the DFT's vector blocks
+    n_fft = oversample * group
+    dnu = 1.0 / n_fft
+    n0 = int(np.ceil(nu_max / dnu)) + 2  # the grid: nu_i = (i - n0) dnu, whole steps of dnu
+    nu0 = -n0 * dnu
+    n_nu = -(-(2 * n0 + 2) // 8) * 8  # a multiple of 8: the DFT's vector blocks
     if n_nu > MAX_NU:
         raise ValueError(
             f'grouped back-projection: {n_nu} Doppler points (at most {MAX_NU}); '
             'lower doppler_oversample or group_loops'
         )
     nus = nu0 + dnu * np.arange(n_nu)
-    centred = np.arange(group)[None, :] - 0.5 * (lens[:, None] - 1)  # (G groups, group)
-    w = np.exp(-2j * np.pi * centred[:, :, None] * nus)  # (G groups, group, n_nu)
-    twiddle = np.ascontiguousarray(
-        np.stack([w.real, w.imag], axis=2), np.float32
-    )  # real, imag apart
     # range band of the bins any cell can read
-    cells = np.ascontiguousarray(cells, np.float32)
-    r = _ranges(cells)
-    reach = float(max(np.abs(txv).max(), np.abs(rxv).max()) * np.sqrt(3.0))
     k_lo = int(max(0, np.floor((r.min() - reach) * inv_bin) - 1))
     k_hi = int(min(n_k - 1, np.ceil((r.max() + reach) * inv_bin) + 2))
     n_kb = max(2, k_hi - k_lo + 1)
     x = _scratch((n_v * n_g, n_kb, n_nu, 2))
     with stages.stage('group_dft'):
-        _run_parts(
-            _split(n_v * n_g, threads),
-            lambda a, b: dll.rpm_group_dft(
-                spec.ctypes.data,
-                n_v,
-                n_k,
-                starts.ctypes.data,
-                lens.ctypes.data,
-                n_g,
-                group,
-                twiddle.ctypes.data,
-                n_nu,
-                k_lo,
-                n_kb,
-                a,
-                b,
-                x.ctypes.data,
-            ),
-        )
+        args = (spec, n_v, n_k, starts, lens, n_g, group, n_fft, n0, nus, k_lo, n_kb, x)
+        if dft == 'direct' or (dft == 'auto' and group < FFT_MIN_GROUP) or not _group_fft(
+            *args, threads
+        ):
+            if dft == 'fft':
+                raise ValueError(
+                    f'grouped back-projection: no slow-time FFT of {n_fft} points in this build '
+                    '(a power of two, 8-1024, with AVX2)'
+                )
+            _group_dft(*args, threads)
     span = np.ascontiguousarray(inv_span, np.float32)
     # the group ends as loops of their own: (2 G, V) positions, for the slot interpolation's bound
     _, slots, n_rx = channel_layout(
@@ -351,6 +413,55 @@ def backproject_grouped(
                 out,
             ),
         )
+
+
+def _group_dft(
+    spec, n_v, n_k, starts, lens, n_g, group, n_fft, n0, nus, k_lo, n_kb, x, threads
+) -> None:
+    """Tabulate the groups' centred slow-time DFT into ``x`` by direct sums (rpm_group_dft)."""
+    centred = np.arange(group)[None, :] - 0.5 * (lens[:, None] - 1)  # (G groups, group)
+    w = np.exp(-2j * np.pi * centred[:, :, None] * nus)  # (G groups, group, n_nu)
+    twiddle = np.ascontiguousarray(np.stack([w.real, w.imag], axis=2), np.float32)  # re, im apart
+    _check_codes('slow-time DFT', _run_parts(
+        _split(n_v * n_g, threads),
+        lambda a, b: _loaded().rpm_group_dft(
+            spec.ctypes.data, n_v, n_k, starts.ctypes.data, lens.ctypes.data, n_g, group,
+            twiddle.ctypes.data, len(nus), k_lo, n_kb, a, b, x.ctypes.data,
+        ),
+    ))
+
+
+def _group_fft(
+    spec, n_v, n_k, starts, lens, n_g, group, n_fft, n0, nus, k_lo, n_kb, x, threads
+) -> bool:
+    """
+    Tabulate the same table by an FFT of ``n_fft`` points over each group's loops.
+
+    (rpm_group_fft; the grid ``nus`` on whole FFT bins, ``n0`` of them below zero.) Returns
+    False where this build or the FFT's length cannot (the caller then sums directly).
+    """
+    from rpm_ros.sar.range_kernels import _twiddles
+
+    if n_fft < 8 or n_fft & (n_fft - 1) or n_fft > 1024:
+        return False
+    # (G, n_nu) centring factors
+    post = np.exp(1j * np.pi * (lens[:, None] - 1) * nus[None, :]).astype(np.complex64)
+    tw = _twiddles(n_fft)
+    codes = _run_parts(
+        _split(n_v * n_g, threads),
+        lambda a, b: _loaded().rpm_group_fft(
+            spec.ctypes.data, n_v, n_k, starts.ctypes.data, lens.ctypes.data, n_g, n_fft,
+            tw.ctypes.data, (-n0) % n_fft, post.ctypes.data, len(nus), k_lo, n_kb, a, b,
+            x.ctypes.data,
+        ),
+    )
+    return not any(codes)
+
+
+def _check_codes(what: str, codes: list) -> None:
+    """Raise RuntimeError where a kernel's part returned non-zero (arguments it refuses)."""
+    if any(codes):
+        raise RuntimeError(f'{what} kernel refused its arguments (returned {codes})')
 
 
 MAX_SAMPLES = 4096  # SYN_MAX_SAMPLES in backproject.c

@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+from rpm_ros.radar.capture import is_iq
 from rpm_ros.sar.native import _loaded, _run_parts, _split
 
 
@@ -19,17 +20,18 @@ def _range_rows(chirps, window, out, row_gain, name: str):
     Return ``chirps``, ``window`` and the row gains as the range kernels take them.
 
     With the samples per row in and out and the number of rows; raises ValueError naming
-    ``name`` where ``out`` or the gains do not fit.
+    ``name`` where ``out`` or the gains do not fit. ``chirps``: complex (..., N), or int16 I/Q
+    pairs (..., N, 2) (:func:`is_iq`).
     """
-    x = np.ascontiguousarray(chirps, np.complex64)
+    x = np.ascontiguousarray(chirps, np.int16 if is_iq(chirps) else np.complex64)
     w = np.ascontiguousarray(window, np.float32)
     g = (
         np.ones(1, np.float32)
         if row_gain is None
         else np.ascontiguousarray(row_gain, np.float32).ravel()
     )
-    n, m = x.shape[-1], out.shape[-1]
-    rows = x.size // n
+    n, m = x.shape[-2 if is_iq(x) else -1], out.shape[-1]
+    rows = x.size // (2 * n if is_iq(x) else n)
     if (
         out.dtype != np.complex64
         or not out.flags.c_contiguous
@@ -83,9 +85,10 @@ def range_fft(
     """
     :func:`range_prep`, the FFT of each row and :func:`rows_times` by ``ramp`` in one pass.
 
-    (``backproject.c``, rpm_range_fft: eight rows at a time). Returns False, with ``out``
-    untouched, where this build or the row length cannot (``out``'s rows a power of two from 8 to
-    1024 samples, ``chirps``' a multiple of 4, AVX2): then take the three steps apart.
+    (``backproject.c``, rpm_range_fft: eight rows at a time). ``chirps`` complex, or int16 I/Q
+    pairs as recorded (converted row by row). Returns False, with ``out`` untouched, where this
+    build or the row length cannot (``out``'s rows a power of two from 8 to 1024 samples,
+    ``chirps``' a multiple of 4, AVX2): then take the three steps apart.
     """
     dll = _loaded()
     x, w, g, n, m, rows = _range_rows(chirps, window, out, row_gain, 'range_fft')
@@ -95,7 +98,7 @@ def range_fft(
     codes = _run_parts(
         _split(rows, threads, 8),
         lambda a, b: dll.rpm_range_fft(
-            x.ctypes.data, a, b, n, m, w.ctypes.data, g.ctypes.data, g.size,
+            x.ctypes.data, int(is_iq(x)), a, b, n, m, w.ctypes.data, g.ctypes.data, g.size,
             tw.ctypes.data, r.ctypes.data, out.ctypes.data,
         ),
     )

@@ -32,13 +32,15 @@ class RecentFrames:
 
         ``cells`` has ``ix``, ``iy``, ``values`` (complex) and ``n``.
         """
-        self.sum.add(cells.ix, cells.iy, cells.values)
-        self.count.add(cells.ix, cells.iy, cells.n)
+        groups = self._groups(cells)
+        self.sum.add(cells.ix, cells.iy, cells.values, groups)
+        self.count.add(cells.ix, cells.iy, cells.n, groups)
 
     def remove(self, cells) -> None:
         """Take out a frame added before (its update is done)."""
-        self.sum.add(cells.ix, cells.iy, -np.asarray(cells.values))
-        self.count.add(cells.ix, cells.iy, -cells.n)
+        groups = self._groups(cells)
+        self.sum.add(cells.ix, cells.iy, -np.asarray(cells.values), groups)
+        self.count.add(cells.ix, cells.iy, -cells.n, groups)
         for key in [k for k, c in self.count.tiles.items() if not np.any(c > 0.5)]:
             del self.count.tiles[key]  # nothing left in the tile: memory stays bounded
             self.sum.tiles.pop(key, None)
@@ -49,6 +51,14 @@ class RecentFrames:
 
         The ``mean`` normalisation: the recent count hardly varies.
         """
+        groups = self.sum.groups(ix, iy)
         return normalised_amplitude(
-            np.abs(self.sum.get(ix, iy)), self.count.get(ix, iy), 0.5, 1.0, 'mean'
+            np.abs(self.sum.get(ix, iy, groups)), self.count.get(ix, iy, groups), 0.5, 1.0, 'mean'
         )
+
+    def _groups(self, cells):
+        """Return the frame's cells sorted into tiles: its own sorting where the tiles are ours."""
+        groups = getattr(cells, 'groups', None)
+        if groups is None or groups.tile != self.sum.tile:
+            return self.sum.groups(cells.ix, cells.iy)
+        return groups

@@ -20,7 +20,7 @@ from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 from rpm_ros.sar import native
 from rpm_ros.sar.cells import cell_centres, cells_in_fov
 from rpm_ros.sar.kernels import backproject
-from rpm_ros.sar.tiles import TiledLayer
+from rpm_ros.sar.tiles import TiledLayer, TileGroups
 from rpm_ros.stage_times import StageTimes
 import torch
 
@@ -42,6 +42,7 @@ class FrameCells:
     iy: np.ndarray
     values: np.ndarray | None = None
     n: float = 0.0
+    groups: TileGroups | None = None  # the cells sorted into the maps' tiles, once per frame
 
 
 class SarMap:
@@ -134,8 +135,8 @@ class SarMap:
         """Add a frame's back-projection to ``M`` and ``Mn``."""
         if cells.ix.size:
             with self.stages.stage('sar_map_add'):
-                self.sum.add(cells.ix, cells.iy, cells.values)
-                self.count.add(cells.ix, cells.iy, cells.n)
+                self.sum.add(cells.ix, cells.iy, cells.values, cells.groups)
+                self.count.add(cells.ix, cells.iy, cells.n, cells.groups)
 
     def project(
         self,
@@ -168,6 +169,7 @@ class SarMap:
                 return FrameCells(ix, iy, np.zeros(0, np.complex128), 0.0)
             local = cell_centres(ix, iy, cfg.resolution) - origin[:2]
             cells = np.c_[local, np.full(len(local), -origin[2])].astype(np.float32)
+            groups = self.sum.groups(ix, iy)  # for each map the frame goes into
         values = self._backproject(
             spectrum,
             (tx - origin).astype(np.float32),
@@ -180,7 +182,7 @@ class SarMap:
             r = np.linalg.norm(local, axis=1)
             cos_az = (local @ np.array([np.cos(yaw), np.sin(yaw)])) / np.maximum(r, 1e-12)
             values = values * antenna_pattern(cos_az) ** 2
-        return FrameCells(ix, iy, values.astype(np.complex128), float(spectrum.shape[0]))
+        return FrameCells(ix, iy, values.astype(np.complex128), float(spectrum.shape[0]), groups)
 
     def _backproject(
         self, spectrum, tx, rx, cells, profile: ChirpProfile, layout=None
@@ -274,9 +276,10 @@ class SarMap:
 
         0 where ``Mn <= min_count``.
         """
+        groups = self.sum.groups(ix, iy)
         return normalised_amplitude(
-            np.abs(self.sum.get(ix, iy)),
-            self.count.get(ix, iy),
+            np.abs(self.sum.get(ix, iy, groups)),
+            self.count.get(ix, iy, groups),
             min_count,
             frame_count,
             normalisation,
@@ -383,9 +386,10 @@ class AmplitudeCopy:
         frame_count: float,
         normalisation: str,
     ) -> np.ndarray:
+        groups = self.count.groups(ix, iy)
         return normalised_amplitude(
-            self.magnitude.get(ix, iy),
-            self.count.get(ix, iy),
+            self.magnitude.get(ix, iy, groups),
+            self.count.get(ix, iy, groups),
             min_count,
             frame_count,
             normalisation,

@@ -8,7 +8,22 @@ with the area seen, not with a bounding box.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+
+@dataclass(frozen=True)
+class TileGroups:
+    """
+    Cells sorted into tiles (:meth:`TiledLayer.groups`).
+
+    ``parts``: per tile its key, the cells' positions in the input and their flat index in it.
+    """
+
+    tile: int
+    size: int
+    parts: list
 
 
 class TiledLayer:
@@ -18,19 +33,39 @@ class TiledLayer:
         self.tile, self.dtype, self.fill = int(tile), np.dtype(dtype), fill
         self.tiles: dict[tuple[int, int], np.ndarray] = {}
 
-    def _groups(self, ix: np.ndarray, iy: np.ndarray):
-        if ix.size == 0:
-            return
-        t = self.tile
-        kx, ky = np.floor_divide(ix, t), np.floor_divide(iy, t)
-        key = (kx.astype(np.int64) << 32) + (ky.astype(np.int64) & 0xFFFFFFFF)
-        order = np.argsort(key, kind='stable')
-        ordered = key[order]
-        bounds = np.concatenate(([0], np.flatnonzero(ordered[1:] != ordered[:-1]) + 1, [len(key)]))
-        for a, b in zip(bounds[:-1], bounds[1:]):
-            sel = order[a:b]
-            tk = (int(kx[sel[0]]), int(ky[sel[0]]))
-            yield tk, sel, iy[sel] - tk[1] * t, ix[sel] - tk[0] * t
+    def groups(self, ix: np.ndarray, iy: np.ndarray) -> TileGroups:
+        """
+        Return cells (ix, iy) sorted into this layer's tiles, for :meth:`add` and :meth:`get`.
+
+        Any layer of the same tile size takes them: a frame's cells are sorted once for all its
+        layers.
+        """
+        ix, iy = np.asarray(ix).ravel(), np.asarray(iy).ravel()
+        parts = []
+        if ix.size:
+            t = self.tile
+            kx, ky = np.floor_divide(ix, t), np.floor_divide(iy, t)
+            key = (kx.astype(np.int64) << 32) + (ky.astype(np.int64) & 0xFFFFFFFF)
+            order = np.argsort(key, kind='stable')
+            ordered = key[order]
+            bounds = np.concatenate(
+                ([0], np.flatnonzero(ordered[1:] != ordered[:-1]) + 1, [len(key)])
+            )
+            for a, b in zip(bounds[:-1], bounds[1:]):
+                sel = order[a:b]
+                tk = (int(kx[sel[0]]), int(ky[sel[0]]))
+                parts.append((tk, sel, (iy[sel] - tk[1] * t) * t + ix[sel] - tk[0] * t))
+        return TileGroups(self.tile, ix.size, parts)
+
+    def _parts(self, ix, iy, groups: TileGroups | None):
+        if groups is None:
+            return self.groups(ix, iy).parts
+        if groups.tile != self.tile or groups.size != np.size(ix):
+            raise ValueError(
+                f'cell groups of {groups.size} cells in tiles of {groups.tile} for {np.size(ix)} '
+                f'cells of a layer in tiles of {self.tile}'
+            )
+        return groups.parts
 
     def _tile(self, key: tuple[int, int]) -> np.ndarray:
         tile = self.tiles.get(key)
@@ -38,12 +73,14 @@ class TiledLayer:
             tile = self.tiles[key] = np.full((self.tile, self.tile), self.fill, self.dtype)
         return tile
 
-    def add(self, ix: np.ndarray, iy: np.ndarray, values) -> None:
-        """Add ``values`` at cells (ix, iy); repeated cells accumulate."""
-        values = np.broadcast_to(np.asarray(values, self.dtype), np.shape(ix))
+    def add(
+        self, ix: np.ndarray, iy: np.ndarray, values, groups: TileGroups | None = None
+    ) -> None:
+        """Add ``values`` at cells (ix, iy); repeated cells accumulate. ``groups``: theirs."""
+        values = np.broadcast_to(np.asarray(values, self.dtype), np.shape(ix)).reshape(-1)
         cells = self.tile * self.tile
-        for key, sel, r, c in self._groups(np.asarray(ix), np.asarray(iy)):
-            flat, v, at = self._tile(key).reshape(-1), values[sel], r * self.tile + c
+        for key, sel, at in self._parts(ix, iy, groups):
+            flat, v = self._tile(key).reshape(-1), values[sel]
             if self.dtype.kind == 'c':  # a sum per cell (bincount: np.add.at's result, faster)
                 flat += np.bincount(at, v.real, cells) + 1j * np.bincount(at, v.imag, cells)
             elif self.dtype.kind == 'f':
@@ -53,18 +90,17 @@ class TiledLayer:
 
     def set(self, ix: np.ndarray, iy: np.ndarray, values) -> None:  # noqa: A003 (get / set)
         """Write ``values`` at cells (ix, iy)."""
-        values = np.broadcast_to(np.asarray(values, self.dtype), np.shape(ix))
-        for key, sel, r, c in self._groups(np.asarray(ix), np.asarray(iy)):
-            self._tile(key)[r, c] = values[sel]
+        values = np.broadcast_to(np.asarray(values, self.dtype), np.shape(ix)).reshape(-1)
+        for key, sel, at in self._parts(ix, iy, None):
+            self._tile(key).reshape(-1)[at] = values[sel]
 
-    def get(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
-        """Values at cells (ix, iy); ``fill`` where no tile exists."""
-        ix, iy = np.asarray(ix), np.asarray(iy)
-        out = np.full(ix.shape, self.fill, self.dtype)
-        for key, sel, r, c in self._groups(ix.ravel(), iy.ravel()):
+    def get(self, ix: np.ndarray, iy: np.ndarray, groups: TileGroups | None = None) -> np.ndarray:
+        """Values at cells (ix, iy); ``fill`` where no tile exists. ``groups``: theirs."""
+        out = np.full(np.shape(ix), self.fill, self.dtype)
+        for key, sel, at in self._parts(ix, iy, groups):
             tile = self.tiles.get(key)
             if tile is not None:
-                out.reshape(-1)[sel] = tile[r, c]
+                out.reshape(-1)[sel] = tile.reshape(-1)[at]
         return out
 
     def bounds(self) -> tuple[int, int, int, int] | None:
