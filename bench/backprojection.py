@@ -100,12 +100,12 @@ def main() -> None:
     if args.device != 'cpu':
         kernels = [k for k in kernels if k not in ('grouped', 'realtime')]  # grouped: CPU only
     for name in kernels:
-        settings = dict(
-            backend=name,
-            group_loops=args.group_loops,
-            doppler_oversample=args.doppler_oversample,
-            upsample=2,
-        )
+        settings = {
+            'backend': name,
+            'group_loops': args.group_loops,
+            'doppler_oversample': args.doppler_oversample,
+            'upsample': 2,
+        }
         if name == 'realtime':  # the real-time setting (rpm_ros.config.REAL_TIME_SAR)
             settings = dict(REAL_TIME_SAR)
         sar = SarMap(

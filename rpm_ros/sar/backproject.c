@@ -342,7 +342,10 @@ int rpm_backproject(const float *spec, int64_t n_loops, int64_t n_slots, int64_t
  * nu. Centring the DFT on the group's middle takes the linear phase ramp out of X, so linear
  * interpolation in nu is accurate on a coarse grid. The grid is not folded modulo one turn: for an even
  * group the centred DFT changes sign over one turn. The range is read at the group's middle (within a
- * group the range migrates by a fraction of a bin: 16 loops at 1 m/s move 9 mm, the bin is 30 mm).
+ * group the range migrates by a fraction of a bin: 16 loops at 1 m/s move 9 mm, a whole 64-loop frame 35 mm;
+ * the bin is 30 mm with 2x padding, 59 mm without). A cell so near that its range is not linear over the
+ * group gets shorter groups from the caller (rpm_ros/sar/native.py, group_sizes); rpm_group_fft tabulates
+ * the same X by an FFT for long groups.
  */
 
 /* X[(vg * n_kb + kk) * n_nu + n] = sum_m S[(start[g] + m) * V + v, k_lo + kk] W[g, m, n]

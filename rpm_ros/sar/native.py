@@ -251,6 +251,10 @@ def backproject_grouped(
     """
     from rpm_ros.stage_times import StageTimes
 
+    if dft not in ('auto', 'direct', 'fft'):
+        raise ValueError(
+            f"grouped back-projection: dft {dft!r}, expected 'auto', 'direct' or 'fft'"
+        )
     stages = stages or StageTimes()
     spec = np.ascontiguousarray(spectrum, np.complex64)
     n_c = spec.shape[0]
