@@ -261,3 +261,16 @@ def test_whole_frame_groups_keep_cells_near_the_radar_in_focus():
 
     shortened, whole = ser(native.GROUP_TOLERANCE_TURNS), ser(1e9)
     assert shortened > 15 and whole < 10, (shortened, whole)
+    # several group lengths in one frame, timed as one call of each stage
+    from rpm_ros.stage_times import StageTimes
+
+    stages = StageTimes()
+    native.backproject_grouped(
+        spec, tx, rx, cells, inv_bin, turns, 64, 64, 2, threads=2, layout=(12, 16), stages=stages
+    )
+    sizes = native.group_sizes(
+        tx.reshape(64, -1, 3).astype(np.float64), rx.reshape(64, -1, 3).astype(np.float64), 64,
+        np.linalg.norm(cells, axis=1) - 0.2, turns,
+    )
+    assert len(set(sizes.tolist())) > 1
+    assert {k: c for k, (_, c) in stages.snapshot().items()} == {'group_dft': 1, 'kernel': 1}
