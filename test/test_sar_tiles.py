@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 from rpm_ros.sar.tiles import TiledLayer
 
 
@@ -39,3 +40,24 @@ def test_recent_frames_hold_the_coherent_sum_of_the_frames_not_yet_removed():
     assert list(recent.count.tiles) == [(0, 0)]  # the tile of cell (9, 9) is freed once empty
     recent.remove(b)
     assert not recent.count.tiles and not recent.sum.tiles
+
+
+def test_cells_sorted_once_serve_every_layer_of_their_tile_size_and_no_other():
+    """
+    One frame's sorting into tiles adds and reads as each layer's own would.
+
+    Other cells or another tile size are refused, not misplaced.
+    """
+    rng = np.random.default_rng(5)
+    ix, iy = rng.integers(-200, 200, 3000), rng.integers(-200, 200, 3000)  # repeats included
+    values = rng.normal(size=3000) + 1j * rng.normal(size=3000)
+    own, shared = TiledLayer(64, np.complex128), TiledLayer(64, np.complex128)
+    groups = TiledLayer(64, np.float64).groups(ix, iy)
+    own.add(ix, iy, values)
+    shared.add(ix, iy, values, groups)
+    assert np.array_equal(shared.get(ix, iy, groups), own.get(ix, iy))
+    assert np.array_equal(shared.get(ix, iy), own.get(ix, iy))
+    with pytest.raises(ValueError, match='tiles of 64'):
+        TiledLayer(32, np.float64).add(ix, iy, 1.0, groups)
+    with pytest.raises(ValueError, match='3000 cells'):
+        shared.get(ix[:10], iy[:10], groups)
