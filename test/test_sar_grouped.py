@@ -140,20 +140,20 @@ def test_grouped_kernel_matches_exact_for_uneven_groups_and_fast_motion(c_kernel
     groups.
     """
     from rpm_ros.radar.profile import SPEED_OF_LIGHT
-    from rpm_ros.sar import native
+    from rpm_ros.sar import grouped, native
 
     for speed in (1.0, 3.0):
         profile, spec, tx, rx, cells = _moving_frame(speed, 20)
         inv_bin = 1 / profile.range_bin_spacing(2)
         turns = 2 * profile.centre_sample_freq / SPEED_OF_LIGHT
         exact = native.backproject(spec, tx, rx, cells, inv_bin, turns, threads=2)
-        fast = native.backproject_grouped(
+        fast = grouped.backproject_grouped(
             spec, tx, rx, cells, inv_bin, turns, loops=20, group=8, oversample=4, threads=2
         )
         ser = 10 * np.log10(np.sum(np.abs(exact) ** 2) / np.sum(np.abs(fast - exact) ** 2))
         assert ser > 25, f'{c_kernel_target}, {speed} m/s: grouped against exact {ser:.1f} dB'
         # each antenna's legs shared over its slots and RX: the same sums to float32 rounding
-        shared = native.backproject_grouped(
+        shared = grouped.backproject_grouped(
             spec, tx, rx, cells, inv_bin, turns, 20, 8, 4, threads=2, layout=(12, 16)
         )
         same = 10 * np.log10(np.sum(np.abs(fast) ** 2) / np.sum(np.abs(shared - fast) ** 2))
@@ -168,14 +168,14 @@ def test_slow_time_fft_tabulates_the_direct_sums_table(c_kernel_target):
     takes the sums.
     """
     from rpm_ros.radar.profile import SPEED_OF_LIGHT
-    from rpm_ros.sar import native
+    from rpm_ros.sar import grouped
 
     profile, spec, tx, rx, cells = _moving_frame(1.0, 40)
     inv_bin = 1 / profile.range_bin_spacing(2)
     turns = 2 * profile.centre_sample_freq / SPEED_OF_LIGHT
 
-    def grouped(dft):
-        return native.backproject_grouped(
+    def project(dft):
+        return grouped.backproject_grouped(
             spec, tx, rx, cells, inv_bin, turns, 40, 32, 4, threads=2, layout=(12, 16), dft=dft
         )
 
@@ -183,16 +183,16 @@ def test_slow_time_fft_tabulates_the_direct_sums_table(c_kernel_target):
         with np.errstate(divide='ignore'):
             return 10 * np.log10(np.sum(np.abs(a) ** 2) / np.sum(np.abs(b - a) ** 2))
 
-    direct = grouped('direct')
+    direct = project('direct')
     assert np.abs(direct).max() > 100  # the targets are there
     try:
-        fft = grouped('fft')
+        fft = project('fft')
     except ValueError as exc:
         assert c_kernel_target != 'avx2' and 'no slow-time FFT of 128 points' in str(exc)
     else:
         assert c_kernel_target not in ('scalar', 'avx2-without-fma')
         assert agreement(direct, fft) > 100, f'{c_kernel_target}: FFT against direct sums'
-    assert agreement(direct, grouped('auto')) > 100
+    assert agreement(direct, project('auto')) > 100
 
 
 def test_groups_shorten_near_the_radar_where_the_chord_bound_says():
@@ -203,7 +203,7 @@ def test_groups_shorten_near_the_radar_where_the_chord_bound_says():
     ``turns D^2 / (8 d)``: the longest group within 1/16 turn, computed by hand.
     """
     from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
-    from rpm_ros.sar import native
+    from rpm_ros.sar import grouped
 
     profile = ChirpProfile(num_loops=64)
     period = profile.chirp_start_times()[1, 0] - profile.chirp_start_times()[0, 0]
@@ -213,7 +213,7 @@ def test_groups_shorten_near_the_radar_where_the_chord_bound_says():
     antennas = np.array([[0.0, 0.03, 0.0], [0.0, -0.04, -0.066]])  # (2, 3): a TX and an RX
     p = antennas[None] + np.c_[loop_x, 0 * loop_x, 0 * loop_x][:, None]
     nearest = np.array([0.05, 0.2, 0.35, 0.8, 1.5, 3.0, 8.0])
-    got = native.group_sizes(p[:, :1], p[:, 1:], 64, nearest, turns)
+    got = grouped.group_sizes(p[:, :1], p[:, 1:], 64, nearest, turns)
     expected = []
     for d in nearest:
         size = 64
@@ -225,8 +225,8 @@ def test_groups_shorten_near_the_radar_where_the_chord_bound_says():
     # a path that bends (a turn of 1 m radius) departs from the chord: shorter groups
     yaw = speed * period * np.arange(64) / 1.0
     bent = np.stack([np.sin(yaw), 1.0 - np.cos(yaw), 0 * yaw], -1)[:, None] + antennas[None]
-    assert (native.group_sizes(bent[:, :1], bent[:, 1:], 64, nearest, turns) <= got).all()
-    assert native.group_sizes(bent[:, :1], bent[:, 1:], 64, nearest, turns)[-1] < 64
+    assert (grouped.group_sizes(bent[:, :1], bent[:, 1:], 64, nearest, turns) <= got).all()
+    assert grouped.group_sizes(bent[:, :1], bent[:, 1:], 64, nearest, turns)[-1] < 64
 
 
 def test_whole_frame_groups_keep_cells_near_the_radar_in_focus():
@@ -239,7 +239,7 @@ def test_whole_frame_groups_keep_cells_near_the_radar_in_focus():
     setting); whole frames everywhere (no shortening) fall below 10 dB.
     """
     from rpm_ros.radar.profile import SPEED_OF_LIGHT
-    from rpm_ros.sar import native
+    from rpm_ros.sar import grouped, native
 
     targets = np.array([[0.1, 0.3, 0.0], [-0.25, 0.45, 0.0], [0.3, 0.6, 0.0]])
     profile, spec, tx, rx, cells = _moving_frame(
@@ -250,25 +250,25 @@ def test_whole_frame_groups_keep_cells_near_the_radar_in_focus():
     exact = native.backproject(spec, tx, rx, cells, inv_bin, turns, threads=2, layout=(12, 16))
 
     def ser(tolerance):
-        native.GROUP_TOLERANCE_TURNS, kept = tolerance, native.GROUP_TOLERANCE_TURNS
+        grouped.GROUP_TOLERANCE_TURNS, kept = tolerance, grouped.GROUP_TOLERANCE_TURNS
         try:
-            got = native.backproject_grouped(
+            got = grouped.backproject_grouped(
                 spec, tx, rx, cells, inv_bin, turns, 64, 64, 2, threads=2, layout=(12, 16)
             )
         finally:
-            native.GROUP_TOLERANCE_TURNS = kept
+            grouped.GROUP_TOLERANCE_TURNS = kept
         return 10 * np.log10(np.sum(np.abs(exact) ** 2) / np.sum(np.abs(got - exact) ** 2))
 
-    shortened, whole = ser(native.GROUP_TOLERANCE_TURNS), ser(1e9)
+    shortened, whole = ser(grouped.GROUP_TOLERANCE_TURNS), ser(1e9)
     assert shortened > 15 and whole < 10, (shortened, whole)
     # several group lengths in one frame, timed as one call of each stage
     from rpm_ros.stage_times import StageTimes
 
     stages = StageTimes()
-    native.backproject_grouped(
+    grouped.backproject_grouped(
         spec, tx, rx, cells, inv_bin, turns, 64, 64, 2, threads=2, layout=(12, 16), stages=stages
     )
-    sizes = native.group_sizes(
+    sizes = grouped.group_sizes(
         tx.reshape(64, -1, 3).astype(np.float64), rx.reshape(64, -1, 3).astype(np.float64), 64,
         np.linalg.norm(cells, axis=1) - 0.2, turns,
     )

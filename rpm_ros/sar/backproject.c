@@ -344,7 +344,7 @@ int rpm_backproject(const float *spec, int64_t n_loops, int64_t n_slots, int64_t
  * group the centred DFT changes sign over one turn. The range is read at the group's middle (within a
  * group the range migrates by a fraction of a bin: 16 loops at 1 m/s move 9 mm, a whole 64-loop frame 35 mm;
  * the bin is 30 mm with 2x padding, 59 mm without). A cell so near that its range is not linear over the
- * group gets shorter groups from the caller (rpm_ros/sar/native.py, group_sizes); rpm_group_fft tabulates
+ * group gets shorter groups from the caller (rpm_ros/sar/grouped.py, group_sizes); rpm_group_fft tabulates
  * the same X by an FFT for long groups.
  */
 
@@ -407,27 +407,34 @@ static inline void group_dft_bins(const float *col, int64_t stride, int len, con
 }
 #endif
 
+/* The rows of loops start .. start + len - 1 of virtual channel v, bins [k_lo, k_lo + n_kb): copied one after
+ * another into this thread's buffer where they fit (the loops' rows lie a frame's channels apart in S, a stride
+ * that defeats the prefetcher), else left in place. Returns the first row; *stride: floats from one loop's row
+ * to the next. */
+static const float *group_band(const float *spec, int64_t n_virtual, int64_t n_bins, int64_t start, int64_t v,
+                               int len, int64_t k_lo, int64_t n_kb, int64_t *stride) {
+    static _Thread_local float band[2 * DFT_MAX_BAND];
+    const float *col = spec + 2 * (start * n_virtual + v) * n_bins + 2 * k_lo;
+    *stride = 2 * n_virtual * n_bins;                 /* one loop further in S */
+    if (len * n_kb > DFT_MAX_BAND) return col;
+    for (int m = 0; m < len; m++) memcpy(band + 2 * m * n_kb, col + m * *stride, 2 * n_kb * sizeof(float));
+    *stride = 2 * n_kb;
+    return band;
+}
+
 int rpm_group_dft(const float *spec, int64_t n_virtual, int64_t n_bins, const int32_t *group_start,
                   const int32_t *group_len, int64_t n_groups, int64_t g_max, const float *twiddle, int64_t n_nu,
                   int64_t k_lo, int64_t n_kb, int64_t vg_begin, int64_t vg_end, float *x) {
     if (n_nu > MAX_NU) return -1;
 #if RPM_AVX2
     if (n_nu % 8 == 0) {
-        /* the group's band of each loop's row, one after another: the loops' rows lie a frame's
-         * channels apart in S, a stride that defeats the prefetcher */
-        static _Thread_local float band[2 * DFT_MAX_BAND];
         for (int64_t vg = vg_begin; vg < vg_end; vg++) {
             const int64_t v = vg / n_groups, g = vg % n_groups;
-            const float *col = spec + 2 * (group_start[g] * n_virtual + v) * n_bins + 2 * k_lo;
+            int64_t stride;
+            const float *col =
+                group_band(spec, n_virtual, n_bins, group_start[g], v, group_len[g], k_lo, n_kb, &stride);
             const float *w0 = twiddle + 2 * g * g_max * n_nu;
             float *xp = x + 2 * vg * n_kb * n_nu;
-            int64_t stride = 2 * n_virtual * n_bins;     /* one loop further in S */
-            if (group_len[g] * n_kb <= DFT_MAX_BAND) {
-                for (int m = 0; m < group_len[g]; m++)
-                    memcpy(band + 2 * m * n_kb, col + m * stride, 2 * n_kb * sizeof(float));
-                col = band;
-                stride = 2 * n_kb;
-            }
             int64_t kk = 0;
             for (; kk + 4 <= n_kb; kk += 4) group_dft_bins(col, stride, group_len[g], w0, n_nu, kk, 4, xp);
             for (; kk < n_kb; kk++) group_dft_bins(col, stride, group_len[g], w0, n_nu, kk, 1, xp);
@@ -440,8 +447,8 @@ int rpm_group_dft(const float *spec, int64_t n_virtual, int64_t n_bins, const in
         const int64_t v = vg / n_groups, g = vg % n_groups;
         float *xp = x + 2 * vg * n_kb * n_nu;
         const float *w0 = twiddle + 2 * g * g_max * n_nu;
-        const float *col = spec + 2 * (group_start[g] * n_virtual + v) * n_bins + 2 * k_lo;
-        const int64_t stride = 2 * n_virtual * n_bins;     /* one loop further in S */
+        int64_t stride;
+        const float *col = group_band(spec, n_virtual, n_bins, group_start[g], v, group_len[g], k_lo, n_kb, &stride);
         for (int64_t kk = 0; kk < n_kb; kk++) {           /* one row of X stays in L1 over the group */
             for (int64_t n = 0; n < n_nu; n++) { acc_r[n] = 0.0f; acc_i[n] = 0.0f; }
             for (int m = 0; m < group_len[g]; m++) {
@@ -808,22 +815,16 @@ int rpm_group_fft(const float *spec, int64_t n_virtual, int64_t n_bins, const in
     for (int64_t g = 0; g < n_groups; g++)
         if (group_len[g] > n_fft) return -1;
     static _Thread_local __m256 re[FFT_MAX], im[FFT_MAX];
-    static _Thread_local float band[2 * DFT_MAX_BAND];
     static const int lane_bin[8] = {0, 1, 4, 5, 2, 3, 6, 7};   /* the bin each lane holds after the de-interleave */
     int32_t rev[FFT_MAX];
     bit_reversal(rev, n_fft);
     for (int64_t vg = vg_begin; vg < vg_end; vg++) {
         const int64_t v = vg / n_groups, g = vg % n_groups;
         const int len = group_len[g];
-        const float *col = spec + 2 * (group_start[g] * n_virtual + v) * n_bins + 2 * k_lo;
+        int64_t stride;
+        const float *col = group_band(spec, n_virtual, n_bins, group_start[g], v, len, k_lo, n_kb, &stride);
         const float *pg = post + 2 * g * n_nu;
         float *xp = x + 2 * vg * n_kb * n_nu;
-        int64_t stride = 2 * n_virtual * n_bins;      /* one loop further in S */
-        if (len * n_kb <= DFT_MAX_BAND) {             /* the group's band of each loop's row, together */
-            for (int m = 0; m < len; m++) memcpy(band + 2 * m * n_kb, col + m * stride, 2 * n_kb * sizeof(float));
-            col = band;
-            stride = 2 * n_kb;
-        }
         for (int64_t kk = 0; kk < n_kb; kk += 8) {
             const int bins = (int)(n_kb - kk < 8 ? n_kb - kk : 8);
             for (int64_t j = 0; j < n_fft; j++) { re[j] = _mm256_setzero_ps(); im[j] = _mm256_setzero_ps(); }

@@ -1,8 +1,9 @@
 """
 The CPU kernels in C (``backproject.c``), split over threads.
 
-Back-projection, exact and grouped, int16 samples to complex, and the simulator's FMCW synthesis
-(:func:`synthesize`); the range FFT's kernels are in :mod:`rpm_ros.sar.range_kernels`.
+Back-projection, exact (the grouped kind in :mod:`rpm_ros.sar.grouped`), int16 samples to complex,
+and the simulator's FMCW synthesis (:func:`synthesize`); the range FFT's kernels are in
+:mod:`rpm_ros.sar.range_kernels`.
 
 The library is built once with the system C compiler (rpm_ros.sar.kernel_build: cached per source,
 flags, compiler and CPU). Cells are split between ``torch.get_num_threads()`` threads; ctypes
@@ -21,8 +22,6 @@ from rpm_ros.sar.kernel_build import available, build_error, loaded as _loaded  
 
 TILE = 256  # cells per tile in backproject.c: thread chunks are whole tiles
 MAX_NU = 1024  # Doppler points per group plane, MAX_NU in backproject.c
-FFT_MIN_GROUP = 32  # loops per group from which the slow-time DFT is tabulated by an FFT
-GROUP_TOLERANCE_TURNS = 1.0 / 16  # the grouped kernel's linear model of a leg, phase error [turns]
 
 _lock = threading.Lock()
 _pools: dict = {}
@@ -91,6 +90,11 @@ def _over_cells(cells: np.ndarray, ranges: np.ndarray, threads: int, kernel) -> 
     result = np.empty(len(cells), np.complex128)
     result[order] = out[:, 0] + 1j * out[:, 1]
     return result
+
+
+def reach(tx: np.ndarray, rx: np.ndarray) -> float:
+    """Return a bound [m] on the antennas' distance from the frame origin (their reach)."""
+    return float(max(np.abs(tx).max(), np.abs(rx).max()) * np.sqrt(3.0))
 
 
 def _ranges(cells: np.ndarray) -> np.ndarray:
@@ -209,107 +213,10 @@ def channel_layout(
     if slots > MAX_SLOTS:
         return loops * slots, 1, n_rx
     off, shift = off_line(rx.reshape(loops, slots, n_rx, 3).astype(np.float64))
-    reach = float(max(np.abs(tx).max(), np.abs(rx).max()) * np.sqrt(3.0))
-    nearest = max(range_min - reach, 0.01)
+    nearest = max(range_min - reach(tx, rx), 0.01)
     if off + shift**2 / (8.0 * nearest) > SLOT_TOLERANCE_M:
         return loops * slots, 1, n_rx
     return loops, slots, n_rx
-
-
-def backproject_grouped(
-    spectrum: np.ndarray,
-    tx: np.ndarray,
-    rx: np.ndarray,
-    cells: np.ndarray,
-    inv_bin: float,
-    turns_per_m: float,
-    loops: int,
-    group: int,
-    oversample: int = 4,
-    threads: int = 1,
-    stages=None,
-    layout: tuple[int, int] | None = None,
-    dft: str = 'auto',
-) -> np.ndarray:
-    """
-    Return the accelerated back-projection (``backproject.c``, grouped).
-
-    As :func:`backproject`, approximately.
-
-    The chirp-channels must be ordered loop-major, ``(loops, V)`` with ``V`` virtual channels per
-    loop. ``group``: loops per group (one range-Doppler lookup per cell, virtual channel and
-    group); ``oversample``: slow-time DFT points per unit of ``1/group`` in Doppler [turns per
-    loop]. ``stages``: a :class:`~rpm_ros.stage_times.StageTimes` that gets the slow-time DFT
-    (``group_dft``) and the lookups (``kernel``) apart. ``layout``: (TX slots, RX) of a loop's
-    virtual channels, as for :func:`backproject` (each leg computed once per slot and group end).
-    Each cell takes the longest groups, ``group`` halved as often as needed, over which its legs
-    grow linearly in the loop to within :data:`GROUP_TOLERANCE_TURNS` of a turn
-    (:func:`group_sizes`): whole frames far out, shorter groups near the radar.
-    ``dft``: how the groups' slow-time DFT is tabulated: ``direct`` (sums), ``fft`` (an FFT of
-    ``oversample * group`` points, a power of two), ``auto`` (the FFT from ``FFT_MIN_GROUP``
-    loops where it can, the same table to float32 rounding).
-    """
-    from rpm_ros.stage_times import StageTimes
-
-    if dft not in ('auto', 'direct', 'fft'):
-        raise ValueError(
-            f"grouped back-projection: dft {dft!r}, expected 'auto', 'direct' or 'fft'"
-        )
-    stages = stages or StageTimes()
-    spec = np.ascontiguousarray(spectrum, np.complex64)
-    n_c = spec.shape[0]
-    if n_c % loops:
-        raise ValueError(f'{n_c} chirp-channels are not {loops} loops of equal size')
-    n_v = n_c // loops
-    txv, rxv = (np.asarray(a, np.float64).reshape(loops, n_v, 3) for a in (tx, rx))
-    cells = np.ascontiguousarray(cells, np.float32)
-    r = _ranges(cells)
-    reach = float(max(np.abs(txv).max(), np.abs(rxv).max()) * np.sqrt(3.0))
-    sizes = group_sizes(txv, rxv, max(1, min(group, loops)), r - reach, turns_per_m)
-    out = np.empty(len(cells), np.complex128)
-    tiers = StageTimes()
-    for size in np.unique(sizes)[::-1]:
-        sel = np.flatnonzero(sizes == size)
-        out[sel] = _grouped(
-            spec, txv, rxv, cells[sel], r[sel], reach, inv_bin, turns_per_m, int(size), oversample,
-            threads, tiers, layout, dft,
-        )
-    for name, (seconds, _) in tiers.snapshot().items():  # one call per frame, all sizes together
-        stages.add(name, seconds)
-    return out
-
-
-def group_sizes(
-    txv: np.ndarray, rxv: np.ndarray, group: int, nearest: np.ndarray, turns_per_m: float
-) -> np.ndarray:
-    """
-    Return the loops per group of each cell: ``group``, halved while the linear model fails.
-
-    Within a group the grouped kernel takes each leg's length as linear in the loop index. It
-    departs from that by at most the antennas' departure from a straight, even path plus the
-    chord's error ``D^2 / (8 d)`` for their displacement ``D`` over the group at a cell's
-    distance ``d`` (``nearest`` [m], the cell's distance from the frame origin less the antennas'
-    reach). ``txv``, ``rxv``: (loops, V, 3) antenna positions [m]. The longest group whose
-    departure, in turns of phase, is within :data:`GROUP_TOLERANCE_TURNS` (a 0.1 dB loss at
-    most); 1 (every loop apart, no model) where none is.
-    """
-    loops = len(txv)
-    p = np.concatenate([txv, rxv], axis=1)
-    d = np.maximum(np.asarray(nearest, np.float64), 0.01)
-    sizes = np.ones(len(d), np.int64)
-    left = np.ones(len(d), bool)
-    size = group
-    while size > 1 and left.any():
-        full = loops // size * size
-        parts = [p[:full].reshape(loops // size, size, *p.shape[1:])] if full else []
-        if full < loops:
-            parts.append(p[None, full:])
-        off, shift = (max(v) for v in zip(*(off_line(q) for q in parts)))
-        ok = left & (turns_per_m * (off + shift**2 / (8.0 * d)) <= GROUP_TOLERANCE_TURNS)
-        sizes[ok] = size
-        left &= ~ok
-        size //= 2
-    return sizes
 
 
 def off_line(p: np.ndarray) -> tuple[float, float]:
@@ -329,137 +236,6 @@ def off_line(p: np.ndarray) -> tuple[float, float]:
         float(np.linalg.norm(p - line, axis=-1).max()),
         float(np.linalg.norm(p[:, -1] - p[:, 0], axis=-1).max()),
     )
-
-
-def _grouped(
-    spec, txv, rxv, cells, r, reach, inv_bin, turns_per_m, group, oversample, threads, stages,
-    layout, dft,
-) -> np.ndarray:
-    """Back-project ``cells`` with groups of ``group`` loops (:func:`backproject_grouped`)."""
-    dll = _loaded()
-    loops, n_v = txv.shape[:2]
-    n_k = spec.shape[1]
-    starts = np.arange(0, loops, group, dtype=np.int32)
-    lens = np.minimum(group, loops - starts).astype(np.int32)
-    n_g = len(starts)
-    last = starts + lens - 1
-    inv_span = np.where(lens > 1, 1.0 / np.maximum(lens - 1, 1), 0.0)
-    ends = np.stack([txv[starts], rxv[starts], txv[last], rxv[last]], axis=2)  # (G, V, 4, 3)
-    ends = np.ascontiguousarray(ends.transpose(1, 0, 2, 3), np.float32)  # (V, G, 4, 3)
-    # Doppler grid: |delta| per loop is at most the antennas' mean displacement per loop
-    step = 0.5 * (
-        np.linalg.norm(txv[last] - txv[starts], axis=-1)
-        + np.linalg.norm(rxv[last] - rxv[starts], axis=-1)
-    )
-    nu_max = float((step * inv_span[:, None]).max()) * turns_per_m
-    # (not reduced modulo one turn: the centred DFT changes sign over one turn when the group is
-    # even)
-    n_fft = oversample * group
-    dnu = 1.0 / n_fft
-    n0 = int(np.ceil(nu_max / dnu)) + 2  # the grid: nu_i = (i - n0) dnu, whole steps of dnu
-    nu0 = -n0 * dnu
-    n_nu = -(-(2 * n0 + 2) // 8) * 8  # a multiple of 8: the DFT's vector blocks
-    if n_nu > MAX_NU:
-        raise ValueError(
-            f'grouped back-projection: {n_nu} Doppler points (at most {MAX_NU}); '
-            'lower doppler_oversample or group_loops'
-        )
-    nus = nu0 + dnu * np.arange(n_nu)
-    # range band of the bins any cell can read
-    k_lo = int(max(0, np.floor((r.min() - reach) * inv_bin) - 1))
-    k_hi = int(min(n_k - 1, np.ceil((r.max() + reach) * inv_bin) + 2))
-    n_kb = max(2, k_hi - k_lo + 1)
-    x = _scratch((n_v * n_g, n_kb, n_nu, 2))
-    with stages.stage('group_dft'):
-        args = (spec, n_v, n_k, starts, lens, n_g, group, n_fft, n0, nus, k_lo, n_kb, x)
-        if dft == 'direct' or (dft == 'auto' and group < FFT_MIN_GROUP) or not _group_fft(
-            *args, threads
-        ):
-            if dft == 'fft':
-                raise ValueError(
-                    f'grouped back-projection: no slow-time FFT of {n_fft} points in this build '
-                    '(a power of two, 8-1024, with AVX2)'
-                )
-            _group_dft(*args, threads)
-    span = np.ascontiguousarray(inv_span, np.float32)
-    # the group ends as loops of their own: (2 G, V) positions, for the slot interpolation's bound
-    _, slots, n_rx = channel_layout(
-        np.concatenate([txv[starts], txv[last]]).reshape(-1, 3),
-        np.concatenate([rxv[starts], rxv[last]]).reshape(-1, 3),
-        layout,
-        float(r.min()) if len(r) else 1.0,
-    )
-    if slots * n_rx > n_v or n_v % (slots * n_rx):
-        slots, n_rx = 1, 1
-    with stages.stage('kernel'):
-        return _over_cells(
-            cells,
-            r,
-            threads,
-            lambda q, a, b, out: dll.rpm_backproject_grouped(
-                x.ctypes.data,
-                n_v * n_g,
-                n_g,
-                n_kb,
-                n_nu,
-                slots,
-                n_rx,
-                ends.ctypes.data,
-                span.ctypes.data,
-                q,
-                a,
-                b,
-                inv_bin,
-                turns_per_m,
-                float(k_lo),
-                nu0,
-                1.0 / dnu,
-                out,
-            ),
-        )
-
-
-def _group_dft(
-    spec, n_v, n_k, starts, lens, n_g, group, n_fft, n0, nus, k_lo, n_kb, x, threads
-) -> None:
-    """Tabulate the groups' centred slow-time DFT into ``x`` by direct sums (rpm_group_dft)."""
-    centred = np.arange(group)[None, :] - 0.5 * (lens[:, None] - 1)  # (G groups, group)
-    w = np.exp(-2j * np.pi * centred[:, :, None] * nus)  # (G groups, group, n_nu)
-    twiddle = np.ascontiguousarray(np.stack([w.real, w.imag], axis=2), np.float32)  # re, im apart
-    _check_codes('slow-time DFT', _run_parts(
-        _split(n_v * n_g, threads),
-        lambda a, b: _loaded().rpm_group_dft(
-            spec.ctypes.data, n_v, n_k, starts.ctypes.data, lens.ctypes.data, n_g, group,
-            twiddle.ctypes.data, len(nus), k_lo, n_kb, a, b, x.ctypes.data,
-        ),
-    ))
-
-
-def _group_fft(
-    spec, n_v, n_k, starts, lens, n_g, group, n_fft, n0, nus, k_lo, n_kb, x, threads
-) -> bool:
-    """
-    Tabulate the same table by an FFT of ``n_fft`` points over each group's loops.
-
-    (rpm_group_fft; the grid ``nus`` on whole FFT bins, ``n0`` of them below zero.) Returns
-    False where this build or the FFT's length cannot (the caller then sums directly).
-    """
-    from rpm_ros.sar.range_kernels import _twiddles
-
-    if n_fft < 8 or n_fft & (n_fft - 1) or n_fft > 1024:
-        return False
-    # (G, n_nu) centring factors
-    post = np.exp(1j * np.pi * (lens[:, None] - 1) * nus[None, :]).astype(np.complex64)
-    tw = _twiddles(n_fft)
-    codes = _run_parts(
-        _split(n_v * n_g, threads),
-        lambda a, b: _loaded().rpm_group_fft(
-            spec.ctypes.data, n_v, n_k, starts.ctypes.data, lens.ctypes.data, n_g, n_fft,
-            tw.ctypes.data, (-n0) % n_fft, post.ctypes.data, len(nus), k_lo, n_kb, a, b,
-            x.ctypes.data,
-        ),
-    )
-    return not any(codes)
 
 
 def _check_codes(what: str, codes: list) -> None:

@@ -17,7 +17,7 @@ from rpm_ros.config import SarConfig
 from rpm_ros.occupancy.amplitude import normalised_amplitude
 from rpm_ros.radar.antenna import antenna_pattern
 from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
-from rpm_ros.sar import native
+from rpm_ros.sar import grouped, native
 from rpm_ros.sar.cells import cell_centres, cells_in_fov
 from rpm_ros.sar.kernels import backproject
 from rpm_ros.sar.tiles import TiledLayer, TileGroups
@@ -197,7 +197,7 @@ class SarMap:
                     threads=torch.get_num_threads(), layout=layout,
                 )
         if self.kernel == 'grouped':
-            return native.backproject_grouped(
+            return grouped.backproject_grouped(
                 spectrum,
                 tx,
                 rx,
