@@ -47,14 +47,15 @@ def backproject_grouped(
     """
     Return the accelerated back-projection (``backproject.c``, grouped).
 
-    As :func:`backproject`, approximately.
+    As :func:`rpm_ros.sar.native.backproject`, approximately.
 
     The chirp-channels must be ordered loop-major, ``(loops, V)`` with ``V`` virtual channels per
     loop. ``group``: loops per group (one range-Doppler lookup per cell, virtual channel and
     group); ``oversample``: slow-time DFT points per unit of ``1/group`` in Doppler [turns per
     loop]. ``stages``: a :class:`~rpm_ros.stage_times.StageTimes` that gets the slow-time DFT
     (``group_dft``) and the lookups (``kernel``) apart. ``layout``: (TX slots, RX) of a loop's
-    virtual channels, as for :func:`backproject` (each leg computed once per slot and group end).
+    virtual channels, as for :func:`~rpm_ros.sar.native.backproject` (each leg computed once per
+    slot and group end).
     Each cell takes the longest groups, ``group`` halved as often as needed, over which its legs
     grow linearly in the loop to within :data:`GROUP_TOLERANCE_TURNS` of a turn
     (:func:`group_sizes`): whole frames far out, shorter groups near the radar.
