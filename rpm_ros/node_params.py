@@ -18,7 +18,10 @@ INGEST = {
     'start_offset': (0.0, 'skip this much of the capture [s]'),
     'loop': (False, 'start again at the end of a finished capture'),
     'follow': (False, 'the capture is still being written: publish each frame once complete'),
-    'poll_period': (0.02, 'how often to look for new frames when following [s]'),
+    'poll_period': (
+        0.02,
+        'how often to look for new frames when following, or for a replayed one once due [s]',
+    ),
     'calibration': (
         '',
         'TI cascade calibration .mat to apply (empty: <radar>.calibration, else none)',

@@ -120,6 +120,41 @@ def test_a_looped_replay_in_sim_time_starts_again_when_the_clock_jumps_back_not_
     node.destroy_node()
 
 
+def test_a_replay_sleeps_until_its_next_frame_is_due_at_the_pace_its_clock_keeps(
+    tmp_path, monkeypatch
+):
+    from types import SimpleNamespace
+
+    from rpm_ros.nodes import ingest
+    from rpm_ros.radar.capture_writer import CaptureWriter
+
+    writer = CaptureWriter(tmp_path, PROFILE, n_chips=1, start_time=50.0)
+    for _ in range(3):  # frames at 50.0, 50.1, 50.2 s
+        writer.write(np.zeros((1, 12, 4, 64, 2), np.int16))
+    writer.close()
+    node = ingest.MmwcasIngest(
+        parameter_overrides=[
+            Parameter('capture_dir', value=str(tmp_path)),
+            Parameter('radar', value='radar0'),
+            Parameter('use_sim_time', value=True),
+        ]
+    )
+    sent, clock = published(node.pub), SimpleNamespace(t=50.0, wall=10.0)
+    node.get_clock = lambda: SimpleNamespace(
+        now=lambda: SimpleNamespace(nanoseconds=int(round(clock.t * 1e9)))
+    )
+    monkeypatch.setattr(ingest, 'time', SimpleNamespace(monotonic=lambda: clock.wall))
+    periods = []
+    # frame 0 due; then the clock at 1x (no pace known yet), at 2x since frame 0, the next due
+    for clock.t, clock.wall in ((50.0, 10.0), (50.05, 10.025), (50.1, 10.05)):
+        node._tick()
+        periods.append(node.timer.timer_period_ns * 1e-9)
+    # 0.1 s to frame 1 at 1x (MAX_SLEEP); 0.05 s of the clock at 2x: 0.025 s; frame 1 sent, the
+    # last frame 0.1 s away, its pace not known yet: 0.1 s
+    assert len(sent) == 2 and periods == pytest.approx([0.1, 0.025, 0.1])
+    node.destroy_node()
+
+
 def test_following_reopens_the_capture_only_when_its_files_grow(tmp_path):
     rng, writer, node, sent = _following(tmp_path, 2)
     for _ in range(5):

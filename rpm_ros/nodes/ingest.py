@@ -5,16 +5,19 @@
 
 Replays a finished capture at its recorded pace (``rate``, ``start_offset``,
 ``loop``) or follows a capture that is still being written (``follow``),
-publishing each frame once complete. Stamps are the capture's ROS times plus
-``time_offset``. Pacing follows the node's clock, so with ``use_sim_time``
-it keeps step with a played bag's ``/clock`` (and a ``loop`` starts again when
-that clock jumps back, as a looped bag's does).
+publishing each frame once complete. A replay sleeps until its next frame is
+due (on a played clock, at the pace that clock has kept since the last frame),
+then polls every ``poll_period``; following polls throughout. Stamps are the
+capture's ROS times plus ``time_offset``. Pacing follows the node's clock, so
+with ``use_sim_time`` it keeps step with a played bag's ``/clock`` (and a
+``loop`` starts again when that clock jumps back, as a looped bag's does).
 """
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
+import time
 import warnings
 
 import numpy as np
@@ -36,6 +39,9 @@ from std_msgs.msg import Header, String
 
 
 FRAME_INFO_TOPIC = INFO_TOPIC
+
+
+MAX_SLEEP = 0.1  # a replay's longest sleep between looks at the clock [s]
 
 
 class MmwcasIngest(Node):
@@ -80,6 +86,7 @@ class MmwcasIngest(Node):
         )
         self.next = self._first_index()
         self.t_clock0 = None
+        self.paced_from = None  # (steady s, clock s) at the last frame: the clock's pace since
         self.timer = self.create_timer(self.p['poll_period'], self._tick, clock=steady_clock())
         self.get_logger().info(
             f'{self.radar}: {len(self.capture)} frames in {self.folder} '
@@ -122,9 +129,13 @@ class MmwcasIngest(Node):
         while self.next < len(self.capture):
             stamp = float(self.capture.timestamps[self.next]) + self.p['time_offset']
             if not self.p['follow'] and not self._due(stamp, now):
+                self._sleep(self._until_due(stamp, now))
                 return
             self._publish(self.next, stamp)
             self.next += 1
+            self.paced_from = (time.monotonic(), now)
+        # following: look for the next frame; a finished replay: for a loop's new lap
+        self._sleep(self.p['poll_period'] if self.p['follow'] else MAX_SLEEP)
         if (
             self.next >= len(self.capture)
             and self.p['loop']
@@ -132,6 +143,31 @@ class MmwcasIngest(Node):
             and self._lap_over(now)
         ):
             self.next, self.t_clock0 = self._first_index(), None
+
+    def _sleep(self, seconds: float) -> None:
+        """Next tick in ``seconds`` [s] of steady time: ``poll_period`` to :data:`MAX_SLEEP`."""
+        period = int(1e9 * min(max(seconds, self.p['poll_period']), MAX_SLEEP))
+        if period != self.timer.timer_period_ns:
+            self.timer.timer_period_ns = period
+            self.timer.reset()
+
+    def _until_due(self, stamp: float, now: float) -> float:
+        """
+        Steady seconds until a replayed frame stamped ``stamp`` is due (the clock reads ``now``).
+
+        On the wall clock from the replay rate; on a played clock from the pace it kept since the
+        last frame (1 where that is not known yet).
+        """
+        if not self.get_parameter('use_sim_time').value:
+            first = float(self.capture.timestamps[self._first_index()]) + self.p['time_offset']
+            elapsed = now - (self.t_clock0 if self.t_clock0 is not None else now)
+            return (stamp - first) / max(self.p['rate'], 1e-6) - elapsed
+        pace = 1.0
+        if self.paced_from is not None:
+            wall, clock = time.monotonic() - self.paced_from[0], now - self.paced_from[1]
+            if wall > self.p['poll_period'] and clock > 0:
+                pace = min(max(clock / wall, 0.1), 10.0)
+        return (stamp - now) / pace
 
     def _lap_over(self, now: float) -> bool:
         """

@@ -21,7 +21,7 @@ from rpm_ros.sar.native import (
     _split,
     channel_layout,
     MAX_NU,
-    off_line,
+    off_line_planes,
     reach,
 )
 
@@ -108,17 +108,17 @@ def group_sizes(
     most); 1 (every loop apart, no model) where none is.
     """
     loops = len(txv)
-    p = np.concatenate([txv, rxv], axis=1)
+    pc = np.ascontiguousarray(np.moveaxis(np.concatenate([txv, rxv], axis=1), -1, 0), np.float64)
     d = np.maximum(np.asarray(nearest, np.float64), 0.01)
     sizes = np.ones(len(d), np.int64)
     left = np.ones(len(d), bool)
     size = group
     while size > 1 and left.any():
         full = loops // size * size
-        parts = [p[:full].reshape(loops // size, size, *p.shape[1:])] if full else []
+        parts = [pc[:, :full].reshape(3, loops // size, size, *pc.shape[2:])] if full else []
         if full < loops:
-            parts.append(p[None, full:])
-        off, shift = (max(v) for v in zip(*(off_line(q) for q in parts)))
+            parts.append(pc[:, None, full:])
+        off, shift = (max(v) for v in zip(*(off_line_planes(q) for q in parts)))
         ok = left & (turns_per_m * (off + shift**2 / (8.0 * d)) <= GROUP_TOLERANCE_TURNS)
         sizes[ok] = size
         left &= ~ok

@@ -227,14 +227,27 @@ def off_line(p: np.ndarray) -> tuple[float, float]:
     the largest distance of a point from its place on the line and the largest end-to-end
     displacement.
     """
-    n = p.shape[1]
+    return off_line_planes(np.ascontiguousarray(np.moveaxis(p, -1, 0), np.float64))
+
+
+def off_line_planes(pc: np.ndarray) -> tuple[float, float]:
+    """
+    Return :func:`off_line` of positions given as their coordinates' planes.
+
+    ``pc``: (3, segments, points, ...) [m]: x, y and z apart, each contiguous (the sums over the
+    coordinates then run over whole planes).
+    """
+    n = pc.shape[2]
     if n < 2:
         return 0.0, 0.0
-    frac = (np.arange(n) / (n - 1)).reshape((1, n) + (1,) * (p.ndim - 2))
-    line = p[:, :1] + frac * (p[:, -1:] - p[:, :1])
+    frac = (np.arange(n) / (n - 1)).reshape((1, 1, n) + (1,) * (pc.ndim - 3))
+    first, disp = pc[:, :, :1], pc[:, :, -1:] - pc[:, :, :1]
+    dev = pc - first - frac * disp
+    dev *= dev
+    disp *= disp
     return (
-        float(np.linalg.norm(p - line, axis=-1).max()),
-        float(np.linalg.norm(p[:, -1] - p[:, 0], axis=-1).max()),
+        float(np.sqrt((dev[0] + dev[1] + dev[2]).max())),
+        float(np.sqrt((disp[0] + disp[1] + disp[2]).max())),
     )
 
 
