@@ -8,6 +8,7 @@ pictures, resolved config, stats).
 
 from __future__ import annotations
 
+from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 import json
 from pathlib import Path
@@ -22,7 +23,11 @@ from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.pipeline import Mapper
 from rpm_ros.poses.chirp_poses import chirp_radar_poses
 from rpm_ros.stage_times import StageTimes
+import torch
 import yaml
+
+
+PROJECTORS = 2  # frames back-projected at once by the offline mapper, each with its share of cores
 
 
 def map_run(
@@ -202,9 +207,10 @@ def _map_frames(
     Integrate the run's frames in stamp order.
 
     Those after ``after[radar]`` [s] (a resumed state's last), within the first ``until`` seconds
-    of the input. While frame k is added to the maps, frame k + 1 is back-projected and frame
-    k + 2 read, each in a thread of its own: the same maps as one frame after another, with the
-    stages that run on one core beside those on two.
+    of the input. While frame k is added to the maps, frames k + 1 and k + 2 are back-projected,
+    each in a thread of its own with half the cores (:data:`PROJECTORS`), and the next frames
+    read: the same maps as one frame after another. Two frames apart keep both cores busy where
+    one frame's stages, split over both, leave them waiting on each other and on Python.
     """
     setups = {s.name: s for s in run.setups}
     frames = list(run.frames())
@@ -249,16 +255,22 @@ def _map_frames(
             return frame, poses
         return mapper.project(frames[k].radar, frame, poses)
 
+    ahead = PROJECTORS if commit is not None else 1
+    sar_map = getattr(mapper, 'sar', None)
+    if sar_map is not None and ahead > 1:
+        sar_map.threads = max(1, torch.get_num_threads() // ahead)
     start = time.monotonic()
-    with ThreadPoolExecutor(1, 'rpm_read') as reader, ThreadPoolExecutor(1, 'rpm_sar') as sar:
-        # frame k is committed while k + 1 is back-projected and k + 2 read
-        for i in range(min(2, len(frames))):
+    with ThreadPoolExecutor(1, 'rpm_read') as reader, ThreadPoolExecutor(ahead, 'rpm_sar') as sar:
+        # frame k is committed while k + 1 .. k + ahead are back-projected and the next read
+        for i in range(min(ahead + 1, len(frames))):
             reads[i] = reader.submit(prepare, frames[i])
-        ahead = sar.submit(projected, 0) if frames else None
+        pending = deque(sar.submit(projected, i) for i in range(min(ahead, len(frames))))
         for k, ref in enumerate(frames):
-            if k + 2 < len(frames):
-                reads[k + 2] = reader.submit(prepare, frames[k + 2])
-            current, ahead = ahead, (sar.submit(projected, k + 1) if k + 1 < len(frames) else None)
+            if k + ahead + 1 < len(frames):
+                reads[k + ahead + 1] = reader.submit(prepare, frames[k + ahead + 1])
+            current = pending.popleft()
+            if k + ahead < len(frames):
+                pending.append(sar.submit(projected, k + ahead))
             try:
                 if commit is None:
                     mapper.integrate(ref.radar, *current.result())
@@ -273,6 +285,8 @@ def _map_frames(
                 )
             if progress:
                 progress(k + 1, len(frames))
+    if sar_map is not None:
+        sar_map.threads = None
     used = sum(stats['frames_used'].values())
     stats['seconds'] = time.monotonic() - start
     stats['seconds_per_frame'] = stats['seconds'] / max(used, 1)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+import threading
 
 import numpy as np
 from rpm_ros.config import MapperConfig
@@ -110,9 +111,8 @@ class Mapper:
         self.recent: dict[
             str, RecentFrames
         ] = {}  # each radar's frames waiting for their update (the focus delay)
-        self._spectra: dict[
-            str, np.ndarray
-        ] = {}  # each radar's range-spectrum buffer, reused frame to frame
+        # each radar's range-spectrum buffer in each thread that projects, reused frame to frame
+        self._spectra: dict[tuple[str, int], np.ndarray] = {}
 
     def _select(self, setup: RadarSetup) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """
@@ -197,6 +197,7 @@ class Mapper:
         Back-project one frame; the maps are left as they are (:meth:`commit` adds it).
 
         Returns the pending occupancy update of this frame, its SAR contribution in ``cells``.
+        Frames may be projected in several threads at once (each keeps its own buffers).
         """
         self.check_frame(radar, frame)
         setup = self.radars[radar]
@@ -211,10 +212,12 @@ class Mapper:
             ):
                 frame = frame[:, slots][:, :, rx_idx]  # a subset (the device ablation)
         with self.stages.stage('range_fft'):
-            spectrum = self._spectra[radar] = range_spectrum(
+            buffer = (radar, threading.get_ident())
+            spectrum = self._spectra[buffer] = range_spectrum(
                 frame,
                 upsample=self.config.sar.upsample,
-                out=self._spectra.get(radar),  # reused: 50 MB
+                out=self._spectra.get(buffer),  # reused: 50 MB
+                workers=self.sar.threads or 2,
                 row_gain=self._taper[radar],
             )
         with self.stages.stage('antenna_positions'):

@@ -399,7 +399,7 @@ def test_the_offline_mapper_overlapping_frames_maps_exactly_as_one_frame_after_a
     corridor_run, tmp_path
 ):
     """
-    ``map`` back-projects a frame while the previous one is added: the same map bit for bit.
+    ``map`` back-projects two frames at once while one is added: the same map bit for bit.
 
     Against :meth:`Mapper.integrate` frame by frame in stamp order, with a frame whose poses
     fail in the middle (dropped by both, the rest mapped). ``map`` hands the range FFT the

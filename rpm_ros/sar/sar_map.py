@@ -61,6 +61,7 @@ class SarMap:
                 "sar.device is 'cuda' but torch sees no CUDA device; use sar.device: cpu"
             )
         self.kernel = self._choose_kernel()
+        self.threads: int | None = None  # the C kernels' threads per frame (None: torch's)
 
     def _choose_kernel(self) -> str:
         """
@@ -194,7 +195,7 @@ class SarMap:
             with self.stages.stage('kernel'):
                 return native.backproject(
                     spectrum, tx, rx, cells, inv_bin, turns,
-                    threads=torch.get_num_threads(), layout=layout,
+                    threads=self.threads or torch.get_num_threads(), layout=layout,
                 )
         if self.kernel == 'grouped':
             return grouped.backproject_grouped(
@@ -207,7 +208,7 @@ class SarMap:
                 profile.num_loops,
                 self.config.group_loops,
                 self.config.doppler_oversample,
-                threads=torch.get_num_threads(),
+                threads=self.threads or torch.get_num_threads(),
                 stages=self.stages,
                 layout=layout,
             )
