@@ -2,8 +2,9 @@
 The live graph timed: the four nodes fed by ``rpm-ros play``, their busy time and peak memory.
 
 bench/pipeline.py and bench/long_run.py run it. A frame's cost in the graph is the slower of its
-two workers' busy time (the SAR node's ``stage_frame_s``, the occupancy node's
-``stage_update_s`` on /diagnostics), after the first ``WARM`` frames.
+two nodes' busy time (the SAR node's ``stage_busy_s``: the wall time in which any of its
+projectors worked; the occupancy node's ``stage_update_s`` on /diagnostics), after the first
+``WARM`` frames.
 """
 
 from __future__ import annotations
@@ -126,14 +127,15 @@ class BusyClock:
     """
     The graph's steady-state seconds per frame, from the nodes' own busy time.
 
-    The SAR node's worker sums each mapped frame's wall time (``stage_frame_s`` over
-    ``stage_frame_calls`` on /diagnostics), the occupancy node's worker each update's
-    (``stage_update_s``); both share the cores with everything else in the graph, so their time
-    is what the frames cost there. A frame's cost is the slower worker's (they run side by side),
-    counted from the first /diagnostics message past ``WARM`` frames to the last.
+    The SAR node sums the wall time in which any of its projectors worked (``stage_busy_s`` over
+    ``stage_busy_calls``, one call per mapped frame, on /diagnostics), the occupancy node's worker
+    each update's (``stage_update_s``); both share the cores with everything else in the graph,
+    so their time is what the frames cost there. A frame's cost is the slower node's (they run
+    side by side), counted from the first /diagnostics message past ``WARM`` frames to the
+    last.
     """
 
-    WORKERS = {'/sar_backprojection': 'frame', '/occupancy_mapper': 'update'}
+    WORKERS = {'/sar_backprojection': 'busy', '/occupancy_mapper': 'update'}
 
     def __init__(self, probe) -> None:
         self.probe = probe

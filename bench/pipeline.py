@@ -11,9 +11,10 @@ starts them (raw frames, 12.6 MB at 64 loops, cross DDS).
 The real-time factor is processing time / recorded time (below 1 keeps up), in the steady state
 after the first two frames (torch.compile's one-off compilation, first allocations). Offline:
 from the end of the second frame to the end of the last (the pictures written afterwards are not
-counted). In the graph: the slower of the two workers' busy time per frame, as the SAR node
-(``stage_frame_s``) and the occupancy node (``stage_update_s``) publish it on /diagnostics;
-both share the cores with the rest of the graph. Peak resident memory is that of what mapped
+counted). In the graph: the slower of the two nodes' busy time per frame, as the SAR node
+(``stage_busy_s``: the wall time in which any of its projectors worked) and the occupancy node
+(``stage_update_s``) publish it on /diagnostics; both share the cores with the rest of the
+graph. Peak resident memory is that of what mapped
 (the sum over the processes).
 
 Prints a line per run, each run's ratio against the offline one-radar run of the first backend
@@ -269,6 +270,7 @@ STAGE_ORDER = (
     'occupancy',
     'map_message',
     'frame',
+    'busy',
     'update',
 )
 

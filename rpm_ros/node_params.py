@@ -46,6 +46,11 @@ STATE = {
 }
 SAR = {
     'queue_depth': (4, 'frames waiting for back-projection; beyond this whole frames are dropped'),
+    'projectors': (
+        2,
+        'frames back-projected at once, each with its share of the CPU cores (1 to 8; the SAR '
+        'map takes them in order)',
+    ),
     'image_period': (1.0, 'period of the SAR picture for RViz [s] (0: never)'),
     'match_timeout': (
         10.0,

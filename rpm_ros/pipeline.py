@@ -186,6 +186,10 @@ class Mapper:
         self._add(item)
         self.queue_update(item, self.sar)
 
+    def add(self, item: Pending) -> None:
+        """Add a :meth:`project`-ed frame to the SAR map only (the occupancy is another's)."""
+        self._add(item)
+
     def _add(self, item: Pending) -> None:
         """Add a projected frame's contribution to the SAR map, and count the frame."""
         self.sar.add(item.cells)

@@ -119,7 +119,7 @@ def test_mislabelled_or_truncated_frames_are_dropped_and_good_ones_still_mapped(
         parameter_overrides=EXTRINSIC
         + [Parameter('sar.compile', value=False), Parameter('sar.range_max', value=2.0)]
     )
-    node.worker.stop()  # the test drives node._process itself
+    node.stop_workers()  # the test drives node._process itself
     node._on_config('radar0', String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
     sent = published(node.pubs['radar0'])
     rng = np.random.default_rng(0)
@@ -171,7 +171,7 @@ def test_a_failing_sar_image_is_counted_and_back_projection_goes_on():
         parameter_overrides=EXTRINSIC
         + [Parameter('sar.compile', value=False), Parameter('sar.range_max', value=2.0)]
     )
-    node.worker.stop()  # the test drives node._process itself
+    node.stop_workers()  # the test drives node._process itself
     node._on_config('radar0', String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
     sent, pictures = published(node.pubs['radar0']), published(node.image_pub)
     node.image_pub.get_subscription_count = lambda: 1
@@ -199,6 +199,59 @@ def test_a_failing_sar_image_is_counted_and_back_projection_goes_on():
     node.destroy_node()
 
 
+def test_frames_projected_side_by_side_enter_the_map_in_their_order_whichever_ends_first():
+    import threading
+
+    from rpm_ros.nodes.sar import SarBackprojection
+
+    frames = np.random.default_rng(2).integers(-100, 100, (3, 1, 12, 16, 64, 2)).astype(np.int16)
+    sent = {}
+    for projectors in (1, 2):
+        node = SarBackprojection(
+            parameter_overrides=EXTRINSIC
+            + [
+                Parameter('sar.compile', value=False),
+                Parameter('sar.range_max', value=2.0),
+                Parameter('projectors', value=projectors),
+            ]
+        )
+        node.stop_workers()  # the test drives node._process itself
+        node._on_config('radar0', String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
+        sent[projectors] = published(node.pubs['radar0'])
+        project = node.mapper.project
+
+        def slow_first(radar, frame, poses, project=project):
+            if np.array_equal(frame, frames[0]):
+                time.sleep(0.3)  # the first frame's projection ends after the second's
+            return project(radar, frame, poses)
+
+        node.mapper.project = slow_first
+        for k, frame in enumerate(frames):
+            t = 1.0 + 0.1 * k
+            node._on_frame('radar0', image_from_frame(frame, t, 'radar0'))
+            node._on_poses(
+                'radar0', poses_to_msg(np.broadcast_to(np.eye(4), (12, 4, 4)), to_time(t), 'x')
+            )
+        if projectors == 1:
+            while node._process():
+                pass
+        else:
+            threads = [threading.Thread(target=node._process) for _ in range(2)]
+            for th in threads:
+                th.start()
+            for th in threads:
+                th.join()
+            node._process()
+            stages = node.stages.snapshot()
+            # the node was busy for less than its frames' times added: they overlapped
+            assert stages['busy'][1] == 3 and stages['busy'][0] < stages['frame'][0] - 0.2
+        node.destroy_node()
+    stamps = [[m.header.stamp.nanosec for m in sent[n]] for n in (1, 2)]
+    assert stamps[0] == stamps[1] == [to_time(1.0 + 0.1 * k).nanosec for k in range(3)]
+    # each update carries the map's totals after its frame: equal only if added in order
+    assert all(bytes(a.data) == bytes(b.data) for a, b in zip(sent[1], sent[2]))
+
+
 def test_an_overloaded_back_projection_drops_whole_frames_and_counts_them():
     from rpm_ros.nodes.sar import SarBackprojection
 
@@ -206,7 +259,7 @@ def test_an_overloaded_back_projection_drops_whole_frames_and_counts_them():
         parameter_overrides=EXTRINSIC
         + [Parameter('queue_depth', value=2), Parameter('sar.compile', value=False)]
     )
-    node.worker.stop()  # the test drives node._process itself
+    node.stop_workers()  # the test drives node._process itself
     node._on_config('radar0', String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
     good = np.zeros((1, 12, 16, 64, 2), np.int16)
     for k in range(5):  # five frames arrive before any is processed
@@ -252,7 +305,7 @@ def test_a_raw_frame_whose_poses_never_come_is_dropped_after_the_timeout():
         parameter_overrides=EXTRINSIC
         + [Parameter('match_timeout', value=0.05), Parameter('sar.compile', value=False)]
     )
-    node.worker.stop()  # the test drives node._process itself
+    node.stop_workers()  # the test drives node._process itself
     node._on_config('radar0', String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
     node._on_frame(
         'radar0', image_from_frame(np.zeros((1, 12, 16, 64, 2), np.int16), 1.0, 'radar0')

@@ -11,7 +11,10 @@ the frame touched with its new totals, lossless. ``sar_image`` is a picture
 of the amplitude for RViz. Frames wait in a bounded queue; when it is full
 the oldest whole frame is dropped and counted, so the node never falls
 behind without bound. A raw frame or chirp poses still without its partner
-after ``match_timeout`` (wall time) is dropped and logged.
+after ``match_timeout`` (wall time) is dropped and logged. ``projectors``
+frames are back-projected at once, each in a worker thread with its share of
+the cores, and go into the SAR map in the order they were taken: the map and
+the updates are those of one frame after another.
 """
 
 from __future__ import annotations
@@ -57,6 +60,7 @@ from rpm_ros.stage_times import StageTimes
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
+import torch
 
 
 UPDATE_TOPIC = 'sar_update'
@@ -110,12 +114,20 @@ class SarBackprojection(Node):
             )
         self.create_timer(1.0, self._expire, callback_group=Serial(), clock=steady_clock())
         self.work_group = Serial()
-        self.map_lock = threading.Lock()  # the worker writes the SAR map, the image timer reads it
-        self.worker = Worker(
-            'sar_backprojection',
-            self._process,
-            lambda exc: self.get_logger().error(f'back-projection failed: {exc!r}'),
-        )
+        self.map_lock = threading.Lock()  # the workers write the SAR map, the image timer reads it
+        if not 1 <= self.p['projectors'] <= 8:
+            raise ConfigError(f"projectors must be 1 to 8, found {self.p['projectors']}")
+        self.turns = threading.Condition()  # frames enter the SAR map in the order taken
+        self.taken = self.committed = 0
+        self.busy = BusyTime()
+        self.workers = [
+            Worker(
+                'sar_backprojection' + (f'_{k}' if k else ''),
+                self._process,
+                lambda exc: self.get_logger().error(f'back-projection failed: {exc!r}'),
+            )
+            for k in range(self.p['projectors'])
+        ]
         self.last_stamps: dict[str, float] = {}
         self.create_service(
             Trigger, '~/save_state', self._save_state_srv, callback_group=self.work_group
@@ -182,9 +194,15 @@ class SarBackprojection(Node):
             self.setups[radar] = RadarSetup(radar, profile, self.extrinsics[radar], chips)
             if set(self.setups) == set(self.radar_names) and self.mapper is None:
                 self.mapper = Mapper(self.config, list(self.setups.values()), self.stages)
+                if len(self.workers) > 1:  # the C kernels' threads shared out
+                    self.mapper.sar.threads = max(1, torch.get_num_threads() // len(self.workers))
                 if self.p['resume_from']:
                     self._resume(self.p['resume_from'])
-        self.worker.notify()
+        self._notify()
+
+    def _notify(self) -> None:
+        for w in self.workers:
+            w.notify()
 
     def _on_frame(self, radar: str, msg: Image | InProcessFrame) -> None:
         self._store(self.frames[radar], radar, stamp_key(msg.header.stamp), msg)
@@ -228,7 +246,7 @@ class SarBackprojection(Node):
                         f'(queue_depth {self.p["queue_depth"]})',
                     )
             self.diag.set('queue_depth', len(self.work))
-        self.worker.notify()
+        self._notify()
 
     def _expire(self) -> None:
         """
@@ -252,14 +270,32 @@ class SarBackprojection(Node):
                         )
 
     def _process(self) -> bool:
-        """Back-project the oldest waiting frame (in the worker thread); False when none waits."""
+        """
+        Back-project the oldest waiting frame (in a worker thread); False when none waits.
+
+        Frames are projected side by side and added to the SAR map in the order they were taken.
+        """
         with self.lock:
             if not self.work or self.mapper is None:
                 return False
             key, radar, (frame_msg, pose_msg) = self.work.pop(0)
-            setup = self.setups[radar]
-        with self.map_lock:
-            self._back_project(radar, setup, frame_msg, pose_msg)
+            setup, turn = self.setups[radar], self.taken
+            self.taken += 1
+            self.busy.begin()
+        start = time.monotonic()
+        try:
+            pending = self._project(radar, setup, frame_msg, pose_msg)
+            with self.turns:
+                self.turns.wait_for(lambda: self.committed == turn)
+            if pending is not None:
+                with self.map_lock:
+                    self._commit(radar, pending, frame_msg, pose_msg, start)
+        finally:
+            with self.turns:
+                self.committed = max(self.committed, turn + 1)
+                self.turns.notify_all()
+            with self.lock:
+                self.busy.end()
         return True
 
     def shutdown(self) -> None:
@@ -268,13 +304,18 @@ class SarBackprojection(Node):
 
         Save the state where ``state_dir`` is set.
         """
-        self.worker.stop()
+        self.stop_workers()
         if self.p['state_dir'] and self.mapper is not None:
             line = f'state saved to {self.save_state()}'
             if self.context.ok():
                 self.get_logger().info(line)
             else:
                 print(f'[{self.get_fully_qualified_name()}] {line}', file=sys.stderr)
+
+    def stop_workers(self) -> None:
+        """Let the frames in progress finish, then end the projectors' threads."""
+        for w in self.workers:
+            w.stop()
 
     def save_state(self, folder: str | None = None) -> Path:
         """
@@ -312,14 +353,14 @@ class SarBackprojection(Node):
             response.success, response.message = False, f'could not save the state: {exc}'
         return response
 
-    def _back_project(
+    def _project(
         self,
         radar: str,
         setup: RadarSetup,
         frame_msg: Image | InProcessFrame,
         pose_msg: PointCloud2,
-    ) -> None:
-        start = time.monotonic()
+    ):
+        """Return the frame back-projected (the maps untouched), None when it is dropped."""
         try:
             with self.stages.stage('frame_read'):
                 if isinstance(frame_msg, InProcessFrame):
@@ -350,16 +391,20 @@ class SarBackprojection(Node):
                     f'{radar}/{POSES_TOPIC}: {len(poses)} poses, expected '
                     f'{p.num_loops * p.n_tx_slots}'
                 )
-            pending = self.mapper.back_project(
+            return self.mapper.project(
                 radar, frame, poses.reshape(p.num_loops, p.n_tx_slots, 4, 4)
             )
         except RpmError as exc:
             self.diag.drop('bad_frame', str(exc))
-            return
+            return None
+
+    def _commit(self, radar: str, pending, frame_msg, pose_msg, start: float) -> None:
+        """Add a projected frame to the SAR map and publish its cells' new totals."""
+        self.mapper.add(pending)
         self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
         self.last_stamps[radar] = from_time(frame_msg.header.stamp)
         with self.stages.stage('sar_update_message'):
-            cells = self.mapper.last_cells
+            cells = pending.cells
             mag = np.abs(self.mapper.sar.sum.get(cells.ix, cells.iy))
             cnt = self.mapper.sar.count.get(cells.ix, cells.iy)
             self.pubs[radar].publish(
@@ -375,9 +420,11 @@ class SarBackprojection(Node):
                 )
             )
         self.diag.count('processed')
-        seconds = time.monotonic() - start
-        self.stages.add('frame', seconds)  # one mapped frame, all of it
-        self._check_rate(seconds)
+        self.stages.add('frame', time.monotonic() - start)  # one mapped frame, all of it
+        with self.lock:
+            busy = self.busy.since_last()
+        self.stages.add('busy', busy)  # the node's busy time for this frame
+        self._check_rate(busy)
         self.diag.set(
             'latency_s',
             self.get_clock().now().nanoseconds * 1e-9 - from_time(frame_msg.header.stamp),
@@ -386,6 +433,9 @@ class SarBackprojection(Node):
     def _check_rate(self, seconds: float) -> None:
         """
         Say so when back-projection is slower than the radars deliver frames.
+
+        ``seconds``: the node's busy time for the frame just mapped [s] (with several
+        projectors, the wall time in which any of them worked, shared among the frames).
 
         Frames will then be dropped once the queue is full.
         """
@@ -440,6 +490,35 @@ class SarBackprojection(Node):
         msg.header.frame_id = map_frame(self.config.export, self.mapper.odometry_frame)
         msg.data = array.array('B', img.tobytes())
         self.image_pub.publish(msg)
+
+
+class BusyTime:
+    """Wall time in which at least one frame is in progress [s] (the caller holds a lock)."""
+
+    def __init__(self) -> None:
+        self.active, self.total, self.since, self.reported = 0, 0.0, 0.0, 0.0
+
+    def begin(self) -> None:
+        """Count a frame in progress."""
+        self._advance()
+        self.active += 1
+
+    def end(self) -> None:
+        """Count a frame done."""
+        self._advance()
+        self.active -= 1
+
+    def since_last(self) -> float:
+        """Return the busy time since the last call [s]."""
+        self._advance()
+        out, self.reported = self.total - self.reported, self.total
+        return out
+
+    def _advance(self) -> None:
+        now = time.monotonic()
+        if self.active:
+            self.total += now - self.since
+        self.since = now
 
 
 def main(args=None) -> int:
