@@ -58,6 +58,7 @@
     odometry_timeout: 10.0
     odometry_best_effort: false
     queue_depth: 4
+    projectors: 2
     image_period: 1.0
     match_timeout: 10.0
     state_dir: ''

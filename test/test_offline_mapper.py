@@ -14,6 +14,7 @@ from rpm_ros.cli import main as cli
 from rpm_ros.config import MapperConfig
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.io.map_files import read_map_server, read_npz
+from rpm_ros.offline import PROJECTORS
 from rpm_ros.radar.capture import Capture
 import yaml
 
@@ -46,7 +47,8 @@ def test_map_folder_holds_every_documented_output(corridor_run):
     for stage in ('capture_read', 'pose_interpolation', 'range_fft', 'kernel', 'sar_map_add'):
         assert calls[stage] == n, stage
     assert calls['occupancy'] == n - 2 * len(frames)
-    assert 0 < stats['stage_seconds']['kernel'] < stats['seconds']
+    # the kernel's time summed over the frames, which PROJECTORS threads project side by side
+    assert 0 < stats['stage_seconds']['kernel'] < PROJECTORS * stats['seconds']
     with np.load(m / 'map.npz') as z:
         for key in ('probability', 'logodds', 'sar_amplitude', 'counts', 'origin', 'resolution'):
             assert key in z
