@@ -196,12 +196,15 @@ class Mapper:
         self.last_cells = item.cells
         self.stats.frames[item.radar] += 1
 
-    def project(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> Pending:
+    def project(
+        self, radar: str, frame: np.ndarray, radar_poses: np.ndarray, threads: int | None = None
+    ) -> Pending:
         """
         Back-project one frame; the maps are left as they are (:meth:`commit` adds it).
 
         Returns the pending occupancy update of this frame, its SAR contribution in ``cells``.
-        Frames may be projected in several threads at once (each keeps its own buffers).
+        Frames may be projected in several threads at once (each keeps its own buffers);
+        ``threads``: the C kernels' threads for this frame (None: ``sar.threads``, else torch's).
         """
         self.check_frame(radar, frame)
         setup = self.radars[radar]
@@ -221,7 +224,7 @@ class Mapper:
                 frame,
                 upsample=self.config.sar.upsample,
                 out=self._spectra.get(buffer),  # reused: 50 MB
-                workers=self.sar.threads or 2,
+                workers=threads or self.sar.threads or 2,
                 row_gain=self._taper[radar],
             )
         with self.stages.stage('antenna_positions'):
@@ -240,6 +243,7 @@ class Mapper:
             mid,
             setup.profile,
             layout=spectrum.shape[1:3],
+            threads=threads,
         )
         return Pending(radar, mid, self.config.occupancy.min_count_frames * n, float(n), cells)
 

@@ -220,10 +220,10 @@ def test_frames_projected_side_by_side_enter_the_map_in_their_order_whichever_en
         sent[projectors] = published(node.pubs['radar0'])
         project = node.mapper.project
 
-        def slow_first(radar, frame, poses, project=project):
+        def slow_first(radar, frame, poses, threads=None, project=project):
             if np.array_equal(frame, frames[0]):
                 time.sleep(0.3)  # the first frame's projection ends after the second's
-            return project(radar, frame, poses)
+            return project(radar, frame, poses, threads)
 
         node.mapper.project = slow_first
         for k, frame in enumerate(frames):

@@ -194,8 +194,6 @@ class SarBackprojection(Node):
             self.setups[radar] = RadarSetup(radar, profile, self.extrinsics[radar], chips)
             if set(self.setups) == set(self.radar_names) and self.mapper is None:
                 self.mapper = Mapper(self.config, list(self.setups.values()), self.stages)
-                if len(self.workers) > 1:  # the C kernels' threads shared out
-                    self.mapper.sar.threads = max(1, torch.get_num_threads() // len(self.workers))
                 if self.p['resume_from']:
                     self._resume(self.p['resume_from'])
         self._notify()
@@ -281,10 +279,12 @@ class SarBackprojection(Node):
             key, radar, (frame_msg, pose_msg) = self.work.pop(0)
             setup, turn = self.setups[radar], self.taken
             self.taken += 1
+            # the cores shared among the frames in progress: all of them for a frame alone
+            threads = max(1, torch.get_num_threads() // (self.busy.active + 1))
             self.busy.begin()
         start = time.monotonic()
         try:
-            pending = self._project(radar, setup, frame_msg, pose_msg)
+            pending = self._project(radar, setup, frame_msg, pose_msg, threads)
             with self.turns:
                 self.turns.wait_for(lambda: self.committed == turn)
             if pending is not None:
@@ -359,8 +359,13 @@ class SarBackprojection(Node):
         setup: RadarSetup,
         frame_msg: Image | InProcessFrame,
         pose_msg: PointCloud2,
+        threads: int | None = None,
     ):
-        """Return the frame back-projected (the maps untouched), None when it is dropped."""
+        """
+        Return the frame back-projected (the maps untouched), None when it is dropped.
+
+        ``threads``: the C kernels' threads for it.
+        """
         try:
             with self.stages.stage('frame_read'):
                 if isinstance(frame_msg, InProcessFrame):
@@ -392,7 +397,7 @@ class SarBackprojection(Node):
                     f'{p.num_loops * p.n_tx_slots}'
                 )
             return self.mapper.project(
-                radar, frame, poses.reshape(p.num_loops, p.n_tx_slots, 4, 4)
+                radar, frame, poses.reshape(p.num_loops, p.n_tx_slots, 4, 4), threads
             )
         except RpmError as exc:
             self.diag.drop('bad_frame', str(exc))

@@ -147,6 +147,7 @@ class SarMap:
         radar_pose: np.ndarray,
         profile: ChirpProfile,
         layout: tuple[int, int] | None = None,
+        threads: int | None = None,
     ) -> FrameCells:
         """
         Back-project one frame onto the cells in view; the map is left as it is.
@@ -157,7 +158,8 @@ class SarMap:
         chirp-channels; ``tx``/``rx``: (C, 3) world antenna positions [m] at
         each chirp's time; ``radar_pose``: world_T_radar (4, 4) at mid-frame; ``layout``: (TX
         slots, RX) per loop, which lets the exact kernel share each antenna's distances
-        (:func:`rpm_ros.sar.native.channel_layout`).
+        (:func:`rpm_ros.sar.native.channel_layout`); ``threads``: the C kernels' threads for
+        this frame (None: :attr:`threads`, else torch's).
         """
         cfg = self.config
         origin = radar_pose[:3, 3].astype(np.float64)
@@ -178,6 +180,7 @@ class SarMap:
             cells,
             profile,
             layout,
+            threads or self.threads or torch.get_num_threads(),
         )
         if cfg.antenna_pattern:
             r = np.linalg.norm(local, axis=1)
@@ -186,8 +189,9 @@ class SarMap:
         return FrameCells(ix, iy, values.astype(np.complex128), float(spectrum.shape[0]), groups)
 
     def _backproject(
-        self, spectrum, tx, rx, cells, profile: ChirpProfile, layout=None
+        self, spectrum, tx, rx, cells, profile: ChirpProfile, layout=None, threads=None
     ) -> np.ndarray:
+        threads = threads or self.threads or torch.get_num_threads()
         upsample = spectrum.shape[1] // profile.num_samples
         inv_bin = float(1.0 / profile.range_bin_spacing(upsample))
         turns = float(2.0 * profile.centre_sample_freq / SPEED_OF_LIGHT)
@@ -195,7 +199,7 @@ class SarMap:
             with self.stages.stage('kernel'):
                 return native.backproject(
                     spectrum, tx, rx, cells, inv_bin, turns,
-                    threads=self.threads or torch.get_num_threads(), layout=layout,
+                    threads=threads, layout=layout,
                 )
         if self.kernel == 'grouped':
             return grouped.backproject_grouped(
@@ -208,7 +212,7 @@ class SarMap:
                 profile.num_loops,
                 self.config.group_loops,
                 self.config.doppler_oversample,
-                threads=self.threads or torch.get_num_threads(),
+                threads=threads,
                 stages=self.stages,
                 layout=layout,
             )
