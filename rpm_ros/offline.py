@@ -253,12 +253,10 @@ def _map_frames(
         poses, frame = reads.pop(k).result()
         if commit is None:
             return frame, poses
-        return mapper.project(frames[k].radar, frame, poses)
+        return mapper.project(frames[k].radar, frame, poses, threads)
 
     ahead = PROJECTORS if commit is not None else 1
-    sar_map = getattr(mapper, 'sar', None)
-    if sar_map is not None and ahead > 1:
-        sar_map.threads = max(1, torch.get_num_threads() // ahead)
+    threads = max(1, torch.get_num_threads() // ahead)  # each projection's share of the cores
     start = time.monotonic()
     with ThreadPoolExecutor(1, 'rpm_read') as reader, ThreadPoolExecutor(ahead, 'rpm_sar') as sar:
         # frame k is committed while k + 1 .. k + ahead are back-projected and the next read
@@ -285,8 +283,6 @@ def _map_frames(
                 )
             if progress:
                 progress(k + 1, len(frames))
-    if sar_map is not None:
-        sar_map.threads = None
     used = sum(stats['frames_used'].values())
     stats['seconds'] = time.monotonic() - start
     stats['seconds_per_frame'] = stats['seconds'] / max(used, 1)

@@ -173,7 +173,7 @@ class Mapper:
         Returns the pending occupancy update of this frame.
         """
         item = self.project(radar, frame, radar_poses)
-        self._add(item)
+        self.add(item)
         return item
 
     def commit(self, item: Pending) -> None:
@@ -183,15 +183,15 @@ class Mapper:
         Frames committed in their order map exactly as :meth:`integrate` maps them; the next
         frame's :meth:`project` may run meanwhile (it reads nothing that this changes).
         """
-        self._add(item)
+        self.add(item)
         self.queue_update(item, self.sar)
 
     def add(self, item: Pending) -> None:
-        """Add a :meth:`project`-ed frame to the SAR map only (the occupancy is another's)."""
-        self._add(item)
+        """
+        Add a :meth:`project`-ed frame's contribution to the SAR map, and count the frame.
 
-    def _add(self, item: Pending) -> None:
-        """Add a projected frame's contribution to the SAR map, and count the frame."""
+        The occupancy is left as it is (:meth:`commit` queues its update too).
+        """
         self.sar.add(item.cells)
         self.last_cells = item.cells
         self.stats.frames[item.radar] += 1
@@ -204,7 +204,7 @@ class Mapper:
 
         Returns the pending occupancy update of this frame, its SAR contribution in ``cells``.
         Frames may be projected in several threads at once (each keeps its own buffers);
-        ``threads``: the C kernels' threads for this frame (None: ``sar.threads``, else torch's).
+        ``threads``: the C kernels' threads for this frame (None: torch's; the range FFT's 2).
         """
         self.check_frame(radar, frame)
         setup = self.radars[radar]
@@ -224,7 +224,7 @@ class Mapper:
                 frame,
                 upsample=self.config.sar.upsample,
                 out=self._spectra.get(buffer),  # reused: 50 MB
-                workers=threads or self.sar.threads or 2,
+                workers=threads or 2,
                 row_gain=self._taper[radar],
             )
         with self.stages.stage('antenna_positions'):

@@ -61,7 +61,6 @@ class SarMap:
                 "sar.device is 'cuda' but torch sees no CUDA device; use sar.device: cpu"
             )
         self.kernel = self._choose_kernel()
-        self.threads: int | None = None  # the C kernels' threads per frame (None: torch's)
 
     def _choose_kernel(self) -> str:
         """
@@ -159,7 +158,7 @@ class SarMap:
         each chirp's time; ``radar_pose``: world_T_radar (4, 4) at mid-frame; ``layout``: (TX
         slots, RX) per loop, which lets the exact kernel share each antenna's distances
         (:func:`rpm_ros.sar.native.channel_layout`); ``threads``: the C kernels' threads for
-        this frame (None: :attr:`threads`, else torch's).
+        this frame (None: torch's).
         """
         cfg = self.config
         origin = radar_pose[:3, 3].astype(np.float64)
@@ -180,7 +179,7 @@ class SarMap:
             cells,
             profile,
             layout,
-            threads or self.threads or torch.get_num_threads(),
+            threads,
         )
         if cfg.antenna_pattern:
             r = np.linalg.norm(local, axis=1)
@@ -191,7 +190,7 @@ class SarMap:
     def _backproject(
         self, spectrum, tx, rx, cells, profile: ChirpProfile, layout=None, threads=None
     ) -> np.ndarray:
-        threads = threads or self.threads or torch.get_num_threads()
+        threads = threads or torch.get_num_threads()
         upsample = spectrum.shape[1] // profile.num_samples
         inv_bin = float(1.0 / profile.range_bin_spacing(upsample))
         turns = float(2.0 * profile.centre_sample_freq / SPEED_OF_LIGHT)
