@@ -6,6 +6,8 @@ the block's wall time to its stage. The offline mapper writes them to ``stats.js
 (``stage_seconds``, ``stage_calls``), the nodes publish them on ``/diagnostics``
 (``stage_<name>_s`` and ``stage_<name>_calls``), and ``bench/pipeline.py`` prints them per frame
 and radar. A stage costs two clock reads and a lock (well under a microsecond).
+:class:`BusyTime` counts the wall time in which any of several frames side by side is in
+progress (the SAR node's projectors).
 """
 
 from __future__ import annotations
@@ -52,3 +54,32 @@ class StageTimes:
         for name, (seconds, calls) in self.snapshot().items():
             out[f'stage_{name}_s'], out[f'stage_{name}_calls'] = seconds, calls
         return out
+
+
+class BusyTime:
+    """Wall time in which at least one frame is in progress [s] (the caller holds a lock)."""
+
+    def __init__(self) -> None:
+        self.active, self.total, self.since, self.reported = 0, 0.0, 0.0, 0.0
+
+    def begin(self) -> None:
+        """Count a frame in progress."""
+        self._advance()
+        self.active += 1
+
+    def end(self) -> None:
+        """Count a frame done."""
+        self._advance()
+        self.active -= 1
+
+    def since_last(self) -> float:
+        """Return the busy time since the last call [s]."""
+        self._advance()
+        out, self.reported = self.total - self.reported, self.total
+        return out
+
+    def _advance(self) -> None:
+        now = time.monotonic()
+        if self.active:
+            self.total += now - self.since
+        self.since = now

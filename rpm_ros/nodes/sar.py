@@ -56,7 +56,7 @@ from rpm_ros.nodes.worker import Worker
 from rpm_ros.occupancy.export import map_frame
 from rpm_ros.pipeline import Mapper, RadarSetup
 from rpm_ros.sar.sar_map import SarMap
-from rpm_ros.stage_times import StageTimes
+from rpm_ros.stage_times import BusyTime, StageTimes
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -495,35 +495,6 @@ class SarBackprojection(Node):
         msg.header.frame_id = map_frame(self.config.export, self.mapper.odometry_frame)
         msg.data = array.array('B', img.tobytes())
         self.image_pub.publish(msg)
-
-
-class BusyTime:
-    """Wall time in which at least one frame is in progress [s] (the caller holds a lock)."""
-
-    def __init__(self) -> None:
-        self.active, self.total, self.since, self.reported = 0, 0.0, 0.0, 0.0
-
-    def begin(self) -> None:
-        """Count a frame in progress."""
-        self._advance()
-        self.active += 1
-
-    def end(self) -> None:
-        """Count a frame done."""
-        self._advance()
-        self.active -= 1
-
-    def since_last(self) -> float:
-        """Return the busy time since the last call [s]."""
-        self._advance()
-        out, self.reported = self.total - self.reported, self.total
-        return out
-
-    def _advance(self) -> None:
-        now = time.monotonic()
-        if self.active:
-            self.total += now - self.since
-        self.since = now
 
 
 def main(args=None) -> int:
