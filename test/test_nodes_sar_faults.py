@@ -14,15 +14,21 @@ from rpm_ros.nodes.messages import image_from_frame, InProcessFrame, poses_to_ms
 from std_msgs.msg import Header, String
 
 
-def test_mislabelled_or_truncated_frames_are_dropped_and_good_ones_still_mapped():
+def _sar_node(params: dict):
+    """Return a SAR node of one radar, its chirps announced, whose frames the test processes."""
     from rpm_ros.nodes.sar import SarBackprojection
 
     node = SarBackprojection(
         parameter_overrides=EXTRINSIC
-        + [Parameter('sar.compile', value=False), Parameter('sar.range_max', value=2.0)]
+        + [Parameter(k, value=v) for k, v in {'sar.compile': False, **params}.items()]
     )
     node.stop_workers()  # the test drives node._process itself
     node._on_config('radar0', String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
+    return node
+
+
+def test_mislabelled_or_truncated_frames_are_dropped_and_good_ones_still_mapped():
+    node = _sar_node({'sar.range_max': 2.0})
     sent = published(node.pubs['radar0'])
     rng = np.random.default_rng(0)
     good = rng.integers(-100, 100, (1, 12, 16, 64, 2)).astype(np.int16)
@@ -67,14 +73,7 @@ def test_mislabelled_or_truncated_frames_are_dropped_and_good_ones_still_mapped(
 
 
 def test_a_failing_sar_image_is_counted_and_back_projection_goes_on():
-    from rpm_ros.nodes.sar import SarBackprojection
-
-    node = SarBackprojection(
-        parameter_overrides=EXTRINSIC
-        + [Parameter('sar.compile', value=False), Parameter('sar.range_max', value=2.0)]
-    )
-    node.stop_workers()  # the test drives node._process itself
-    node._on_config('radar0', String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
+    node = _sar_node({'sar.range_max': 2.0})
     sent, pictures = published(node.pubs['radar0']), published(node.image_pub)
     node.image_pub.get_subscription_count = lambda: 1
     frames = np.random.default_rng(1).integers(-100, 100, (2, 1, 12, 16, 64, 2)).astype(np.int16)
@@ -104,21 +103,10 @@ def test_a_failing_sar_image_is_counted_and_back_projection_goes_on():
 def test_frames_projected_side_by_side_enter_the_map_in_their_order_whichever_ends_first():
     import threading
 
-    from rpm_ros.nodes.sar import SarBackprojection
-
     frames = np.random.default_rng(2).integers(-100, 100, (3, 1, 12, 16, 64, 2)).astype(np.int16)
     sent = {}
     for projectors in (1, 2):
-        node = SarBackprojection(
-            parameter_overrides=EXTRINSIC
-            + [
-                Parameter('sar.compile', value=False),
-                Parameter('sar.range_max', value=2.0),
-                Parameter('projectors', value=projectors),
-            ]
-        )
-        node.stop_workers()  # the test drives node._process itself
-        node._on_config('radar0', String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
+        node = _sar_node({'sar.range_max': 2.0, 'projectors': projectors})
         sent[projectors] = published(node.pubs['radar0'])
         project = node.mapper.project
 
@@ -155,14 +143,7 @@ def test_frames_projected_side_by_side_enter_the_map_in_their_order_whichever_en
 
 
 def test_an_overloaded_back_projection_drops_whole_frames_and_counts_them():
-    from rpm_ros.nodes.sar import SarBackprojection
-
-    node = SarBackprojection(
-        parameter_overrides=EXTRINSIC
-        + [Parameter('queue_depth', value=2), Parameter('sar.compile', value=False)]
-    )
-    node.stop_workers()  # the test drives node._process itself
-    node._on_config('radar0', String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
+    node = _sar_node({'queue_depth': 2})
     good = np.zeros((1, 12, 16, 64, 2), np.int16)
     for k in range(5):  # five frames arrive before any is processed
         t = 1.0 + 0.1 * k
@@ -180,14 +161,7 @@ def test_an_overloaded_back_projection_drops_whole_frames_and_counts_them():
 
 
 def test_a_raw_frame_whose_poses_never_come_is_dropped_after_the_timeout():
-    from rpm_ros.nodes.sar import SarBackprojection
-
-    node = SarBackprojection(
-        parameter_overrides=EXTRINSIC
-        + [Parameter('match_timeout', value=0.05), Parameter('sar.compile', value=False)]
-    )
-    node.stop_workers()  # the test drives node._process itself
-    node._on_config('radar0', String(data=chirp_config_json(PROFILE, (0, 1, 2, 3))))
+    node = _sar_node({'match_timeout': 0.05})
     node._on_frame(
         'radar0', image_from_frame(np.zeros((1, 12, 16, 64, 2), np.int16), 1.0, 'radar0')
     )
