@@ -35,6 +35,7 @@ from rpm_ros.radar.range_fft import range_spectrum
 from rpm_ros.sar.recent_frames import RecentFrames
 from rpm_ros.sar.sar_map import FrameCells, SarMap
 from rpm_ros.stage_times import StageTimes
+import torch
 
 
 @dataclass(frozen=True)
@@ -204,9 +205,10 @@ class Mapper:
 
         Returns the pending occupancy update of this frame, its SAR contribution in ``cells``.
         Frames may be projected in several threads at once (each keeps its own buffers);
-        ``threads``: the C kernels' threads for this frame (None: torch's; the range FFT's 2).
+        ``threads``: the C kernels' threads for this frame, range FFT included (None: torch's).
         """
         self.check_frame(radar, frame)
+        threads = threads or torch.get_num_threads()
         setup = self.radars[radar]
         slots, rx_idx, rx_raw = self._selection[radar]
         with self.stages.stage('calibration'):
@@ -224,7 +226,7 @@ class Mapper:
                 frame,
                 upsample=self.config.sar.upsample,
                 out=self._spectra.get(buffer),  # reused: 50 MB
-                workers=threads or 2,
+                workers=threads,
                 row_gain=self._taper[radar],
             )
         with self.stages.stage('antenna_positions'):
