@@ -98,26 +98,10 @@ class OccupancyMapper(Node):
         )
         self.slots: dict[str, int] = {}
         for r in radars:
-            self.create_subscription(
-                String,
-                f'{r}/{CONFIG_TOPIC}',
-                lambda m, r=r: self._on_config(r, m),
-                qos.LATCHED,
-                callback_group=Serial(),
-            )
-            self.create_subscription(
-                PointCloud2,
-                f'{r}/{POSES_TOPIC}',
-                lambda m, r=r: self._on_poses(r, m),
-                qos.UPDATES,
-                callback_group=Serial(),
-            )
-            self.create_subscription(
-                PointCloud2,
-                f'{r}/{UPDATE_TOPIC}',
-                lambda m, r=r: self._on_update(r, m),
-                qos.UPDATES,
-                callback_group=Serial(),
+            qos.radar_subscription(self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED)
+            qos.radar_subscription(self, r, PointCloud2, POSES_TOPIC, self._on_poses, qos.UPDATES)
+            qos.radar_subscription(
+                self, r, PointCloud2, UPDATE_TOPIC, self._on_update, qos.UPDATES
             )
         self.map_lock = (
             threading.RLock()

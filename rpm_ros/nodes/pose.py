@@ -80,20 +80,8 @@ class PoseInterpolator(Node):
             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._odom_incompatible),
         )
         for r in radars:
-            self.create_subscription(
-                String,
-                f'{r}/{CONFIG_TOPIC}',
-                lambda m, r=r: self._on_config(r, m),
-                qos.LATCHED,
-                callback_group=Serial(),
-            )
-            self.create_subscription(
-                Header,
-                f'{r}/{FRAME_INFO_TOPIC}',
-                lambda m, r=r: self._on_frame(r, m),
-                qos.UPDATES,
-                callback_group=Serial(),
-            )
+            qos.radar_subscription(self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED)
+            qos.radar_subscription(self, r, Header, FRAME_INFO_TOPIC, self._on_frame, qos.UPDATES)
         self.create_timer(1.0, self._expire, callback_group=Serial(), clock=qos.steady_clock())
         self.get_logger().info(f'interpolating {odom_topic} for radars {radars}')
 

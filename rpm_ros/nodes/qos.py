@@ -1,4 +1,4 @@
-"""QoS profiles: reliable raw frames, latched configuration and map."""
+"""QoS profiles (reliable raw frames, latched configuration and map); per-radar subscriptions."""
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -49,3 +49,21 @@ def steady_clock():
     from rclpy.clock import Clock, ClockType
 
     return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def radar_subscription(node, radar: str, msg_type, topic: str, handler, profile: QoSProfile):
+    """
+    Subscribe ``node`` to ``<radar>/<topic>``; ``handler(radar, msg)`` gets each message.
+
+    The name is relative, so the node's namespace and remapping apply; each subscription has a
+    callback group of its own.
+    """
+    from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+
+    return node.create_subscription(
+        msg_type,
+        f'{radar}/{topic}',
+        lambda msg: handler(radar, msg),
+        profile,
+        callback_group=MutuallyExclusiveCallbackGroup(),
+    )

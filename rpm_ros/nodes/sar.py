@@ -91,27 +91,11 @@ class SarBackprojection(Node):
         }
         self.frame_subs = {}
         for r in radars:
-            self.create_subscription(
-                String,
-                f'{r}/{CONFIG_TOPIC}',
-                lambda m, r=r: self._on_config(r, m),
-                qos.LATCHED,
-                callback_group=Serial(),
+            qos.radar_subscription(self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED)
+            self.frame_subs[r] = qos.radar_subscription(
+                self, r, Image, ADC_TOPIC, self._on_frame, qos.RAW_FRAMES
             )
-            self.frame_subs[r] = self.create_subscription(
-                Image,
-                f'{r}/{ADC_TOPIC}',
-                lambda m, r=r: self._on_frame(r, m),
-                qos.RAW_FRAMES,
-                callback_group=Serial(),
-            )
-            self.create_subscription(
-                PointCloud2,
-                f'{r}/{POSES_TOPIC}',
-                lambda m, r=r: self._on_poses(r, m),
-                qos.UPDATES,
-                callback_group=Serial(),
-            )
+            qos.radar_subscription(self, r, PointCloud2, POSES_TOPIC, self._on_poses, qos.UPDATES)
         self.create_timer(1.0, self._expire, callback_group=Serial(), clock=steady_clock())
         self.work_group = Serial()
         self.map_lock = threading.Lock()  # the workers write the SAR map, the image timer reads it
