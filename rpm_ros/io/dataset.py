@@ -163,18 +163,23 @@ def read_lio_trajectory(path: Path) -> PoseTrack:
     return PoseTrack(data[order, 0], pos[order], quat[order])
 
 
-def read_pose_pickle(
-    path: Path, n_frames: int, allow_pickle: bool
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per-chirp poses (frames, loops, 12, 4, 4) and stamps; refuses without ``allow_pickle``."""
-    _need(path, 'per-chirp radar poses')
+def _load_pickle(path: Path, what: str, allow_pickle: bool):
+    """Return what ``path`` pickles (``what`` it holds); refuses without ``allow_pickle``."""
+    _need(path, what)
     if not allow_pickle:
         raise ConfigError(
             f'{path}: is a pickle, which can execute code when loaded; pass --allow-pickle to '
             'load it'
         )
     with open(path, 'rb') as f:
-        doc = pickle.load(f)  # noqa: S301 - the user asked for it explicitly
+        return pickle.load(f)  # noqa: S301 - the user asked for it explicitly
+
+
+def read_pose_pickle(
+    path: Path, n_frames: int, allow_pickle: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-chirp poses (frames, loops, 12, 4, 4) and stamps; refuses without ``allow_pickle``."""
+    doc = _load_pickle(path, 'per-chirp radar poses', allow_pickle)
     if not isinstance(doc, dict) or 'pose' not in doc:
         raise ConfigError(
             f"{path}: expected a dict with 'stamp' and 'pose', found {type(doc).__name__} "
@@ -196,14 +201,7 @@ def read_lidar_pickle(
     path: Path, allow_pickle: bool, axis_order: str | None = None
 ) -> tuple[GridMap, str]:
     """Ground truth from ``map/lidar.pkl``: (grid, axis order used and how it was chosen)."""
-    _need(path, 'ground-truth grid')
-    if not allow_pickle:
-        raise ConfigError(
-            f'{path}: is a pickle, which can execute code when loaded; pass --allow-pickle to '
-            'load it'
-        )
-    with open(path, 'rb') as f:
-        doc = pickle.load(f)  # noqa: S301 - the user asked for it explicitly
+    doc = _load_pickle(path, 'ground-truth grid', allow_pickle)
     missing = [k for k in ('data', 'resolution', 'width', 'height', 't') if k not in doc]
     if missing:
         raise ConfigError(f'{path}: lacks {missing} (found {sorted(doc)})')
