@@ -191,3 +191,35 @@ def test_a_capture_without_a_start_time_is_named_in_the_log_at_start(tmp_path):
         'no start_time.txt and no start time given; stamps start at 0 s' in m for m in logged
     ), logged
     node.destroy_node()
+
+
+def test_a_raw_frame_reader_held_up_for_a_second_of_frames_loses_none():
+    """Reliable is not enough: a KEEP_LAST history drops what its reader has not taken yet."""
+    import time
+
+    import rclpy
+    from rpm_ros.nodes import qos
+    from rpm_ros.nodes.messages import image_from_frame
+    from sensor_msgs.msg import Image
+
+    writer, reader = rclpy.create_node('raw_writer'), rclpy.create_node('raw_reader')
+    got = []
+    reader.create_subscription(
+        Image, '/held_up/adc_raw', lambda m: got.append(m.header.stamp.nanosec), qos.RAW_FRAMES
+    )
+    pub = writer.create_publisher(Image, '/held_up/adc_raw', qos.RAW_FRAMES)
+    deadline = time.monotonic() + 10
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert pub.get_subscription_count() == 1
+    frame = np.zeros((1, 12, 4, 64, 2), np.int16)
+    sent = [image_from_frame(frame, 1.0 + 0.1 * k, 'radar0') for k in range(10)]
+    for msg in sent:  # a second of frames at 10 Hz while the reader takes none
+        pub.publish(msg)
+    time.sleep(0.5)
+    deadline = time.monotonic() + 10
+    while len(got) < len(sent) and time.monotonic() < deadline:
+        rclpy.spin_once(reader, timeout_sec=0.05)
+    assert got == [m.header.stamp.nanosec for m in sent]
+    writer.destroy_node()
+    reader.destroy_node()
