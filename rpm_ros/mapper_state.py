@@ -67,9 +67,39 @@ def save_state(
 
     ``part``: ``all`` (the offline mapper), ``sar`` (the SAR node: ``M`` and ``Mn``) or
     ``occupancy`` (the occupancy node: everything else); :func:`load_state` puts a folder of the
-    two parts together.
+    two parts together. Atomic: the file is whole or absent. Returns the absolute path.
     """
-    path = Path(path)
+    path = Path(path).expanduser().resolve()
+    tmp = _write_part(mapper, path, last_stamps, copy, part)
+    tmp.replace(path)
+    return path
+
+
+def save_states(
+    mapper: Mapper,
+    folder: str | Path,
+    parts: dict[str, str],
+    last_stamps: dict[str, float] | None = None,
+    copy=None,
+) -> Path:
+    """
+    Write several parts of the state (``{file name: part}``) into ``folder``, as one.
+
+    Every part is written under a temporary name before any is renamed into place, so the parts
+    in the folder are of the same frame unless the process dies between two renames.
+    """
+    folder = Path(folder).expanduser().resolve()
+    written = [
+        (_write_part(mapper, folder / name, last_stamps, copy, part), folder / name)
+        for name, part in parts.items()
+    ]
+    for tmp, path in written:
+        tmp.replace(path)
+    return folder
+
+
+def _write_part(mapper: Mapper, path: Path, last_stamps, copy, part: str) -> Path:
+    """Write one part of the state beside ``path`` under a temporary name; return that name."""
     arrays: dict[str, np.ndarray] = {}
     layers = {}
     if part in ('all', 'sar'):
@@ -81,8 +111,8 @@ def save_state(
                 recent.sum,
                 recent.count,
             )
-    if copy is not None:
-        layers['copy_magnitude'], layers['copy_count'] = copy.magnitude, copy.count
+        if copy is not None:
+            layers['copy_magnitude'], layers['copy_count'] = copy.magnitude, copy.count
     for name, layer in layers.items():
         _put_layer(arrays, name, layer)
     queues = {}
@@ -119,8 +149,7 @@ def save_state(
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + '.part.npz')
     np.savez_compressed(tmp, **arrays)
-    tmp.replace(path)  # a state file is whole or absent
-    return path
+    return tmp
 
 
 def load_state(mapper: Mapper, path: str | Path, copy=None) -> dict:

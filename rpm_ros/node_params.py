@@ -35,8 +35,8 @@ INGEST = {
 STATE = {
     'state_dir': (
         '',
-        'folder for ~/save_state and the state saved on shutdown (empty: none at shutdown); '
-        'a restart goes on from it with resume_from',
+        'folder for ~/save_state and the state saved on shutdown (empty: none at shutdown, '
+        '~/save_state into ~/.ros/rpm_ros/state); a restart goes on from it with resume_from',
     ),
     'resume_from': (
         '',
@@ -61,8 +61,18 @@ SAR = {
 }
 OCCUPANCY = {
     'publish_period': (1.0, 'map publishing period [s]'),
-    'save_dir': ('rpm_maps', 'folder for ~/save_map and the map saved on shutdown'),
+    'save_dir': (
+        '~/.ros/rpm_ros/maps',
+        'folder for ~/save_map, the autosave and the map saved on shutdown (~ is the home '
+        'folder; the maps a save replaces are kept in <save_dir>/previous/1, 2, ...)',
+    ),
     'save_on_shutdown': (True, 'save the map when the node stops'),
+    'autosave_period': (
+        60.0,
+        'save the map into save_dir and the state into state_dir (empty: <save_dir>/state) '
+        'this often [s], so a crash loses at most this much (0: never)',
+    ),
+    'keep_maps': (3, 'maps a save replaces that are kept in <save_dir>/previous (0: none)'),
     'update_queue_depth': (
         50,
         'SAR updates waiting for the occupancy step; beyond this the oldest are dropped',

@@ -40,3 +40,17 @@ def test_play_refuses_a_missing_or_unreadable_bag_in_one_line(tmp_path, capsys):
     (tmp_path / 'empty').mkdir()
     assert cli(['play', str(tmp_path / 'empty')]) == 2
     assert 'not a readable rosbag2' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('content', [None, 'radars: [radar0\n', '{}'])
+def test_run_refuses_a_missing_or_unreadable_parameter_file_in_one_line(tmp_path, content):
+    params = tmp_path / 'params.yaml'
+    if content is not None:
+        params.write_text(content)
+    done = subprocess.run(
+        [str(BIN / 'rpm-ros'), 'run', '--params', str(params), '--no-ingest'],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert done.returncode == 2, done.stderr[-2000:]
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f'rpm-ros run: error: {params}'), lines

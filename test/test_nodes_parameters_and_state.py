@@ -61,9 +61,8 @@ def test_ros2_param_set_is_refused_with_its_reason_or_applied_while_the_node_run
     assert node.publish_timer.timer_period_ns == 250_000_000
     assert not node.set_parameters([P('publish_period', value=0.0)])[0].successful
     assert node.set_parameters([P('save_dir', value=str(tmp_path / 'maps'))])[0].successful
-    assert (
-        node.save() == tmp_path / 'maps' / 'map.yaml' and (tmp_path / 'maps' / 'map.pgm').is_file()
-    )
+    reply = node._save_srv(None, Trigger.Response())  # nothing mapped: the new folder is named
+    assert not reply.success and f'{tmp_path / "maps"} left as it is' in reply.message
     node.destroy_node()
     sar = SarBackprojection(
         parameter_overrides=EXTRINSIC + [Parameter('sar.backend', value='eager')]

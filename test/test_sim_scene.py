@@ -263,3 +263,15 @@ def test_a_second_demo_removes_only_what_the_first_one_wrote(tmp_path):
     assert sorted(p.name for p in removed) == ['report.json', 'ros_map', 'sim']
     assert sorted(p.name for p in out.iterdir()) == ['notes.txt']
     assert set(OUTPUTS) >= {'sim', 'ros_map', 'offline', 'report.json'}
+
+
+def test_a_simulated_bag_carries_the_parameter_file_the_readme_passes_to_run(corridor_run):
+    from rpm_ros.io.params import load_params
+
+    beside = load_params(corridor_run / 'sim' / 'params.yaml')
+    inside = load_params(corridor_run / 'sim' / 'run' / 'params.yaml')  # BAG/params.yaml
+    for a, b in zip(beside.radars, inside.radars, strict=True):
+        assert a.name == b.name and b.capture.resolve() == a.capture.resolve()
+        assert b.capture.resolve().is_dir()
+        np.testing.assert_array_equal(a.body_T_radar, b.body_T_radar)
+    assert inside.config == beside.config

@@ -43,10 +43,13 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from rpm_ros.io.params import load_params
     from rpm_ros.nodes.graph import run_graph
 
+    params = Path(args.params).resolve()
+    load_params(params)  # a missing or unreadable file is one line and exit 2, before ROS reads it
     return run_graph(
-        Path(args.params).resolve(),
+        params,
         ingest=not args.no_ingest,
         use_sim_time=args.use_sim_time,
         ros_args=list(args.ros_args),

@@ -1,15 +1,24 @@
 """
 nav2_map_server maps (YAML + PGM) and ``.npz`` maps with explicit metadata.
 
+A map folder (:func:`save_map_folder`) holds ``map.yaml``, ``map.pgm`` and
+``map.npz``; each save writes the new files beside the old ones and renames
+them into place, and keeps the maps it replaces in ``previous/1`` (the last),
+``previous/2`` ..., so neither a crash mid-save nor a later save loses a map.
+
 PGM pixels: 254 free, 0 occupied, 205 unknown; the image's first row is the
-map's top (max y). The YAML's ``free_thresh`` is written as 0.196 (what
-nav2_map_saver writes), so that pixel 205 (p = 0.196) reads back as unknown
-under map_server's trinary rules; 0.25 would turn every unknown cell free.
+map's top (max y). Cells are binned with the export thresholds (free below
+0.25 and occupied above 0.65, map_saver_cli's defaults). The YAML's
+``free_thresh`` is written as 0.196, as ROS 1's map_saver and Nav2's trinary
+saves write it, so that pixel 205 (p = 0.196) reads back as unknown under
+map_server's trinary rules; 0.25 there would turn every unknown cell free.
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+import shutil
 
 import numpy as np
 from rpm_ros.errors import ConfigError
@@ -86,6 +95,58 @@ def read_map_server(yaml_path: str | Path) -> GridMap:
     prob[p > occ] = 1.0
     prob[p < free] = 0.0
     return GridMap(np.flipud(prob), (x0, y0), resolution)
+
+
+MAP_FILES = ('map.pgm', 'map.npz', 'map.yaml')  # the YAML last: it names the image
+PREVIOUS = 'previous'
+
+
+def save_map_folder(
+    grid: GridMap, folder: str | Path, occupied: float = 0.65, free: float = 0.25, keep: int = 3
+) -> Path:
+    """
+    Write ``map.yaml``, ``map.pgm`` and ``map.npz`` into ``folder`` atomically; return the YAML.
+
+    The files are written under temporary names in ``folder`` and renamed into place, so a save
+    that fails (disk full, no permission) or is cut short leaves the map that was there as it was.
+    The map replaced moves to ``previous/1`` first (``previous/1`` to ``previous/2`` ..., ``keep``
+    of them; 0 keeps none).
+    """
+    folder = Path(folder).expanduser()
+    folder.mkdir(parents=True, exist_ok=True)
+    staging = folder / '.saving'
+    if staging.exists():
+        shutil.rmtree(staging)  # what a save cut short left
+    staging.mkdir()
+    try:
+        write_map_server(grid, staging / 'map.yaml', occupied, free)
+        write_npz(grid, staging / 'map.npz')
+        for name in MAP_FILES:
+            with open(staging / name, 'rb') as f:
+                os.fsync(f.fileno())
+        if keep > 0 and any((folder / name).exists() for name in MAP_FILES):
+            _shift_previous(folder, keep)
+        for name in MAP_FILES:
+            os.replace(staging / name, folder / name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return folder / 'map.yaml'
+
+
+def _shift_previous(folder: Path, keep: int) -> None:
+    """Move ``previous/k`` to ``previous/k+1`` (dropping the oldest) and the map into ``1``."""
+    previous = folder / PREVIOUS
+    oldest = previous / str(keep)
+    if oldest.exists():
+        shutil.rmtree(oldest)
+    for k in range(keep - 1, 0, -1):
+        if (previous / str(k)).exists():
+            os.replace(previous / str(k), previous / str(k + 1))
+    last = previous / '1'
+    last.mkdir(parents=True)
+    for name in MAP_FILES:
+        if (folder / name).exists():
+            shutil.copy2(folder / name, last / name)  # the live files stay until replaced
 
 
 def _number(path: Path, key: str, value) -> float:

@@ -11,7 +11,13 @@ focus delay and runs the core's occupancy update. Publishes ``map``
 anyone listens, so the latched map a late subscriber gets is the current one.
 Services ``~/save_map`` and ``~/reset`` (std_srvs/Trigger): a saved map has
 the focus queue's pending updates applied to a copy, and so has the map
-saved on shutdown. ``map_updates`` is published only where map_msgs is
+saved on shutdown. Every save is atomic and keeps the map it replaces
+(:func:`rpm_ros.io.map_files.save_map_folder`); a save with nothing mapped
+leaves ``save_dir`` as it is and says so. Every ``autosave_period`` the map
+and the whole mapper state (the SAR part too: the node keeps ``M`` and ``Mn``
+from the updates' frame contributions) are saved, so a crash loses at most
+that; ``resume_from`` the state folder goes on from there, and frames already
+in the state are skipped. ``map_updates`` is published only where map_msgs is
 importable.
 
 Each subscription has its own callback group (in order, never starved by the work) and only queues;
@@ -27,6 +33,7 @@ from dataclasses import replace
 from pathlib import Path
 import sys
 import threading
+import time
 
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 import numpy as np
@@ -69,6 +76,11 @@ except ImportError:
 
 # what this node applies while it runs (ros2 param set); every other parameter is read-only
 RUNTIME = frozenset({'occupancy.sigma_a', 'publish_period', 'save_dir', 'save_on_shutdown'})
+STATE_HOME = '~/.ros/rpm_ros/state'  # ~/save_state's folder where state_dir is empty
+
+
+class NothingMapped(RpmError):
+    """A save asked for before any update reached the map: the folder is left as it is."""
 
 
 class OccupancyMapper(Node):
@@ -115,16 +127,34 @@ class OccupancyMapper(Node):
         self.create_service(Trigger, '~/reset', self._reset_srv, callback_group=group)
         self.create_service(Trigger, '~/save_state', self._save_state_srv, callback_group=group)
         self.last_stamps: dict[str, float] = {}
+        self.resumed_stamps: dict[str, float] = {}  # frames up to these are in the resumed state
+        self.sar_part = True  # mapper.sar holds M and Mn (False: resumed without them)
         if self.p['resume_from']:
             self._resume(self.p['resume_from'])
         self.publish_timer = self.create_timer(
             self.p['publish_period'], self._publish, callback_group=group, clock=steady_clock()
         )
+        if self.p['autosave_period'] < 0:
+            raise ConfigError(
+                'autosave_period must be 0 (never) or positive [s], found '
+                f"{self.p['autosave_period']}"
+            )
+        if self.p['autosave_period'] > 0:
+            self.create_timer(
+                self.p['autosave_period'], self.autosave, callback_group=group,
+                clock=steady_clock(),
+            )
         on_runtime_change(self, self._set_runtime)
         self.get_logger().info(
             f'occupancy for radars {radars}; map in frame '
             f"'{self.config.export.frame_id or 'of the odometry (chirp poses)'}', "
-            f'saving to {self.p["save_dir"]}'
+            f'saving to {self.save_folder()}'
+            + (
+                f', autosaving every {self.p["autosave_period"]:g} s (state in '
+                f'{self.autosave_state_folder()})'
+                if self.p['autosave_period'] > 0
+                else ', no autosave'
+            )
         )
 
     def _set_runtime(self, name: str, value) -> None:
@@ -197,6 +227,10 @@ class OccupancyMapper(Node):
         return True
 
     def _apply(self, radar: str, msg: PointCloud2, pose_msg, slots) -> None:
+        stamp = from_time(msg.header.stamp)
+        if stamp <= self.resumed_stamps.get(radar, -np.inf):
+            self.diag.count('skipped_in_state')  # in the resumed state already
+            return
         try:
             rec = sar_update_from_msg(msg, f'{radar}/{UPDATE_TOPIC}')
         except ValueError as exc:
@@ -214,11 +248,14 @@ class OccupancyMapper(Node):
             return
         contributions = float(rec['frame_count'][0]) if len(rec) else 0.0
         frame = FrameCells(ix, iy, rec['frame_re'] + 1j * rec['frame_im'], contributions)
+        with self.stages.stage('sar_replica'):  # M and Mn as the SAR node has them: the state
+            self.mapper.sar.add(frame)
+        self.mapper.stats.frames[radar] = self.mapper.stats.frames.get(radar, 0) + 1
+        self.last_stamps[radar] = stamp
         if slots is None:
             self.diag.drop('no_config', f'{radar}: update before its chirp_config')
             return
         self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
-        self.last_stamps[radar] = from_time(msg.header.stamp)
         try:
             mid = mid_pose(poses_from_msg(pose_msg, f'{radar}/{POSES_TOPIC}'), slots)
         except MessageError as exc:
@@ -290,57 +327,111 @@ class OccupancyMapper(Node):
             self.meta_pub.publish(info)
             self.changed, self.published_once = False, True
 
+    def save_folder(self) -> Path:
+        """Return ``save_dir``, ``~`` expanded, absolute."""
+        return Path(self.p['save_dir']).expanduser().resolve()
+
+    def autosave_state_folder(self) -> Path:
+        """Return where the autosave writes the state: ``state_dir``, else ``<save_dir>/state``."""
+        if self.p['state_dir']:
+            return Path(self.p['state_dir']).expanduser().resolve()
+        return self.save_folder() / 'state'
+
     def save(self, folder: str | None = None) -> Path:
         """
-        Write YAML + PGM + npz into ``folder`` (default ``save_dir``).
+        Write YAML + PGM + npz into ``folder`` (default ``save_dir``); return the YAML's path.
 
         The map with the focus queue's pending updates applied to a copy
         (:meth:`Mapper.grid_flushed`), so a map saved mid-run holds every frame seen so far and the
-        live map goes on unharmed.
+        live map goes on unharmed. Atomic, keeping ``keep_maps`` maps it replaced; raises
+        :class:`NothingMapped` (the folder untouched) while no update has reached the map.
         """
+        out = Path(folder).expanduser().resolve() if folder else self.save_folder()
         with self.map_lock:
             grid = self.mapper.grid_flushed()
-        out = Path(folder or self.p['save_dir'])
-        out.mkdir(parents=True, exist_ok=True)
-        map_files.write_map_server(
-            grid, out / 'map.yaml', self.config.export.occupied, self.config.export.free
+        if not grid.known.any():
+            raise NothingMapped(
+                f'nothing mapped yet (no SAR update reached the map): {out} left as it is'
+            )
+        path = map_files.save_map_folder(
+            grid, out, self.config.export.occupied, self.config.export.free, self.p['keep_maps']
         )
-        map_files.write_npz(grid, out / 'map.npz')
         self.saved = True
         if self.context.ok():
             self._publish(
                 force=True, grid=grid
             )  # /map now says what the file says, until the map changes
-        return out / 'map.yaml'
+        return path
 
     def save_state(self, folder: str | None = None) -> Path:
         """
-        Write this node's part of the state into ``folder`` (default ``state_dir``).
+        Write this node's part of the state into ``folder``; return the file's absolute path.
 
-        The log-odds, the recent images, the focus queue and its copy of ``|M|`` and ``Mn``; the
-        SAR node's ``~/save_state`` writes the rest.
+        ``folder`` defaults to ``state_dir`` (:data:`STATE_HOME` where that is empty). The
+        log-odds, the recent images, the focus queue and its copy of ``|M|`` and ``Mn``; the SAR
+        node's ``~/save_state`` writes the rest (:meth:`save_whole_state` writes both).
         """
         from rpm_ros.mapper_state import OCCUPANCY_FILE, save_state
 
+        folder = Path(folder or self.p['state_dir'] or STATE_HOME).expanduser().resolve()
         with self.map_lock:
             return save_state(
                 self.mapper,
-                Path(folder or self.p['state_dir'] or '.') / OCCUPANCY_FILE,
+                folder / OCCUPANCY_FILE,
                 self.last_stamps,
                 copy=self.copy,
                 part='occupancy',
             )
 
-    def _resume(self, source: str) -> None:
-        from rpm_ros.mapper_state import load_state, OCCUPANCY_FILE, part_file
+    def save_whole_state(self, folder: Path) -> Path:
+        """
+        Write both parts of the state (this node's and ``M``, ``Mn``) into ``folder``, together.
 
-        path = part_file(source, OCCUPANCY_FILE)
+        What a resumed graph needs, both parts at the same frame; only this node's part where it
+        was resumed from a state without the SAR part.
+        """
+        from rpm_ros.mapper_state import OCCUPANCY_FILE, SAR_FILE, save_states
+
+        parts = {OCCUPANCY_FILE: 'occupancy', **({SAR_FILE: 'sar'} if self.sar_part else {})}
+        with self.map_lock:
+            save_states(self.mapper, folder, parts, self.last_stamps, copy=self.copy)
+        return folder
+
+    def autosave(self) -> None:
+        """Save the map and the whole state (the ``autosave_period`` timer); failures logged."""
+        if self.mapper.stats.occupancy_updates == 0 and not any(self.mapper.queues.values()):
+            return  # nothing mapped: what is on disk stays
+        start = time.monotonic()
+        try:
+            path = self.save()
+            state = self.save_whole_state(self.autosave_state_folder())
+        except (OSError, RpmError) as exc:
+            self.diag.count('autosave_failed')
+            self.get_logger().error(f'autosave failed: {exc}', throttle_duration_sec=60.0)
+            return
+        self.diag.count('autosaved')
+        self.get_logger().info(
+            f'autosaved {path} and the state in {state} ({time.monotonic() - start:.2f} s)',
+            throttle_duration_sec=600.0,
+        )
+
+    def _resume(self, source: str) -> None:
+        from rpm_ros.mapper_state import load_state, OCCUPANCY_FILE, SAR_FILE
+
+        path = Path(source).expanduser()
+        if path.is_dir() and not (path / SAR_FILE).is_file():
+            path = path / OCCUPANCY_FILE
         meta = load_state(self.mapper, path, copy=self.copy)
+        self.sar_part = 'sar_sum' in meta['layers'] or path.is_dir()
         self.last_stamps.update(meta['last_stamps'])
+        self.resumed_stamps = dict(meta['last_stamps'])
         self.changed = True
         self.get_logger().info(
             f'resumed from {path}: {meta["stats"]["occupancy_updates"]} occupancy updates '
-            f'and {sum(len(q) for q in meta["queues"].values())} waiting for their focus'
+            f'and {sum(len(q) for q in meta["queues"].values())} waiting for their focus; '
+            'updates of frames up to '
+            + ', '.join(f'{r} {t:.3f} s' for r, t in sorted(self.resumed_stamps.items()))
+            + ' are skipped'
         )
 
     def _save_state_srv(self, request, response):
@@ -348,14 +439,22 @@ class OccupancyMapper(Node):
             response.success, response.message = True, f'saved {self.save_state()}'
         except OSError as exc:
             response.success, response.message = False, f'could not save the state: {exc}'
+            self.get_logger().error(response.message)
         return response
 
     def _save_srv(self, request, response):
         try:
             path = self.save()
             response.success, response.message = True, f'saved {path}'
+        except NothingMapped as exc:
+            response.success, response.message = False, str(exc)
+            self.get_logger().warning(response.message)
         except OSError as exc:
-            response.success, response.message = False, f'could not save: {exc}'
+            response.success, response.message = (
+                False,
+                f'could not save into {self.save_folder()}: {exc}; the map there is as it was',
+            )
+            self.get_logger().error(response.message)
         return response
 
     def _reset_srv(self, request, response):
@@ -377,7 +476,10 @@ class OccupancyMapper(Node):
             self._apply(*item)
         said = []
         if self.p['save_on_shutdown']:
-            said.append(f'map saved to {self.save()}')
+            try:
+                said.append(f'map saved to {self.save()}')
+            except NothingMapped as exc:
+                said.append(str(exc))
         if self.p['state_dir']:
             said.append(f'state saved to {self.save_state()}')
         est = self.sigma_a_estimate()

@@ -113,6 +113,7 @@ class SarBackprojection(Node):
             for k in range(self.p['projectors'])
         ]
         self.last_stamps: dict[str, float] = {}
+        self.resumed_stamps: dict[str, float] = {}  # frames up to these are in the resumed state
         self.create_service(
             Trigger, '~/save_state', self._save_state_srv, callback_group=self.work_group
         )
@@ -261,6 +262,9 @@ class SarBackprojection(Node):
             if not self.work or self.mapper is None:
                 return False
             key, radar, (frame_msg, pose_msg) = self.work.pop(0)
+            if from_time(frame_msg.header.stamp) <= self.resumed_stamps.get(radar, -np.inf):
+                self.diag.count('skipped_in_state')  # back-projected before the state was saved
+                return True
             setup, turn = self.setups[radar], self.taken
             self.taken += 1
             # the cores shared among the frames in progress: all of them for a frame alone
@@ -309,12 +313,14 @@ class SarBackprojection(Node):
         """
         from rpm_ros.mapper_state import SAR_FILE, save_state
 
+        from rpm_ros.nodes.occupancy import STATE_HOME
+
         if self.mapper is None:
             raise RpmError("no state yet: the radars' chirp_config has not arrived")
         with self.map_lock:
             return save_state(
                 self.mapper,
-                Path(folder or self.p['state_dir'] or '.') / SAR_FILE,
+                Path(folder or self.p['state_dir'] or STATE_HOME).expanduser() / SAR_FILE,
                 self.last_stamps,
                 part='sar',
             )
@@ -322,12 +328,15 @@ class SarBackprojection(Node):
     def _resume(self, source: str) -> None:
         from rpm_ros.mapper_state import load_state, part_file, SAR_FILE
 
-        path = part_file(source, SAR_FILE)
+        path = part_file(Path(source).expanduser(), SAR_FILE)
         meta = load_state(self.mapper, path)
         self.last_stamps.update(meta['last_stamps'])
+        self.resumed_stamps = dict(meta['last_stamps'])
         self.get_logger().info(
             f'resumed from {path}: {sum(meta["stats"]["frames"].values())} frames back-projected '
-            'before'
+            'before; frames up to '
+            + ', '.join(f'{r} {t:.3f} s' for r, t in sorted(self.resumed_stamps.items()))
+            + ' are skipped'
         )
 
     def _save_state_srv(self, request, response):

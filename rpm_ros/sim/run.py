@@ -194,6 +194,8 @@ def simulate(
         if bag is not None:
             bag.close()
     _write_params(out, scene, p)
+    if write_bag:  # the bag carries its own: rpm-ros run --params BAG/params.yaml
+        _write_params(out / BAG_FOLDER, scene, p, '../')
     _write_ground_truth(out / GT_FOLDER, scene, p, segments)
     (out / RECORD_FILE).write_text(json.dumps(run_record(scene, duration, p), indent=1) + '\n')
     return out
@@ -415,7 +417,8 @@ def _write_trajectory(folder: Path, p: Plan, scene: Scene) -> None:
     write_poses_csv(folder / 'trajectory.csv', t, invert(world[0])[None] @ world)
 
 
-def _write_params(out: Path, scene: Scene, p: Plan) -> None:
+def _write_params(out: Path, scene: Scene, p: Plan, up: str = '') -> None:
+    """Write ``out/params.yaml``; ``up``: the way from ``out`` to the captures' folder."""
     params = {
         'radars': [m.name for m in p.radars],
         'odometry_topic': '/Odometry',
@@ -423,13 +426,13 @@ def _write_params(out: Path, scene: Scene, p: Plan) -> None:
     }
     for m in p.radars:
         T = radar_extrinsic(m)
-        calib = out / m.name / 'calib.mat'
+        calib = out / up / m.name / 'calib.mat'
         params[m.name] = {
             'extrinsic_T': [float(v) for v in T[:3, 3]],
             'extrinsic_R': [float(v) for v in T[:3, :3].reshape(-1)],
             'frame_id': m.name,
-            'capture': m.name,
-            'calibration': f'{m.name}/calib.mat' if calib.exists() else '',
+            'capture': f'{up}{m.name}',
+            'calibration': f'{up}{m.name}/calib.mat' if calib.exists() else '',
         }
     doc = {'/**': {'ros__parameters': params}}
     (out / PARAMS_FILE).write_text(
