@@ -10,7 +10,7 @@ classes (a test checks they agree). Unknown keys are errors, never ignored.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -73,11 +73,12 @@ class SarConfig(_Validated):
         'of theirs',
     )
     backend: str = param(
-        'exact',
-        'back-projection kernel: exact (the C kernel on the CPU, torch.compile on CUDA), grouped '
+        'auto',
+        'back-projection kernel: auto (in the nodes the real-time setting on a CPU and exact on '
+        'CUDA; offline exact), exact (the C kernel on the CPU, torch.compile on CUDA), grouped '
         '(accelerated, CPU: one range-Doppler lookup per group of loops), torch (torch.compile), '
         'eager (plain torch reference)',
-        choices=('exact', 'grouped', 'torch', 'eager'),
+        choices=('auto', 'exact', 'grouped', 'torch', 'eager'),
     )
     group_loops: int = param(
         16,
@@ -113,6 +114,29 @@ class SarConfig(_Validated):
 # The real-time setting on a CPU (README; docs/performance.md): grouped back-projection of whole
 # frames (shorter groups near the radar) on the range spectrum without zero padding.
 REAL_TIME_SAR = {'backend': 'grouped', 'upsample': 1, 'group_loops': 64, 'doppler_oversample': 2}
+
+
+def live_sar(sar: SarConfig) -> SarConfig:
+    """
+    Return ``sar`` with ``backend: auto`` resolved for a node that maps as the frames come.
+
+    On CUDA ``exact``; on a CPU the real-time setting (:data:`REAL_TIME_SAR`), whose
+    ``upsample``, ``group_loops`` and ``doppler_oversample`` replace only values left at their
+    defaults. Any other backend is returned as it is. (Offline, ``auto`` back-projects exactly.)
+    """
+    if sar.backend != 'auto':
+        return sar
+    if sar.device == 'cuda':
+        return replace(sar, backend='exact')
+    default = SarConfig()
+    return replace(
+        sar,
+        **{
+            k: v
+            for k, v in REAL_TIME_SAR.items()
+            if k == 'backend' or getattr(sar, k) == getattr(default, k)
+        },
+    )
 
 
 @dataclass(frozen=True)

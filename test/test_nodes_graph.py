@@ -41,6 +41,12 @@ def run(tmp_path_factory):
         )
         == 0
     )
+    import yaml
+
+    for params in (out / 'sim' / 'params.yaml', out / 'sim' / 'run' / 'params.yaml'):
+        doc = yaml.safe_load(params.read_text())  # the nodes back-project exactly, as offline
+        doc['/**']['ros__parameters']['sar'] = {'backend': 'exact'}
+        params.write_text(yaml.safe_dump(doc))
     assert cli(['map', str(out / 'sim'), '--out', str(out / 'offline'), '--quiet']) == 0
     # sigma_a from the data, over the updates the node has made when it is asked: all but the last
     # delay_frames,

@@ -35,9 +35,14 @@ def _nodes(occupancy_params: dict, sar_params: dict | None = None):
     )
     sar.stop_workers()
     sar._on_config('radar0', CONFIG)
-    occ = OccupancyMapper(
+    occ = OccupancyMapper(  # the SAR node's settings, as from one parameter file
         parameter_overrides=EXTRINSIC
-        + [Parameter(k, value=v) for k, v in {'sar.range_max': 3.0, **occupancy_params}.items()]
+        + [
+            Parameter(k, value=v)
+            for k, v in {
+                'sar.backend': 'eager', 'sar.range_max': 3.0, **occupancy_params
+            }.items()
+        ]
     )
     occ.worker.stop()  # the test applies the updates itself
     occ._on_config('radar0', CONFIG)

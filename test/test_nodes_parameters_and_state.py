@@ -97,8 +97,9 @@ def test_the_nodes_save_their_state_on_request_and_a_restarted_graph_starts_from
     poses = np.broadcast_to(np.eye(4), (1, 12, 4, 4)).copy()
     pending = sar.mapper.back_project('radar0', frame, poses)
     sar.last_stamps['radar0'] = 12.5
-    occ = OccupancyMapper(
-        parameter_overrides=EXTRINSIC + [Parameter('state_dir', value=str(tmp_path))]
+    occ = OccupancyMapper(  # the same settings as the SAR node, as from one parameter file
+        parameter_overrides=EXTRINSIC
+        + [Parameter('sar.backend', value='eager'), Parameter('state_dir', value=str(tmp_path))]
     )
     cells = sar.mapper.last_cells
     occ.copy.apply(
@@ -116,7 +117,8 @@ def test_the_nodes_save_their_state_on_request_and_a_restarted_graph_starts_from
     )
     sar2._on_config('radar0', config)
     occ2 = OccupancyMapper(
-        parameter_overrides=EXTRINSIC + [Parameter('resume_from', value=str(tmp_path))]
+        parameter_overrides=EXTRINSIC
+        + [Parameter('sar.backend', value='eager'), Parameter('resume_from', value=str(tmp_path))]
     )
     np.testing.assert_array_equal(
         sar2.mapper.sar.sum.get(cells.ix, cells.iy), sar.mapper.sar.sum.get(cells.ix, cells.iy)
@@ -138,3 +140,21 @@ def test_the_nodes_save_their_state_on_request_and_a_restarted_graph_starts_from
     assert len(offline.queues['radar0']) == 1
     for n in (sar, occ, sar2, occ2):
         n.destroy_node()
+
+
+def test_backend_auto_maps_live_in_the_real_time_setting_on_a_cpu_and_exactly_offline():
+    from rpm_ros.config import live_sar, REAL_TIME_SAR, SarConfig
+    from rpm_ros.nodes.sar import SarBackprojection
+    from rpm_ros.sar.sar_map import SarMap
+
+    assert SarConfig().backend == 'auto'
+    node = SarBackprojection(parameter_overrides=EXTRINSIC)
+    assert {k: getattr(node.config.sar, k) for k in REAL_TIME_SAR} == REAL_TIME_SAR
+    node.destroy_node()
+    # a value the user set stays; the ones left at their defaults take the real-time setting's
+    mine = live_sar(SarConfig(upsample=4))
+    assert (mine.backend, mine.upsample, mine.group_loops) == ('grouped', 4, 64)
+    assert live_sar(SarConfig(backend='exact')) == SarConfig(backend='exact')
+    cuda = live_sar(SarConfig(device='cuda'))
+    assert (cuda.backend, cuda.upsample) == ('exact', 2)
+    assert SarMap(SarConfig()).kernel == SarMap(SarConfig(backend='exact')).kernel  # offline

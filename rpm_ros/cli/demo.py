@@ -130,6 +130,8 @@ def _ros_graph(out: Path, frames: int):
             '--use-sim-time',
             '--ros-args',
             '-p',
+            'sar.backend:=exact',  # as offline: the two maps are compared cell by cell
+            '-p',
             f'queue_depth:={frames + 10}',
             '-p',
             f'save_dir:={saved}',

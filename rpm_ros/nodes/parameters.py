@@ -13,11 +13,11 @@ few a node names as changeable at runtime and applies when they change
 
 from __future__ import annotations
 
-from dataclasses import fields
+from dataclasses import fields, replace
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
-from rpm_ros.config import describe, from_flat, SECTIONS
+from rpm_ros.config import describe, from_flat, live_sar, SECTIONS
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.params import RadarParams
 from rpm_ros.poses.chirp_poses import extrinsic_matrix
@@ -173,12 +173,16 @@ def declare_node(
     Its own table, the shared keys, the unknown-key check, the sections.
 
     ``runtime``: the parameters this node applies while it runs; all others are read-only.
-    Returns (own values, radar names, odometry topic, MapperConfig).
+    Returns (own values, radar names, odometry topic, MapperConfig), ``sar.backend: auto``
+    resolved for mapping live (:func:`rpm_ros.config.live_sar`).
     """
     own = declare_table(node, table, runtime)
     radars, odometry_topic = declare_shared(node)
     check_unknown(node, radars)
-    return own, radars, odometry_topic, declare_sections(node, sections, runtime)
+    config = declare_sections(node, sections, runtime)
+    if 'sar' in sections:
+        config = replace(config, sar=live_sar(config.sar))
+    return own, radars, odometry_topic, config
 
 
 def on_runtime_change(node: Node, apply) -> None:

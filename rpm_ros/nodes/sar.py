@@ -121,9 +121,22 @@ class SarBackprojection(Node):
         self.image_timer = None
         self._image_every(self.p['image_period'])
         on_runtime_change(self, self._set_runtime)
+        sar = self.config.sar
+        chosen = (
+            ' (sar.backend auto: '
+            + (
+                'exact on CUDA'
+                if sar.backend == 'exact'
+                else 'the real-time setting on the CPU: '
+                + ', '.join(f'sar.{k} {getattr(sar, k)}' for k in REAL_TIME_SAR)
+            )
+            + ')'
+            if self.get_parameter('sar.backend').value == 'auto'
+            else ''
+        )
         self.get_logger().info(
-            f'back-projecting radars {radars} on {self.config.sar.device} '
-            f'({self.config.sar.backend})'
+            f'back-projecting radars {radars} on {sar.device} with sar.backend {sar.backend}'
+            + chosen
         )
 
     def _image_every(self, period: float) -> None:

@@ -84,7 +84,7 @@ class SarMap:
                     f'{native.build_error()}'
                 )
             return 'grouped'
-        if cfg.backend == 'exact' and self.device.type == 'cpu':
+        if cfg.backend in ('exact', 'auto') and self.device.type == 'cpu':  # auto offline: exact
             if native.available():
                 return 'native'
             if compile_unavailable(self.device) is None and cfg.compile:
