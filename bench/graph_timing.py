@@ -38,7 +38,7 @@ def graph(
     frames = sum(len(Capture(sim / r)) for r in radars)
     private_domain()
     out.mkdir(parents=True, exist_ok=True)
-    params = ['-p', f'queue_depth:={frames + 10}', '-p', f'save_dir:={out}']
+    params = ['-p', f'queue_seconds:={frames + 10}.0', '-p', f'save_dir:={out}']
     for key, value in sar.items():
         params += ['-p', f'sar.{key}:={value}']
     if processes:

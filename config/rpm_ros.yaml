@@ -57,16 +57,18 @@
     buffer_seconds: 30.0
     odometry_timeout: 10.0
     odometry_best_effort: false
-    queue_depth: 4
+    queue_seconds: 2.0
     projectors: 2
     image_period: 1.0
     match_timeout: 10.0
     state_dir: ''
     resume_from: ''
     publish_period: 1.0
-    save_dir: rpm_maps
+    save_dir: ~/.ros/rpm_ros/maps
     save_on_shutdown: true
-    update_queue_depth: 50
+    autosave_period: 60.0
+    keep_maps: 3
+    update_queue_seconds: 5.0
     sar:
       resolution: 0.1
       range_min: 0.2
@@ -78,7 +80,7 @@
       devices: 4
       tx_slots: ''
       rx: ''
-      backend: exact
+      backend: auto
       group_loops: 16
       doppler_oversample: 4
       device: cpu

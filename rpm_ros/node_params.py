@@ -45,7 +45,11 @@ STATE = {
     ),
 }
 SAR = {
-    'queue_depth': (4, 'frames waiting for back-projection; beyond this whole frames are dropped'),
+    'queue_seconds': (
+        2.0,
+        "frames waiting for back-projection, in seconds of the radars' frames; beyond this the "
+        'oldest whole frames are dropped [s]',
+    ),
     'projectors': (
         2,
         'frames back-projected at once, each with its share of the CPU cores (1 to 8; the SAR '
@@ -73,9 +77,10 @@ OCCUPANCY = {
         'this often [s], so a crash loses at most this much (0: never)',
     ),
     'keep_maps': (3, 'maps a save replaces that are kept in <save_dir>/previous (0: none)'),
-    'update_queue_depth': (
-        50,
-        'SAR updates waiting for the occupancy step; beyond this the oldest are dropped',
+    'update_queue_seconds': (
+        5.0,
+        "SAR updates waiting for the occupancy step, in seconds of the radars' frames; beyond "
+        'this the oldest are dropped [s]',
     ),
     **STATE,
 }

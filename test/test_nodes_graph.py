@@ -168,7 +168,7 @@ def test_four_nodes_in_one_process_build_the_offline_map(run):
                 '--use-sim-time',
                 '--ros-args',
                 '-p',
-                'queue_depth:=500',
+                'queue_seconds:=100.0',
                 '-p',
                 f'save_dir:={saved}',
             ],
@@ -212,7 +212,7 @@ def test_four_nodes_as_separate_processes_build_the_offline_map(run):
         procs.append(start([str(BIN / 'pose_interpolator')] + common, run / 'pose.log', run))
         procs.append(
             start(
-                [str(BIN / 'sar_backprojection')] + common + ['-p', 'queue_depth:=500'],
+                [str(BIN / 'sar_backprojection')] + common + ['-p', 'queue_seconds:=100.0'],
                 run / 'sar.log',
                 run,
             )
@@ -247,7 +247,7 @@ def test_a_recorded_bag_replayed_through_the_nodes_builds_the_offline_map(run):
                 '--no-ingest',
                 '--ros-args',
                 '-p',
-                'queue_depth:=500',
+                'queue_seconds:=100.0',
                 '-p',
                 f'save_dir:={saved}',
             ],

@@ -145,3 +145,36 @@ def test_best_effort_odometry_is_named_as_incompatible_or_matched_when_asked(bes
     executor.shutdown()
     source.destroy_node()
     node.destroy_node()
+
+
+def test_frames_wait_for_odometry_as_long_as_the_timeout_not_a_fixed_count():
+    node, sent = _pose_node(odometry_timeout=10.0)
+    for k in range(100):  # 10 s of frames at 10 Hz, odometry not yet started
+        node._on_frame('radar0', _frame_info(0.1 * k))
+    assert len(node.pending) == 100 and 'dropped_no_odometry' not in node.diag.counts
+    for k in range(102):  # then it comes, 10 s late
+        node._on_odom(_odom(0.1 * k, 0.01 * k))
+    assert len(sent) == 100
+    node.destroy_node()
+    short, _ = _pose_node(odometry_timeout=2.0)  # 3 s of frames at most: the oldest go first
+    for k in range(40):
+        short._on_frame('radar0', _frame_info(0.1 * k))
+    assert len(short.pending) == 30 and short.diag.counts['dropped_no_odometry'] == 10
+
+
+def test_frames_of_a_radar_whose_chirp_configuration_never_came_are_dropped_naming_it():
+    from rpm_ros.nodes.pose import PoseInterpolator
+
+    node = PoseInterpolator(
+        parameter_overrides=EXTRINSIC + [Parameter('odometry_timeout', value=0.05)]
+    )
+    said = []
+    node.diag.drop = lambda reason, message: said.append((reason, message))
+    node._on_odom(_odom(0.0, 0.0))
+    node._on_odom(_odom(1.0, 0.1))
+    node._on_frame('radar0', _frame_info(0.5))  # odometry brackets it; its chirps are unknown
+    time.sleep(0.06)
+    node._expire()
+    assert [r for r, _ in said] == ['no_config']
+    assert 'no chirp configuration arrived on /radar0/chirp_config' in said[0][1]
+    node.destroy_node()

@@ -143,7 +143,7 @@ def test_frames_projected_side_by_side_enter_the_map_in_their_order_whichever_en
 
 
 def test_an_overloaded_back_projection_drops_whole_frames_and_counts_them():
-    node = _sar_node({'queue_depth': 2})
+    node = _sar_node({'queue_seconds': 0.2})  # two frames of one radar at 10 Hz
     good = np.zeros((1, 12, 16, 64, 2), np.int16)
     for k in range(5):  # five frames arrive before any is processed
         t = 1.0 + 0.1 * k

@@ -132,7 +132,7 @@ def _ros_graph(out: Path, frames: int):
             '-p',
             'sar.backend:=exact',  # as offline: the two maps are compared cell by cell
             '-p',
-            f'queue_depth:={frames + 10}',
+            f'queue_seconds:={frames + 10}.0',
             '-p',
             f'save_dir:={saved}',
         ],

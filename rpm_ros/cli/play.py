@@ -18,8 +18,15 @@ def register(sub) -> None:
     p.add_argument(
         '--wait-subscribers',
         type=float,
-        default=0.0,
-        help='wait up to this long until every topic has a subscriber before playing [s]',
+        default=30.0,
+        help='wait up to this long until every topic has a subscriber before playing [s] '
+        '(default 30)',
+    )
+    p.add_argument(
+        '--no-wait',
+        action='store_true',
+        help='play at once, without waiting for subscribers (messages sent before a reader '
+        'matches are lost)',
     )
     p.set_defaults(run=run)
 
@@ -32,7 +39,7 @@ def run(args) -> int:
         args.rate,
         args.clock,
         args.topics.split(',') if args.topics else None,
-        wait_subscribers=args.wait_subscribers,
+        wait_subscribers=0.0 if args.no_wait else args.wait_subscribers,
     )
     print(f'played {n} messages from {args.bag}')
     return 0

@@ -22,7 +22,8 @@ importable.
 
 Each subscription has its own callback group (in order, never starved by the work) and only queues;
 the occupancy updates, publishing and the services run in one mutually exclusive group. When more
-than ``update_queue_depth`` updates wait, the oldest is dropped and counted.
+than ``update_queue_seconds`` of the radars' frames wait, the oldest update is dropped and
+counted.
 """
 
 from __future__ import annotations
@@ -109,6 +110,8 @@ class OccupancyMapper(Node):
             else None
         )
         self.slots: dict[str, int] = {}
+        self.profiles: dict = {}
+        self.radar_names = radars
         for r in radars:
             qos.radar_subscription(self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED)
             qos.radar_subscription(self, r, PointCloud2, POSES_TOPIC, self._on_poses, qos.UPDATES)
@@ -178,31 +181,40 @@ class OccupancyMapper(Node):
 
     def _on_config(self, radar: str, msg: String) -> None:
         try:
-            slots = parse_chirp_config(msg.data, f'{radar}/{CONFIG_TOPIC}')[0].n_tx_slots
+            profile = parse_chirp_config(msg.data, f'{radar}/{CONFIG_TOPIC}')[0]
         except RpmError as exc:
             self.diag.drop('config', str(exc))
             return
         with self.lock:
-            self.slots[radar] = slots
+            self.slots[radar] = profile.n_tx_slots
+            self.profiles[radar] = profile
 
     def _on_poses(self, radar: str, msg: PointCloud2) -> None:
         with self.lock:
             table = self.mid_poses[radar]
             table[stamp_key(msg.header.stamp)] = msg
-            while len(table) > 100 + self.p['update_queue_depth']:
+            while len(table) > 100 + self.queue_updates():
                 table.popitem(last=False)
 
     def _on_update(self, radar: str, msg: PointCloud2) -> None:
         with self.lock:
             self.work.append((radar, msg))
-            while len(self.work) > self.p['update_queue_depth']:
+            depth = self.queue_updates()
+            while len(self.work) > depth:
                 r, old = self.work.popleft()
                 self.diag.drop(
                     'overload',
                     f'{r} update {old.header.stamp.sec}.{old.header.stamp.nanosec:09d}: '
-                    f'occupancy queue full (update_queue_depth {self.p["update_queue_depth"]})',
+                    f'occupancy queue full ({depth} updates, update_queue_seconds '
+                    f'{self.p["update_queue_seconds"]:g})',
                 )
         self.worker.notify()
+
+    def queue_updates(self) -> int:
+        """Return how many updates may wait: ``update_queue_seconds`` of the radars' frames."""
+        return qos.frames_in(
+            self.p['update_queue_seconds'], self.profiles.values(), len(self.radar_names)
+        )
 
     def _take(self):
         """Return the oldest waiting update with its chirp poses and slot count, or None."""

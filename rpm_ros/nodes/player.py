@@ -3,7 +3,11 @@
 
 Pip-installed ROS 2 has no ``ros2 bag``. Messages are republished as the
 stored CDR bytes (no per-field conversion), with each connection's recorded
-QoS durability (latched topics stay latched).
+QoS durability (latched topics stay latched) and a history of
+:data:`HISTORY_SECONDS` of each topic's messages, so a reader held up that
+long loses none. Playing starts once every topic has a subscriber (volatile
+messages sent before a reader matched are lost), or after ``wait_subscribers``
+seconds, naming the topics nobody reads.
 """
 
 from __future__ import annotations
@@ -20,18 +24,24 @@ from rpm_ros.errors import BagError
 from rpm_ros.nodes.messages import to_time
 
 
+HISTORY_SECONDS = 2.0  # of each topic's messages kept for a reader held up [s]
+
+
 def _msg_class(msgtype: str):
     pkg, _, name = msgtype.split('/')
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
-def _qos(conn) -> QoSProfile:
+def _qos(conn, rate: float) -> QoSProfile:
+    """Return the QoS to replay ``conn`` with; ``rate``: its messages per second in the bag."""
+    import math
+
     latched = any(
         getattr(q, 'durability', None) == QosDurability.TRANSIENT_LOCAL
         for q in conn.ext.offered_qos_profiles
     )
     return QoSProfile(
-        depth=1 if latched else 20,
+        depth=1 if latched else max(10, math.ceil(HISTORY_SECONDS * rate)),
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
     )
@@ -44,7 +54,8 @@ def play(
     topics: list[str] | None = None,
     start_delay: float = 1.0,
     node=None,
-    wait_subscribers: float = 0.0,
+    wait_subscribers: float = 30.0,
+    log=None,
 ) -> int:
     """
     Publish the bag.
@@ -52,8 +63,11 @@ def play(
     Returns the number of messages sent. Creates its own node unless given one.
 
     ``wait_subscribers`` [s]: first wait up to this long until every topic has a subscriber
-    (volatile messages sent before discovery completes are lost).
+    (volatile messages sent before discovery completes are lost); 0: play at once. ``log``: where
+    the topics still unread when playing starts are named (default: stderr).
     """
+    import sys
+
     import contextlib
     from pathlib import Path
 
@@ -81,15 +95,28 @@ def play(
                     f'{sorted({c.topic for c in reader.connections})})'
                 )
             pubs = {}
+            seconds = max((reader.end_time - reader.start_time) * 1e-9, 1e-3)
+            counts: dict[str, int] = {}
+            for c in conns:
+                counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
             for c in conns:
                 if c.topic not in pubs:
-                    pubs[c.topic] = node.create_publisher(_msg_class(c.msgtype), c.topic, _qos(c))
+                    pubs[c.topic] = node.create_publisher(
+                        _msg_class(c.msgtype), c.topic, _qos(c, counts[c.topic] / seconds)
+                    )
             clock_pub = node.create_publisher(Clock, '/clock', 10) if clock else None
             deadline = time.monotonic() + wait_subscribers
             while time.monotonic() < deadline and any(
                 p.get_subscription_count() == 0 for p in pubs.values()
             ):
                 time.sleep(0.1)
+            unread = sorted(t for t, p in pubs.items() if p.get_subscription_count() == 0)
+            if unread and wait_subscribers > 0:
+                print(
+                    f'rpm-ros play: no subscriber after {wait_subscribers:g} s on '
+                    f'{", ".join(unread)}; playing anyway (their messages reach no one)',
+                    file=log or sys.stderr,
+                )
             time.sleep(
                 start_delay
             )  # let the matched subscriptions settle before the first message

@@ -46,7 +46,6 @@ from std_msgs.msg import Header, String
 
 
 POSES_TOPIC = 'chirp_poses'
-MAX_PENDING = 50
 
 
 class PoseInterpolator(Node):
@@ -79,8 +78,11 @@ class PoseInterpolator(Node):
             callback_group=Serial(),
             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._odom_incompatible),
         )
+        self.config_topics = {}  # each radar's resolved chirp_config topic, for the log
         for r in radars:
-            qos.radar_subscription(self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED)
+            self.config_topics[r] = qos.radar_subscription(
+                self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED
+            ).topic_name
             qos.radar_subscription(self, r, Header, FRAME_INFO_TOPIC, self._on_frame, qos.UPDATES)
         self.create_timer(1.0, self._expire, callback_group=Serial(), clock=qos.steady_clock())
         self.get_logger().info(f'interpolating {odom_topic} for radars {radars}')
@@ -145,13 +147,25 @@ class PoseInterpolator(Node):
             self.diag.count(f'frames_{radar}')
             self._check_gap(radar, t)
             self.pending.append((t, radar, header, time.monotonic()))
-            if len(self.pending) > MAX_PENDING:
+            most = self.max_pending()
+            if len(self.pending) > most:
                 t, r, _, _ = self.pending.popleft()
                 self.diag.drop(
                     'no_odometry',
-                    f'{r} frame {t:.6f}: {MAX_PENDING} newer frames wait for odometry',
+                    f'{r} frame {t:.6f}: {most} newer frames wait for odometry '
+                    f'(odometry_timeout {self.p["odometry_timeout"]:g} s of frames)',
                 )
             self._release()
+
+    def max_pending(self) -> int:
+        """
+        Return how many frames may wait for odometry: ``odometry_timeout`` of frames, and a second.
+
+        So that a frame is dropped by its timeout, not crowded out by the frames behind it.
+        """
+        return qos.frames_in(
+            self.p['odometry_timeout'] + 1.0, self.profiles.values(), len(self.pubs)
+        )
 
     def _check_gap(self, radar: str, t: float) -> None:
         """
@@ -182,6 +196,14 @@ class PoseInterpolator(Node):
             now, newest = time.monotonic(), (self.odom[-1][0] if self.odom else None)
             for item in [x for x in self.pending if now - x[3] > self.p['odometry_timeout']]:
                 self.pending.remove(item)
+                if item[1] not in self.profiles:  # its chirp times are unknown, not its odometry
+                    self.diag.drop(
+                        'no_config',
+                        f'{item[1]} frame {item[0]:.3f} s: no chirp configuration arrived on '
+                        f'{self.config_topics[item[1]]} within {self.p["odometry_timeout"]:g} s '
+                        '(the ingest publishes it, latched; a bag must hold it)',
+                    )
+                    continue
                 have = (
                     f'newest odometry {newest:.3f} s' if newest is not None else 'no odometry yet'
                 )

@@ -67,3 +67,17 @@ def radar_subscription(node, radar: str, msg_type, topic: str, handler, profile:
         profile,
         callback_group=MutuallyExclusiveCallbackGroup(),
     )
+
+
+def frames_in(seconds: float, profiles, radars: int) -> int:
+    """
+    Return how many frames ``seconds`` [s] of the radars' frames hold (at least 1).
+
+    From the chirp profiles' frame periods; 10 Hz for each of ``radars`` whose profile has not
+    arrived yet.
+    """
+    import math
+
+    known = list(profiles)
+    rate = sum(1.0 / p.frame_period for p in known) + 10.0 * max(radars - len(known), 0)
+    return max(1, math.ceil(seconds * rate))

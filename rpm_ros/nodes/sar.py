@@ -224,7 +224,8 @@ class SarBackprojection(Node):
         with self.lock:
             self.diag.count('frames_received' if table is self.frames[radar] else 'poses_received')
             table[key] = (msg, time.monotonic())
-            while len(table) > 3 * self.p['queue_depth'] + 10:
+            depth = self.queue_frames()
+            while len(table) > 3 * depth + 10:
                 old, _ = table.popitem(last=False)
                 self.diag.drop(
                     'unmatched', f'{radar} frame {old[0]}.{old[1]:09d}: no matching frame or poses'
@@ -234,15 +235,23 @@ class SarBackprojection(Node):
                     (key, radar, (self.frames[radar].pop(key)[0], self.poses[radar].pop(key)[0]))
                 )
                 self.work.sort(key=lambda w: (w[0], w[1]))
-                while len(self.work) > self.p['queue_depth']:
+                while len(self.work) > depth:
                     k, r, _ = self.work.pop(0)
                     self.diag.drop(
                         'overload',
-                        f'{r} frame {k[0]}.{k[1]:09d}: back-projection queue full '
-                        f'(queue_depth {self.p["queue_depth"]})',
+                        f'{r} frame {k[0]}.{k[1]:09d}: back-projection queue full ({depth} '
+                        f'frames, queue_seconds {self.p["queue_seconds"]:g})',
                     )
-            self.diag.set('queue_depth', len(self.work))
+            self.diag.set('queued_frames', len(self.work))
         self._notify()
+
+    def queue_frames(self) -> int:
+        """Return how many frames may wait for back-projection: ``queue_seconds`` of frames."""
+        return qos.frames_in(
+            self.p['queue_seconds'],
+            (s.profile for s in self.setups.values()),
+            len(self.radar_names),
+        )
 
     def _expire(self) -> None:
         """
@@ -462,7 +471,7 @@ class SarBackprojection(Node):
             self.get_logger().warning(
                 f'falling behind: {self.load:.2f} s per frame, the radars deliver {rate:.1f} '
                 'frames/s; whole frames '
-                f"are dropped when {self.p['queue_depth']} wait (sar.backend "
+                f'are dropped when {self.queue_frames()} wait (sar.backend '
                 f"'{self.config.sar.backend}'; the real-time setting on a CPU: "
                 + ', '.join(f'sar.{k} {v}' for k, v in REAL_TIME_SAR.items())
                 + ')',
