@@ -27,6 +27,11 @@ INGEST = {
         'TI cascade calibration .mat to apply (empty: <radar>.calibration, else none)',
     ),
     'time_offset': (0.0, 'added to capture stamps to get ROS time [s]'),
+    'allow_missing_chips': (
+        False,
+        "map a capture whose folder lacks some chips' files with the chips present (a narrower "
+        'virtual array); false: refuse it',
+    ),
     'start_time': (
         -1.0,
         'ROS time of the first frame [s] (negative: start_time.txt in the folder)',

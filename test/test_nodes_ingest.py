@@ -223,3 +223,32 @@ def test_a_raw_frame_reader_held_up_for_a_second_of_frames_loses_none():
     assert got == [m.header.stamp.nanosec for m in sent]
     writer.destroy_node()
     reader.destroy_node()
+
+
+def test_following_a_capture_whose_data_lags_its_idx_file_waits_for_the_frames(tmp_path):
+    from rpm_ros.nodes.ingest import MmwcasIngest
+    from rpm_ros.radar.capture_writer import CaptureWriter
+
+    rng = np.random.default_rng(5)
+    with CaptureWriter(tmp_path, PROFILE, n_chips=1, start_time=50.0) as writer:
+        for _ in range(3):
+            writer.write(rng.integers(-9, 9, (1, 12, 4, 64, 2)).astype(np.int16))
+    data = tmp_path / 'master_0000_data.bin'
+    whole = data.read_bytes()
+    data.write_bytes(whole[: len(whole) // 2])  # a copy in progress: 1.5 of the 3 frames idx lists
+    node = MmwcasIngest(
+        parameter_overrides=[
+            Parameter('capture_dir', value=str(tmp_path)),
+            Parameter('follow', value=True),
+            Parameter('radar', value='radar0'),
+        ]
+    )
+    sent = published(node.pub)
+    node._tick()
+    assert len(sent) == 1 and not any(k.startswith('dropped') for k in node.diag.counts)
+    data.write_bytes(whole)  # the copy completes
+    node._tick()
+    assert [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in sent] == pytest.approx(
+        [50.0, 50.1, 50.2]
+    )
+    node.destroy_node()

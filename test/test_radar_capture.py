@@ -236,3 +236,21 @@ def test_a_frame_read_in_c_equals_the_int16_samples_read_in_numpy(tmp_path, smal
         assert fast.flags.c_contiguous and fast.dtype == np.complex64
         np.testing.assert_array_equal(fast, complex_from_iq(cap.frame_iq(i)))
     np.testing.assert_array_equal(cap.frame(1), 2 * frame)
+
+
+def test_a_capture_missing_a_chips_files_is_refused_or_read_with_the_chips_present_when_allowed(
+    tmp_path, small_profile, capsys
+):
+    frames = _frames(small_profile, 4, 2)
+    _write(tmp_path, small_profile, frames, n_chips=4)
+    for f in tmp_path.glob('slave3_*'):
+        f.unlink()  # the last chip's copy never arrived
+    with pytest.raises(CaptureError, match='lists 4 devices .* 3 chip.*no slave3_\\*_data.bin'):
+        Capture(tmp_path)
+    cap = Capture(tmp_path, allow_missing_chips=True)
+    assert cap.chips == (0, 1, 2) and cap.num_rx == 12
+    np.testing.assert_array_equal(cap.frame_iq(1), frames[1][:, :, :12])
+    assert any('3 chip(s) present only' in p for p in cap.problems)
+    assert cli_main(['capture-info', str(tmp_path)]) == 0
+    problems = json.loads(capsys.readouterr().out)['problems']
+    assert any('no slave3_*_data.bin' in p for p in problems), problems

@@ -226,3 +226,25 @@ def test_a_capture_without_a_chirp_table_says_what_it_assumed(tmp_path):
         "no rlChirps chirp table; assumed TI's cascade order" in p
         for p in Capture(tmp_path).problems
     )
+
+
+def test_the_written_chirp_configuration_reads_as_the_papers_reference_parser_reads_studios(
+    tmp_path,
+):
+    """Check the rules of rpl-cmu/rpm's RadarParam: literal_eval of rxGain_dB, sums of others."""
+    from ast import literal_eval
+
+    written = ChirpProfile(rx_gain_db=30.0).write_mmwave_json(tmp_path / 'radar0.mmwave.json')
+    assert ChirpProfile.from_mmwave_json(written) == ChirpProfile(rx_gain_db=30.0)
+    doc = json.loads(written.read_text())
+    cfg = doc['mmWaveDevices'][0]['rfConfig']
+    profile, frame = cfg['rlProfiles'][0]['rlProfileCfg_t'], cfg['rlFrameCfg_t']
+    assert profile['rxGain_dB'] == '0x1E' and float(literal_eval(profile['rxGain_dB'])) == 30.0
+    numbers = (
+        'startFreqConst_GHz', 'freqSlopeConst_MHz_usec', 'digOutSampleRate',
+        'idleTimeConst_usec', 'adcStartTimeConst_usec', 'rampEndTime_usec',
+    )
+    for key in numbers:
+        assert isinstance(profile[key], (int, float)) and not isinstance(profile[key], bool), key
+    assert int(profile['numAdcSamples']) == 256 and int(frame['numLoops']) == 64
+    assert all(c['rlChirpCfg_t']['txEnable'].startswith('0x') for c in cfg['rlChirps'])

@@ -25,6 +25,8 @@ def run(args) -> int:
     profile = ChirpProfile.from_mmwave_json(args.config) if args.config else None
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')  # the same messages are listed under "problems"
-        capture = Capture(args.folder, profile=profile, start_time=args.start_time)
+        capture = Capture(  # a chip missing is reported under "problems", not refused
+            args.folder, profile=profile, start_time=args.start_time, allow_missing_chips=True
+        )
     print(json.dumps(capture.summary(), indent=2))
     return 0

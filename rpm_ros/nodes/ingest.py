@@ -103,10 +103,17 @@ class MmwcasIngest(Node):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter('always')
             start = self.p['start_time'] if self.p['start_time'] >= 0 else None
-            capture = Capture(self.folder, start_time=start)
+            capture = Capture(
+                self.folder,
+                start_time=start,
+                allow_missing_chips=self.p['allow_missing_chips'],
+                growing=self.p['follow'],  # a frame whose bytes are not all there yet waits
+            )
         if report:
             for problem in [*capture.problems, *(str(w.message) for w in caught)]:
-                self.get_logger().warning(f'{self.radar}: {problem}')
+                loud = 'chip(s) present only' in problem
+                log = self.get_logger().error if loud else self.get_logger().warning
+                log(f'{self.radar}: {problem}')
         return capture
 
     def _file_sizes(self) -> dict[str, int]:

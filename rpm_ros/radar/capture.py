@@ -15,6 +15,7 @@ I/Q form :meth:`Capture.frame_iq` has shape ``(loops, slots, rx, samples, 2)``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import json
 from pathlib import Path
 import re
 import warnings
@@ -78,7 +79,12 @@ class Capture:
     ``profile``: the chirp profile; by default the folder's ``*.mmwave.json``,
     else the paper's default (noted in :attr:`problems`). ``start_time`` [s]:
     the ROS time of the first frame; by default read from ``start_time.txt``
-    in the folder, else 0 (noted in :attr:`problems`).
+    in the folder, else 0 (noted in :attr:`problems`). A folder with fewer
+    chips' files than its ``*.mmwave.json`` lists devices is refused, unless
+    ``allow_missing_chips`` (then the chips present are read, and the missing
+    ones named in :attr:`problems`). ``growing``: the capture is still being
+    written or copied, so a data file behind its idx file (or an idx file behind
+    its data) is read up to the frames both hold, the rest to come.
     """
 
     def __init__(
@@ -86,8 +92,11 @@ class Capture:
         folder: str | Path,
         profile: ChirpProfile | None = None,
         start_time: float | None = None,
+        allow_missing_chips: bool = False,
+        growing: bool = False,
     ) -> None:
         self.folder = Path(folder)
+        self._growing = growing
         if not self.folder.is_dir():
             raise CaptureError(f'{self.folder}: capture folder not found')
         self.problems: list[str] = []
@@ -96,6 +105,7 @@ class Capture:
         )
         files = self._discover()
         self.chips = tuple(sorted(files))
+        self._check_all_chips(allow_missing_chips)
         self._segments = {
             chip: [
                 self._open_segment(chip, seq, paths) for seq, paths in sorted(files[chip].items())
@@ -261,6 +271,31 @@ class Capture:
             )
         return files
 
+    def _check_all_chips(self, allow_missing: bool) -> None:
+        """Refuse (or, allowed, note) chips the folder's ``*.mmwave.json`` lists without files."""
+        found = sorted(self.folder.glob('*.mmwave.json'))
+        if len(found) != 1:
+            return
+        try:
+            devices = json.loads(found[0].read_text()).get('mmWaveDevices')
+        except (OSError, ValueError, AttributeError):
+            return  # find_profile has read it already; nothing more to learn here
+        listed = len(devices) if isinstance(devices, list) else 0
+        if listed <= len(self.chips):
+            return
+        missing = [CHIP_NAMES[c] for c in range(len(self.chips), min(listed, len(CHIP_NAMES)))]
+        files = ', '.join(f'{m}_*_data.bin / _idx.bin' for m in missing)
+        text = (
+            f'{self.folder}: {found[0].name} lists {listed} devices but the folder holds files of '
+            f'{len(self.chips)} chip(s): no {files}'
+        )
+        if not allow_missing:
+            raise CaptureError(
+                text + '; copy the missing files, or map with the chips present only '
+                '(allow_missing_chips: true), which narrows the virtual array'
+            )
+        self.problems.append(text + f'; mapping with the {len(self.chips)} chip(s) present only')
+
     def _open_segment(self, chip: int, seq: int, paths: dict[str, Path]) -> _Segment:
         data_path, index = paths['data'], read_idx(paths['idx'])
         fb = self.profile.frame_bytes_per_chip
@@ -283,6 +318,9 @@ class Capture:
                 f'{data_path.name}, expected {int(off[0]) * fb} (frames stored back to back)'
             )
         complete, rest = divmod(size, fb)
+        if self._growing:  # frames still on their way: those both files hold, the rest to come
+            frames = min(complete, n_idx)
+            return _Segment(data_path, index, frames, truncated=frames < n_idx)
         if rest == 0 and complete == n_idx:
             if index.data_size != size:
                 raise CaptureError(
@@ -308,6 +346,10 @@ class Capture:
         for chip in self.chips[1:]:
             for k, (a, b) in enumerate(zip(master, self._segments[chip])):
                 if a.frames == b.frames:
+                    continue
+                if self._growing:  # the chips' copies arrive at their own pace
+                    for segs in self._segments.values():
+                        segs[k].frames = min(a.frames, b.frames)
                     continue
                 if not (a.truncated or b.truncated):
                     raise CaptureError(

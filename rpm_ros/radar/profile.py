@@ -235,9 +235,10 @@ class ChirpProfile:
         Return the mmWave Studio JSON layout holding this profile, for ``n_devices`` chips.
 
         With the chirp table of TI's cascade order (slot ``s`` fires TX id ``11 - s``; ``txEnable``
-        as hex strings, as mmWave Studio writes them).
+        and ``rxGain_dB`` as hex strings, as mmWave Studio writes them, the other fields numbers).
         """
         profile = {key: getattr(self, name) for name, key in _PROFILE_KEYS.items()}
+        profile['rxGain_dB'] = f'0x{int(round(self.rx_gain_db)):X}'  # a hex string, as Studio's
         frame = {key: getattr(self, name) for name, key in _FRAME_KEYS.items()}
 
         def chirps(device: int) -> list[dict]:
