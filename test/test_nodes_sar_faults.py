@@ -201,3 +201,62 @@ def test_the_sar_node_warms_its_kernel_up_before_it_subscribes_to_any_frame(monk
         o.startswith('subscribe radar0/adc_raw') for o in order[1:]
     )
     node.destroy_node()
+
+
+def test_radar_names_that_match_no_publisher_are_named_beside_the_topic_that_has_one():
+    import rclpy
+    from rpm_ros.nodes.sar import SarBackprojection
+    from sensor_msgs.msg import Image
+
+    node = SarBackprojection(
+        parameter_overrides=[
+            Parameter('radars', value=['front']),
+            Parameter('front.extrinsic_T', value=[0.0, 0.0, 0.0]),
+            Parameter('front.extrinsic_R', value=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]),
+            Parameter('sar.backend', value='eager'),
+        ]
+    )
+    bag = rclpy.create_node('bag_player')
+    bag.create_publisher(Image, '/radar0/adc_raw', 10)  # what the bag holds
+    said = []
+    logger = node.get_logger()
+    node.get_logger = lambda: type(
+        'L', (), {'warning': lambda self, m, **k: said.append(m), 'info': logger.info}
+    )()
+    deadline = time.monotonic() + 10
+    while not said and time.monotonic() < deadline:
+        time.sleep(0.1)
+        node._check_topics()
+    assert said and said[0].startswith('/front/adc_raw has no publisher while /radar0/adc_raw '
+                                       'has one'), said
+    bag.destroy_node()
+    node.destroy_node()
+
+
+def test_frames_stamped_in_another_clock_give_no_latency_but_say_why():
+    node = _sar_node({})
+    node._latency(time.time() - 0.3)  # stamped 0.3 s ago on this wall clock
+    assert 0.2 < node.diag.values['latency_s'] < 5.0
+    node._latency(1_600_000_000.0)  # a bag of 2020 replayed without its clock
+    assert 'latency_s' not in node.diag.values and node.diag.values['clock_mismatch_s'] > 1e8
+    node.destroy_node()
+
+
+def test_the_diagnostics_level_warns_while_drops_happen_and_is_ok_after_a_quiet_period(
+    monkeypatch,
+):
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rpm_ros.nodes import diagnostics
+
+    node = _sar_node({})
+    clock = [1000.0]
+    monkeypatch.setattr(diagnostics.time, 'monotonic', lambda: clock[0])
+    assert node.diag.level() == (DiagnosticStatus.OK, 'ok')
+    node.diag.drop('overload', 'a frame')
+    assert node.diag.level()[0] == DiagnosticStatus.WARN
+    clock[0] += diagnostics.QUIET_PERIOD + 1
+    level, message = node.diag.level()
+    assert level == DiagnosticStatus.OK and '1 dropped since start' in message
+    node.diag.drop('overload', 'another')
+    assert node.diag.level()[0] == DiagnosticStatus.WARN
+    node.destroy_node()

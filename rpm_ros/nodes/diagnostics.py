@@ -1,9 +1,19 @@
-"""A small diagnostics publisher: counters and latest latency per node on /diagnostics."""
+"""
+A small diagnostics publisher: counters and latest latency per node on /diagnostics.
+
+The level is WARN while inputs are being dropped and OK again once none has been for
+:data:`QUIET_PERIOD`; the counters keep every drop since start.
+"""
 
 from __future__ import annotations
 
+import time
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rpm_ros.nodes.qos import steady_clock
+
+
+QUIET_PERIOD = 10.0  # seconds without a drop after which the level is OK again [s]
 
 
 class Diagnostics:
@@ -20,6 +30,7 @@ class Diagnostics:
         # key -> callable returning the value at publish time, or None for none yet
         self.watched: dict = {}
         self.watched_many: list = []  # callables returning {key: value} at publish time
+        self.last_drop: float | None = None  # when the last input was dropped [s, steady]
         self.pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.timer = node.create_timer(period, self.publish, clock=steady_clock())
 
@@ -40,7 +51,18 @@ class Diagnostics:
     def drop(self, reason: str, message: str) -> None:
         """Count a dropped input and log why (throttled by rclpy's logger)."""
         self.count(f'dropped_{reason}')
+        self.last_drop = time.monotonic()
         self.node.get_logger().warning(f'dropped: {message}', throttle_duration_sec=2.0)
+
+    def level(self) -> tuple[bytes, str]:
+        """Return the status level and message: WARN while drops happen, OK after a quiet time."""
+        dropped = sum(v for k, v in self.counts.items() if k.startswith('dropped'))
+        if not dropped:
+            return DiagnosticStatus.OK, 'ok'
+        ago = time.monotonic() - self.last_drop
+        if ago < QUIET_PERIOD:
+            return DiagnosticStatus.WARN, f'{dropped} dropped, the last {ago:.0f} s ago'
+        return DiagnosticStatus.OK, f'ok ({dropped} dropped since start, none for {ago:.0f} s)'
 
     def summary(self) -> str:
         """One line of counters, for the log at shutdown."""
@@ -48,9 +70,7 @@ class Diagnostics:
 
     def publish(self) -> None:
         status = DiagnosticStatus(name=self.node.get_fully_qualified_name(), hardware_id='rpm_ros')
-        dropped = sum(v for k, v in self.counts.items() if k.startswith('dropped'))
-        status.level = DiagnosticStatus.WARN if dropped else DiagnosticStatus.OK
-        status.message = f'{dropped} dropped' if dropped else 'ok'
+        status.level, status.message = self.level()
         for key, read in self.watched.items():
             value = read()
             if value is not None:

@@ -64,6 +64,8 @@ import torch
 
 
 UPDATE_TOPIC = 'sar_update'
+TOPIC_CHECK_PERIOD = 5.0  # how often radars without raw frames are looked for [s]
+CLOCK_MISMATCH = 60.0  # a frame stamped further than this from the node's clock: another clock [s]
 
 
 class SarBackprojection(Node):
@@ -97,6 +99,10 @@ class SarBackprojection(Node):
             )
             qos.radar_subscription(self, r, PointCloud2, POSES_TOPIC, self._on_poses, qos.UPDATES)
         self.create_timer(1.0, self._expire, callback_group=Serial(), clock=steady_clock())
+        self.heard: set[str] = set()  # radars whose raw frames have arrived
+        self.create_timer(
+            TOPIC_CHECK_PERIOD, self._check_topics, callback_group=Serial(), clock=steady_clock()
+        )
         self.work_group = Serial()
         self.map_lock = threading.Lock()  # the workers write the SAR map, the image timer reads it
         if not 1 <= self.p['projectors'] <= 8:
@@ -201,6 +207,7 @@ class SarBackprojection(Node):
             w.notify()
 
     def _on_frame(self, radar: str, msg: Image | InProcessFrame) -> None:
+        self.heard.add(radar)
         self._store(self.frames[radar], radar, stamp_key(msg.header.stamp), msg)
 
     def take_frames_in_process(self, radar: str):
@@ -251,6 +258,41 @@ class SarBackprojection(Node):
             self.p['queue_seconds'],
             (s.profile for s in self.setups.values()),
             len(self.radar_names),
+        )
+
+    def _check_topics(self) -> None:
+        """
+        Warn about each radar whose ``adc_raw`` has no publisher while another one has.
+
+        Radar names that match nothing (``radars: [front]`` against a bag of ``/radar0/adc_raw``)
+        would otherwise only show as nothing mapped.
+        """
+        silent = [
+            sub.topic_name
+            for r, sub in self.frame_subs.items()
+            if r not in self.heard and self.count_publishers(sub.topic_name) == 0
+        ]
+        if not silent:
+            return
+        mine = {sub.topic_name for sub in self.frame_subs.values()}
+        others = sorted(
+            name
+            for name, types in self.get_topic_names_and_types()
+            if name.rsplit('/', 1)[-1] == ADC_TOPIC
+            and name not in mine
+            and self.count_publishers(name) > 0
+        )
+        elsewhere = (
+            f' while {", ".join(others)} {"has" if len(others) == 1 else "have"} one: do the '
+            f"parameter file's radars ({', '.join(self.radar_names)}) name the radars of the "
+            'bag or the ingest nodes (and their namespace)?'
+            if others
+            else ' (nothing publishes raw frames yet: is the ingest or the bag running?)'
+        )
+        self.get_logger().warning(
+            f'{", ".join(silent)} {"has" if len(silent) == 1 else "have"} no publisher'
+            + elsewhere,
+            throttle_duration_sec=15.0,
         )
 
     def _expire(self) -> None:
@@ -445,9 +487,33 @@ class SarBackprojection(Node):
             busy = self.busy.since_last()
         self.stages.add('busy', busy)  # the node's busy time for this frame
         self._check_rate(busy)
-        self.diag.set(
-            'latency_s',
-            self.get_clock().now().nanoseconds * 1e-9 - from_time(frame_msg.header.stamp),
+        self._latency(from_time(frame_msg.header.stamp))
+
+    def _latency(self, stamp: float) -> None:
+        """
+        Publish ``latency_s``, the node's clock now less the frame's stamp [s], where it is one.
+
+        A stamp more than :data:`CLOCK_MISMATCH` [s] away is another clock's (a bag replayed
+        without sim time): no latency then, but ``clock_mismatch_s`` and a warning saying so.
+        """
+        use_sim_time = self.get_parameter('use_sim_time').value
+        latency = self.get_clock().now().nanoseconds * 1e-9 - stamp
+        if abs(latency) <= CLOCK_MISMATCH:
+            self.diag.set('latency_s', latency)
+            self.diag.values.pop('clock_mismatch_s', None)
+            return
+        self.diag.values.pop('latency_s', None)
+        self.diag.set('clock_mismatch_s', latency)
+        self.get_logger().warning(
+            f"frame stamps are {latency:.0f} s from this node's "
+            f'{"sim" if use_sim_time else "wall"} clock: '
+            + (
+                'a bag replayed without its clock? start the nodes with use_sim_time '
+                '(rpm-ros run --use-sim-time) and play it with --clock'
+                if not use_sim_time
+                else 'is /clock the clock the frames were stamped with?'
+            ),
+            throttle_duration_sec=30.0,
         )
 
     def _check_rate(self, seconds: float) -> None:
