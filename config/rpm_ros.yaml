@@ -9,6 +9,7 @@
     - radar0
     - radar1
     odometry_topic: /Odometry
+    autostart: true
     radar0:
       extrinsic_T:
       - 0.0
@@ -53,6 +54,7 @@
     poll_period: 0.02
     calibration: ''
     time_offset: 0.0
+    allow_missing_chips: false
     start_time: -1.0
     buffer_seconds: 30.0
     odometry_timeout: 10.0

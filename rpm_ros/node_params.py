@@ -109,7 +109,7 @@ def parameter_document(radars: tuple[str, ...] = ('radar0', 'radar1')) -> dict:
     """Return the complete parameter file for all rpm_ros nodes, with every default."""
     from rpm_ros.config import MapperConfig
 
-    params = {'radars': list(radars), 'odometry_topic': '/Odometry'}
+    params = {'radars': list(radars), 'odometry_topic': '/Odometry', 'autostart': True}
     for r, side in zip(radars, (1.0, -1.0)):
         params[r] = {
             'extrinsic_T': [0.0, 0.12 * side, 0.0],

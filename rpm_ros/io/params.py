@@ -28,7 +28,11 @@ from rpm_ros.io.files import read_yaml
 from rpm_ros.poses.chirp_poses import extrinsic_matrix
 
 
-_TOP_KEYS = {'radars', 'odometry_topic', 'use_sim_time'} | set(SECTIONS) | node_params.ALL
+_TOP_KEYS = (
+    {'radars', 'odometry_topic', 'use_sim_time', 'start_type_description_service', 'autostart'}
+    | set(SECTIONS)
+    | node_params.ALL
+)
 _RADAR_KEYS = {'extrinsic_T', 'extrinsic_R', 'frame_id', 'capture', 'calibration'}
 
 

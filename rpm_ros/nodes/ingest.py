@@ -21,12 +21,12 @@ import time
 import warnings
 
 import numpy as np
-from rclpy.node import Node
 from rpm_ros import node_params as node_keys
 from rpm_ros.errors import RpmError
 from rpm_ros.io.radar_frames import ADC_TOPIC, chirp_config_json, CONFIG_TOPIC, INFO_TOPIC
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
+from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.messages import image_from_frame, InProcessFrame, to_time
 from rpm_ros.nodes.parameters import _descriptor, declare_shared, declare_table
 from rpm_ros.nodes.qos import steady_clock
@@ -44,7 +44,7 @@ FRAME_INFO_TOPIC = INFO_TOPIC
 MAX_SLEEP = 0.1  # a replay's longest sleep between looks at the clock [s]
 
 
-class MmwcasIngest(Node):
+class MmwcasIngest(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('mmwcas_ingest', **kwargs)
         self.p = declare_table(self, node_keys.INGEST)
@@ -81,17 +81,29 @@ class MmwcasIngest(Node):
         )
         self.capture = self._open(report=True)
         self.files_seen = self._file_sizes()
-        self.config_pub.publish(
-            String(data=chirp_config_json(self.capture.profile, self.capture.chips))
-        )
         self.next = self._first_index()
         self.t_clock0 = None
         self.paced_from = None  # (steady s, clock s) at the last frame: the clock's pace since
-        self.timer = self.create_timer(self.p['poll_period'], self._tick, clock=steady_clock())
+        self.timer = None
+        self.while_active(self._start_publishing)
         self.get_logger().info(
             f'{self.radar}: {len(self.capture)} frames in {self.folder} '
             f'({"following" if self.p["follow"] else "replay x" + str(self.p["rate"])})'
         )
+        self.autostart()
+
+    def _start_publishing(self):
+        """Publish the chirp configuration (latched) and start the frames' timer; return it."""
+        self.config_pub.publish(
+            String(data=chirp_config_json(self.capture.profile, self.capture.chips))
+        )
+        self.t_clock0, self.paced_from = None, None  # a replay's pace starts again
+        self.timer = self.create_timer(self.p['poll_period'], self._tick, clock=steady_clock())
+        return self.timer
+
+    def cleanup(self) -> None:
+        """Start the replay again from its first frame at the next activation."""
+        self.next = self._first_index()
 
     def _open(self, report: bool = False) -> Capture:
         """

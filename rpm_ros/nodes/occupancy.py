@@ -32,20 +32,19 @@ import array
 from collections import deque, OrderedDict
 from dataclasses import replace
 from pathlib import Path
-import sys
 import threading
 import time
 
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
-from rclpy.node import Node
 from rpm_ros import node_params as node_keys
 from rpm_ros.errors import ConfigError, MessageError, RpmError
 from rpm_ros.io import map_files
 from rpm_ros.io.radar_frames import CONFIG_TOPIC, parse_chirp_config
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
+from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.messages import (
     from_time,
     occupancy_grid,
@@ -84,7 +83,7 @@ class NothingMapped(RpmError):
     """A save asked for before any update reached the map: the folder is left as it is."""
 
 
-class OccupancyMapper(Node):
+class OccupancyMapper(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('occupancy_mapper', **kwargs)
         self.p, radars, _, self.config = declare_node(
@@ -112,12 +111,6 @@ class OccupancyMapper(Node):
         self.slots: dict[str, int] = {}
         self.profiles: dict = {}
         self.radar_names = radars
-        for r in radars:
-            qos.radar_subscription(self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED)
-            qos.radar_subscription(self, r, PointCloud2, POSES_TOPIC, self._on_poses, qos.UPDATES)
-            qos.radar_subscription(
-                self, r, PointCloud2, UPDATE_TOPIC, self._on_update, qos.UPDATES
-            )
         self.map_lock = (
             threading.RLock()
         )  # the worker applies updates; publishing, saving and resetting read them
@@ -134,19 +127,13 @@ class OccupancyMapper(Node):
         self.sar_part = True  # mapper.sar holds M and Mn (False: resumed without them)
         if self.p['resume_from']:
             self._resume(self.p['resume_from'])
-        self.publish_timer = self.create_timer(
-            self.p['publish_period'], self._publish, callback_group=group, clock=steady_clock()
-        )
+        self.publish_timer = None
         if self.p['autosave_period'] < 0:
             raise ConfigError(
                 'autosave_period must be 0 (never) or positive [s], found '
                 f"{self.p['autosave_period']}"
             )
-        if self.p['autosave_period'] > 0:
-            self.create_timer(
-                self.p['autosave_period'], self.autosave, callback_group=group,
-                clock=steady_clock(),
-            )
+        self.while_active(lambda: self._subscribe(group))
         on_runtime_change(self, self._set_runtime)
         self.get_logger().info(
             f'occupancy for radars {radars}; map in frame '
@@ -159,6 +146,48 @@ class OccupancyMapper(Node):
                 else ', no autosave'
             )
         )
+        self.autostart()
+
+    def _subscribe(self, group) -> list:
+        """Return an active node's subscriptions and its publishing and autosave timers."""
+        made = []
+        for r in self.radar_names:
+            made.append(
+                qos.radar_subscription(self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED)
+            )
+            made.append(
+                qos.radar_subscription(
+                    self, r, PointCloud2, POSES_TOPIC, self._on_poses, qos.UPDATES
+                )
+            )
+            made.append(
+                qos.radar_subscription(
+                    self, r, PointCloud2, UPDATE_TOPIC, self._on_update, qos.UPDATES
+                )
+            )
+        self.publish_timer = self.create_timer(
+            self.p['publish_period'], self._publish, callback_group=group, clock=steady_clock()
+        )
+        made.append(self.publish_timer)
+        if self.p['autosave_period'] > 0:
+            made.append(
+                self.create_timer(
+                    self.p['autosave_period'], self.autosave, callback_group=group,
+                    clock=steady_clock(),
+                )
+            )
+        return made
+
+    def cleanup(self) -> None:
+        """Forget the map (what was saved stays on disk) and the updates waiting."""
+        with self.lock:
+            self.work.clear()
+        with self.map_lock:
+            self.mapper.reset()
+            self.copy.clear()
+            self.last_stamps.clear()
+            self.resumed_stamps.clear()
+        self.changed = True
 
     def _set_runtime(self, name: str, value) -> None:
         """Apply a runtime parameter (:data:`RUNTIME`) that ``ros2 param set`` changed."""
@@ -171,7 +200,8 @@ class OccupancyMapper(Node):
         elif name == 'publish_period':
             if value <= 0:
                 raise ConfigError(f'publish_period must be positive [s], found {value}')
-            self.publish_timer.timer_period_ns = int(value * 1e9)
+            if self.publish_timer is not None:  # inactive: the next activation takes it
+                self.publish_timer.timer_period_ns = int(value * 1e9)
         elif name in ('save_dir', 'save_on_shutdown'):
             pass
         else:
@@ -477,11 +507,11 @@ class OccupancyMapper(Node):
         response.success, response.message = True, 'map cleared'
         return response
 
-    def shutdown(self) -> None:
+    def stop(self) -> None:
         """
         Apply the queued updates, flush and save if configured.
 
-        Called once on Ctrl-C or SIGTERM.
+        Called once: on Ctrl-C, SIGTERM or the shutdown transition.
         """
         self.worker.stop()
         while (item := self._take()) is not None:
@@ -501,10 +531,7 @@ class OccupancyMapper(Node):
                 f"{self.config.occupancy.sigma_a:g}; docs/evaluation.md, 'sigma_a from the data')"
             )
         for line in said:
-            if self.context.ok():
-                self.get_logger().info(line)
-            else:  # after Ctrl-C the context is gone and /rosout with it: the log would fail
-                print(f'[{self.get_fully_qualified_name()}] {line}', file=sys.stderr)
+            self.say(line)
 
 
 def mid_pose(poses: np.ndarray, slots: int) -> np.ndarray:

@@ -31,7 +31,7 @@ SHARED = {
     ),
     'odometry_topic': ('/Odometry', 'odometry topic (nav_msgs/Odometry, FAST-LIO frames)'),
 }
-KNOWN_NODE_KEYS: set[str] = {'use_sim_time', 'start_type_description_service'}
+KNOWN_NODE_KEYS: set[str] = {'use_sim_time', 'start_type_description_service', 'autostart'}
 FIXED = (
     'fixed once the node runs (the map and its buffers were built with it): '
     'restart the node to change it'

@@ -29,13 +29,13 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
 from rpm_ros import node_params as node_keys
 from rpm_ros.errors import PoseError, RpmError
 from rpm_ros.io.radar_frames import CONFIG_TOPIC, parse_chirp_config
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.ingest import FRAME_INFO_TOPIC
+from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.messages import from_time, poses_to_msg
 from rpm_ros.nodes.parameters import declare_node, declare_radar
 from rpm_ros.poses.chirp_poses import chirp_radar_poses
@@ -48,7 +48,7 @@ from std_msgs.msg import Header, String
 POSES_TOPIC = 'chirp_poses'
 
 
-class PoseInterpolator(Node):
+class PoseInterpolator(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('pose_interpolator', **kwargs)
         self.p, radars, odom_topic, config = declare_node(self, node_keys.POSE, ('pose',))
@@ -70,22 +70,47 @@ class PoseInterpolator(Node):
             for r in radars
         }
         self.odom_topic = odom_topic
-        self.create_subscription(
-            Odometry,
-            odom_topic,
-            self._on_odom,
-            qos.ODOMETRY_BEST_EFFORT if self.p['odometry_best_effort'] else qos.ODOMETRY,
-            callback_group=Serial(),
-            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._odom_incompatible),
-        )
+        self.radar_names = radars
         self.config_topics = {}  # each radar's resolved chirp_config topic, for the log
-        for r in radars:
-            self.config_topics[r] = qos.radar_subscription(
-                self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED
-            ).topic_name
-            qos.radar_subscription(self, r, Header, FRAME_INFO_TOPIC, self._on_frame, qos.UPDATES)
-        self.create_timer(1.0, self._expire, callback_group=Serial(), clock=qos.steady_clock())
+        self.while_active(self._subscribe)
         self.get_logger().info(f'interpolating {odom_topic} for radars {radars}')
+        self.autostart()
+
+    def _subscribe(self) -> list:
+        """Return the subscriptions and timer of an active node (odometry, frames, timeouts)."""
+        made = [
+            self.create_subscription(
+                Odometry,
+                self.odom_topic,
+                self._on_odom,
+                qos.ODOMETRY_BEST_EFFORT if self.p['odometry_best_effort'] else qos.ODOMETRY,
+                callback_group=Serial(),
+                event_callbacks=SubscriptionEventCallbacks(
+                    incompatible_qos=self._odom_incompatible
+                ),
+            )
+        ]
+        for r in self.radar_names:
+            made.append(
+                qos.radar_subscription(self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED)
+            )
+            self.config_topics[r] = made[-1].topic_name
+            made.append(
+                qos.radar_subscription(
+                    self, r, Header, FRAME_INFO_TOPIC, self._on_frame, qos.UPDATES
+                )
+            )
+        made.append(
+            self.create_timer(1.0, self._expire, callback_group=Serial(), clock=qos.steady_clock())
+        )
+        return made
+
+    def cleanup(self) -> None:
+        """Forget the odometry and the frames waiting for it."""
+        with self.lock:
+            self.odom.clear()
+            self.pending.clear()
+            self.last_frame.clear()
 
     def _on_config(self, radar: str, msg: String) -> None:
         try:
@@ -200,7 +225,7 @@ class PoseInterpolator(Node):
                     self.diag.drop(
                         'no_config',
                         f'{item[1]} frame {item[0]:.3f} s: no chirp configuration arrived on '
-                        f'{self.config_topics[item[1]]} within {self.p["odometry_timeout"]:g} s '
+                        f'{self.config_topics.get(item[1], item[1] + "/" + CONFIG_TOPIC)} within {self.p["odometry_timeout"]:g} s '
                         '(the ingest publishes it, latched; a bag must hold it)',
                     )
                     continue

@@ -131,6 +131,31 @@ class GraphProbe:
         self.spin_until(future.done, timeout)
         return future.result()
 
+    def change_state(self, node: str, transition: str, timeout: float = 60.0) -> bool:
+        """Ask ``node``'s ``~/change_state`` for ``transition`` (configure, activate ...)."""
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+
+        client = self.node.create_client(ChangeState, f'{node}/change_state')
+        assert client.wait_for_service(timeout_sec=timeout), f'no service {node}/change_state'
+        request = ChangeState.Request()
+        request.transition.id = getattr(Transition, f'TRANSITION_{transition.upper()}')
+        future = client.call_async(request)
+        self.spin_until(future.done, timeout)
+        self.node.destroy_client(client)
+        return bool(future.result() and future.result().success)
+
+    def lifecycle_state(self, node: str, timeout: float = 60.0) -> str:
+        """Return ``node``'s lifecycle state by ``~/get_state``: unconfigured, active ...."""
+        from lifecycle_msgs.srv import GetState
+
+        client = self.node.create_client(GetState, f'{node}/get_state')
+        assert client.wait_for_service(timeout_sec=timeout), f'no service {node}/get_state'
+        future = client.call_async(GetState.Request())
+        self.spin_until(future.done, timeout)
+        self.node.destroy_client(client)
+        return future.result().current_state.label
+
     def late_join_map(self, timeout: float = 30.0):
         from nav_msgs.msg import OccupancyGrid
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy

@@ -22,14 +22,12 @@ from __future__ import annotations
 import array
 from collections import OrderedDict
 from pathlib import Path
-import sys
 import threading
 import time
 import warnings
 
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
-from rclpy.node import Node
 from rpm_ros import node_params as node_keys
 from rpm_ros.config import REAL_TIME_SAR
 from rpm_ros.errors import ConfigError, RpmError
@@ -42,6 +40,7 @@ from rpm_ros.io.radar_frames import (
 )
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
+from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.messages import (
     from_time,
     InProcessFrame,
@@ -68,7 +67,7 @@ TOPIC_CHECK_PERIOD = 5.0  # how often radars without raw frames are looked for [
 CLOCK_MISMATCH = 60.0  # a frame stamped further than this from the node's clock: another clock [s]
 
 
-class SarBackprojection(Node):
+class SarBackprojection(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('sar_backprojection', **kwargs)
         self.p, radars, _, self.config = declare_node(
@@ -92,17 +91,9 @@ class SarBackprojection(Node):
             for r in radars
         }
         self.frame_subs = {}
-        for r in radars:
-            qos.radar_subscription(self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED)
-            self.frame_subs[r] = qos.radar_subscription(
-                self, r, Image, ADC_TOPIC, self._on_frame, qos.RAW_FRAMES
-            )
-            qos.radar_subscription(self, r, PointCloud2, POSES_TOPIC, self._on_poses, qos.UPDATES)
-        self.create_timer(1.0, self._expire, callback_group=Serial(), clock=steady_clock())
+        self.in_process: set[str] = set()  # radars whose raw frames come in process, not by DDS
         self.heard: set[str] = set()  # radars whose raw frames have arrived
-        self.create_timer(
-            TOPIC_CHECK_PERIOD, self._check_topics, callback_group=Serial(), clock=steady_clock()
-        )
+        self.while_active(self._subscribe)
         self.work_group = Serial()
         self.map_lock = threading.Lock()  # the workers write the SAR map, the image timer reads it
         if not 1 <= self.p['projectors'] <= 8:
@@ -125,7 +116,11 @@ class SarBackprojection(Node):
         )
         self.image_pub = self.create_publisher(Image, 'sar_image', qos.LATCHED)
         self.image_timer = None
-        self._image_every(self.p['image_period'])
+        if self.p['image_period'] < 0:
+            raise ConfigError(
+                f"image_period must be 0 (never) or positive [s], found {self.p['image_period']}"
+            )
+        self.while_active(lambda: self._image_every(self.p['image_period']))
         on_runtime_change(self, self._set_runtime)
         sar = self.config.sar
         chosen = (
@@ -144,18 +139,63 @@ class SarBackprojection(Node):
             f'back-projecting radars {radars} on {sar.device} with sar.backend {sar.backend}'
             + chosen
         )
+        self.autostart()
 
-    def _image_every(self, period: float) -> None:
-        """Publish ``sar_image`` every ``period`` [s]; 0: never."""
+    def _subscribe(self) -> list:
+        """Return an active node's subscriptions and timers (its chirp configuration, frames)."""
+        made = []
+        for r in self.radar_names:
+            made.append(
+                qos.radar_subscription(self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED)
+            )
+            if r not in self.in_process:
+                self.frame_subs[r] = qos.radar_subscription(
+                    self, r, Image, ADC_TOPIC, self._on_frame, qos.RAW_FRAMES
+                )
+                made.append(self.frame_subs[r])
+            made.append(
+                qos.radar_subscription(
+                    self, r, PointCloud2, POSES_TOPIC, self._on_poses, qos.UPDATES
+                )
+            )
+        made.append(
+            self.create_timer(1.0, self._expire, callback_group=Serial(), clock=steady_clock())
+        )
+        made.append(
+            self.create_timer(
+                TOPIC_CHECK_PERIOD, self._check_topics, callback_group=Serial(),
+                clock=steady_clock(),
+            )
+        )
+        return made
+
+    def cleanup(self) -> None:
+        """Forget the SAR map and every frame waiting (the map is rebuilt on configuration)."""
+        with self.lock, self.map_lock:
+            self.mapper = None
+            self.setups.clear()
+            self.work.clear()
+            for table in (*self.frames.values(), *self.poses.values()):
+                table.clear()
+            self.last_stamps.clear()
+            self.resumed_stamps.clear()
+
+    def _image_every(self, period: float) -> list:
+        """
+        Publish ``sar_image`` every ``period`` [s] (0: never) while active; return the timer.
+
+        As a list: none where the period is 0 or the node is not active.
+        """
         if period < 0:
             raise ConfigError(f'image_period must be 0 (never) or positive [s], found {period}')
         if self.image_timer is not None:
             self.destroy_timer(self.image_timer)
             self.image_timer = None
-        if period > 0:
+        if period > 0 and self.lifecycle_state in ('activating', 'active'):
             self.image_timer = self.create_timer(
                 period, self._publish_image, callback_group=self.work_group, clock=steady_clock()
             )
+        return [self.image_timer] if self.image_timer is not None else []
 
     def _set_runtime(self, name: str, value) -> None:
         """
@@ -221,6 +261,7 @@ class SarBackprojection(Node):
         instead (:func:`link_in_process`), with an :class:`InProcessFrame` (the Image's header and
         int16 samples, no message built).
         """
+        self.in_process.add(radar)
         self.destroy_subscription(self.frame_subs.pop(radar))
         return lambda msg: self._on_frame(radar, msg)
 
@@ -350,19 +391,15 @@ class SarBackprojection(Node):
                 self.busy.end()
         return True
 
-    def shutdown(self) -> None:
+    def stop(self) -> None:
         """
-        Let the frame in progress finish (Ctrl-C, SIGTERM).
+        Let the frame in progress finish (Ctrl-C, SIGTERM, the shutdown transition).
 
         Save the state where ``state_dir`` is set.
         """
         self.stop_workers()
         if self.p['state_dir'] and self.mapper is not None:
-            line = f'state saved to {self.save_state()}'
-            if self.context.ok():
-                self.get_logger().info(line)
-            else:
-                print(f'[{self.get_fully_qualified_name()}] {line}', file=sys.stderr)
+            self.say(f'state saved to {self.save_state()}')
 
     def stop_workers(self) -> None:
         """Let the frames in progress finish, then end the projectors' threads."""
