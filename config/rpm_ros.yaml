@@ -59,7 +59,7 @@
     buffer_seconds: 30.0
     odometry_timeout: 10.0
     odometry_best_effort: false
-    queue_seconds: 2.0
+    queue_seconds: 4.0
     projectors: 2
     image_period: 1.0
     match_timeout: 10.0

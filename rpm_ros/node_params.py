@@ -51,9 +51,10 @@ STATE = {
 }
 SAR = {
     'queue_seconds': (
-        2.0,
-        "frames waiting for back-projection, in seconds of the radars' frames; beyond this the "
-        'oldest whole frames are dropped [s]',
+        4.0,
+        "frames waiting for back-projection, in seconds of the radars' frames (12.6 MB a frame at "
+        '64 loops, taken only while frames wait); beyond this the oldest whole frames are dropped '
+        '[s]',
     ),
     'projectors': (
         2,

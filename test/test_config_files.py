@@ -121,6 +121,25 @@ def test_rviz_config_subscribes_to_the_topics_the_nodes_publish_with_their_qos()
         assert topics[latched]['Durability Policy'] == 'Transient Local'
         assert topics[latched]['Reliability Policy'] == 'Reliable'
     assert displays['rviz_default_plugins/Map']['Update Topic']['Value'] == '/map_updates'
+    # each display of the type its topic carries: the chirp poses are a PointCloud2 (x, y, z)
+    shown = {
+        d['Topic']['Value']: d['Class'].split('/')[-1]
+        for d in config['Visualization Manager']['Displays']
+        if 'Topic' in d
+    }
+    assert shown == {
+        '/map': 'Map',
+        '/Odometry': 'Odometry',
+        '/sar_image': 'Image',
+        f'/radar0/{pose.POSES_TOPIC}': 'PointCloud2',
+        f'/radar1/{pose.POSES_TOPIC}': 'PointCloud2',
+    }
+    import numpy as np
+    from rpm_ros.nodes.messages import poses_to_msg, to_time
+
+    cloud = poses_to_msg(np.broadcast_to(np.eye(4), (2, 4, 4)), to_time(1.0), 'camera_init')
+    assert type(cloud).__name__ == 'PointCloud2'
+    assert [f.name for f in cloud.fields][:3] == ['x', 'y', 'z']  # what the XYZ transformer reads
     assert (
         config['Visualization Manager']['Global Options']['Fixed Frame'] == 'camera_init'
     )  # FAST-LIO's

@@ -85,3 +85,38 @@ def test_nodes_start_active_by_default_and_wait_unconfigured_without_autostart()
             waiting.destroy_node()
     finally:
         rclpy.shutdown()
+
+
+
+@pytest.mark.slow
+def test_run_starts_a_process_per_node_as_the_launch_file_does_and_stops_them_all(
+    corridor_run, tmp_path
+):
+    import subprocess
+
+    graph = start(
+        [str(BIN / 'rpm-ros'), 'run', '--params', str(corridor_run / 'sim' / 'params.yaml'),
+         '--one-process', 'false', '--log-level', 'debug', '--namespace', 'robot1',
+         '--ros-args', '-p', 'sar.backend:=eager', '-p', 'sar.compile:=false',
+         '-p', f'save_dir:={tmp_path}'],
+        tmp_path / 'graph.log',
+        tmp_path,
+    )
+    probe = GraphProbe()
+    try:
+        wanted = {
+            ('mmwcas_ingest', '/robot1/radar0'), ('mmwcas_ingest', '/robot1/radar1'),
+            ('pose_interpolator', '/robot1'), ('sar_backprojection', '/robot1'),
+            ('occupancy_mapper', '/robot1'),
+        }
+        assert probe.spin_until(
+            lambda: wanted <= set(probe.node.get_node_names_and_namespaces()), 120
+        ), (tmp_path / 'graph.log').read_text()[-3000:]
+        children = subprocess.run(
+            ['pgrep', '-P', str(graph.pid)], capture_output=True, text=True
+        ).stdout.split()
+        assert len(children) == 5  # one process per node
+    finally:
+        probe.close()
+        assert stop(graph, signal.SIGINT) == 0
+    assert 'DEBUG' in (tmp_path / 'graph.log').read_text()

@@ -1,7 +1,9 @@
 """
-``rpm-ros run --params FILE``: the four nodes in one process.
+``rpm-ros run --params FILE``: the four nodes, as ``launch/rpm_ros.launch.py`` starts them.
 
-(SingleThreadedExecutor; the work runs in worker threads).
+In one process by default (SingleThreadedExecutor; the work runs in worker threads), or one
+process per node (``--one-process false``), with the launch file's arguments, where ROS has no
+launch (pip).
 """
 
 from __future__ import annotations
@@ -33,6 +35,19 @@ def register(sub) -> None:
         help='namespace of the nodes (each ingest node in NAMESPACE/<radar>), as launched',
     )
     p.add_argument(
+        '--log-level',
+        default='info',
+        choices=('debug', 'info', 'warn', 'error', 'fatal'),
+        help="the nodes' log level (launch: log_level)",
+    )
+    p.add_argument(
+        '--one-process',
+        default='true',
+        choices=('true', 'false'),
+        help='the nodes in one process, raw frames handed over without DDS (launch: '
+        'one_process); false: a process per node',
+    )
+    p.add_argument(
         '--ros-args',
         dest='ros_args',
         nargs=argparse.REMAINDER,
@@ -44,14 +59,46 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from rpm_ros.io.params import load_params
-    from rpm_ros.nodes.graph import run_graph
 
     params = Path(args.params).resolve()
     load_params(params)  # a missing or unreadable file is one line and exit 2, before ROS reads it
+    if args.one_process == 'false':
+        return _processes(args, params)
+    from rpm_ros.nodes.graph import run_graph
+
     return run_graph(
         params,
         ingest=not args.no_ingest,
         use_sim_time=args.use_sim_time,
-        ros_args=list(args.ros_args),
+        ros_args=['--log-level', args.log_level, *args.ros_args],
         namespace=args.namespace,
     )
+
+
+def _processes(args, params: Path) -> int:
+    """Start a process per node as the launch file would, wait for them; their worst exit code."""
+    import signal
+    import subprocess
+    import sys
+
+    from rpm_ros.io.launch_plan import command_line, node_specs
+
+    specs = node_specs(
+        params, args.namespace, args.log_level, ingest=not args.no_ingest,
+        use_sim_time=args.use_sim_time, one_process=False,
+    )
+    procs = [
+        subprocess.Popen(command_line(spec, Path(sys.executable).parent, args.ros_args))
+        for spec in specs
+    ]
+    signal.signal(signal.SIGTERM, lambda *_: [p.send_signal(signal.SIGTERM) for p in procs])
+    try:
+        codes = [p.wait() for p in procs]
+    except KeyboardInterrupt:  # Ctrl-C reached every node of the process group too
+        codes = [p.wait() for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+                p.wait()
+    return max((abs(c) for c in codes), default=0)

@@ -138,8 +138,31 @@ def play(
                 for k in range(1, 21):
                     time.sleep(0.1 / rate)
                     clock_pub.publish(Clock(clock=to_time(t + 0.1 * k)))
+            _wait_acknowledged(pubs, log)
             return sent
     finally:
         if own:
             node.destroy_node()
             rclpy.shutdown()
+
+
+def _wait_acknowledged(pubs: dict, log=None, seconds: float = 30.0) -> None:
+    """
+    Wait until every reliable subscriber has acknowledged every message (``seconds`` at most).
+
+    A player that exits with a large message still in flight (a raw frame's last fragments)
+    would lose it; a topic still unacknowledged then is named.
+    """
+    import sys
+
+    from rclpy.duration import Duration
+
+    deadline = time.monotonic() + seconds
+    for topic, pub in pubs.items():
+        left = max(deadline - time.monotonic(), 0.0)
+        if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+            print(
+                f'rpm-ros play: {topic}: not every subscriber acknowledged the last messages '
+                f'within {seconds:g} s',
+                file=log or sys.stderr,
+            )

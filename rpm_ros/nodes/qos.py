@@ -3,12 +3,12 @@
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 
-# a second of frames at 10 Hz: a KEEP_LAST history overwrites what its reader has not taken yet,
-# reliable or not, so a SAR node whose executor is held up that long (a save, a busy core) loses
-# none; the memory (up to 12.6 MB a frame) is taken only while frames wait
+# two seconds of frames at 10 Hz: a KEEP_LAST history overwrites what its reader has not taken
+# yet, reliable or not, so a SAR node whose executor is held up that long (a save, a busy core, a
+# start-up) loses none; the memory (up to 12.6 MB a frame) is taken only while frames wait
 RAW_FRAMES = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    depth=20,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )

@@ -523,6 +523,10 @@ class SarBackprojection(ManagedNode):
         with self.lock:
             busy = self.busy.since_last()
         self.stages.add('busy', busy)  # the node's busy time for this frame
+        self.get_logger().debug(
+            f'{radar} frame {frame_msg.header.stamp.sec}.{frame_msg.header.stamp.nanosec:09d}: '
+            f'{time.monotonic() - start:.3f} s, busy {busy:.3f} s, {len(self.work)} waiting'
+        )
         self._check_rate(busy)
         self._latency(from_time(frame_msg.header.stamp))
 
