@@ -296,3 +296,58 @@ def test_one_process_in_a_namespace_keeps_each_radars_ingest_in_its_own(run):
     finally:
         probe.close()
         stop(graph, signal.SIGINT)
+
+
+def test_a_graph_killed_mid_replay_resumes_from_its_autosave_to_the_offline_map(run):
+    """kill -9 (a crash, a dead battery): the autosave is what is left, and all that is needed."""
+    first, second = run / 'crashed', run / 'resumed'
+    probe = GraphProbe()
+    graph = player = None
+
+    def graph_with(*params: str, log: str):
+        args = [str(BIN / 'rpm-ros'), 'run', '--params', str(run / 'sim' / 'params.yaml'),
+                '--use-sim-time', '--ros-args', '-p', 'queue_seconds:=100.0']
+        for p in params:
+            args += ['-p', p]
+        return start(args, run / log, run)
+
+    try:
+        graph = graph_with('autosave_period:=0.5', f'save_dir:={first}', log='crashed.log')
+        assert probe.wait_for_graph(['radar0']), json.dumps(probe.counts)
+        player = _play(run, run / 'crashed_play.log')
+        assert probe.spin_until(
+            lambda: probe.count('/occupancy_mapper', 'autosaved') >= 1
+            and probe.count('/occupancy_mapper', 'updates') >= FRAMES // 3,
+            240,
+        ), json.dumps(probe.counts)
+        stop(graph, signal.SIGKILL, 5)
+        stop(player, signal.SIGKILL, 5)
+        state = first / 'state'
+        assert {p.name for p in state.iterdir()} >= {'sar_state.npz', 'occupancy_state.npz'}
+        assert probe.count('/sar_backprojection', 'processed') < FRAMES  # killed mid-replay
+        probe.counts.clear()
+        graph = graph_with(f'resume_from:={state}', f'save_dir:={second}', log='resumed.log')
+        assert probe.wait_for_graph(['radar0']), json.dumps(probe.counts)
+        player = _play(run, run / 'resumed_play.log')
+        assert player.wait(120) == 0
+
+        def done() -> bool:
+            sar = probe.count('/sar_backprojection', 'processed')
+            skipped = probe.count('/sar_backprojection', 'skipped_in_state')
+            return skipped > 0 and sar + skipped >= FRAMES and (
+                probe.count('/occupancy_mapper', 'updates') >= sar
+            )
+
+        assert probe.spin_until(done, 240), json.dumps(probe.counts)
+        result = probe.call_trigger('/occupancy_mapper/save_map')
+        assert result.success, result.message
+    finally:
+        for proc in (graph, player):
+            if proc is not None:
+                stop(proc, signal.SIGKILL, 5)
+        probe.close()
+    resumed = read_npz(second / 'map.npz')
+    offline = read_npz(run / 'offline' / 'map.npz')
+    assert resumed.shape == offline.shape and resumed.origin == offline.origin
+    np.testing.assert_array_equal(resumed.trinary(0.65, 0.25), offline.trinary(0.65, 0.25))
+    np.testing.assert_allclose(resumed.probability, offline.probability, atol=1e-9)
