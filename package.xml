@@ -19,6 +19,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <!-- map_updates is published where map_msgs is installed; the nodes run without it -->
   <exec_depend>map_msgs</exec_depend>
   <exec_depend>launch</exec_depend>
