@@ -120,13 +120,16 @@ def live_sar(sar: SarConfig) -> SarConfig:
     """
     Return ``sar`` with ``backend: auto`` resolved for a node that maps as the frames come.
 
-    On CUDA ``exact``; on a CPU the real-time setting (:data:`REAL_TIME_SAR`), whose
+    On CUDA (or where the C kernels cannot be built) ``exact``; on a CPU the real-time setting
+    (:data:`REAL_TIME_SAR`), whose
     ``upsample``, ``group_loops`` and ``doppler_oversample`` replace only values left at their
     defaults. Any other backend is returned as it is. (Offline, ``auto`` back-projects exactly.)
     """
     if sar.backend != 'auto':
         return sar
-    if sar.device == 'cuda':
+    from rpm_ros.sar import native
+
+    if sar.device == 'cuda' or not native.available():  # grouped needs the C kernel
         return replace(sar, backend='exact')
     default = SarConfig()
     return replace(

@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections import deque
 import json
 from pathlib import Path
+import warnings
 
 import numpy as np
 import rpm_ros
@@ -70,36 +71,36 @@ def save_state(
     two parts together. Atomic: the file is whole or absent. Returns the absolute path.
     """
     path = Path(path).expanduser().resolve()
-    tmp = _write_part(mapper, path, last_stamps, copy, part)
-    tmp.replace(path)
-    return path
+    return write_states(path.parent, {path.name: state_arrays(mapper, last_stamps, copy, part)})
 
 
-def save_states(
-    mapper: Mapper,
-    folder: str | Path,
-    parts: dict[str, str],
-    last_stamps: dict[str, float] | None = None,
-    copy=None,
-) -> Path:
+def write_states(folder: str | Path, parts: dict[str, dict]) -> Path:
     """
-    Write several parts of the state (``{file name: part}``) into ``folder``, as one.
+    Write parts of the state (``{file name: state_arrays(...)}``) into ``folder``, as one.
 
     Every part is written under a temporary name before any is renamed into place, so the parts
-    in the folder are of the same frame unless the process dies between two renames.
+    in the folder are of the same frame unless the process dies between two renames. Returns the
+    path of the last part written.
     """
     folder = Path(folder).expanduser().resolve()
-    written = [
-        (_write_part(mapper, folder / name, last_stamps, copy, part), folder / name)
-        for name, part in parts.items()
-    ]
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, arrays in parts.items():
+        tmp = folder / (name + '.part.npz')
+        np.savez_compressed(tmp, **arrays)
+        written.append((tmp, folder / name))
     for tmp, path in written:
         tmp.replace(path)
-    return folder
+    return written[-1][1]
 
 
-def _write_part(mapper: Mapper, path: Path, last_stamps, copy, part: str) -> Path:
-    """Write one part of the state beside ``path`` under a temporary name; return that name."""
+def state_arrays(mapper: Mapper, last_stamps=None, copy=None, part: str = 'all') -> dict:
+    """
+    Return one part of ``mapper``'s state as the arrays of its file (copies: the map goes on).
+
+    ``part`` and ``copy`` as in :func:`save_state`; quick enough to take under the map's lock,
+    the writing (:func:`write_states`) is not needed there.
+    """
     arrays: dict[str, np.ndarray] = {}
     layers = {}
     if part in ('all', 'sar'):
@@ -146,10 +147,7 @@ def _write_part(mapper: Mapper, path: Path, last_stamps, copy, part: str) -> Pat
         'part': part,
     }
     arrays['meta'] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + '.part.npz')
-    np.savez_compressed(tmp, **arrays)
-    return tmp
+    return arrays
 
 
 def load_state(mapper: Mapper, path: str | Path, copy=None) -> dict:
@@ -170,7 +168,14 @@ def load_state(mapper: Mapper, path: str | Path, copy=None) -> dict:
                 f'{path}: a state folder holds {SAR_FILE} and/or {OCCUPANCY_FILE}; found neither'
             )
         metas = [load_state(mapper, p, copy) for p in parts]
-        return {**metas[-1], 'last_stamps': metas[0]['last_stamps']}
+        stamps = {m.get('part', 'all'): m['last_stamps'] for m in metas}
+        if len({json.dumps(s, sort_keys=True) for s in stamps.values()}) > 1:
+            warnings.warn(
+                f'{path}: its parts end at different frames ({stamps}): saved at different times '
+                '(the autosave writes both at once); the frames between are lost or repeated',
+                stacklevel=2,
+            )
+        return {**metas[-1], 'last_stamps': metas[0]['last_stamps'], 'part_stamps': stamps}
     try:
         z = np.load(path, allow_pickle=False)
     except FileNotFoundError:

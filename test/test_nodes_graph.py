@@ -13,6 +13,7 @@ import pytest
 from ros_helpers import BIN, GraphProbe, nav2_checks, start, stop
 from rpm_ros.cli import main as cli
 from rpm_ros.io.map_files import read_map_server, read_npz
+from rpm_ros.nodes.probe import another_domain
 
 
 # the simple scenes (walls along the path, nothing behind them): quick runs of clean geometry
@@ -298,9 +299,12 @@ def test_one_process_in_a_namespace_keeps_each_radars_ingest_in_its_own(run):
         stop(graph, signal.SIGINT)
 
 
-def test_a_graph_killed_mid_replay_resumes_from_its_autosave_to_the_offline_map(run):
-    """kill -9 (a crash, a dead battery): the autosave is what is left, and all that is needed."""
+def test_a_graph_killed_mid_replay_resumes_from_its_autosave_to_the_offline_map(
+    run, monkeypatch
+):
+    """Check a kill -9 (a crash, a dead battery): the autosave is all that is left and needed."""
     first, second = run / 'crashed', run / 'resumed'
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(another_domain()))  # its ghosts stay its own
     probe = GraphProbe()
     graph = player = None
 

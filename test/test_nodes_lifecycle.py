@@ -87,7 +87,6 @@ def test_nodes_start_active_by_default_and_wait_unconfigured_without_autostart()
         rclpy.shutdown()
 
 
-
 @pytest.mark.slow
 def test_run_starts_a_process_per_node_as_the_launch_file_does_and_stops_them_all(
     corridor_run, tmp_path

@@ -174,6 +174,7 @@ def test_an_autosaved_state_resumes_to_the_map_of_an_unbroken_run(tmp_path):
     sar1, occ1 = _nodes({'save_dir': str(tmp_path / 'broken')})
     _map(sar1, occ1, _frames(7))
     occ1.autosave()
+    occ1.autosaving.join()  # the autosave writes in a thread of its own
     _map(sar1, occ1, _frames(2, 7))
     state = tmp_path / 'broken' / 'state'
     assert {p.name for p in state.iterdir()} == {'sar_state.npz', 'occupancy_state.npz'}

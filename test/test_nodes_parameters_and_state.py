@@ -10,6 +10,7 @@ from rclpy.parameter import Parameter
 from ros_helpers import EXTRINSIC, PROFILE, ros  # noqa: F401 (ros: rclpy context)
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.radar_frames import chirp_config_json
+from rpm_ros.nodes.messages import poses_to_msg, sar_update_msg, to_time
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -101,14 +102,20 @@ def test_the_nodes_save_their_state_on_request_and_a_restarted_graph_starts_from
         parameter_overrides=EXTRINSIC
         + [Parameter('sar.backend', value='eager'), Parameter('state_dir', value=str(tmp_path))]
     )
+    occ.worker.stop()  # the test applies the update itself
+    occ._on_config('radar0', config)
     cells = sar.mapper.last_cells
-    occ.copy.apply(
-        cells.ix,
-        cells.iy,
-        np.abs(sar.mapper.sar.sum.get(cells.ix, cells.iy)),
-        sar.mapper.sar.count.get(cells.ix, cells.iy),
+    stamp = to_time(12.5)
+    occ._on_poses('radar0', poses_to_msg(poses.reshape(-1, 4, 4), stamp, 'camera_init'))
+    occ._on_update(  # the frame's update as the SAR node publishes it
+        'radar0',
+        sar_update_msg(
+            cells.ix, cells.iy, np.abs(sar.mapper.sar.sum.get(cells.ix, cells.iy)),
+            sar.mapper.sar.count.get(cells.ix, cells.iy), pending.contributions, cells.values,
+            stamp, 'camera_init',
+        ),
     )
-    occ.mapper.queue_update(pending, occ.copy)  # waits for its focus: in the state's queue
+    occ._process()  # it waits for its focus: in the state's queue
     assert sar._save_state_srv(None, Trigger.Response()).success
     assert occ._save_state_srv(None, Trigger.Response()).success
     sar2 = SarBackprojection(

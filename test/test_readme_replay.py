@@ -17,6 +17,7 @@ import pytest
 from ros_helpers import BIN, GraphProbe, start, stop
 from rpm_ros.cli import main as cli
 from rpm_ros.io.map_files import read_npz
+from rpm_ros.nodes.probe import another_domain
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,7 +39,7 @@ def _argv(command: str, bag: Path) -> list[str]:
 
 
 def agreement(a, b) -> tuple[float, int]:
-    """Return the share of cells known in both maps with the same trinary value, and their count."""
+    """Return the share of cells known in both maps with one trinary value, and their count."""
     assert a.resolution == b.resolution
     ox = round((b.origin[0] - a.origin[0]) / a.resolution)
     oy = round((b.origin[1] - a.origin[1]) / a.resolution)
@@ -63,6 +64,7 @@ def test_the_readme_replay_at_the_defaults_maps_every_frame_as_offline_does(
     frames = 2 * SECONDS * 10
     assert cli(['map', str(bag), '--out', str(tmp_path / 'offline'), '--quiet']) == 0
     monkeypatch.setenv('HOME', str(tmp_path / 'home'))  # the default save_dir, ~/.ros/...
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(another_domain(1)))  # no earlier test's graph
     graph = start(_argv(run, bag), tmp_path / 'graph.log', tmp_path)
     probe = GraphProbe()
     try:

@@ -87,18 +87,25 @@ def _processes(args, params: Path) -> int:
         params, args.namespace, args.log_level, ingest=not args.no_ingest,
         use_sim_time=args.use_sim_time, one_process=False,
     )
-    procs = [
-        subprocess.Popen(command_line(spec, Path(sys.executable).parent, args.ros_args))
+    procs = [  # each in a session of its own: a signal reaches a node once, from here
+        subprocess.Popen(
+            command_line(spec, Path(sys.executable).parent, args.ros_args),
+            start_new_session=True,
+        )
         for spec in specs
     ]
     signal.signal(signal.SIGTERM, lambda *_: [p.send_signal(signal.SIGTERM) for p in procs])
     try:
         codes = [p.wait() for p in procs]
-    except KeyboardInterrupt:  # Ctrl-C reached every node of the process group too
-        codes = [p.wait() for p in procs]
-    finally:
+    except KeyboardInterrupt:  # Ctrl-C or kill -INT: each node stops and saves as it would alone
         for p in procs:
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
-                p.wait()
+        codes = []
+        for p in procs:
+            try:
+                codes.append(p.wait(60))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                codes.append(p.wait())
     return max((abs(c) for c in codes), default=0)

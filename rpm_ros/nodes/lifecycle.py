@@ -69,14 +69,19 @@ class ManagedNode(LifecycleNode):
     def autostart(self) -> None:
         """Configure and activate now where ``autostart``; raise :class:`RpmError` on failure."""
         if not self.get_parameter('autostart').value:
-            self.get_logger().info('unconfigured: waiting for ~/change_state (configure, activate)')
+            self.get_logger().info(
+                'unconfigured: waiting for ~/change_state (configure, activate)'
+            )
             return
         for name, trigger in (
             ('configure', self.trigger_configure),
             ('activate', self.trigger_activate),
         ):
             if trigger() != SUCCESS:
-                raise RpmError(f'{self.get_fully_qualified_name()}: {name} failed: {self._failure}')
+                raise RpmError(
+                    f'{self.get_fully_qualified_name()}: {name} failed: '
+                    f'{self._failure or "see the log above"}'
+                )
 
     @property
     def lifecycle_state(self) -> str:
@@ -97,17 +102,29 @@ class ManagedNode(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
             self.configure()
-        except RpmError as exc:
-            self._failure = str(exc)
+        except Exception as exc:  # rclpy would swallow it: say it
+            self._failure = (
+                str(exc) if isinstance(exc, RpmError) else f'{type(exc).__name__}: {exc}'
+            )
             self.get_logger().error(f'configure failed: {exc}')
             return FAILURE
         return super().on_configure(state)
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        for create in self._activators:
-            made = create()
-            self._active.extend(made if isinstance(made, (list, tuple)) else [made])
+        try:
+            for create in self._activators:
+                made = create()
+                self._active.extend(made if isinstance(made, (list, tuple)) else [made])
+        except Exception as exc:  # rclpy would swallow it: say it, and leave nothing half made
+            self._failure = f'{type(exc).__name__}: {exc}'
+            self.get_logger().error(f'activate failed: {self._failure}')
+            self._deactivate()
+            return FAILURE
         return super().on_activate(state)
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._deactivate()
+        return super().on_error(state)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._deactivate()

@@ -34,6 +34,7 @@ from dataclasses import replace
 from pathlib import Path
 import threading
 import time
+import warnings
 
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 import numpy as np
@@ -125,6 +126,9 @@ class OccupancyMapper(ManagedNode):
         self.last_stamps: dict[str, float] = {}
         self.resumed_stamps: dict[str, float] = {}  # frames up to these are in the resumed state
         self.sar_part = True  # mapper.sar holds M and Mn (False: resumed without them)
+        self.revision = self.autosaved_revision = 0  # updates taken in; at the last autosave
+        self.autosaving: threading.Thread | None = None
+        self.autosaved_into: Path | None = None  # the folder of this run's last autosave
         if self.p['resume_from']:
             self._resume(self.p['resume_from'])
         self.publish_timer = None
@@ -184,9 +188,13 @@ class OccupancyMapper(ManagedNode):
             self.work.clear()
         with self.map_lock:
             self.mapper.reset()
+            self.mapper.stats.occupancy_updates = 0
+            self.mapper.stats.frames.clear()
             self.copy.clear()
             self.last_stamps.clear()
             self.resumed_stamps.clear()
+            self.sar_part = True
+            self.revision += 1
         self.changed = True
 
     def _set_runtime(self, name: str, value) -> None:
@@ -200,7 +208,7 @@ class OccupancyMapper(ManagedNode):
         elif name == 'publish_period':
             if value <= 0:
                 raise ConfigError(f'publish_period must be positive [s], found {value}')
-            if self.publish_timer is not None:  # inactive: the next activation takes it
+            if self.lifecycle_state == 'active':  # inactive: the next activation takes it
                 self.publish_timer.timer_period_ns = int(value * 1e9)
         elif name in ('save_dir', 'save_on_shutdown'):
             pass
@@ -227,17 +235,21 @@ class OccupancyMapper(ManagedNode):
                 table.popitem(last=False)
 
     def _on_update(self, radar: str, msg: PointCloud2) -> None:
+        dropped = []
         with self.lock:
             self.work.append((radar, msg))
             depth = self.queue_updates()
             while len(self.work) > depth:
-                r, old = self.work.popleft()
-                self.diag.drop(
-                    'overload',
-                    f'{r} update {old.header.stamp.sec}.{old.header.stamp.nanosec:09d}: '
-                    f'occupancy queue full ({depth} updates, update_queue_seconds '
-                    f'{self.p["update_queue_seconds"]:g})',
-                )
+                dropped.append(self.work.popleft())
+        for r, old in dropped:
+            self.diag.drop(
+                'overload',
+                f'{r} update {old.header.stamp.sec}.{old.header.stamp.nanosec:09d}: '
+                f'occupancy queue full ({depth} updates, update_queue_seconds '
+                f'{self.p["update_queue_seconds"]:g}); its SAR totals kept',
+            )
+            with self.map_lock:  # M and Mn go on as the SAR node's: only the occupancy is lost
+                self._sar_half(r, old)
         self.worker.notify()
 
     def queue_updates(self) -> int:
@@ -268,19 +280,44 @@ class OccupancyMapper(ManagedNode):
             self._apply(*item)
         return True
 
-    def _apply(self, radar: str, msg: PointCloud2, pose_msg, slots) -> None:
+    def _sar_half(self, radar: str, msg: PointCloud2):
+        """
+        Take an update's SAR totals into the copy and its frame into ``M``; return the frame.
+
+        None where the update is no update, or of a frame already in the resumed state.
+        """
         stamp = from_time(msg.header.stamp)
-        if stamp <= self.resumed_stamps.get(radar, -np.inf):
-            self.diag.count('skipped_in_state')  # in the resumed state already
-            return
+        resumed = self.resumed_stamps.get(radar, -np.inf)
+        if stamp <= resumed:
+            self.diag.count('skipped_in_state')
+            self.get_logger().warning(
+                f'{radar} update {stamp:.3f} s: not after the last frame of the resumed state '
+                f'({resumed:.3f} s), skipped (another recording? start without resume_from)',
+                throttle_duration_sec=10.0,
+            )
+            return None
         try:
             rec = sar_update_from_msg(msg, f'{radar}/{UPDATE_TOPIC}')
         except ValueError as exc:
             self.diag.drop('bad_update', str(exc))
-            return
+            return None
         with self.stages.stage('sar_update_read'):  # the SAR totals, with or without an update
             ix, iy = rec['ix'].astype(np.int64), rec['iy'].astype(np.int64)
             self.copy.apply(ix, iy, rec['magnitude'], rec['count'])
+        contributions = float(rec['frame_count'][0]) if len(rec) else 0.0
+        frame = FrameCells(ix, iy, rec['frame_re'] + 1j * rec['frame_im'], contributions)
+        with self.stages.stage('sar_replica'):  # M and Mn as the SAR node has them: the state
+            self.mapper.sar.add(frame)
+        self.mapper.stats.frames[radar] = self.mapper.stats.frames.get(radar, 0) + 1
+        self.last_stamps[radar] = max(stamp, self.last_stamps.get(radar, -np.inf))
+        self.revision += 1
+        return frame
+
+    def _apply(self, radar: str, msg: PointCloud2, pose_msg, slots) -> None:
+        frame = self._sar_half(radar, msg)
+        if frame is None:
+            return
+        contributions = frame.n
         if pose_msg is None:
             self.diag.drop(
                 'no_pose',
@@ -288,12 +325,6 @@ class OccupancyMapper(ManagedNode):
                 'has no chirp poses: its occupancy update is lost, its SAR totals kept',
             )
             return
-        contributions = float(rec['frame_count'][0]) if len(rec) else 0.0
-        frame = FrameCells(ix, iy, rec['frame_re'] + 1j * rec['frame_im'], contributions)
-        with self.stages.stage('sar_replica'):  # M and Mn as the SAR node has them: the state
-            self.mapper.sar.add(frame)
-        self.mapper.stats.frames[radar] = self.mapper.stats.frames.get(radar, 0) + 1
-        self.last_stamps[radar] = stamp
         if slots is None:
             self.diag.drop('no_config', f'{radar}: update before its chirp_config')
             return
@@ -379,25 +410,35 @@ class OccupancyMapper(ManagedNode):
             return Path(self.p['state_dir']).expanduser().resolve()
         return self.save_folder() / 'state'
 
-    def save(self, folder: str | None = None) -> Path:
+    def save(self, folder: str | None = None, autosave: bool = False) -> Path:
         """
         Write YAML + PGM + npz into ``folder`` (default ``save_dir``); return the YAML's path.
 
         The map with the focus queue's pending updates applied to a copy
         (:meth:`Mapper.grid_flushed`), so a map saved mid-run holds every frame seen so far and the
-        live map goes on unharmed. Atomic, keeping ``keep_maps`` maps it replaced; raises
-        :class:`NothingMapped` (the folder untouched) while no update has reached the map.
+        live map goes on unharmed. Atomic, keeping ``keep_maps`` maps it replaced (an autosave
+        replaces this run's last autosave in place); raises :class:`NothingMapped` (the folder
+        untouched) while no update has reached the map.
         """
         out = Path(folder).expanduser().resolve() if folder else self.save_folder()
         with self.map_lock:
             grid = self.mapper.grid_flushed()
+        return self._write_map(grid, out, autosave)
+
+    def _write_map(self, grid, out: Path, autosave: bool) -> Path:
         if not grid.known.any():
             raise NothingMapped(
                 f'nothing mapped yet (no SAR update reached the map): {out} left as it is'
             )
+        rotate = not (autosave and self.autosaved_into == out)
         path = map_files.save_map_folder(
-            grid, out, self.config.export.occupied, self.config.export.free, self.p['keep_maps']
+            grid,
+            out,
+            self.config.export.occupied,
+            self.config.export.free,
+            self.p['keep_maps'] if rotate else 0,
         )
+        self.autosaved_into = out if autosave else None
         self.saved = True
         if self.context.ok():
             self._publish(
@@ -405,52 +446,62 @@ class OccupancyMapper(ManagedNode):
             )  # /map now says what the file says, until the map changes
         return path
 
+    def _state_parts(self) -> dict:
+        """Return the state's parts as arrays (under the map's lock): this node's, ``M`` too."""
+        from rpm_ros.mapper_state import OCCUPANCY_FILE, SAR_FILE, state_arrays
+
+        parts = {OCCUPANCY_FILE: 'occupancy', **({SAR_FILE: 'sar'} if self.sar_part else {})}
+        return {
+            name: state_arrays(self.mapper, self.last_stamps, self.copy, part)
+            for name, part in parts.items()
+        }
+
     def save_state(self, folder: str | None = None) -> Path:
         """
-        Write this node's part of the state into ``folder``; return the file's absolute path.
+        Write the state into ``folder``; return the absolute path of this node's part.
 
-        ``folder`` defaults to ``state_dir`` (:data:`STATE_HOME` where that is empty). The
-        log-odds, the recent images, the focus queue and its copy of ``|M|`` and ``Mn``; the SAR
-        node's ``~/save_state`` writes the rest (:meth:`save_whole_state` writes both).
+        ``folder`` defaults to ``state_dir`` (:data:`STATE_HOME` where that is empty). This node's
+        part (the log-odds, the recent images, the focus queue and its copy of ``|M|`` and ``Mn``)
+        and, written at the same frame, ``M`` and ``Mn`` as the SAR node's part, which this node
+        keeps from the updates (not where it was resumed from a state without them).
         """
-        from rpm_ros.mapper_state import OCCUPANCY_FILE, save_state
+        from rpm_ros.mapper_state import OCCUPANCY_FILE, write_states
 
         folder = Path(folder or self.p['state_dir'] or STATE_HOME).expanduser().resolve()
         with self.map_lock:
-            return save_state(
-                self.mapper,
-                folder / OCCUPANCY_FILE,
-                self.last_stamps,
-                copy=self.copy,
-                part='occupancy',
-            )
-
-    def save_whole_state(self, folder: Path) -> Path:
-        """
-        Write both parts of the state (this node's and ``M``, ``Mn``) into ``folder``, together.
-
-        What a resumed graph needs, both parts at the same frame; only this node's part where it
-        was resumed from a state without the SAR part.
-        """
-        from rpm_ros.mapper_state import OCCUPANCY_FILE, SAR_FILE, save_states
-
-        parts = {OCCUPANCY_FILE: 'occupancy', **({SAR_FILE: 'sar'} if self.sar_part else {})}
-        with self.map_lock:
-            save_states(self.mapper, folder, parts, self.last_stamps, copy=self.copy)
-        return folder
+            parts = self._state_parts()
+        write_states(folder, parts)
+        return folder / OCCUPANCY_FILE
 
     def autosave(self) -> None:
-        """Save the map and the whole state (the ``autosave_period`` timer); failures logged."""
-        if self.mapper.stats.occupancy_updates == 0 and not any(self.mapper.queues.values()):
-            return  # nothing mapped: what is on disk stays
+        """Start saving the map and the state in a thread of its own, unless one is saving."""
+        if self.revision == self.autosaved_revision:
+            return  # nothing new since the last autosave: what is on disk stays
+        if self.autosaving is not None and self.autosaving.is_alive():
+            return
+        self.autosaving = threading.Thread(target=self._autosave, name='autosave', daemon=True)
+        self.autosaving.start()
+
+    def _autosave(self) -> None:
+        """Save the map and the whole state; only the copying holds the map's lock."""
+        from rpm_ros.mapper_state import write_states
+
         start = time.monotonic()
         try:
-            path = self.save()
-            state = self.save_whole_state(self.autosave_state_folder())
-        except (OSError, RpmError) as exc:
+            with self.map_lock:
+                revision = self.revision
+                grid = self.mapper.grid_flushed()
+                parts = self._state_parts()
+            path = self._write_map(grid, self.save_folder(), autosave=True)
+            state = self.autosave_state_folder()
+            write_states(state, parts)
+        except NothingMapped:
+            return
+        except Exception as exc:  # a failed save must not end the node: the next one tries again
             self.diag.count('autosave_failed')
             self.get_logger().error(f'autosave failed: {exc}', throttle_duration_sec=60.0)
             return
+        self.autosaved_revision = revision
         self.diag.count('autosaved')
         self.get_logger().info(
             f'autosaved {path} and the state in {state} ({time.monotonic() - start:.2f} s)',
@@ -463,10 +514,15 @@ class OccupancyMapper(ManagedNode):
         path = Path(source).expanduser()
         if path.is_dir() and not (path / SAR_FILE).is_file():
             path = path / OCCUPANCY_FILE
-        meta = load_state(self.mapper, path, copy=self.copy)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter('always')
+            meta = load_state(self.mapper, path, copy=self.copy)
+        for w in caught:
+            self.get_logger().warning(str(w.message))
         self.sar_part = 'sar_sum' in meta['layers'] or path.is_dir()
-        self.last_stamps.update(meta['last_stamps'])
-        self.resumed_stamps = dict(meta['last_stamps'])
+        own = meta.get('part_stamps', {}).get('occupancy', meta['last_stamps'])
+        self.last_stamps.update(own)
+        self.resumed_stamps = dict(own)
         self.changed = True
         self.get_logger().info(
             f'resumed from {path}: {meta["stats"]["occupancy_updates"]} occupancy updates '
@@ -500,9 +556,14 @@ class OccupancyMapper(ManagedNode):
         return response
 
     def _reset_srv(self, request, response):
-        with self.map_lock:
-            self.mapper.reset()
+        with self.map_lock:  # the occupancy only: M stays the SAR node's
+            self.mapper.logodds.layer.clear()
+            self.mapper.recent.clear()
+            for queue in self.mapper.queues.values():
+                queue.clear()
+            self.mapper.stats.occupancy_updates = 0
             self.copy.clear()
+            self.revision += 1
         self.changed = True
         response.success, response.message = True, 'map cleared'
         return response
@@ -514,6 +575,8 @@ class OccupancyMapper(ManagedNode):
         Called once: on Ctrl-C, SIGTERM or the shutdown transition.
         """
         self.worker.stop()
+        if self.autosaving is not None:
+            self.autosaving.join(60.0)  # an autosave under way ends whole
         while (item := self._take()) is not None:
             self._apply(*item)
         said = []

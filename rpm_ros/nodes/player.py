@@ -24,7 +24,10 @@ from rpm_ros.errors import BagError
 from rpm_ros.nodes.messages import to_time
 
 
-HISTORY_SECONDS = 2.0  # of each topic's messages kept for a reader held up [s]
+# of each topic's messages kept for a reader held up, or one whose acknowledgement is late: a
+# message lost on the way (a fragment of a 12.6 MB raw frame) is sent again after the writer's
+# next heartbeat, 3 s later in Fast DDS, and must still be in the history then [s]
+HISTORY_SECONDS = 5.0
 
 
 def _msg_class(msgtype: str):
@@ -41,7 +44,7 @@ def _qos(conn, rate: float) -> QoSProfile:
         for q in conn.ext.offered_qos_profiles
     )
     return QoSProfile(
-        depth=1 if latched else max(10, math.ceil(HISTORY_SECONDS * rate)),
+        depth=1 if latched else max(100, math.ceil(HISTORY_SECONDS * rate)),
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
     )
@@ -52,7 +55,7 @@ def play(
     rate: float = 1.0,
     clock: bool = True,
     topics: list[str] | None = None,
-    start_delay: float = 1.0,
+    start_delay: float = 2.0,
     node=None,
     wait_subscribers: float = 30.0,
     log=None,

@@ -225,7 +225,8 @@ class PoseInterpolator(ManagedNode):
                     self.diag.drop(
                         'no_config',
                         f'{item[1]} frame {item[0]:.3f} s: no chirp configuration arrived on '
-                        f'{self.config_topics.get(item[1], item[1] + "/" + CONFIG_TOPIC)} within {self.p["odometry_timeout"]:g} s '
+                        f'{self.config_topics.get(item[1], item[1] + "/" + CONFIG_TOPIC)} within '
+                        f'{self.p["odometry_timeout"]:g} s '
                         '(the ingest publishes it, latched; a bag must hold it)',
                     )
                     continue

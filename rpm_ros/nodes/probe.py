@@ -35,6 +35,17 @@ def private_domain() -> int:
     return domain
 
 
+def another_domain(k: int = 0) -> int:
+    """
+    Return DDS domain ``k`` (0 or 1) of two others than :func:`private_domain` gave this process.
+
+    For a graph that must not see the ghosts of an earlier one: the readers of a process killed
+    with SIGKILL stay in discovery until their lease ends, and a player waiting for subscribers
+    takes them for listeners.
+    """
+    return 200 + (os.getpid() + 15 * k) % 30
+
+
 def nav2_checks(msg) -> list[str]:
     """
     Return what Nav2's map handling rejects.

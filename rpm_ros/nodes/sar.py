@@ -111,6 +111,7 @@ class SarBackprojection(ManagedNode):
         ]
         self.last_stamps: dict[str, float] = {}
         self.resumed_stamps: dict[str, float] = {}  # frames up to these are in the resumed state
+        self.resumed = False
         self.create_service(
             Trigger, '~/save_state', self._save_state_srv, callback_group=self.work_group
         )
@@ -195,6 +196,8 @@ class SarBackprojection(ManagedNode):
             self.image_timer = self.create_timer(
                 period, self._publish_image, callback_group=self.work_group, clock=steady_clock()
             )
+            if self.lifecycle_state == 'active':  # changed while active: deactivation ends it
+                self._active.append(self.image_timer)
         return [self.image_timer] if self.image_timer is not None else []
 
     def _set_runtime(self, name: str, value) -> None:
@@ -238,8 +241,9 @@ class SarBackprojection(ManagedNode):
             self.setups[radar] = RadarSetup(radar, profile, self.extrinsics[radar], chips)
             if set(self.setups) == set(self.radar_names) and self.mapper is None:
                 self.mapper = Mapper(self.config, list(self.setups.values()), self.stages)
-                if self.p['resume_from']:
+                if self.p['resume_from'] and not self.resumed:  # once: not after a cleanup
                     self._resume(self.p['resume_from'])
+                    self.resumed = True
         self._notify()
 
     def _notify(self) -> None:
@@ -273,7 +277,8 @@ class SarBackprojection(ManagedNode):
             self.diag.count('frames_received' if table is self.frames[radar] else 'poses_received')
             table[key] = (msg, time.monotonic())
             depth = self.queue_frames()
-            while len(table) > 3 * depth + 10:
+            # raw frames (12.6 MB each) wait for their poses a queue's worth; poses (small) longer
+            while len(table) > (depth if table is self.frames[radar] else 3 * depth) + 10:
                 old, _ = table.popitem(last=False)
                 self.diag.drop(
                     'unmatched', f'{radar} frame {old[0]}.{old[1]:09d}: no matching frame or poses'
@@ -367,8 +372,14 @@ class SarBackprojection(ManagedNode):
             if not self.work or self.mapper is None:
                 return False
             key, radar, (frame_msg, pose_msg) = self.work.pop(0)
-            if from_time(frame_msg.header.stamp) <= self.resumed_stamps.get(radar, -np.inf):
+            stamp, resumed = from_time(frame_msg.header.stamp), self.resumed_stamps.get(radar)
+            if resumed is not None and stamp <= resumed:
                 self.diag.count('skipped_in_state')  # back-projected before the state was saved
+                self.get_logger().warning(
+                    f'{radar} frame {stamp:.3f} s: not after the last frame of the resumed state '
+                    f'({resumed:.3f} s), skipped (another recording? start without resume_from)',
+                    throttle_duration_sec=10.0,
+                )
                 return True
             setup, turn = self.setups[radar], self.taken
             self.taken += 1
@@ -501,7 +512,9 @@ class SarBackprojection(ManagedNode):
         """Add a projected frame to the SAR map and publish its cells' new totals."""
         self.mapper.add(pending)
         self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
-        self.last_stamps[radar] = from_time(frame_msg.header.stamp)
+        self.last_stamps[radar] = max(
+            from_time(frame_msg.header.stamp), self.last_stamps.get(radar, -np.inf)
+        )
         with self.stages.stage('sar_update_message'):
             cells = pending.cells
             mag = np.abs(self.mapper.sar.sum.get(cells.ix, cells.iy))

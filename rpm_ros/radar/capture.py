@@ -291,8 +291,8 @@ class Capture:
         )
         if not allow_missing:
             raise CaptureError(
-                text + '; copy the missing files, or map with the chips present only '
-                '(allow_missing_chips: true), which narrows the virtual array'
+                text + '; copy the missing files, or map with the chips present only (the '
+                "ingest's allow_missing_chips: true), which narrows the virtual array"
             )
         self.problems.append(text + f'; mapping with the {len(self.chips)} chip(s) present only')
 
