@@ -3,12 +3,13 @@
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 
-# two seconds of frames at 10 Hz: a KEEP_LAST history overwrites what its reader has not taken
-# yet, reliable or not, so a SAR node whose executor is held up that long (a save, a busy core, a
-# start-up) loses none; the memory (up to 12.6 MB a frame) is taken only while frames wait
+# four seconds of frames at 10 Hz (the SAR node's queue_seconds): a KEEP_LAST history overwrites
+# what its reader has not taken yet, reliable or not, so a SAR node whose executor is held up that
+# long (a save, a busy core, a start-up) loses none; the memory (up to 12.6 MB a frame) is taken
+# only while frames wait
 RAW_FRAMES = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=20,
+    depth=40,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
