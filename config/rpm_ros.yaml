@@ -62,7 +62,7 @@
     queue_seconds: 4.0
     projectors: 2
     image_period: 1.0
-    match_timeout: 10.0
+    match_timeout: 30.0
     state_dir: ''
     resume_from: ''
     publish_period: 1.0

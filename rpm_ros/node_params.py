@@ -63,9 +63,9 @@ SAR = {
     ),
     'image_period': (1.0, 'period of the SAR picture for RViz [s] (0: never)'),
     'match_timeout': (
-        10.0,
+        30.0,
         'a raw frame or chirp poses still without its partner after this long is dropped [s, '
-        'wall]',
+        'wall] (a raw frame over DDS whose lost fragments are sent again can come 10 s late)',
     ),
     **STATE,
 }
