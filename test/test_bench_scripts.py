@@ -12,6 +12,9 @@ import sys
 import pytest
 
 
+pytestmark = pytest.mark.slow  # graphs, benches and Dask: pytest -m 'not slow' leaves them out
+
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

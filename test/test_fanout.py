@@ -16,6 +16,9 @@ from rpm_ros.fanout import Fanout, once, TaskFailure
 from rpm_ros.io.map_files import read_npz
 
 
+pytestmark = pytest.mark.slow  # graphs, benches and Dask: pytest -m 'not slow' leaves them out
+
+
 # the simple scenes (walls along the path, nothing behind them): quick runs of clean geometry
 SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes' / 'simple'
 SMALL = ['--duration', '2', '--loops', '2', '--pairs', '10', '--quiet']

@@ -16,6 +16,9 @@ from rpm_ros.io.map_files import read_map_server, read_npz
 from rpm_ros.nodes.probe import another_domain
 
 
+pytestmark = pytest.mark.slow  # graphs, benches and Dask: pytest -m 'not slow' leaves them out
+
+
 # the simple scenes (walls along the path, nothing behind them): quick runs of clean geometry
 SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes' / 'simple'
 FRAMES = 30
