@@ -87,7 +87,7 @@ def _processes(args, params: Path) -> int:
         params, args.namespace, args.log_level, ingest=not args.no_ingest,
         use_sim_time=args.use_sim_time, one_process=False,
     )
-    procs = [  # each in a session of its own: a signal reaches a node once, from here
+    procs = [  # each in a process group of its own: a signal reaches a node once, from here
         subprocess.Popen(
             command_line(spec, Path(sys.executable).parent, args.ros_args),
             start_new_session=True,

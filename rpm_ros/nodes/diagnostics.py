@@ -64,6 +64,22 @@ class Diagnostics:
             return DiagnosticStatus.WARN, f'{dropped} dropped, the last {ago:.0f} s ago'
         return DiagnosticStatus.OK, f'ok ({dropped} dropped since start, none for {ago:.0f} s)'
 
+    def in_resumed_state(self, what: str, stamp: float, resumed: float | None) -> bool:
+        """
+        Return whether ``what`` stamped ``stamp`` [s] is in the state resumed up to ``resumed``.
+
+        Such input is skipped, counted (``skipped_in_state``) and named in the log, throttled.
+        """
+        if resumed is None or stamp > resumed:
+            return False
+        self.count('skipped_in_state')
+        self.node.get_logger().warning(
+            f'{what} {stamp:.3f} s: not after the last frame of the resumed state '
+            f'({resumed:.3f} s), skipped (another recording? start without resume_from)',
+            throttle_duration_sec=10.0,
+        )
+        return True
+
     def summary(self) -> str:
         """One line of counters, for the log at shutdown."""
         return ', '.join(f'{k}={v}' for k, v in sorted(self.counts.items())) or 'nothing counted'

@@ -287,14 +287,7 @@ class OccupancyMapper(ManagedNode):
         None where the update is no update, or of a frame already in the resumed state.
         """
         stamp = from_time(msg.header.stamp)
-        resumed = self.resumed_stamps.get(radar, -np.inf)
-        if stamp <= resumed:
-            self.diag.count('skipped_in_state')
-            self.get_logger().warning(
-                f'{radar} update {stamp:.3f} s: not after the last frame of the resumed state '
-                f'({resumed:.3f} s), skipped (another recording? start without resume_from)',
-                throttle_duration_sec=10.0,
-            )
+        if self.diag.in_resumed_state(f'{radar} update', stamp, self.resumed_stamps.get(radar)):
             return None
         try:
             rec = sar_update_from_msg(msg, f'{radar}/{UPDATE_TOPIC}')

@@ -372,14 +372,9 @@ class SarBackprojection(ManagedNode):
             if not self.work or self.mapper is None:
                 return False
             key, radar, (frame_msg, pose_msg) = self.work.pop(0)
-            stamp, resumed = from_time(frame_msg.header.stamp), self.resumed_stamps.get(radar)
-            if resumed is not None and stamp <= resumed:
-                self.diag.count('skipped_in_state')  # back-projected before the state was saved
-                self.get_logger().warning(
-                    f'{radar} frame {stamp:.3f} s: not after the last frame of the resumed state '
-                    f'({resumed:.3f} s), skipped (another recording? start without resume_from)',
-                    throttle_duration_sec=10.0,
-                )
+            if self.diag.in_resumed_state(  # back-projected before the state was saved
+                f'{radar} frame', from_time(frame_msg.header.stamp), self.resumed_stamps.get(radar)
+            ):
                 return True
             setup, turn = self.setups[radar], self.taken
             self.taken += 1
