@@ -18,7 +18,7 @@ setup(
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*', 'bench']),
     package_data={
-        PACKAGE: ['data/scenes/*.yaml', 'data/scenes/simple/*.yaml', 'sar/backproject.c']
+        PACKAGE: ['data/scenes/*.yaml', 'data/scenes/simple/*.yaml', 'native/*.c', 'native/*.h']
     },
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),

@@ -127,7 +127,7 @@ def live_sar(sar: SarConfig) -> SarConfig:
     """
     if sar.backend != 'auto':
         return sar
-    from rpm_ros.sar import native
+    from rpm_ros import native
 
     if sar.device == 'cuda' or not native.available():  # grouped needs the C kernel
         return replace(sar, backend='exact')

@@ -47,8 +47,8 @@ _C_TARGETS = {
 
 @pytest.fixture(params=list(_C_TARGETS))
 def c_kernel_target(request, monkeypatch) -> str:
-    """Build rpm_ros.sar.native's kernels for each code path in turn (RPM_ROS_KERNEL_FLAGS)."""
-    from rpm_ros.sar import kernel_build
+    """Build rpm_ros.native's kernels for each code path in turn (RPM_ROS_KERNEL_FLAGS)."""
+    from rpm_ros.native import build as kernel_build
 
     flags, needs = _C_TARGETS[request.param]
     if flags is not None:

@@ -219,7 +219,7 @@ def test_a_frame_read_in_c_equals_the_int16_samples_read_in_numpy(tmp_path, smal
     Two chips.
     """
     from rpm_ros.radar.capture import complex_from_iq
-    from rpm_ros.sar import native
+    from rpm_ros import native
 
     if not native.available():
         pytest.fail(f'the C kernels did not build: {native.build_error()}')

@@ -65,7 +65,7 @@ def test_c_preparation_gives_the_numpy_spectrum(upsample, centred):
     On noise plus an offset.
     """
     from rpm_ros.radar.range_fft import range_spectrum_numpy
-    from rpm_ros.sar import native
+    from rpm_ros import native
 
     if not native.available():
         pytest.fail(f'the C kernels did not build: {native.build_error()}')
@@ -113,7 +113,7 @@ def test_the_one_pass_c_range_fft_gives_the_float64_spectrum_for_every_build(c_k
     builds take the one pass; the others say they cannot, and the three steps run apart.
     """
     from rpm_ros.radar.range_fft import centring_ramp, scaled_window
-    from rpm_ros.sar import range_kernels
+    from rpm_ros.radar import range_fft as range_kernels
 
     rng = np.random.default_rng(6)
     gain = rng.uniform(0.1, 2.0, (5, 7)).astype(np.float32)

@@ -231,7 +231,7 @@ def test_c_kernel_matches_float64_back_projection_over_every_phase_and_bin(c_ker
     past the last bin pair (they contribute nothing), against float64 numpy; for each of the
     kernel's code paths (AVX-512, AVX2, scalar).
     """
-    from rpm_ros.sar import native
+    from rpm_ros.sar import exact
 
     rng = np.random.default_rng(3)
     n_c, n_q = 37, 1031
@@ -255,7 +255,7 @@ def test_c_kernel_matches_float64_back_projection_over_every_phase_and_bin(c_ker
         reference = (np.where(valid, s, 0) * np.exp(-2j * np.pi * turns * d)).sum(0)
         assert past_the_spectrum[0] <= (~valid).mean() <= past_the_spectrum[1]
         for threads in (1, 3):
-            got = native.backproject(spec, tx, rx, cells, inv_bin, turns, threads=threads)
+            got = exact.backproject(spec, tx, rx, cells, inv_bin, turns, threads=threads)
             # float32 geometry: 1 ulp of a 3 m range is 2.4e-7 m, 1.2e-4 turns of phase
             err = np.abs(got - reference).max() / np.abs(reference).max()
             ser = 10 * np.log10(
@@ -307,7 +307,7 @@ def test_c_kernel_sharing_each_antennas_distance_over_a_loop_stays_exact_to_floa
     the interpolation would pass its tolerance, so every leg is computed exactly; where the TX
     differs between the RX of a slot, every channel is. Each matches float64 back-projection.
     """
-    from rpm_ros.sar import native
+    from rpm_ros.sar import exact
 
     rng = np.random.default_rng(5)
     n_q = 613
@@ -319,18 +319,18 @@ def test_c_kernel_sharing_each_antennas_distance_over_a_loop_stays_exact_to_floa
         tx, rx = _moving_array(speed)
         if shared[2] == 1:
             tx = tx + rng.normal(scale=1e-3, size=tx.shape).astype(np.float32)
-        assert native.channel_layout(tx, rx, (12, 16), 0.2) == shared
+        assert exact.channel_layout(tx, rx, (12, 16), 0.2) == shared
         spec = (rng.standard_normal((len(tx), 160)) + 1j * rng.standard_normal((len(tx), 160)))
         spec = spec.astype(np.complex64)
         reference = _float64_back_projection(spec, tx, rx, cells, inv_bin, turns)
-        got = native.backproject(spec, tx, rx, cells, inv_bin, turns, threads=2, layout=(12, 16))
+        got = exact.backproject(spec, tx, rx, cells, inv_bin, turns, threads=2, layout=(12, 16))
         ser = 10 * np.log10(np.sum(np.abs(reference) ** 2) / np.sum(np.abs(got - reference) ** 2))
         assert ser > 60, f'{c_kernel_target}, {speed} m/s, layout {shared}: SER {ser:.1f} dB'
 
 
 def test_the_slot_interpolation_bound_is_the_chord_error_of_a_straight_pass():
     """A straight pass by a point: the RX leg's chord error is D^2 / (8 d) where it is closest."""
-    from rpm_ros.sar import native
+    from rpm_ros.sar import exact
 
     slots, d, shift = 12, 0.05, 0.6e-3  # 0.6 mm in a loop, 5 cm from the nearest cell
     x = np.linspace(-shift / 2, shift / 2, slots)
@@ -341,11 +341,11 @@ def test_the_slot_interpolation_bound_is_the_chord_error_of_a_straight_pass():
     worst = float(np.abs(chord - leg).max())  # at the middle, where the pass is closest
     assert worst == pytest.approx(shift**2 / (8 * d), rel=0.05)
     tx = np.zeros_like(rx)
-    ok = np.sqrt(8 * d * native.SLOT_TOLERANCE_M)  # the displacement at the tolerance
+    ok = np.sqrt(8 * d * exact.SLOT_TOLERANCE_M)  # the displacement at the tolerance
     for shift_m, expected in ((0.9 * ok, (1, slots, 1)), (1.1 * ok, (slots, 1, 1))):
         rx[..., 0] = np.linspace(-shift_m / 2, shift_m / 2, slots)[None, :, None]
         reach = float(np.abs(rx).max() * np.sqrt(3.0))
-        got = native.channel_layout(tx.reshape(-1, 3), rx.reshape(-1, 3), (slots, 1), d + reach)
+        got = exact.channel_layout(tx.reshape(-1, 3), rx.reshape(-1, 3), (slots, 1), d + reach)
         assert got == expected
 
 
@@ -353,7 +353,7 @@ def test_without_the_c_kernel_exact_falls_back_to_torch_with_a_warning_and_group
     monkeypatch,
 ):
     from rpm_ros.errors import ConfigError
-    from rpm_ros.sar import kernel_build
+    from rpm_ros.native import build as kernel_build
 
     monkeypatch.setattr(
         kernel_build, '_state', {'error': 'no C compiler found (set CC, or install gcc)'}
@@ -381,7 +381,8 @@ def _tiny_frame():
 def test_with_no_compiler_at_all_exact_back_projects_with_eager_torch_and_says_so_once(
     monkeypatch, tmp_path
 ):
-    from rpm_ros.sar import kernel_build, native
+    from rpm_ros import native
+    from rpm_ros.native import build as kernel_build
 
     monkeypatch.setenv('CC', str(tmp_path / 'no-cc'))
     monkeypatch.setenv('CXX', str(tmp_path / 'no-cxx'))
@@ -397,7 +398,8 @@ def test_with_no_compiler_at_all_exact_back_projects_with_eager_torch_and_says_s
 
 
 def test_a_torch_compile_failure_at_the_first_frame_switches_to_eager_for_good(monkeypatch):
-    from rpm_ros.sar import kernel_build, sar_map
+    from rpm_ros.native import build as kernel_build
+    from rpm_ros.sar import sar_map
 
     monkeypatch.setattr(kernel_build, '_state', {'error': 'not built in this test'})
     monkeypatch.setattr(sar_map, '_compile_failures', [])
@@ -428,16 +430,17 @@ def test_a_torch_compile_failure_at_the_first_frame_switches_to_eager_for_good(m
 
 
 def test_the_c_kernel_builds_with_the_next_target_flag_when_one_is_refused(monkeypatch, tmp_path):
-    from rpm_ros.sar import kernel_build, native
+    from rpm_ros.native import build as kernel_build
+    from rpm_ros.sar import exact
 
     monkeypatch.delenv('RPM_ROS_KERNEL_FLAGS', raising=False)
     monkeypatch.setenv('RPM_ROS_CACHE', str(tmp_path))
     monkeypatch.setattr(kernel_build, 'TARGETS', ('-march=no-such-cpu', '-mcpu=no-such-cpu', ''))
     monkeypatch.setattr(kernel_build, '_state', {})
-    assert native.available(), native.build_error()
+    assert kernel_build.available(), kernel_build.build_error()
     assert kernel_build._state['flags'] == ''
     spectrum, tx, rx, cells, profile = _tiny_frame()
-    out = native.backproject(
+    out = exact.backproject(
         spectrum,
         tx,
         rx,
@@ -449,7 +452,7 @@ def test_the_c_kernel_builds_with_the_next_target_flag_when_one_is_refused(monke
 
 
 def test_the_kernel_cache_tells_cpus_apart_by_what_arm_and_x86_report():
-    from rpm_ros.sar.kernel_build import cpu_tag
+    from rpm_ros.native.build import cpu_tag
 
     arm = (
         'processor\t: 0\nBogoMIPS\t: 50.00\nFeatures\t: fp asimd evtstrm aes\n'

@@ -140,13 +140,13 @@ def test_grouped_kernel_matches_exact_for_uneven_groups_and_fast_motion(c_kernel
     groups.
     """
     from rpm_ros.radar.profile import SPEED_OF_LIGHT
-    from rpm_ros.sar import grouped, native
+    from rpm_ros.sar import exact as exact_kernel, grouped
 
     for speed in (1.0, 3.0):
         profile, spec, tx, rx, cells = _moving_frame(speed, 20)
         inv_bin = 1 / profile.range_bin_spacing(2)
         turns = 2 * profile.centre_sample_freq / SPEED_OF_LIGHT
-        exact = native.backproject(spec, tx, rx, cells, inv_bin, turns, threads=2)
+        exact = exact_kernel.backproject(spec, tx, rx, cells, inv_bin, turns, threads=2)
         fast = grouped.backproject_grouped(
             spec, tx, rx, cells, inv_bin, turns, loops=20, group=8, oversample=4, threads=2
         )
@@ -239,7 +239,7 @@ def test_whole_frame_groups_keep_cells_near_the_radar_in_focus():
     setting); whole frames everywhere (no shortening) fall below 10 dB.
     """
     from rpm_ros.radar.profile import SPEED_OF_LIGHT
-    from rpm_ros.sar import grouped, native
+    from rpm_ros.sar import exact as exact_kernel, grouped
 
     targets = np.array([[0.1, 0.3, 0.0], [-0.25, 0.45, 0.0], [0.3, 0.6, 0.0]])
     profile, spec, tx, rx, cells = _moving_frame(
@@ -247,7 +247,9 @@ def test_whole_frame_groups_keep_cells_near_the_radar_in_focus():
     )
     inv_bin = 1 / profile.range_bin_spacing(2)
     turns = 2 * profile.centre_sample_freq / SPEED_OF_LIGHT
-    exact = native.backproject(spec, tx, rx, cells, inv_bin, turns, threads=2, layout=(12, 16))
+    exact = exact_kernel.backproject(
+        spec, tx, rx, cells, inv_bin, turns, threads=2, layout=(12, 16)
+    )
 
     def ser(tolerance):
         grouped.GROUP_TOLERANCE_TURNS, kept = tolerance, grouped.GROUP_TOLERANCE_TURNS

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rpm_ros import native
 from rpm_ros.radar.antenna import rx_positions, tx_positions
 from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 from rpm_ros.radar.range_fft import bin_ranges, range_spectrum
-from rpm_ros.sar import native
 from rpm_ros.sim.fmcw import synthesize
 
 

@@ -21,7 +21,9 @@ import re
 import warnings
 
 import numpy as np
+from rpm_ros import native
 from rpm_ros.errors import CaptureError
+from rpm_ros.native import loaded, run_parts, split
 from rpm_ros.radar.antenna import CHIP_NAMES
 from rpm_ros.radar.idx_file import FrameIndex, read_idx
 from rpm_ros.radar.profile import ChirpProfile
@@ -192,16 +194,14 @@ class Capture:
         Frame ``i`` as C-contiguous complex64, shape (loops, slots, rx, samples).
 
         Each chip's samples go straight from the memory map into their place (C,
-        ``sar/backproject.c``) where the kernels are built; otherwise through :meth:`frame_iq`.
+        ``native/iq.c``) where the kernels are built; otherwise through :meth:`frame_iq`.
         """
-        from rpm_ros.sar import native
-
         if not native.available():
             return complex_from_iq(self.frame_iq(i))
         chips = self._chip_words(i)
         out = np.empty(self.frame_shape, np.complex64)
         for k, words in enumerate(chips):
-            native.iq_to_complex(
+            iq_to_complex(
                 words.transpose(0, 1, 3, 2, 4), out[:, :, 4 * k: 4 * k + 4], threads=2
             )
         return out
@@ -403,3 +403,31 @@ def complex_from_iq(iq: np.ndarray) -> np.ndarray:
 def is_iq(frame: np.ndarray) -> bool:
     """Whether ``frame`` is int16 I/Q pairs (..., samples, 2), as recorded, not complex."""
     return frame.dtype == np.int16 and frame.ndim >= 2 and frame.shape[-1] == 2
+
+
+def iq_to_complex(iq: np.ndarray, out: np.ndarray, threads: int = 1) -> None:
+    """
+    ``out[...] = iq[..., 0] + 1j iq[..., 1]`` (``native/iq.c``, rpm_iq_to_complex).
+
+    ``iq``: int16 (A, B, C, N, 2), any strides with I and Q adjacent; ``out``: complex64 (A, B, C,
+    N), any strides with the samples contiguous (a slice of a larger frame, for instance).
+    """
+    dll = loaded()
+    if iq.dtype != np.int16 or iq.ndim != 5 or iq.shape[-1] != 2 or iq.strides[-1] != 2:
+        raise ValueError(
+            f'iq_to_complex: expected int16 (A, B, C, N, 2) with I, Q adjacent, found {iq.dtype} '
+            f'{iq.shape}'
+        )
+    if out.dtype != np.complex64 or out.shape != iq.shape[:-1] or out.strides[-1] != 8:
+        raise ValueError(
+            f'iq_to_complex: out {out.dtype} {out.shape} does not match {iq.shape[:-1]} complex64'
+        )
+    ss = np.array([st // 2 for st in iq.strides[:4]], np.int64)
+    ds = np.array([st // 4 for st in out.strides[:3]], np.int64)
+    a, b, c, n = out.shape
+    run_parts(
+        split(a, threads),
+        lambda lo, hi: dll.rpm_iq_to_complex(
+            iq.ctypes.data, b, c, n, ss.ctypes.data, out.ctypes.data, ds.ctypes.data, lo, hi
+        ),
+    )

@@ -7,6 +7,10 @@ middle of the ADC window (a fixed phase ramp over bins), so that neighbouring
 bins of an off-bin tone are in phase and linear interpolation between bins
 does not null a target that falls mid-bin; the back-projection phase must
 then use :attr:`ChirpProfile.centre_sample_freq`.
+
+This module owns the range FFT: :func:`range_spectrum` runs it in C where the kernels are built
+(``rpm_ros/native/range_fft.c``, wrapped by :func:`range_fft`, :func:`range_prep` and
+:func:`rows_times` below), else in numpy (:func:`range_spectrum_numpy`, the same arithmetic).
 """
 
 from __future__ import annotations
@@ -14,6 +18,9 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+from rpm_ros import native
+from rpm_ros.native import loaded, run_parts, split
+from rpm_ros.radar.capture import complex_from_iq, is_iq
 from rpm_ros.radar.profile import ChirpProfile
 import scipy.fft
 
@@ -34,7 +41,7 @@ def range_spectrum(
     ``out``: a complex64 array of the result's shape to compute into (and
     return), saving a fresh 50 MB per full frame; otherwise a new one. Where
     the C kernels are built the whole of it runs in C in one pass, eight
-    chirps at a time (``sar/backproject.c``, rpm_range_fft: radix-2
+    chirps at a time (:func:`range_fft`: radix-2
     butterflies on vectors that hold a sample of eight chirps), for rows of a
     power of two from 8 to 1024 samples; other lengths take the mean, window,
     padding and centring in C around scipy's FFT; without the C kernels all
@@ -45,9 +52,6 @@ def range_spectrum(
     recorded: the one C pass converts each row as it reads it (half the
     memory a complex64 copy takes).
     """
-    from rpm_ros.radar.capture import complex_from_iq, is_iq
-    from rpm_ros.sar import native, range_kernels
-
     iq = is_iq(chirps)
     n = chirps.shape[-2 if iq else -1]
     shape = chirps.shape[: -2 if iq else -1] + (n * upsample,)
@@ -65,16 +69,16 @@ def range_spectrum(
         return out
     ramp = centring_ramp(n, upsample) if centred else np.ones(n * upsample, np.complex64)
     window = scaled_window(n)
-    if range_kernels.range_fft(chirps, window, ramp, out, threads=workers, row_gain=row_gain):
+    if range_fft(chirps, window, ramp, out, threads=workers, row_gain=row_gain):
         return out
     if iq:
         chirps = complex_from_iq(chirps)
-    range_kernels.range_prep(chirps, window, out, threads=workers, row_gain=row_gain)
+    range_prep(chirps, window, out, threads=workers, row_gain=row_gain)
     spec = scipy.fft.fft(out, axis=-1, workers=workers, overwrite_x=True)
     if not np.shares_memory(spec, out):
         out[...] = spec
     if centred:
-        range_kernels.rows_times(out, ramp, threads=workers)
+        rows_times(out, ramp, threads=workers)
     return out
 
 
@@ -132,3 +136,116 @@ def bin_ranges(profile: ChirpProfile, upsample: int = 1) -> np.ndarray:
 def range_to_bin(profile: ChirpProfile, distance: np.ndarray | float, upsample: int = 1):
     """Fractional bin of a half two-way path ``d`` [m]: ``2 B d / c`` times ``upsample``."""
     return np.asarray(distance) / profile.range_bin_spacing(upsample)
+
+
+def _range_rows(chirps, window, out, row_gain, name: str):
+    """
+    Return ``chirps``, ``window`` and the row gains as the range kernels take them.
+
+    With the samples per row in and out and the number of rows; raises ValueError naming
+    ``name`` where ``out`` or the gains do not fit. ``chirps``: complex (..., N), or int16 I/Q
+    pairs (..., N, 2) (:func:`is_iq`).
+    """
+    x = np.ascontiguousarray(chirps, np.int16 if is_iq(chirps) else np.complex64)
+    w = np.ascontiguousarray(window, np.float32)
+    g = (
+        np.ones(1, np.float32)
+        if row_gain is None
+        else np.ascontiguousarray(row_gain, np.float32).ravel()
+    )
+    n, m = x.shape[-2 if is_iq(x) else -1], out.shape[-1]
+    rows = x.size // (2 * n if is_iq(x) else n)
+    if (
+        out.dtype != np.complex64
+        or not out.flags.c_contiguous
+        or out.size != rows * m
+        or m < n
+        or w.size != n
+    ):
+        raise ValueError(
+            f'{name}: out {out.shape} {out.dtype} does not hold {rows} rows of >= {n} '
+            'complex64'
+        )
+    if g.size == 0 or rows % g.size:
+        raise ValueError(f'{name}: {g.size} row gains do not divide {rows} rows')
+    return x, w, g, n, m, rows
+
+
+def range_prep(
+    chirps: np.ndarray,
+    window: np.ndarray,
+    out: np.ndarray,
+    threads: int = 1,
+    row_gain: np.ndarray | None = None,
+) -> None:
+    """
+    ``out[..., :N] = (chirps - mean) * window * gain``.
+
+    ``out[..., N:] = 0`` (``native/range_fft.c``, rpm_range_prep).
+
+    ``chirps`` (..., N) and ``out`` (..., M >= N) complex64, ``out`` C-contiguous; ``window`` (N,)
+    float32; ``row_gain`` (P,): row ``r`` (of the rows ``chirps`` flattens to) is scaled by
+    ``row_gain[r % P]``.
+    """
+    dll = loaded()
+    x, w, g, n, m, rows = _range_rows(chirps, window, out, row_gain, 'range_prep')
+    run_parts(
+        split(rows, threads),
+        lambda a, b: dll.rpm_range_prep(
+            x.ctypes.data, a, b, n, m, w.ctypes.data, g.ctypes.data, g.size, out.ctypes.data
+        ),
+    )
+
+
+def range_fft(
+    chirps: np.ndarray,
+    window: np.ndarray,
+    ramp: np.ndarray,
+    out: np.ndarray,
+    threads: int = 1,
+    row_gain: np.ndarray | None = None,
+) -> bool:
+    """
+    :func:`range_prep`, the FFT of each row and :func:`rows_times` by ``ramp`` in one pass.
+
+    (``native/range_fft.c``, rpm_range_fft: eight rows at a time). ``chirps`` complex, or int16 I/Q
+    pairs as recorded (converted row by row). Returns False, with ``out`` untouched, where this
+    build or the row length cannot (``out``'s rows a power of two from 8 to 1024 samples,
+    ``chirps``' a multiple of 4, AVX2): then take the three steps apart.
+    """
+    dll = loaded()
+    x, w, g, n, m, rows = _range_rows(chirps, window, out, row_gain, 'range_fft')
+    tw, r = twiddles(m), np.ascontiguousarray(ramp, np.complex64)
+    if r.size != m:
+        raise ValueError(f'range_fft: a ramp of {r.size} values for rows of {m} samples')
+    codes = run_parts(
+        split(rows, threads, 8),
+        lambda a, b: dll.rpm_range_fft(
+            x.ctypes.data, int(is_iq(x)), a, b, n, m, w.ctypes.data, g.ctypes.data, g.size,
+            tw.ctypes.data, r.ctypes.data, out.ctypes.data,
+        ),
+    )
+    return not any(codes)
+
+
+@functools.lru_cache(maxsize=8)
+def twiddles(m: int) -> np.ndarray:
+    """Return ``exp(-j 2 pi k / m)`` for k < m / 2, complex64 (the C FFTs' butterflies)."""
+    return np.exp(-2j * np.pi * np.arange(m // 2) / m).astype(np.complex64)
+
+
+def rows_times(x: np.ndarray, ramp: np.ndarray, threads: int = 1) -> None:
+    """
+    ``x *= ramp`` in place over the last axis (``native/range_fft.c``, rpm_rows_times).
+
+    complex64, contiguous.
+    """
+    dll = loaded()
+    r = np.ascontiguousarray(ramp, np.complex64)
+    m = x.shape[-1]
+    if x.dtype != np.complex64 or not x.flags.c_contiguous or r.size != m:
+        raise ValueError(f'rows_times: x {x.shape} {x.dtype} and ramp {r.shape} do not match')
+    run_parts(
+        split(x.size // m, threads),
+        lambda a, b: dll.rpm_rows_times(x.ctypes.data, a, b, m, r.ctypes.data),
+    )

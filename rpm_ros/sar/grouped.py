@@ -2,29 +2,20 @@
 Grouped back-projection (``sar.backend: grouped``), the accelerated mode, on the C kernels.
 
 The loops of each virtual channel in groups, each cell's group length from the chord bound
-(:func:`group_sizes`); per group a slow-time table (``backproject.c``: ``rpm_group_dft`` by direct
-sums, ``rpm_group_fft`` by an FFT) and one range-Doppler lookup per cell, channel and group
+(:func:`group_sizes`); per group a slow-time table (``native/grouped.c``: ``rpm_group_dft`` by
+direct sums, ``rpm_group_fft`` by an FFT) and one range-Doppler lookup per cell, channel and group
 (``rpm_backproject_grouped``). Threads, scratch buffers and the exact kernel's leg sharing come
-from :mod:`rpm_ros.sar.native`.
+from :mod:`rpm_ros.native` and :mod:`rpm_ros.sar.exact`.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from rpm_ros.sar.native import (
-    _check_codes,
-    _loaded,
-    _over_cells,
-    _ranges,
-    _run_parts,
-    _scratch,
-    _split,
-    channel_layout,
-    MAX_NU,
-    off_line_planes,
-    reach,
-)
+from rpm_ros.native import check_codes, loaded, run_parts, scratch, split
+from rpm_ros.radar.range_fft import twiddles
+from rpm_ros.sar.exact import cell_ranges, channel_layout, off_line_planes, over_cells, reach
 
+MAX_NU = 1024  # Doppler points per group plane, MAX_NU in native/grouped.c
 FFT_MIN_GROUP = 32  # loops per group from which the slow-time DFT is tabulated by an FFT
 GROUP_TOLERANCE_TURNS = 1.0 / 16  # the grouped kernel's linear model of a leg, phase error [turns]
 
@@ -45,16 +36,16 @@ def backproject_grouped(
     dft: str = 'auto',
 ) -> np.ndarray:
     """
-    Return the accelerated back-projection (``backproject.c``, grouped).
+    Return the accelerated back-projection (``native/grouped.c``).
 
-    As :func:`rpm_ros.sar.native.backproject`, approximately.
+    As :func:`rpm_ros.sar.exact.backproject`, approximately.
 
     The chirp-channels must be ordered loop-major, ``(loops, V)`` with ``V`` virtual channels per
     loop. ``group``: loops per group (one range-Doppler lookup per cell, virtual channel and
     group); ``oversample``: slow-time DFT points per unit of ``1/group`` in Doppler [turns per
     loop]. ``stages``: a :class:`~rpm_ros.stage_times.StageTimes` that gets the slow-time DFT
     (``group_dft``) and the lookups (``kernel``) apart. ``layout``: (TX slots, RX) of a loop's
-    virtual channels, as for :func:`~rpm_ros.sar.native.backproject` (each leg computed once per
+    virtual channels, as for :func:`~rpm_ros.sar.exact.backproject` (each leg computed once per
     slot and group end).
     Each cell takes the longest groups, ``group`` halved as often as needed, over which its legs
     grow linearly in the loop to within :data:`GROUP_TOLERANCE_TURNS` of a turn
@@ -77,7 +68,7 @@ def backproject_grouped(
     n_v = n_c // loops
     txv, rxv = (np.asarray(a, np.float64).reshape(loops, n_v, 3) for a in (tx, rx))
     cells = np.ascontiguousarray(cells, np.float32)
-    r = _ranges(cells)
+    r = cell_ranges(cells)
     bound = reach(txv, rxv)
     sizes = group_sizes(txv, rxv, max(1, min(group, loops)), r - bound, turns_per_m)
     out = np.empty(len(cells), np.complex128)
@@ -131,7 +122,7 @@ def _grouped(
     layout, dft,
 ) -> np.ndarray:
     """Back-project ``cells`` with groups of ``group`` loops (:func:`backproject_grouped`)."""
-    dll = _loaded()
+    dll = loaded()
     loops, n_v = txv.shape[:2]
     n_k = spec.shape[1]
     starts = np.arange(0, loops, group, dtype=np.int32)
@@ -164,7 +155,7 @@ def _grouped(
     k_lo = int(max(0, np.floor((r.min() - bound) * inv_bin) - 1))
     k_hi = int(min(n_k - 1, np.ceil((r.max() + bound) * inv_bin) + 2))
     n_kb = max(2, k_hi - k_lo + 1)
-    x = _scratch((n_v * n_g, n_kb, n_nu, 2))
+    x = scratch((n_v * n_g, n_kb, n_nu, 2))
     with stages.stage('group_dft'):
         args = (spec, n_v, n_k, starts, lens, n_g, group, n_fft, n0, nus, k_lo, n_kb, x)
         if dft == 'direct' or (dft == 'auto' and group < FFT_MIN_GROUP) or not _group_fft(
@@ -187,7 +178,7 @@ def _grouped(
     if slots * n_rx > n_v or n_v % (slots * n_rx):
         slots, n_rx = 1, 1
     with stages.stage('kernel'):
-        return _over_cells(
+        return over_cells(
             cells,
             r,
             threads,
@@ -221,9 +212,9 @@ def _group_dft(
     centred = np.arange(group)[None, :] - 0.5 * (lens[:, None] - 1)  # (G groups, group)
     w = np.exp(-2j * np.pi * centred[:, :, None] * nus)  # (G groups, group, n_nu)
     twiddle = np.ascontiguousarray(np.stack([w.real, w.imag], axis=2), np.float32)  # re, im apart
-    _check_codes('slow-time DFT', _run_parts(
-        _split(n_v * n_g, threads),
-        lambda a, b: _loaded().rpm_group_dft(
+    check_codes('slow-time DFT', run_parts(
+        split(n_v * n_g, threads),
+        lambda a, b: loaded().rpm_group_dft(
             spec.ctypes.data, n_v, n_k, starts.ctypes.data, lens.ctypes.data, n_g, group,
             twiddle.ctypes.data, len(nus), k_lo, n_kb, a, b, x.ctypes.data,
         ),
@@ -239,16 +230,14 @@ def _group_fft(
     (rpm_group_fft; the grid ``nus`` on whole FFT bins, ``n0`` of them below zero.) Returns
     False where this build or the FFT's length cannot (the caller then sums directly).
     """
-    from rpm_ros.sar.range_kernels import _twiddles
-
     if n_fft < 8 or n_fft & (n_fft - 1) or n_fft > 1024:
         return False
     # (G, n_nu) centring factors
     post = np.exp(1j * np.pi * (lens[:, None] - 1) * nus[None, :]).astype(np.complex64)
-    tw = _twiddles(n_fft)
-    codes = _run_parts(
-        _split(n_v * n_g, threads),
-        lambda a, b: _loaded().rpm_group_fft(
+    tw = twiddles(n_fft)
+    codes = run_parts(
+        split(n_v * n_g, threads),
+        lambda a, b: loaded().rpm_group_fft(
             spec.ctypes.data, n_v, n_k, starts.ctypes.data, lens.ctypes.data, n_g, n_fft,
             tw.ctypes.data, (-n0) % n_fft, post.ctypes.data, len(nus), k_lo, n_kb, a, b,
             x.ctypes.data,

@@ -13,11 +13,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from rpm_ros import native
 from rpm_ros.config import SarConfig
 from rpm_ros.occupancy.amplitude import normalised_amplitude
 from rpm_ros.radar.antenna import antenna_pattern
 from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
-from rpm_ros.sar import grouped, native
+from rpm_ros.sar import exact, grouped
 from rpm_ros.sar.cells import cell_centres, cells_in_fov
 from rpm_ros.sar.kernels import backproject
 from rpm_ros.sar.tiles import TiledLayer, TileGroups
@@ -157,7 +158,7 @@ class SarMap:
         chirp-channels; ``tx``/``rx``: (C, 3) world antenna positions [m] at
         each chirp's time; ``radar_pose``: world_T_radar (4, 4) at mid-frame; ``layout``: (TX
         slots, RX) per loop, which lets the exact kernel share each antenna's distances
-        (:func:`rpm_ros.sar.native.channel_layout`); ``threads``: the C kernels' threads for
+        (:func:`rpm_ros.sar.exact.channel_layout`); ``threads``: the C kernels' threads for
         this frame (None: torch's).
         """
         cfg = self.config
@@ -196,7 +197,7 @@ class SarMap:
         turns = float(2.0 * profile.centre_sample_freq / SPEED_OF_LIGHT)
         if self.kernel == 'native':
             with self.stages.stage('kernel'):
-                return native.backproject(
+                return exact.backproject(
                     spectrum, tx, rx, cells, inv_bin, turns,
                     threads=threads, layout=layout,
                 )

@@ -13,7 +13,7 @@ float64 and the phase reduced in turns before float32 trigonometry.
 Speed: writing ``m = V u + v`` factorises ``exp(j 2 pi w m)`` into
 ``exp(j 2 pi w V u) * exp(j 2 pi w v)``: ``U + V`` complex exponentials per
 scatterer instead of ``N``, exact. The C kernel (``rpm_synthesize`` in
-``rpm_ros/sar/backproject.c``, one vector of ``V`` lanes per block of
+``rpm_ros/native/synthesis.c``, one vector of ``V`` lanes per block of
 samples) sums them in one pass; without a C compiler the same sum runs as
 one (U x P) @ (P x V) complex matrix product per chirp-channel in torch.
 """
@@ -23,8 +23,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from rpm_ros import native
 from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
-from rpm_ros.sar import native
+from rpm_ros.native import loaded, run_parts, split
 import torch
 
 BACKENDS = ('auto', 'native', 'torch')
@@ -70,10 +71,10 @@ def synthesize(
     psi = np.angle(amplitude) / (2 * np.pi)  # [turns]
     carrier = profile.first_sample_freq / SPEED_OF_LIGHT  # [turns/m]
     beat = profile.slope / (SPEED_OF_LIGHT * profile.sample_rate)  # [turns/sample per m]
-    native_ok = n <= native.MAX_SAMPLES and native.available()
+    native_ok = n <= MAX_SAMPLES and native.available()
     if backend == 'native' or (backend == 'auto' and native_ok):
         tx_c = np.broadcast_to(np.asarray(tx, np.float64)[:, :, None, :], rx.shape).reshape(-1, 3)
-        out = native.synthesize(
+        out = synthesize_c(
             tx_c,
             np.asarray(rx, np.float64).reshape(-1, 3),
             np.broadcast_to(extra[None], (loops, slots, n_rx)).reshape(-1),
@@ -129,3 +130,44 @@ def _torch_sum(tx, rx, a, b, mag, psi, extra, carrier, beat, out) -> None:
         imag = torch.bmm(xc, bs).add_(torch.bmm(xs, bc))
         block = torch.complex(real, imag).reshape(slots, n_rx, U * V)[..., :n]
         out[loop] = block.numpy()
+
+
+MAX_SAMPLES = 4096  # SYN_MAX_SAMPLES in native/synthesis.c
+
+
+def synthesize_c(
+    tx: np.ndarray,
+    rx: np.ndarray,
+    extra: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    mag: np.ndarray,
+    psi: np.ndarray,
+    n: int,
+    carrier: float,
+    beat: float,
+    threads: int = 1,
+) -> np.ndarray:
+    """
+    FMCW samples of C chirp-channels, complex64 (C, n) (``native/synthesis.c``, rpm_synthesize).
+
+    ``tx``, ``rx`` (C, 3) and ``a``, ``b`` (P, 3) [m]; ``extra`` (C,) path added per channel [m];
+    ``mag`` (P,) [counts]; ``psi`` (P,) path phase [turns]; ``carrier`` [turns/m] and ``beat``
+    [turns per sample per m]. Chirp-channels are split between ``threads``.
+    """
+    dll = loaded()
+    if not 1 <= n <= MAX_SAMPLES:
+        raise ValueError(f'synthesize: expected 1 to {MAX_SAMPLES} samples per chirp, found {n}')
+    tx, rx, extra, a, b, psi = (
+        np.ascontiguousarray(x, np.float64) for x in (tx, rx, extra, a, b, psi)
+    )
+    mag = np.ascontiguousarray(mag, np.float32)
+    out = np.empty((len(tx), n), np.complex64)
+    run_parts(
+        split(len(tx), threads),
+        lambda lo, hi: dll.rpm_synthesize(
+            out.ctypes.data, lo, hi, n, tx.ctypes.data, rx.ctypes.data, extra.ctypes.data,
+            a.ctypes.data, b.ctypes.data, mag.ctypes.data, psi.ctypes.data, len(a), carrier, beat,
+        ),
+    )
+    return out

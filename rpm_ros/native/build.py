@@ -1,5 +1,5 @@
 """
-Building the C kernels of ``backproject.c`` once, with the system C compiler, and loading them.
+Building the C kernels (the ``.c`` files beside this module) once, with the system C compiler.
 
 torch.compile on the CPU already needs a C compiler; these kernels use the same one, through
 ctypes (no build step at install time, nothing added to the dependencies). The shared library is
@@ -27,7 +27,9 @@ import tempfile
 import threading
 
 
-SOURCE = Path(__file__).with_name('backproject.c')
+HERE = Path(__file__).parent
+SOURCES = tuple(sorted(HERE.glob('*.c')))  # compiled together into one library
+HEADERS = tuple(sorted(HERE.glob('*.h')))
 FLAGS = ['-O3', '-fno-math-errno', '-fno-trapping-math', '-fPIC', '-shared']
 TARGETS = (
     '-march=native',
@@ -104,13 +106,13 @@ def _build() -> ctypes.CDLL:
     for target in targets():
         flags = FLAGS + target.split()
         key = hashlib.sha256(
-            SOURCE.read_bytes()
+            b''.join(p.read_bytes() for p in SOURCES + HEADERS)
             + ' '.join(flags).encode()
             + compiler.encode()
             + version.encode()
             + cpu_tag().encode()
         ).hexdigest()[:16]
-        lib = cache_dir() / f'backproject-{key}.so'
+        lib = cache_dir() / f'rpm_kernels-{key}.so'
         if not lib.exists():
             try:
                 lib.parent.mkdir(parents=True, exist_ok=True)
@@ -122,7 +124,7 @@ def _build() -> ctypes.CDLL:
             with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
                 part = Path(tmp) / lib.name
                 done = subprocess.run(
-                    [compiler, *flags, '-o', str(part), str(SOURCE), '-lm'],
+                    [compiler, *flags, '-o', str(part), *map(str, SOURCES), '-lm'],
                     capture_output=True,
                     text=True,
                 )
@@ -136,7 +138,8 @@ def _build() -> ctypes.CDLL:
         break
     else:
         raise OSError(
-            f'{compiler} could not build {SOURCE} with any target flag: ' + '; '.join(errors)
+            f'{compiler} could not build the kernels in {HERE} with any target flag: '
+            + '; '.join(errors)
         )
     dll = ctypes.CDLL(str(lib))
     f = dll.rpm_backproject

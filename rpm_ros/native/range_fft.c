@@ -1,0 +1,118 @@
+/* The range FFT (rpm_ros/radar/range_fft.py): preparation and centring, and the fused one-pass FFT.
+ *
+ * rpm_range_prep: for rows [r_begin, r_end) of x (rows, n), out[r, :n] = (x[r] - mean(x[r])) w g[r % p] and
+ * out[r, n:m] = 0 (the zero padding of the FFT); g: one gain per row of a period of p rows (the aperture
+ * taper, per TX slot and RX; p = 1 and g = {1} without). rpm_rows_times: x[r, :] *= ramp for rows
+ * [r_begin, r_end) of x (rows, m). Complex values interleaved (re, im) in float32. */
+#include "simd.h"
+
+/* o[:2 n] = (xr - mean(xr)) w gain for one row of n complex samples (the mean summed in double). */
+static void prepare_row(const float *xr, int64_t n, const float *w, float gain, float *o) {
+    double sr = 0.0, si = 0.0;
+    int64_t j = 0;
+#if RPM_AVX2
+    __m256d acc[4] = {_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd()};
+    for (; j + 8 <= n; j += 8)                    /* (re, im, re, im), four sums apart: no chain of additions */
+        for (int q = 0; q < 4; q++) acc[q] = _mm256_add_pd(acc[q], _mm256_cvtps_pd(_mm_loadu_ps(xr + 2 * j + 4 * q)));
+    for (; j + 2 <= n; j += 2) acc[0] = _mm256_add_pd(acc[0], _mm256_cvtps_pd(_mm_loadu_ps(xr + 2 * j)));
+    double sums[4];
+    _mm256_storeu_pd(sums, _mm256_add_pd(_mm256_add_pd(acc[0], acc[1]), _mm256_add_pd(acc[2], acc[3])));
+    sr = sums[0] + sums[2];
+    si = sums[1] + sums[3];
+#endif
+    for (; j < n; j++) { sr += xr[2 * j]; si += xr[2 * j + 1]; }
+    const float mr = (float)(sr / (double)n), mi = (float)(si / (double)n);
+    j = 0;
+#if RPM_AVX2
+    const __m256 mean = _mm256_setr_ps(mr, mi, mr, mi, mr, mi, mr, mi), gr = _mm256_set1_ps(gain);
+    for (; j + 4 <= n; j += 4) {                  /* w[j] twice per complex sample */
+        const __m128 w4 = _mm_loadu_ps(w + j);
+        const __m256 ww = _mm256_setr_m128(_mm_unpacklo_ps(w4, w4), _mm_unpackhi_ps(w4, w4));
+        _mm256_storeu_ps(o + 2 * j, _mm256_mul_ps(_mm256_sub_ps(_mm256_loadu_ps(xr + 2 * j), mean),
+                                                  _mm256_mul_ps(ww, gr)));
+    }
+#endif
+    for (; j < n; j++) {
+        const float wj = w[j] * gain;
+        o[2 * j] = (xr[2 * j] - mr) * wj;
+        o[2 * j + 1] = (xr[2 * j + 1] - mi) * wj;
+    }
+}
+
+void rpm_range_prep(const float *x, int64_t r_begin, int64_t r_end, int64_t n, int64_t m, const float *w,
+                    const float *g, int64_t p, float *out) {
+    for (int64_t r = r_begin; r < r_end; r++) {
+        float *o = out + 2 * r * m;
+        prepare_row(x + 2 * r * n, n, w, g[r % p], o);
+        for (int64_t j = 2 * n; j < 2 * m; j++) o[j] = 0.0f;
+    }
+}
+
+/* rpm_range_fft: rpm_range_prep, the FFT of each row and rpm_rows_times in one pass, eight rows at a time (AVX2):
+ * the rows' prepared samples are transposed into planes (one vector holds a sample of the eight rows), in
+ * bit-reversed order, and transformed by radix-2 butterflies, two stages at a time, on whole vectors (twiddles
+ * tw: (m / 2, 2), exp(-j 2 pi k / m)); the spectra are centred (ramp, (m, 2)) and transposed back. m a power of
+ * two, 8 <= m <= FFT_MAX.
+ * Rows [r_begin, r_end) of x (rows, n) into out (rows, m); x complex float32, or int16 I/Q pairs where iq16 is
+ * nonzero (a recorded frame as it comes, converted row by row in L1); the last rows of a block of eight that pass
+ * r_end are read as zeros and not written. Returns 0, or -1 where this build or m cannot (the caller then takes
+ * rpm_range_prep, a library FFT and rpm_rows_times). */
+#include "fft8.h"
+
+int rpm_range_fft(const void *x, int64_t iq16, int64_t r_begin, int64_t r_end, int64_t n, int64_t m,
+                  const float *w, const float *g, int64_t p, const float *tw, const float *ramp, float *out) {
+#if RPM_AVX2
+    if (m < 8 || m > FFT_MAX || (m & (m - 1)) || n > m || n % 4) return -1;
+    static _Thread_local __m256 re[FFT_MAX], im[FFT_MAX];
+    static _Thread_local float prepared[8][2 * FFT_MAX];
+    int32_t rev[FFT_MAX];                          /* bit-reversed sample order */
+    bit_reversal(rev, m);
+    for (int64_t r0 = r_begin; r0 < r_end; r0 += 8) {
+        const int rows = (int)(r_end - r0 < 8 ? r_end - r0 : 8);
+        for (int i = 0; i < 8; i++) {            /* mean removed, windowed, the row's gain */
+            float *o = prepared[i];
+            if (i >= rows) { for (int64_t j = 0; j < 2 * n; j++) o[j] = 0.0f; continue; }
+            if (iq16) {                          /* int16 I/Q: to float in place first */
+                iq16_row((const int16_t *)x + 2 * (r0 + i) * n, n, o);
+                prepare_row(o, n, w, g[(r0 + i) % p], o);
+            } else {
+                prepare_row((const float *)x + 2 * (r0 + i) * n, n, w, g[(r0 + i) % p], o);
+            }
+        }
+        for (int64_t j = n; j < m; j++) { re[rev[j]] = _mm256_setzero_ps(); im[rev[j]] = _mm256_setzero_ps(); }
+        for (int64_t j = 0; j < n; j += 4) {      /* four samples of the eight rows into planes */
+            __m256 v[8];
+            for (int i = 0; i < 8; i++) v[i] = _mm256_loadu_ps(prepared[i] + 2 * j);
+            transpose8(v);                       /* v[2 q] = Re sample j + q of the eight rows, v[2 q + 1] = Im */
+            for (int q = 0; q < 4; q++) { re[rev[j + q]] = v[2 * q]; im[rev[j + q]] = v[2 * q + 1]; }
+        }
+        fft_planes(re, im, m, tw);
+        for (int64_t k = 0; k < m; k += 4) {      /* centred, and back to rows */
+            __m256 v[8];
+            for (int q = 0; q < 4; q++) {
+                const __m256 cr = _mm256_set1_ps(ramp[2 * (k + q)]), ci = _mm256_set1_ps(ramp[2 * (k + q) + 1]);
+                v[2 * q] = _mm256_fmsub_ps(re[k + q], cr, _mm256_mul_ps(im[k + q], ci));
+                v[2 * q + 1] = _mm256_fmadd_ps(re[k + q], ci, _mm256_mul_ps(im[k + q], cr));
+            }
+            transpose8(v);                       /* v[i] = row i's (re, im) of bins k..k+3 */
+            for (int i = 0; i < rows; i++) _mm256_storeu_ps(out + 2 * ((r0 + i) * m + k), v[i]);
+        }
+    }
+    return 0;
+#else
+    (void)x; (void)iq16; (void)r_begin; (void)r_end; (void)n; (void)m; (void)w; (void)g; (void)p; (void)tw;
+    (void)ramp; (void)out;
+    return -1;
+#endif
+}
+
+void rpm_rows_times(float *x, int64_t r_begin, int64_t r_end, int64_t m, const float *ramp) {
+    for (int64_t r = r_begin; r < r_end; r++) {
+        float *xr = x + 2 * r * m;
+        for (int64_t k = 0; k < m; k++) {
+            const float a = xr[2 * k], b = xr[2 * k + 1], c = ramp[2 * k], d = ramp[2 * k + 1];
+            xr[2 * k] = a * c - b * d;
+            xr[2 * k + 1] = a * d + b * c;
+        }
+    }
+}
