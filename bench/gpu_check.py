@@ -57,8 +57,9 @@ def agreement(run: Path, device: str, backend: str, work: Path) -> dict:
 def two_radar_speed(device: str, backend: str, loops: int, frames: int) -> dict:
     """Return seconds per frame and the real-time factor of the whole mapper, two radars."""
     from rpm_ros.config import MapperConfig
-    from rpm_ros.pipeline import Mapper, RadarSetup
+    from rpm_ros.methods.sar import SarMethod
     from rpm_ros.radar.profile import ChirpProfile
+    from rpm_ros.radar.setup import RadarSetup
 
     sys.path.insert(0, str(REPO / 'bench'))
     simulated_frame = importlib.import_module('backprojection').frame  # the bench folder's own
@@ -67,7 +68,7 @@ def two_radar_speed(device: str, backend: str, loops: int, frames: int) -> dict:
     config = MapperConfig()
     config = replace(config, sar=replace(config.sar, backend=backend, device=device))
     setups = [RadarSetup(name, profile, np.eye(4)) for name in ('radar0', 'radar1')]
-    mapper = Mapper(config, setups)
+    mapper = SarMethod(config, setups)
     raw, _, _, _ = simulated_frame(profile)
     iq = raw.astype(np.complex64)
     t = profile.chirp_start_times()

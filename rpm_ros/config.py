@@ -432,7 +432,7 @@ def load_config(path: str | Path | None) -> MapperConfig:
     """
     if path is None:
         return MapperConfig()
-    from rpm_ros.io.files import read_yaml
+    from rpm_ros.files import read_yaml
 
     path = Path(path)
     return from_dict(read_yaml(path, ConfigError, 'config file') or {}, str(path))

@@ -145,7 +145,7 @@ class Fanout:
         return {t.name: results[i] for i, t in enumerate(self._tasks)}
 
     def _bar(self):
-        from rpm_ros.cli.progress import progress_for
+        from rpm_ros.progress import progress_for
 
         return progress_for(f'{len(self._tasks)} tasks', not self.progress)
 

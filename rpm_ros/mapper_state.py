@@ -11,22 +11,22 @@ copy. Saved as ``.npz`` of plain arrays (no pickle) with a JSON header: the
 configuration it was made with, the last frame stamp of each radar. A state
 loads only into a mapper of the same ``sar`` and ``occupancy`` settings (the
 map so far was built with them); a difference is named.
+
+Each object writes and reads its own arrays (``to_arrays`` / ``load_arrays``: the SAR map, the
+focus-delayed occupancy, the node's copy of ``|M|``); this module puts them in one file with its
+header, checks a file against the mapper it goes into, and puts a folder of parts together.
 """
 
 from __future__ import annotations
 
-from collections import deque
 import json
 from pathlib import Path
 import warnings
 
 import numpy as np
 import rpm_ros
+from rpm_ros.config import MapperConfig
 from rpm_ros.errors import ConfigError
-from rpm_ros.pipeline import Mapper, Pending
-from rpm_ros.sar.recent_frames import RecentFrames
-from rpm_ros.sar.sar_map import FrameCells
-from rpm_ros.sar.tiles import TiledLayer
 
 
 FORMAT = 'rpm_ros mapper state 1'
@@ -53,25 +53,14 @@ def part_file(source: str | Path, name: str) -> Path:
     return source / name if source.is_dir() else source
 
 
-def save_state(
-    mapper: Mapper,
-    path: str | Path,
-    last_stamps: dict[str, float] | None = None,
-    copy=None,
-    part: str = 'all',
-) -> Path:
+def save_state(path: str | Path, config: MapperConfig, last_stamps=None, **owners) -> Path:
     """
-    Write ``mapper``'s state (and an occupancy node's ``copy`` of ``|M|``, ``Mn``) to ``path``.
+    Write a state (:func:`state_arrays` of ``owners``) to the .npz file ``path``, atomically.
 
-    (.npz); ``last_stamps``: each radar's last frame stamp [s], so that a resumed run knows where
-    to go on.
-
-    ``part``: ``all`` (the offline mapper), ``sar`` (the SAR node: ``M`` and ``Mn``) or
-    ``occupancy`` (the occupancy node: everything else); :func:`load_state` puts a folder of the
-    two parts together. Atomic: the file is whole or absent. Returns the absolute path.
+    The file is whole or absent. Returns the absolute path.
     """
     path = Path(path).expanduser().resolve()
-    return write_states(path.parent, {path.name: state_arrays(mapper, last_stamps, copy, part)})
+    return write_states(path.parent, {path.name: state_arrays(config, last_stamps, **owners)})
 
 
 def write_states(folder: str | Path, parts: dict[str, dict]) -> Path:
@@ -94,71 +83,65 @@ def write_states(folder: str | Path, parts: dict[str, dict]) -> Path:
     return written[-1][1]
 
 
-def state_arrays(mapper: Mapper, last_stamps=None, copy=None, part: str = 'all') -> dict:
+def state_arrays(
+    config: MapperConfig,
+    last_stamps: dict[str, float] | None = None,
+    *,
+    sar=None,
+    frames: dict[str, int] | None = None,
+    occupancy=None,
+    copy=None,
+    odometry_frame: str | None = None,
+    part: str = 'all',
+) -> dict:
     """
-    Return one part of ``mapper``'s state as the arrays of its file (copies: the map goes on).
+    Return one part of a mapper's state as the arrays of its file (copies: the map goes on).
 
-    ``part`` and ``copy`` as in :func:`save_state`; quick enough to take under the map's lock,
-    the writing (:func:`write_states`) is not needed there.
+    ``sar``: the :class:`~rpm_ros.sar.sar_map.SarMap` (``M``, ``Mn``) and ``frames`` the frames in
+    it per radar; ``occupancy``: the :class:`~rpm_ros.occupancy.focus.FocusDelayedOccupancy`;
+    ``copy``: an occupancy node's :class:`~rpm_ros.sar.sar_map.AmplitudeCopy`; ``last_stamps``:
+    each radar's last frame stamp [s], so that a resumed run knows where to go on. ``part``:
+    ``all`` (the offline mapper), ``sar`` (the SAR node: ``M`` and ``Mn``) or ``occupancy`` (the
+    occupancy node: everything else); :func:`load_state` puts a folder of the two parts together.
+    Quick enough to take under the map's lock; the writing (:func:`write_states`) is not.
     """
     arrays: dict[str, np.ndarray] = {}
-    layers = {}
-    if part in ('all', 'sar'):
-        layers.update({'sar_sum': mapper.sar.sum, 'sar_count': mapper.sar.count})
+    header = {'queues': {}, 'occupancy_updates': 0, 'odometry_frame': odometry_frame}
+    if part in ('all', 'sar') and sar is not None:
+        arrays.update(sar.to_arrays())
     if part in ('all', 'occupancy'):
-        layers['logodds'] = mapper.logodds.layer
-        for radar, recent in mapper.recent.items():
-            layers[f'recent/{radar}/sum'], layers[f'recent/{radar}/count'] = (
-                recent.sum,
-                recent.count,
-            )
+        if occupancy is not None:
+            more, header = occupancy.to_arrays()
+            arrays.update(more)
+            header['odometry_frame'] = header['odometry_frame'] or odometry_frame
         if copy is not None:
-            layers['copy_magnitude'], layers['copy_count'] = copy.magnitude, copy.count
-    for name, layer in layers.items():
-        _put_layer(arrays, name, layer)
-    queues = {}
-    for radar, queue in mapper.queues.items() if part != 'sar' else ():
-        queues[radar] = []
-        for k, item in enumerate(queue):
-            key = f'queue/{radar}/{k}'
-            arrays[f'{key}/pose'] = item.pose
-            entry = {
-                'min_count': item.min_count,
-                'contributions': item.contributions,
-                'cells': item.cells is not None,
-            }
-            if item.cells is not None:
-                arrays[f'{key}/ix'], arrays[f'{key}/iy'] = item.cells.ix, item.cells.iy
-                arrays[f'{key}/values'] = item.cells.values
-                entry['n'] = item.cells.n
-            queues[radar].append(entry)
+            arrays.update(copy.to_arrays())
     meta = {
         'format': FORMAT,
         'version': rpm_ros.__version__,
-        'config': mapper.config.to_dict(),
-        'queues': queues,
-        'stats': {
-            'frames': mapper.stats.frames,
-            'occupancy_updates': mapper.stats.occupancy_updates,
-        },
-        'odometry_frame': mapper.odometry_frame,
+        'config': config.to_dict(),
+        'queues': header['queues'],
+        'stats': {'frames': dict(frames or {}), 'occupancy_updates': header['occupancy_updates']},
+        'odometry_frame': header['odometry_frame'],
         'last_stamps': last_stamps or {},
-        'layers': sorted(layers),
+        'layers': sorted(k[: -len('/keys')] for k in arrays if k.endswith('/keys')),
         'part': part,
     }
     arrays['meta'] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
     return arrays
 
 
-def load_state(mapper: Mapper, path: str | Path, copy=None) -> dict:
+def load_state(
+    path: str | Path, config: MapperConfig, *, sar=None, occupancy=None, copy=None
+) -> dict:
     """
-    Restore a state saved by :func:`save_state` into a fresh ``mapper`` (and ``copy``).
+    Restore a state saved by :func:`save_state` into fresh owners; return its header.
 
-    Returns its header.
-
-    ``path``: a state file, or a folder holding the nodes' parts (:data:`SAR_FILE`,
-    :data:`OCCUPANCY_FILE`), each loaded where present. Refuses, by name, a file that is no state,
-    and a state made with other ``sar`` or ``occupancy`` settings.
+    ``sar``, ``occupancy``, ``copy`` as in :func:`state_arrays`, each restored where given and
+    in the file; the frames per radar are the header's ``stats.frames``. ``path``: a state file,
+    or a folder holding the nodes' parts (:data:`SAR_FILE`, :data:`OCCUPANCY_FILE`), each loaded
+    where present. Refuses, by name, a file that is no state, and a state made with ``sar`` or
+    ``occupancy`` settings other than ``config``'s.
     """
     path = Path(path)
     if path.is_dir():
@@ -167,7 +150,7 @@ def load_state(mapper: Mapper, path: str | Path, copy=None) -> dict:
             raise ConfigError(
                 f'{path}: a state folder holds {SAR_FILE} and/or {OCCUPANCY_FILE}; found neither'
             )
-        metas = [load_state(mapper, p, copy) for p in parts]
+        metas = [load_state(p, config, sar=sar, occupancy=occupancy, copy=copy) for p in parts]
         stamps = {m.get('part', 'all'): m['last_stamps'] for m in metas}
         if len({json.dumps(s, sort_keys=True) for s in stamps.values()}) > 1:
             warnings.warn(
@@ -175,7 +158,40 @@ def load_state(mapper: Mapper, path: str | Path, copy=None) -> dict:
                 '(the autosave writes both at once); the frames between are lost or repeated',
                 stacklevel=2,
             )
-        return {**metas[-1], 'last_stamps': metas[0]['last_stamps'], 'part_stamps': stamps}
+        frames = {}
+        for m in metas:
+            frames.update(m['stats']['frames'])
+        return {
+            **metas[-1],
+            'stats': {**metas[-1]['stats'], 'frames': frames},
+            'last_stamps': metas[0]['last_stamps'],
+            'part_stamps': stamps,
+        }
+    meta, arrays = _read(path, config)
+    try:
+        if sar is not None and 'sar_sum' in meta['layers']:
+            sar.load_arrays(arrays)
+        if meta.get('part', 'all') == 'sar':
+            return meta
+        if occupancy is not None:
+            occupancy.load_arrays(
+                arrays,
+                {
+                    'queues': meta['queues'],
+                    'occupancy_updates': meta['stats']['occupancy_updates'],
+                    'odometry_frame': meta['odometry_frame'],
+                },
+                meta['layers'],
+            )
+        if copy is not None and 'copy_magnitude' in meta['layers']:
+            copy.load_arrays(arrays)
+    except ValueError as exc:
+        raise ConfigError(f'{path}: {exc}') from None
+    return meta
+
+
+def _read(path: Path, config: MapperConfig) -> tuple[dict, dict]:
+    """Return a state file's header and arrays; refuse a file that is not one, or not ours."""
     try:
         z = np.load(path, allow_pickle=False)
     except FileNotFoundError:
@@ -193,7 +209,7 @@ def load_state(mapper: Mapper, path: str | Path, copy=None) -> dict:
             raise ConfigError(
                 f'{path}: state format {meta.get("format")!r}, this rpm_ros reads {FORMAT!r}'
             )
-        mine = mapper.config.to_dict()
+        mine = config.to_dict()
         wrong = [
             f'{section}.{key}: state {meta["config"][section].get(key)!r}, now {value!r}'
             for section in ('sar', 'occupancy')
@@ -206,62 +222,4 @@ def load_state(mapper: Mapper, path: str | Path, copy=None) -> dict:
                 f'({"; ".join(wrong)}); '
                 'resume with the settings it was made with'
             )
-        arrays = {k: z[k] for k in z.files}
-    for name, layer in (
-        ('sar_sum', mapper.sar.sum),
-        ('sar_count', mapper.sar.count),
-        ('logodds', mapper.logodds.layer),
-    ):
-        if name in meta['layers']:
-            _get_layer(arrays, name, layer)
-    if meta.get('part', 'all') == 'sar':
-        mapper.stats.frames.update(meta['stats']['frames'])
-        return meta
-    mapper.recent = {}
-    for name in meta['layers']:
-        if name.startswith('recent/') and name.endswith('/sum'):
-            radar = name.split('/')[1]
-            recent = mapper.recent[radar] = RecentFrames(mapper.config.sar.tile_cells)
-            _get_layer(arrays, name, recent.sum)
-            _get_layer(arrays, f'recent/{radar}/count', recent.count)
-    if copy is not None and 'copy_magnitude' in meta['layers']:
-        _get_layer(arrays, 'copy_magnitude', copy.magnitude)
-        _get_layer(arrays, 'copy_count', copy.count)
-    for radar, entries in meta['queues'].items():
-        queue = mapper.queues.setdefault(radar, deque())
-        for k, e in enumerate(entries):
-            key = f'queue/{radar}/{k}'
-            cells = (
-                FrameCells(
-                    arrays[f'{key}/ix'], arrays[f'{key}/iy'], arrays[f'{key}/values'], e['n']
-                )
-                if e['cells']
-                else None
-            )
-            queue.append(
-                Pending(radar, arrays[f'{key}/pose'], e['min_count'], e['contributions'], cells)
-            )
-    mapper.stats.frames.update(meta['stats']['frames'])
-    mapper.stats.occupancy_updates = meta['stats']['occupancy_updates']
-    mapper.odometry_frame = meta['odometry_frame']
-    return meta
-
-
-def _put_layer(arrays: dict, name: str, layer: TiledLayer) -> None:
-    keys = sorted(layer.tiles)
-    arrays[f'{name}/keys'] = np.array(keys, np.int64).reshape(-1, 2)
-    arrays[f'{name}/tiles'] = (
-        np.stack([layer.tiles[k] for k in keys])
-        if keys
-        else np.zeros((0, layer.tile, layer.tile), layer.dtype)
-    )
-
-
-def _get_layer(arrays: dict, name: str, layer: TiledLayer) -> None:
-    keys, tiles = arrays[f'{name}/keys'], arrays[f'{name}/tiles']
-    if tiles.shape[1:] != (layer.tile, layer.tile) or tiles.dtype != layer.dtype:
-        raise ConfigError(
-            f"state layer {name}: tiles {tiles.shape[1:]} {tiles.dtype}, the mapper's are "
-            f'{(layer.tile, layer.tile)} {layer.dtype}'
-        )
-    layer.tiles = {(int(kx), int(ky)): tiles[i].copy() for i, (kx, ky) in enumerate(keys)}
+        return meta, {k: z[k] for k in z.files}

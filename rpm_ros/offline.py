@@ -8,8 +8,6 @@ pictures, resolved config, stats).
 
 from __future__ import annotations
 
-from collections import deque
-from concurrent.futures import ThreadPoolExecutor
 import json
 from pathlib import Path
 import time
@@ -17,12 +15,13 @@ import time
 import numpy as np
 from rpm_ros.config import MapperConfig
 from rpm_ros.errors import ConfigError, FrameError, PoseError
+from rpm_ros.in_order import run_in_order
 from rpm_ros.io import figures, map_files
 from rpm_ros.io.run_input import open_input, RunInput
+from rpm_ros.methods import make_method, method_class
+from rpm_ros.methods.base import MappingMethod
 from rpm_ros.occupancy.grid_map import GridMap
-from rpm_ros.pipeline import Mapper
 from rpm_ros.poses.chirp_poses import chirp_radar_poses
-from rpm_ros.stage_times import StageTimes
 import torch
 import yaml
 
@@ -60,52 +59,23 @@ def map_run(
     run = open_input(input_path, params_path, radars, poses, allow_pickle)
     out.mkdir(parents=True, exist_ok=True)
     config = config or run.params.config
-    if method == 'sar':
-        mapper = Mapper(config, run.setups)
-    elif method == 'ra':
-        from rpm_ros.baselines.range_azimuth import RangeAzimuthMapper
-
-        mapper = RangeAzimuthMapper(config, run.setups)
-    elif method == 'ra-paper':
-        from rpm_ros.baselines.ra_paper import PaperRangeAzimuthMapper
-
-        mapper = PaperRangeAzimuthMapper(config, run.setups)
-    elif method == 'cfar':
-        from rpm_ros.baselines.cfar_mapper import CfarMapper
-
-        mapper = CfarMapper(config, run.setups)
-    else:
-        raise ConfigError(
-            f"--method must be 'sar', 'ra', 'ra-paper' or 'cfar', found {method!r}"
-        )
+    mapper = make_method(method, config, run.setups)
     tracker = None
     if recorder is not None:
-        if not hasattr(mapper, 'recorder'):
+        if not mapper.records_updates:
             raise ConfigError(f'method {method!r} has no Rayleigh occupancy update to record')
         mapper.recorder = recorder
-    elif hasattr(mapper, 'recorder'):  # every map says what sigma_a its run's echoes suggest
+    elif mapper.records_updates:  # every map says what sigma_a its run's echoes suggest
         from rpm_ros.occupancy.sigma_estimate import RayEchoTracker
 
         mapper.recorder = tracker = RayEchoTracker(
             config.occupancy, config.sar.resolution, method=method
         )
-    last_stamps = {}
-    if resume is not None:
-        if method != 'sar':
-            raise ConfigError(
-                f'--resume continues a SAR map; method {method!r} has no state to resume'
-            )
-        from rpm_ros.mapper_state import load_state
-
-        last_stamps = load_state(mapper, resume)['last_stamps']
+    last_stamps = mapper.load_state(resume)['last_stamps'] if resume is not None else {}
     stats = _map_frames(run, mapper, config, progress, last_stamps, until)
     reached = {**last_stamps, **stats.pop('_last_stamps')}
     if save_state is not None:
-        if method != 'sar':
-            raise ConfigError(f"--save-state saves a SAR map's state; method {method!r} has none")
-        from rpm_ros.mapper_state import save_state as write_state
-
-        stats['state'] = str(write_state(mapper, save_state, reached))
+        stats['state'] = str(mapper.save_state(save_state, reached))
     mapper.flush()
     if tracker is not None:
         estimate = tracker.estimate()
@@ -130,7 +100,8 @@ def map_run_estimating_sigma(
 
     Map once recording the updates (into ``out/recorded``), estimate ``sigma_a`` from the rays'
     peaks, replay the updates with it into ``out``; returns the stats with the estimate under
-    ``sigma_a_estimate``. ``ra-paper`` takes ``ra``'s estimate (the same images), then maps again.
+    ``sigma_a_estimate``. A method whose ``sigma_from`` names another (``ra-paper``: ``ra``, the
+    same images) takes that method's estimate, then maps again.
     """
     from dataclasses import replace
 
@@ -147,18 +118,19 @@ def map_run_estimating_sigma(
             kwargs.get('allow_pickle', False),
         ).params.config
     recorder = UpdateRecorder()
+    recorded_by = method_class(method).sigma_from or method
     stats = map_run(
         input_path,
         out / 'recorded',
         config,
-        method='ra' if method == 'ra-paper' else method,
+        method=recorded_by,
         recorder=recorder,
         progress=progress,
         **kwargs,
     )
     estimate = estimate_of_recording(recorder, config, method)
     tuned = replace(config, occupancy=replace(config.occupancy, sigma_a=estimate['sigma_a']))
-    if method == 'ra-paper':
+    if recorded_by != method:
         stats = map_run(input_path, out, tuned, method=method, progress=progress, **kwargs)
     else:
         write_replayed(out, recorder, config, tuned)
@@ -197,20 +169,21 @@ def write_replayed(
 
 def _map_frames(
     run: RunInput,
-    mapper: Mapper,
+    mapper: MappingMethod,
     config: MapperConfig,
     progress,
     after: dict | None = None,
     until: float | None = None,
 ) -> dict:
     """
-    Integrate the run's frames in stamp order.
+    Map the run's frames in stamp order.
 
     Those after ``after[radar]`` [s] (a resumed state's last), within the first ``until`` seconds
-    of the input. While frame k is added to the maps, frames k + 1 and k + 2 are back-projected,
-    each in a thread of its own with half the cores (:data:`PROJECTORS`), and the next frames
-    read: the same maps as one frame after another. Two frames apart keep both cores busy where
-    one frame's stages, split over both, leave them waiting on each other and on Python.
+    of the input. :data:`PROJECTORS` frames are read and prepared (SAR: back-projected) at once,
+    each in a thread of its own with its share of the cores, and committed one after another in
+    stamp order (:func:`rpm_ros.in_order.run_in_order`): the same map as one frame after another.
+    Two frames apart keep both cores busy where one frame's stages, split over both, leave them
+    waiting on each other and on Python.
     """
     setups = {s.name: s for s in run.setups}
     frames = list(run.frames())
@@ -224,10 +197,11 @@ def _map_frames(
         'frames_dropped': [],
         'problems': list(run.problems),
     }
-    stages = getattr(mapper, 'stages', None) or StageTimes()
+    stages = mapper.stages
+    threads = max(1, torch.get_num_threads() // PROJECTORS)  # each frame's share of the cores
 
     def prepare(ref):
-        """Return the frame's chirp poses and samples (read beside the mapping)."""
+        """Return the frame's chirp poses and samples, prepared for the map."""
         setup = setups[ref.radar]
         with stages.stage('pose_interpolation'):
             if run.frame_poses is not None:
@@ -242,63 +216,41 @@ def _map_frames(
                     config.pose.time_offset,
                     config.pose.interpolation,
                 )
-        with stages.stage('capture_read'):  # the SAR mapper's range FFT reads int16 itself
-            return poses, (ref.load_iq or ref.load)() if commit is not None else ref.load()
+        with stages.stage('capture_read'):  # the SAR range FFT reads the int16 itself
+            frame = (ref.load_iq or ref.load)() if mapper.takes_iq else ref.load()
+        return mapper.prepare(ref.radar, frame, poses, threads)
 
-    commit = getattr(mapper, 'commit', None)  # the baselines integrate a frame at once
-    reads: dict = {}  # frame number: its read, in flight
+    def commit(ref, prepared, error) -> None:
+        """Put the frame into the map, or record why it was dropped."""
+        try:
+            if error is not None:
+                raise error
+            mapper.commit(prepared)
+            stats['frames_used'][ref.radar] += 1
+            last[ref.radar] = ref.stamp
+        except (PoseError, FrameError) as exc:
+            stats['frames_dropped'].append(
+                {'radar': ref.radar, 'frame': ref.index, 'stamp': ref.stamp, 'reason': str(exc)}
+            )
 
-    def projected(k: int):
-        """Return the k-th frame back-projected with the maps untouched, or read (a baseline)."""
-        poses, frame = reads.pop(k).result()
-        if commit is None:
-            return frame, poses
-        return mapper.project(frames[k].radar, frame, poses, threads)
-
-    ahead = PROJECTORS if commit is not None else 1
-    threads = max(1, torch.get_num_threads() // ahead)  # each projection's share of the cores
     start = time.monotonic()
-    with ThreadPoolExecutor(1, 'rpm_read') as reader, ThreadPoolExecutor(ahead, 'rpm_sar') as sar:
-        # frame k is committed while k + 1 .. k + ahead are back-projected and the next read
-        for i in range(min(ahead + 1, len(frames))):
-            reads[i] = reader.submit(prepare, frames[i])
-        pending = deque(sar.submit(projected, i) for i in range(min(ahead, len(frames))))
-        for k, ref in enumerate(frames):
-            if k + ahead + 1 < len(frames):
-                reads[k + ahead + 1] = reader.submit(prepare, frames[k + ahead + 1])
-            current = pending.popleft()
-            if k + ahead < len(frames):
-                pending.append(sar.submit(projected, k + ahead))
-            try:
-                if commit is None:
-                    mapper.integrate(ref.radar, *current.result())
-                else:
-                    commit(current.result())
-                stats['frames_used'][ref.radar] += 1
-                last[ref.radar] = ref.stamp
-            except (PoseError, FrameError) as exc:
-                stats['frames_dropped'].append(
-                    {'radar': ref.radar, 'frame': ref.index, 'stamp': ref.stamp,
-                     'reason': str(exc)}
-                )
-            if progress:
-                progress(k + 1, len(frames))
+    run_in_order(frames, prepare, commit, PROJECTORS, progress, (PoseError, FrameError))
     used = sum(stats['frames_used'].values())
     stats['seconds'] = time.monotonic() - start
     stats['seconds_per_frame'] = stats['seconds'] / max(used, 1)
     times = stages.snapshot()  # where the time went, stage by stage [s] (docs/performance.md)
     stats['stage_seconds'] = {name: sec for name, (sec, _) in times.items()}
     stats['stage_calls'] = {name: calls for name, (_, calls) in times.items()}
-    sar = getattr(mapper, 'sar', None)
-    if sar is not None:
-        stats['kernel'] = sar.kernel  # native (C), grouped, compiled (torch.compile) or eager
+    kernel = mapper.run_stats().get('kernel')
+    if kernel is not None:
+        stats['kernel'] = kernel  # native (C), grouped, compiled (torch.compile) or eager
     stats['_last_stamps'] = last
     return stats
 
 
 def _write_results(
     out: Path,
-    mapper: Mapper,
+    mapper: MappingMethod,
     grid: GridMap,
     run: RunInput,
     config: MapperConfig,
@@ -312,14 +264,10 @@ def _write_results(
         grid, out / 'map.npz', logodds=logodds, sar_amplitude=amplitude, counts=counts
     )
     _write_pictures(out, grid, amplitude, run, input_path)
-    if hasattr(mapper, 'points'):
-        from rpm_ros.baselines.cfar_mapper import POINT_FIELDS
-
-        points = mapper.points()
-        np.savez_compressed(
-            out / 'points.npz', **{f: points[:, i] for i, f in enumerate(POINT_FIELDS)}
-        )
-        stats['points'] = len(points)
+    for name, arrays in mapper.outputs().items():
+        np.savez_compressed(out / name, **arrays)
+        if name == 'points.npz':
+            stats['points'] = len(next(iter(arrays.values())))
     (out / 'config.yaml').write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
     stats['map'] = {
         'width': grid.shape[1],
@@ -328,14 +276,13 @@ def _write_results(
         'resolution': grid.resolution,
         'occupied': int(np.sum(grid.probability > config.export.occupied)),
         'free': int(np.sum(grid.probability < config.export.free)),
-        'sar_bytes': mapper.sar.sum.nbytes if hasattr(mapper, 'sar') else 0,
+        'sar_bytes': mapper.run_stats().get('sar_bytes', 0),
     }
     (out / 'stats.json').write_text(json.dumps(stats, indent=2))
 
 
-def _sar_window(mapper: Mapper, grid: GridMap) -> tuple[np.ndarray, np.ndarray]:
-    if not hasattr(mapper, 'sar'):
-        return np.zeros(grid.shape), np.zeros(grid.shape)
+def _sar_window(mapper: MappingMethod, grid: GridMap) -> tuple[np.ndarray, np.ndarray]:
+    """Return the SAR amplitude and ``Mn`` over the grid's window (zeros without SAR)."""
     res = grid.resolution
     ix0, iy0 = int(round(grid.origin[0] / res)), int(round(grid.origin[1] / res))
     h, w = grid.shape

@@ -6,8 +6,8 @@ Its points land where simulated targets are.
 
 import numpy as np
 from rpm_ros.baselines.cfar import caso_threshold, CfarConfig, detect
-from rpm_ros.baselines.cfar_mapper import CfarMapper, radar_velocity
 from rpm_ros.baselines.point_cloud import doppler_bin_velocity, frame_point_cloud, range_doppler
+from rpm_ros.methods.cfar import CfarMethod, radar_velocity
 from rpm_ros.radar.antenna import rx_positions, tx_positions
 from rpm_ros.radar.profile import ChirpProfile
 from rpm_ros.radar.range_fft import range_spectrum
@@ -135,13 +135,13 @@ def test_radar_velocity_is_read_from_the_chirp_poses_in_radar_axes():
 
 def test_cfar_mapper_marks_the_target_occupied_and_the_ray_to_it_free():
     from rpm_ros.config import MapperConfig
-    from rpm_ros.pipeline import RadarSetup
+    from rpm_ros.radar.setup import RadarSetup
 
     truth = np.array([[4.0, 0.5, 0.0]])
     p, frame = _moving_frame(truth)
     poses = np.tile(np.eye(4), p.chirp_start_times().shape + (1, 1))
     poses[..., 1, 3] = SPEED * p.chirp_start_times()
-    mapper = CfarMapper(MapperConfig(), [RadarSetup('r', p, np.eye(4))])
+    mapper = CfarMethod(MapperConfig(), [RadarSetup('r', p, np.eye(4))])
     for _ in range(3):
         mapper.integrate('r', frame, poses)
     grid = mapper.grid()

@@ -5,8 +5,10 @@ import pytest
 from rpm_ros.baselines import ra_paper
 from rpm_ros.baselines.range_azimuth import ANGLE_BINS, PolarImage
 from rpm_ros.config import MapperConfig
-from rpm_ros.pipeline import RadarSetup
+from rpm_ros.methods import ra_paper as ra_paper_method
+from rpm_ros.methods.ra_paper import PaperRangeAzimuthMethod
 from rpm_ros.radar.profile import ChirpProfile
+from rpm_ros.radar.setup import RadarSetup
 
 
 def _logit(p):
@@ -30,10 +32,10 @@ def test_the_reference_log_odds_are_the_rayleigh_cdf_clipped_and_dimmed_by_the_d
 def _mapper(monkeypatch, amplitude: np.ndarray):
     """Return a ra-paper mapper whose every frame images to ``amplitude`` (range, angle bins)."""
     image = PolarImage(amplitude, 0.1, 2.0 * np.fft.fftfreq(ANGLE_BINS, 1.0) * 1.0)
-    monkeypatch.setattr(ra_paper, 'range_azimuth', lambda *a, **k: image)
+    monkeypatch.setattr(ra_paper_method, 'range_azimuth', lambda *a, **k: image)
     cfg = MapperConfig()
     setup = RadarSetup('radar0', ChirpProfile(num_loops=1), np.eye(4))
-    return ra_paper.PaperRangeAzimuthMapper(cfg, [setup]), cfg
+    return PaperRangeAzimuthMethod(cfg, [setup]), cfg
 
 
 def test_each_frame_adds_its_log_odds_with_weight_one_inside_the_63_degree_wedge(monkeypatch):

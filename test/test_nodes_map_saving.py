@@ -169,7 +169,7 @@ def test_an_autosaved_state_resumes_to_the_map_of_an_unbroken_run(tmp_path):
     # the unbroken run: 12 frames
     sar, occ = _nodes({'save_dir': str(tmp_path / 'whole')})
     _map(sar, occ, _frames(12))
-    whole = occ.mapper.grid_flushed()
+    whole = occ.occupancy.grid_flushed()
     # the broken one: the autosave after frame 7, then two more frames lost with the process
     sar1, occ1 = _nodes({'save_dir': str(tmp_path / 'broken')})
     _map(sar1, occ1, _frames(7))
@@ -182,11 +182,11 @@ def test_an_autosaved_state_resumes_to_the_map_of_an_unbroken_run(tmp_path):
     # the restart replays every frame: those in the state are skipped
     sar2, occ2 = _nodes({'resume_from': str(state)}, {'resume_from': str(state)})
     np.testing.assert_array_equal(  # the occupancy node's M is the SAR node's, bit for bit
-        sar2.mapper.sar.sum.get(*_cells(sar1)), _sar_after(7).sum.get(*_cells(sar1))
+        sar2.integration.sar.sum.get(*_cells(sar1)), _sar_after(7).sum.get(*_cells(sar1))
     )
     _map(sar2, occ2, _frames(12))
     assert sar2.diag.counts['skipped_in_state'] == 7
-    resumed = occ2.mapper.grid_flushed()
+    resumed = occ2.occupancy.grid_flushed()
     assert resumed.shape == whole.shape and resumed.origin == whole.origin
     np.testing.assert_array_equal(resumed.probability, whole.probability)
     for n in (sar, occ, sar1, occ1, sar2, occ2):
@@ -195,8 +195,8 @@ def test_an_autosaved_state_resumes_to_the_map_of_an_unbroken_run(tmp_path):
 
 def _cells(sar):
     """Every cell of ``sar``'s map so far: (ix, iy)."""
-    keys = sorted(sar.mapper.sar.count.tiles)
-    tile = sar.mapper.sar.count.tile
+    keys = sorted(sar.integration.sar.count.tiles)
+    tile = sar.integration.sar.count.tile
     ix, iy = np.meshgrid(np.arange(tile), np.arange(tile), indexing='ij')
     return (
         np.concatenate([kx * tile + ix.ravel() for kx, _ in keys]),
@@ -208,7 +208,7 @@ def _sar_after(frames: int):
     """Return the SAR map of a SAR node that back-projected the first ``frames`` frames."""
     sar, occ = _nodes({})
     _map(sar, occ, _frames(frames))
-    sar_map = sar.mapper.sar
+    sar_map = sar.integration.sar
     sar.destroy_node()
     occ.destroy_node()
     return sar_map

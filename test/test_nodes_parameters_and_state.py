@@ -33,7 +33,7 @@ def test_the_map_is_in_the_odometry_frame_unless_a_frame_is_named():
         map_frame(ExportConfig(frame_id='map'), 'odom') == 'map'
     )  # a user who publishes map -> odom
     node = OccupancyMapper(parameter_overrides=EXTRINSIC)
-    node.mapper.odometry_frame = 'odom'  # what the chirp poses said
+    node.occupancy.odometry_frame = 'odom'  # what the chirp poses said
     grid, msg, _ = node.grid_message()
     assert grid.frame_id == msg.header.frame_id == 'odom'
     node.destroy_node()
@@ -53,7 +53,7 @@ def test_ros2_param_set_is_refused_with_its_reason_or_applied_while_the_node_run
     assert node.config.occupancy.fov_deg == 15.0
     assert node.set_parameters([P('occupancy.sigma_a', value=70.0)])[0].successful
     assert (
-        node.config.occupancy.sigma_a == node.mapper.logodds.config.sigma_a == 70.0
+        node.config.occupancy.sigma_a == node.occupancy.logodds.config.sigma_a == 70.0
     )  # the updates use it
     assert not node.set_parameters([P('occupancy.sigma_a', value=-1.0)])[
         0
@@ -79,11 +79,9 @@ def test_ros2_param_set_is_refused_with_its_reason_or_applied_while_the_node_run
 
 
 def test_the_nodes_save_their_state_on_request_and_a_restarted_graph_starts_from_it(tmp_path):
-    from rpm_ros.mapper_state import load_state
     from rpm_ros.nodes.occupancy import OccupancyMapper
     from rpm_ros.nodes.sar import SarBackprojection
-    from rpm_ros.pipeline import Mapper
-    from rpm_ros.sar.sar_map import AmplitudeCopy
+    from rpm_ros.methods.sar import SarMethod
 
     config = String(data=chirp_config_json(PROFILE, (0, 1, 2, 3)))
     sar = SarBackprojection(
@@ -96,7 +94,8 @@ def test_the_nodes_save_their_state_on_request_and_a_restarted_graph_starts_from
         np.complex64
     )
     poses = np.broadcast_to(np.eye(4), (1, 12, 4, 4)).copy()
-    pending = sar.mapper.back_project('radar0', frame, poses)
+    pending = sar.integration.project('radar0', frame, poses)
+    sar.integration.add(pending)
     sar.last_stamps['radar0'] = 12.5
     occ = OccupancyMapper(  # the same settings as the SAR node, as from one parameter file
         parameter_overrides=EXTRINSIC
@@ -104,14 +103,14 @@ def test_the_nodes_save_their_state_on_request_and_a_restarted_graph_starts_from
     )
     occ.worker.stop()  # the test applies the update itself
     occ._on_config('radar0', config)
-    cells = sar.mapper.last_cells
+    cells = sar.integration.last_cells
     stamp = to_time(12.5)
     occ._on_poses('radar0', poses_to_msg(poses.reshape(-1, 4, 4), stamp, 'camera_init'))
     occ._on_update(  # the frame's update as the SAR node publishes it
         'radar0',
         sar_update_msg(
-            cells.ix, cells.iy, np.abs(sar.mapper.sar.sum.get(cells.ix, cells.iy)),
-            sar.mapper.sar.count.get(cells.ix, cells.iy), pending.contributions, cells.values,
+            cells.ix, cells.iy, np.abs(sar.integration.sar.sum.get(cells.ix, cells.iy)),
+            sar.integration.sar.count.get(cells.ix, cells.iy), pending.contributions, cells.values,
             stamp, 'camera_init',
         ),
     )
@@ -128,23 +127,24 @@ def test_the_nodes_save_their_state_on_request_and_a_restarted_graph_starts_from
         + [Parameter('sar.backend', value='eager'), Parameter('resume_from', value=str(tmp_path))]
     )
     np.testing.assert_array_equal(
-        sar2.mapper.sar.sum.get(cells.ix, cells.iy), sar.mapper.sar.sum.get(cells.ix, cells.iy)
+        sar2.integration.sar.sum.get(cells.ix, cells.iy),
+        sar.integration.sar.sum.get(cells.ix, cells.iy),
     )
     assert sar2.last_stamps == {'radar0': 12.5}
-    assert [len(q) for q in occ2.mapper.queues.values()] == [1]
+    assert [len(q) for q in occ2.occupancy.waiting.values()] == [1]
     np.testing.assert_array_equal(
         occ2.copy.count.get(cells.ix, cells.iy), occ.copy.count.get(cells.ix, cells.iy)
     )
     np.testing.assert_array_equal(
-        occ2.mapper.queues['radar0'][0].cells.values, pending.cells.values
+        occ2.occupancy.waiting['radar0'][0].cells.values, pending.cells.values
     )
-    offline = Mapper(occ.config, [])  # rpm-ros map --resume reads the folder of both parts
-    copy = AmplitudeCopy(occ.config.sar.tile_cells)
-    load_state(offline, tmp_path, copy)
+    offline = SarMethod(occ.config, [])  # rpm-ros map --resume reads the folder of both parts
+    offline.load_state(tmp_path)
     np.testing.assert_array_equal(
-        offline.sar.sum.get(cells.ix, cells.iy), sar.mapper.sar.sum.get(cells.ix, cells.iy)
+        offline.integration.sar.sum.get(cells.ix, cells.iy),
+        sar.integration.sar.sum.get(cells.ix, cells.iy),
     )
-    assert len(offline.queues['radar0']) == 1
+    assert len(offline.occupancy.waiting['radar0']) == 1
     for n in (sar, occ, sar2, occ2):
         n.destroy_node()
 

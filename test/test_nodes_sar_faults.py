@@ -86,15 +86,15 @@ def test_a_failing_sar_image_is_counted_and_back_projection_goes_on():
         node._process()
 
     feed(frames[0], 1.0)
-    window = node.mapper.amplitude_window
-    node.mapper.amplitude_window = lambda *a: (_ for _ in ()).throw(
+    window = node.integration.amplitude_window
+    node.integration.amplitude_window = lambda *a: (_ for _ in ()).throw(
         MemoryError('no room for the picture')
     )
     node._publish_image()  # the timer's callback: must not raise
     assert pictures == [] and node.diag.counts['image_failed'] == 1
     feed(frames[1], 1.1)
     assert len(sent) == 2 and node.diag.counts['processed'] == 2
-    node.mapper.amplitude_window = window
+    node.integration.amplitude_window = window
     node._publish_image()
     assert len(pictures) == 1 and pictures[0].width > 0 and max(pictures[0].data) == 255
     node.destroy_node()
@@ -108,14 +108,14 @@ def test_frames_projected_side_by_side_enter_the_map_in_their_order_whichever_en
     for projectors in (1, 2):
         node = _sar_node({'sar.range_max': 2.0, 'projectors': projectors})
         sent[projectors] = published(node.pubs['radar0'])
-        project = node.mapper.project
+        project = node.integration.project
 
         def slow_first(radar, frame, poses, threads=None, project=project):
             if np.array_equal(frame, frames[0]):
                 time.sleep(0.3)  # the first frame's projection ends after the second's
             return project(radar, frame, poses, threads)
 
-        node.mapper.project = slow_first
+        node.integration.project = slow_first
         for k, frame in enumerate(frames):
             t = 1.0 + 0.1 * k
             node._on_frame('radar0', image_from_frame(frame, t, 'radar0'))

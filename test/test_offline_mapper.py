@@ -403,14 +403,14 @@ def test_the_offline_mapper_overlapping_frames_maps_exactly_as_one_frame_after_a
     """
     ``map`` back-projects two frames at once while one is added: the same map bit for bit.
 
-    Against :meth:`Mapper.integrate` frame by frame in stamp order, with a frame whose poses
+    Against :meth:`SarMethod.integrate` frame by frame in stamp order, with a frame whose poses
     fail in the middle (dropped by both, the rest mapped). ``map`` hands the range FFT the
     recorded int16 I/Q, the reference complex64 frames.
     """
     from rpm_ros.errors import PoseError
     from rpm_ros.io.run_input import open_input
     from rpm_ros.offline import map_run
-    from rpm_ros.pipeline import Mapper
+    from rpm_ros.methods.sar import SarMethod
     from rpm_ros.poses.chirp_poses import chirp_radar_poses
 
     sim = corridor_run / 'sim'
@@ -422,7 +422,7 @@ def test_the_offline_mapper_overlapping_frames_maps_exactly_as_one_frame_after_a
     keep = np.abs(track.stamps - bad.stamp) > 0.3
     holed = type(track)(track.stamps[keep], track.positions[keep], track.quaternions[keep])
     setups = {s.name: s for s in run.setups}
-    reference = Mapper(config, run.setups)
+    reference = SarMethod(config, run.setups)
     dropped = 0
     for ref in frames:
         s = setups[ref.radar]

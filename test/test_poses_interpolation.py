@@ -121,7 +121,7 @@ def test_a_simulated_turn_focuses_with_cubic_poses_and_blurs_with_straight_ones(
     """
     from rpm_ros.cli import main as cli
     from rpm_ros.io.run_input import open_input
-    from rpm_ros.pipeline import Mapper
+    from rpm_ros.methods.sar import SarMethod
     from rpm_ros.poses.chirp_poses import chirp_radar_poses
     from rpm_ros.sim.run import plan, radar_extrinsic
     from rpm_ros.sim.scene import load_scene
@@ -177,7 +177,7 @@ def test_a_simulated_turn_focuses_with_cubic_poses_and_blurs_with_straight_ones(
         body_poses(p.path, p.arc_length(np.array(p.t0)))
     )  # camera_init: the first pose
     setup = run.setups[0]
-    maps = {k: Mapper(run.params.config, run.setups) for k in ('true', 'linear', 'cubic')}
+    maps = {k: SarMethod(run.params.config, run.setups) for k in ('true', 'linear', 'cubic')}
     for ref in list(run.frames())[3:]:  # past the path's first straight piece
         times = ref.stamp + setup.profile.chirp_start_times()
         poses = {
@@ -192,8 +192,8 @@ def test_a_simulated_turn_focuses_with_cubic_poses_and_blurs_with_straight_ones(
         frame = ref.load()
         for k, mapper in maps.items():
             mapper.integrate(ref.radar, frame, poses[k])
-    b = maps['true'].sar.count.bounds()
-    truth = maps['true'].sar.sum.dense(b[0], b[1], b[2] - b[0], b[3] - b[1])
+    b = maps['true'].integration.sar.count.bounds()
+    truth = maps['true'].integration.sar.sum.dense(b[0], b[1], b[2] - b[0], b[3] - b[1])
     bright = np.abs(truth) > np.percentile(np.abs(truth), 99)
     ser = {
         m: 10
@@ -201,7 +201,7 @@ def test_a_simulated_turn_focuses_with_cubic_poses_and_blurs_with_straight_ones(
             np.sum(np.abs(truth[bright]) ** 2)
             / np.sum(
                 np.abs(
-                    maps[m].sar.sum.dense(b[0], b[1], b[2] - b[0], b[3] - b[1])[bright]
+                    maps[m].integration.sar.sum.dense(b[0], b[1], b[2] - b[0], b[3] - b[1])[bright]
                     - truth[bright]
                 )
                 ** 2

@@ -157,23 +157,24 @@ def _one_frame_arc(window: str):
     The cells at 2.8-3.2 m: normalised amplitude, azimuth from boresight [deg], centres [m].
     """
     from rpm_ros.config import MapperConfig, OccupancyConfig
-    from rpm_ros.pipeline import Mapper, RadarSetup
     from rpm_ros.radar.antenna import AntennaLayout
+    from rpm_ros.radar.setup import RadarSetup
+    from rpm_ros.sar.integration import SarIntegration
 
     cfg = MapperConfig(
         _cfg(resolution=0.05, range_min=2.8, range_max=3.2, aperture_window=window),
         OccupancyConfig(range_max=3.1),
     )
-    mapper = Mapper(cfg, [RadarSetup('radar0', PROFILE, np.eye(4))])
+    mapper = SarIntegration(cfg, [RadarSetup('radar0', PROFILE, np.eye(4))])
     poses = np.broadcast_to(
         transform(rot_z(np.array(np.pi / 2)), np.zeros(3)), (PROFILE.num_loops, 12, 4, 4)
     ).copy()
     tx = apply(poses, tx_positions())
     rx = apply(poses[:, :, None], rx_positions()[AntennaLayout().recorded_rx()])
     target = np.array([[0.0, 3.0, 0.0]])
-    mapper.back_project(
+    mapper.add(mapper.project(
         'radar0', synthesize(PROFILE, tx, rx, target, target, np.array([50.0])), poses
-    )
+    ))
     c = mapper.last_cells
     xy = (np.c_[c.ix, c.iy] + 0.5) * 0.05
     amp = np.abs(mapper.sar.sum.get(c.ix, c.iy)) / (mapper.sar.count.get(c.ix, c.iy) + 1)

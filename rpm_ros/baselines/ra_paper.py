@@ -1,5 +1,7 @@
 """
-The paper's own range-azimuth (RA) baseline, as its reference release maps it.
+The log-odds of the paper's own range-azimuth (RA) baseline, as its reference release maps it.
+
+The method that uses it is :mod:`rpm_ros.methods.ra_paper`.
 
 Per frame, on the polar image of :func:`rpm_ros.baselines.range_azimuth.range_azimuth` (range bin
 x angle bin, the same imaging as ``ra``):
@@ -22,9 +24,6 @@ units, which do not carry over: ``sigma`` is the run's (``occupancy.sigma_a``, e
 from __future__ import annotations
 
 import numpy as np
-from rpm_ros.baselines.range_azimuth import ANGLE_BINS, local_polar, range_azimuth
-from rpm_ros.poses.chirp_poses import mid_frame_pose
-from scipy.ndimage import map_coordinates
 
 # the reference's occupancy wedge (angle_3db 80 in its range-azimuth processing) [deg]
 WEDGE_DEG = 63.0
@@ -49,62 +48,3 @@ def paper_log_odds(amplitude: np.ndarray, sigma: float, p_miss: float, p_hit: fl
     transmittance = np.concatenate([np.ones((1, amplitude.shape[1])), keep[:-1]], axis=0)
     prob = np.clip(prob, p_miss, p_hit)
     return np.log(prob / (1.0 - prob + 1e-7)) * transmittance
-
-
-class PaperRangeAzimuthMapper:
-    """The paper's RA baseline with the Mapper's interface: each frame updates the map at once."""
-
-    def __init__(self, config, radars) -> None:
-        from rpm_ros.pipeline import MapperStats
-        from rpm_ros.sar.tiles import TiledLayer
-
-        self.config = config
-        self.radars = {r.name: r for r in radars}
-        self.layer = TiledLayer(config.sar.tile_cells, np.float32, np.nan)
-        self.stats = MapperStats(dict.fromkeys(self.radars, 0))
-
-    def integrate(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> None:
-        """Image the frame and add its log-odds to every cell of the wedge."""
-        from rpm_ros.radar.antenna import AntennaLayout
-
-        setup = self.radars[radar]
-        occ = self.config.occupancy
-        image = range_azimuth(
-            setup.calibrated(frame), setup.profile, AntennaLayout(chips=setup.chips).recorded_rx()
-        )
-        order = np.argsort(image.sin_theta)  # ascending sine: bins uniform from -1
-        logit = paper_log_odds(image.amplitude[:, order], occ.sigma_a, occ.p_miss, occ.p_hit)
-        pose = mid_frame_pose(radar_poses)
-        ix, iy, r, sin_t, front = self._cells(pose, occ.range_max)
-        wedge = front & (np.abs(sin_t) <= np.sin(np.radians(WEDGE_DEG))) & (r < occ.range_max)
-        rows = r / image.range_bin
-        cols = (sin_t + 1.0) * ANGLE_BINS / 2.0
-        value = map_coordinates(logit, [rows, cols], order=1, mode='constant', cval=0.0)
-        value = np.where(wedge, value, 0.0)
-        value = np.where(r <= occ.range_min, occ.l_min, value)
-        touched = wedge | (r <= occ.range_min)
-        ix, iy, value = ix[touched], iy[touched], value[touched]
-        old = self.layer.get(ix, iy).astype(np.float64)
-        new = np.clip(np.nan_to_num(old) + value, occ.l_min, occ.l_max)
-        self.layer.set(ix, iy, new)
-        self.stats.frames[radar] += 1
-        self.stats.occupancy_updates += 1
-
-    def _cells(self, pose: np.ndarray, reach: float):
-        """Return the cells around ``pose`` within ``reach`` [m], their local range and sine."""
-        res = self.config.sar.resolution
-        x0, y0 = pose[0, 3], pose[1, 3]
-        n = int(np.ceil(reach / res)) + 1
-        cx, cy = int(np.floor(x0 / res)), int(np.floor(y0 / res))
-        ix, iy = np.meshgrid(np.arange(cx - n, cx + n + 1), np.arange(cy - n, cy + n + 1))
-        ix, iy = ix.ravel(), iy.ravel()
-        return ix, iy, *local_polar(np.linalg.inv(pose), ix, iy, res, pose[2, 3])
-
-    def flush(self) -> None:
-        """Nothing is queued: RA has no focus delay."""
-
-    def grid(self):
-        """Return the probability grid of the map."""
-        from rpm_ros.occupancy.export import to_grid
-
-        return to_grid(self.layer, self.config.sar.resolution, self.config.export)

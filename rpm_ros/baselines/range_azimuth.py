@@ -1,7 +1,8 @@
 """
 Range-azimuth (RA) imaging per frame.
 
-Then the same Rayleigh / transmittance / log-odds update.
+The imaging the ``ra`` and ``ra-paper`` methods share (:mod:`rpm_ros.methods.ra`,
+:mod:`rpm_ros.methods.ra_paper`).
 
 Per frame: range FFT of every chirp, the 86 unique elevation-0 virtual
 channels in azimuth order, a Hann window across them, a 256-point angle
@@ -20,7 +21,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from rpm_ros.poses.chirp_poses import mid_frame_pose
 from rpm_ros.radar.antenna import unique_azimuth_channels
 from rpm_ros.radar.profile import ChirpProfile
 from rpm_ros.radar.range_fft import range_spectrum
@@ -82,58 +82,3 @@ def local_polar(radar_T_world: np.ndarray, ix, iy, resolution: float, height: fl
     local = world @ radar_T_world[:3, :3].T + radar_T_world[:3, 3]
     r = np.hypot(local[..., 0], local[..., 1])
     return r, local[..., 1] / np.maximum(r, 1e-9), local[..., 0] > 0
-
-
-class RangeAzimuthMapper:
-    """
-    The RA baseline with the Mapper's interface.
-
-    Each frame's polar image updates the log-odds at once.
-    """
-
-    def __init__(self, config, radars) -> None:
-        from rpm_ros.occupancy.log_odds import LogOddsMap
-        from rpm_ros.pipeline import MapperStats
-
-        self.config = config
-        self.radars = {r.name: r for r in radars}
-        self.logodds = LogOddsMap(config.occupancy, config.sar.resolution, config.sar.tile_cells)
-        self.stats = MapperStats({r.name: 0 for r in radars})
-        self.recorder = None  # an occupancy.replay.UpdateRecorder keeps what every update reads
-
-    def integrate(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> None:
-        """Image the frame and update occupancy from the radar's mid-frame pose."""
-        from rpm_ros.radar.antenna import AntennaLayout
-
-        setup = self.radars[radar]
-        image = range_azimuth(
-            setup.calibrated(frame), setup.profile, AntennaLayout(chips=setup.chips).recorded_rx()
-        )
-        pose = mid_frame_pose(radar_poses)
-        res = self.config.sar.resolution
-        inv = np.linalg.inv(pose)
-
-        def polar(ix, iy):
-            return local_polar(inv, ix, iy, res, pose[2, 3])
-
-        def amplitude_of(ix, iy):
-            r, s, front = polar(ix, iy)
-            return np.where(front, image.lookup(r, s), 0.0)
-
-        def count_ok_of(ix, iy):
-            r, _, front = polar(ix, iy)
-            return front & (r < image.amplitude.shape[0] * image.range_bin)
-
-        if self.recorder is not None:
-            amplitude_of, count_ok_of, _ = self.recorder.wrap(pose, amplitude_of, count_ok_of)
-        self.logodds.update(amplitude_of, count_ok_of, pose)
-        self.stats.frames[radar] += 1
-        self.stats.occupancy_updates += 1
-
-    def flush(self) -> None:
-        """Nothing is queued: RA has no focus delay."""
-
-    def grid(self):
-        from rpm_ros.occupancy.export import to_grid
-
-        return to_grid(self.logodds.layer, self.config.sar.resolution, self.config.export)

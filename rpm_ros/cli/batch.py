@@ -26,6 +26,7 @@ from rpm_ros.config import MapperConfig, with_overrides
 from rpm_ros.errors import ConfigError
 from rpm_ros.fanout import failures, Fanout, TaskFailure
 from rpm_ros.io import json_report
+from rpm_ros.methods import METHODS
 
 
 def register(sub) -> None:
@@ -44,7 +45,9 @@ def register(sub) -> None:
         help='output folder: OUT/<input name>/<method>, batch.json, batch.md',
     )
     p.add_argument(
-        '--methods', default='sar', help='comma-separated subset of sar,ra,cfar (default sar)'
+        '--methods',
+        default='sar',
+        help=f'comma-separated subset of {",".join(METHODS)} (default sar)',
     )
     p.add_argument(
         '--sigma-a',

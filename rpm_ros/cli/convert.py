@@ -10,11 +10,11 @@ import heapq
 from pathlib import Path
 import sys
 
-from rpm_ros.cli.progress import progress_for
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.bag import RunBagWriter
 from rpm_ros.io.dataset import is_sequence, open_sequence_radars, read_lio_trajectory
 from rpm_ros.io.radar_frames import chirp_config_json
+from rpm_ros.progress import progress_for
 import yaml
 
 

@@ -18,11 +18,11 @@ import sys
 import time
 
 import numpy as np
-from rpm_ros.cli.progress import progress_for
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.io import json_report
 from rpm_ros.io.map_files import read_map_server, read_npz
 from rpm_ros.offline import map_run
+from rpm_ros.progress import progress_for
 from rpm_ros.radar.capture import Capture
 from rpm_ros.sim.run import simulate
 from rpm_ros.sim.scene import load_scene

@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 import sys
 
-from rpm_ros.cli import tasks
-from rpm_ros.cli.progress import progress_for
 from rpm_ros.config import (
     load_config,
     MapperConfig,
@@ -16,7 +14,9 @@ from rpm_ros.config import (
 )
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.run_input import open_input
+from rpm_ros.methods import method_class, METHODS, methods_help
 from rpm_ros.offline import map_run, map_run_estimating_sigma
+from rpm_ros.progress import progress_for
 
 
 def register(sub) -> None:
@@ -38,10 +38,9 @@ def register(sub) -> None:
     p.add_argument('--radars', help='comma-separated radar names (default: all)')
     p.add_argument(
         '--method',
-        choices=tasks.METHODS,
+        choices=METHODS,
         default='sar',
-        help="SAR (the method), or a baseline: range-azimuth (ra), the paper's own range-azimuth "
-        'mapping (ra-paper), CFAR + OctoMap (cfar); docs/method.md',
+        help=f'the method, or a baseline ({methods_help()}); docs/method.md',
     )
     p.add_argument(
         '--devices',
@@ -97,9 +96,10 @@ def run(args) -> int:
     }
     auto = args.sigma_a == 'auto'
     sigma = None if args.sigma_a is None or auto else parse_sigma_a(args.sigma_a)
-    if auto and args.method == 'cfar':
+    if auto and not method_class(args.method).uses_sigma:
         raise ConfigError(
-            '--sigma-a auto: the cfar method has no sigma_a (it maps CFAR points into OctoMap)'
+            f'--sigma-a auto: the {args.method} method has no sigma_a (it maps CFAR points into '
+            'OctoMap)'
         )
     if sar_over or sigma is not None or auto or args.set:
         base = (

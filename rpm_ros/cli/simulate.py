@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import time
 
-from rpm_ros.cli.progress import progress_for
+from rpm_ros.progress import progress_for
 from rpm_ros.sim.run import simulate
 from rpm_ros.sim.scene import load_scene, with_effects
 

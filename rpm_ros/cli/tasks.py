@@ -16,13 +16,12 @@ from pathlib import Path
 import shutil
 
 import rpm_ros
-from rpm_ros.cli.progress import progress_for
 from rpm_ros.errors import ConfigError
 from rpm_ros.fanout import once
+from rpm_ros.methods import method_class, METHODS
+from rpm_ros.progress import progress_for
 
 
-# the method and its baselines, as rpm-ros map --method names them
-METHODS = ('sar', 'ra', 'ra-paper', 'cfar')
 MAPPED = 'mapped.json'  # a map folder's record: input, method and configuration it was mapped from
 # its evaluation's record: the map, the ground truth, the planning settings
 EVALUATED = 'evaluated.json'
@@ -140,8 +139,9 @@ def map_input(
     config = with_overrides(
         open_input(source, params_path, allow_pickle=allow_pickle).params.config, overrides
     )
-    estimate = method != 'cfar' and sigma_a == 'auto'
-    if method != 'cfar' and sigma_a not in (None, 'auto'):
+    uses_sigma = method_class(method).uses_sigma
+    estimate = uses_sigma and sigma_a == 'auto'
+    if uses_sigma and sigma_a not in (None, 'auto'):
         config = replace(config, occupancy=replace(config.occupancy, sigma_a=float(sigma_a)))
     key = {
         'version': rpm_ros.__version__,
@@ -161,7 +161,7 @@ def map_input(
             used = stats['sigma_a_estimate']['sigma_a']
         else:
             stats = map_run(source, folder, config, method=method, progress=progress, **kwargs)
-            used = None if method == 'cfar' else config.occupancy.sigma_a
+            used = config.occupancy.sigma_a if uses_sigma else None
         return {'map': folder, 'sigma_a': used, 'seconds_per_frame': stats['seconds_per_frame']}
 
     return once(folder, key, make, MAPPED)

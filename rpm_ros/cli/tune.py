@@ -22,12 +22,12 @@ import sys
 
 from rpm_ros import fanout
 from rpm_ros.cli import tasks
-from rpm_ros.cli.progress import progress_for
 from rpm_ros.config import from_flat, MapperConfig, typed_value, with_overrides
 from rpm_ros.errors import ConfigError
 from rpm_ros.fanout import failures, Fanout, TaskFailure
 from rpm_ros.io import json_report
 from rpm_ros.io.run_input import open_input
+from rpm_ros.methods import method_class, METHODS, methods_help
 from rpm_ros.occupancy.replay import REPLAYABLE, UpdateRecorder
 from rpm_ros.occupancy.sigma_estimate import (
     describe,
@@ -36,6 +36,7 @@ from rpm_ros.occupancy.sigma_estimate import (
     seen_echoes_of_recording,
 )
 from rpm_ros.offline import map_run, write_replayed
+from rpm_ros.progress import progress_for
 
 
 def register(sub) -> None:
@@ -59,7 +60,7 @@ def register(sub) -> None:
         required=True,
         help='output folder (one map per value, tune.json, tune.md, tune.png)',
     )
-    p.add_argument('--method', choices=tasks.METHODS, default='sar')
+    p.add_argument('--method', choices=METHODS, default='sar', help=methods_help())
     p.add_argument(
         '--pairs', type=int, default=100, help='planning pairs per value (0: skip planning)'
     )
@@ -90,9 +91,11 @@ def run(args) -> int:
             '--values and --gt go together (a sweep is judged against ground truth); '
             'give neither to only estimate sigma_a'
         )
-    if args.method == 'cfar' and not args.values:
+    method = method_class(args.method)
+    if not method.uses_sigma and not args.values:
         raise ConfigError(
-            '--method cfar has no sigma_a to estimate (it maps CFAR points into OctoMap); '
+            f'--method {args.method} has no sigma_a to estimate (it maps CFAR points into '
+            'OctoMap); '
             'give --values and --gt to sweep a parameter'
         )
     if args.values:
@@ -100,17 +103,16 @@ def run(args) -> int:
     sweep = _sweep(base, args.param, args.values)
     out = Path(args.out)
     section, _, name = args.param.partition('.')
-    # ra-paper's own update has no replay; its sigma_a estimate is ra's (the same images)
-    replayable = (
-        args.method not in ('cfar', 'ra-paper') and section == 'occupancy' and name in REPLAYABLE
-    )
-    recorder = UpdateRecorder() if args.method != 'cfar' else None
+    # a method without a recordable update (ra-paper) has none to replay; its sigma_a estimate is
+    # that of the method it names in sigma_from (ra: the same images)
+    replayable = method.records_updates and section == 'occupancy' and name in REPLAYABLE
+    recorder = UpdateRecorder() if method.uses_sigma else None
     if recorder is not None and (replayable or not args.values):
         map_run(
             args.input,
             out / 'recorded',
             base_config,
-            method='ra' if args.method == 'ra-paper' else args.method,
+            method=method.sigma_from or args.method,
             recorder=recorder,
             progress=progress_for('recording', args.quiet),
         )

@@ -22,7 +22,7 @@ import shutil
 
 import numpy as np
 from rpm_ros.errors import ConfigError
-from rpm_ros.io.files import read_yaml
+from rpm_ros.files import read_yaml
 from rpm_ros.occupancy.grid_map import FREE, GridMap, OCCUPIED
 import yaml
 

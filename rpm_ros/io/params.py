@@ -24,7 +24,7 @@ import numpy as np
 from rpm_ros import node_params
 from rpm_ros.config import from_dict, MapperConfig, SECTIONS
 from rpm_ros.errors import ConfigError
-from rpm_ros.io.files import read_yaml
+from rpm_ros.files import read_yaml
 from rpm_ros.poses.chirp_poses import extrinsic_matrix
 
 

@@ -27,10 +27,10 @@ from rpm_ros.io.dataset import (
 from rpm_ros.io.params import load_params, RadarParams, RunParams
 from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, frame_from_image, parse_chirp_config
 from rpm_ros.io.trajectory_csv import read_poses_csv
-from rpm_ros.pipeline import RadarSetup
 from rpm_ros.poses.interpolation import PoseTrack
 from rpm_ros.radar.calibration import load_calibration
 from rpm_ros.radar.capture import Capture
+from rpm_ros.radar.setup import RadarSetup
 
 
 @dataclass(frozen=True)

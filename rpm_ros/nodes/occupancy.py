@@ -1,11 +1,10 @@
 """
-``occupancy_mapper``: SAR updates -> focus delay -> occupancy -> ``map``.
-
-(nav_msgs/OccupancyGrid).
+``occupancy_mapper``: SAR updates -> focus delay -> occupancy -> ``map`` (nav_msgs/OccupancyGrid).
 
 Keeps a copy of ``|M|`` and ``Mn`` from ``<radar>/sar_update``, takes each
 frame's mid pose from ``<radar>/chirp_poses``, queues it for the two-frame
-focus delay and runs the core's occupancy update. Publishes ``map``
+focus delay and runs the core's occupancy update
+(:class:`~rpm_ros.occupancy.focus.FocusDelayedOccupancy`). Publishes ``map``
 (reliable, transient local, depth 1; trinary by default) and
 ``map_metadata`` every ``publish_period`` when the map changed, whether or not
 anyone listens, so the latched map a late subscriber gets is the current one.
@@ -59,10 +58,11 @@ from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.nodes.sar import UPDATE_TOPIC
 from rpm_ros.nodes.worker import Worker
 from rpm_ros.occupancy.export import changed_window, occupancy_grid_data
+from rpm_ros.occupancy.focus import FocusDelayedOccupancy
 from rpm_ros.occupancy.sigma_estimate import RayEchoTracker
-from rpm_ros.pipeline import Mapper, Pending
 from rpm_ros.poses.chirp_poses import mid_frame_pose
-from rpm_ros.sar.sar_map import AmplitudeCopy, FrameCells
+from rpm_ros.sar.integration import ProjectedFrame
+from rpm_ros.sar.sar_map import AmplitudeCopy, FrameCells, SarMap
 from rpm_ros.stage_times import StageTimes
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
@@ -91,9 +91,14 @@ class OccupancyMapper(ManagedNode):
             self, node_keys.OCCUPANCY, ('sar', 'occupancy', 'export'), RUNTIME
         )
         self.stages = StageTimes()
-        self.mapper = Mapper(self.config, [], self.stages)
-        self.mapper.recorder = RayEchoTracker(self.config.occupancy, self.config.sar.resolution)
-        self.copy = AmplitudeCopy(self.config.sar.tile_cells)
+        self.copy = AmplitudeCopy(self.config.sar.tile_cells)  # |M| and Mn, what updates read
+        self.occupancy = FocusDelayedOccupancy(self.config, self.copy, self.stages)
+        self.occupancy.recorder = RayEchoTracker(
+            self.config.occupancy, self.config.sar.resolution
+        )
+        # M and Mn as the SAR node has them, from the updates' frame contributions: the state
+        self.replica = SarMap(self.config.sar, self.stages)
+        self.frames: dict[str, int] = {}  # frames in the replica, per radar
         self.mid_poses: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
         self.changed, self.published_once, self.saved = False, False, False
         self.diag = Diagnostics(self)
@@ -125,7 +130,7 @@ class OccupancyMapper(ManagedNode):
         self.create_service(Trigger, '~/save_state', self._save_state_srv, callback_group=group)
         self.last_stamps: dict[str, float] = {}
         self.resumed_stamps: dict[str, float] = {}  # frames up to these are in the resumed state
-        self.sar_part = True  # mapper.sar holds M and Mn (False: resumed without them)
+        self.sar_part = True  # the replica holds M and Mn (False: resumed without them)
         self.revision = self.autosaved_revision = 0  # updates taken in; at the last autosave
         self.autosaving: threading.Thread | None = None
         self.autosaved_into: Path | None = None  # the folder of this run's last autosave
@@ -187,9 +192,9 @@ class OccupancyMapper(ManagedNode):
         with self.lock:
             self.work.clear()
         with self.map_lock:
-            self.mapper.reset()
-            self.mapper.stats.occupancy_updates = 0
-            self.mapper.stats.frames.clear()
+            self.replica.clear()
+            self.occupancy.clear()
+            self.frames.clear()
             self.copy.clear()
             self.last_stamps.clear()
             self.resumed_stamps.clear()
@@ -204,7 +209,7 @@ class OccupancyMapper(ManagedNode):
                 self.config = replace(
                     self.config, occupancy=replace(self.config.occupancy, sigma_a=float(value))
                 )
-                self.mapper.set_occupancy(self.config.occupancy)
+                self.occupancy.set_occupancy(self.config.occupancy)
         elif name == 'publish_period':
             if value <= 0:
                 raise ConfigError(f'publish_period must be positive [s], found {value}')
@@ -300,8 +305,8 @@ class OccupancyMapper(ManagedNode):
         contributions = float(rec['frame_count'][0]) if len(rec) else 0.0
         frame = FrameCells(ix, iy, rec['frame_re'] + 1j * rec['frame_im'], contributions)
         with self.stages.stage('sar_replica'):  # M and Mn as the SAR node has them: the state
-            self.mapper.sar.add(frame)
-        self.mapper.stats.frames[radar] = self.mapper.stats.frames.get(radar, 0) + 1
+            self.replica.add(frame)
+        self.frames[radar] = self.frames.get(radar, 0) + 1
         self.last_stamps[radar] = max(stamp, self.last_stamps.get(radar, -np.inf))
         self.revision += 1
         return frame
@@ -321,21 +326,20 @@ class OccupancyMapper(ManagedNode):
         if slots is None:
             self.diag.drop('no_config', f'{radar}: update before its chirp_config')
             return
-        self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
+        self.occupancy.odometry_frame = pose_msg.header.frame_id or self.occupancy.odometry_frame
         try:
             mid = mid_pose(poses_from_msg(pose_msg, f'{radar}/{POSES_TOPIC}'), slots)
         except MessageError as exc:
             self.diag.drop('bad_poses', str(exc))
             return
-        self.mapper.queue_update(
-            Pending(
+        self.occupancy.queue(
+            ProjectedFrame(
                 radar,
                 mid,
                 self.config.occupancy.min_count_frames * contributions,
                 contributions,
                 frame,
-            ),
-            self.copy,
+            )
         )
         self.changed = True
         self.diag.count('updates')
@@ -347,11 +351,11 @@ class OccupancyMapper(ManagedNode):
         The estimate of :mod:`rpm_ros.occupancy.sigma_estimate`.
         """
         with self.map_lock:
-            est = self.mapper.recorder.estimate()
+            est = self.occupancy.recorder.estimate()
         return None if est is None else est['sigma_a']
 
     def grid_message(self, grid=None):
-        grid = self.mapper.grid() if grid is None else grid
+        grid = self.occupancy.grid() if grid is None else grid
         return grid, *occupancy_grid(
             grid, occupancy_grid_data(grid, self.config.export), self.get_clock().now().to_msg()
         )
@@ -408,14 +412,14 @@ class OccupancyMapper(ManagedNode):
         Write YAML + PGM + npz into ``folder`` (default ``save_dir``); return the YAML's path.
 
         The map with the focus queue's pending updates applied to a copy
-        (:meth:`Mapper.grid_flushed`), so a map saved mid-run holds every frame seen so far and the
-        live map goes on unharmed. Atomic, keeping ``keep_maps`` maps it replaced (an autosave
-        replaces this run's last autosave in place); raises :class:`NothingMapped` (the folder
-        untouched) while no update has reached the map.
+        (:meth:`FocusDelayedOccupancy.grid_flushed`), so a map saved mid-run holds every frame
+        seen so far and the live map goes on unharmed. Atomic, keeping ``keep_maps`` maps it
+        replaced (an autosave replaces this run's last autosave in place); raises
+        :class:`NothingMapped` (the folder untouched) while no update has reached the map.
         """
         out = Path(folder).expanduser().resolve() if folder else self.save_folder()
         with self.map_lock:
-            grid = self.mapper.grid_flushed()
+            grid = self.occupancy.grid_flushed()
         return self._write_map(grid, out, autosave)
 
     def _write_map(self, grid, out: Path, autosave: bool) -> Path:
@@ -445,7 +449,16 @@ class OccupancyMapper(ManagedNode):
 
         parts = {OCCUPANCY_FILE: 'occupancy', **({SAR_FILE: 'sar'} if self.sar_part else {})}
         return {
-            name: state_arrays(self.mapper, self.last_stamps, self.copy, part)
+            name: state_arrays(
+                self.config,
+                self.last_stamps,
+                sar=self.replica,
+                frames=self.frames,
+                occupancy=self.occupancy,
+                copy=self.copy,
+                odometry_frame=self.occupancy.odometry_frame,
+                part=part,
+            )
             for name, part in parts.items()
         }
 
@@ -483,7 +496,7 @@ class OccupancyMapper(ManagedNode):
         try:
             with self.map_lock:
                 revision = self.revision
-                grid = self.mapper.grid_flushed()
+                grid = self.occupancy.grid_flushed()
                 parts = self._state_parts()
             path = self._write_map(grid, self.save_folder(), autosave=True)
             state = self.autosave_state_folder()
@@ -509,7 +522,10 @@ class OccupancyMapper(ManagedNode):
             path = path / OCCUPANCY_FILE
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter('always')
-            meta = load_state(self.mapper, path, copy=self.copy)
+            meta = load_state(
+                path, self.config, sar=self.replica, occupancy=self.occupancy, copy=self.copy
+            )
+        self.frames.update(meta['stats']['frames'])
         for w in caught:
             self.get_logger().warning(str(w.message))
         self.sar_part = 'sar_sum' in meta['layers'] or path.is_dir()
@@ -550,11 +566,7 @@ class OccupancyMapper(ManagedNode):
 
     def _reset_srv(self, request, response):
         with self.map_lock:  # the occupancy only: M stays the SAR node's
-            self.mapper.logodds.layer.clear()
-            self.mapper.recent.clear()
-            for queue in self.mapper.queues.values():
-                queue.clear()
-            self.mapper.stats.occupancy_updates = 0
+            self.occupancy.clear()
             self.copy.clear()
             self.revision += 1
         self.changed = True
@@ -601,6 +613,6 @@ def mid_pose(poses: np.ndarray, slots: int) -> np.ndarray:
 
 def main(args=None) -> int:
     """Return the executable: exits 2 on a configuration error, so launch reports it."""
-    from rpm_ros.nodes.graph import run_nodes
+    from rpm_ros.nodes.executor import run_nodes
 
     return run_nodes(args, [OccupancyMapper])

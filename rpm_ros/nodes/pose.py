@@ -305,6 +305,6 @@ class PoseInterpolator(ManagedNode):
 
 def main(args=None) -> int:
     """Return the executable: exits 2 on a configuration error, so launch reports it."""
-    from rpm_ros.nodes.graph import run_nodes
+    from rpm_ros.nodes.executor import run_nodes
 
     return run_nodes(args, [PoseInterpolator])

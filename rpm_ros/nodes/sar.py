@@ -4,7 +4,8 @@
 For any number of radars.
 
 Matches ``<radar>/adc_raw`` with ``<radar>/chirp_poses`` by stamp, back-projects
-with the core's Mapper (CPU or CUDA by ``sar.device``), and publishes
+with the core's :class:`~rpm_ros.sar.integration.SarIntegration` (CPU or CUDA by
+``sar.device``), and publishes
 ``<radar>/sar_update`` (sensor_msgs/PointCloud2: ix, iy int32; magnitude
 ``|M|``, count ``Mn`` and the frame's contribution count, float64): every cell
 the frame touched with its new totals, lossless. ``sar_image`` is a picture
@@ -31,6 +32,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rpm_ros import node_params as node_keys
 from rpm_ros.config import REAL_TIME_SAR
 from rpm_ros.errors import ConfigError, RpmError
+from rpm_ros.in_order import InOrder
 from rpm_ros.io.radar_frames import (
     ADC_TOPIC,
     CONFIG_TOPIC,
@@ -53,7 +55,8 @@ from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.nodes.worker import Worker
 from rpm_ros.occupancy.export import map_frame
-from rpm_ros.pipeline import Mapper, RadarSetup
+from rpm_ros.radar.setup import RadarSetup
+from rpm_ros.sar.integration import SarIntegration
 from rpm_ros.sar.sar_map import SarMap
 from rpm_ros.stage_times import BusyTime, StageTimes
 from sensor_msgs.msg import Image, PointCloud2
@@ -75,7 +78,8 @@ class SarBackprojection(ManagedNode):
         )
         self.extrinsics = {r: declare_radar(self, r).body_T_radar for r in radars}
         self.radar_names = radars
-        self.mapper: Mapper | None = None
+        self.integration: SarIntegration | None = None  # built once every chirp_config is in
+        self.odometry_frame: str | None = None  # the frame the chirp poses are in
         self.setups: dict[str, RadarSetup] = {}
         self.frames: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
         self.poses: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
@@ -98,8 +102,7 @@ class SarBackprojection(ManagedNode):
         self.map_lock = threading.Lock()  # the workers write the SAR map, the image timer reads it
         if not 1 <= self.p['projectors'] <= 8:
             raise ConfigError(f"projectors must be 1 to 8, found {self.p['projectors']}")
-        self.turns = threading.Condition()  # frames enter the SAR map in the order taken
-        self.taken = self.committed = 0
+        self.order = InOrder()  # frames enter the SAR map in the order they were taken
         self.busy = BusyTime()
         self.workers = [
             Worker(
@@ -173,7 +176,7 @@ class SarBackprojection(ManagedNode):
     def cleanup(self) -> None:
         """Forget the SAR map and every frame waiting (the map is rebuilt on configuration)."""
         with self.lock, self.map_lock:
-            self.mapper = None
+            self.integration = None
             self.setups.clear()
             self.work.clear()
             for table in (*self.frames.values(), *self.poses.values()):
@@ -239,8 +242,10 @@ class SarBackprojection(ManagedNode):
             return
         with self.lock:
             self.setups[radar] = RadarSetup(radar, profile, self.extrinsics[radar], chips)
-            if set(self.setups) == set(self.radar_names) and self.mapper is None:
-                self.mapper = Mapper(self.config, list(self.setups.values()), self.stages)
+            if set(self.setups) == set(self.radar_names) and self.integration is None:
+                self.integration = SarIntegration(
+                    self.config, list(self.setups.values()), self.stages
+                )
                 if self.p['resume_from'] and not self.resumed:  # once: not after a cleanup
                     self._resume(self.p['resume_from'])
                     self.resumed = True
@@ -369,30 +374,25 @@ class SarBackprojection(ManagedNode):
         Frames are projected side by side and added to the SAR map in the order they were taken.
         """
         with self.lock:
-            if not self.work or self.mapper is None:
+            if not self.work or self.integration is None:
                 return False
             key, radar, (frame_msg, pose_msg) = self.work.pop(0)
             if self.diag.in_resumed_state(  # back-projected before the state was saved
                 f'{radar} frame', from_time(frame_msg.header.stamp), self.resumed_stamps.get(radar)
             ):
                 return True
-            setup, turn = self.setups[radar], self.taken
-            self.taken += 1
+            setup, ticket = self.setups[radar], self.order.take()
             # the cores shared among the frames in progress: all of them for a frame alone
             threads = max(1, torch.get_num_threads() // (self.busy.active + 1))
             self.busy.begin()
-        start = time.monotonic()
+        start, projected = time.monotonic(), None
         try:
-            pending = self._project(radar, setup, frame_msg, pose_msg, threads)
-            with self.turns:
-                self.turns.wait_for(lambda: self.committed == turn)
-            if pending is not None:
-                with self.map_lock:
-                    self._commit(radar, pending, frame_msg, pose_msg, start)
+            projected = self._project(radar, setup, frame_msg, pose_msg, threads)
         finally:
-            with self.turns:
-                self.committed = max(self.committed, turn + 1)
-                self.turns.notify_all()
+            with self.order.turn(ticket):
+                if projected is not None:
+                    with self.map_lock:
+                        self._commit(radar, projected, frame_msg, pose_msg, start)
             with self.lock:
                 self.busy.end()
         return True
@@ -404,7 +404,7 @@ class SarBackprojection(ManagedNode):
         Save the state where ``state_dir`` is set.
         """
         self.stop_workers()
-        if self.p['state_dir'] and self.mapper is not None:
+        if self.p['state_dir'] and self.integration is not None:
             self.say(f'state saved to {self.save_state()}')
 
     def stop_workers(self) -> None:
@@ -422,13 +422,16 @@ class SarBackprojection(ManagedNode):
 
         from rpm_ros.nodes.occupancy import STATE_HOME
 
-        if self.mapper is None:
+        if self.integration is None:
             raise RpmError("no state yet: the radars' chirp_config has not arrived")
         with self.map_lock:
             return save_state(
-                self.mapper,
                 Path(folder or self.p['state_dir'] or STATE_HOME).expanduser() / SAR_FILE,
+                self.config,
                 self.last_stamps,
+                sar=self.integration.sar,
+                frames=self.integration.frames,
+                odometry_frame=self.odometry_frame,
                 part='sar',
             )
 
@@ -436,7 +439,8 @@ class SarBackprojection(ManagedNode):
         from rpm_ros.mapper_state import load_state, part_file, SAR_FILE
 
         path = part_file(Path(source).expanduser(), SAR_FILE)
-        meta = load_state(self.mapper, path)
+        meta = load_state(path, self.config, sar=self.integration.sar)
+        self.integration.frames.update(meta['stats']['frames'])
         self.last_stamps.update(meta['last_stamps'])
         self.resumed_stamps = dict(meta['last_stamps'])
         self.get_logger().info(
@@ -496,31 +500,31 @@ class SarBackprojection(ManagedNode):
                     f'{radar}/{POSES_TOPIC}: {len(poses)} poses, expected '
                     f'{p.num_loops * p.n_tx_slots}'
                 )
-            return self.mapper.project(
+            return self.integration.project(
                 radar, frame, poses.reshape(p.num_loops, p.n_tx_slots, 4, 4), threads
             )
         except RpmError as exc:
             self.diag.drop('bad_frame', str(exc))
             return None
 
-    def _commit(self, radar: str, pending, frame_msg, pose_msg, start: float) -> None:
+    def _commit(self, radar: str, projected, frame_msg, pose_msg, start: float) -> None:
         """Add a projected frame to the SAR map and publish its cells' new totals."""
-        self.mapper.add(pending)
-        self.mapper.odometry_frame = pose_msg.header.frame_id or self.mapper.odometry_frame
+        self.integration.add(projected)
+        self.odometry_frame = pose_msg.header.frame_id or self.odometry_frame
         self.last_stamps[radar] = max(
             from_time(frame_msg.header.stamp), self.last_stamps.get(radar, -np.inf)
         )
         with self.stages.stage('sar_update_message'):
-            cells = pending.cells
-            mag = np.abs(self.mapper.sar.sum.get(cells.ix, cells.iy))
-            cnt = self.mapper.sar.count.get(cells.ix, cells.iy)
+            cells = projected.cells
+            mag = self.integration.sar.magnitude_of(cells.ix, cells.iy)
+            cnt = self.integration.sar.count.get(cells.ix, cells.iy)
             self.pubs[radar].publish(
                 sar_update_msg(
                     cells.ix,
                     cells.iy,
                     mag,
                     cnt,
-                    pending.contributions,
+                    projected.contributions,
                     cells.values,
                     frame_msg.header.stamp,
                     pose_msg.header.frame_id,
@@ -609,26 +613,26 @@ class SarBackprojection(ManagedNode):
 
     def _sar_image(self) -> None:
         """Return the SAR amplitude in dB (40 dB span, mono8, top row = max y) for RViz."""
-        if self.mapper is None or self.image_pub.get_subscription_count() == 0:
+        if self.integration is None or self.image_pub.get_subscription_count() == 0:
             return
         with self.map_lock:
-            b = self.mapper.sar.count.bounds()
+            b = self.integration.sar.count.bounds()
             if b is None:
                 return
             w, h = b[2] - b[0], b[3] - b[1]
-            amp, _ = self.mapper.amplitude_window(b[0], b[1], w, h)
+            amp, _ = self.integration.amplitude_window(b[0], b[1], w, h)
         db = 20 * np.log10(np.maximum(amp, 1e-6))
         top = db.max() if amp.any() else 0.0
         img = np.flipud(np.clip((db - top + 40.0) / 40.0 * 255, 0, 255).astype(np.uint8))
         msg = Image(height=h, width=w, encoding='mono8', is_bigendian=0, step=w)
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = map_frame(self.config.export, self.mapper.odometry_frame)
+        msg.header.frame_id = map_frame(self.config.export, self.odometry_frame)
         msg.data = array.array('B', img.tobytes())
         self.image_pub.publish(msg)
 
 
 def main(args=None) -> int:
     """Return the executable: exits 2 on a configuration error, so launch reports it."""
-    from rpm_ros.nodes.graph import run_nodes
+    from rpm_ros.nodes.executor import run_nodes
 
     return run_nodes(args, [SarBackprojection])

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 from rpm_ros.config import ExportConfig
+from rpm_ros.grid.tiles import TiledLayer
 from rpm_ros.occupancy.grid_map import GridMap
-from rpm_ros.sar.tiles import TiledLayer
 
 
 def export_window(

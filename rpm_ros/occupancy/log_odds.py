@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 from rpm_ros.config import OccupancyConfig
+from rpm_ros.grid.tiles import TiledLayer
 from rpm_ros.occupancy.raycast import traverse, wedge_angles
 from rpm_ros.occupancy.rayleigh import inverse_sensor_model, rayleigh_cdf
-from rpm_ros.sar.tiles import TiledLayer
 
 
 def exclusive_transmittance(r: np.ndarray) -> np.ndarray:

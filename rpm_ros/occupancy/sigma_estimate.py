@@ -29,7 +29,7 @@ blur two cells in front of a peak varies between scenes with no relation
 to RA's best value, and the peak rule holds.
 
 The amplitudes are those the updates read, with the configured
-normalisation (:mod:`rpm_ros.occupancy.amplitude`; the constants were fit
+normalisation (:mod:`rpm_ros.sar.amplitude`; the constants were fit
 with ``noise``, the default), recorded by
 :class:`~rpm_ros.occupancy.replay.UpdateRecorder`.
 """

@@ -15,8 +15,8 @@ free evidence (:func:`rpm_ros.occupancy.log_odds.backed_by_a_return`).
 from __future__ import annotations
 
 import numpy as np
-from rpm_ros.occupancy.amplitude import normalised_amplitude
-from rpm_ros.sar.tiles import TiledLayer
+from rpm_ros.grid.tiles import TiledLayer
+from rpm_ros.sar.amplitude import normalised_amplitude
 
 
 class RecentFrames:
@@ -55,6 +55,15 @@ class RecentFrames:
         return normalised_amplitude(
             np.abs(self.sum.get(ix, iy, groups)), self.count.get(ix, iy, groups), 0.5, 1.0, 'mean'
         )
+
+    def to_arrays(self, name: str) -> dict[str, np.ndarray]:
+        """Return the recent image as a state file's arrays under ``name``."""
+        return {**self.sum.to_arrays(f'{name}/sum'), **self.count.to_arrays(f'{name}/count')}
+
+    def load_arrays(self, arrays, name: str) -> None:
+        """Restore the recent image from a state file's arrays (:meth:`to_arrays`)."""
+        self.sum.load_arrays(arrays, f'{name}/sum')
+        self.count.load_arrays(arrays, f'{name}/count')
 
     def _groups(self, cells):
         """Return the frame's cells sorted into tiles: its own sorting where the tiles are ours."""

@@ -15,13 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 from rpm_ros import native
 from rpm_ros.config import SarConfig
-from rpm_ros.occupancy.amplitude import normalised_amplitude
+from rpm_ros.grid.tiles import TiledLayer, TileGroups
 from rpm_ros.radar.antenna import antenna_pattern
 from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 from rpm_ros.sar import exact, grouped
+from rpm_ros.sar.amplitude import AmplitudeSource, normalised_amplitude
 from rpm_ros.sar.cells import cell_centres, cells_in_fov
 from rpm_ros.sar.kernels import backproject
-from rpm_ros.sar.tiles import TiledLayer, TileGroups
 from rpm_ros.stage_times import StageTimes
 import torch
 
@@ -46,7 +46,7 @@ class FrameCells:
     groups: TileGroups | None = None  # the cells sorted into the maps' tiles, once per frame
 
 
-class SarMap:
+class SarMap(AmplitudeSource):
     """``M`` (complex128) and ``Mn`` (float64) on an unbounded tiled grid."""
 
     def __init__(self, config: SarConfig, stages: StageTimes | None = None) -> None:
@@ -268,27 +268,23 @@ class SarMap:
                 im[q0: q0 + CELL_BLOCK] += b.double()
         return (re[:n_q] + 1j * im[:n_q]).cpu().numpy()
 
-    def normalised_amplitude(
-        self,
-        ix: np.ndarray,
-        iy: np.ndarray,
-        min_count: float,
-        frame_count: float,
-        normalisation: str,
-    ) -> np.ndarray:
-        """
-        Return ``A`` of the cells (:func:`rpm_ros.occupancy.amplitude.normalised_amplitude`).
+    def magnitude_of(self, ix: np.ndarray, iy: np.ndarray, groups=None) -> np.ndarray:
+        """Return ``|M|`` of the cells; ``groups``: their tiles (:meth:`TiledLayer.groups`)."""
+        return np.abs(self.sum.get(ix, iy, groups))
 
-        0 where ``Mn <= min_count``.
-        """
-        groups = self.sum.groups(ix, iy)
-        return normalised_amplitude(
-            np.abs(self.sum.get(ix, iy, groups)),
-            self.count.get(ix, iy, groups),
-            min_count,
-            frame_count,
-            normalisation,
-        )
+    def clear(self) -> None:
+        """Forget every frame: ``M`` and ``Mn`` empty."""
+        self.sum.clear()
+        self.count.clear()
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Return ``M`` and ``Mn`` as the arrays of a state file (``sar_sum``, ``sar_count``)."""
+        return {**self.sum.to_arrays('sar_sum'), **self.count.to_arrays('sar_count')}
+
+    def load_arrays(self, arrays) -> None:
+        """Restore ``M`` and ``Mn`` from a state file's arrays (:meth:`to_arrays`)."""
+        self.sum.load_arrays(arrays, 'sar_sum')
+        self.count.load_arrays(arrays, 'sar_count')
 
     def amplitude_window(
         self, ix0: int, iy0: int, width: int, height: int, frame_count: float, normalisation: str
@@ -361,7 +357,7 @@ def _pad_rows(t: torch.Tensor, block: int) -> torch.Tensor:
     return torch.cat([t, torch.zeros((extra,) + tuple(t.shape[1:]), dtype=t.dtype)], dim=0)
 
 
-class AmplitudeCopy:
+class AmplitudeCopy(AmplitudeSource):
     """
     What the occupancy step reads of a SAR map (``|M|`` and ``Mn`` per cell).
 
@@ -383,23 +379,20 @@ class AmplitudeCopy:
         self.magnitude.set(ix[newer], iy[newer], magnitude[newer])
         self.count.set(ix[newer], iy[newer], count[newer])
 
-    def normalised_amplitude(
-        self,
-        ix: np.ndarray,
-        iy: np.ndarray,
-        min_count: float,
-        frame_count: float,
-        normalisation: str,
-    ) -> np.ndarray:
-        groups = self.count.groups(ix, iy)
-        return normalised_amplitude(
-            self.magnitude.get(ix, iy, groups),
-            self.count.get(ix, iy, groups),
-            min_count,
-            frame_count,
-            normalisation,
-        )
+    def magnitude_of(self, ix: np.ndarray, iy: np.ndarray, groups=None) -> np.ndarray:
+        """Return the copy's ``|M|`` of the cells; ``groups``: their tiles."""
+        return self.magnitude.get(ix, iy, groups)
 
     def clear(self) -> None:
+        """Forget every cell's totals."""
         self.magnitude.clear()
         self.count.clear()
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Return the copy as the arrays of a state file (``copy_magnitude``, ``copy_count``)."""
+        return {**self.magnitude.to_arrays('copy_magnitude'), **self.count.to_arrays('copy_count')}
+
+    def load_arrays(self, arrays) -> None:
+        """Restore the copy from a state file's arrays (:meth:`to_arrays`)."""
+        self.magnitude.load_arrays(arrays, 'copy_magnitude')
+        self.count.load_arrays(arrays, 'copy_count')

@@ -24,8 +24,8 @@ import math
 
 import numpy as np
 from rpm_ros import native
-from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 from rpm_ros.native import loaded, run_parts, split
+from rpm_ros.radar.profile import ChirpProfile, SPEED_OF_LIGHT
 import torch
 
 BACKENDS = ('auto', 'native', 'torch')

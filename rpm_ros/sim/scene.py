@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 from rpm_ros.errors import SceneError
-from rpm_ros.io.files import read_yaml
+from rpm_ros.files import read_yaml
 from rpm_ros.sim.materials import MATERIALS
 from rpm_ros.sim.scene_model import (  # noqa: F401 (the scene's types, read from here too)
     Box,

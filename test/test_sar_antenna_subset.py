@@ -8,20 +8,28 @@ import numpy as np
 import pytest
 from rpm_ros.config import MapperConfig, OccupancyConfig, SarConfig
 from rpm_ros.errors import ConfigError
-from rpm_ros.pipeline import Mapper, RadarSetup
 from rpm_ros.radar.antenna import AntennaLayout
 from rpm_ros.radar.profile import ChirpProfile
+from rpm_ros.radar.setup import RadarSetup
+from rpm_ros.sar.integration import SarIntegration
 
 
 PROFILE = ChirpProfile(num_loops=2, num_samples=64, ramp_end_us=20.0)
 
 
-def _mapper(**sar) -> Mapper:
+def _mapper(**sar) -> SarIntegration:
     cfg = MapperConfig(
         SarConfig(backend='eager', compile=False, range_max=3.0, **sar),
         OccupancyConfig(range_max=2.9),
     )
-    return Mapper(cfg, [RadarSetup('radar0', PROFILE, np.eye(4))])
+    return SarIntegration(cfg, [RadarSetup('radar0', PROFILE, np.eye(4))])
+
+
+def _added(integration: SarIntegration, *frame):
+    """Return the frame back-projected, after adding it to the SAR map."""
+    projected = integration.project(*frame)
+    integration.add(projected)
+    return projected
 
 
 def _frame_and_poses():
@@ -41,7 +49,7 @@ def test_each_frame_contributes_loops_times_chosen_tx_times_chosen_rx_chirp_chan
         ({'tx_slots': ','.join(map(str, chip0_tx[:2])), 'rx': '0, 1, 5'}, 2 * 2 * 3),
     ]
     for sar, expected in cases:
-        pending = _mapper(**sar).back_project('radar0', frame, poses)
+        pending = _added(_mapper(**sar), 'radar0', frame, poses)
         assert pending.contributions == expected, sar
 
 
@@ -53,11 +61,11 @@ def test_a_subset_selects_the_same_channels_as_cutting_the_frame_by_hand():
     """
     frame, poses = _frame_and_poses()
     sub = _mapper(rx='0,1')
-    sub.back_project('radar0', frame, poses)
+    _added(sub, 'radar0', frame, poses)
     zeroed = frame.copy()
     zeroed[:, :, 2:] = 0
     full = _mapper()
-    full.back_project('radar0', zeroed, poses)
+    _added(full, 'radar0', zeroed, poses)
     ix, iy = sub.last_cells.ix, sub.last_cells.iy
     np.testing.assert_allclose(
         sub.sar.sum.get(ix, iy),
@@ -95,12 +103,12 @@ def test_the_picture_of_a_two_radar_map_keeps_one_scale_whichever_radar_came_las
     )
     windows = []
     for order in (('radar0', 'radar1'), ('radar1', 'radar0')):
-        mapper = Mapper(
+        mapper = SarIntegration(
             cfg, [RadarSetup('radar0', PROFILE, np.eye(4)), RadarSetup('radar1', short, np.eye(4))]
         )
         for name in order:
             n = mapper.radars[name].profile.num_loops
-            mapper.back_project(name, frame[:n], poses[:n])
+            _added(mapper, name, frame[:n], poses[:n])
         windows.append(mapper.amplitude_window(-30, -30, 60, 60))
     (a0, n0), (a1, n1) = windows
     np.testing.assert_allclose(n0, n1)

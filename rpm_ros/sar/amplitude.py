@@ -62,3 +62,36 @@ def normalised_amplitude(
             f'amplitude normalisation must be one of {NORMALISATIONS}, found {normalisation!r}'
         )
     return np.where(count > min_count, magnitude / scale, 0.0)
+
+
+class AmplitudeSource:
+    """
+    A SAR map as the occupancy update reads it: ``|M|`` (:meth:`magnitude_of`) and ``Mn``.
+
+    ``count`` is the ``Mn`` layer; :class:`~rpm_ros.sar.sar_map.SarMap` and the occupancy node's
+    :class:`~rpm_ros.sar.sar_map.AmplitudeCopy` are the two kinds.
+    """
+
+    count = None  # TiledLayer of Mn, set by each kind
+
+    def magnitude_of(self, ix: np.ndarray, iy: np.ndarray, groups) -> np.ndarray:
+        """Return ``|M|`` of the cells [ADC counts x contributions]; ``groups``: their tiles."""
+        raise NotImplementedError
+
+    def normalised_amplitude(
+        self,
+        ix: np.ndarray,
+        iy: np.ndarray,
+        min_count: float,
+        frame_count: float,
+        normalisation: str,
+    ) -> np.ndarray:
+        """Return ``A`` of the cells (:func:`normalised_amplitude`); 0 at ``Mn <= min_count``."""
+        groups = self.count.groups(ix, iy)
+        return normalised_amplitude(
+            self.magnitude_of(ix, iy, groups),
+            self.count.get(ix, iy, groups),
+            min_count,
+            frame_count,
+            normalisation,
+        )

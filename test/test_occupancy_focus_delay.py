@@ -1,11 +1,12 @@
-"""The two-frame focus delay and the final flush (docs/method.md), on the real Mapper."""
+"""The two-frame focus delay and the final flush (docs/method.md), on the SAR method."""
 
 import numpy as np
 import pytest
 from rpm_ros.config import MapperConfig, OccupancyConfig, SarConfig
 from rpm_ros.errors import FrameError
-from rpm_ros.pipeline import Mapper, RadarSetup
+from rpm_ros.methods.sar import SarMethod
 from rpm_ros.radar.profile import ChirpProfile
+from rpm_ros.radar.setup import RadarSetup
 
 
 PROFILE = ChirpProfile(num_loops=1, num_samples=64, ramp_end_us=20.0)
@@ -16,10 +17,10 @@ def _mapper(delay=2):
         SarConfig(backend='eager', compile=False, range_max=3.0),
         OccupancyConfig(delay_frames=delay, range_max=2.9),
     )
-    mapper = Mapper(cfg, [RadarSetup('radar0', PROFILE, np.eye(4))])
+    mapper = SarMethod(cfg, [RadarSetup('radar0', PROFILE, np.eye(4))])
     seen = []
-    original = mapper._update_occupancy
-    mapper._update_occupancy = lambda item: (seen.append(item.pose[0, 3]), original(item))
+    original = mapper.occupancy._update
+    mapper.occupancy._update = lambda item: (seen.append(item.pose[0, 3]), original(item))
     return mapper, seen
 
 
@@ -69,8 +70,8 @@ def test_frame_with_the_wrong_layout_is_refused_by_name():
 @pytest.mark.parametrize('devices, contributions', [(1, 3 * 4), (2, 6 * 8), (4, 12 * 16)])
 def test_device_subsets_use_their_own_tx_and_rx(devices, contributions):
     cfg = MapperConfig(SarConfig(backend='eager', compile=False, range_max=3.0, devices=devices))
-    mapper = Mapper(cfg, [RadarSetup('radar0', PROFILE, np.eye(4))])
-    pending = mapper.back_project('radar0', _frame(0), _poses(0.0))
+    mapper = SarMethod(cfg, [RadarSetup('radar0', PROFILE, np.eye(4))])
+    pending = mapper.prepare('radar0', _frame(0), _poses(0.0))
     assert pending.contributions == contributions * PROFILE.num_loops
 
 
@@ -87,7 +88,7 @@ def test_the_update_sees_the_recent_image_of_exactly_its_frame_and_the_two_after
     contributions = []
     for k in range(4):
         mapper.integrate('radar0', _frame(k), _poses(0.1 * k))
-        contributions.append(mapper.last_cells)
+        contributions.append(mapper.integration.last_cells)
     mapper.flush()
     rec = mapper.recorder.updates
     assert len(rec) == 4
@@ -113,7 +114,8 @@ def test_the_update_sees_the_recent_image_of_exactly_its_frame_and_the_two_after
         np.testing.assert_allclose(
             rec[t].seen, expected(frames, ix[read], iy[read]), rtol=1e-9, atol=1e-12
         )
-    assert not mapper.recent['radar0'].count.tiles  # every frame taken out after its update
+    # every frame taken out after its update
+    assert not mapper.occupancy.recent['radar0'].count.tiles
 
 
 def test_a_map_saved_mid_run_holds_every_frame_and_leaves_the_live_map_unharmed():
@@ -123,9 +125,9 @@ def test_a_map_saved_mid_run_holds_every_frame_and_leaves_the_live_map_unharmed(
         for mapper in (saving, plain):
             mapper.integrate('radar0', _frame(k), _poses(0.3 * k))
         if k == 2:
-            saved = saving.grid_flushed()  # what ~/save_map writes after three frames
+            saved = saving.occupancy.grid_flushed()  # what ~/save_map writes after three frames
             assert saving.stats.occupancy_updates == 1 and all(
-                len(q) == 2 for q in saving.queues.values()
+                len(q) == 2 for q in saving.occupancy.waiting.values()
             )
             reference, _ = _mapper()  # the same three frames, flushed: every frame updated
             for j in range(3):

@@ -1,5 +1,5 @@
 """
-The CFAR baseline with the Mapper's interface: each frame's point cloud goes into OctoMap.
+``cfar``: the CFAR baseline: each frame's point cloud goes into OctoMap.
 
 Per frame: calibrate, build the static-world point cloud
 (:mod:`rpm_ros.baselines.point_cloud`), move it into the odometry frame with
@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from rpm_ros.baselines.cfar import CfarConfig
 from rpm_ros.baselines.point_cloud import frame_point_cloud
+from rpm_ros.methods.base import MappingMethod, RawFrame
 from rpm_ros.occupancy.export import map_frame
 from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.occupancy.octomap_grid import insert_scan, new_octree, project
@@ -24,26 +25,22 @@ from rpm_ros.radar.antenna import AntennaLayout
 POINT_FIELDS = ('x', 'y', 'z', 'snr', 'doppler', 'stamp_index')
 
 
-class CfarMapper:
+class CfarMethod(MappingMethod):
     """CFAR point clouds of any number of radars, fused in one OctoMap."""
 
-    def __init__(self, config, radars, cfar: CfarConfig | None = None) -> None:
-        from rpm_ros.pipeline import MapperStats
+    name = 'cfar'
+    uses_sigma = False
 
-        self.config = config
+    def __init__(self, config, radars, stages=None, cfar: CfarConfig | None = None) -> None:
+        super().__init__(config, radars, stages)
         self.cfar = cfar or CfarConfig()
-        self.radars = {r.name: r for r in radars}
         self.tree = new_octree(config.sar.resolution)
-        self.stats = MapperStats({r.name: 0 for r in radars})
         self._points: list[np.ndarray] = []
         self._heights: list[float] = []
 
-    def integrate(self, radar: str, frame: np.ndarray, radar_poses: np.ndarray) -> None:
-        """
-        Detect, filter and insert one frame.
-
-        ``radar_poses``: world_T_radar (loops, slots, 4, 4).
-        """
+    def commit(self, prepared: RawFrame) -> None:
+        """Detect, filter and insert one frame."""
+        radar, frame, radar_poses = prepared.radar, prepared.frame, prepared.poses
         setup = self.radars[radar]
         rx = AntennaLayout(chips=setup.chips).recorded_rx()
         mid = mid_frame_pose(radar_poses)
@@ -62,16 +59,14 @@ class CfarMapper:
         self.stats.frames[radar] += 1
         self.stats.occupancy_updates += 1
 
-    def flush(self) -> None:
-        """Nothing is queued: CFAR has no focus delay."""
-
     def points(self) -> np.ndarray:
-        """
-        Every inserted point so far, (n, 6) with columns :data:`POINT_FIELDS`.
-
-        Odometry frame [m, dB, m/s].
-        """
+        """Return every point inserted so far, (n, 6): :data:`POINT_FIELDS` [m, dB, m/s, -]."""
         return np.concatenate(self._points) if self._points else np.zeros((0, len(POINT_FIELDS)))
+
+    def outputs(self) -> dict:
+        """Return ``points.npz``: every inserted point, in the odometry frame, by field."""
+        points = self.points()
+        return {'points.npz': {f: points[:, i] for i, f in enumerate(POINT_FIELDS)}}
 
     def grid(self) -> GridMap:
         """Return the OctoMap projected over the height band of the radars."""

@@ -138,3 +138,33 @@ class TiledLayer:
 
     def clear(self) -> None:
         self.tiles.clear()
+
+    def to_arrays(self, name: str) -> dict[str, np.ndarray]:
+        """
+        Return the layer as plain arrays under ``name``: its tile keys and the tiles (copies).
+
+        ``{name}/keys`` (n, 2) int64 and ``{name}/tiles`` (n, tile, tile) of the layer's dtype.
+        """
+        keys = sorted(self.tiles)
+        return {
+            f'{name}/keys': np.array(keys, np.int64).reshape(-1, 2),
+            f'{name}/tiles': (
+                np.stack([self.tiles[k] for k in keys])
+                if keys
+                else np.zeros((0, self.tile, self.tile), self.dtype)
+            ),
+        }
+
+    def load_arrays(self, arrays, name: str) -> None:
+        """
+        Replace the layer's tiles with those :meth:`to_arrays` wrote under ``name``.
+
+        Raises ValueError naming the layer where the tiles' size or dtype differ from this layer's.
+        """
+        keys, tiles = arrays[f'{name}/keys'], arrays[f'{name}/tiles']
+        if tiles.shape[1:] != (self.tile, self.tile) or tiles.dtype != self.dtype:
+            raise ValueError(
+                f'layer {name}: tiles {tiles.shape[1:]} {tiles.dtype}, this layer holds '
+                f'{(self.tile, self.tile)} {self.dtype}'
+            )
+        self.tiles = {(int(kx), int(ky)): tiles[i].copy() for i, (kx, ky) in enumerate(keys)}

@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from rpm_ros.sar.tiles import TiledLayer
+from rpm_ros.grid.tiles import TiledLayer
 
 
 def test_tiles_accumulate_and_read_back_across_negative_indices():

@@ -6,7 +6,7 @@ Noise on one scale at every count, echoes that grow with the aperture.
 
 import numpy as np
 import pytest
-from rpm_ros.occupancy.amplitude import normalised_amplitude
+from rpm_ros.sar.amplitude import normalised_amplitude
 from rpm_ros.sar.sar_map import SarMap
 from test_sar_backprojection import _cfg, _integrate
 
