@@ -1,5 +1,5 @@
 # rpm_ros parameters for all four nodes (generated from rpm_ros/config.py and
-# rpm_ros/node_params.py: python -m rpm_ros.node_params config/rpm_ros.yaml).
+# rpm_ros/node_config.py: python -m rpm_ros.node_params config/rpm_ros.yaml).
 # Units: m, s, deg, ADC counts.
 # Extrinsics follow FAST-LIO: the radar's pose in the body (IMU) frame, extrinsic_R row-major.
 # The example mounts are the paper's: two boards facing left (+y) and right (-y).
@@ -59,12 +59,12 @@
     buffer_seconds: 30.0
     odometry_timeout: 10.0
     odometry_best_effort: false
+    state_dir: ''
+    resume_from: ''
     queue_seconds: 4.0
     projectors: 2
     image_period: 1.0
     match_timeout: 30.0
-    state_dir: ''
-    resume_from: ''
     publish_period: 1.0
     save_dir: ~/.ros/rpm_ros/maps
     save_on_shutdown: true

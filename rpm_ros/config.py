@@ -17,6 +17,9 @@ from typing import Any
 from rpm_ros.errors import ConfigError
 
 
+P_OCCUPIED, P_FREE = 0.65, 0.25  # the trinary map's thresholds on P, map_saver_cli's defaults
+
+
 def param(default, description: str, lo=None, hi=None, choices=None, unit: str = ''):
     """Return a dataclass field carrying its ROS parameter description, unit and range."""
     return field(
@@ -256,8 +259,8 @@ class ExportConfig(_Validated):
         "(FAST-LIO's camera_init), where the map's coordinates are; 'map' only where a "
         'map -> odometry transform is published',
     )
-    occupied: float = param(0.65, 'P above this is occupied (100)', 0.5, 1.0)
-    free: float = param(0.25, 'P below this is free (0)', 0.0, 0.5)
+    occupied: float = param(P_OCCUPIED, 'P above this is occupied (100)', 0.5, 1.0)
+    free: float = param(P_FREE, 'P below this is free (0)', 0.0, 0.5)
     trinary: bool = param(True, 'publish 0/100/-1 (Nav2 trinary); false: round(100 P)')
     grow_step: float = param(
         8.0, "the grid's bounds grow in steps of this size", 0.5, 1000.0, unit='m'
@@ -339,7 +342,7 @@ def validate(section) -> None:
     name = _section_name(section)
     for f in fields(section):
         value, meta = getattr(section, f.name), f.metadata
-        key = f'{name}.{f.name}'
+        key = f'{name}.{f.name}' if name else f.name
         expected = type(f.default)
         if expected is float and isinstance(value, int) and not isinstance(value, bool):
             object.__setattr__(section, f.name, float(value))
@@ -379,7 +382,8 @@ _SECTION_OF_CLASS = {
 
 
 def _section_name(section) -> str:
-    return _SECTION_OF_CLASS.get(type(section).__name__, type(section).__name__)
+    """Return the section a class is (``sar``, ...), or '' for a node's own keys."""
+    return _SECTION_OF_CLASS.get(type(section).__name__, '')
 
 
 def from_dict(doc: dict | None, source: str = '<dict>') -> MapperConfig:

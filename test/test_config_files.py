@@ -53,6 +53,35 @@ def test_unknown_key_in_a_run_parameter_file_is_an_error(tmp_path):
         load_params(path)
 
 
+@pytest.mark.parametrize(
+    'key, value, message',
+    [
+        ('projectors', 99, r'projectors: expected a value in \[1, 8\], found 99'),
+        ('image_period', -3.0, r'image_period: expected a value in \[0.0, 3600.0\] s'),
+        ('rate', 'fast', r"rate: expected float, found 'fast'"),
+        ('keep_maps', 2.5, r'keep_maps: expected int, found 2.5'),
+    ],
+)
+def test_a_node_key_of_the_wrong_type_or_out_of_range_in_a_parameter_file_is_named(
+    tmp_path, key, value, message
+):
+    doc = node_params.parameter_document()
+    doc['/**']['ros__parameters'][key] = value
+    path = tmp_path / 'p.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(ConfigError, match=f'{path}: {message}'):
+        load_params(path)
+
+
+def test_an_extrinsic_that_is_no_rotation_is_refused_by_name(tmp_path):
+    doc = node_params.parameter_document()
+    doc['/**']['ros__parameters']['radar1']['extrinsic_R'] = [2.0, 0, 0, 0, 1, 0, 0, 0, 1]
+    path = tmp_path / 'p.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(ConfigError, match='radar1.extrinsic_R is not a rotation matrix'):
+        load_params(path)
+
+
 def test_radar_without_extrinsic_is_named(tmp_path):
     doc = node_params.parameter_document()
     del doc['/**']['ros__parameters']['radar1']

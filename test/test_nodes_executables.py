@@ -18,7 +18,12 @@ BIN = Path(sys.executable).parent
 @pytest.mark.parametrize(
     'exe, args, says',
     [
-        ('occupancy_mapper', ['-p', 'occupancy.sigma_a:=-1.0'], 'occupancy.sigma_a out of range'),
+        (
+            'occupancy_mapper',
+            ['-p', 'occupancy.sigma_a:=-1.0'],
+            'occupancy.sigma_a: expected a value in [1e-06, 1000000.0] ADC counts, found -1.0',
+        ),
+        ('sar_backprojection', ['-p', 'projectors:=9'], 'projectors: expected a value in [1, 8]'),
         ('pose_interpolator', ['-p', 'pose.max_gapp:=1.0'], 'unknown parameter(s) pose.max_gapp'),
         ('sar_backprojection', ['-p', 'sar.backend:=fast'], 'sar.backend'),
         ('mmwcas_ingest', ['-p', 'capture_dir:=/nonexistent/capture'], '/nonexistent/capture'),

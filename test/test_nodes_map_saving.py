@@ -218,5 +218,7 @@ def _sar_after(frames: int):
 def test_a_negative_autosave_period_is_refused_by_name(period):
     from rpm_ros.errors import ConfigError
 
-    with pytest.raises(ConfigError, match='autosave_period must be 0 .* found -1'):
+    with pytest.raises(
+        ConfigError, match=r'autosave_period: expected a value in \[0.0, 86400.0\] s, found -1'
+    ):
         _nodes({'autosave_period': period})

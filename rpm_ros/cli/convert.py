@@ -15,6 +15,7 @@ from rpm_ros.io.bag import RunBagWriter
 from rpm_ros.io.dataset import is_sequence, open_sequence_radars, read_lio_trajectory
 from rpm_ros.io.radar_frames import chirp_config_json
 from rpm_ros.progress import progress_for
+from rpm_ros.topics import DEFAULT_ODOMETRY_TOPIC
 import yaml
 
 
@@ -65,7 +66,7 @@ def run(args) -> int:
                 bag.radar_frame(name, t, by_name[name].capture.frame_iq(i))
             done += 1
             progress(done, total)
-    params = {'radars': [r.name for r in radars], 'odometry_topic': '/Odometry'}
+    params = {'radars': [r.name for r in radars], 'odometry_topic': DEFAULT_ODOMETRY_TOPIC}
     for r in radars:
         T = r.body_T_radar
         calib = folder / 'config' / f'{r.name}_calib.mat'

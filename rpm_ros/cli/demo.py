@@ -26,6 +26,7 @@ from rpm_ros.progress import progress_for
 from rpm_ros.radar.capture import Capture
 from rpm_ros.sim.run import simulate
 from rpm_ros.sim.scene import load_scene
+from rpm_ros.topics import DEFAULT_ODOMETRY_TOPIC
 
 
 SCENES = Path(__file__).resolve().parents[1] / 'data' / 'scenes'
@@ -86,7 +87,7 @@ def run(args) -> int:
     report = {
         'ros_graph': fidelity(gt, online),
         'offline': fidelity(gt, read_map_server(out / 'offline' / 'map.yaml')),
-        'ros_map_equals_offline': bool(np.array_equal(grid_msg, offline.trinary(0.65, 0.25))),
+        'ros_map_equals_offline': bool(np.array_equal(grid_msg, offline.trinary())),
         'nav2_checks': problems or 'passed',
         'pictures': [
             str(out / 'offline' / 'occupancy.png'),
@@ -150,7 +151,7 @@ def _ros_graph(out: Path, frames: int):
                 str(out / 'sim' / 'run'),
                 '--clock',
                 '--topics',
-                '/Odometry',
+                DEFAULT_ODOMETRY_TOPIC,
                 '--wait-subscribers',
                 '60',
             ],

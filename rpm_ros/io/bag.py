@@ -23,10 +23,11 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 from rpm_ros.io import radar_frames
+from rpm_ros.topics import ADC_TOPIC, CONFIG_TOPIC, DEFAULT_ODOMETRY_TOPIC, INFO_TOPIC
 
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-ODOMETRY_TOPIC = '/Odometry'
+ODOMETRY_TOPIC = DEFAULT_ODOMETRY_TOPIC
 _ZERO = QosTime(0, 0)
 _INF = QosTime(2147483647, 4294967295)
 
@@ -114,7 +115,7 @@ class RunBagWriter:
     def chirp_config(self, radar: str, t: float, text: str) -> None:
         msg = self._types['std_msgs/msg/String'](data=text)
         self._write(
-            f'/{radar}/{radar_frames.CONFIG_TOPIC}',
+            f'/{radar}/{CONFIG_TOPIC}',
             'std_msgs/msg/String',
             t,
             msg,
@@ -133,9 +134,9 @@ class RunBagWriter:
         fields = radar_frames.image_fields(frame_iq)
         head = header(t, frame_id or radar)
         msg = self._types['sensor_msgs/msg/Image'](header=head, **fields)
-        self._write(f'/{radar}/{radar_frames.ADC_TOPIC}', 'sensor_msgs/msg/Image', t, msg, depth=2)
+        self._write(f'/{radar}/{ADC_TOPIC}', 'sensor_msgs/msg/Image', t, msg, depth=2)
         self._write(
-            f'/{radar}/{radar_frames.INFO_TOPIC}', 'std_msgs/msg/Header', t, head, depth=20
+            f'/{radar}/{INFO_TOPIC}', 'std_msgs/msg/Header', t, head, depth=20
         )
 
     def _write(self, topic, msgtype, t, msg, latched=False, depth=10) -> None:

@@ -21,6 +21,7 @@ from pathlib import Path
 import shutil
 
 import numpy as np
+from rpm_ros.config import P_FREE, P_OCCUPIED
 from rpm_ros.errors import ConfigError
 from rpm_ros.files import read_yaml
 from rpm_ros.occupancy.grid_map import FREE, GridMap, OCCUPIED
@@ -28,11 +29,12 @@ import yaml
 
 
 PIXEL_FREE, PIXEL_OCCUPIED, PIXEL_UNKNOWN = 254, 0, 205
-OCCUPIED_THRESH, FREE_THRESH = 0.65, 0.196
+# the thresholds a saved YAML states (map_server's file format), not the export's
+OCCUPIED_THRESH, FREE_THRESH = P_OCCUPIED, 0.196
 
 
 def write_map_server(
-    grid: GridMap, yaml_path: str | Path, occupied: float = 0.65, free: float = 0.25
+    grid: GridMap, yaml_path: str | Path, occupied: float = P_OCCUPIED, free: float = P_FREE
 ) -> Path:
     """
     Write ``yaml_path`` and the PGM beside it (same stem).
@@ -89,8 +91,8 @@ def read_map_server(yaml_path: str | Path) -> GridMap:
     image = yaml_path.parent / str(doc['image'])
     pixels = read_png(image) if image.suffix.lower() == '.png' else read_pgm(image)
     p = (255.0 - pixels) / 255.0 if not doc.get('negate', 0) else pixels / 255.0
-    occ = _number(yaml_path, 'occupied_thresh', doc.get('occupied_thresh', 0.65))
-    free = _number(yaml_path, 'free_thresh', doc.get('free_thresh', 0.25))
+    occ = _number(yaml_path, 'occupied_thresh', doc.get('occupied_thresh', P_OCCUPIED))
+    free = _number(yaml_path, 'free_thresh', doc.get('free_thresh', P_FREE))
     prob = np.full(p.shape, np.nan)
     prob[p > occ] = 1.0
     prob[p < free] = 0.0
@@ -102,7 +104,11 @@ PREVIOUS = 'previous'
 
 
 def save_map_folder(
-    grid: GridMap, folder: str | Path, occupied: float = 0.65, free: float = 0.25, keep: int = 3
+    grid: GridMap,
+    folder: str | Path,
+    occupied: float = P_OCCUPIED,
+    free: float = P_FREE,
+    keep: int = 3,
 ) -> Path:
     """
     Write ``map.yaml``, ``map.pgm`` and ``map.npz`` into ``folder`` atomically; return the YAML.

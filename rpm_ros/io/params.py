@@ -21,19 +21,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from rpm_ros import node_params
+from rpm_ros import node_config
 from rpm_ros.config import from_dict, MapperConfig, SECTIONS
 from rpm_ros.errors import ConfigError
 from rpm_ros.files import read_yaml
 from rpm_ros.poses.chirp_poses import extrinsic_matrix
 
 
-_TOP_KEYS = (
-    {'radars', 'odometry_topic', 'use_sim_time', 'start_type_description_service', 'autostart'}
-    | set(SECTIONS)
-    | node_params.ALL
-)
-_RADAR_KEYS = {'extrinsic_T', 'extrinsic_R', 'frame_id', 'capture', 'calibration'}
+_TOP_KEYS = node_config.file_keys() | set(SECTIONS)
+_RADAR_KEYS = set(node_config.RADAR)
 
 
 @dataclass(frozen=True)
@@ -48,7 +44,7 @@ class RadarParams:
 @dataclass(frozen=True)
 class RunParams:
     radars: tuple[RadarParams, ...]
-    odometry_topic: str = '/Odometry'
+    odometry_topic: str = node_config.DEFAULT_ODOMETRY_TOPIC
     config: MapperConfig = field(default_factory=MapperConfig)
     source: str = '<params>'
 
@@ -89,9 +85,11 @@ def parse_params(p: dict, base: Path, source: str) -> RunParams:
             f"{source}: unknown parameter '{unknown[0]}' (known: {', '.join(sorted(_TOP_KEYS))}, "
             f'and one entry per radar)'
         )
+    node_config.check_values({k: v for k, v in p.items() if k in node_config.own_keys()}, source)
     radars = tuple(_radar(p.get(n), n, base, source) for n in names)
     config = from_dict({k: p[k] for k in SECTIONS if k in p}, source)
-    return RunParams(radars, str(p.get('odometry_topic', '/Odometry')), config, source)
+    topic = p.get('odometry_topic', node_config.DEFAULT_ODOMETRY_TOPIC)
+    return RunParams(radars, str(topic), config, source)
 
 
 def _radar(entry, name: str, base: Path, source: str) -> RadarParams:
@@ -111,15 +109,7 @@ def _radar(entry, name: str, base: Path, source: str) -> RadarParams:
         raise ConfigError(
             f"{source}: radar '{name}' lacks {'extrinsic_T' if t is None else 'extrinsic_R'}"
         )
-    t, r = np.asarray(t, dtype=float), np.asarray(r, dtype=float)
-    if t.shape != (3,) or r.shape != (9,):
-        raise ConfigError(
-            f'{source}: {name}.extrinsic_T needs 3 numbers and extrinsic_R 9, found {t.size} and '
-            f'{r.size}'
-        )
-    R = r.reshape(3, 3)
-    if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
-        raise ConfigError(f'{source}: {name}.extrinsic_R is not a rotation matrix (row-major 3x3)')
+    body_T_radar = checked_extrinsic(t, r, name, source)
 
     def rel(key):
         value = entry.get(key) or ''
@@ -127,8 +117,33 @@ def _radar(entry, name: str, base: Path, source: str) -> RadarParams:
 
     return RadarParams(
         name,
-        extrinsic_matrix(t, r),
-        str(entry.get('frame_id', name)),
+        body_T_radar,
+        str(entry.get('frame_id') or name),
         rel('capture'),
         rel('calibration'),
     )
+
+
+def checked_extrinsic(t, r, name: str, source: str) -> np.ndarray:
+    """
+    Return body_T_radar (4x4) of ``<name>.extrinsic_T`` [m] and ``extrinsic_R`` (row-major).
+
+    Raises :class:`ConfigError` naming ``source`` and the key where they are not 3 numbers and a
+    rotation matrix of 9.
+    """
+    try:
+        t, r = np.asarray(t, dtype=float), np.asarray(r, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(
+            f'{source}: {name}.extrinsic_T and extrinsic_R must be lists of numbers, found '
+            f'{t!r} and {r!r}'
+        ) from None
+    if t.shape != (3,) or r.shape != (9,):
+        raise ConfigError(
+            f'{source}: {name}.extrinsic_T needs 3 numbers and extrinsic_R 9, found {t.size} and '
+            f'{r.size}'
+        )
+    rot = r.reshape(3, 3)
+    if not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0:
+        raise ConfigError(f'{source}: {name}.extrinsic_R is not a rotation matrix (row-major 3x3)')
+    return extrinsic_matrix(t, r)

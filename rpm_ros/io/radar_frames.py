@@ -22,9 +22,6 @@ from rpm_ros.radar.profile import ChirpProfile
 
 
 ENCODING = '16SC2'
-ADC_TOPIC = 'adc_raw'
-CONFIG_TOPIC = 'chirp_config'
-INFO_TOPIC = 'frame_info'  # the frame's header alone, for the pose node
 
 
 def chirp_config_json(profile: ChirpProfile, chips: tuple[int, ...]) -> str:

@@ -25,12 +25,13 @@ from rpm_ros.io.dataset import (
     read_pose_pickle,
 )
 from rpm_ros.io.params import load_params, RadarParams, RunParams
-from rpm_ros.io.radar_frames import ADC_TOPIC, CONFIG_TOPIC, frame_from_image, parse_chirp_config
+from rpm_ros.io.radar_frames import frame_from_image, parse_chirp_config
 from rpm_ros.io.trajectory_csv import read_poses_csv
 from rpm_ros.poses.interpolation import PoseTrack
 from rpm_ros.radar.calibration import load_calibration
 from rpm_ros.radar.capture import Capture
 from rpm_ros.radar.setup import RadarSetup
+from rpm_ros.topics import ADC_TOPIC, CONFIG_TOPIC
 
 
 @dataclass(frozen=True)

@@ -21,24 +21,22 @@ import time
 import warnings
 
 import numpy as np
-from rpm_ros import node_params as node_keys
 from rpm_ros.errors import RpmError
-from rpm_ros.io.radar_frames import ADC_TOPIC, chirp_config_json, CONFIG_TOPIC, INFO_TOPIC
+from rpm_ros.io.radar_frames import chirp_config_json
+from rpm_ros.node_config import IngestParams, RADAR
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.messages import image_from_frame, InProcessFrame, to_time
-from rpm_ros.nodes.parameters import _descriptor, declare_shared, declare_table
+from rpm_ros.nodes.parameters import _descriptor, check_unknown, declare_own, declare_shared
 from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.radar.calibration import load_calibration
 from rpm_ros.radar.capture import Capture
 from rpm_ros.radar.capture_writer import to_iq_int16
 from rpm_ros.stage_times import StageTimes
+from rpm_ros.topics import ADC_TOPIC, CONFIG_TOPIC, INFO_TOPIC
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header, String
-
-
-FRAME_INFO_TOPIC = INFO_TOPIC
 
 
 MAX_SLEEP = 0.1  # a replay's longest sleep between looks at the clock [s]
@@ -47,14 +45,14 @@ MAX_SLEEP = 0.1  # a replay's longest sleep between looks at the clock [s]
 class MmwcasIngest(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('mmwcas_ingest', **kwargs)
-        self.p = declare_table(self, node_keys.INGEST)
-        declare_shared(self)
+        self.p = declare_own(self, IngestParams)
+        radars, _ = declare_shared(self)
         self.radar = self.p['radar'] or self.get_namespace().strip('/') or 'radar0'
-        self.declare_parameter(f'{self.radar}.capture', '', _descriptor('MMWCAS capture folder'))
-        self.declare_parameter(
-            f'{self.radar}.frame_id', self.radar, _descriptor('frame of the radar')
-        )
-        self.declare_parameter(f'{self.radar}.calibration', '', _descriptor('TI calibration .mat'))
+        for key in ('capture', 'frame_id', 'calibration'):
+            default, text = RADAR[key]
+            default = self.radar if key == 'frame_id' else default
+            self.declare_parameter(f'{self.radar}.{key}', default, _descriptor(text))
+        check_unknown(self, sorted({*radars, self.radar}))
         folder = self.p['capture_dir'] or self.get_parameter(f'{self.radar}.capture').value
         if not folder:
             raise RpmError(
@@ -69,7 +67,7 @@ class MmwcasIngest(ManagedNode):
         self.pub = self.create_publisher(Image, ADC_TOPIC, qos.RAW_FRAMES)
         # consumers in this process that take frames without DDS (graph.link_in_process)
         self.in_process = []
-        self.info_pub = self.create_publisher(Header, FRAME_INFO_TOPIC, qos.UPDATES)
+        self.info_pub = self.create_publisher(Header, INFO_TOPIC, qos.UPDATES)
         self.config_pub = self.create_publisher(String, CONFIG_TOPIC, qos.LATCHED)
         self.diag = Diagnostics(self)
         self.stages = StageTimes()

@@ -36,16 +36,11 @@ class ManagedNode(LifecycleNode):
 
     def __init__(self, node_name: str, **kwargs) -> None:
         super().__init__(node_name, **kwargs)
+        from rpm_ros.node_config import LIFECYCLE
         from rpm_ros.nodes.parameters import _descriptor
 
-        self.declare_parameter(
-            'autostart',
-            True,
-            _descriptor(
-                'configure and activate at start, as Nav2 lifecycle_manager autostart does '
-                '(false: wait unconfigured for ~/change_state)'
-            ),
-        )
+        for key, (default, text) in LIFECYCLE.items():
+            self.declare_parameter(key, default, _descriptor(text))
         answer = self._service_change_state.callback
 
         def change_state(request, response):  # rclpy raises for a transition the state lacks

@@ -16,6 +16,7 @@ from rpm_ros.errors import MessageError
 from rpm_ros.io import radar_frames
 from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.poses.se3 import matrix_to_quaternion, quaternion_to_matrix, transform
+from rpm_ros.topics import POSES_TOPIC, UPDATE_TOPIC
 from sensor_msgs.msg import Image, PointCloud2, PointField
 from std_msgs.msg import Header
 
@@ -94,7 +95,7 @@ def poses_to_msg(poses: np.ndarray, stamp: Time, frame_id: str) -> PointCloud2:
     return records_to_cloud(rec, stamp, frame_id)
 
 
-def poses_from_msg(msg: PointCloud2, topic: str = 'chirp_poses') -> np.ndarray:
+def poses_from_msg(msg: PointCloud2, topic: str = POSES_TOPIC) -> np.ndarray:
     """Return the (n, 4, 4) transforms of a :func:`poses_to_msg` cloud."""
     rec = records_from_cloud(msg, POSE_DTYPE, topic)
     q = np.stack([rec['qx'], rec['qy'], rec['qz'], rec['qw']], axis=1)
@@ -122,7 +123,7 @@ def sar_update_msg(
     return records_to_cloud(rec, stamp, frame_id)
 
 
-def sar_update_from_msg(msg: PointCloud2, topic: str = 'sar_update') -> np.ndarray:
+def sar_update_from_msg(msg: PointCloud2, topic: str = UPDATE_TOPIC) -> np.ndarray:
     """Return the records of a :func:`sar_update_msg` cloud (read-only)."""
     return records_from_cloud(msg, UPDATE_DTYPE, topic)
 

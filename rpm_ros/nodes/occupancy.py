@@ -38,10 +38,10 @@ import warnings
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
-from rpm_ros import node_params as node_keys
 from rpm_ros.errors import ConfigError, MessageError, RpmError
 from rpm_ros.io import map_files
-from rpm_ros.io.radar_frames import CONFIG_TOPIC, parse_chirp_config
+from rpm_ros.io.radar_frames import parse_chirp_config
+from rpm_ros.node_config import OccupancyNodeParams, STATE_HOME
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.lifecycle import ManagedNode
@@ -53,9 +53,7 @@ from rpm_ros.nodes.messages import (
     stamp_key,
 )
 from rpm_ros.nodes.parameters import declare_node, on_runtime_change
-from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.nodes.qos import steady_clock
-from rpm_ros.nodes.sar import UPDATE_TOPIC
 from rpm_ros.nodes.worker import Worker
 from rpm_ros.occupancy.export import changed_window, occupancy_grid_data
 from rpm_ros.occupancy.focus import FocusDelayedOccupancy
@@ -64,6 +62,14 @@ from rpm_ros.poses.chirp_poses import mid_frame_pose
 from rpm_ros.sar.integration import ProjectedFrame
 from rpm_ros.sar.sar_map import AmplitudeCopy, FrameCells, SarMap
 from rpm_ros.stage_times import StageTimes
+from rpm_ros.topics import (
+    CONFIG_TOPIC,
+    MAP_METADATA_TOPIC,
+    MAP_TOPIC,
+    MAP_UPDATES_TOPIC,
+    POSES_TOPIC,
+    UPDATE_TOPIC,
+)
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -77,7 +83,6 @@ except ImportError:
 
 # what this node applies while it runs (ros2 param set); every other parameter is read-only
 RUNTIME = frozenset({'occupancy.sigma_a', 'publish_period', 'save_dir', 'save_on_shutdown'})
-STATE_HOME = '~/.ros/rpm_ros/state'  # ~/save_state's folder where state_dir is empty
 
 
 class NothingMapped(RpmError):
@@ -88,7 +93,7 @@ class OccupancyMapper(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('occupancy_mapper', **kwargs)
         self.p, radars, _, self.config = declare_node(
-            self, node_keys.OCCUPANCY, ('sar', 'occupancy', 'export'), RUNTIME
+            self, OccupancyNodeParams, ('sar', 'occupancy', 'export'), RUNTIME
         )
         self.stages = StageTimes()
         self.copy = AmplitudeCopy(self.config.sar.tile_cells)  # |M| and Mn, what updates read
@@ -107,10 +112,10 @@ class OccupancyMapper(ManagedNode):
         self.lock = threading.Lock()
         self.work: deque = deque()
         group = Serial()
-        self.map_pub = self.create_publisher(OccupancyGrid, 'map', qos.LATCHED)
-        self.meta_pub = self.create_publisher(MapMetaData, 'map_metadata', qos.LATCHED)
+        self.map_pub = self.create_publisher(OccupancyGrid, MAP_TOPIC, qos.LATCHED)
+        self.meta_pub = self.create_publisher(MapMetaData, MAP_METADATA_TOPIC, qos.LATCHED)
         self.update_pub = (
-            self.create_publisher(OccupancyGridUpdate, 'map_updates', 10)
+            self.create_publisher(OccupancyGridUpdate, MAP_UPDATES_TOPIC, 10)
             if OccupancyGridUpdate
             else None
         )
@@ -137,11 +142,6 @@ class OccupancyMapper(ManagedNode):
         if self.p['resume_from']:
             self._resume(self.p['resume_from'])
         self.publish_timer = None
-        if self.p['autosave_period'] < 0:
-            raise ConfigError(
-                'autosave_period must be 0 (never) or positive [s], found '
-                f"{self.p['autosave_period']}"
-            )
         self.while_active(lambda: self._subscribe(group))
         on_runtime_change(self, self._set_runtime)
         self.get_logger().info(

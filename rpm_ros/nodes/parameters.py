@@ -1,7 +1,9 @@
 """
-ROS parameters derived from the core's dataclasses.
+ROS parameters derived from the core's dataclasses and :mod:`rpm_ros.node_config`.
 
-Plus the per-radar entries of the run parameter file.
+The mapper sections (:mod:`rpm_ros.config`), each node's own keys, the shared keys and the
+per-radar entries of the run parameter file: declared with their descriptions, units and ranges,
+and checked.
 
 Every node declares what it uses; a parameter given in a YAML file or on the
 command line that no rpm_ros node knows is an error, not silence (rclpy
@@ -16,22 +18,15 @@ from __future__ import annotations
 from dataclasses import fields, replace
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
+from rpm_ros import node_config
 from rpm_ros.config import describe, from_flat, live_sar, SECTIONS
 from rpm_ros.errors import ConfigError
-from rpm_ros.io.params import RadarParams
-from rpm_ros.poses.chirp_poses import extrinsic_matrix
+from rpm_ros.io.params import checked_extrinsic, RadarParams
+from rpm_ros.node_config import RADAR, SHARED
 
 
-RADAR_KEYS = ('extrinsic_T', 'extrinsic_R', 'frame_id', 'capture', 'calibration')
-SHARED = {
-    'radars': (
-        [''],
-        'radar names; each has <name>.extrinsic_T [m] and <name>.extrinsic_R (row-major)',
-    ),
-    'odometry_topic': ('/Odometry', 'odometry topic (nav_msgs/Odometry, FAST-LIO frames)'),
-}
-KNOWN_NODE_KEYS: set[str] = {'use_sim_time', 'start_type_description_service', 'autostart'}
 FIXED = (
     'fixed once the node runs (the map and its buffers were built with it): '
     'restart the node to change it'
@@ -55,6 +50,32 @@ def _descriptor(text: str, lo=None, hi=None, runtime: bool = False) -> Parameter
     return d
 
 
+def _declare_fields(node: Node, cls, prefix: str, runtime: frozenset) -> dict:
+    """Declare every field of the dataclass ``cls`` as ``<prefix><field>``; return the values."""
+    values = {}
+    meta = {f.name: f.metadata for f in fields(cls)}
+    for field_name, default, text in describe(cls):
+        key = prefix + field_name
+        m = meta[field_name]
+        lo, hi = m.get('lo'), m.get('hi')
+        ranged = lo is not None and type(lo) is type(default) and type(hi) is type(default)
+        try:
+            node.declare_parameter(
+                key,
+                default,
+                _descriptor(text, lo if ranged else None, hi if ranged else None, key in runtime),
+            )
+        except InvalidParameterValueException:  # rclpy checked the range: say it as we do
+            given = node._parameter_overrides[key].value
+            unit = f' {m["unit"]}' if m.get('unit') else ''
+            raise ConfigError(
+                f'node {node.get_fully_qualified_name()}: {key}: expected a value in '
+                f'[{lo}, {hi}]{unit}, found {given}'
+            ) from None
+        values[key] = node.get_parameter(key).value
+    return values
+
+
 def declare_sections(node: Node, sections: tuple[str, ...], runtime: frozenset = frozenset()):
     """
     Declare ``<section>.<field>`` for the sections and return the resulting MapperConfig.
@@ -63,24 +84,12 @@ def declare_sections(node: Node, sections: tuple[str, ...], runtime: frozenset =
     """
     values = {}
     for name in sections:
-        cls = type(SECTIONS[name]())
-        meta = {f.name: f.metadata for f in fields(cls)}
-        for field_name, default, text in describe(cls):
-            key = f'{name}.{field_name}'
-            m = meta[field_name]
-            lo, hi = m.get('lo'), m.get('hi')
-            ranged = lo is not None and type(lo) is type(default) and type(hi) is type(default)
-            node.declare_parameter(
-                key,
-                default,
-                _descriptor(text, lo if ranged else None, hi if ranged else None, key in runtime),
-            )
-            values[key] = node.get_parameter(key).value
+        values.update(_declare_fields(node, type(SECTIONS[name]()), f'{name}.', runtime))
     return from_flat(values, f'node {node.get_fully_qualified_name()} parameters')
 
 
 def declare_shared(node: Node) -> tuple[list[str], str]:
-    """``radars`` and ``odometry_topic``."""
+    """Declare ``radars`` and ``odometry_topic``; return the radar names and the topic."""
     for key, (default, text) in SHARED.items():
         node.declare_parameter(key, default, _descriptor(text))
     radars = [r for r in node.get_parameter('radars').value if r]
@@ -89,22 +98,9 @@ def declare_shared(node: Node) -> tuple[list[str], str]:
 
 def declare_radar(node: Node, name: str, required: bool = True) -> RadarParams:
     """``<name>.extrinsic_T`` etc.; raises :class:`ConfigError` naming the missing or bad entry."""
-    defaults = {
-        'extrinsic_T': [0.0, 0.0, 0.0],
-        'extrinsic_R': [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-        'frame_id': name,
-        'capture': '',
-        'calibration': '',
-    }
-    texts = {
-        'extrinsic_T': 'radar position in the body frame [m]',
-        'extrinsic_R': 'radar rotation in the body frame, row-major 3x3',
-        'frame_id': 'frame of the radar',
-        'capture': 'MMWCAS capture folder',
-        'calibration': 'TI calibration .mat',
-    }
-    for key in RADAR_KEYS:
-        node.declare_parameter(f'{name}.{key}', defaults[key], _descriptor(texts[key]))
+    for key, (default, text) in RADAR.items():
+        default = default or (name if key == 'frame_id' else default)
+        node.declare_parameter(f'{name}.{key}', default, _descriptor(text))
     given = set(node._parameter_overrides)
     if required and not {f'{name}.extrinsic_T', f'{name}.extrinsic_R'} <= given:
         raise ConfigError(
@@ -113,14 +109,9 @@ def declare_radar(node: Node, name: str, required: bool = True) -> RadarParams:
         )
     t = node.get_parameter(f'{name}.extrinsic_T').value
     r = node.get_parameter(f'{name}.extrinsic_R').value
-    if len(t) != 3 or len(r) != 9:
-        raise ConfigError(
-            f'{name}.extrinsic_T needs 3 numbers and {name}.extrinsic_R 9, found {len(t)} and '
-            f'{len(r)}'
-        )
     return RadarParams(
         name,
-        extrinsic_matrix(t, r),
+        checked_extrinsic(t, r, name, f'node {node.get_fully_qualified_name()}'),
         node.get_parameter(f'{name}.frame_id').value,
         node.get_parameter(f'{name}.capture').value or None,
         node.get_parameter(f'{name}.calibration').value or None,
@@ -129,20 +120,14 @@ def declare_radar(node: Node, name: str, required: bool = True) -> RadarParams:
 
 def all_known_keys(radars: list[str]) -> set[str]:
     """Every parameter some rpm_ros node declares (for the unknown-key check)."""
-    keys = set(SHARED) | KNOWN_NODE_KEYS | {f'{r}.{k}' for r in radars for k in RADAR_KEYS}
+    keys = node_config.file_keys() | {f'{r}.{k}' for r in radars for k in RADAR}
     for name, factory in SECTIONS.items():
         keys |= {f'{name}.{f.name}' for f in fields(type(factory()))}
-    from rpm_ros import node_params
-
-    return keys | node_params.ALL
+    return keys
 
 
 def check_unknown(node: Node, radars: list[str]) -> None:
-    """
-    Raise :class:`ConfigError` for overrides that no rpm_ros node declares.
-
-    (typos, stale names).
-    """
+    """Raise :class:`ConfigError` for overrides no rpm_ros node declares (typos, old names)."""
     unknown = sorted(set(node._parameter_overrides) - all_known_keys(radars))
     if unknown:
         raise ConfigError(
@@ -151,32 +136,31 @@ def check_unknown(node: Node, radars: list[str]) -> None:
         )
 
 
-def declare_table(node: Node, table: dict, runtime: frozenset = frozenset()) -> dict:
+def declare_own(node: Node, cls, runtime: frozenset = frozenset()) -> dict:
     """
-    Declare a node-specific table of :mod:`rpm_ros.node_params` and return the values.
+    Declare a node's own keys (a dataclass of :mod:`rpm_ros.node_config`); return their values.
 
-    (``runtime``: the keys that stay changeable).
+    Checked against their types and ranges (:class:`ConfigError` naming the key); ``runtime``: the
+    keys that stay changeable.
     """
-    out = {}
-    for key, (default, text) in table.items():
-        node.declare_parameter(key, default, _descriptor(text, runtime=key in runtime))
-        out[key] = node.get_parameter(key).value
-    return out
+    values = _declare_fields(node, cls, '', runtime)
+    node_config.build(cls, values, f'node {node.get_fully_qualified_name()}')
+    return values
 
 
 def declare_node(
-    node: Node, table: dict, sections: tuple[str, ...], runtime: frozenset = frozenset()
+    node: Node, cls, sections: tuple[str, ...], runtime: frozenset = frozenset()
 ):
     """
-    Return the set-up every mapping node shares.
+    Declare what every mapping node shares: its own keys, the shared keys, the sections.
 
-    Its own table, the shared keys, the unknown-key check, the sections.
+    And check for keys no node knows.
 
     ``runtime``: the parameters this node applies while it runs; all others are read-only.
     Returns (own values, radar names, odometry topic, MapperConfig), ``sar.backend: auto``
     resolved for mapping live (:func:`rpm_ros.config.live_sar`).
     """
-    own = declare_table(node, table, runtime)
+    own = declare_own(node, cls, runtime)
     radars, odometry_topic = declare_shared(node)
     check_unknown(node, radars)
     config = declare_sections(node, sections, runtime)

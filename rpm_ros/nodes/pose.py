@@ -29,29 +29,26 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rpm_ros import node_params as node_keys
 from rpm_ros.errors import PoseError, RpmError
-from rpm_ros.io.radar_frames import CONFIG_TOPIC, parse_chirp_config
+from rpm_ros.io.radar_frames import parse_chirp_config
+from rpm_ros.node_config import PoseNodeParams
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
-from rpm_ros.nodes.ingest import FRAME_INFO_TOPIC
 from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.messages import from_time, poses_to_msg
 from rpm_ros.nodes.parameters import declare_node, declare_radar
 from rpm_ros.poses.chirp_poses import chirp_radar_poses
 from rpm_ros.poses.interpolation import PoseTrack
 from rpm_ros.stage_times import StageTimes
+from rpm_ros.topics import CONFIG_TOPIC, INFO_TOPIC, POSES_TOPIC
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header, String
-
-
-POSES_TOPIC = 'chirp_poses'
 
 
 class PoseInterpolator(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('pose_interpolator', **kwargs)
-        self.p, radars, odom_topic, config = declare_node(self, node_keys.POSE, ('pose',))
+        self.p, radars, odom_topic, config = declare_node(self, PoseNodeParams, ('pose',))
         self.config = config.pose
         self.extrinsics = {r: declare_radar(self, r).body_T_radar for r in radars}
         self.profiles: dict[str, object] = {}
@@ -97,7 +94,7 @@ class PoseInterpolator(ManagedNode):
             self.config_topics[r] = made[-1].topic_name
             made.append(
                 qos.radar_subscription(
-                    self, r, Header, FRAME_INFO_TOPIC, self._on_frame, qos.UPDATES
+                    self, r, Header, INFO_TOPIC, self._on_frame, qos.UPDATES
                 )
             )
         made.append(
@@ -206,7 +203,7 @@ class PoseInterpolator(ManagedNode):
         if missing > 0:
             self.diag.count('frames_missing', missing)
             self.get_logger().warning(
-                f'{radar}/{FRAME_INFO_TOPIC}: {missing} frame(s) between {last:.3f} and '
+                f'{radar}/{INFO_TOPIC}: {missing} frame(s) between {last:.3f} and '
                 f'{t:.3f} s never announced (frame period {profile.frame_period:.3f} s)',
                 throttle_duration_sec=2.0,
             )

@@ -16,6 +16,7 @@ import sys
 import time
 
 import numpy as np
+from rpm_ros.topics import ADC_TOPIC, DEFAULT_ODOMETRY_TOPIC, POSES_TOPIC, UPDATE_TOPIC
 
 
 # the environment's console scripts (rpm-ros, the node executables)
@@ -115,10 +116,10 @@ class GraphProbe:
 
         def ready() -> bool:
             n = self.node
-            return n.count_subscribers('/Odometry') >= 1 and all(
-                n.count_publishers(f'/{r}/adc_raw') >= 1
-                and n.count_subscribers(f'/{r}/chirp_poses') >= 2
-                and n.count_subscribers(f'/{r}/sar_update') >= 1
+            return n.count_subscribers(DEFAULT_ODOMETRY_TOPIC) >= 1 and all(
+                n.count_publishers(f'/{r}/{ADC_TOPIC}') >= 1
+                and n.count_subscribers(f'/{r}/{POSES_TOPIC}') >= 2
+                and n.count_subscribers(f'/{r}/{UPDATE_TOPIC}') >= 1
                 and (not raw_over_dds or self.count(f'/{r}/mmwcas_ingest', 'raw_readers') >= 1)
                 for r in radars
             )

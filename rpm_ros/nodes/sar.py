@@ -29,17 +29,15 @@ import warnings
 
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup as Serial
-from rpm_ros import node_params as node_keys
 from rpm_ros.config import REAL_TIME_SAR
 from rpm_ros.errors import ConfigError, RpmError
 from rpm_ros.in_order import InOrder
 from rpm_ros.io.radar_frames import (
-    ADC_TOPIC,
-    CONFIG_TOPIC,
     frame_from_image,
     frame_from_iq,
     parse_chirp_config,
 )
+from rpm_ros.node_config import SarNodeParams, STATE_HOME
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.lifecycle import ManagedNode
@@ -51,7 +49,6 @@ from rpm_ros.nodes.messages import (
     stamp_key,
 )
 from rpm_ros.nodes.parameters import declare_node, declare_radar, on_runtime_change
-from rpm_ros.nodes.pose import POSES_TOPIC
 from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.nodes.worker import Worker
 from rpm_ros.occupancy.export import map_frame
@@ -59,13 +56,13 @@ from rpm_ros.radar.setup import RadarSetup
 from rpm_ros.sar.integration import SarIntegration
 from rpm_ros.sar.sar_map import SarMap
 from rpm_ros.stage_times import BusyTime, StageTimes
+from rpm_ros.topics import ADC_TOPIC, CONFIG_TOPIC, POSES_TOPIC, SAR_IMAGE_TOPIC, UPDATE_TOPIC
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 import torch
 
 
-UPDATE_TOPIC = 'sar_update'
 TOPIC_CHECK_PERIOD = 5.0  # how often radars without raw frames are looked for [s]
 CLOCK_MISMATCH = 60.0  # a frame stamped further than this from the node's clock: another clock [s]
 
@@ -74,7 +71,7 @@ class SarBackprojection(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('sar_backprojection', **kwargs)
         self.p, radars, _, self.config = declare_node(
-            self, node_keys.SAR, ('sar', 'occupancy', 'export'), frozenset({'image_period'})
+            self, SarNodeParams, ('sar', 'occupancy', 'export'), frozenset({'image_period'})
         )
         self.extrinsics = {r: declare_radar(self, r).body_T_radar for r in radars}
         self.radar_names = radars
@@ -100,8 +97,6 @@ class SarBackprojection(ManagedNode):
         self.while_active(self._subscribe)
         self.work_group = Serial()
         self.map_lock = threading.Lock()  # the workers write the SAR map, the image timer reads it
-        if not 1 <= self.p['projectors'] <= 8:
-            raise ConfigError(f"projectors must be 1 to 8, found {self.p['projectors']}")
         self.order = InOrder()  # frames enter the SAR map in the order they were taken
         self.busy = BusyTime()
         self.workers = [
@@ -118,12 +113,8 @@ class SarBackprojection(ManagedNode):
         self.create_service(
             Trigger, '~/save_state', self._save_state_srv, callback_group=self.work_group
         )
-        self.image_pub = self.create_publisher(Image, 'sar_image', qos.LATCHED)
+        self.image_pub = self.create_publisher(Image, SAR_IMAGE_TOPIC, qos.LATCHED)
         self.image_timer = None
-        if self.p['image_period'] < 0:
-            raise ConfigError(
-                f"image_period must be 0 (never) or positive [s], found {self.p['image_period']}"
-            )
         self.while_active(lambda: self._image_every(self.p['image_period']))
         on_runtime_change(self, self._set_runtime)
         sar = self.config.sar
@@ -419,8 +410,6 @@ class SarBackprojection(ManagedNode):
         ``folder`` defaults to ``state_dir``.
         """
         from rpm_ros.mapper_state import SAR_FILE, save_state
-
-        from rpm_ros.nodes.occupancy import STATE_HOME
 
         if self.integration is None:
             raise RpmError("no state yet: the radars' chirp_config has not arrived")

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from rpm_ros.config import P_FREE, P_OCCUPIED
 
 
 FREE, OCCUPIED, UNKNOWN = 0, 100, -1
@@ -56,7 +57,7 @@ class GridMap:
         rows = np.floor((xy[..., 1] - self.origin[1]) / self.resolution).astype(np.int64)
         return rows, cols
 
-    def trinary(self, occupied: float = 0.65, free: float = 0.25) -> np.ndarray:
+    def trinary(self, occupied: float = P_OCCUPIED, free: float = P_FREE) -> np.ndarray:
         """
         int8 (H, W): 100 where P > ``occupied``, 0 where P < ``free``.
 

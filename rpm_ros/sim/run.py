@@ -38,6 +38,7 @@ from rpm_ros.sim.returns import radar_returns
 from rpm_ros.sim.scene import Ceiling, RadarMount, Scene
 from rpm_ros.sim.surfaces import first_hit, scene_segments, Segments, surface_scatterers
 from rpm_ros.sim.trajectory import body_poses, Path2D
+from rpm_ros.topics import DEFAULT_ODOMETRY_TOPIC
 import yaml
 
 
@@ -421,7 +422,7 @@ def _write_params(out: Path, scene: Scene, p: Plan, up: str = '') -> None:
     """Write ``out/params.yaml``; ``up``: the way from ``out`` to the captures' folder."""
     params = {
         'radars': [m.name for m in p.radars],
-        'odometry_topic': '/Odometry',
+        'odometry_topic': DEFAULT_ODOMETRY_TOPIC,
         'export': {'frame_id': 'camera_init'},
     }
     for m in p.radars:
