@@ -1,7 +1,5 @@
 """
-Back-projection speed and accuracy on one frame at the paper's configuration.
-
-(64 loops x 12 TX x 16 RX).
+Back-projection speed and accuracy on one frame at the paper's 64 loops x 12 TX x 16 RX.
 
 Times every implementation rpm_ros has against a plain eager torch run of the same arithmetic in
 this process, on the cells of the forward half disc (0.2-10 m, 0.1 m cells), and reports the

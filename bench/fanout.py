@@ -1,9 +1,9 @@
 """
-``rpm-ros compare`` of the three simple example scenes.
+``rpm-ros compare`` of the three simple example scenes, serially and on a local Dask cluster.
 
-(simulation, mapping with SAR, RA and CFAR, evaluation) run serially (``--workers 1``, the
-reference) and on a local Dask cluster of ``--workers`` workers, in fresh folders each; prints each
-wall time, the speed-up, and whether the tables are the same to the last digit.
+The comparison (simulation, mapping with SAR, RA and CFAR, evaluation) runs serially
+(``--workers 1``, the reference) and on ``--workers`` Dask workers, in fresh folders each;
+prints each wall time, the speed-up, and whether the tables are the same to the last digit.
 
     .venv/bin/python bench/fanout.py [--duration 10] [--loops 8] [--workers 2]
         [--scenes simple/corridor,simple/hall,simple/square] [--out out/bench_fanout]
@@ -26,11 +26,7 @@ SCENES = Path(__file__).resolve().parents[1] / 'rpm_ros' / 'data' / 'scenes'
 def timed_compare(
     out: Path, workers: int, duration: float | None, loops: int, pairs: int, scenes: list[str]
 ) -> float:
-    """
-    Wall time [s] of one ``rpm-ros compare``.
-
-    Of the example ``scenes`` into the fresh folder ``out``.
-    """
+    """Return the wall time [s] of one ``rpm-ros compare`` of ``scenes`` into a fresh ``out``."""
     shutil.rmtree(out, ignore_errors=True)
     args = [
         'compare',

@@ -20,13 +20,13 @@ def graph(
     sim: Path, out: Path, radars: list[str], sar: dict, processes: bool = False
 ) -> dict | None:
     """
-    Return the four nodes fed by ``rpm-ros play`` (sim time), timed.
+    Time the four nodes fed by ``rpm-ros play`` (sim time); return the figures, or None.
 
-    ``sar``: the ``sar.*`` parameters to set ({"backend": "grouped", ...}).
-
-    In one process (``rpm-ros run``), or with ``processes`` each in its own as the launch file
-    starts them (raw frames over DDS; peak memory is then the sum of the processes'); None without
-    rclpy.
+    Keys ``seconds``, ``frames``, ``steady_per_frame``, ``peak_rss_mb``, ``dropped`` and
+    ``stages``; None without rclpy. ``sar``: the ``sar.*`` parameters to set
+    ({"backend": "grouped", ...}). In one process (``rpm-ros run``), or with ``processes`` each
+    in its own as the launch file starts them (raw frames over DDS; peak memory is then the sum
+    of the processes').
     """
     try:
         from rpm_ros.nodes.probe import BIN, GraphProbe, private_domain, start, stop
@@ -181,9 +181,9 @@ def graph_stages(counts: dict) -> dict[str, tuple[float, int]]:
 
 def _params_for(sim: Path, radars: list[str]) -> Path:
     """
-    Return a copy of the run's parameter file naming only ``radars``.
+    Write a copy of the run's parameter file naming only ``radars``; return its path.
 
-    (beside it: its paths are relative).
+    The copy sits beside the original, since its paths are relative.
     """
     import yaml
 

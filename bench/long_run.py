@@ -43,9 +43,9 @@ FIRST_FRAME_TIMEOUT_S = 600.0  # start-up allowance: discovery and the kernels' 
 
 def growth(minutes: np.ndarray, rss: np.ndarray, warm: float) -> tuple[float, float, float]:
     """
-    (slope [MB/min], first and last RSS after ``warm`` minutes [MB]).
+    Return the RSS slope [MB/min] and first and last RSS [MB] of the samples after ``warm`` min.
 
-    Of the samples after warm-up.
+    The slope is a least-squares fit; with under two samples after warm-up, all samples count.
     """
     keep = minutes >= warm
     if keep.sum() < 2:

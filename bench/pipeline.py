@@ -109,9 +109,9 @@ def _offline_child(sim: str, out: str, radars: list[str], backend: str, queue) -
 
 def offline(sim: Path, out: Path, radars: list[str], backend: str) -> dict:
     """
-    Return the offline mapper on ``radars`` in a fresh process.
+    Run the offline mapper on ``radars`` in a fresh process; return its figures.
 
-    seconds, frames, peak RSS [MB].
+    Seconds, frames and peak RSS [MB].
     """
     ctx = multiprocessing.get_context('spawn')
     queue = ctx.Queue()

@@ -1,7 +1,5 @@
 """
-Independent tasks (simulate, map, evaluate) run one after another.
-
-Or fanned out over Dask distributed.
+Independent tasks (simulate, map, evaluate), run one after another or over Dask distributed.
 
 A :class:`Fanout` takes tasks in an order where every task comes after the
 tasks it needs (``submit`` returns a handle; a handle among a task's
@@ -75,11 +73,7 @@ class _Task:
 
 
 def cores() -> int:
-    """
-    Return this machine's cores available to this process.
-
-    (``os.sched_getaffinity`` where it exists).
-    """
+    """Return the cores this process may run on (``os.sched_getaffinity``, else ``cpu_count``)."""
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:
@@ -88,24 +82,22 @@ def cores() -> int:
 
 def default_workers() -> int:
     """
-    Workers of the default local cluster.
+    Return the workers of the default local cluster: one per two cores, at least one.
 
-    One per two cores, each task's kernels on two threads (the SAR kernels and the simulator
-    already use two cores well; on a 2-core machine that is one worker: the serial path, which
-    measured faster there than two single-threaded workers, docs/performance.md).
+    Each task's kernels get the two cores of its worker (the SAR kernels and the simulator use
+    two well). A 2-core machine gets one worker, which runs the tasks serially
+    (docs/performance.md).
     """
     return max(1, cores() // 2)
 
 
 class Fanout:
     """
-    Tasks in dependency order, run by :meth:`run`.
+    Tasks in dependency order, run by :meth:`run` serially or on Dask.
 
-    Serially (``workers == 1``, no ``scheduler``) or on Dask.
-
-    ``workers``: local Dask workers, one thread each (ignored with ``scheduler``); ``scheduler``:
-    the address of a running Dask scheduler, e.g. ``tcp://10.0.0.5:8786``; ``progress``: show one
-    bar over all tasks.
+    Serially with ``workers == 1`` and no ``scheduler``. ``workers``: local Dask workers, one
+    task thread each (ignored with ``scheduler``); ``scheduler``: the address of a running
+    Dask scheduler, e.g. ``tcp://10.0.0.5:8786``; ``progress``: show one bar over all tasks.
     """
 
     def __init__(

@@ -1,7 +1,8 @@
 """
-A mapper's whole state in one file.
+A mapper's whole state, saved to stop a run and go on with it later (as slam_toolbox does).
 
-To stop a run and go on with it later (as slam_toolbox serialises).
+One ``.npz`` file (the offline mapper), or a folder of two parts, :data:`SAR_FILE` and
+:data:`OCCUPANCY_FILE` (the SAR and occupancy nodes).
 
 The state is everything the next frame's update depends on: the complex SAR
 sum ``M`` and count ``Mn``, the log-odds map, each radar's recent image and

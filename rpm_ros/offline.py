@@ -96,12 +96,13 @@ def map_run_estimating_sigma(
     **kwargs,
 ) -> dict:
     """
-    ``sigma_a`` from the data.
+    Map ``input_path`` into ``out`` with ``sigma_a`` estimated from the run's own ray echoes.
 
-    Map once recording the updates (into ``out/recorded``), estimate ``sigma_a`` from the rays'
-    peaks, replay the updates with it into ``out``; returns the stats with the estimate under
-    ``sigma_a_estimate``. A method whose ``sigma_from`` names another (``ra-paper``: ``ra``, the
-    same images) takes that method's estimate, then maps again.
+    Maps once recording the updates (into ``out/recorded``), estimates ``sigma_a`` by the
+    method's rule (:func:`~rpm_ros.occupancy.sigma_estimate.rule_of`: SAR from the blur, RA from
+    the peaks), then replays the updates with it into ``out``; ``ra-paper`` takes ``ra``'s
+    estimate (the same images) and maps again. Returns the stats, the estimate under
+    ``sigma_a_estimate``.
     """
     from dataclasses import replace
 

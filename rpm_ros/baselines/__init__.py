@@ -1,5 +1,6 @@
 """
 Baselines the paper compares against (docs/method.md).
 
-range-azimuth imaging, and CFAR detection into OctoMap.
+Range-azimuth imaging (``ra``, and ``ra-paper``: the paper's own RA mapping) and CFAR
+detection into OctoMap (``cfar``).
 """

@@ -71,12 +71,10 @@ def doppler_bin_velocity(profile: ChirpProfile) -> float:
 
 def range_doppler(spectrum: np.ndarray) -> np.ndarray:
     """
-    Doppler FFT (Hann window) over the loop axis of a range spectrum (loops, ...).
+    Return the Doppler FFT over the loop axis of a range spectrum (loops, ...), in FFT bin order.
 
-    FFT bin order.
-
-    Under 4 loops the window is rectangular: the symmetric Hann of 2 loops is all zeros (its sum 0
-    made every cell NaN, and CFAR found nothing), that of 3 keeps the middle loop only.
+    The window is a Hann window divided by its sum. Under 4 loops it is rectangular: the
+    symmetric Hann of 2 loops is all zeros, and that of 3 keeps only the middle loop.
     """
     n = spectrum.shape[0]
     window = np.hanning(n).astype(np.float32) if n >= 4 else np.ones(n, np.float32)
@@ -178,9 +176,9 @@ def angles(
 
 def _peaks(beams: np.ndarray, most: int, ratio: float) -> tuple[np.ndarray, np.ndarray]:
     """
-    (row, bin) of each row's circular local maxima, strongest first, at most ``most``.
+    Return (row, bin) of each row's circular local maxima, strongest first.
 
-    >= ``ratio`` x the top.
+    At most ``most`` per row, each at least ``ratio`` times the row's strongest.
     """
     local = (beams >= np.roll(beams, 1, axis=1)) & (beams > np.roll(beams, -1, axis=1))
     ranked = np.argsort(-np.where(local, beams, -np.inf), axis=1)[:, :most]
@@ -198,12 +196,11 @@ def static(
     config: CfarConfig,
 ) -> np.ndarray:
     """
-    Points whose Doppler matches a static world seen.
+    Return which points have the Doppler of a static world seen from the moving radar.
 
-    From a radar moving at ``radar_velocity`` [m/s].
-
-    Expected radial velocity ``-v . u``; the difference is taken modulo the
-    unambiguous span, and the tolerance is never below half a Doppler bin.
+    The radar moves at ``radar_velocity`` [m/s]; a point in direction ``u`` should read the
+    radial velocity ``-v . u``. The difference is taken modulo the unambiguous span, and the
+    tolerance is never below half a Doppler bin.
     """
     step = doppler_bin_velocity(profile)
     span = step * profile.num_loops

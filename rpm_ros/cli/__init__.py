@@ -1,9 +1,9 @@
 """
-The ``rpm-ros`` command: one subcommand per module in this package.
+The ``rpm-ros`` command: one subcommand per module named in :data:`SUBCOMMANDS`.
 
-Each subcommand module defines ``register(subparsers)`` and a ``run(args)``
-that returns an exit code. Errors that rpm_ros raises on purpose become one
-line on stderr and exit code 2.
+Each subcommand module defines ``register(subparsers)``, which adds its parser and sets
+``args.run``, a function of the parsed arguments that returns an exit code. Errors that rpm_ros
+raises on purpose become one line on stderr and exit code 2.
 """
 
 from __future__ import annotations

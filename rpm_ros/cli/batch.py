@@ -1,7 +1,5 @@
 """
-``rpm-ros batch INPUT... --out DIR``: map many recordings with one or more methods.
-
-And evaluate them.
+``rpm-ros batch INPUT... --out DIR``: map many recordings with one or more methods, evaluate them.
 
 Inputs are run folders written by ``rpm-ros simulate``, dataset sequences or
 rosbag2 recordings, given as paths, shell-style globs (quoted, so that
@@ -80,12 +78,11 @@ def register(sub) -> None:
 
 def expand_inputs(items: list[str]) -> list[Path]:
     """
-    Paths, globs and ``@LIST`` files as one list of input paths, in the order given.
+    Expand paths, globs and ``@LIST`` files into one list of input paths, each once, in order.
 
-    Each once.
-
-    Refuses a glob that matches nothing, a missing path or list, and two inputs of the same name
-    (their outputs would share ``OUT/<name>``), each by name.
+    Paths come back resolved. Refuses a glob that matches nothing, a missing path or list, a list
+    that names no input, and two inputs of the same name (their outputs would share
+    ``OUT/<name>``), each by name.
     """
     paths: list[Path] = []
     for item in items:

@@ -276,9 +276,7 @@ def _run_folder(
 
 def _check_reused(sim: Path, scene, loops: int | None, duration: float | None) -> None:
     """
-    Refuse to reuse a run simulated with other chirp loops.
-
-    Another duration or another scene description.
+    Refuse to reuse a run simulated with other chirp loops, duration or scene description.
 
     The scene and duration are checked where the run has its ``simulated.json`` (a run
     without one is checked on its loops only); the loops always, where ``--loops`` is given.
@@ -314,13 +312,11 @@ def _check_reused(sim: Path, scene, loops: int | None, duration: float | None) -
 
 def _verdicts(rows: list[dict]) -> dict:
     """
-    Per scene: is SAR's Chamfer distance below, and its RoL above.
+    Return, per scene, whether SAR beats both baselines: Chamfer distance below, RoL above.
 
-    Both baselines'? With the values.
-
-    ``rol_difference``: SAR's RoL minus each baseline's with its 95 % interval
-    (``difference_interval``): where the interval holds 0, the pairs cannot tell the two maps
-    apart.
+    With the values behind each verdict, and ``rol_difference``: SAR's RoL minus each
+    baseline's with its 95 % interval (``difference_interval``); where the interval holds 0,
+    the pairs cannot tell the two maps apart.
     """
     out = {}
     for scene in dict.fromkeys(r['scene'] for r in rows):
@@ -395,9 +391,9 @@ def tables(rows: list[dict], verdicts: dict) -> str:
 
 def paired_table(paired: dict) -> str:
     """
-    Markdown: SAR against each baseline on the same pairs (:func:`paired_planning`).
+    Return a Markdown table per scene: SAR against each baseline on the same planning pairs.
 
-    Per scene.
+    The pairs as :func:`rpm_ros.evaluation.planning.paired_planning` draws them.
     """
     lines = [
         '| scene | baseline | pairs | RoL SAR / baseline | pairs only SAR / only baseline gets '
@@ -477,9 +473,9 @@ def _share(row: dict, key: str) -> str:
 
 def _figure(path: Path, gt, maps: dict) -> Path:
     """
-    Ground truth and each method's map, one panel each with shared axes.
+    Draw the ground truth and each method's map, one panel each with shared axes; return the path.
 
-    Cropped to the ground truth.
+    The panels are cropped to the ground truth.
     """
     return figures.panels_figure(
         path,

@@ -1,8 +1,4 @@
-"""
-``rpm-ros convert SEQUENCE_DIR --out BAG``: a dataset sequence becomes a rosbag2 the nodes can.
-
-Replay.
-"""
+"""``rpm-ros convert SEQUENCE_DIR --out BAG``: a dataset sequence becomes a rosbag2 to replay."""
 
 from __future__ import annotations
 

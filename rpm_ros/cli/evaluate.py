@@ -1,7 +1,5 @@
 """
-``rpm-ros evaluate MAP.yaml --gt GT.yaml``: obstacle fidelity.
-
-And planning against a ground-truth map.
+``rpm-ros evaluate MAP.yaml --gt GT.yaml``: obstacle fidelity and planning against a ground truth.
 
 ``--against OTHER.yaml`` adds both maps' RoL and LoR on the same pairs
 (:func:`rpm_ros.evaluation.planning.paired_planning`): two methods' maps of

@@ -165,9 +165,9 @@ def run(args) -> int:
 
 def _state_options(args) -> dict:
     """
-    ``--resume``.
+    Return ``--resume``, ``--save-state`` and ``--until`` as :func:`map_run` keywords.
 
-    ``--save-state`` and ``--until`` as :func:`map_run` keywords (refused with ``auto``).
+    Only the options given; refused with ``--sigma-a auto``, which replays a whole run.
     """
     given = {
         k: v

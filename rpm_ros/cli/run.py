@@ -1,9 +1,9 @@
 """
 ``rpm-ros run --params FILE``: the four nodes, as ``launch/rpm_ros.launch.py`` starts them.
 
-In one process by default (SingleThreadedExecutor; the work runs in worker threads), or one
-process per node (``--one-process false``), with the launch file's arguments, where ROS has no
-launch (pip).
+They run in one process by default (SingleThreadedExecutor; the work runs in worker threads), or
+in one process per node (``--one-process false``) with the launch file's arguments, for
+installs where ROS has no launch (pip).
 """
 
 from __future__ import annotations

@@ -1,7 +1,5 @@
 """
-The independent tasks that ``compare``.
-
-``tune`` and ``batch`` fan out (:mod:`rpm_ros.fanout`).
+The independent tasks that ``compare``, ``tune`` and ``batch`` fan out (:mod:`rpm_ros.fanout`).
 
 Each takes paths and small settings and opens what it reads itself, so a
 Dask worker needs only the package and the data path. Each records what it
@@ -202,10 +200,9 @@ def evaluate_map(
 
 def paired(gt_path: str, a: dict, b: dict, pairs: int, seed: int) -> dict:
     """
-    Two maps' RoL / LoR on the same planning pairs.
+    Return two maps' RoL and LoR on the same planning pairs (:func:`paired_planning`).
 
-    (:func:`~rpm_ros.evaluation.planning.paired_planning`); ``a`` and ``b`` are :func:`map_input`
-    results.
+    ``a`` and ``b`` are :func:`map_input` results.
     """
     from rpm_ros.evaluation.planning import paired_planning
 

@@ -1,7 +1,5 @@
 """
-``rpm-ros tune INPUT --param occupancy.sigma_a --values 2,5,10 --gt GT.yaml --out DIR``: a.
-
-Parameter sweep.
+A parameter sweep: ``rpm-ros tune INPUT --param P --values 2,5,10 --gt GT.yaml --out DIR``.
 
 For occupancy settings that do not change which cells an update reads
 (``sigma_a``, the clamps, the cut, the update weight, the near range) the run
@@ -225,9 +223,9 @@ PLATEAU_F = 0.02  # the best-F plateau: values whose F-score is within this of t
 
 def plateau(rows: list[dict]) -> dict:
     """
-    Return the sweep's best F-score, its value.
+    Return the sweep's best F-score, its value, and the values within :data:`PLATEAU_F` of it.
 
-    And the swept values within :data:`PLATEAU_F` of it.
+    Keys ``best_fscore``, ``best_value``, ``values`` (the plateau) and ``floor`` (its lowest F).
     """
     best = max(rows, key=lambda r: r['fscore'])
     inside = [r['value'] for r in rows if r['fscore'] >= best['fscore'] - PLATEAU_F]

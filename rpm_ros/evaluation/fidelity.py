@@ -27,9 +27,10 @@ def nearest_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def point_metrics(gt: np.ndarray, est: np.ndarray, radius: float = F_RADIUS) -> dict:
     """
-    Chamfer (sum of the two one-directional means), Hausdorff, precision, recall.
+    Return Chamfer, Hausdorff [m], precision, recall and F-score [1] of two point sets.
 
-    F-score [m, 1].
+    Chamfer is the sum of the two one-directional mean distances; ``n_gt`` and ``n_map`` count
+    the points. Without points on either side the distances are infinite.
     """
     g_to_e = nearest_distances(gt, est)
     e_to_g = nearest_distances(est, gt)

@@ -227,11 +227,10 @@ def paired_planning(
 
 def false_free_share(gt_prob: np.ndarray, est_prob: np.ndarray) -> float:
     """
-    Share of the map's free cells (P < 0.4) that the ground truth does not hold free.
+    Return the share of the map's free cells (P < 0.4) that the ground truth does not hold free.
 
-    Leaks through walls.
-
-    Both arrays on one window (see :func:`common_window`); NaN is unknown.
+    Such cells are leaks through walls. Both arrays on one window (see :func:`common_window`);
+    NaN is unknown.
     """
     est_free, gt_free = free_cells(est_prob), free_cells(gt_prob)
     return float(np.sum(est_free & ~gt_free) / max(np.sum(est_free), 1))

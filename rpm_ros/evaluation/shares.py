@@ -1,7 +1,5 @@
 """
-How sure a share of planning pairs is (RoL, LoR: so many of 200 pairs passed).
-
-And two maps' shares compared.
+How sure a share of planning pairs is (RoL, LoR: so many of 200 pairs passed), and two compared.
 
 With 200 pairs a difference of a few pairs is not a difference. Every
 function here counts the pairs as independent draws; paths through one
@@ -19,13 +17,11 @@ Z_95 = 1.959963984540054  # two-sided 95 % normal quantile
 
 def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, float]:
     """
-    95 % Wilson score interval (Wilson 1927) of a share ``successes / n``.
+    Return the 95 % Wilson score interval (Wilson 1927) of a share ``successes / n``.
 
-    (0, 1) for ``n`` 0.
-
-    Its bounds are the shares ``p0`` whose score test just accepts what was seen:
-    ``(successes/n - p0)^2 = z^2 p0 (1 - p0) / n``. Unlike ``p +- z sqrt(p(1-p)/n)`` it
-    does not shrink to nothing at a share of 0 or 1.
+    (0, 1) when ``n`` is 0. Its bounds are the shares ``p0`` whose score test just accepts
+    what was seen: ``(successes/n - p0)^2 = z^2 p0 (1 - p0) / n``. Unlike
+    ``p +- z sqrt(p(1-p)/n)`` it does not shrink to nothing at a share of 0 or 1.
     """
     if n <= 0:
         return 0.0, 1.0
@@ -39,10 +35,9 @@ def difference_interval(
     a: tuple[int, int], b: tuple[int, int], z: float = Z_95
 ) -> tuple[float, float, float]:
     """
-    ``p_a - p_b`` of two independent shares (successes, n) and its 95 % interval.
+    Return ``p_a - p_b`` of two independent shares (successes, n) and its 95 % interval.
 
-    (Newcombe 1998, method 10: the hybrid score interval from the two Wilson intervals).
-
+    Newcombe's (1998) method 10: the hybrid score interval from the two Wilson intervals.
     Zero inside the interval: the two shares cannot be told apart at these counts.
     """
     pa, pb = a[0] / max(a[1], 1), b[0] / max(b[1], 1)

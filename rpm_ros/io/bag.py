@@ -1,10 +1,11 @@
 """
-Writing and reading runs as rosbag2 folders with rosbags (MCAP by default, sqlite3 too).
+Writing runs as rosbag2 folders with rosbags (MCAP by default, sqlite3 too).
 
 Topics of a recorded run: ``/Odometry`` (nav_msgs/Odometry, FAST-LIO
 frames ``camera_init`` -> ``body``), and per radar ``/<radar>/adc_raw``
-(sensor_msgs/Image, see :mod:`radar_frames`) and ``/<radar>/chirp_config``
-(std_msgs/String, offered latched).
+(sensor_msgs/Image, see :mod:`radar_frames`), its header on ``/<radar>/frame_info`` and
+``/<radar>/chirp_config`` (std_msgs/String, offered latched). Reading them is
+:mod:`rpm_ros.io.run_input`'s (offline) and :mod:`rpm_ros.nodes.player`'s (``rpm-ros play``).
 """
 
 from __future__ import annotations
@@ -129,7 +130,7 @@ class RunBagWriter:
         """
         Write the frame on ``/<radar>/adc_raw`` and its header on ``/<radar>/frame_info``.
 
-        As the ingest node sends them.
+        Both as the ingest node publishes them.
         """
         fields = radar_frames.image_fields(frame_iq)
         head = header(t, frame_id or radar)

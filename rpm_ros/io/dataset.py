@@ -242,9 +242,10 @@ class SequenceRadar:
 
 def open_sequence_radars(folder: Path, radars: list[str] | None = None) -> list[SequenceRadar]:
     """
-    Return the captures, chirp profiles, calibrations, start times and extrinsics of its radars.
+    Return each radar of the sequence (or of ``radars``): capture, extrinsic, calibration.
 
-    One per radar of the sequence.
+    The capture with its chirp profile and start time [s]; the extrinsic IMU_T_radar; the
+    calibration None where the sequence has none.
     """
     names = radars or radar_names(folder)
     out = []

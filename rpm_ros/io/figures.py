@@ -128,9 +128,9 @@ def sar_figure(
     title: str = 'SAR amplitude',
 ) -> Path:
     """
-    Return the SAR map's normalised amplitude (on ``grid``'s cells) in dB.
+    Draw the SAR map's normalised amplitude [dB] on ``grid``'s cells to ``path``; return the path.
 
-    With the trajectory.
+    With the trajectory, if given.
     """
     plt = _plt()
     xlim, ylim = known_box(grid)
@@ -170,7 +170,7 @@ def occupancy_figure(
     trajectory_xy: np.ndarray | None = None,
     title: str = 'Occupancy',
 ) -> Path:
-    """Return the occupancy map (P(occupied), unknown pale) with the trajectory and a legend."""
+    """Draw the occupancy map (P(occupied), unknown pale), trajectory and legend; return path."""
     plt = _plt()
     xlim, ylim = known_box(grid)
     fig, ax = plt.subplots(figsize=_size(xlim, ylim))
@@ -191,7 +191,7 @@ def scene_figure(
     path: str | Path, gt: GridMap, walls: list[np.ndarray], trajectory_xy: np.ndarray, title: str
 ) -> Path:
     """
-    Return a simulated scene.
+    Draw a simulated scene to ``path`` and return the path.
 
     The LiDAR ground truth, the scene's walls (each an (N, 2) polyline [m]) and the true
     trajectory.
@@ -272,9 +272,9 @@ def overview_figure(
     trajectory_xy: np.ndarray | None = None,
 ) -> Path:
     """
-    SAR amplitude, occupancy map and LiDAR ground truth side by side.
+    Draw SAR amplitude, occupancy map and LiDAR ground truth side by side; return the path.
 
-    On the ground truth's extent.
+    All three on the ground truth's extent.
     """
     plt = _plt()
     xlim, ylim = known_box(gt, grid)
@@ -424,9 +424,9 @@ def bars_figure(
     path: str | Path, xlabel: str, labels: list[str], series: dict[str, list[float]], title: str
 ) -> Path:
     """
-    One panel per metric (``series``: name with unit -> one value per label).
+    Draw one bar panel per metric (an ablation, say) and return the path.
 
-    e.g. an ablation.
+    ``series``: name with unit -> one value per label.
     """
     plt = _plt()
     fig, axes = plt.subplots(1, len(series), figsize=(3.2 * len(series), 3.2), squeeze=False)

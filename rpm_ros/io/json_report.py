@@ -17,11 +17,7 @@ from typing import Any
 
 
 def finite_or_none(value: Any) -> Any:
-    """
-    ``value`` with every non-finite float, in nested dicts, lists and tuples.
-
-    Replaced by ``None``.
-    """
+    """Return ``value`` with every non-finite float in nested dicts, lists and tuples as None."""
     if isinstance(value, float):
         return value if math.isfinite(value) else None
     if isinstance(value, dict):

@@ -1,10 +1,9 @@
 """
-What the offline mapper reads.
+What the offline mapper reads: a simulated run, a dataset sequence or a rosbag2.
 
-A folder from ``rpm-ros simulate``, or a rosbag2 plus a params file.
-
-Either way it becomes radar setups, a pose track and a stream of frames in
-stamp order, so the mapper sees one kind of input.
+A folder from ``rpm-ros simulate``, a dataset sequence folder, or a rosbag2 plus a params file:
+each becomes radar setups, a pose track and a stream of frames in stamp order, so the mapper
+sees one kind of input.
 """
 
 from __future__ import annotations
@@ -69,9 +68,10 @@ def open_input(
     allow_pickle: bool = False,
 ) -> RunInput:
     """
-    Return a simulate folder, a dataset sequence folder.
+    Open a simulate folder, a dataset sequence folder or a rosbag2 as a :class:`RunInput`.
 
-    Or a rosbag2 folder/file (with a params file).
+    A rosbag2 (folder or file) takes ``params_path``, else the params file beside it. Refuses
+    anything else, naming what each kind of input holds.
     """
     path = Path(path)
     if is_sequence(path):

@@ -79,9 +79,10 @@ class CfarMethod(MappingMethod):
 
 def radar_velocity(radar_poses: np.ndarray, profile) -> np.ndarray:
     """
-    Return the radar's mean velocity over the frame [m/s] in its own mid-frame axes.
+    Return the radar's mean velocity [m/s] over the frame, in its own mid-frame axes.
 
-    From the per-chirp poses.
+    From the per-chirp poses: the first chirp's displacement from the first loop to the last,
+    over the time between them; zero under two loops.
     """
     loops = radar_poses.shape[0]
     if loops < 2:

@@ -198,7 +198,7 @@ def _library() -> ctypes.CDLL | None:
 
 
 def loaded() -> ctypes.CDLL:
-    """Return the built library, or OSError saying why it could not be built."""
+    """Return the built library; raise OSError saying why where it could not be built."""
     dll = _library()
     if dll is None:
         raise OSError(_state['error'])

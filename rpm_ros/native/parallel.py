@@ -45,11 +45,7 @@ def run_parts(bounds: list[int], fn) -> list:
 
 
 def scratch(shape: tuple[int, ...]) -> np.ndarray:
-    """
-    Return a float32 work array of ``shape``, reused by this thread's next call.
-
-    Fresh pages cost about 20 ms per 85 MB.
-    """
+    """Return a float32 work array of ``shape``, reused by this thread's next call."""
     size = int(np.prod(shape))
     buf = getattr(_local, 'buf', None)
     if buf is None or buf.size < size:

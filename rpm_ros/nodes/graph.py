@@ -87,11 +87,7 @@ def run_graph(
     ros_args: list[str] | None = None,
     namespace: str = '',
 ) -> int:
-    """
-    ``rpm-ros run``: init rclpy with the parameter file, build the four nodes.
-
-    Spin until shutdown.
-    """
+    """Run ``rpm-ros run``: init rclpy with the parameter file, build the four nodes, spin them."""
     args = ['rpm-ros', '--ros-args', '--params-file', str(params_path)]
     if use_sim_time:
         args += ['-p', 'use_sim_time:=true']

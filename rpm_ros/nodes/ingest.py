@@ -1,7 +1,5 @@
 """
-``mmwcas_ingest``: one MMWCAS capture folder -> raw frames on ``adc_raw``.
-
-(+ ``chirp_config``, ``frame_info``).
+``mmwcas_ingest``: an MMWCAS capture folder -> ``adc_raw``, ``frame_info`` and ``chirp_config``.
 
 Replays a finished capture at its recorded pace (``rate``, ``start_offset``,
 ``loop``) or follows a capture that is still being written (``follow``),
@@ -105,10 +103,10 @@ class MmwcasIngest(ManagedNode):
 
     def _open(self, report: bool = False) -> Capture:
         """
-        Return the capture; with ``report``.
+        Open the capture and return it; with ``report``, log its problems once.
 
-        Its problems (no start time, a default chirp profile, a truncated last frame ...) logged as
-        warnings, once, at start.
+        Problems such as no start time, a default chirp profile or a truncated last frame are
+        warnings; chips missing from the capture are an error.
         """
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter('always')
@@ -188,10 +186,10 @@ class MmwcasIngest(ManagedNode):
 
     def _lap_over(self, now: float) -> bool:
         """
-        Whether a looped replay starts again: at once on the wall clock.
+        Return whether a looped replay starts again.
 
-        In sim time once the clock has jumped back before the last frame (the bag looped), not
-        while it runs on past the capture's end.
+        On the wall clock at once; in sim time once the clock has jumped back before the last
+        frame (the bag looped), not while it runs on past the capture's end.
         """
         if not self.get_parameter('use_sim_time').value:
             return True
@@ -264,7 +262,7 @@ class MmwcasIngest(ManagedNode):
 
 
 def main(args=None) -> int:
-    """Return the executable: exits 2 on a configuration error, so launch reports it."""
+    """Run the node until shutdown; return 0, or 2 on a configuration error, for launch."""
     from rpm_ros.nodes.executor import run_nodes
 
     return run_nodes(args, [MmwcasIngest])

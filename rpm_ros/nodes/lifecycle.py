@@ -153,7 +153,7 @@ class ManagedNode(LifecycleNode):
         self._active = []
 
     def say(self, line: str) -> None:
-        """Log ``line``, or print it where the context is gone (after Ctrl-C /rosout is)."""
+        """Log ``line``, or print it to stderr where the context is gone (after Ctrl-C)."""
         if self.context.ok():
             self.get_logger().info(line)
         else:

@@ -1,7 +1,7 @@
 """
 Conversions between rclpy messages and the core's arrays.
 
-(large arrays via array.array, read with frombuffer).
+Large arrays go into messages via array.array and are read back with numpy.frombuffer.
 """
 
 from __future__ import annotations
@@ -53,11 +53,10 @@ def stamp_key(msg: Time) -> tuple[int, int]:
 @dataclass(frozen=True)
 class InProcessFrame:
     """
-    A raw frame handed from the ingest to the SAR node in one process.
+    A raw frame handed from the ingest to the SAR node in one process (``link_in_process``).
 
-    (``graph.link_in_process``): the header and the int16 I/Q array (loops, slots, rx, samples, 2)
-    an ``adc_raw`` Image would carry, without building the 12.6 MB message (its copy and its
-    construction cost 10-45 ms a frame here).
+    The header and the int16 I/Q array (loops, slots, rx, samples, 2) an ``adc_raw`` Image would
+    carry, without building the Image (12.6 MB at 64 loops).
     """
 
     header: Header
@@ -84,9 +83,8 @@ def poses_to_msg(poses: np.ndarray, stamp: Time, frame_id: str) -> PointCloud2:
     """
     Return (n, 4, 4) transforms as a PointCloud2 of poses (fields ``POSE_DTYPE``).
 
-    One record per pose, float64: position [m] and unit quaternion. A cloud of 768 records builds
-    and serialises in well under a millisecond, where a PoseArray of 768 Pose objects costs tens
-    of milliseconds at each end; RViz shows the positions as points.
+    One float64 record per pose: position [m] and unit quaternion, built and parsed as one
+    array rather than one Pose object each. RViz shows the positions as points.
     """
     rec = np.empty(len(poses), POSE_DTYPE)
     rec['x'], rec['y'], rec['z'] = poses[:, 0, 3], poses[:, 1, 3], poses[:, 2, 3]

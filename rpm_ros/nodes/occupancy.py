@@ -603,16 +603,12 @@ class OccupancyMapper(ManagedNode):
 
 
 def mid_pose(poses: np.ndarray, slots: int) -> np.ndarray:
-    """
-    Return the mid-frame pose the core uses.
-
-    From the (L*S, 4, 4) chirp poses in firing order.
-    """
+    """Return the mid-frame pose the core uses, from (L*S, 4, 4) chirp poses in firing order."""
     return mid_frame_pose(poses.reshape(-1, slots, 4, 4))
 
 
 def main(args=None) -> int:
-    """Return the executable: exits 2 on a configuration error, so launch reports it."""
+    """Run the node until shutdown; return 0, or 2 on a configuration error, for launch."""
     from rpm_ros.nodes.executor import run_nodes
 
     return run_nodes(args, [OccupancyMapper])

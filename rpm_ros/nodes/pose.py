@@ -13,9 +13,8 @@ gap of more than one frame period) are counted and logged; a jump back in
 time (a bag loop) resets the buffer.
 
 Each subscription has its own mutually exclusive callback group (its
-messages stay in order) and the callbacks share a lock: a busy stream cannot
-starve another (with all of them in the node's one group, one radar's
-``frame_info`` was starved until its history overflowed).
+messages stay in order) and the callbacks share a lock, so a busy stream cannot
+starve another.
 """
 
 from __future__ import annotations
@@ -120,9 +119,10 @@ class PoseInterpolator(ManagedNode):
 
     def _odom_incompatible(self, info) -> None:
         """
-        Return a publisher on the odometry topic whose QoS this subscription cannot match.
+        Report a publisher on the odometry topic whose QoS this subscription cannot match.
 
-        Say so, loudly.
+        Counted (``odometry_incompatible``) and logged as an error, with a hint where the
+        publisher is best effort.
         """
         self.diag.count('odometry_incompatible')
         policy = getattr(info.last_policy_kind, 'name', str(info.last_policy_kind))
@@ -210,9 +210,9 @@ class PoseInterpolator(ManagedNode):
 
     def _expire(self) -> None:
         """
-        Drop frames that waited ``odometry_timeout`` [s, wall].
+        Drop frames that waited ``odometry_timeout`` [s, wall] for odometry.
 
-        For odometry newer than their last chirp.
+        Odometry newer than their last chirp, which they need.
         """
         with self.lock:
             now, newest = time.monotonic(), (self.odom[-1][0] if self.odom else None)
@@ -279,10 +279,10 @@ class PoseInterpolator(ManagedNode):
 
     def _track_around(self, stamps: np.ndarray, first: float, last: float) -> PoseTrack:
         """
-        Return the odometry samples that bracket ``first`` ..
+        Return the odometry samples that bracket ``first`` .. ``last`` [s], and two more each side.
 
-        ``last`` [s], with two more each side (the cubic's velocities read a sample's neighbours):
-        the same poses as the whole buffer, without rebuilding it.
+        The cubic's velocities read a sample's neighbours: the same poses as the whole buffer
+        gives, without rebuilding it.
         """
         a = max(int(np.searchsorted(stamps, first, side='right')) - 3, 0)
         b = min(int(np.searchsorted(stamps, last, side='left')) + 3, len(stamps))

@@ -43,9 +43,9 @@ UPDATES = QoSProfile(
 
 def steady_clock():
     """
-    Timers run on the steady clock.
+    Return a steady-time clock for the nodes' timers.
 
-    A played bag's /clock stops at its end, the work must not.
+    A played bag's /clock stops at its end; the work must not.
     """
     from rclpy.clock import Clock, ClockType
 

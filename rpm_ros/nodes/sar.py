@@ -338,11 +338,7 @@ class SarBackprojection(ManagedNode):
         )
 
     def _expire(self) -> None:
-        """
-        Drop raw frames and chirp poses that waited ``match_timeout`` [s, wall].
-
-        For their partner.
-        """
+        """Drop raw frames and chirp poses that waited ``match_timeout`` [s, wall] for partners."""
         now, limit = time.monotonic(), self.p['match_timeout']
         with self.lock:
             for r in self.radar_names:
@@ -601,7 +597,7 @@ class SarBackprojection(ManagedNode):
             )
 
     def _sar_image(self) -> None:
-        """Return the SAR amplitude in dB (40 dB span, mono8, top row = max y) for RViz."""
+        """Publish the SAR amplitude in dB (40 dB span, mono8, top row = max y) for RViz."""
         if self.integration is None or self.image_pub.get_subscription_count() == 0:
             return
         with self.map_lock:

@@ -1,13 +1,11 @@
 """
 A node's heavy work in a thread of its own, woken when work arrives.
 
-rclpy's executors poll in Python. With a long callback (a back-projection,
-0.1 s) in the executor, entities that wait for its callback group stay ready,
-and the executor's own thread keeps waking on them, holding the GIL that the
-callback's Python parts need: measured in one process, the executor thread
-at 100 % of a core and the SAR node at 0.7 s a frame against 0.1 s offline.
-A plain thread that sleeps on a condition until it is signalled costs
-nothing while idle and keeps the executor free for messages.
+rclpy's executors poll in Python. A long callback in the executor (a back-projection) keeps
+the entities that wait for its callback group ready, so the executor's thread keeps waking on
+them and holds the GIL the callback's Python parts need. A plain thread that sleeps on a
+condition until it is signalled costs nothing while idle and keeps the executor free for
+messages.
 """
 
 from __future__ import annotations
@@ -17,9 +15,9 @@ import threading
 
 class Worker:
     """
-    Calls ``step()`` until it returns False each time :meth:`notify` is called.
+    A thread that calls ``step()`` until it returns False, on each :meth:`notify`.
 
-    (and every ``period`` s).
+    Also every ``period`` [s].
     """
 
     def __init__(self, name: str, step, on_error, period: float = 0.5) -> None:

@@ -1,5 +1,5 @@
 """
-Occupancy: Rayleigh model, ray casting with transmittance, log-odds map.
+Occupancy (docs/method.md).
 
-Export (docs/method.md).
+Rayleigh model, ray casting with transmittance, log-odds map, export.
 """

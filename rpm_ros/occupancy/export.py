@@ -44,11 +44,7 @@ def map_frame(export: ExportConfig, odometry_frame: str | None = None) -> str:
 def to_grid(
     layer: TiledLayer, resolution: float, export: ExportConfig, odometry_frame: str | None = None
 ) -> GridMap:
-    """
-    Probability grid ``sigmoid(L)`` (NaN unknown) over the export window.
-
-    In :func:`map_frame`.
-    """
+    """Return the probability grid ``sigmoid(L)`` (NaN unknown) over the export window."""
     frame = map_frame(export, odometry_frame)
     win = export_window(layer, resolution, export.grow_step)
     if win is None:
@@ -66,11 +62,11 @@ def occupancy_grid_data(grid: GridMap, export: ExportConfig) -> np.ndarray:
 
 def changed_window(old: np.ndarray | None, new: np.ndarray) -> tuple[int, int, int, int] | None:
     """
-    Return the smallest window ``(x, y, width, height)`` [cells; x along a row, y the row] holding.
+    Return the smallest window ``(x, y, width, height)`` [cells] holding every changed cell.
 
-    Every cell where ``new`` differs from ``old`` (same shape, rows = y); the whole grid when there
-    is no ``old`` or the shapes differ; None when nothing changed. What a ``map_updates`` message
-    carries.
+    ``x`` runs along a row and ``y`` is the row; changed where ``new`` differs from ``old`` (same
+    shape, rows = y). The whole grid when there is no ``old`` or the shapes differ; None when
+    nothing changed. What a ``map_updates`` message carries.
     """
     if old is None or old.shape != new.shape:
         return 0, 0, new.shape[1], new.shape[0]

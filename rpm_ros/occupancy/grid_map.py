@@ -21,9 +21,9 @@ FREE, OCCUPIED, UNKNOWN = 0, 100, -1
 @dataclass(frozen=True)
 class GridMap:
     """
-    ``probability`` (H, W) in [0, 1] or NaN; ``origin`` (x0, y0) of cell (0, 0)'s corner [m].
+    A probability grid: ``probability`` (H, W) in [0, 1] or NaN, ``origin``, ``resolution``.
 
-    ``resolution`` [m].
+    ``origin``: (x0, y0) of cell (0, 0)'s corner [m]; ``resolution``: the cell size [m].
     """
 
     probability: np.ndarray
@@ -58,11 +58,7 @@ class GridMap:
         return rows, cols
 
     def trinary(self, occupied: float = P_OCCUPIED, free: float = P_FREE) -> np.ndarray:
-        """
-        int8 (H, W): 100 where P > ``occupied``, 0 where P < ``free``.
-
-        -1 otherwise and where unknown.
-        """
+        """Return int8 (H, W): 100 where P > ``occupied``, 0 where P < ``free``, else -1."""
         p = self.probability
         out = np.full(p.shape, UNKNOWN, np.int8)
         with np.errstate(invalid='ignore'):

@@ -81,9 +81,9 @@ def widened(
 
 def peaks_along_rays(a: np.ndarray) -> np.ndarray:
     """
-    Cells (rays, M) whose amplitude ``a`` is not below either neighbour on their ray.
+    Return the cells (rays, M) whose amplitude ``a`` is not below a neighbour on their ray.
 
-    (the ends: one).
+    Both neighbours; at a ray's ends, the one.
 
     Along a ray the SAR amplitude of a reflector rises to a peak at the
     reflector and falls off over its range response; the cells on the
@@ -99,9 +99,9 @@ def reflector_probability(
     amplitudes: np.ndarray, read: np.ndarray, sigma_a: float, peaks_only: bool
 ) -> np.ndarray:
     """
-    ``R`` (rays, M) of the cells ``read`` (their ``amplitudes`` [ADC counts]), 0 elsewhere and.
+    Return ``R`` (rays, M) of the cells ``read`` (their ``amplitudes`` [ADC counts]), 0 elsewhere.
 
-    With ``peaks_only``, 0 off the rays' amplitude peaks (:func:`peaks_along_rays`).
+    With ``peaks_only`` also 0 off the rays' amplitude peaks (:func:`peaks_along_rays`).
     """
     a = np.zeros(read.shape)
     a[read] = amplitudes

@@ -35,7 +35,7 @@ def insert_scan(tree, points: np.ndarray, sensor: np.ndarray, max_range: float) 
     """
     Ray-cast ``points`` (n, 3) [m] from ``sensor`` (3,) [m] into ``tree``.
 
-    (misses along, hits at the ends).
+    Misses along each ray, a hit at its end.
     """
     if len(points):
         tree.insertPointCloud(
@@ -56,7 +56,7 @@ def project(
     """
     Return the grid of the voxels meeting the height band [z_lo, z_hi] [m].
 
-    ``margin`` [m] of unknown around.
+    With ``margin`` [m] of unknown cells around the known ones.
     """
     tree.updateInnerOccupancy()
     cells = []

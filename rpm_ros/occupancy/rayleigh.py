@@ -6,11 +6,7 @@ import numpy as np
 
 
 def rayleigh_cdf(amplitude: np.ndarray, sigma_a: float) -> np.ndarray:
-    """
-    ``R = 1 - exp(-A^2 / (2 sigma_a^2))``: how unlikely ``A`` is as Rayleigh-distributed noise.
-
-    [1].
-    """
+    """Return ``R = 1 - exp(-A^2 / (2 sigma_a^2))`` [1]: how unlikely ``A`` is as noise."""
     a = np.asarray(amplitude, dtype=np.float64)
     return 1.0 - np.exp(-(a * a) / (2.0 * sigma_a * sigma_a))
 

@@ -1,7 +1,5 @@
 """
-Record the SAR amplitudes each occupancy update reads.
-
-And replay the updates with other settings.
+Record the SAR amplitudes each occupancy update reads, and replay the updates with other settings.
 
 The SAR map does not depend on the occupancy settings, and an update reads
 the amplitudes of the same cells (those its rays traverse, whatever the
@@ -72,9 +70,9 @@ class UpdateRecorder:
 
     def wrap(self, pose: np.ndarray, amplitude_of, count_ok_of, seen_of=None):
         """
-        Return the lookups of :meth:`LogOddsMap.update`.
+        Return ``amplitude_of``, ``count_ok_of``, ``seen_of`` wrapped to record what they return.
 
-        Recording into a new :class:`RecordedUpdate`.
+        Each call of :meth:`LogOddsMap.update` gets a new :class:`RecordedUpdate`.
         """
         rec = RecordedUpdate(np.array(pose))
         self.updates.append(rec)
@@ -101,11 +99,7 @@ def replay(
     resolution: float,
     tile_cells: int,
 ) -> LogOddsMap:
-    """
-    Return the log-odds map the recorded run would have made.
-
-    With occupancy settings ``config``.
-    """
+    """Return the log-odds map the recorded run would have made with occupancy ``config``."""
     changed = [k for k in READ_SETTINGS if getattr(config, k) != getattr(recorded_with, k)]
     if changed:
         raise ConfigError(

@@ -19,18 +19,10 @@ not).
 - ``peak`` (RA, RA-paper): ``a_half`` :data:`DYNAMIC_RANGE_DB` below the
   median peak, ``sigma_a = median(peak) * 10^(-12 / 20) / sqrt(2 ln 2)``.
 
-Why two rules, and the constants: docs/results.md, "sigma_a from the
-data". On SAR maps the peak rule misses where the median echo is not what
-sets the blur (a hall of walls 4-5 m away reads a median peak a third of
-a corridor's, with a best ``sigma_a`` as high), and where more chirp loops
-lower the floor (the office's best falls from 15-18 at 8 loops to 5-10 at
-64, its median peak only by half); the blur rule follows both. On RA the
-blur two cells in front of a peak varies between scenes with no relation
-to RA's best value, and the peak rule holds.
+Why two rules, and where the constants come from: docs/results.md, "sigma_a from the data".
 
-The amplitudes are those the updates read, with the configured
-normalisation (:mod:`rpm_ros.sar.amplitude`; the constants were fit
-with ``noise``, the default), recorded by
+The amplitudes are those the updates read, with the configured normalisation
+(:mod:`rpm_ros.sar.amplitude`; the constants hold for ``noise``, the default), recorded by
 :class:`~rpm_ros.occupancy.replay.UpdateRecorder`.
 """
 

@@ -54,11 +54,7 @@ class PoseTrack:
         return i, u
 
     def check(self, times: np.ndarray, max_gap: float) -> None:
-        """
-        Raise :class:`PoseError` unless every time is bracketed by samples at most ``max_gap``.
-
-        [s] apart.
-        """
+        """Raise :class:`PoseError` unless samples bracket every time, ``max_gap`` [s] apart."""
         times = np.asarray(times, dtype=np.float64)
         if len(self.stamps) < 2:
             raise PoseError(
@@ -111,10 +107,10 @@ class PoseTrack:
 
     def velocity(self, k: np.ndarray) -> np.ndarray:
         """
-        Velocity [m/s] at samples ``k``: the derivative at ``t_k``.
+        Return the velocity [m/s] at samples ``k``: the derivative at ``t_k`` of a parabola.
 
-        Of the parabola through samples k - 1, k, k + 1 (at the track's ends, the slope to the one
-        neighbour).
+        The parabola through samples k - 1, k, k + 1; at the track's ends, the slope to the one
+        neighbour.
         """
         k = np.asarray(k)
         n = len(self.stamps)

@@ -47,10 +47,9 @@ class _Segment:
 
 def find_profile(folder: Path, problems: list[str] | None = None) -> ChirpProfile | None:
     """
-    Return the chirp profile of the single ``*.mmwave.json`` in ``folder``.
+    Return the chirp profile of the single ``*.mmwave.json`` in ``folder``, or None without one.
 
-    Or ``None`` if there is none; what the file leaves to assumption (no chirp table) is appended
-    to ``problems``.
+    What the file leaves to assumption (no chirp table) is appended to ``problems``.
     """
     found = sorted(folder.glob('*.mmwave.json'))
     if len(found) > 1:
@@ -155,10 +154,9 @@ class Capture:
 
     def frame_iq(self, i: int) -> np.ndarray:
         """
-        Frame ``i`` as C-contiguous int16 I/Q, shape (loops, slots, rx, samples, 2).
+        Return frame ``i`` as C-contiguous int16 I/Q, shape (loops, slots, rx, samples, 2).
 
-        One copy per chip out of the memory map, each I/Q pair moved as one 32-bit unit (a tenth of
-        the time of moving the int16 halves apart).
+        One copy per chip out of the memory map, each I/Q pair moved as one 32-bit unit.
         """
         loops, slots, rx, samples = self.frame_shape
         out = np.empty((loops, slots, rx, samples, 2), dtype='<i2')

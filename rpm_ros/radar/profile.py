@@ -1,8 +1,8 @@
 """
 The FMCW chirp profile of a cascade capture and the values derived from it.
 
-Parsed from an mmWave Studio ``*.mmwave.json``; the paper's configuration
-(the paper's chirp configuration) is the built-in default.
+Parsed from an mmWave Studio ``*.mmwave.json``; ``ChirpProfile()`` with no arguments is the
+paper's chirp configuration, the built-in default.
 """  # noqa: A005 (rpm_ros.radar.profile: absolute imports never shadow the standard profile)
 
 from __future__ import annotations
@@ -159,9 +159,7 @@ class ChirpProfile:
         cls, path: str | Path, problems: list[str] | None = None
     ) -> 'ChirpProfile':
         """
-        Parse the fields rpm_ros needs from an mmWave Studio ``*.mmwave.json``.
-
-        And check its chirp table.
+        Parse the fields rpm_ros needs from an mmWave Studio ``*.mmwave.json``; check its chirps.
 
         The devices' ``rlChirps`` say which TX each chirp of a loop fires (:func:`firing_order`);
         rpm_ros's virtual array is TI's cascade TDM order, slot ``s`` firing TX id ``11 - s``, and
@@ -358,7 +356,7 @@ def _index(value, key: str, path: Path, where: str) -> int:
     """
     Return a non-negative integer field, written as a number or as a string ("0x1", "3").
 
-    As mmWave Studio does.
+    Both as mmWave Studio writes them.
     """
     try:
         number = int(value, 0) if isinstance(value, str) else value

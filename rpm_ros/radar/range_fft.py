@@ -179,13 +179,11 @@ def range_prep(
     row_gain: np.ndarray | None = None,
 ) -> None:
     """
-    ``out[..., :N] = (chirps - mean) * window * gain``.
+    Set ``out[..., :N] = (chirps - mean) * window * gain`` and ``out[..., N:] = 0``.
 
-    ``out[..., N:] = 0`` (``native/range_fft.c``, rpm_range_prep).
-
-    ``chirps`` (..., N) and ``out`` (..., M >= N) complex64, ``out`` C-contiguous; ``window`` (N,)
-    float32; ``row_gain`` (P,): row ``r`` (of the rows ``chirps`` flattens to) is scaled by
-    ``row_gain[r % P]``.
+    In C (``native/range_fft.c``, rpm_range_prep). ``chirps`` (..., N) and ``out`` (..., M >= N)
+    complex64, ``out`` C-contiguous; ``window`` (N,) float32; ``row_gain`` (P,): row ``r`` (of
+    the rows ``chirps`` flattens to) is scaled by ``row_gain[r % P]``.
     """
     dll = loaded()
     x, w, g, n, m, rows = _range_rows(chirps, window, out, row_gain, 'range_prep')
@@ -206,11 +204,11 @@ def range_fft(
     row_gain: np.ndarray | None = None,
 ) -> bool:
     """
-    :func:`range_prep`, the FFT of each row and :func:`rows_times` by ``ramp`` in one pass.
+    Run :func:`range_prep`, each row's FFT and :func:`rows_times` by ``ramp`` in one C pass.
 
-    (``native/range_fft.c``, rpm_range_fft: eight rows at a time). ``chirps`` complex, or int16 I/Q
-    pairs as recorded (converted row by row). Returns False, with ``out`` untouched, where this
-    build or the row length cannot (``out``'s rows a power of two from 8 to 1024 samples,
+    ``native/range_fft.c``, rpm_range_fft, eight rows at a time. ``chirps`` complex, or int16
+    I/Q pairs as recorded (converted row by row). Returns False, with ``out`` untouched, where
+    this build or the row length cannot (``out``'s rows a power of two from 8 to 1024 samples,
     ``chirps``' a multiple of 4, AVX2): then take the three steps apart.
     """
     dll = loaded()
@@ -235,11 +233,7 @@ def twiddles(m: int) -> np.ndarray:
 
 
 def rows_times(x: np.ndarray, ramp: np.ndarray, threads: int = 1) -> None:
-    """
-    ``x *= ramp`` in place over the last axis (``native/range_fft.c``, rpm_rows_times).
-
-    complex64, contiguous.
-    """
+    """Multiply ``x`` (complex64, contiguous) by ``ramp`` in place over its last axis, in C."""
     dll = loaded()
     r = np.ascontiguousarray(ramp, np.complex64)
     m = x.shape[-1]

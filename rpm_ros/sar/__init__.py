@@ -1,5 +1,6 @@
 """
 Incremental SAR back-projection (docs/method.md).
 
-tiles, field-of-view cells, kernels, the SAR map.
+Field-of-view cells, the back-projection kernels (exact, grouped, torch), the SAR map and its
+normalised amplitude. The tiles it stores in are :mod:`rpm_ros.grid`'s.
 """

@@ -41,9 +41,7 @@ def normalised_amplitude(
     normalisation: str = 'noise',
 ) -> np.ndarray:
     """
-    Return ``A`` [ADC counts] from ``|M|`` [ADC counts] and ``Mn`` per cell.
-
-    (see the module docstring).
+    Return ``A`` [ADC counts] from ``|M|`` [ADC counts] and ``Mn`` per cell, as the module says.
 
     ``min_count``: cells with ``Mn`` at or below it read 0; ``frame_count``:
     the contributions one frame adds to a cell (``n_f``, chirp-channels), used by ``noise``.

@@ -16,9 +16,7 @@ TILE = 256  # cells per tile in the kernels (native/simd.h): thread chunks are w
 
 def over_cells(cells: np.ndarray, ranges: np.ndarray, threads: int, kernel) -> np.ndarray:
     """
-    Run ``kernel(sorted_cells_ptr, begin, end, out_ptr)`` over tiles.
-
-    Of cells split between threads.
+    Run ``kernel(sorted_cells_ptr, begin, end, out_ptr)`` over tiles of cells, across threads.
 
     Cells go in order of ``ranges`` [m] (distance from the frame origin): a tile of cells then
     reads a narrow band of every spectrum row, which stays in cache. Returns the (Q,) complex128

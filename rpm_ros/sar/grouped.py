@@ -225,10 +225,10 @@ def _group_fft(
     spec, n_v, n_k, starts, lens, n_g, group, n_fft, n0, nus, k_lo, n_kb, x, threads
 ) -> bool:
     """
-    Tabulate the same table by an FFT of ``n_fft`` points over each group's loops.
+    Tabulate the same table by an FFT of ``n_fft`` points over each group's loops (rpm_group_fft).
 
-    (rpm_group_fft; the grid ``nus`` on whole FFT bins, ``n0`` of them below zero.) Returns
-    False where this build or the FFT's length cannot (the caller then sums directly).
+    The grid ``nus`` lies on whole FFT bins, ``n0`` of them below zero. Returns False where this
+    build or the FFT's length cannot (the caller then sums directly).
     """
     if n_fft < 8 or n_fft & (n_fft - 1) or n_fft > 1024:
         return False

@@ -53,11 +53,7 @@ def _kernel(
 
 
 def backproject_eager(spec_r, spec_i, tx, rx, cells, inv_bin: float, turns_per_m: float):
-    """
-    Return reference implementation.
-
-    Sum over chirp-channels of the back-projected spectrum at each cell.
-    """
+    """Return the sum over chirp-channels of the back-projected spectrum at each cell."""
     return _kernel(spec_r, spec_i, tx, rx, cells, inv_bin, turns_per_m)
 
 

@@ -65,9 +65,10 @@ class SarMap(AmplitudeSource):
 
     def _choose_kernel(self) -> str:
         """
-        ``native`` (the C kernel), ``compiled`` (torch.compile) or ``eager``.
+        Return the kernel for backend and device: ``native``, ``grouped``, ``compiled``, ``eager``.
 
-        From backend and device.
+        ``native`` and ``grouped`` are the C kernels, ``compiled`` is torch.compile. Raises
+        ConfigError where ``grouped`` cannot run (on CUDA, or without the C kernels).
         """
         cfg = self.config
         if cfg.backend == 'eager':
@@ -150,9 +151,9 @@ class SarMap(AmplitudeSource):
         threads: int | None = None,
     ) -> FrameCells:
         """
-        Back-project one frame onto the cells in view; the map is left as it is.
+        Back-project one frame onto the cells in view, leaving the map as it is.
 
-        (chirp-channels loop-major: loops, then slots, then RX).
+        The chirp-channels are loop-major (loops, then slots, then RX).
 
         ``spectrum``: (C, K) complex64 centred range spectra of the selected
         chirp-channels; ``tx``/``rx``: (C, 3) world antenna positions [m] at
@@ -290,9 +291,9 @@ class SarMap(AmplitudeSource):
         self, ix0: int, iy0: int, width: int, height: int, frame_count: float, normalisation: str
     ) -> tuple[np.ndarray, np.ndarray]:
         """
-        Return ``A`` [ADC counts] and ``Mn`` over a window of cells (rows = y).
+        Return ``A`` [ADC counts] and ``Mn`` over a window of cells (rows = y), for the pictures.
 
-        0 where nothing was counted: the pictures.
+        0 where nothing was counted.
         """
         n = self.count.dense(ix0, iy0, width, height)
         return normalised_amplitude(
@@ -359,9 +360,7 @@ def _pad_rows(t: torch.Tensor, block: int) -> torch.Tensor:
 
 class AmplitudeCopy(AmplitudeSource):
     """
-    What the occupancy step reads of a SAR map (``|M|`` and ``Mn`` per cell).
-
-    Kept from update messages.
+    What the occupancy step reads of a SAR map (``|M|`` and ``Mn`` per cell), from updates.
 
     Each update carries a cell's totals after a frame; totals only replace
     older ones (``Mn`` grows with every contribution), so updates may arrive

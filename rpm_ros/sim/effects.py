@@ -1,9 +1,8 @@
 """
 Switchable effects beyond the geometry.
 
-clutter, noise, ADC limits, channel mismatch and what calibration leaves of it, timing error.
-
-See :class:`rpm_ros.sim.scene.Effects` for the switches and their defaults.
+Clutter, noise, ADC limits, channel mismatch and what calibration leaves of it, timing error.
+See :class:`rpm_ros.sim.scene_model.Effects` for the switches and their defaults.
 """
 
 from __future__ import annotations
@@ -25,11 +24,7 @@ def clutter_scatterers(
     rng: np.random.Generator,
     radar_z: float = 0.0,
 ) -> Scatterers:
-    """
-    Floor scatterers (seen at grazing angles) and small low objects.
-
-    Inside the scene's extent.
-    """
+    """Return floor scatterers (seen at grazing angles) and small low objects in the scene."""
     pts = np.concatenate([segments.a, segments.b, path_xy]) if len(segments) else path_xy
     lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
     area = float(np.prod(hi - lo))

@@ -228,11 +228,7 @@ def run_record(scene: Scene, duration: float | None, p: Plan) -> dict:
 
 
 def read_run_record(folder: Path) -> dict | None:
-    """
-    Return the ``simulated.json`` of a run folder (:func:`run_record`).
-
-    Or None for a folder without one.
-    """
+    """Return the ``simulated.json`` of a run folder (:func:`run_record`), or None without one."""
     path = Path(folder) / RECORD_FILE
     return json.loads(path.read_text()) if path.is_file() else None
 
@@ -401,7 +397,7 @@ def faint_amplitude(noise_std: float, samples: int) -> float:
 
 
 def _write_odometry_csv(path: Path, odom) -> None:
-    """Return the odometry the robot published (what the mapper uses), also without a bag."""
+    """Write the odometry the robot published (what the mapper uses) to ``path`` as CSV."""
     from rpm_ros.io.trajectory_csv import write_poses_csv
 
     stamps = np.array([t for t, _ in odom])

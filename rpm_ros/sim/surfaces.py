@@ -291,9 +291,9 @@ def visible(
     origin: np.ndarray, points: np.ndarray, segments: Segments, own: np.ndarray
 ) -> np.ndarray:
     """
-    Whether each point (P, 2) is in line of sight of ``origin`` (2,).
+    Return whether each point (P, 2) is in line of sight of ``origin`` (2,).
 
-    Ignoring its own segment.
+    The point's own segment does not block it.
     """
     if len(points) == 0:
         return np.zeros(0, bool)
