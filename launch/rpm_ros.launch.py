@@ -4,7 +4,8 @@ Launch the rpm_ros graph on a full ROS 2 install.
 (pip-installed ROS has no launch: use `rpm-ros run`).
 
     ros2 launch rpm_ros rpm_ros.launch.py params_file:=/path/params.yaml [namespace:=robot1] \
-        [log_level:=debug] [use_sim_time:=true] [ingest:=false] [one_process:=false]
+        [log_level:=debug] [use_sim_time:=true] [ingest:=false] [one_process:=false] \
+        [resume_from:=~/.ros/rpm_ros/maps/state]
 
 The radars are those of the parameter file (`radars`): one mmwcas_ingest per radar in
 `<namespace>/<radar>` (its capture folder is `<radar>.capture`) unless `ingest:=false` (frames from
@@ -31,6 +32,7 @@ def _nodes(context):
         ingest=value('ingest').lower() == 'true',
         use_sim_time=value('use_sim_time').lower() == 'true',
         one_process=value('one_process').lower() == 'true',
+        resume_from=value('resume_from'),
     )
     return [Node(package='rpm_ros', output='screen', **spec) for spec in specs]
 
@@ -61,6 +63,12 @@ def generate_launch_description():
                 default_value='true',
                 description='the nodes in one process (rpm-ros run: raw frames skip DDS); false: '
                 'a process per node',
+            ),
+            DeclareLaunchArgument(
+                'resume_from',
+                default_value='',
+                description='a state folder (the autosave writes <save_dir>/state) the SAR and '
+                'occupancy nodes go on from',
             ),
             OpaqueFunction(function=_nodes),
         ]

@@ -248,3 +248,21 @@ def test_the_launch_plan_takes_its_radars_from_the_parameter_file_with_namespace
         ConfigError, match=r"radar\(s\) radar0, radar1 have no '<radar>.capture' folder"
     ):
         node_specs(ROOT / 'config' / 'rpm_ros.yaml')
+
+
+def test_the_launch_plan_resumes_the_sar_and_occupancy_nodes_from_a_state(tmp_path):
+    from rpm_ros.io.launch_plan import node_specs
+
+    doc = node_params.parameter_document(('radar0',))
+    path = tmp_path / 'p.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    specs = node_specs(path, ingest=False, resume_from='/state')
+    resumed = {
+        s['executable'] for s in specs if {'resume_from': '/state'} in s['parameters']
+    }
+    assert resumed == {'sar_backprojection', 'occupancy_mapper'}
+    (one,) = node_specs(path, ingest=False, one_process=True, resume_from='/state')
+    assert one['arguments'][-2:] == ['--resume-from', '/state']
+    assert all(
+        {'resume_from': '/state'} not in s['parameters'] for s in node_specs(path, ingest=False)
+    )

@@ -311,9 +311,9 @@ def test_a_graph_killed_mid_replay_resumes_from_its_autosave_to_the_offline_map(
     probe = GraphProbe()
     graph = player = None
 
-    def graph_with(*params: str, log: str):
+    def graph_with(*params: str, log: str, cli: tuple = ()):
         args = [str(BIN / 'rpm-ros'), 'run', '--params', str(run / 'sim' / 'params.yaml'),
-                '--use-sim-time', '--ros-args', '-p', 'queue_seconds:=100.0']
+                '--use-sim-time', *cli, '--ros-args', '-p', 'queue_seconds:=100.0']
         for p in params:
             args += ['-p', p]
         return start(args, run / log, run)
@@ -333,7 +333,9 @@ def test_a_graph_killed_mid_replay_resumes_from_its_autosave_to_the_offline_map(
         assert {p.name for p in state.iterdir()} >= {'sar_state.npz', 'occupancy_state.npz'}
         assert probe.count('/sar_backprojection', 'processed') < FRAMES  # killed mid-replay
         probe.counts.clear()
-        graph = graph_with(f'resume_from:={state}', f'save_dir:={second}', log='resumed.log')
+        graph = graph_with(  # as the README says: rpm-ros run --resume-from
+            f'save_dir:={second}', log='resumed.log', cli=('--resume-from', str(state))
+        )
         assert probe.wait_for_graph(['radar0']), json.dumps(probe.counts)
         player = _play(run, run / 'resumed_play.log')
         assert player.wait(120) == 0

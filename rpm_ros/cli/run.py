@@ -48,6 +48,13 @@ def register(sub) -> None:
         'one_process); false: a process per node',
     )
     p.add_argument(
+        '--resume-from',
+        default='',
+        metavar='STATE',
+        help='a state folder (the autosave writes <save_dir>/state; ~/save_state) or file the SAR '
+        'and occupancy nodes go on from; frames already in it are skipped (launch: resume_from)',
+    )
+    p.add_argument(
         '--ros-args',
         dest='ros_args',
         nargs=argparse.REMAINDER,
@@ -72,6 +79,7 @@ def run(args) -> int:
         use_sim_time=args.use_sim_time,
         ros_args=['--log-level', args.log_level, *args.ros_args],
         namespace=args.namespace,
+        resume_from=args.resume_from,
     )
 
 
@@ -85,7 +93,7 @@ def _processes(args, params: Path) -> int:
 
     specs = node_specs(
         params, args.namespace, args.log_level, ingest=not args.no_ingest,
-        use_sim_time=args.use_sim_time, one_process=False,
+        use_sim_time=args.use_sim_time, one_process=False, resume_from=args.resume_from,
     )
     procs = [  # each in a process group of its own: a signal reaches a node once, from here
         subprocess.Popen(

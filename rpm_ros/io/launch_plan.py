@@ -23,6 +23,7 @@ def node_specs(
     ingest: bool = True,
     use_sim_time: bool = False,
     one_process: bool = False,
+    resume_from: str = '',
 ) -> list[dict]:
     """
     Return one dict per process to start (launch_ros ``Node`` keyword arguments).
@@ -32,6 +33,7 @@ def node_specs(
     (namespace ``<namespace>/<radar>``), unless ``ingest`` is false (frames from a bag), then the
     pose, SAR and occupancy nodes in ``namespace``. With ``one_process``, a single ``rpm-ros run``
     holding them all, which hands the raw frames over in process instead of through DDS.
+    ``resume_from``: a state folder or file the SAR and occupancy nodes go on from (empty: none).
     """
     if log_level.lower() not in LOG_LEVELS:
         raise ConfigError(f'log_level must be one of {", ".join(LOG_LEVELS)}, found {log_level!r}')
@@ -49,6 +51,7 @@ def node_specs(
             )
     if one_process:
         flags = (['--use-sim-time'] if use_sim_time else []) + ([] if ingest else ['--no-ingest'])
+        flags += ['--resume-from', resume_from] if resume_from else []
         return [
             {
                 'executable': 'rpm-ros',
@@ -73,12 +76,13 @@ def node_specs(
             for r in run.radars
         ]
     for exe in ('pose_interpolator', 'sar_backprojection', 'occupancy_mapper'):
+        resumes = resume_from and exe != 'pose_interpolator'
         nodes.append(
             {
                 'executable': exe,
                 'name': exe,
                 'namespace': ns or '/',
-                'parameters': common,
+                'parameters': common + ([{'resume_from': resume_from}] if resumes else []),
                 'ros_arguments': args,
             }
         )

@@ -22,11 +22,12 @@ from rpm_ros.nodes.pose import PoseInterpolator
 from rpm_ros.nodes.sar import SarBackprojection
 
 
-def build_graph(params_path, ingest: bool = True, namespace: str = ''):
+def build_graph(params_path, ingest: bool = True, namespace: str = '', resume_from: str = ''):
     """
     Return the four nodes for a run parameter file (``rclpy.init`` already called with it).
 
-    In ``namespace`` (each ingest node in ``<namespace>/<radar>``); None after an error.
+    In ``namespace`` (each ingest node in ``<namespace>/<radar>``); the SAR and occupancy nodes
+    go on from the state ``resume_from`` where given. None after an error.
     """
     ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
     nodes = []
@@ -43,10 +44,11 @@ def build_graph(params_path, ingest: bool = True, namespace: str = ''):
                             ],
                         )
                     )
+        resume = [Parameter('resume_from', value=resume_from)] if resume_from else []
         nodes += [
             PoseInterpolator(namespace=ns or '/'),
-            SarBackprojection(namespace=ns or '/'),
-            OccupancyMapper(namespace=ns or '/'),
+            SarBackprojection(namespace=ns or '/', parameter_overrides=resume),
+            OccupancyMapper(namespace=ns or '/', parameter_overrides=resume),
         ]
         link_in_process(nodes)
     except (RpmError, ParameterException, NameValidationException) as exc:
@@ -86,13 +88,14 @@ def run_graph(
     use_sim_time: bool = False,
     ros_args: list[str] | None = None,
     namespace: str = '',
+    resume_from: str = '',
 ) -> int:
     """Run ``rpm-ros run``: init rclpy with the parameter file, build the four nodes, spin them."""
     args = ['rpm-ros', '--ros-args', '--params-file', str(params_path)]
     if use_sim_time:
         args += ['-p', 'use_sim_time:=true']
     rclpy.init(args=args + list(ros_args or []))
-    nodes = build_graph(params_path, ingest=ingest, namespace=namespace)
+    nodes = build_graph(params_path, ingest=ingest, namespace=namespace, resume_from=resume_from)
     if nodes is None:
         return 2
     spin(nodes)
