@@ -53,27 +53,26 @@ REPO = Path(__file__).resolve().parents[1]
 
 def sar_settings(spec: str) -> dict:
     """
-    ``grouped+upsample=1`` -> {"backend": "grouped", "upsample": 1}.
+    Return the sar settings a ``--backends`` item names: ``grouped+upsample=1`` -> {...}.
 
-    Typed like SarConfig's fields; ``realtime`` stands for the real-time setting
+    ``{"backend": "grouped", "upsample": 1}``, typed and checked as ``rpm-ros map --set`` checks
+    them (:func:`rpm_ros.config.with_overrides`); ``realtime`` stands for the real-time setting
     (``rpm_ros.config.REAL_TIME_SAR``).
     """
-    from dataclasses import fields
+    from dataclasses import replace
 
-    from rpm_ros.config import REAL_TIME_SAR, SarConfig, typed_value
+    from rpm_ros.config import MapperConfig, REAL_TIME_SAR, with_overrides
+    from rpm_ros.errors import ConfigError
 
     backend, *extra = spec.split('+')
-    defaults = {f.name: f.default for f in fields(SarConfig)}
     settings = dict(REAL_TIME_SAR) if backend == 'realtime' else {'backend': backend}
-    for item in extra:
-        key, _, value = item.partition('=')
-        if key not in defaults or not value:
-            raise SystemExit(
-                f'--backends: {item!r} is not KEY=VALUE with KEY a sar setting '
-                f'({", ".join(defaults)})'
-            )
-        settings[key] = typed_value(defaults[key], value, f'--backends {spec}: sar.{key}')
-    return settings
+    try:
+        base = MapperConfig()
+        base = replace(base, sar=replace(base.sar, **settings))
+        tuned = with_overrides(base, [f'sar.{item}' for item in extra], f'--backends {spec}')
+    except (ConfigError, TypeError) as exc:
+        raise SystemExit(f'--backends {spec!r}: {exc}') from None
+    return {**settings, **{k: getattr(tuned.sar, k) for k in (i.partition('=')[0] for i in extra)}}
 
 
 def _offline_child(sim: str, out: str, radars: list[str], backend: str, queue) -> None:

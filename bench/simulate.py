@@ -110,9 +110,9 @@ def main() -> None:
             f'{reference:.2f}x the clean preset with the torch synthesis (at most 1.5x)'
         )
         figures.append(
-            f'loops{loops}_s={seconds["realistic"]:.1f} '
-            f'loops{loops}_clean_s={seconds["clean"]:.1f} '
-            f'loops{loops}_clean_torch_s={seconds["clean, torch synthesis"]:.1f} '
+            f'loops{loops}_s={seconds["realistic"]:.3f} '
+            f'loops{loops}_clean_s={seconds["clean"]:.3f} '
+            f'loops{loops}_clean_torch_s={seconds["clean, torch synthesis"]:.3f} '
             f'loops{loops}_realistic_vs_clean={ratio:.3f} '
             f'loops{loops}_realistic_vs_clean_torch={reference:.3f}'
         )

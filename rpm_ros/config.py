@@ -159,10 +159,8 @@ class OccupancyConfig(_Validated):
     )
     sigma_a: float = param(
         18.0,
-        'Rayleigh scale of the normalised SAR amplitude (the F-score lost against the best '
-        'swept value is at most 0.037 on the realistic runs of docs/results.md, 8 and 64 loops, '
-        "with the noise normalisation; a run's own value: sigma_a_estimate; RA reads amplitudes "
-        'on another scale: map it with --sigma-a auto)',
+        "Rayleigh scale of the normalised SAR amplitude (a run's own estimate: "
+        'sigma_a_estimate, or map with --sigma-a auto; RA reads amplitudes on another scale)',
         1e-6,
         1e6,
         unit='ADC counts',
@@ -201,7 +199,7 @@ class OccupancyConfig(_Validated):
         60.0,
         "Rayleigh scale of the radar's recent image (its frames t..t+delay), whose returns back "
         "a ray's free evidence: coherent over a short aperture and mean-normalised (its count "
-        "hardly varies), its echoes run 10-50x the map's amplitude under the mean normalisation",
+        "hardly varies), so on another scale than the map's amplitude",
         1e-6,
         1e6,
         unit='ADC counts',
@@ -222,7 +220,7 @@ class OccupancyConfig(_Validated):
     )
     near_free: float = param(0.2, 'cells this close to the radar are set free', 0.0, 5.0, unit='m')
     update_weight: float = param(
-        3.0, 'log-odds update weight per frame (3 beat 1 by 0.005 F on the corridor)', 0.1, 50.0
+        3.0, "log-odds update weight per frame (1: the paper's)", 0.1, 50.0
     )
     delay_frames: int = param(2, 'focus delay: update frame t after frames t+1..t+delay', 0, 20)
 

@@ -1,7 +1,8 @@
 """
 Every bench script runs at a tiny size and prints the figures its documentation names.
 
-So none can rot.
+And its figures agree with what the same run can check them against: a rate with its own
+reference run, a fast map with its exact twin, a ratio with the figures it divides.
 """
 
 import os
@@ -39,30 +40,38 @@ def _last_line_keys(text: str) -> dict:
 
 
 def test_backprojection_bench_prints_its_rates_and_ratio():
-    keys = _last_line_keys(
-        _bench(
-            'backprojection.py',
-            '--loops',
-            '2',
-            '--repeat',
-            '1',
-            '--kernels',
-            'eager,exact,grouped,realtime',
-        )
+    out = _bench(
+        'backprojection.py', '--loops', '2', '--repeat', '1', '--kernels',
+        'eager,exact,grouped,realtime',
     )
+    keys = _last_line_keys(out)
     assert {
         'exact_cpu_updates_per_s', 'ratio_vs_eager', 'fast_fps', 'fast_ser_db', 'realtime_fps',
         'realtime_ser_db',
     } <= set(keys)
-    assert float(keys['exact_cpu_updates_per_s']) > 0 and float(keys['fast_ser_db']) > 20
-    assert float(keys['realtime_fps']) > 0 and float(keys['realtime_ser_db']) > 15
+    # each kernel's sum against the float64 reference of the same frame: exact to float32
+    # rounding, the accelerated kinds within their phase-error bound
+    assert float(keys['exact_ser_db']) > 50 and float(keys['fast_ser_db']) > 20
+    assert float(keys['realtime_ser_db']) > 15
+    # the ratio is the two rates of this run: exact's rate over the eager reference's
+    rates = {
+        line.split('(')[0].strip(): float(line.split('M updates/s')[0].split()[-1])
+        for line in out.splitlines()
+        if 'M updates/s' in line
+    }
+    assert float(keys['ratio_vs_eager']) == pytest.approx(
+        rates['exact'] / rates['eager'], rel=0.01
+    )
+    assert float(keys['exact_cpu_updates_per_s']) == pytest.approx(rates['exact'] * 1e6, rel=0.01)
 
 
 def test_simulate_bench_prints_its_times_against_the_clean_preset_and_the_synthesis_ratio():
     out = _bench('simulate.py', '--loops', '2', '--duration', '0.3')
     keys = _last_line_keys(out)
     assert 'synthesis, 2 loops x 800 scatterers: direct' in out and float(keys['loops2_s']) > 0
-    assert float(keys['loops2_clean_s']) > 0 and float(keys['loops2_realistic_vs_clean']) > 0
+    assert float(keys['loops2_realistic_vs_clean']) == pytest.approx(
+        float(keys['loops2_s']) / float(keys['loops2_clean_s']), rel=0.02
+    )
 
 
 def test_link_budget_bench_prints_the_noise_that_matches_the_link_budget_per_range():
@@ -94,7 +103,7 @@ def test_pipeline_bench_runs_the_real_time_setting_offline_in_one_process_and_in
     out = _bench(*tiny, '--backends', 'exact,realtime', '--kinds', 'offline')
     keys = _last_line_keys(out)
     delta_f, delta_cd = float(keys['map_delta_f']), float(keys['map_delta_cd_m'])
-    assert abs(delta_f) <= 1.0 and delta_cd == delta_cd  # numbers, not NaN
+    assert abs(delta_f) <= 0.1 and abs(delta_cd) <= 0.2  # the real-time map is exact's twin
     assert 'kernel' in out and 'range_fft' in out  # the stage table
 
 
@@ -131,13 +140,12 @@ def test_antenna_ablation_bench_maps_one_to_four_chips(tmp_path):
         '--out',
         str(tmp_path),
     )
-    assert set(_last_line_keys(out)) == {
-        'f_1chips',
-        'f_2chips',
-        'f_3chips',
-        'f_4chips',
-        'f_ratio_4_vs_1',
-    }
+    keys = {k: float(v) for k, v in _last_line_keys(out).items()}
+    assert set(keys) == {'f_1chips', 'f_2chips', 'f_3chips', 'f_4chips', 'f_ratio_4_vs_1'}
+    assert all(0.0 <= keys[f'f_{n}chips'] <= 1.0 for n in range(1, 5))
+    assert keys['f_ratio_4_vs_1'] * max(keys['f_1chips'], 1e-9) == pytest.approx(
+        keys['f_4chips'], abs=1e-3 * max(1.0, keys['f_ratio_4_vs_1'])
+    )
     assert (tmp_path / 'ablation.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 

@@ -82,6 +82,28 @@ def test_evaluating_an_empty_map_writes_strict_json_with_null_distances(tmp_path
     assert (written['n_map'], written['n_gt'], written['fscore']) == (0, 20, 0.0)
 
 
+def test_evaluate_without_planning_pairs_still_reports_leaks_and_refuses_what_needs_pairs(
+    tmp_path, capsys
+):
+    import json
+
+    from rpm_ros.cli import main as cli
+
+    gt = np.full((20, 30), 0.1)
+    gt[:, 15] = 0.9  # a wall
+    est = gt.copy()
+    est[:10, 15] = 0.1  # half of it free on the radar map: 10 of the map's 590 free cells leak
+    write_map_server(GridMap(gt, (0.0, 0.0), 0.1), tmp_path / 'gt.yaml')
+    write_map_server(GridMap(est, (0.0, 0.0), 0.1), tmp_path / 'est.yaml')
+    common = [str(tmp_path / 'est.yaml'), '--gt', str(tmp_path / 'gt.yaml'), '--pairs', '0']
+    assert cli(['evaluate', *common]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report['false_free'] == pytest.approx(10 / 590) and 'rol' not in report
+    assert cli(['evaluate', *common, '--png', str(tmp_path / 'paths.png')]) == 2
+    assert '--png and --against' in capsys.readouterr().err
+    assert not (tmp_path / 'paths.png').exists()
+
+
 def _read_soon(fn, *args):
     """
     ``fn(*args)``'s result or exception.

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from rpm_ros.errors import ConfigError
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.io import json_report
 from rpm_ros.io.map_files import read_map_server, read_npz
@@ -32,7 +33,8 @@ def register(sub) -> None:
         '--pairs',
         type=int,
         default=200,
-        help='start/goal pairs for the planning metrics (0: skip)',
+        help='start/goal pairs for the planning metrics (0: skip them; false_free is still '
+        'reported)',
     )
     p.add_argument('--seed', type=int, default=0, help='seed of the start/goal generator')
     p.add_argument('--robot-radius', type=float, default=0.2, help='obstacle inflation radius [m]')
@@ -58,8 +60,17 @@ def run(args) -> int:
     else:
         gt, order = read_map(args.gt), None
     est = read_map(args.map)
+    if args.pairs <= 0 and (args.png or args.against):
+        raise ConfigError(
+            f'--pairs {args.pairs}: --png and --against draw and compare planned paths, so they '
+            'need planning pairs (--pairs > 0)'
+        )
     metrics = fidelity(gt, est)
-    if args.pairs > 0:
+    if args.pairs <= 0:  # no planning; the leaks through walls need none
+        from rpm_ros.evaluation.planning import common_window, false_free_share
+
+        metrics['false_free'] = false_free_share(*common_window(gt, est))
+    else:
         from rpm_ros.evaluation.planning import planning_metrics
 
         plan = planning_metrics(gt, est, args.pairs, args.seed, args.robot_radius)

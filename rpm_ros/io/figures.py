@@ -89,6 +89,18 @@ def _unknown_patch():
     return Patch(facecolor=UNKNOWN, edgecolor='0.5', label='unknown')
 
 
+def _trajectory_legend(axes: list, trajectory_xy, lw: float) -> None:
+    """Draw the trajectory (if any) on each of ``axes``; the first gets the legend with unknown."""
+    handles = [_unknown_patch()]
+    if trajectory_xy is not None:
+        for ax in axes:
+            (line,) = ax.plot(
+                *trajectory_xy[:, :2].T, color=TRAJECTORY, lw=lw, label='trajectory'
+            )
+        handles.append(line)
+    axes[0].legend(handles=handles, loc='upper right', fontsize=8)
+
+
 def _size(
     xlim, ylim, panels: int = 1, vertical: bool = False, extra: float = 1.4
 ) -> tuple[float, float]:
@@ -176,12 +188,7 @@ def occupancy_figure(
     fig, ax = plt.subplots(figsize=_size(xlim, ylim))
     image = _occupancy(ax, grid, title)
     fig.colorbar(image, ax=ax, shrink=0.8, label='P(occupied)')
-    handles = [_unknown_patch()]
-    if trajectory_xy is not None:
-        handles += ax.plot(
-            trajectory_xy[:, 0], trajectory_xy[:, 1], color=TRAJECTORY, lw=1.2, label='trajectory'
-        )
-    ax.legend(handles=handles, loc='upper right', fontsize=8)
+    _trajectory_legend([ax], trajectory_xy, lw=1.2)
     ax.set_xlim(xlim)
     ax.set_ylim(ylim)
     return _save(fig, path)
@@ -293,18 +300,7 @@ def overview_figure(
         _occupancy(o, grid, 'Occupancy map (rpm_ros)'), ax=o, shrink=0.8, label='P(occupied)'
     )
     fig.colorbar(_occupancy(g, gt, 'LiDAR ground truth'), ax=g, shrink=0.8, label='P(occupied)')
-    handles = [_unknown_patch()]
-    if trajectory_xy is not None:
-        for ax in (o, g):
-            (line,) = ax.plot(
-                trajectory_xy[:, 0],
-                trajectory_xy[:, 1],
-                color=TRAJECTORY,
-                lw=1.0,
-                label='trajectory',
-            )
-        handles.append(line)
-    o.legend(handles=handles, loc='upper right', fontsize=8)
+    _trajectory_legend([o, g], trajectory_xy, lw=1.0)
     for ax in axes.ravel():
         ax.set_xlim(xlim)
         ax.set_ylim(ylim)

@@ -71,10 +71,23 @@ class AmplitudeSource:
     """
 
     count = None  # TiledLayer of Mn, set by each kind
+    STATE: dict[str, str] = {}  # its layers in a state file: name there -> attribute
 
     def magnitude_of(self, ix: np.ndarray, iy: np.ndarray, groups) -> np.ndarray:
         """Return ``|M|`` of the cells [ADC counts x contributions]; ``groups``: their tiles."""
         raise NotImplementedError
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Return the layers as the arrays of a state file, under the names of :attr:`STATE`."""
+        out = {}
+        for name, attribute in self.STATE.items():
+            out.update(getattr(self, attribute).to_arrays(name))
+        return out
+
+    def load_arrays(self, arrays) -> None:
+        """Restore the layers from a state file's arrays (:meth:`to_arrays`)."""
+        for name, attribute in self.STATE.items():
+            getattr(self, attribute).load_arrays(arrays, name)
 
     def normalised_amplitude(
         self,

@@ -49,6 +49,8 @@ class FrameCells:
 class SarMap(AmplitudeSource):
     """``M`` (complex128) and ``Mn`` (float64) on an unbounded tiled grid."""
 
+    STATE = {'sar_sum': 'sum', 'sar_count': 'count'}
+
     def __init__(self, config: SarConfig, stages: StageTimes | None = None) -> None:
         self.config = config
         self.stages = stages or StageTimes()
@@ -278,15 +280,6 @@ class SarMap(AmplitudeSource):
         self.sum.clear()
         self.count.clear()
 
-    def to_arrays(self) -> dict[str, np.ndarray]:
-        """Return ``M`` and ``Mn`` as the arrays of a state file (``sar_sum``, ``sar_count``)."""
-        return {**self.sum.to_arrays('sar_sum'), **self.count.to_arrays('sar_count')}
-
-    def load_arrays(self, arrays) -> None:
-        """Restore ``M`` and ``Mn`` from a state file's arrays (:meth:`to_arrays`)."""
-        self.sum.load_arrays(arrays, 'sar_sum')
-        self.count.load_arrays(arrays, 'sar_count')
-
     def amplitude_window(
         self, ix0: int, iy0: int, width: int, height: int, frame_count: float, normalisation: str
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -367,6 +360,8 @@ class AmplitudeCopy(AmplitudeSource):
     in any order.
     """
 
+    STATE = {'copy_magnitude': 'magnitude', 'copy_count': 'count'}
+
     def __init__(self, tile_cells: int) -> None:
         self.magnitude = TiledLayer(tile_cells, np.float64, 0.0)
         self.count = TiledLayer(tile_cells, np.float64, 0.0)
@@ -386,12 +381,3 @@ class AmplitudeCopy(AmplitudeSource):
         """Forget every cell's totals."""
         self.magnitude.clear()
         self.count.clear()
-
-    def to_arrays(self) -> dict[str, np.ndarray]:
-        """Return the copy as the arrays of a state file (``copy_magnitude``, ``copy_count``)."""
-        return {**self.magnitude.to_arrays('copy_magnitude'), **self.count.to_arrays('copy_count')}
-
-    def load_arrays(self, arrays) -> None:
-        """Restore the copy from a state file's arrays (:meth:`to_arrays`)."""
-        self.magnitude.load_arrays(arrays, 'copy_magnitude')
-        self.count.load_arrays(arrays, 'copy_count')
