@@ -58,7 +58,7 @@ def map_run(
     out = Path(out)
     run = open_input(input_path, params_path, radars, poses, allow_pickle)
     out.mkdir(parents=True, exist_ok=True)
-    config = config or run.params.config
+    config = method_class(method).configured(config or run.params.config)
     mapper = make_method(method, config, run.setups)
     tracker = None
     if recorder is not None:
@@ -118,6 +118,7 @@ def map_run_estimating_sigma(
             kwargs.get('poses', 'lio'),
             kwargs.get('allow_pickle', False),
         ).params.config
+    config = method_class(method).configured(config)
     recorder = UpdateRecorder()
     recorded_by = method_class(method).sigma_from or method
     stats = map_run(

@@ -181,3 +181,23 @@ def test_gpu_script_dry_run_maps_on_the_cpu_and_prints_its_figures(tmp_path):
     assert keys['device'] == 'cpu' and float(keys['exact_map_f_vs_cpu']) == 1.0
     assert float(keys['grouped_two_radar_rtf']) > 0 and float(keys['exact_two_radar_rtf']) > 0
     assert 'exact_cpu_updates_per_s=' in done.stdout
+
+
+def test_the_c_kernels_built_for_aarch64_agree_with_this_machines_under_qemu():
+    sys.path.insert(0, str(ROOT / 'bench'))
+    import arm_check
+
+    if arm_check.tools() is None:
+        pytest.skip('no aarch64-linux-gnu-gcc and qemu-aarch64 here (.ci/run installs them)')
+    keys = _last_line_keys(_bench('arm_check.py'))
+    ser = {k[4:-7]: float(v) for k, v in keys.items() if k.endswith('_ser_db')}
+    assert set(ser) == {
+        'backproject', 'backproj_slots', 'group_dft', 'grouped', 'range_prep', 'rows_times',
+        'iq_to_complex', 'synthesize',
+    }
+    # float32 arithmetic in another order (x86's SIMD paths, aarch64's loops): above the 50 dB the
+    # kernels keep against float64; the conversions are exact
+    assert min(ser['backproject'], ser['backproj_slots'], ser['grouped']) > 60
+    assert min(ser['group_dft'], ser['range_prep'], ser['rows_times'], ser['synthesize']) > 100
+    assert ser['iq_to_complex'] == float('inf')
+    assert keys['arm_range_fft_fused'] == 'False'  # no AVX2 there: the three steps apart

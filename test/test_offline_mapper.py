@@ -455,3 +455,29 @@ def test_the_offline_mapper_overlapping_frames_maps_exactly_as_one_frame_after_a
     got = read_npz(tmp_path / 'map' / 'map.npz')
     want = reference.grid()
     np.testing.assert_array_equal(got.probability, want.probability)
+
+
+def test_sar_paper_maps_as_sar_with_the_papers_update_and_says_so_in_its_config(
+    corridor_run, tmp_path
+):
+    """``--method sar-paper`` is ``sar`` with the paper's five occupancy settings, bit for bit."""
+    from rpm_ros.methods.sar import PAPER_OCCUPANCY
+
+    sim = str(corridor_run / 'sim')
+    common = ['--until', '1.5', '--quiet']
+    paper_run = ['map', sim, '--out', str(tmp_path / 'paper'), '--method', 'sar-paper']
+    assert cli([*paper_run, *common]) == 0
+    by_hand = [f'--set=occupancy.{k}={str(v).lower()}' for k, v in PAPER_OCCUPANCY.items()]
+    assert cli(['map', sim, '--out', str(tmp_path / 'hand'), *by_hand, *common]) == 0
+    assert cli(['map', sim, '--out', str(tmp_path / 'sar'), *common]) == 0
+    paper, hand, sar = (np.load(tmp_path / m / 'map.npz') for m in ('paper', 'hand', 'sar'))
+    for key in ('logodds', 'counts', 'sar_amplitude'):
+        np.testing.assert_array_equal(paper[key], hand[key])
+    stats = {m: json.loads((tmp_path / m / 'stats.json').read_text()) for m in ('paper', 'sar')}
+    assert stats['paper']['frames_used'] == stats['sar']['frames_used']  # the same frames into M
+    assert stats['paper']['map']['sar_bytes'] == stats['sar']['map']['sar_bytes']
+    assert paper['logodds'].shape != sar['logodds'].shape or not np.array_equal(
+        paper['logodds'], sar['logodds'], equal_nan=True
+    )  # another occupancy update
+    written = yaml.safe_load((tmp_path / 'paper' / 'config.yaml').read_text())['occupancy']
+    assert {k: written[k] for k in PAPER_OCCUPANCY} == PAPER_OCCUPANCY

@@ -30,7 +30,7 @@ from rpm_ros.evaluation.shares import difference_interval
 from rpm_ros.fanout import failures, Fanout, TaskFailure
 from rpm_ros.io import figures, json_report
 from rpm_ros.io.map_files import read_map_server
-from rpm_ros.methods import METHODS
+from rpm_ros.methods import COMPARED, METHODS
 
 
 def register(sub) -> None:
@@ -47,8 +47,8 @@ def register(sub) -> None:
     p.add_argument('--out', required=True, help='output folder')
     p.add_argument(
         '--methods',
-        default=','.join(METHODS),
-        help=f'comma-separated subset of {",".join(METHODS)}',
+        default=','.join(COMPARED),
+        help=f'comma-separated subset of {",".join(METHODS)} (default {",".join(COMPARED)})',
     )
     p.add_argument(
         '--loops',

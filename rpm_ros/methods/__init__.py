@@ -15,6 +15,11 @@ from rpm_ros.errors import ConfigError
 # name: (module, class, what it is), in the order the tools list them
 _PLACES = {
     'sar': ('rpm_ros.methods.sar', 'SarMethod', 'SAR, the method'),
+    'sar-paper': (
+        'rpm_ros.methods.sar',
+        'PaperSarMethod',
+        "SAR with the paper's occupancy update, none of rpm_ros's rules",
+    ),
     'ra': (
         'rpm_ros.methods.ra',
         'RangeAzimuthMethod',
@@ -28,6 +33,7 @@ _PLACES = {
     'cfar': ('rpm_ros.methods.cfar', 'CfarMethod', 'CFAR + OctoMap'),
 }
 METHODS = tuple(_PLACES)
+COMPARED = ('sar', 'ra', 'ra-paper', 'cfar')  # what compare maps unless --methods says
 
 
 def method_class(name: str):

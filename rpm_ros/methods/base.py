@@ -68,10 +68,15 @@ class MappingMethod:
     def __init__(
         self, config: MapperConfig, radars: list[RadarSetup], stages: StageTimes | None = None
     ) -> None:
-        self.config = config
+        self.config = self.configured(config)
         self.radars = {r.name: r for r in radars}
         self.stages = stages or StageTimes()  # where each frame's time goes
         self._stats = MapperStats(dict.fromkeys(self.radars, 0))
+
+    @classmethod
+    def configured(cls, config: MapperConfig) -> MapperConfig:
+        """Return the configuration this method maps with, given the caller's (the same here)."""
+        return config
 
     @property
     def stats(self) -> MapperStats:

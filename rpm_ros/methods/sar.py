@@ -8,6 +8,7 @@ the frames after it are in.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -33,8 +34,8 @@ class SarMethod(MappingMethod):
         self, config: MapperConfig, radars: list[RadarSetup], stages: StageTimes | None = None
     ) -> None:
         super().__init__(config, radars, stages)
-        self.integration = SarIntegration(config, radars, self.stages)
-        self.occupancy = FocusDelayedOccupancy(config, self.integration.sar, self.stages)
+        self.integration = SarIntegration(self.config, radars, self.stages)
+        self.occupancy = FocusDelayedOccupancy(self.config, self.integration.sar, self.stages)
 
     @property
     def stats(self) -> MapperStats:
@@ -98,3 +99,31 @@ class SarMethod(MappingMethod):
         )
         self.integration.frames.update(meta['stats']['frames'])
         return meta
+
+
+# the paper's update as it wrote it: none of rpm_ros's rules, its amplitude, update weight 1
+PAPER_OCCUPANCY = {
+    'free_needs_return': False,
+    'ray_peaks_only': False,
+    'wide_occlusion': False,
+    'amplitude_normalisation': 'mean',
+    'update_weight': 1.0,
+}
+
+
+class PaperSarMethod(SarMethod):
+    """
+    ``sar-paper``: SAR as the paper wrote it, beside ``sar`` with rpm_ros's own rules.
+
+    The same back-projection and focus delay; the occupancy update without ``free_needs_return``,
+    ``ray_peaks_only`` and ``wide_occlusion``, with the paper's amplitude ``|M| / (Mn + 1)``
+    (``amplitude_normalisation: mean``) and an update weight of 1 (:data:`PAPER_OCCUPANCY`).
+    ``sigma_a`` stays the caller's: the paper's value does not carry over to these units.
+    """
+
+    name = 'sar-paper'
+
+    @classmethod
+    def configured(cls, config: MapperConfig) -> MapperConfig:
+        """Return ``config`` with the paper's occupancy update (:data:`PAPER_OCCUPANCY`)."""
+        return replace(config, occupancy=replace(config.occupancy, **PAPER_OCCUPANCY))

@@ -42,7 +42,7 @@ BLUR_CELLS = 2  # cells along a ray from its peak to where its blur is read
 BLUR_MARGIN_DB = 15.0  # SAR: a_half this far above the median blur
 DYNAMIC_RANGE_DB = 12.0  # RA: a_half this far below the median peak
 MIN_RAYS = 50
-RULES = {'sar': 'blur', 'ra': 'peak', 'ra-paper': 'peak'}
+RULES = {'sar': 'blur', 'sar-paper': 'blur', 'ra': 'peak', 'ra-paper': 'peak'}
 
 
 @dataclass(frozen=True)
