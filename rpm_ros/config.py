@@ -441,11 +441,7 @@ def load_config(path: str | Path | None) -> MapperConfig:
 
 
 def describe(cfg_class) -> list[tuple[str, Any, str]]:
-    """
-    (name, default, description with unit and range) of a section class.
-
-    For ROS parameter declarations.
-    """
+    """Return (name, default, description with unit and range) of each field, for ROS."""
     out = []
     for f in fields(cfg_class):
         m = f.metadata

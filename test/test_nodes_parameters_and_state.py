@@ -133,7 +133,7 @@ def test_the_nodes_save_their_state_on_request_and_a_restarted_graph_starts_from
     assert sar2.last_stamps == {'radar0': 12.5}
     assert [len(q) for q in occ2.occupancy.waiting.values()] == [1]
     np.testing.assert_array_equal(
-        occ2.copy.count.get(cells.ix, cells.iy), occ.copy.count.get(cells.ix, cells.iy)
+        occ2.amplitudes.count.get(cells.ix, cells.iy), occ.amplitudes.count.get(cells.ix, cells.iy)
     )
     np.testing.assert_array_equal(
         occ2.occupancy.waiting['radar0'][0].cells.values, pending.cells.values

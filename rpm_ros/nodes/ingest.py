@@ -43,15 +43,15 @@ MAX_SLEEP = 0.1  # a replay's longest sleep between looks at the clock [s]
 class MmwcasIngest(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('mmwcas_ingest', **kwargs)
-        self.p = declare_own(self, IngestParams)
+        self.params = declare_own(self, IngestParams)
         radars, _ = declare_shared(self)
-        self.radar = self.p['radar'] or self.get_namespace().strip('/') or 'radar0'
+        self.radar = self.params['radar'] or self.get_namespace().strip('/') or 'radar0'
         for key in ('capture', 'frame_id', 'calibration'):
             default, text = RADAR[key]
             default = self.radar if key == 'frame_id' else default
             self.declare_parameter(f'{self.radar}.{key}', default, _descriptor(text))
         check_unknown(self, sorted({*radars, self.radar}))
-        folder = self.p['capture_dir'] or self.get_parameter(f'{self.radar}.capture').value
+        folder = self.params['capture_dir'] or self.get_parameter(f'{self.radar}.capture').value
         if not folder:
             raise RpmError(
                 f'{self.get_fully_qualified_name()}: set capture_dir (or {self.radar}.capture)'
@@ -59,7 +59,7 @@ class MmwcasIngest(ManagedNode):
         self.folder = Path(folder)
         self.frame_id = self.get_parameter(f'{self.radar}.frame_id').value
         calibration = (
-            self.p['calibration'] or self.get_parameter(f'{self.radar}.calibration').value
+            self.params['calibration'] or self.get_parameter(f'{self.radar}.calibration').value
         )
         self.calibration = load_calibration(calibration) if calibration else None
         self.pub = self.create_publisher(Image, ADC_TOPIC, qos.RAW_FRAMES)
@@ -84,7 +84,7 @@ class MmwcasIngest(ManagedNode):
         self.while_active(self._start_publishing)
         self.get_logger().info(
             f'{self.radar}: {len(self.capture)} frames in {self.folder} '
-            f'({"following" if self.p["follow"] else "replay x" + str(self.p["rate"])})'
+            f'({"following" if self.params["follow"] else "replay x" + str(self.params["rate"])})'
         )
         self.autostart()
 
@@ -94,7 +94,9 @@ class MmwcasIngest(ManagedNode):
             String(data=chirp_config_json(self.capture.profile, self.capture.chips))
         )
         self.t_clock0, self.paced_from = None, None  # a replay's pace starts again
-        self.timer = self.create_timer(self.p['poll_period'], self._tick, clock=steady_clock())
+        self.timer = self.create_timer(
+            self.params['poll_period'], self._tick, clock=steady_clock()
+        )
         return self.timer
 
     def cleanup(self) -> None:
@@ -110,12 +112,12 @@ class MmwcasIngest(ManagedNode):
         """
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter('always')
-            start = self.p['start_time'] if self.p['start_time'] >= 0 else None
+            start = self.params['start_time'] if self.params['start_time'] >= 0 else None
             capture = Capture(
                 self.folder,
                 start_time=start,
-                allow_missing_chips=self.p['allow_missing_chips'],
-                growing=self.p['follow'],  # a frame whose bytes are not all there yet waits
+                allow_missing_chips=self.params['allow_missing_chips'],
+                growing=self.params['follow'],  # a frame whose bytes are not all there yet waits
             )
         if report:
             for problem in [*capture.problems, *(str(w.message) for w in caught)]:
@@ -135,33 +137,33 @@ class MmwcasIngest(ManagedNode):
         ts = self.capture.timestamps
         if len(ts) == 0:
             return 0
-        return int(np.searchsorted(ts, ts[0] + self.p['start_offset'] - 1e-9))
+        return int(np.searchsorted(ts, ts[0] + self.params['start_offset'] - 1e-9))
 
     def _tick(self) -> None:
-        if self.p['follow']:
+        if self.params['follow']:
             self._refresh()
         now = self.get_clock().now().nanoseconds * 1e-9
         while self.next < len(self.capture):
-            stamp = float(self.capture.timestamps[self.next]) + self.p['time_offset']
-            if not self.p['follow'] and not self._due(stamp, now):
+            stamp = float(self.capture.timestamps[self.next]) + self.params['time_offset']
+            if not self.params['follow'] and not self._due(stamp, now):
                 self._sleep(self._until_due(stamp, now))
                 return
             self._publish(self.next, stamp)
             self.next += 1
             self.paced_from = (time.monotonic(), now)
         # following: look for the next frame; a finished replay: for a loop's new lap
-        self._sleep(self.p['poll_period'] if self.p['follow'] else MAX_SLEEP)
+        self._sleep(self.params['poll_period'] if self.params['follow'] else MAX_SLEEP)
         if (
             self.next >= len(self.capture)
-            and self.p['loop']
-            and not self.p['follow']
+            and self.params['loop']
+            and not self.params['follow']
             and self._lap_over(now)
         ):
             self.next, self.t_clock0 = self._first_index(), None
 
     def _sleep(self, seconds: float) -> None:
         """Next tick in ``seconds`` [s] of steady time: ``poll_period`` to :data:`MAX_SLEEP`."""
-        period = int(1e9 * min(max(seconds, self.p['poll_period']), MAX_SLEEP))
+        period = int(1e9 * min(max(seconds, self.params['poll_period']), MAX_SLEEP))
         if period != self.timer.timer_period_ns:
             self.timer.timer_period_ns = period
             self.timer.reset()
@@ -174,13 +176,14 @@ class MmwcasIngest(ManagedNode):
         last frame (1 where that is not known yet).
         """
         if not self.get_parameter('use_sim_time').value:
-            first = float(self.capture.timestamps[self._first_index()]) + self.p['time_offset']
+            first = float(self.capture.timestamps[self._first_index()])
+            first += self.params['time_offset']
             elapsed = now - (self.t_clock0 if self.t_clock0 is not None else now)
-            return (stamp - first) / max(self.p['rate'], 1e-6) - elapsed
+            return (stamp - first) / max(self.params['rate'], 1e-6) - elapsed
         pace = 1.0
         if self.paced_from is not None:
             wall, clock = time.monotonic() - self.paced_from[0], now - self.paced_from[1]
-            if wall > self.p['poll_period'] and clock > 0:
+            if wall > self.params['poll_period'] and clock > 0:
                 pace = min(max(clock / wall, 0.1), 10.0)
         return (stamp - now) / pace
 
@@ -194,7 +197,7 @@ class MmwcasIngest(ManagedNode):
         if not self.get_parameter('use_sim_time').value:
             return True
         last = (
-            float(self.capture.timestamps[-1]) + self.p['time_offset']
+            float(self.capture.timestamps[-1]) + self.params['time_offset']
             if len(self.capture)
             else 0.0
         )
@@ -203,10 +206,10 @@ class MmwcasIngest(ManagedNode):
     def _due(self, stamp: float, now: float) -> bool:
         if self.get_parameter('use_sim_time').value:
             return now >= stamp
-        first = float(self.capture.timestamps[self._first_index()]) + self.p['time_offset']
+        first = float(self.capture.timestamps[self._first_index()]) + self.params['time_offset']
         if self.t_clock0 is None:
             self.t_clock0 = now
-        return now - self.t_clock0 >= (stamp - first) / max(self.p['rate'], 1e-6)
+        return now - self.t_clock0 >= (stamp - first) / max(self.params['rate'], 1e-6)
 
     def _refresh(self) -> None:
         sizes = self._file_sizes()

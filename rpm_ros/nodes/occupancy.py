@@ -92,12 +92,13 @@ class NothingMapped(RpmError):
 class OccupancyMapper(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('occupancy_mapper', **kwargs)
-        self.p, radars, _, self.config = declare_node(
+        self.params, radars, _, self.config = declare_node(
             self, OccupancyNodeParams, ('sar', 'occupancy', 'export'), RUNTIME
         )
         self.stages = StageTimes()
-        self.copy = AmplitudeCopy(self.config.sar.tile_cells)  # |M| and Mn, what updates read
-        self.occupancy = FocusDelayedOccupancy(self.config, self.copy, self.stages)
+        # |M| and Mn, what the updates read, from the SAR node's messages
+        self.amplitudes = AmplitudeCopy(self.config.sar.tile_cells)
+        self.occupancy = FocusDelayedOccupancy(self.config, self.amplitudes, self.stages)
         self.occupancy.recorder = RayEchoTracker(
             self.config.occupancy, self.config.sar.resolution
         )
@@ -139,8 +140,8 @@ class OccupancyMapper(ManagedNode):
         self.revision = self.autosaved_revision = 0  # updates taken in; at the last autosave
         self.autosaving: threading.Thread | None = None
         self.autosaved_into: Path | None = None  # the folder of this run's last autosave
-        if self.p['resume_from']:
-            self._resume(self.p['resume_from'])
+        if self.params['resume_from']:
+            self._resume(self.params['resume_from'])
         self.publish_timer = None
         self.while_active(lambda: self._subscribe(group))
         on_runtime_change(self, self._set_runtime)
@@ -149,9 +150,9 @@ class OccupancyMapper(ManagedNode):
             f"'{self.config.export.frame_id or 'of the odometry (chirp poses)'}', "
             f'saving to {self.save_folder()}'
             + (
-                f', autosaving every {self.p["autosave_period"]:g} s (state in '
+                f', autosaving every {self.params["autosave_period"]:g} s (state in '
                 f'{self.autosave_state_folder()})'
-                if self.p['autosave_period'] > 0
+                if self.params['autosave_period'] > 0
                 else ', no autosave'
             )
         )
@@ -175,13 +176,16 @@ class OccupancyMapper(ManagedNode):
                 )
             )
         self.publish_timer = self.create_timer(
-            self.p['publish_period'], self._publish, callback_group=group, clock=steady_clock()
+            self.params['publish_period'],
+            self._publish,
+            callback_group=group,
+            clock=steady_clock(),
         )
         made.append(self.publish_timer)
-        if self.p['autosave_period'] > 0:
+        if self.params['autosave_period'] > 0:
             made.append(
                 self.create_timer(
-                    self.p['autosave_period'], self.autosave, callback_group=group,
+                    self.params['autosave_period'], self.autosave, callback_group=group,
                     clock=steady_clock(),
                 )
             )
@@ -195,7 +199,7 @@ class OccupancyMapper(ManagedNode):
             self.replica.clear()
             self.occupancy.clear()
             self.frames.clear()
-            self.copy.clear()
+            self.amplitudes.clear()
             self.last_stamps.clear()
             self.resumed_stamps.clear()
             self.sar_part = True
@@ -219,7 +223,7 @@ class OccupancyMapper(ManagedNode):
             pass
         else:
             return
-        self.p[name] = value
+        self.params[name] = value
         self.get_logger().info(f'{name} set to {value!r}')
 
     def _on_config(self, radar: str, msg: String) -> None:
@@ -251,7 +255,7 @@ class OccupancyMapper(ManagedNode):
                 'overload',
                 f'{r} update {old.header.stamp.sec}.{old.header.stamp.nanosec:09d}: '
                 f'occupancy queue full ({depth} updates, update_queue_seconds '
-                f'{self.p["update_queue_seconds"]:g}); its SAR totals kept',
+                f'{self.params["update_queue_seconds"]:g}); its SAR totals kept',
             )
             with self.map_lock:  # M and Mn go on as the SAR node's: only the occupancy is lost
                 self._sar_half(r, old)
@@ -260,7 +264,7 @@ class OccupancyMapper(ManagedNode):
     def queue_updates(self) -> int:
         """Return how many updates may wait: ``update_queue_seconds`` of the radars' frames."""
         return qos.frames_in(
-            self.p['update_queue_seconds'], self.profiles.values(), len(self.radar_names)
+            self.params['update_queue_seconds'], self.profiles.values(), len(self.radar_names)
         )
 
     def _take(self):
@@ -301,7 +305,7 @@ class OccupancyMapper(ManagedNode):
             return None
         with self.stages.stage('sar_update_read'):  # the SAR totals, with or without an update
             ix, iy = rec['ix'].astype(np.int64), rec['iy'].astype(np.int64)
-            self.copy.apply(ix, iy, rec['magnitude'], rec['count'])
+            self.amplitudes.apply(ix, iy, rec['magnitude'], rec['count'])
         contributions = float(rec['frame_count'][0]) if len(rec) else 0.0
         frame = FrameCells(ix, iy, rec['frame_re'] + 1j * rec['frame_im'], contributions)
         with self.stages.stage('sar_replica'):  # M and Mn as the SAR node has them: the state
@@ -399,12 +403,12 @@ class OccupancyMapper(ManagedNode):
 
     def save_folder(self) -> Path:
         """Return ``save_dir``, ``~`` expanded, absolute."""
-        return Path(self.p['save_dir']).expanduser().resolve()
+        return Path(self.params['save_dir']).expanduser().resolve()
 
     def autosave_state_folder(self) -> Path:
         """Return where the autosave writes the state: ``state_dir``, else ``<save_dir>/state``."""
-        if self.p['state_dir']:
-            return Path(self.p['state_dir']).expanduser().resolve()
+        if self.params['state_dir']:
+            return Path(self.params['state_dir']).expanduser().resolve()
         return self.save_folder() / 'state'
 
     def save(self, folder: str | None = None, autosave: bool = False) -> Path:
@@ -433,7 +437,7 @@ class OccupancyMapper(ManagedNode):
             out,
             self.config.export.occupied,
             self.config.export.free,
-            self.p['keep_maps'] if rotate else 0,
+            self.params['keep_maps'] if rotate else 0,
         )
         self.autosaved_into = out if autosave else None
         self.saved = True
@@ -455,7 +459,7 @@ class OccupancyMapper(ManagedNode):
                 sar=self.replica,
                 frames=self.frames,
                 occupancy=self.occupancy,
-                copy=self.copy,
+                copy=self.amplitudes,
                 odometry_frame=self.occupancy.odometry_frame,
                 part=part,
             )
@@ -473,7 +477,7 @@ class OccupancyMapper(ManagedNode):
         """
         from rpm_ros.mapper_state import OCCUPANCY_FILE, write_states
 
-        folder = Path(folder or self.p['state_dir'] or STATE_HOME).expanduser().resolve()
+        folder = Path(folder or self.params['state_dir'] or STATE_HOME).expanduser().resolve()
         with self.map_lock:
             parts = self._state_parts()
         write_states(folder, parts)
@@ -523,7 +527,7 @@ class OccupancyMapper(ManagedNode):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter('always')
             meta = load_state(
-                path, self.config, sar=self.replica, occupancy=self.occupancy, copy=self.copy
+                path, self.config, sar=self.replica, occupancy=self.occupancy, copy=self.amplitudes
             )
         self.frames.update(meta['stats']['frames'])
         for w in caught:
@@ -567,7 +571,7 @@ class OccupancyMapper(ManagedNode):
     def _reset_srv(self, request, response):
         with self.map_lock:  # the occupancy only: M stays the SAR node's
             self.occupancy.clear()
-            self.copy.clear()
+            self.amplitudes.clear()
             self.revision += 1
         self.changed = True
         response.success, response.message = True, 'map cleared'
@@ -585,12 +589,12 @@ class OccupancyMapper(ManagedNode):
         while (item := self._take()) is not None:
             self._apply(*item)
         said = []
-        if self.p['save_on_shutdown']:
+        if self.params['save_on_shutdown']:
             try:
                 said.append(f'map saved to {self.save()}')
             except NothingMapped as exc:
                 said.append(str(exc))
-        if self.p['state_dir']:
+        if self.params['state_dir']:
             said.append(f'state saved to {self.save_state()}')
         est = self.sigma_a_estimate()
         if est is not None:

@@ -152,9 +152,7 @@ def declare_node(
     node: Node, cls, sections: tuple[str, ...], runtime: frozenset = frozenset()
 ):
     """
-    Declare what every mapping node shares: its own keys, the shared keys, the sections.
-
-    And check for keys no node knows.
+    Declare a mapping node's own keys, the shared keys and the sections; refuse unknown keys.
 
     ``runtime``: the parameters this node applies while it runs; all others are read-only.
     Returns (own values, radar names, odometry topic, MapperConfig), ``sar.backend: auto``

@@ -47,7 +47,7 @@ from std_msgs.msg import Header, String
 class PoseInterpolator(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('pose_interpolator', **kwargs)
-        self.p, radars, odom_topic, config = declare_node(self, PoseNodeParams, ('pose',))
+        self.params, radars, odom_topic, config = declare_node(self, PoseNodeParams, ('pose',))
         self.config = config.pose
         self.extrinsics = {r: declare_radar(self, r).body_T_radar for r in radars}
         self.profiles: dict[str, object] = {}
@@ -79,7 +79,7 @@ class PoseInterpolator(ManagedNode):
                 Odometry,
                 self.odom_topic,
                 self._on_odom,
-                qos.ODOMETRY_BEST_EFFORT if self.p['odometry_best_effort'] else qos.ODOMETRY,
+                qos.ODOMETRY_BEST_EFFORT if self.params['odometry_best_effort'] else qos.ODOMETRY,
                 callback_group=Serial(),
                 event_callbacks=SubscriptionEventCallbacks(
                     incompatible_qos=self._odom_incompatible
@@ -128,7 +128,7 @@ class PoseInterpolator(ManagedNode):
         policy = getattr(info.last_policy_kind, 'name', str(info.last_policy_kind))
         hint = (
             ' (it publishes best effort: set odometry_best_effort: true)'
-            if 'RELIABILITY' in policy.upper() and not self.p['odometry_best_effort']
+            if 'RELIABILITY' in policy.upper() and not self.params['odometry_best_effort']
             else ''
         )
         self.get_logger().error(
@@ -159,7 +159,7 @@ class PoseInterpolator(ManagedNode):
         self.frame_id = msg.header.frame_id or self.frame_id
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         self.odom.append((t, np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w])))
-        while self.odom and self.odom[0][0] < t - self.p['buffer_seconds']:
+        while self.odom and self.odom[0][0] < t - self.params['buffer_seconds']:
             self.odom.popleft()
         self._release()
 
@@ -175,7 +175,7 @@ class PoseInterpolator(ManagedNode):
                 self.diag.drop(
                     'no_odometry',
                     f'{r} frame {t:.6f}: {most} newer frames wait for odometry '
-                    f'(odometry_timeout {self.p["odometry_timeout"]:g} s of frames)',
+                    f'(odometry_timeout {self.params["odometry_timeout"]:g} s of frames)',
                 )
             self._release()
 
@@ -186,7 +186,7 @@ class PoseInterpolator(ManagedNode):
         So that a frame is dropped by its timeout, not crowded out by the frames behind it.
         """
         return qos.frames_in(
-            self.p['odometry_timeout'] + 1.0, self.profiles.values(), len(self.pubs)
+            self.params['odometry_timeout'] + 1.0, self.profiles.values(), len(self.pubs)
         )
 
     def _check_gap(self, radar: str, t: float) -> None:
@@ -216,14 +216,14 @@ class PoseInterpolator(ManagedNode):
         """
         with self.lock:
             now, newest = time.monotonic(), (self.odom[-1][0] if self.odom else None)
-            for item in [x for x in self.pending if now - x[3] > self.p['odometry_timeout']]:
+            for item in [x for x in self.pending if now - x[3] > self.params['odometry_timeout']]:
                 self.pending.remove(item)
                 if item[1] not in self.profiles:  # its chirp times are unknown, not its odometry
                     self.diag.drop(
                         'no_config',
                         f'{item[1]} frame {item[0]:.3f} s: no chirp configuration arrived on '
                         f'{self.config_topics.get(item[1], item[1] + "/" + CONFIG_TOPIC)} within '
-                        f'{self.p["odometry_timeout"]:g} s '
+                        f'{self.params["odometry_timeout"]:g} s '
                         '(the ingest publishes it, latched; a bag must hold it)',
                     )
                     continue
@@ -233,7 +233,7 @@ class PoseInterpolator(ManagedNode):
                 self.diag.drop(
                     'no_odometry',
                     f'{item[1]} frame {item[0]:.3f} s: no odometry after its last chirp '
-                    f'within {self.p["odometry_timeout"]:g} s ({have})',
+                    f'within {self.params["odometry_timeout"]:g} s ({have})',
                 )
             self.diag.set('waiting_for_odometry', len(self.pending))
 

@@ -1,13 +1,11 @@
 """
-``sar_backprojection``: raw frames + chirp poses -> incremental SAR map.
-
-For any number of radars.
+``sar_backprojection``: raw frames + chirp poses -> incremental SAR map, for any number of radars.
 
 Matches ``<radar>/adc_raw`` with ``<radar>/chirp_poses`` by stamp, back-projects
 with the core's :class:`~rpm_ros.sar.integration.SarIntegration` (CPU or CUDA by
 ``sar.device``), and publishes
-``<radar>/sar_update`` (sensor_msgs/PointCloud2: ix, iy int32; magnitude
-``|M|``, count ``Mn`` and the frame's contribution count, float64): every cell
+``<radar>/sar_update`` (sensor_msgs/PointCloud2: ix, iy int32; ``|M|``, ``Mn``,
+the frame's contribution count and its own complex contribution, float64): every cell
 the frame touched with its new totals, lossless. ``sar_image`` is a picture
 of the amplitude for RViz. Frames wait in a bounded queue; when it is full
 the oldest whole frame is dropped and counted, so the node never falls
@@ -70,7 +68,7 @@ CLOCK_MISMATCH = 60.0  # a frame stamped further than this from the node's clock
 class SarBackprojection(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('sar_backprojection', **kwargs)
-        self.p, radars, _, self.config = declare_node(
+        self.params, radars, _, self.config = declare_node(
             self, SarNodeParams, ('sar', 'occupancy', 'export'), frozenset({'image_period'})
         )
         self.extrinsics = {r: declare_radar(self, r).body_T_radar for r in radars}
@@ -105,7 +103,7 @@ class SarBackprojection(ManagedNode):
                 self._process,
                 lambda exc: self.get_logger().error(f'back-projection failed: {exc!r}'),
             )
-            for k in range(self.p['projectors'])
+            for k in range(self.params['projectors'])
         ]
         self.last_stamps: dict[str, float] = {}
         self.resumed_stamps: dict[str, float] = {}  # frames up to these are in the resumed state
@@ -115,7 +113,7 @@ class SarBackprojection(ManagedNode):
         )
         self.image_pub = self.create_publisher(Image, SAR_IMAGE_TOPIC, qos.LATCHED)
         self.image_timer = None
-        self.while_active(lambda: self._image_every(self.p['image_period']))
+        self.while_active(lambda: self._image_every(self.params['image_period']))
         on_runtime_change(self, self._set_runtime)
         sar = self.config.sar
         chosen = (
@@ -202,7 +200,7 @@ class SarBackprojection(ManagedNode):
         """
         if name == 'image_period':
             self._image_every(float(value))
-            self.p[name] = value
+            self.params[name] = value
 
     def _warm_up(self) -> None:
         """
@@ -237,8 +235,8 @@ class SarBackprojection(ManagedNode):
                 self.integration = SarIntegration(
                     self.config, list(self.setups.values()), self.stages
                 )
-                if self.p['resume_from'] and not self.resumed:  # once: not after a cleanup
-                    self._resume(self.p['resume_from'])
+                if self.params['resume_from'] and not self.resumed:  # once: not after a cleanup
+                    self._resume(self.params['resume_from'])
                     self.resumed = True
         self._notify()
 
@@ -289,7 +287,7 @@ class SarBackprojection(ManagedNode):
                     self.diag.drop(
                         'overload',
                         f'{r} frame {k[0]}.{k[1]:09d}: back-projection queue full ({depth} '
-                        f'frames, queue_seconds {self.p["queue_seconds"]:g})',
+                        f'frames, queue_seconds {self.params["queue_seconds"]:g})',
                     )
             self.diag.set('queued_frames', len(self.work))
         self._notify()
@@ -297,7 +295,7 @@ class SarBackprojection(ManagedNode):
     def queue_frames(self) -> int:
         """Return how many frames may wait for back-projection: ``queue_seconds`` of frames."""
         return qos.frames_in(
-            self.p['queue_seconds'],
+            self.params['queue_seconds'],
             (s.profile for s in self.setups.values()),
             len(self.radar_names),
         )
@@ -339,7 +337,7 @@ class SarBackprojection(ManagedNode):
 
     def _expire(self) -> None:
         """Drop raw frames and chirp poses that waited ``match_timeout`` [s, wall] for partners."""
-        now, limit = time.monotonic(), self.p['match_timeout']
+        now, limit = time.monotonic(), self.params['match_timeout']
         with self.lock:
             for r in self.radar_names:
                 for table, have, missing in (
@@ -391,7 +389,7 @@ class SarBackprojection(ManagedNode):
         Save the state where ``state_dir`` is set.
         """
         self.stop_workers()
-        if self.p['state_dir'] and self.integration is not None:
+        if self.params['state_dir'] and self.integration is not None:
             self.say(f'state saved to {self.save_state()}')
 
     def stop_workers(self) -> None:
@@ -411,7 +409,7 @@ class SarBackprojection(ManagedNode):
             raise RpmError("no state yet: the radars' chirp_config has not arrived")
         with self.map_lock:
             return save_state(
-                Path(folder or self.p['state_dir'] or STATE_HOME).expanduser() / SAR_FILE,
+                Path(folder or self.params['state_dir'] or STATE_HOME).expanduser() / SAR_FILE,
                 self.config,
                 self.last_stamps,
                 sar=self.integration.sar,

@@ -91,10 +91,9 @@ class FocusDelayedOccupancy:
 
     def set_occupancy(self, occupancy: OccupancyConfig) -> None:
         """
-        Map the updates from now on with other occupancy settings.
+        Map the updates from now on with other occupancy settings that read the same cells.
 
-        Of those that do not change which cells an update reads (``sigma_a`` and the like); the
-        updates already made stay as they are.
+        Those are ``sigma_a`` and the like; the updates already made stay as they are.
         """
         self.config = replace(self.config, occupancy=occupancy)
         self.logodds.config = occupancy

@@ -87,11 +87,7 @@ class AntennaLayout:
 
     @classmethod
     def devices(cls, n: int) -> 'AntennaLayout':
-        """
-        Return the first ``n`` chips (1..4) with their own TX and RX.
-
-        As in the paper's ablation.
-        """
+        """Return the first ``n`` chips (1..4) with their own TX and RX (the paper's ablation)."""
         if n not in (1, 2, 3, 4):
             raise ConfigError(f'number of devices must be 1..4, found {n}')
         return cls(chips=tuple(range(n)))
