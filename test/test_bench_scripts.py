@@ -59,8 +59,9 @@ def test_backprojection_bench_prints_its_rates_and_ratio():
         for line in out.splitlines()
         if 'M updates/s' in line
     }
+    # the rates are printed to 0.1 M updates/s: the ratio from them is as exact as that
     assert float(keys['ratio_vs_eager']) == pytest.approx(
-        rates['exact'] / rates['eager'], rel=0.01
+        rates['exact'] / rates['eager'], rel=0.01 + 0.06 / rates['eager']
     )
     assert float(keys['exact_cpu_updates_per_s']) == pytest.approx(rates['exact'] * 1e6, rel=0.01)
 
