@@ -34,6 +34,7 @@ def graph(
         return None
     from rpm_ros.io.launch_plan import command_line, node_specs
     from rpm_ros.radar.capture import Capture
+    from rpm_ros.topics import DEFAULT_ODOMETRY_TOPIC
 
     frames = sum(len(Capture(sim / r)) for r in radars)
     private_domain()
@@ -80,7 +81,7 @@ def graph(
                 '--wait-subscribers',
                 '60',
                 '--topics',
-                '/Odometry',
+                DEFAULT_ODOMETRY_TOPIC,
             ],
             out / 'play.log',
             out,

@@ -78,6 +78,7 @@ def main() -> int:
     from rpm_ros.nodes.probe import BIN, GraphProbe, private_domain, start, stop
     from rpm_ros.sim.run import simulate
     from rpm_ros.sim.scene import load_scene
+    from rpm_ros.topics import DEFAULT_ODOMETRY_TOPIC
 
     work = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix='rpm_long_'))
     sim = work / 'sim'
@@ -126,7 +127,7 @@ def main() -> int:
                         str(sim / 'run'),
                         '--clock',
                         '--topics',
-                        '/Odometry',
+                        DEFAULT_ODOMETRY_TOPIC,
                     ],
                     work / 'play.log',
                     work,
