@@ -22,8 +22,10 @@ def graph(
     """
     Time the four nodes fed by ``rpm-ros play`` (sim time); return the figures, or None.
 
-    Keys ``seconds``, ``frames``, ``steady_per_frame``, ``peak_rss_mb``, ``dropped`` and
-    ``stages``; None without rclpy. ``sar``: the ``sar.*`` parameters to set
+    Keys ``seconds``, ``frames``, ``steady_per_frame``, ``peak_rss_mb``, ``dropped``, ``stages``
+    and ``cpu_s`` and ``cpu_frames``: the user + system seconds every graph process spent while
+    the SAR node mapped its ``cpu_frames`` frames after the first ``WARM`` per radar (the
+    player's are not the graph's); None without rclpy. ``sar``: the ``sar.*`` parameters to set
     ({"backend": "grouped", ...}). In one process (``rpm-ros run``), or with ``processes`` each
     in its own as the launch file starts them (raw frames over DDS; peak memory is then the sum
     of the processes').
@@ -99,15 +101,20 @@ def graph(
             return probe.count('/occupancy_mapper', 'stage_update_calls')
 
         last, since = -1, time.monotonic()
+        cpu_from = None  # (CPU seconds of the graph, frames mapped) once the warm-up is over
         # every frame mapped or dropped (and counted), every mapped frame's occupancy update in
         while processed() + dropped() < frames or updated() < processed():
-            probe.spin_until(busy.sample, 1.0)
+            probe.spin_until(busy.sample, 0.25)
+            if cpu_from is None and processed() >= WARM * len(radars):
+                cpu_from = (sum(cpu_seconds(p.pid) for p in procs), processed())
             if (processed() + dropped(), updated()) != last:
                 last, since = (processed() + dropped(), updated()), time.monotonic()
             elif time.monotonic() - since > 120:
                 raise RuntimeError(f'the graph stopped at {processed()} mapped and {dropped()} '
                                    f'dropped of {frames} frames; see the logs in {out}')
         seconds = time.monotonic() - started
+        cpu_to = (sum(cpu_seconds(p.pid) for p in procs), processed())
+        cpu_from = cpu_from or (0.0, 0)
         player.wait(60)
         peak = sum(status_mb(p.pid) for p in procs)
         return {
@@ -117,11 +124,21 @@ def graph(
             'peak_rss_mb': peak,
             'dropped': dropped(),
             'stages': graph_stages(probe.counts),
+            'cpu_s': cpu_to[0] - cpu_from[0],
+            'cpu_frames': cpu_to[1] - cpu_from[1],
         }
     finally:
         probe.close()
         for p in procs:
             stop(p, signal.SIGINT)
+
+
+def cpu_seconds(pid: int) -> float:
+    """Return the user + system CPU seconds process ``pid`` has used, all its threads [s]."""
+    import os
+
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')  # utime, stime
 
 
 class BusyClock:

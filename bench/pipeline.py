@@ -26,7 +26,9 @@ ground truth, offline, two radars). Each ``--backends`` value (sar.backend: exac
 runs every kind; a value may add other ``sar`` settings after ``+``
 (``grouped+upsample=1``); ``realtime`` is the real-time setting
 (``rpm_ros.config.REAL_TIME_SAR``). Last line: key=value figures, ending ``graph_two_radar_rtf=...
-offline_two_radar_rtf=... map_delta_f=... map_delta_cd_m=...``.
+graph_two_radar_cpu_cores=... offline_two_radar_rtf=... map_delta_f=... map_delta_cd_m=...``;
+``graph_two_radar_cpu_cores`` is the graph processes' user + system CPU time per recorded second
+after the warm-up (the player's not counted).
 
     .venv/bin/python bench/pipeline.py [--duration 4] [--loops 64]
         [--backends exact,realtime] [--realtime realtime]
@@ -198,6 +200,9 @@ def main() -> int:
                     recorded_s=recorded,
                     rtf=res['steady_per_frame'] * res['frames'] / recorded,
                 )
+                if 'cpu_s' in res:  # cores of CPU time per recorded second, steady state
+                    span = res['cpu_frames'] / len(radars) * scene_frame_period(sim, radars[0])
+                    res['cpu_cores'] = res['cpu_s'] / span if span > 0 else float('nan')
                 res['folder'] = folder
                 rows.append(res)
                 print(
@@ -206,6 +211,7 @@ def main() -> int:
                     f'({res["steady_per_frame"]:.3f} s/frame after the first {WARM}) for '
                     f'{recorded:.1f} s recorded: '
                     f'real-time factor {res["rtf"]:.2f}, peak RSS {res["peak_rss_mb"]:.0f} MB'
+                    + (f', {res["cpu_cores"]:.2f} cores' if 'cpu_cores' in res else '')
                     + (f', {res["dropped"]} frames dropped' if res.get('dropped') else ''),
                     flush=True,
                 )
@@ -236,6 +242,7 @@ def main() -> int:
         f'loops={args.loops} cpus={os.cpu_count()} {figures} '
         f'graph_two_radar_peak_mb={graph2.get("peak_rss_mb", float("nan")):.0f} '
         f'graph_two_radar_rtf={graph2.get("rtf", float("nan")):.3f} '
+        f'graph_two_radar_cpu_cores={graph2.get("cpu_cores", float("nan")):.3f} '
         f'offline_two_radar_rtf={offline2.get("rtf", float("nan")):.3f} '
         f'map_delta_f={delta_f:.4f} map_delta_cd_m={delta_cd:.4f}'
     )

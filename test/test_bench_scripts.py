@@ -100,6 +100,10 @@ def test_pipeline_bench_runs_the_real_time_setting_offline_in_one_process_and_in
     assert rtf['graph_two_radar_rtf'] == pytest.approx(
         rtf['realtime_graph2_rtf'], abs=1e-3
     )
+    # the graph processes' CPU time per recorded second: something, and no more than the cores
+    # can give at this real-time factor
+    cores = float(keys['graph_two_radar_cpu_cores'])
+    assert 0.05 < cores < os.cpu_count() * max(1.0, rtf['graph_two_radar_rtf']) * 1.5
     # the real-time setting's map against exact back-projection, on the same simulated run
     out = _bench(*tiny, '--backends', 'exact,realtime', '--kinds', 'offline')
     keys = _last_line_keys(out)
