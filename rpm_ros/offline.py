@@ -58,8 +58,8 @@ def map_run(
     out = Path(out)
     run = open_input(input_path, params_path, radars, poses, allow_pickle)
     out.mkdir(parents=True, exist_ok=True)
-    config = method_class(method).configured(config or run.params.config)
-    mapper = make_method(method, config, run.setups)
+    mapper = make_method(method, config or run.params.config, run.setups)
+    config = mapper.config  # as the method maps: sar-paper's occupancy update, for one
     tracker = None
     if recorder is not None:
         if not mapper.records_updates:
@@ -243,9 +243,7 @@ def _map_frames(
     times = stages.snapshot()  # where the time went, stage by stage [s] (docs/performance.md)
     stats['stage_seconds'] = {name: sec for name, (sec, _) in times.items()}
     stats['stage_calls'] = {name: calls for name, (_, calls) in times.items()}
-    kernel = mapper.run_stats().get('kernel')
-    if kernel is not None:
-        stats['kernel'] = kernel  # native (C), grouped, compiled (torch.compile) or eager
+    stats.update(mapper.run_stats())
     stats['_last_stamps'] = last
     return stats
 
@@ -268,8 +266,6 @@ def _write_results(
     _write_pictures(out, grid, amplitude, run, input_path)
     for name, arrays in mapper.outputs().items():
         np.savez_compressed(out / name, **arrays)
-        if name == 'points.npz':
-            stats['points'] = len(next(iter(arrays.values())))
     (out / 'config.yaml').write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
     stats['map'] = {
         'width': grid.shape[1],
@@ -278,7 +274,7 @@ def _write_results(
         'resolution': grid.resolution,
         'occupied': int(np.sum(grid.probability > config.export.occupied)),
         'free': int(np.sum(grid.probability < config.export.free)),
-        'sar_bytes': mapper.run_stats().get('sar_bytes', 0),
+        'sar_bytes': mapper.sar_bytes,
     }
     (out / 'stats.json').write_text(json.dumps(stats, indent=2))
 

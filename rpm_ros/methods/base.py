@@ -54,7 +54,8 @@ class MappingMethod:
     occupancy update is the Rayleigh one that an
     :class:`~rpm_ros.occupancy.replay.UpdateRecorder` can keep (and replay with another
     ``sigma_a``). ``uses_sigma``: it reads ``occupancy.sigma_a``; ``sigma_from``: the method whose
-    recorded updates estimate it (itself where None). ``has_state``: it can save and resume.
+    recorded updates estimate it (itself where None). A method with a state to resume from
+    overrides :meth:`save_state` and :meth:`load_state`.
     """
 
     name: ClassVar[str] = ''
@@ -62,7 +63,6 @@ class MappingMethod:
     records_updates: ClassVar[bool] = False
     uses_sigma: ClassVar[bool] = True
     sigma_from: ClassVar[str | None] = None
-    has_state: ClassVar[bool] = False
     recorder = None  # where records_updates: what every update reads, when set
 
     def __init__(
@@ -124,8 +124,13 @@ class MappingMethod:
         return {}
 
     def run_stats(self) -> dict:
-        """Return what the method adds to a run's ``stats.json``: its kernel, its map's bytes."""
+        """Return what the method adds to a run's ``stats.json`` (SAR: its kernel; none here)."""
         return {}
+
+    @property
+    def sar_bytes(self) -> int:
+        """Return the bytes the SAR sum ``M`` takes (0 without SAR)."""
+        return 0
 
     # -- state -----------------------------------------------------------------------------------
 

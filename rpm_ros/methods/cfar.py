@@ -63,6 +63,10 @@ class CfarMethod(MappingMethod):
         """Return every point inserted so far, (n, 6): :data:`POINT_FIELDS` [m, dB, m/s, -]."""
         return np.concatenate(self._points) if self._points else np.zeros((0, len(POINT_FIELDS)))
 
+    def run_stats(self) -> dict:
+        """Return how many points went into the OctoMap."""
+        return {'points': sum(len(p) for p in self._points)}
+
     def outputs(self) -> dict:
         """Return ``points.npz``: every inserted point, in the odometry frame, by field."""
         points = self.points()

@@ -28,7 +28,6 @@ class SarMethod(MappingMethod):
     name = 'sar'
     takes_iq = True
     records_updates = True
-    has_state = True
 
     def __init__(
         self, config: MapperConfig, radars: list[RadarSetup], stages: StageTimes | None = None
@@ -77,9 +76,13 @@ class SarMethod(MappingMethod):
         return self.integration.amplitude_window(ix0, iy0, width, height)
 
     def run_stats(self) -> dict:
-        """Return the kernel that back-projected, and the bytes ``M`` takes."""
-        sar = self.integration.sar
-        return {'kernel': sar.kernel, 'sar_bytes': sar.sum.nbytes}
+        """Return the kernel that back-projected: native (C), grouped, compiled or eager."""
+        return {'kernel': self.integration.sar.kernel}
+
+    @property
+    def sar_bytes(self) -> int:
+        """Return the bytes the SAR sum ``M`` takes."""
+        return self.integration.sar.sum.nbytes
 
     def save_state(self, path: str | Path, last_stamps: dict[str, float]) -> Path:
         """Write ``M``, ``Mn``, the occupancy and the frames waiting to ``path`` (.npz)."""
