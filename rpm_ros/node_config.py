@@ -46,6 +46,11 @@ RADAR = {
 }
 
 
+def radar_defaults(name: str) -> dict:
+    """Return radar ``name``'s entry with every key at its default (``frame_id``: the name)."""
+    return {key: name if key == 'frame_id' else default for key, (default, _) in RADAR.items()}
+
+
 @dataclass(frozen=True)
 class IngestParams(_Validated):
     """``mmwcas_ingest``: one MMWCAS capture folder replayed or followed."""

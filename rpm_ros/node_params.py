@@ -16,14 +16,10 @@ def parameter_document(radars: tuple[str, ...] = ('radar0', 'radar1')) -> dict:
     params.update({k: v[0] for k, v in node_config.SHARED.items() if k != 'radars'})
     params.update({k: v[0] for k, v in node_config.LIFECYCLE.items()})
     for r, side in zip(radars, (1.0, -1.0)):
-        params[r] = {
+        params[r] = {  # the paper's mounts: facing left and right
+            **node_config.radar_defaults(r),
             'extrinsic_T': [0.0, 0.12 * side, 0.0],
             'extrinsic_R': [0.0, -side, 0.0, side, 0.0, 0.0, 0.0, 0.0, 1.0],
-            **{
-                k: (r if k == 'frame_id' else default)
-                for k, (default, _) in node_config.RADAR.items()
-                if not k.startswith('extrinsic')
-            },
         }
     params.update(node_config.defaults())
     params.update(MapperConfig().to_dict())

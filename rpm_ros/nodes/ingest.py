@@ -21,7 +21,7 @@ import warnings
 import numpy as np
 from rpm_ros.errors import RpmError
 from rpm_ros.io.radar_frames import chirp_config_json
-from rpm_ros.node_config import IngestParams, RADAR
+from rpm_ros.node_config import IngestParams, RADAR, radar_defaults
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.lifecycle import ManagedNode
@@ -46,10 +46,10 @@ class MmwcasIngest(ManagedNode):
         self.params = declare_own(self, IngestParams)
         radars, _ = declare_shared(self)
         self.radar = self.params['radar'] or self.get_namespace().strip('/') or 'radar0'
+        defaults = radar_defaults(self.radar)
         for key in ('capture', 'frame_id', 'calibration'):
-            default, text = RADAR[key]
-            default = self.radar if key == 'frame_id' else default
-            self.declare_parameter(f'{self.radar}.{key}', default, _descriptor(text))
+            text = RADAR[key][1]
+            self.declare_parameter(f'{self.radar}.{key}', defaults[key], _descriptor(text))
         check_unknown(self, sorted({*radars, self.radar}))
         folder = self.params['capture_dir'] or self.get_parameter(f'{self.radar}.capture').value
         if not folder:

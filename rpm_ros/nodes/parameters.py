@@ -24,7 +24,7 @@ from rpm_ros import node_config
 from rpm_ros.config import describe, from_flat, live_sar, SECTIONS
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.params import checked_extrinsic, RadarParams
-from rpm_ros.node_config import RADAR, SHARED
+from rpm_ros.node_config import RADAR, radar_defaults, SHARED
 
 
 FIXED = (
@@ -98,9 +98,9 @@ def declare_shared(node: Node) -> tuple[list[str], str]:
 
 def declare_radar(node: Node, name: str, required: bool = True) -> RadarParams:
     """``<name>.extrinsic_T`` etc.; raises :class:`ConfigError` naming the missing or bad entry."""
-    for key, (default, text) in RADAR.items():
-        default = default or (name if key == 'frame_id' else default)
-        node.declare_parameter(f'{name}.{key}', default, _descriptor(text))
+    defaults = radar_defaults(name)
+    for key, (_, text) in RADAR.items():
+        node.declare_parameter(f'{name}.{key}', defaults[key], _descriptor(text))
     given = set(node._parameter_overrides)
     if required and not {f'{name}.extrinsic_T', f'{name}.extrinsic_R'} <= given:
         raise ConfigError(
