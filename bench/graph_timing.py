@@ -25,10 +25,11 @@ def graph(
     Keys ``seconds``, ``frames``, ``steady_per_frame``, ``peak_rss_mb``, ``dropped``, ``stages``
     and ``cpu_s`` and ``cpu_frames``: the user + system seconds every graph process spent while
     the SAR node mapped its ``cpu_frames`` frames after the first ``WARM`` per radar (the
-    player's are not the graph's); None without rclpy. ``sar``: the ``sar.*`` parameters to set
-    ({"backend": "grouped", ...}). In one process (``rpm-ros run``), or with ``processes`` each
-    in its own as the launch file starts them (raw frames over DDS; peak memory is then the sum
-    of the processes').
+    player's are not the graph's; both 0 where /diagnostics said nothing between the warm-up
+    and the end, as in a run shorter than its period); None without rclpy. ``sar``: the
+    ``sar.*`` parameters to set ({"backend": "grouped", ...}). In one process (``rpm-ros run``),
+    or with ``processes`` each in its own as the launch file starts them (raw frames over DDS;
+    peak memory is then the sum of the processes').
     """
     try:
         from rpm_ros.nodes.probe import BIN, GraphProbe, private_domain, start, stop
@@ -114,7 +115,7 @@ def graph(
                                    f'dropped of {frames} frames; see the logs in {out}')
         seconds = time.monotonic() - started
         cpu_to = (sum(cpu_seconds(p.pid) for p in procs), processed())
-        cpu_from = cpu_from or (0.0, 0)
+        cpu_from = cpu_from or cpu_to  # no /diagnostics past the warm-up: no steady state
         player.wait(60)
         peak = sum(status_mb(p.pid) for p in procs)
         return {

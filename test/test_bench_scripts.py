@@ -100,10 +100,16 @@ def test_pipeline_bench_runs_the_real_time_setting_offline_in_one_process_and_in
     assert rtf['graph_two_radar_rtf'] == pytest.approx(
         rtf['realtime_graph2_rtf'], abs=1e-3
     )
-    # the graph processes' CPU time per recorded second: something, and no more than the cores
-    # can give at this real-time factor
+    # the graph processes' CPU time per recorded second, in the steady state: something, and no
+    # more than the cores can give at this real-time factor (a replay long enough for the nodes'
+    # /diagnostics to report past the warm-up)
+    longer = _bench(
+        'pipeline.py', '--duration', '4', '--loops', '2', '--out', str(tmp_path / 'longer'),
+        '--backends', 'realtime', '--kinds', 'graph',
+    )
+    keys = _last_line_keys(longer)
     cores = float(keys['graph_two_radar_cpu_cores'])
-    assert 0.05 < cores < os.cpu_count() * max(1.0, rtf['graph_two_radar_rtf']) * 1.5
+    assert 0.05 < cores < os.cpu_count() * max(1.0, float(keys['graph_two_radar_rtf'])) * 1.5
     # the real-time setting's map against exact back-projection, on the same simulated run
     out = _bench(*tiny, '--backends', 'exact,realtime', '--kinds', 'offline')
     keys = _last_line_keys(out)
