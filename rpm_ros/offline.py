@@ -100,9 +100,9 @@ def map_run_estimating_sigma(
 
     Maps once recording the updates (into ``out/recorded``), estimates ``sigma_a`` by the
     method's rule (:func:`~rpm_ros.occupancy.sigma_estimate.rule_of`: SAR from the blur, RA from
-    the peaks), then replays the updates with it into ``out``; ``ra-paper`` takes ``ra``'s
-    estimate (the same images) and maps again. Returns the stats, the estimate under
-    ``sigma_a_estimate``.
+    the peaks), then replays the updates with it into ``out``. A method whose reference fixes
+    its ``sigma_a`` (``ra-paper``: :meth:`~rpm_ros.methods.base.MappingMethod.own_sigma`) maps
+    once with that. Returns the stats, the value used under ``sigma_a_estimate``.
     """
     from dataclasses import replace
 
@@ -110,31 +110,32 @@ def map_run_estimating_sigma(
     from rpm_ros.occupancy.sigma_estimate import estimate_of_recording
 
     out = Path(out)
-    if config is None:
-        config = open_input(
-            input_path,
-            kwargs.get('params_path'),
-            kwargs.get('radars'),
-            kwargs.get('poses', 'lio'),
-            kwargs.get('allow_pickle', False),
-        ).params.config
-    config = method_class(method).configured(config)
-    recorder = UpdateRecorder()
-    recorded_by = method_class(method).sigma_from or method
-    stats = map_run(
+    run = open_input(
         input_path,
-        out / 'recorded',
-        config,
-        method=recorded_by,
-        recorder=recorder,
-        progress=progress,
-        **kwargs,
+        kwargs.get('params_path'),
+        kwargs.get('radars'),
+        kwargs.get('poses', 'lio'),
+        kwargs.get('allow_pickle', False),
     )
-    estimate = estimate_of_recording(recorder, config, method)
-    tuned = replace(config, occupancy=replace(config.occupancy, sigma_a=estimate['sigma_a']))
-    if recorded_by != method:
+    config = method_class(method).configured(config or run.params.config)
+    own = method_class(method).own_sigma(run.setups)
+    if own is not None:
+        tuned = replace(config, occupancy=replace(config.occupancy, sigma_a=own))
         stats = map_run(input_path, out, tuned, method=method, progress=progress, **kwargs)
+        estimate = {'sigma_a': own, 'rule': 'reference'}
     else:
+        recorder = UpdateRecorder()
+        stats = map_run(
+            input_path,
+            out / 'recorded',
+            config,
+            method=method,
+            recorder=recorder,
+            progress=progress,
+            **kwargs,
+        )
+        estimate = estimate_of_recording(recorder, config, method)
+        tuned = replace(config, occupancy=replace(config.occupancy, sigma_a=estimate['sigma_a']))
         write_replayed(out, recorder, config, tuned)
     stats = {**stats, 'sigma_a_estimate': estimate}
     (out / 'stats.json').write_text(json.dumps(stats, indent=2))

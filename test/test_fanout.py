@@ -195,7 +195,7 @@ def test_a_failed_map_is_reported_and_a_rerun_redoes_only_it(tmp_path, monkeypat
 
     mapped.clear()  # another --set: every map is made again
     assert cli([*args, '--set', 'occupancy.delay_frames=3']) == 0
-    assert sorted(mapped) == ['cfar', 'ra', 'ra', 'ra-paper', 'sar']  # ra-paper: ra's estimate
+    assert sorted(mapped) == ['cfar', 'ra', 'ra-paper', 'sar']  # ra-paper: the reference's sigma
 
 
 def test_batch_maps_every_input_of_a_list_and_a_glob_once_and_evaluates_those_with_ground_truth(

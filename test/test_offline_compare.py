@@ -245,6 +245,10 @@ def test_tune_sweeps_a_parameter_and_reports_each_value(corridor_run, tmp_path, 
     )
     assert "--values occupancy.sigma_a: expected float, found 'loud'" in capsys.readouterr().err
     assert not (tmp_path / 'v').exists()  # refused before anything was mapped
+    sweep = ['--param', 'occupancy.p_hit', '--values', '0.9', '--method', 'ra-paper']
+    gt = ['--gt', str(corridor_run / 'sim' / 'gt' / 'map.yaml')]
+    assert cli(['tune', str(corridor_run / 'sim'), '--out', str(tmp_path / 'v'), *sweep, *gt]) == 2
+    assert "ra-paper method maps with its reference's occupancy.p_hit" in capsys.readouterr().err
     assert (
         cli(
             [

@@ -10,10 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rpm_ros.baselines.ra_paper import REFERENCE_OCCUPANCY, reference_sigma
 from rpm_ros.cli import main as cli
 from rpm_ros.config import MapperConfig
 from rpm_ros.evaluation.fidelity import fidelity
 from rpm_ros.io.map_files import read_map_server, read_npz
+from rpm_ros.io.run_input import open_input
 from rpm_ros.offline import PROJECTORS
 from rpm_ros.radar.capture import Capture
 import yaml
@@ -127,17 +129,21 @@ def _chance_precision(gt, radar_map, n: int, trials: int = 20) -> float:
     return float(np.mean(out))
 
 
-def test_the_papers_range_azimuth_maps_the_run_with_ras_sigma_estimate(corridor_run, tmp_path):
+def test_the_papers_range_azimuth_maps_the_run_with_its_references_sigma_and_settings(
+    corridor_run, tmp_path
+):
     out = tmp_path / 'ra-paper'
     args = ['map', str(corridor_run / 'sim'), '--method', 'ra-paper', '--sigma-a', 'auto']
     assert cli([*args, '--out', str(out), '--quiet']) == 0
     stats = json.loads((out / 'stats.json').read_text())
-    assert cli([*args[:-2], '--method', 'ra', '--out', str(tmp_path / 'ra'), '--sigma-a', 'auto',
-                '--quiet']) == 0
-    ra = json.loads((tmp_path / 'ra' / 'stats.json').read_text())
-    assert stats['sigma_a_estimate']['sigma_a'] == ra['sigma_a_estimate']['sigma_a']
-    used = yaml.safe_load((out / 'config.yaml').read_text())['occupancy']['sigma_a']
-    assert used == pytest.approx(stats['sigma_a_estimate']['sigma_a'])
+    samples = open_input(corridor_run / 'sim').setups[0].profile.num_samples
+    assert stats['sigma_a_estimate'] == {'sigma_a': reference_sigma(samples), 'rule': 'reference'}
+    config = yaml.safe_load((out / 'config.yaml').read_text())['occupancy']
+    assert config['sigma_a'] == pytest.approx(reference_sigma(samples))
+    assert {k: config[k] for k in REFERENCE_OCCUPANCY} == REFERENCE_OCCUPANCY
+    assert stats['dropped_last'] == 2 and set(stats['skipped_before_moving']) == {
+        'radar0', 'radar1'
+    }
     gt = read_npz(corridor_run / 'sim' / 'gt' / 'map.npz')
     radar_map = read_map_server(out / 'map.yaml')
     metrics = fidelity(gt, radar_map)

@@ -49,14 +49,18 @@ class PolarImage:
 
 
 def range_azimuth(
-    frame: np.ndarray, profile: ChirpProfile, rx_raw: np.ndarray | None = None
+    frame: np.ndarray,
+    profile: ChirpProfile,
+    rx_raw: np.ndarray | None = None,
+    channels: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> PolarImage:
     """
     Return the polar image of one frame (loops, slots, rx, samples).
 
-    ``rx_raw``: raw RX ids of the frame's RX axis.
+    ``rx_raw``: raw RX ids of the frame's RX axis. ``channels``: (TX slots, raw RX) of the
+    azimuth positions in order; where None, :func:`~rpm_ros.radar.antenna.unique_azimuth_channels`.
     """
-    slots, rxs, _ = unique_azimuth_channels()
+    slots, rxs = unique_azimuth_channels()[:2] if channels is None else channels
     rx_raw = np.arange(frame.shape[2]) if rx_raw is None else np.asarray(rx_raw)
     pos = {int(r): i for i, r in enumerate(rx_raw)}
     keep = np.array([r in pos and s < frame.shape[1] for s, r in zip(slots, rxs)])

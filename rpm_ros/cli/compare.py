@@ -5,7 +5,7 @@ For each scene (a scene YAML, simulated into ``DIR/<name>/sim`` unless that
 folder already holds a run, or a folder written by ``rpm-ros simulate``):
 map it with each method into ``DIR/<name>/<method>`` (SAR and RA with their
 own ``sigma_a`` estimated from the run unless ``--sigma-a`` gives one: their
-amplitudes have different scales), evaluate each map
+amplitudes have different scales; ``ra-paper`` with its reference's), evaluate each map
 against the run's LiDAR ground truth (fidelity and planning), and draw
 ``DIR/<name>/compare.png`` (ground truth, then one panel per method, with shared
 axes in metres, left to right, or top to bottom for maps wider than tall). Writes the paper's two

@@ -15,6 +15,7 @@ from rpm_ros.config import (
 from rpm_ros.errors import ConfigError
 from rpm_ros.io.run_input import open_input
 from rpm_ros.methods import method_class, METHODS, methods_help
+from rpm_ros.occupancy.sigma_estimate import describe
 from rpm_ros.offline import map_run, map_run_estimating_sigma
 from rpm_ros.progress import progress_for
 
@@ -132,8 +133,9 @@ def run(args) -> int:
     estimate = stats.get('sigma_a_estimate')
     if auto:
         print(
-            f'rpm-ros map: sigma_a estimated from the run: {estimate["sigma_a"]:.3g} ADC counts '
-            f'(the first pass, with the configured value, is in {args.out}/recorded)',
+            f'rpm-ros map: sigma_a {describe(estimate)}'
+            + ('' if estimate['rule'] == 'reference' else
+               f' (the first pass, with the configured value, is in {args.out}/recorded)'),
             file=sys.stderr,
         )
     elif estimate:

@@ -99,26 +99,36 @@ def run(args) -> int:
     if args.values:
         read_map(args.gt)  # before mapping: a wrong path or value fails at once
     sweep = _sweep(base, args.param, args.values)
+    for text, config in sweep:
+        if method.configured(config).flat()[args.param] != config.flat()[args.param]:
+            raise ConfigError(
+                f"--param {args.param}: the {args.method} method maps with its reference's "
+                f'{args.param} whatever is set (found {text}); sweep another parameter'
+            )
     out = Path(args.out)
     section, _, name = args.param.partition('.')
-    # a method without a recordable update (ra-paper) has none to replay; its sigma_a estimate is
-    # that of the method it names in sigma_from (ra: the same images)
+    # a method without a recordable update (ra-paper) has none to replay, and its reference
+    # fixes its sigma_a (own_sigma)
     replayable = method.records_updates and section == 'occupancy' and name in REPLAYABLE
-    recorder = UpdateRecorder() if method.uses_sigma else None
+    recorder = UpdateRecorder() if method.records_updates else None
     if recorder is not None and (replayable or not args.values):
         map_run(
             args.input,
             out / 'recorded',
             base_config,
-            method=method.sigma_from or args.method,
+            method=args.method,
             recorder=recorder,
             progress=progress_for('recording', args.quiet),
         )
     summary = {'param': args.param, 'rows': []}
-    if recorder is not None and recorder.updates:
+    own = method.own_sigma(open_input(args.input).setups) if method.uses_sigma else None
+    if own is not None:
+        summary['sigma_a_estimate'] = {'sigma_a': own, 'rule': 'reference'}
+    elif recorder is not None and recorder.updates:
         summary['sigma_a_estimate'] = estimate_of_recording(recorder, base_config, args.method)
         print(
-            f'rpm-ros tune: sigma_a estimated from the data (no ground truth): '
+            f'rpm-ros tune: sigma_a '
+            f'{"of the reference" if own else "estimated from the data (no ground truth)"}: '
             f'{summary["sigma_a_estimate"]["sigma_a"]:.3g} ADC counts',
             file=sys.stderr,
         )

@@ -53,16 +53,15 @@ class MappingMethod:
     may come as int16 I/Q pairs (the range FFT reads them as recorded). ``records_updates``: its
     occupancy update is the Rayleigh one that an
     :class:`~rpm_ros.occupancy.replay.UpdateRecorder` can keep (and replay with another
-    ``sigma_a``). ``uses_sigma``: it reads ``occupancy.sigma_a``; ``sigma_from``: the method whose
-    recorded updates estimate it (itself where None). A method with a state to resume from
-    overrides :meth:`save_state` and :meth:`load_state`.
+    ``sigma_a``). ``uses_sigma``: it reads ``occupancy.sigma_a``; :meth:`own_sigma`: the value
+    its reference fixes, which ``--sigma-a auto`` takes instead of an estimate. A method with a
+    state to resume from overrides :meth:`save_state` and :meth:`load_state`.
     """
 
     name: ClassVar[str] = ''
     takes_iq: ClassVar[bool] = False
     records_updates: ClassVar[bool] = False
     uses_sigma: ClassVar[bool] = True
-    sigma_from: ClassVar[str | None] = None
     recorder = None  # where records_updates: what every update reads, when set
 
     def __init__(
@@ -77,6 +76,11 @@ class MappingMethod:
     def configured(cls, config: MapperConfig) -> MapperConfig:
         """Return the configuration this method maps with, given the caller's (the same here)."""
         return config
+
+    @classmethod
+    def own_sigma(cls, setups: list[RadarSetup]) -> float | None:
+        """Return the ``sigma_a`` [ADC counts] the method fixes; None: estimated from the run."""
+        return None
 
     @property
     def stats(self) -> MapperStats:

@@ -1,20 +1,39 @@
 """
 ``ra-paper``: the paper's own range-azimuth (RA) baseline, as its reference release maps it.
 
-Per frame, the polar image of ``ra`` and the reference's log-odds
-(:func:`rpm_ros.baselines.ra_paper.paper_log_odds`) added to every map cell of its wedge.
+Per frame, the polar image of ``ra`` from the reference's channels, in the reference's amplitude
+units, and the reference's log-odds (:mod:`rpm_ros.baselines.ra_paper`) added to every map cell
+of its wedge. As the reference: the frame's pose is that of loop 0, TX slot 4; a radar's frames
+are skipped until it has moved 0.1 m from its first, and its last frame is dropped; the
+occupancy settings are the reference's (:data:`~rpm_ros.baselines.ra_paper.REFERENCE_OCCUPANCY`)
+and ``sigma_a`` defaults to its ``sigma = 2`` (24 ADC counts at 256 samples).
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
-from rpm_ros.baselines.ra_paper import paper_log_odds, WEDGE_DEG
-from rpm_ros.baselines.range_azimuth import ANGLE_BINS, local_polar, range_azimuth
+from rpm_ros.baselines.ra_paper import (
+    KEPT_ANGLE_MAX,
+    KEPT_ANGLE_MIN,
+    kept_rows,
+    lookup_coordinates,
+    paper_log_odds,
+    POSE_CHIRP,
+    reference_azimuth_channels,
+    REFERENCE_OCCUPANCY,
+    reference_scale,
+    reference_sigma,
+    START_DISTANCE,
+    WEDGE_SIN,
+)
+from rpm_ros.baselines.range_azimuth import local_polar, range_azimuth
+from rpm_ros.config import MapperConfig
 from rpm_ros.grid.tiles import TiledLayer
 from rpm_ros.methods.base import MappingMethod, RawFrame
 from rpm_ros.occupancy.export import to_grid
 from rpm_ros.occupancy.grid_map import GridMap
-from rpm_ros.poses.chirp_poses import mid_frame_pose
 from rpm_ros.radar.antenna import AntennaLayout
 from scipy.ndimage import map_coordinates
 
@@ -23,27 +42,73 @@ class PaperRangeAzimuthMethod(MappingMethod):
     """The paper's RA baseline: each frame updates the map at once."""
 
     name = 'ra-paper'
-    sigma_from = 'ra'  # the same images: ra's recorded updates estimate sigma_a
 
     def __init__(self, config, radars, stages=None) -> None:
         super().__init__(config, radars, stages)
         self.layer = TiledLayer(config.sar.tile_cells, np.float32, np.nan)
+        self._channels = reference_azimuth_channels()
+        self._start: dict[str, np.ndarray] = {}  # each radar's first position [m]
+        self._moved: set[str] = set()  # radars that have moved START_DISTANCE from it
+        self._held: dict[str, RawFrame] = {}  # each radar's newest frame, until the next one
+        self.skipped = dict.fromkeys(self.radars, 0)  # frames before the radar moved
+        self.dropped_last = 0  # radars' last frames, not mapped
+
+    @classmethod
+    def configured(cls, config: MapperConfig) -> MapperConfig:
+        """Return ``config`` with the reference's occupancy settings (range gate, clamps)."""
+        return replace(config, occupancy=replace(config.occupancy, **REFERENCE_OCCUPANCY))
+
+    @classmethod
+    def own_sigma(cls, setups) -> float:
+        """Return the reference's ``sigma = 2`` in ADC counts, for the first radar's samples."""
+        return reference_sigma(setups[0].profile.num_samples)
 
     def commit(self, prepared: RawFrame) -> None:
-        """Image the frame and add its log-odds to every cell of the wedge."""
-        radar, frame, radar_poses = prepared.radar, prepared.frame, prepared.poses
+        """Map the radar's frame before this one (the reference drops each radar's last)."""
+        radar = prepared.radar
+        start = self._start.setdefault(radar, prepared.poses[0, 0, :3, 3].copy())
+        if radar not in self._moved:
+            if np.linalg.norm(prepared.poses[0, 0, :3, 3] - start) <= START_DISTANCE:
+                self.skipped[radar] += 1
+                return
+            self._moved.add(radar)
+        held = self._held.get(radar)
+        self._held[radar] = prepared
+        if held is not None:
+            self._map(held)
+
+    def flush(self) -> None:
+        """Drop each radar's last frame, as the reference does."""
+        self.dropped_last += len(self._held)
+        self._held.clear()
+
+    def run_stats(self) -> dict:
+        """Return the frames the reference's selection leaves out (the held last ones counted)."""
+        return {
+            'skipped_before_moving': dict(self.skipped),
+            'dropped_last': self.dropped_last + len(self._held),
+        }
+
+    def _map(self, prepared: RawFrame) -> None:
+        """Image one frame and add its log-odds to every cell of the wedge."""
+        radar, frame = prepared.radar, prepared.frame
         setup = self.radars[radar]
         occ = self.config.occupancy
         image = range_azimuth(
-            setup.calibrated(frame), setup.profile, AntennaLayout(chips=setup.chips).recorded_rx()
+            setup.calibrated(frame),
+            setup.profile,
+            AntennaLayout(chips=setup.chips).recorded_rx(),
+            self._channels,
         )
-        order = np.argsort(image.sin_theta)  # ascending sine: bins uniform from -1
-        logit = paper_log_odds(image.amplitude[:, order], occ.sigma_a, occ.p_miss, occ.p_hit)
-        pose = mid_frame_pose(radar_poses)
+        scale = reference_scale(setup.profile.num_samples)
+        first, end = kept_rows(image.range_bin, occ.range_min, occ.range_max)
+        order = np.argsort(image.sin_theta)  # ascending sine: fftshifted order
+        kept = image.amplitude[first:end][:, order[KEPT_ANGLE_MIN:KEPT_ANGLE_MAX]] * scale
+        logit = paper_log_odds(kept, occ.p_miss, occ.p_hit, occ.sigma_a * scale)
+        pose = prepared.poses[POSE_CHIRP]
         ix, iy, r, sin_t, front = self._cells(pose, occ.range_max)
-        wedge = front & (np.abs(sin_t) <= np.sin(np.radians(WEDGE_DEG))) & (r < occ.range_max)
-        rows = r / image.range_bin
-        cols = (sin_t + 1.0) * ANGLE_BINS / 2.0
+        wedge = front & (np.abs(sin_t) < WEDGE_SIN) & (r < occ.range_max)
+        rows, cols = lookup_coordinates(r, sin_t, image.range_bin, first)
         value = map_coordinates(logit, [rows, cols], order=1, mode='constant', cval=0.0)
         value = np.where(wedge, value, 0.0)
         value = np.where(r <= occ.range_min, occ.l_min, value)

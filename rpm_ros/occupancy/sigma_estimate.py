@@ -200,6 +200,8 @@ def seen_echoes_of_recording(recorder: UpdateRecorder, config: MapperConfig) -> 
 
 def describe(estimate: dict) -> str:
     """One line: the estimate and what it rests on."""
+    if estimate['rule'] == 'reference':
+        return f"{estimate['sigma_a']:.3g} ADC counts: the reference's sigma = 2 in its units"
     if estimate['rule'] == 'blur':
         basis = (
             f'{estimate["margin_db"]:g} dB above the median blur {estimate["median_blur"]:.3g} '
