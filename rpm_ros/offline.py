@@ -260,7 +260,8 @@ def _write_results(
 ) -> None:
     map_files.write_map_server(grid, out / 'map.yaml', config.export.occupied, config.export.free)
     amplitude, counts = _sar_window(mapper, grid)
-    logodds = np.log(grid.probability / (1.0 - grid.probability))
+    with np.errstate(divide='ignore'):  # a ternary map (cfar-paper): +-inf at 1 and 0
+        logodds = np.log(grid.probability / (1.0 - grid.probability))
     map_files.write_npz(
         grid, out / 'map.npz', logodds=logodds, sar_amplitude=amplitude, counts=counts
     )

@@ -14,6 +14,7 @@ import pytest
 from rpm_ros.cli import main as cli
 from rpm_ros.fanout import Fanout, once, TaskFailure
 from rpm_ros.io.map_files import read_npz
+from rpm_ros.methods import COMPARED
 
 
 pytestmark = pytest.mark.slow  # graphs, benches and Dask: pytest -m 'not slow' leaves them out
@@ -78,17 +79,12 @@ def test_compare_on_two_local_workers_gives_the_serial_tables_to_the_last_digit(
             == 0
         )
     serial, fanned = (json.loads((tmp_path / w / 'compare.json').read_text()) for w in ('1', '2'))
-    assert serial['failed'] == [] and [r['method'] for r in serial['rows']] == [
-        'sar',
-        'ra',
-        'ra-paper',
-        'cfar',
-    ]
+    assert serial['failed'] == [] and [r['method'] for r in serial['rows']] == list(COMPARED)
     assert _without_timing(serial) == _without_timing(fanned)
     assert (tmp_path / '1' / 'compare.md').read_text() == (
         tmp_path / '2' / 'compare.md'
     ).read_text()
-    for method in ('sar', 'ra', 'ra-paper', 'cfar'):
+    for method in COMPARED:
         a, b = (read_npz(tmp_path / w / 'corridor' / method / 'map.npz') for w in ('1', '2'))
         np.testing.assert_array_equal(a.probability, b.probability)
 
@@ -162,7 +158,7 @@ def test_a_failed_map_is_reported_and_a_rerun_redoes_only_it(tmp_path, monkeypat
     monkeypatch.setattr(offline, 'map_run', cfar_breaks)
     assert cli(args) == 1
     summary = json.loads((out / 'compare.json').read_text())
-    assert [r['method'] for r in summary['rows']] == ['sar', 'ra', 'ra-paper']
+    assert [r['method'] for r in summary['rows']] == [m for m in COMPARED if m != 'cfar']
     assert summary['failed'] == [
         {'task': 'corridor cfar', 'error': 'RuntimeError: disk full'},
         {
@@ -188,14 +184,14 @@ def test_a_failed_map_is_reported_and_a_rerun_redoes_only_it(tmp_path, monkeypat
         m: (out / 'corridor' / m / 'map.npz').stat().st_mtime_ns for m in ('sar', 'ra')
     } == first
     summary = json.loads((out / 'compare.json').read_text())
-    assert [r['method'] for r in summary['rows']] == ['sar', 'ra', 'ra-paper', 'cfar'] and summary[
+    assert [r['method'] for r in summary['rows']] == list(COMPARED) and summary[
         'failed'
     ] == []
     assert 'corridor' in summary['sar_beats_baselines']
 
     mapped.clear()  # another --set: every map is made again
     assert cli([*args, '--set', 'occupancy.delay_frames=3']) == 0
-    assert sorted(mapped) == ['cfar', 'ra', 'ra-paper', 'sar']  # ra-paper: the reference's sigma
+    assert sorted(mapped) == sorted(COMPARED)  # ra-paper with its reference's sigma: one map
 
 
 def test_batch_maps_every_input_of_a_list_and_a_glob_once_and_evaluates_those_with_ground_truth(

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from rpm_ros.cli import main as cli
 from rpm_ros.config import MapperConfig
+from rpm_ros.methods import COMPARED
 from rpm_ros.radar.capture import Capture
 import yaml
 
@@ -57,7 +58,7 @@ def test_compare_tabulates_every_method_and_draws_each_scene(corridor_run, tmp_p
     summary = json.loads((tmp_path / 'c' / 'compare.json').read_text())
     name = corridor_run.name  # a comparison's OUT/<name>/sim goes by <name>
     assert [(r['scene'], r['method']) for r in summary['rows']] == [
-        (name, m) for m in ('sar', 'ra', 'ra-paper', 'cfar')
+        (name, m) for m in COMPARED
     ]
     assert set(summary['sar_beats_baselines'][name]) == {
         'chamfer',
@@ -70,10 +71,10 @@ def test_compare_tabulates_every_method_and_draws_each_scene(corridor_run, tmp_p
         text.count(f'| {name} | cfar |') == 3 and 'RoL' in text and 'CD [m]' in text
     )  # fidelity, planning, paired
     paired = summary['paired_with_sar'][name]
-    assert set(paired) == {'ra', 'ra-paper', 'cfar'} and paired['ra']['pairs'] == 20
+    assert set(paired) == set(COMPARED) - {'sar'} and paired['ra']['pairs'] == 20
     assert 'on the same pairs' in text
     assert (tmp_path / 'c' / name / 'compare.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
-    for method in ('sar', 'ra', 'ra-paper', 'cfar'):
+    for method in COMPARED:
         assert (tmp_path / 'c' / name / method / 'map.yaml').is_file()
     capsys.readouterr()
     run = str(corridor_run / 'sim')

@@ -30,10 +30,19 @@ _PLACES = {
         'PaperRangeAzimuthMethod',
         "the paper's own range-azimuth mapping",
     ),
-    'cfar': ('rpm_ros.methods.cfar', 'CfarMethod', 'CFAR + OctoMap'),
+    'cfar': (
+        'rpm_ros.methods.cfar',
+        'CfarMethod',
+        "CFAR in dB with odometry's ego-motion, + OctoMap",
+    ),
+    'cfar-paper': (
+        'rpm_ros.methods.cfar_paper',
+        'PaperCfarMethod',
+        "the paper's own CFAR point clouds + OctoMap",
+    ),
 }
 METHODS = tuple(_PLACES)
-COMPARED = ('sar', 'ra', 'ra-paper', 'cfar')  # what compare maps unless --methods says
+COMPARED = ('sar', 'sar-paper', 'ra', 'ra-paper', 'cfar', 'cfar-paper')  # compare's default
 
 
 def method_class(name: str):
