@@ -291,10 +291,13 @@ def test_a_wall_seen_square_on_comes_back_at_twice_its_range_via_the_radars_own_
         assert not np.any(np.abs(np.r_[got.a[g, 1], got.b[g, 1]] - 6.0) < 1e-9)
 
 
-def test_calibration_leaves_the_angle_of_arrival_bias_users_report(tmp_path):
+def test_calibration_leaves_no_pointing_error_by_default_and_the_reported_bias_as_a_switch(
+    tmp_path,
+):
     # a metal pole 3 m straight ahead; beamformed over the elevation-0 virtual array at its
     # range bin, it peaks at 0 deg with nothing left by calibration and at the residue's
-    # +-2.5 deg with it (the phase ramp of a calibration target that far off boresight)
+    # +-2.5 deg with it (the phase ramp of a calibration target that far off boresight); the
+    # default per-channel and per-chip drift leaves the peak where it is
     from rpm_ros.radar.antenna import virtual_elevation_index, virtual_positions
     from rpm_ros.radar.range_fft import range_spectrum
     from rpm_ros.sim.scene import parse_scene
@@ -325,28 +328,40 @@ def test_calibration_leaves_the_angle_of_arrival_bias_users_report(tmp_path):
 
 
 def test_the_calibration_residue_is_a_phase_ramp_chip_steps_and_channel_errors():
-    from rpm_ros.radar.antenna import virtual_positions
+    from rpm_ros.radar.antenna import tx_id_of_slot, virtual_positions
     from rpm_ros.sim.effects import calibration_residue
     from rpm_ros.sim.scene import Effects
 
     f = 78.0e9
     k = 2 * np.pi * f / 299792458.0
     y = virtual_positions()[..., 1]
-    assert calibration_residue(Effects(residue_aoa_deg=0.0), f, np.random.default_rng(0)) is None
-    ramp = calibration_residue(Effects(residue_aoa_deg=2.0), f, np.random.default_rng(0))
+    none = {'residue_chip_phase_deg': 0.0, 'residue_phase_deg': 0.0, 'residue_gain_db': 0.0}
+    assert calibration_residue(Effects(**none), f, np.random.default_rng(0)) is None
+    ramp = calibration_residue(Effects(residue_aoa_deg=2.0, **none), f, np.random.default_rng(0))
     sign = np.sign(np.angle(ramp[0, 1] * np.conj(ramp[0, 0])) * (y[0, 0] - y[0, 1]))
     np.testing.assert_allclose(ramp, np.exp(-1j * k * y * np.sin(np.radians(2.0) * sign)))
     chips = calibration_residue(
-        Effects(residue_aoa_deg=0.0, residue_chip_phase_deg=20.0), f, np.random.default_rng(1)
+        Effects(**{**none, 'residue_chip_phase_deg': 20.0}), f, np.random.default_rng(1)
     )
     phase = np.angle(chips)
     np.testing.assert_allclose(np.abs(chips), 1.0)
-    # one step per chip, on its TX and its RX: the same within a chip's four RX
+    # one step per chip's LO path, + on its TX and - on its RX: the same within a chip's four
+    # RX, and none where the TX and the RX are on one chip
     np.testing.assert_allclose(np.ptp(phase.reshape(12, 4, 4), axis=2), 0.0, atol=1e-12)
     assert np.ptp(phase[0]) > np.radians(1.0)
+    tx_chip = np.array([tx_id_of_slot(s) // 3 for s in range(12)])
+    same = tx_chip[:, None] == (np.arange(16) // 4)[None, :]
+    np.testing.assert_allclose(phase[same], 0.0, atol=1e-12)
     noisy = calibration_residue(
-        Effects(residue_aoa_deg=0.0, residue_phase_deg=5.0, residue_gain_db=1.0), f,
+        Effects(**{**none, 'residue_phase_deg': 5.0, 'residue_gain_db': 1.0}), f,
         np.random.default_rng(2),
     )
     assert np.std(np.angle(noisy)) == pytest.approx(np.radians(5.0), rel=0.2)
     assert np.std(20 * np.log10(np.abs(noisy))) == pytest.approx(1.0, rel=0.2)
+    # the default: +-3 deg and +-1 dB of drift per channel as uniform spreads (1.7 deg, 0.58 dB)
+    # and a chip's step as large, on the 3/4 of the channels whose TX and RX chips differ:
+    # phase std sqrt(1 + 3/4 x 2) x 1.7 deg = 2.7 deg, no ramp
+    drawn = [calibration_residue(Effects(), f, np.random.default_rng(s)) for s in range(60)]
+    drawn = np.stack(drawn)
+    assert np.std(np.angle(drawn)) == pytest.approx(np.radians(np.sqrt(2.5) * 1.7), rel=0.1)
+    assert np.std(20 * np.log10(np.abs(drawn))) == pytest.approx(0.58, rel=0.1)

@@ -9,16 +9,22 @@ in the convention of :mod:`rpm_ros.sim.returns`, where a wall patch of length ``
 
 - **tiles**: a rough board seen from below, diffuse only (its specular direction is straight
   down): ``|Gamma| sqrt(1 - rho^2) sqrt(lambda / pi) cos theta`` per patch of a wall's diffuse
-  power per square metre, ``theta`` from the vertical;
+  power per square metre, ``theta`` from the vertical; ``Gamma`` in the polarisation a
+  horizontal surface sees (TM where the walls see TE: the plane of incidence holds the
+  vertical), as the board's transmission for what hangs above it;
 - **light fittings**: metal, their louvres fully diffuse (``rho = 0``, a choice: no measured
   pattern found);
 - **the T-bar grid**: each bar's web, a vertical metal strip ``BAR_WEB_M`` tall, mirrors in
-  azimuth as a wall patch does, times the strip's elevation pattern against a 1 m wall,
-  ``h sinc(k h sin el)``;
+  azimuth as a wall patch does, times the strip's elevation integral ``h sinc(k h sin el)``
+  against what a wall patch stands for: a 1 m line, or with ``vertical_extent`` the coherent
+  column of a wall at :data:`~rpm_ros.sim.height.REFERENCE_RANGE_M` (its Fresnel height
+  ``sqrt(lambda R / 2)``, :func:`strip_column`);
 - **ducts**: metal cylinders, each patch of the axis mirroring at the point of the surface that
   faces the robot's path, weakened by the convex mirror's divergence factor
-  ``sqrt(a / (a + r))`` (monostatic, geometrical optics); a duct above the tiles is seen through
-  them (one sheet, both ways, at the ray's incidence).
+  ``sqrt(a / (a + r))`` (monostatic, geometrical optics), and with ``vertical_extent`` the
+  column factor a wall has (the cylinder's stationary-phase height is the flat column's times
+  that same factor); a duct above the tiles is seen through them (one sheet, both ways, at the
+  ray's incidence).
 """
 
 from __future__ import annotations
@@ -28,9 +34,11 @@ from dataclasses import dataclass
 import numpy as np
 from rpm_ros.radar.profile import SPEED_OF_LIGHT
 from rpm_ros.sim.echo import echo_amplitude, sight
+from rpm_ros.sim.height import coherent_column, fresnel_height, REFERENCE_RANGE_M
 from rpm_ros.sim.materials import (
     ament_factor,
     fresnel,
+    horizontal_polarisation,
     MATERIALS,
     roughened,
     slab_transmission,
@@ -143,6 +151,23 @@ def ceiling_scatterers(
     )
 
 
+def strip_column(
+    height_m: float, sin_el: np.ndarray, freq_hz: float, vertical_extent: bool
+) -> np.ndarray:
+    """
+    Return a vertical strip's elevation integral against what a wall patch stands for [1].
+
+    ``|integral exp(2 j k z sin el) dz|`` over the strip's ``height_m`` [m], ``h sinc(k h sin el)``,
+    over 1 m (a line), or with ``vertical_extent`` over a wall column's Fresnel height at
+    :data:`~rpm_ros.sim.height.REFERENCE_RANGE_M` (where the column factor is 1). The strip is
+    far shorter than a Fresnel zone, so its integral holds no curvature term.
+    """
+    k = 2.0 * np.pi * freq_hz / SPEED_OF_LIGHT
+    strip = height_m * np.abs(np.sinc(k * height_m * np.asarray(sin_el) / np.pi))
+    reference = fresnel_height(REFERENCE_RANGE_M, freq_hz) if vertical_extent else 1.0
+    return strip / reference
+
+
 def _facing_path(on_axis: np.ndarray, direction: np.ndarray, radius: float, path_xy: np.ndarray):
     """Return the points of a duct's surface facing the nearest point of the path (at z = 0)."""
     nearest = path_xy[np.argmin(np.linalg.norm(on_axis[:, None, :2] - path_xy[None], axis=-1), 1)]
@@ -180,8 +205,9 @@ def ceiling_returns(
     table = roughened(effects.roughness_scale)
     board = table[above.material]
     rho = ament_factor(board.roughness_mm, sin_el[tiles], freq_hz)
+    flat = horizontal_polarisation(effects.polarisation)  # what a horizontal surface sees
     gain[tiles] = (
-        np.abs(fresnel(board, sin_el[tiles], freq_hz, effects.polarisation))
+        np.abs(fresnel(board, sin_el[tiles], freq_hz, flat))
         * np.sqrt(np.maximum(1.0 - rho**2, 0.0)) * np.sqrt(wavelength / np.pi) * sin_el[tiles]
     )
     lights = kind == LIGHT
@@ -191,8 +217,7 @@ def ceiling_returns(
     if np.any(bars):
         normal = np.c_[-above.axis[idx][bars, 1], above.axis[idx][bars, 0]]
         cos_inc = np.abs(np.einsum('ij,ij->i', normal, rel[bars, :2])) / r_xy[bars]
-        k = 2.0 * np.pi / wavelength
-        strip = BAR_WEB_M * np.abs(np.sinc(k * BAR_WEB_M * sin_el[bars] / np.pi))
+        strip = strip_column(BAR_WEB_M, sin_el[bars], freq_hz, effects.vertical_extent)
         gain[bars] = (
             ament_factor(metal, cos_inc, freq_hz)
             * specular_lobe(cos_inc, BAR_SPACING, freq_hz) * strip
@@ -207,6 +232,8 @@ def ceiling_returns(
             * specular_lobe(cos_psi, above.patch[idx][ducts], freq_hz)
             * np.sqrt(a / (a + r[ducts]))
         )
+        if effects.vertical_extent:
+            gain[ducts] *= coherent_column(r[ducts])
     xy = above.xyz[idx, :2]
     walls_only = np.broadcast_to(~segments.is_wall, (len(idx), len(segments)))
     if effects.transmission:
@@ -216,8 +243,6 @@ def ceiling_returns(
         through = visible(origin[:2], xy, segments, walls_only).astype(float)
     hidden = above.xyz[idx, 2] > above.tiles_z + 1e-9
     if np.any(hidden):
-        through[hidden] *= slab_transmission(
-            board, sin_el[hidden], freq_hz, None, effects.polarisation
-        )
+        through[hidden] *= slab_transmission(board, sin_el[hidden], freq_hz, None, flat)
     amp = echo_amplitude(effects.signal_scale, above.strength[idx], gain, view, through)
     return above.xyz[idx], amp * np.exp(1j * above.phase[idx])

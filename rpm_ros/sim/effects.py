@@ -112,7 +112,8 @@ def calibration_residue(
     None where it leaves nothing. An angle-of-arrival bias ``residue_aoa_deg`` (sign drawn) is
     the phase ramp a calibration target that far off boresight leaves across the virtual
     array, ``exp(-j k y sin b)`` with ``y`` each channel's virtual azimuth position; a phase
-    step per chip (``residue_chip_phase_deg``, on the TX and RX of that chip) and each
+    step per chip (``residue_chip_phase_deg``: its LO path, which enters what its TX sends as
+    ``+s`` and what its RX mixes down as ``-s``, so a TX and RX of one chip see none) and each
     channel's own phase and gain (``residue_phase_deg``, ``residue_gain_db``) are Gaussian.
     """
     if not any((effects.residue_aoa_deg, effects.residue_chip_phase_deg,
@@ -123,7 +124,7 @@ def calibration_residue(
     phase = -k * virtual_positions()[..., 1] * np.sin(bias)
     steps = rng.normal(0.0, np.radians(effects.residue_chip_phase_deg), 4)
     tx_chip = np.array([tx_id_of_slot(s) // 3 for s in range(12)])
-    phase = phase + steps[tx_chip][:, None] + steps[np.arange(16) // 4][None, :]
+    phase = phase + steps[tx_chip][:, None] - steps[np.arange(16) // 4][None, :]
     phase = phase + rng.normal(0.0, np.radians(effects.residue_phase_deg), (12, 16))
     gain = 10.0 ** (rng.normal(0.0, effects.residue_gain_db, (12, 16)) / 20.0)
     return gain * np.exp(1j * phase)

@@ -76,6 +76,18 @@ def fresnel(
     raise ValueError(f"polarisation must be 'te' or 'tm', found {polarisation!r}")
 
 
+def horizontal_polarisation(polarisation: str) -> str:
+    """
+    Return the polarisation a horizontal surface sees when the walls see ``polarisation``.
+
+    The plane of incidence on a floor, ceiling or duct holds the vertical: the board's field,
+    across the plane of incidence on a wall (TE), lies in it there (TM), and the other way round.
+    """
+    if polarisation not in ('te', 'tm'):
+        raise ValueError(f"polarisation must be 'te' or 'tm', found {polarisation!r}")
+    return 'tm' if polarisation == 'te' else 'te'
+
+
 def ament_factor(roughness_mm: float, cos_theta: np.ndarray, freq_hz: float) -> np.ndarray:
     """Return the coherent share of a rough surface's reflected field, exp(-2 (k s cos)^2) [1]."""
     k = 2.0 * np.pi * freq_hz / SPEED_OF_LIGHT

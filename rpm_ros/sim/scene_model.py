@@ -122,10 +122,12 @@ class Effects:
     clutter_objects: float = 0.08  # small objects (legs, cables) per square metre (0: off)
     saturation: float | None = None  # ADC clip level [counts]; None: int16 limits only
     channel_mismatch: bool = False  # per-channel gain/phase/delay error (writes calib.mat)
-    residue_aoa_deg: float = 2.5  # angle-of-arrival bias left after calibration [deg]
-    residue_chip_phase_deg: float = 0.0  # std of a phase step per chip left after it [deg]
-    residue_phase_deg: float = 0.0  # std of each channel's phase left after it [deg]
-    residue_gain_db: float = 0.0  # std of each channel's gain left after it [dB]
+    # what a calibrated cascade keeps (docs/simulator.md): channel phase and gain drift over
+    # temperature within +-3 deg and +-1 dB (TI E2E 654592), as the std of a uniform spread
+    residue_aoa_deg: float = 0.0  # angle-of-arrival bias left after calibration [deg]
+    residue_chip_phase_deg: float = 1.7  # std of a phase step per chip left after it [deg]
+    residue_phase_deg: float = 1.7  # std of each channel's phase left after it [deg]
+    residue_gain_db: float = 0.58  # std of each channel's gain left after it [dB]
     timing_offset: float = 0.0  # radar clock minus odometry clock [s]
     timing_jitter: float = 0.0  # std of per-frame stamp error [s]
     preset: str = 'realistic'  # realistic | clean: the defaults of the switches below
@@ -174,7 +176,8 @@ PRESETS = {
     'realistic': {},
     'clean': {
         'fresnel': False, 'transmission': False, 'solid_mirrors': False, 'studs': False,
-        'face_ghost': False, 'ceiling': False, 'faint_paths': True, 'residue_aoa_deg': 0.0,
-        'noise_std': 6.0, 'vertical_extent': False,
+        'face_ghost': False, 'ceiling': False, 'faint_paths': True, 'residue_chip_phase_deg': 0.0,
+        'residue_phase_deg': 0.0, 'residue_gain_db': 0.0, 'noise_std': 6.0,
+        'vertical_extent': False,
     },
 }
