@@ -91,7 +91,8 @@ def test_bag_input_gives_the_same_map_as_the_folder(corridor_run, tmp_path):
     b = read_npz(tmp_path / 'bagmap' / 'map.npz')
     assert a.origin == b.origin
     np.testing.assert_array_equal(np.isnan(a.probability), np.isnan(b.probability))
-    np.testing.assert_allclose(a.probability, b.probability, atol=1e-6, equal_nan=True)
+    # the poses from the bag's doubles against the CSV's nanometres: float32 sums may round apart
+    np.testing.assert_allclose(a.probability, b.probability, atol=1e-5, equal_nan=True)
 
 
 def test_range_azimuth_baseline_maps_the_same_run(corridor_run, tmp_path):

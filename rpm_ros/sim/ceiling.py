@@ -157,9 +157,10 @@ def strip_column(
     """
     Return a vertical strip's elevation integral against what a wall patch stands for [1].
 
-    ``|integral exp(2 j k z sin el) dz|`` over the strip's ``height_m`` [m], ``h sinc(k h sin el)``,
-    over 1 m (a line), or with ``vertical_extent`` over a wall column's Fresnel height at
-    :data:`~rpm_ros.sim.height.REFERENCE_RANGE_M` (where the column factor is 1). The strip is
+    ``|integral exp(2 j k z sin el) dz|`` over the strip's ``height_m`` [m],
+    ``h sinc(k h sin el)``, over 1 m (a line), or with ``vertical_extent`` over a wall column's
+    Fresnel height at :data:`~rpm_ros.sim.height.REFERENCE_RANGE_M` (where the column factor is
+    1). The strip is
     far shorter than a Fresnel zone, so its integral holds no curvature term.
     """
     k = 2.0 * np.pi * freq_hz / SPEED_OF_LIGHT
