@@ -46,7 +46,7 @@ def test_grouped_back_projection_maps_within_0_02_fscore_and_0_05_m_chamfer_of_e
                 '--out',
                 str(tmp_path / 'sim'),
                 '--duration',
-                '3',
+                '4',
                 '--loops',
                 '32',
                 '--radars',
@@ -59,7 +59,7 @@ def test_grouped_back_projection_maps_within_0_02_fscore_and_0_05_m_chamfer_of_e
     )
     exact = _map(tmp_path / 'sim', tmp_path / 'exact', 'exact')
     fast = _map(tmp_path / 'sim', tmp_path / 'grouped', 'grouped')
-    # the comparison is between real maps: 3 s at 1 m/s shows about 3 m of one wall, some 30 cells
+    # the comparison is between real maps: 4 s at 1 m/s shows about 4 m of one wall, some 40 cells
     # one row thick
     assert exact['precision'] > 0.8 and exact['n_map'] >= 25
     assert abs(fast['fscore'] - exact['fscore']) <= 0.02, (fast, exact)

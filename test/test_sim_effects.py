@@ -295,23 +295,23 @@ def test_calibration_leaves_no_pointing_error_by_default_and_the_reported_bias_a
     tmp_path,
 ):
     # a metal pole 3 m straight ahead; beamformed over the elevation-0 virtual array at its
-    # range bin, it peaks at 0 deg with nothing left by calibration and at the residue's
-    # +-2.5 deg with it (the phase ramp of a calibration target that far off boresight); the
-    # default per-channel and per-chip drift leaves the peak where it is
+    # range bin, it peaks where it stands with nothing left by calibration, at the residue's
+    # +-2.5 deg from there with the reported bias (the phase ramp of a calibration target that
+    # far off boresight), and the default per-channel and per-chip drift leaves it there
     from rpm_ros.radar.antenna import virtual_elevation_index, virtual_positions
     from rpm_ros.radar.range_fft import range_spectrum
     from rpm_ros.sim.scene import parse_scene
 
-    def peak_deg(residue: float) -> float:
+    def peak_deg(name: str, **residue) -> float:
         doc = {
             'name': 'pole', 'seed': 2,
             'circles': [{'center': [0.0, 3.0], 'radius': 0.05, 'material': 'metal'}],
             'trajectory': {'waypoints': [[0, 0], [0.2, 0]], 'speed': 0.5},
             'radars': [{'name': 'radar0', 'extrinsic': {'rpy': [0, 0, 90]}}],
             'effects': {'noise_std': 0.0, 'multipath': False, 'floor_clutter': 0.0,
-                        'clutter_objects': 0.0, 'residue_aoa_deg': residue},
+                        'clutter_objects': 0.0, **residue},
         }
-        out = simulate(parse_scene(doc), tmp_path / f'r{residue}', duration=0.3, loops=1,
+        out = simulate(parse_scene(doc), tmp_path / name, duration=0.3, loops=1,
                        write_bag=False)
         cap = Capture(out / 'radar0')
         spec = range_spectrum(cap.frame(0))[0]  # (slots, rx, bins)
@@ -323,8 +323,13 @@ def test_calibration_leaves_no_pointing_error_by_default_and_the_reported_bias_a
         beam = np.abs(np.exp(1j * k * np.sin(angles)[:, None] * y[None]) @ x)
         return float(np.degrees(angles[np.argmax(beam)]))
 
-    assert peak_deg(0.0) == pytest.approx(0.0, abs=0.1)
-    assert abs(peak_deg(2.5)) == pytest.approx(2.5, abs=0.15)
+    none = {'residue_chip_phase_deg': 0.0, 'residue_phase_deg': 0.0, 'residue_gain_db': 0.0}
+    clean = peak_deg('none', **none)
+    assert clean == pytest.approx(0.0, abs=0.3)  # the pole, seen from the array's centre
+    assert peak_deg('default') == pytest.approx(clean, abs=0.1)
+    assert abs(peak_deg('ramp', residue_aoa_deg=2.5, **none) - clean) == pytest.approx(
+        2.5, abs=0.15
+    )
 
 
 def test_the_calibration_residue_is_a_phase_ramp_chip_steps_and_channel_errors():

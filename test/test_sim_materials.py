@@ -258,10 +258,14 @@ def test_the_roughness_scale_moves_a_walls_return_between_its_mirror_and_its_dif
     k, lam = 2 * np.pi * F / C, C / F
     cos_t = 2.0 / np.linalg.norm(at[:, :2], axis=1)    # the wall's normal is -y, 2 m off
 
-    def by_hand(sigma_mm):      # Ament's share in the patch's lobe, the rest Lambertian
+    gamma = fresnel(MATERIALS['concrete'], cos_t, F)
+    speckle = (scat.speckle * np.exp(1j * scat.phase))[np.isin(scat.xyz[:, 0], at[:, 0])]
+
+    def by_hand(sigma_mm):      # Ament's share in the piece's signed lobe, the rest Lambertian
         rho = np.exp(-2 * (k * sigma_mm * 1e-3 * cos_t) ** 2)
-        lobe = np.abs(np.sinc(k * patch * np.sqrt(1 - cos_t**2) / np.pi))
-        return rho * lobe + np.sqrt(1 - rho**2) * np.sqrt(lam / (np.pi * patch)) * cos_t
+        lobe = np.sinc(k * patch * np.sqrt(1 - cos_t**2) / np.pi)
+        diffuse = np.sqrt(1 - rho**2) * np.sqrt(lam / (np.pi * patch)) * cos_t * speckle
+        return np.abs(gamma * rho * lobe + np.abs(gamma) * diffuse)
 
     sigma = MATERIALS['concrete'].roughness_mm
     for scale in (0.0, 0.3, 3.0):
@@ -277,10 +281,10 @@ def test_the_roughness_scale_moves_a_walls_return_between_its_mirror_and_its_dif
 
 def test_a_metal_wall_in_a_simulated_frame_has_its_ghost_at_twice_its_range(tmp_path):
     # a metal wall 2 m ahead, square to the radar: the radar's face sends its return back to it,
-    # one more round trip, a peak at 4 m. By the image method each patch's ghost is 0.5 (the
-    # face) x 1/3 (the bounced leg's spreading, 6 m instead of 2) of its direct field, once on
-    # the TX leg and once on the RX leg, in phase: 10 dB below; fewer patches than the wall's
-    # own peak gathers are within the face's reach (|s| <= 0.15 m), so a little more
+    # one more round trip, a peak at 4 m. By the image method, for a mirror wall and a face as
+    # wide as its Fresnel zone, the ghost is 0.5 (the face) x 1/2 (the image twice as far) of
+    # the wall's field, once on the TX leg and once on the RX leg, in phase: 6 dB below; the
+    # face's 0.2 m keeps it lower
     wall = {'points': [[-1.0, 2.0], [1.0, 2.0]], 'material': 'metal'}
     on, r = _range_profile(_plate_scene(tmp_path, wall, multipath=True))
     off, _ = _range_profile(_plate_scene(tmp_path, wall, multipath=True, face_ghost=False))
@@ -288,5 +292,5 @@ def test_a_metal_wall_in_a_simulated_frame_has_its_ghost_at_twice_its_range(tmp_
     rise_db = 20 * np.log10(on[ghost].max() / off[ghost].max())
     below_wall_db = 20 * np.log10(on[at_wall].max() / on[ghost].max())
     assert rise_db > 10.0
-    assert 10.0 < below_wall_db < 30.0
+    assert 6.0 < below_wall_db < 30.0
     assert r[ghost][np.argmax(on[ghost])] == pytest.approx(4.0, abs=0.1)

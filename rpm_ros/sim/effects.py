@@ -50,7 +50,7 @@ def clutter_scatterers(
         z = np.zeros(0)
         return Scatterers(
             np.zeros((0, 3)), np.zeros((0, 2)), z.astype(int), z.astype(bool), z.astype(int), z, z,
-            z,
+            z, z,
         )
     xy = np.concatenate([p[0] for p in parts])
     z = np.concatenate([p[1] for p in parts])
@@ -65,6 +65,7 @@ def clutter_scatterers(
         strength,
         rng.uniform(-np.pi, np.pi, n),
         np.zeros(n),
+        np.ones(n),
     )
 
 

@@ -120,29 +120,46 @@ def specular_lobe(cos_theta: np.ndarray, patch_m: float, freq_hz: float) -> np.n
     return np.abs(np.sinc(k * patch_m * np.sqrt(1.0 - cos_t**2) / np.pi))
 
 
+def piece_lobe(cos_theta: np.ndarray, patch_m: float, freq_hz: float) -> np.ndarray:
+    """
+    Return a flat piece's signed monostatic pattern, ``sinc(k l sin theta)`` [1].
+
+    The integral of ``exp(-2 j k x sin theta)`` over the piece ``patch_m`` long, over its
+    length: contiguous pieces, each at its own path phase, sum to the physical optics of the
+    whole surface (its specular lobe, its edges), so the sign of each sidelobe matters.
+    """
+    k = 2.0 * np.pi * freq_hz / SPEED_OF_LIGHT
+    cos_t = np.clip(np.abs(np.asarray(cos_theta, dtype=np.float64)), 0.0, 1.0)
+    return np.sinc(k * patch_m * np.sqrt(1.0 - cos_t**2) / np.pi)
+
+
 def backscatter(
     material: Material,
     cos_theta: np.ndarray,
     freq_hz: float,
-    patch_m: float,
-    polarisation: str = 'te',
-    coherent_scale: np.ndarray | float = 1.0,
-    diffuse_scale: np.ndarray | float = 1.0,
+    patch_m: np.ndarray | float,
+    polarisation: str,
+    coherent_scale: np.ndarray | float,
+    diffuse_scale: np.ndarray | float,
+    diffuse_phasor: np.ndarray,
 ) -> np.ndarray:
     """
-    Return a wall patch's amplitude back to the radar per unit incident field [1].
+    Return a surface piece's complex field back to the radar per unit incident field [1].
 
-    ``|Gamma(theta)| (rho lobe(theta) c + sqrt(1 - rho^2) D(theta) d)``: the coherent part in
-    the patch's specular lobe and the diffuse part in the Lambertian pattern; reflectivity applied
-    once, here. ``coherent_scale`` c and ``diffuse_scale`` d [1]: what the patch's column adds to
-    each part (rpm_ros.sim.height; 1 for the patch alone).
+    ``Gamma(theta) rho lobe(theta) c + |Gamma| sqrt(1 - rho^2) D(theta) d s``: the coherent part
+    with the reflection's own phase and the piece's signed lobe (:func:`piece_lobe`), at the
+    piece's path phase, so that a surface's pieces add into its physical optics; the diffuse part
+    Lambertian, times ``diffuse_phasor`` s (its speckle: a random amplitude and phase per piece,
+    so that it decorrelates with the view angle as a rough surface's does). ``coherent_scale`` c
+    and ``diffuse_scale`` d [1]: what the piece's column adds to each part (rpm_ros.sim.height;
+    1 for the piece alone).
     """
-    gamma = np.abs(fresnel(material, cos_theta, freq_hz, polarisation))
+    gamma = fresnel(material, cos_theta, freq_hz, polarisation)
     rho = ament_factor(material.roughness_mm, cos_theta, freq_hz)
     diffuse = np.sqrt(np.maximum(1.0 - rho**2, 0.0))
-    return gamma * (
-        rho * specular_lobe(cos_theta, patch_m, freq_hz) * coherent_scale
-        + diffuse * lambertian_backscatter(cos_theta, patch_m, freq_hz) * diffuse_scale
+    return gamma * rho * piece_lobe(cos_theta, patch_m, freq_hz) * coherent_scale + (
+        np.abs(gamma) * diffuse * lambertian_backscatter(cos_theta, patch_m, freq_hz)
+        * diffuse_scale * diffuse_phasor
     )
 
 

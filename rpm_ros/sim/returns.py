@@ -2,9 +2,11 @@
 What one radar sees from one pose: direct returns, multipath ghosts and their amplitudes.
 
 Amplitude of a direct return [ADC counts]:
-``scale * strength * backscatter(incidence) * pattern(azimuth)^2 * T^2 / (R_tx R_rx)``
-with a fixed random phase per scatterer: the backscatter of its material
-(rpm_ros.sim.materials: Fresnel reflection, its coherent and diffuse parts),
+``scale * strength * backscatter(incidence) * pattern(azimuth)^2 * T^2 / (R_tx R_rx)``:
+the backscatter of its material (rpm_ros.sim.materials: Fresnel reflection, its
+coherent part at the piece's path phase, so that a surface's pieces add into its
+physical optics, and its diffuse part with a speckle amplitude and phase per piece;
+clutter and the ``clean`` preset's surfaces a fixed random phase on the whole),
 and ``T`` the one-way transmittance of the walls between (0 through solids and
 metal). Scatterers behind the radar, facing away, or beyond the maximum range
 return nothing. A first-order ghost is the image of a bright scatterer mirrored
@@ -118,19 +120,20 @@ def radar_returns(
     table = roughened(effects.roughness_scale)
     view = view[idx]
     coherent, diffuse = _columns(view.r, surf, effects, room_height)
+    random_phase = np.exp(1j * scat.phase[idx])
+    gain = gain.astype(complex)
     for m in np.unique(mats[surf]):
         sel = surf & (mats == m)
-        if effects.fresnel:
+        if effects.fresnel:  # already at its phase: the coherent part's, the diffuse part's own
             gain[sel] = backscatter(
                 table[m], cos_inc[idx][sel], freq_hz, scat.patch[idx][sel], effects.polarisation,
-                coherent[sel], diffuse[sel],
+                coherent[sel], diffuse[sel], scat.speckle[idx][sel] * random_phase[sel],
             )
-        else:  # the ad-hoc table's lobe, as one coherent part
-            gain[sel] = _LEGACY[m].gain(cos_inc[idx][sel]) * coherent[sel]
+        else:  # the ad-hoc table's lobe, as one coherent part, at a random phase
+            gain[sel] = _LEGACY[m].gain(cos_inc[idx][sel]) * coherent[sel] * random_phase[sel]
     grazing = np.abs(view.rel[:, 2]) / view.r  # clutter below: the return grows with grazing
-    gain[~surf] = np.maximum(grazing[~surf], 0.05)
-    amp = echo_amplitude(effects.signal_scale, scat.strength[idx], gain, view, through)
-    amplitude = amp * np.exp(1j * scat.phase[idx])
+    gain[~surf] = np.maximum(grazing[~surf], 0.05) * random_phase[~surf]
+    amplitude = echo_amplitude(effects.signal_scale, scat.strength[idx], gain, view, through)
     a = b = scat.xyz[idx]
     direct = Returns(a, b, amplitude, len(idx), scat.segment[idx])
     if above is not None and effects.ceiling and len(above):

@@ -4,8 +4,13 @@ Scene surfaces as 2-D segments and as radar scatterers; line-of-sight tests.
 Walls are two-sided polylines; boxes and circles (16-gons) are closed
 outlines whose normals point outwards and which return only from their
 outside. Scatterers sit along every segment at ``spacing`` (a third of the
-6 cm range resolution by default, so surfaces look continuous), jittered
-along the segment, with a fixed random phase each (a rough surface).
+6 cm range resolution by default, so surfaces look continuous), each the
+centre of a piece of surface: contiguous pieces, whose coherent parts add in
+phase into the surface's physical optics (rpm_ros.sim.returns), with a random
+phase and a speckle amplitude each for their diffuse part (a rough surface). A
+circle's pieces lie on the circle itself, each with its own radial normal. The
+``clean`` preset's scatterers are jittered along the segment instead, a random
+phase on the whole of each.
 """
 
 from __future__ import annotations
@@ -18,6 +23,9 @@ from rpm_ros.sim.scene import Scene
 
 
 CIRCLE_SIDES = 16
+# the surfaces' piece length [m]: the signal scale is set for pieces this long, whose field is
+# the square root of their length; a piece's field grows with its length (physical optics)
+PIECE_M = 0.02
 # metal studs inside a stud partition: one every 0.4 m (16 in centres, the common framing), their
 # flange 50 mm wide; spacing by wall material (a wall's ``studs`` key overrides it)
 STUD_SPACING = {'drywall': 0.4}
@@ -63,7 +71,8 @@ class Scatterers:
 
     ``xyz`` (P, 3) [m], ``normal`` (P, 2), ``segment`` (P,) index or -1 for clutter, ``two_sided``
     (P,), ``material`` (P,), ``strength`` (P,) [1] (patch size included), ``phase`` (P,) [rad],
-    ``patch`` (P,): the length of surface each stands for [m] (0 for clutter).
+    ``patch`` (P,): the length of surface each stands for [m] (0 for clutter), ``speckle`` (P,)
+    [1]: the amplitude of its diffuse part (Rayleigh, mean 1; 1 where ``strength`` holds it).
     """
 
     xyz: np.ndarray
@@ -74,6 +83,7 @@ class Scatterers:
     strength: np.ndarray
     phase: np.ndarray
     patch: np.ndarray
+    speckle: np.ndarray
 
     def __len__(self) -> int:
         return len(self.xyz)
@@ -183,51 +193,80 @@ def _closed(corners: np.ndarray, centre: np.ndarray, material: str) -> list:
 
 
 def surface_scatterers(
-    segments: Segments, rng: np.random.Generator, spacing: float = 0.02, legacy: bool = False
+    segments: Segments, rng: np.random.Generator, spacing: float = PIECE_M, legacy: bool = False
 ) -> Scatterers:
     """
     Return scatterers along every segment, ``spacing`` [m] apart on average, at z = 0.
 
-    Their strength is the patch's size and speckle; its material's reflection is applied where
-    it returns (rpm_ros.sim.returns). ``legacy`` (the ``clean`` preset) also folds in the ad-hoc
-    table's reflectivity, which that preset's gain applies a second time.
+    Each stands for the piece of surface around it: its strength is the piece's length over the
+    square root of :data:`PIECE_M` (a field that grows with the piece, so that the surface's
+    return does not depend on ``spacing``), its ``speckle`` the diffuse part's amplitude; its
+    material's reflection is applied where it returns (rpm_ros.sim.returns). ``legacy`` (the
+    ``clean`` preset) jitters the scatterers along the segment, folds the speckle into the
+    strength and the ad-hoc table's reflectivity too, which that preset's gain applies a second
+    time.
     """
     parts = []
+    circles = [lab.startswith('circles[') for lab in segments.label] or [False] * len(segments)
     for i in range(len(segments)):
         length = float(np.linalg.norm(segments.b[i] - segments.a[i]))
         n = max(1, int(np.ceil(length / spacing)))
-        u = (np.arange(n) + rng.uniform(0.0, 1.0, n)) / n
+        jitter = rng.uniform(0.0, 1.0, n)
+        u = (np.arange(n) + (jitter if legacy else 0.5)) / n  # piece centres, contiguous
         xy = segments.a[i] + u[:, None] * (segments.b[i] - segments.a[i])
+        normal = np.broadcast_to(segments.normal[i], (n, 2))
+        if circles[i] and not legacy:
+            xy, normal = _on_circle(segments, i, xy)
         rough = rng.rayleigh(
             1.0 / np.sqrt(np.pi / 2), n
         )  # mean 1, a speckle-like spread of patch strengths
-        parts.append((xy, np.full(n, i), np.sqrt(length / n) * rough, np.full(n, length / n)))
+        parts.append((xy, np.full(n, i), rough, np.full(n, length / n), normal))
     if not parts:
         return _empty()
     xy = np.concatenate([p[0] for p in parts])
     seg = np.concatenate([p[1] for p in parts])
-    strength = np.concatenate([p[2] for p in parts])
+    rough = np.concatenate([p[2] for p in parts])
+    patch = np.concatenate([p[3] for p in parts])
+    strength = patch / np.sqrt(PIECE_M)
     if legacy:
         strength = (
-            strength
+            np.sqrt(patch) * rough
             * np.array([LEGACY[m].reflectivity for m in _MATERIAL_NAMES])[segments.material[seg]]
         )
     return Scatterers(
         np.c_[xy, np.zeros(len(xy))],
-        segments.normal[seg],
+        np.concatenate([p[4] for p in parts]),
         seg,
         segments.two_sided[seg],
         segments.material[seg],
         strength,
         rng.uniform(-np.pi, np.pi, len(xy)),
-        np.concatenate([p[3] for p in parts]),
+        patch,
+        np.ones(len(xy)) if legacy else rough,
     )
+
+
+def _on_circle(segments: Segments, i: int, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return points of a circle's side ``i`` moved onto the circle, and their radial normals.
+
+    The circle through the corners of the regular :data:`CIRCLE_SIDES`-gon the side belongs to:
+    its centre lies the side's apothem behind the side's middle, along the outward normal.
+    """
+    half = np.pi / CIRCLE_SIDES
+    side = float(np.linalg.norm(segments.b[i] - segments.a[i]))
+    radius = side / (2.0 * np.sin(half))
+    centre = (segments.a[i] + segments.b[i]) / 2 - segments.normal[i] * radius * np.cos(half)
+    out = xy - centre
+    normal = out / np.linalg.norm(out, axis=1, keepdims=True)
+    return centre + radius * normal, normal
 
 
 def _empty() -> Scatterers:
     z = np.zeros(0)
     return Scatterers(
-        np.zeros((0, 3)), np.zeros((0, 2)), z.astype(int), z.astype(bool), z.astype(int), z, z, z
+        np.zeros((0, 3)), np.zeros((0, 2)), z.astype(int), z.astype(bool), z.astype(int), z, z, z,
+        z
     )
 
 
