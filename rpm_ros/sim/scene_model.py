@@ -128,7 +128,9 @@ class Effects:
     residue_chip_phase_deg: float = 1.7  # std of a phase step per chip left after it [deg]
     residue_phase_deg: float = 1.7  # std of each channel's phase left after it [deg]
     residue_gain_db: float = 0.58  # std of each channel's gain left after it [dB]
-    timing_offset: float = 0.0  # radar clock minus odometry clock [s]
+    # radar clock minus odometry clock [s]: software-stamped sensors synchronised by estimating
+    # their offset keep up to 10 ms (SNAIL-Radar's calibration notes); half of that
+    timing_offset: float = 0.005
     timing_jitter: float = 0.0  # std of per-frame stamp error [s]
     preset: str = 'realistic'  # realistic | clean: the defaults of the switches below
     fresnel: bool = True  # reflection from ITU-R P.2040 permittivity, Fresnel and roughness
@@ -177,7 +179,7 @@ PRESETS = {
     'clean': {
         'fresnel': False, 'transmission': False, 'solid_mirrors': False, 'studs': False,
         'face_ghost': False, 'ceiling': False, 'faint_paths': True, 'residue_chip_phase_deg': 0.0,
-        'residue_phase_deg': 0.0, 'residue_gain_db': 0.0, 'noise_std': 6.0,
+        'residue_phase_deg': 0.0, 'residue_gain_db': 0.0, 'timing_offset': 0.0, 'noise_std': 6.0,
         'vertical_extent': False,
     },
 }
