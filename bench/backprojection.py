@@ -54,6 +54,36 @@ def exact_float64(spec, tx, rx, cells, profile, upsample):
     return (s * np.exp(-4j * np.pi * profile.centre_sample_freq * d / SPEED_OF_LIGHT)).sum(0)
 
 
+# float operations of one exact cell update (rpm_ros/native/backproject.c, an FMA counted as two):
+# pass 1, the bistatic range (3), its bin and fraction (2), the two legs' rotation product and the
+# RX rotation's step (12); pass 2, the interpolation (6), the rotation and accumulation (8)
+EXACT_FLOPS_PER_UPDATE = 31
+
+
+def cpu_peak_flops(threads: int, seconds: float = 0.5) -> float:
+    """
+    Return the cores' float32 FMA throughput [flop/s]: ``threads`` independent FMA loops in C.
+
+    The C kernels' own build (``rpm_fma_peak``: twelve chains of vector FMAs), each thread's
+    count over the wall time of all; ctypes lets the threads run at once.
+    """
+    import ctypes
+    from concurrent.futures import ThreadPoolExecutor
+
+    from rpm_ros.native.build import loaded
+
+    dll = loaded()
+    sink = (ctypes.c_float * 16)()
+    dll.rpm_fma_peak(1_000_000, sink)  # warm the core up
+    start = time.perf_counter()
+    flops = dll.rpm_fma_peak(10_000_000, sink)
+    iterations = int(10_000_000 * seconds / max(time.perf_counter() - start, 1e-6))
+    with ThreadPoolExecutor(threads) as pool:
+        start = time.perf_counter()
+        flops = sum(pool.map(lambda _: dll.rpm_fma_peak(iterations, sink), range(threads)))
+        return flops / (time.perf_counter() - start)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--loops', type=int, default=64)
@@ -141,10 +171,21 @@ def main() -> None:
         return (f'{1 / got[0]:.2f}', f'{got[1]:.1f}') if got else ('none', 'none')
 
     (fast_fps, fast_ser), (rt_fps, rt_ser) = fps_ser('grouped'), fps_ser('realtime')
+    roofline = ''
+    if args.device == 'cpu' and 'exact' in results:
+        from rpm_ros.native.build import available
+
+        if available():  # the exact kernel's flops against the cores' FMA peak, same process
+            peak = cpu_peak_flops(torch.get_num_threads())
+            flops = updates / exact_t * EXACT_FLOPS_PER_UPDATE
+            roofline = (
+                f' cpu_peak_gflops={peak / 1e9:.1f} exact_gflops={flops / 1e9:.1f} '
+                f'exact_share_of_peak={flops / peak:.3f}'
+            )
     print(
         f'exact_cpu_updates_per_s={updates / exact_t:.3g} ratio_vs_eager={eager_t / exact_t:.2f} '
         f'fast_fps={fast_fps} fast_ser_db={fast_ser} exact_ser_db={exact_ser:.1f} '
-        f'realtime_fps={rt_fps} realtime_ser_db={rt_ser}'
+        f'realtime_fps={rt_fps} realtime_ser_db={rt_ser}' + roofline
     )
 
 

@@ -64,6 +64,13 @@ def test_backprojection_bench_prints_its_rates_and_ratio():
         rates['exact'] / rates['eager'], rel=0.01 + 0.06 / rates['eager']
     )
     assert float(keys['exact_cpu_updates_per_s']) == pytest.approx(rates['exact'] * 1e6, rel=0.01)
+    # the roofline: the exact kernel's flops are its rate times its count, below the cores' peak
+    gflops = float(keys['exact_cpu_updates_per_s']) * 31 / 1e9
+    assert float(keys['exact_gflops']) == pytest.approx(gflops, rel=0.01, abs=0.06)
+    assert 0 < float(keys['exact_share_of_peak']) < 1
+    assert float(keys['exact_share_of_peak']) == pytest.approx(
+        float(keys['exact_gflops']) / float(keys['cpu_peak_gflops']), rel=0.02, abs=0.002
+    )
 
 
 def test_simulate_bench_prints_its_times_against_the_clean_preset_and_the_synthesis_ratio():

@@ -379,3 +379,19 @@ def test_compare_verdict_beats_strictly_and_names_a_tie():
     )  # one pair in 200
     with pytest.raises(ValueError, match='a verdict needs SAR and a baseline'):
         _verdicts(rows[:1])  # SAR alone beats nobody
+
+
+def test_the_mean_over_scenes_is_each_methods_average_beside_which_the_papers_table_stands():
+    from rpm_ros.cli.compare import mean_table, scene_means
+
+    def row(scene, method, cd, f, rol):
+        return {'scene': scene, 'method': method, 'chamfer': cd, 'fscore': f, 'rol': rol,
+                'lor': 0.5, 'false_free': 0.01}
+
+    rows = [row('a', 'sar', 0.4, 0.7, 0.9), row('a', 'ra', 1.0, 0.5, 0.6),
+            row('b', 'sar', 0.6, 0.5, 1.0), row('b', 'ra', 2.0, 0.3, 0.4)]
+    means = scene_means(rows)
+    assert [m['method'] for m in means] == ['sar', 'ra'] and means[0]['scenes'] == 2
+    assert means[0]['chamfer'] == pytest.approx(0.5) and means[1]['fscore'] == pytest.approx(0.4)
+    assert means[1]['rol'] == pytest.approx(0.5)
+    assert '| ra | 2 | 1.500 | 0.400 | 0.500 | 0.500 | 0.010 |' in mean_table(means)

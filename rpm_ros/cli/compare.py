@@ -209,11 +209,13 @@ def run(args) -> int:
         'sar_beats_baselines': verdicts,
         'paired_with_sar': paired,
         'across_seeds': spread,
+        'means': scene_means(whole),
         'failed': [f.to_dict() for f in failed],
     }
     out.mkdir(parents=True, exist_ok=True)
     (out / 'compare.json').write_text(json_report.dumps(summary))
     text = tables(rows, verdicts) + (paired_table(paired) if paired else '')
+    text += mean_table(summary['means']) if len(summary['means']) and len(complete) > 1 else ''
     text += seed_table(spread) if spread else ''
     text += fanout.failed_table(failed) if failed else ''
     (out / 'compare.md').write_text(text)
@@ -387,6 +389,40 @@ def tables(rows: list[dict], verdicts: dict) -> str:
         lines = [_verdict_line(s, v) for s, v in verdicts.items()]
         text += '\nSAR against the baselines\n\n' + '\n'.join(lines) + '\n'
     return text
+
+
+MEAN_KEYS = ('chamfer', 'fscore', 'rol', 'lor', 'false_free')
+
+
+def scene_means(rows: list[dict]) -> list[dict]:
+    """
+    Return each method's mean over the scenes of ``rows``: CD [m], F-score, RoL, LoR, false free.
+
+    The figures the paper's table gives over its sequences; one row per method, in the rows'
+    order, with the number of scenes behind it.
+    """
+    out = []
+    for method in dict.fromkeys(r['method'] for r in rows):
+        mine = [r for r in rows if r['method'] == method]
+        out.append(
+            {'method': method, 'scenes': len(mine),
+             **{k: float(np.mean([r[k] for r in mine])) for k in MEAN_KEYS}}
+        )
+    return out
+
+
+def mean_table(means: list[dict]) -> str:
+    """Return :func:`scene_means` as Markdown, the figures beside which the paper's stand."""
+    lines = [
+        '| method | scenes | CD [m] | F-score | RoL | LoR | free cells not free in GT |',
+        '|---|---|---|---|---|---|---|',
+    ]
+    lines += [
+        f'| {m["method"]} | {m["scenes"]} | {m["chamfer"]:.3f} | {m["fscore"]:.3f} | '
+        f'{m["rol"]:.3f} | {m["lor"]:.3f} | {m["false_free"]:.3f} |'
+        for m in means
+    ]
+    return '\nMean over the scenes\n\n' + '\n'.join(lines) + '\n'
 
 
 def paired_table(paired: dict) -> str:

@@ -184,6 +184,8 @@ def _build() -> ctypes.CDLL:
         ptr, i64, i64, i64, ptr, ptr, ptr, ptr, ptr, ptr, ptr, i64, f64, f64,
     ]
     dll.rpm_synthesize.restype = ctypes.c_int
+    dll.rpm_fma_peak.argtypes = [i64, ptr]
+    dll.rpm_fma_peak.restype = f64
     return dll
 
 
