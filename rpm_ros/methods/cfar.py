@@ -25,37 +25,21 @@ from rpm_ros.radar.antenna import AntennaLayout
 POINT_FIELDS = ('x', 'y', 'z', 'snr', 'doppler', 'stamp_index')
 
 
-class CfarMethod(MappingMethod):
-    """CFAR point clouds of any number of radars, fused in one OctoMap."""
+class PointCloudMethod(MappingMethod):
+    """Point clouds of any number of radars, fused in one OctoMap; kept for ``points.npz``."""
 
-    name = 'cfar'
     uses_sigma = False
 
-    def __init__(self, config, radars, stages=None, cfar: CfarConfig | None = None) -> None:
+    def __init__(self, config, radars, stages=None) -> None:
         super().__init__(config, radars, stages)
-        self.cfar = cfar or CfarConfig()
         self.tree = new_octree(config.sar.resolution)
         self._points: list[np.ndarray] = []
-        self._heights: list[float] = []
 
-    def commit(self, prepared: RawFrame) -> None:
-        """Detect, filter and insert one frame."""
-        radar, frame, radar_poses = prepared.radar, prepared.frame, prepared.poses
-        setup = self.radars[radar]
-        rx = AntennaLayout(chips=setup.chips).recorded_rx()
-        mid = mid_frame_pose(radar_poses)
-        cloud = frame_point_cloud(
-            setup.calibrated(frame),
-            setup.profile,
-            rx,
-            radar_velocity(radar_poses, setup.profile),
-            self.cfar,
-        )
-        world = apply(mid, cloud.xyz)
-        insert_scan(self.tree, world, mid[:3, 3], self.cfar.max_range)
-        index = np.full(len(cloud), self.stats.frames[radar], dtype=float)
-        self._points.append(np.column_stack([world, cloud.snr, cloud.doppler, index]))
-        self._heights.append(float(mid[2, 3]))
+    def insert(self, radar: str, world, origin, max_range: float, snr, doppler) -> None:
+        """Ray-cast one frame's points ``world`` (n, 3) [m] from ``origin`` (3,) and keep them."""
+        insert_scan(self.tree, world, origin, max_range)
+        index = np.full(len(world), self.stats.frames[radar], dtype=float)
+        self._points.append(np.column_stack([world, snr, doppler, index]))
         self.stats.frames[radar] += 1
         self.stats.occupancy_updates += 1
 
@@ -71,6 +55,34 @@ class CfarMethod(MappingMethod):
         """Return ``points.npz``: every inserted point, in the odometry frame, by field."""
         points = self.points()
         return {'points.npz': {f: points[:, i] for i, f in enumerate(POINT_FIELDS)}}
+
+
+class CfarMethod(PointCloudMethod):
+    """rpm_ros's CFAR point clouds (dB thresholds, the odometry's ego-motion) in one OctoMap."""
+
+    name = 'cfar'
+
+    def __init__(self, config, radars, stages=None, cfar: CfarConfig | None = None) -> None:
+        super().__init__(config, radars, stages)
+        self.cfar = cfar or CfarConfig()
+        self._heights: list[float] = []
+
+    def commit(self, prepared: RawFrame) -> None:
+        """Detect, filter and insert one frame."""
+        radar, frame, radar_poses = prepared.radar, prepared.frame, prepared.poses
+        setup = self.radars[radar]
+        rx = AntennaLayout(chips=setup.chips).recorded_rx()
+        mid = mid_frame_pose(radar_poses)
+        cloud = frame_point_cloud(
+            setup.calibrated(frame),
+            setup.profile,
+            rx,
+            radar_velocity(radar_poses, setup.profile),
+            self.cfar,
+        )
+        self._heights.append(float(mid[2, 3]))
+        world = apply(mid, cloud.xyz)
+        self.insert(radar, world, mid[:3, 3], self.cfar.max_range, cloud.snr, cloud.doppler)
 
     def grid(self) -> GridMap:
         """Return the OctoMap projected over the height band of the radars."""

@@ -14,26 +14,23 @@ from __future__ import annotations
 
 import numpy as np
 from rpm_ros.baselines.cfar_paper import CfarPaperConfig, frame_point_cloud
-from rpm_ros.methods.base import MappingMethod, RawFrame
-from rpm_ros.methods.cfar import POINT_FIELDS
+from rpm_ros.methods.base import RawFrame
+from rpm_ros.methods.cfar import PointCloudMethod
 from rpm_ros.occupancy.export import map_frame
 from rpm_ros.occupancy.grid_map import GridMap
-from rpm_ros.occupancy.octomap_grid import insert_scan, new_octree, project
+from rpm_ros.occupancy.octomap_grid import project
 from rpm_ros.poses.se3 import apply
 from rpm_ros.radar.antenna import AntennaLayout
 
 
-class PaperCfarMethod(MappingMethod):
+class PaperCfarMethod(PointCloudMethod):
     """The reference's CFAR point clouds of any number of radars, fused in one OctoMap."""
 
     name = 'cfar-paper'
-    uses_sigma = False
 
     def __init__(self, config, radars, stages=None, cfar: CfarPaperConfig | None = None) -> None:
         super().__init__(config, radars, stages)
         self.cfar = cfar or CfarPaperConfig()
-        self.tree = new_octree(config.sar.resolution)
-        self._points: list[np.ndarray] = []
 
     def commit(self, prepared: RawFrame) -> None:
         """Detect, keep the static points and insert one frame."""
@@ -45,26 +42,9 @@ class PaperCfarMethod(MappingMethod):
         world = apply(start, cloud.xyz)
         band = (world[:, 2] >= self.cfar.z_min) & (world[:, 2] <= self.cfar.z_max)
         origin = (start @ np.linalg.inv(setup.body_T_radar))[:3, 3]
-        insert_scan(self.tree, world[band], origin, self.cfar.max_range)
-        index = np.full(int(band.sum()), self.stats.frames[radar], dtype=float)
-        self._points.append(
-            np.column_stack([world[band], cloud.snr[band], cloud.doppler[band], index])
+        self.insert(
+            radar, world[band], origin, self.cfar.max_range, cloud.snr[band], cloud.doppler[band]
         )
-        self.stats.frames[radar] += 1
-        self.stats.occupancy_updates += 1
-
-    def points(self) -> np.ndarray:
-        """Return every point inserted so far, (n, 6): :data:`POINT_FIELDS` [m, dB, m/s, -]."""
-        return np.concatenate(self._points) if self._points else np.zeros((0, len(POINT_FIELDS)))
-
-    def run_stats(self) -> dict:
-        """Return how many points went into the OctoMap."""
-        return {'points': sum(len(p) for p in self._points)}
-
-    def outputs(self) -> dict:
-        """Return ``points.npz``: every inserted point, in the odometry frame, by field."""
-        points = self.points()
-        return {'points.npz': {f: points[:, i] for i, f in enumerate(POINT_FIELDS)}}
 
     def grid(self) -> GridMap:
         """Return octomap_server's projected map: occupied, free or unknown, over every height."""
