@@ -22,9 +22,11 @@ def graph(
     """
     Time the four nodes fed by ``rpm-ros play`` (sim time); return the figures, or None.
 
-    Keys ``seconds``, ``frames``, ``steady_per_frame``, ``peak_rss_mb``, ``dropped``, ``stages``
-    and ``cpu_s`` and ``cpu_frames``: the user + system seconds every graph process spent while
-    the SAR node mapped its ``cpu_frames`` frames after the first ``WARM`` per radar (the
+    Keys ``seconds``, ``frames``, ``steady_per_frame``, ``peak_rss_mb``, ``dropped``, ``stages``,
+    ``map_latency_p95_s`` (the occupancy node's, from a frame's stamp to the first /map that
+    holds it, sim time) and ``cpu_s`` and ``cpu_frames``: the user + system seconds every graph
+    process spent while the SAR node mapped its ``cpu_frames`` frames after the first ``WARM``
+    per radar (the
     player's are not the graph's; both 0 where /diagnostics said nothing between the warm-up
     and the end, as in a run shorter than its period); None without rclpy. ``sar``: the
     ``sar.*`` parameters to set ({"backend": "grouped", ...}). In one process (``rpm-ros run``),
@@ -115,6 +117,7 @@ def graph(
                                    f'dropped of {frames} frames; see the logs in {out}')
         seconds = time.monotonic() - started
         cpu_to = (sum(cpu_seconds(p.pid) for p in procs), processed())
+        probe.spin_until(lambda: False, 2.5)  # one more /diagnostics: the last frames' latency
         cpu_from = cpu_from or cpu_to  # no /diagnostics past the warm-up: no steady state
         player.wait(60)
         peak = sum(status_mb(p.pid) for p in procs)
@@ -127,6 +130,9 @@ def graph(
             'stages': graph_stages(probe.counts),
             'cpu_s': cpu_to[0] - cpu_from[0],
             'cpu_frames': cpu_to[1] - cpu_from[1],
+            'map_latency_p95_s': float(
+                probe.counts.get('/occupancy_mapper', {}).get('map_latency_p95_s', 'nan')
+            ),
         }
     finally:
         probe.close()

@@ -26,9 +26,11 @@ ground truth, offline, two radars). Each ``--backends`` value (sar.backend: exac
 runs every kind; a value may add other ``sar`` settings after ``+``
 (``grouped+upsample=1``); ``realtime`` is the real-time setting
 (``rpm_ros.config.REAL_TIME_SAR``). Last line: key=value figures, ending ``graph_two_radar_rtf=...
-graph_two_radar_cpu_cores=... offline_two_radar_rtf=... map_delta_f=... map_delta_cd_m=...``;
-``graph_two_radar_cpu_cores`` is the graph processes' user + system CPU time per recorded second
-after the warm-up (the player's not counted).
+graph_two_radar_cpu_cores=... graph_latency_p95_s=... offline_two_radar_rtf=... map_delta_f=...
+map_delta_cd_m=...``; ``graph_two_radar_cpu_cores`` is the graph processes' user + system CPU
+time per recorded second after the warm-up (the player's not counted); ``graph_latency_p95_s``
+the 95th percentile, over the run, of the time from a frame's stamp to the first ``/map`` that
+holds its update (the occupancy node's ``map_latency_p95_s``, sim time).
 
     .venv/bin/python bench/pipeline.py [--duration 4] [--loops 64]
         [--backends exact,realtime] [--realtime realtime]
@@ -243,6 +245,7 @@ def main() -> int:
         f'graph_two_radar_peak_mb={graph2.get("peak_rss_mb", float("nan")):.0f} '
         f'graph_two_radar_rtf={graph2.get("rtf", float("nan")):.3f} '
         f'graph_two_radar_cpu_cores={graph2.get("cpu_cores", float("nan")):.3f} '
+        f'graph_latency_p95_s={graph2.get("map_latency_p95_s", float("nan")):.3f} '
         f'offline_two_radar_rtf={offline2.get("rtf", float("nan")):.3f} '
         f'map_delta_f={delta_f:.4f} map_delta_cd_m={delta_cd:.4f}'
     )

@@ -120,6 +120,9 @@ def _check_graph(
     assert probe.spin_until(
         lambda: live_estimate() == pytest.approx(offline_estimate, rel=1e-9), 10
     ), f'/diagnostics sigma_a_estimate {live_estimate()}, offline {offline_estimate}'
+    # from a frame's stamp to the first /map that holds it: at least the two-frame focus delay
+    latency = float(probe.counts['/occupancy_mapper'].get('map_latency_p95_s', 'nan'))
+    assert 0.2 <= latency < 30.0, latency
     msg = probe.late_join_map()
     assert msg is not None, "no map for a late-joining subscriber with Nav2's static-layer QoS"
     assert nav2_checks(msg) == []

@@ -15,6 +15,8 @@ from rpm_ros.nodes.qos import steady_clock
 
 QUIET_PERIOD = 10.0  # seconds without a drop after which the level is OK again [s]
 
+CLOCK_MISMATCH = 60.0  # a frame stamped further than this from the node's clock: another clock [s]
+
 
 class Diagnostics:
     """

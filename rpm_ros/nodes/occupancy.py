@@ -43,7 +43,7 @@ from rpm_ros.io import map_files
 from rpm_ros.io.radar_frames import parse_chirp_config
 from rpm_ros.node_config import OccupancyNodeParams, STATE_HOME
 from rpm_ros.nodes import qos
-from rpm_ros.nodes.diagnostics import Diagnostics
+from rpm_ros.nodes.diagnostics import CLOCK_MISMATCH, Diagnostics
 from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.messages import (
     from_time,
@@ -81,6 +81,7 @@ except ImportError:
     OccupancyGridUpdate = None
 
 
+MAP_LATENCY_FRAMES = 1000  # the map's latency: its 95th percentile over this many frames
 # what this node applies while it runs (ros2 param set); every other parameter is read-only
 RUNTIME = frozenset({'occupancy.sigma_a', 'publish_period', 'save_dir', 'save_on_shutdown'})
 
@@ -110,6 +111,8 @@ class OccupancyMapper(ManagedNode):
         self.diag = Diagnostics(self)
         self.stages.watch_on(self.diag)
         self.diag.watch('sigma_a_estimate', self.sigma_a_estimate)
+        self.map_latencies: deque[float] = deque(maxlen=MAP_LATENCY_FRAMES)
+        self.diag.watch('map_latency_p95_s', self.map_latency_p95)
         self.lock = threading.Lock()
         self.work: deque = deque()
         group = Serial()
@@ -343,6 +346,7 @@ class OccupancyMapper(ManagedNode):
                 self.config.occupancy.min_count_frames * contributions,
                 contributions,
                 frame,
+                from_time(msg.header.stamp),
             )
         )
         self.changed = True
@@ -400,6 +404,32 @@ class OccupancyMapper(ManagedNode):
             self.map_pub.publish(msg)  # latched: what a subscriber that joins later gets first
             self.meta_pub.publish(info)
             self.changed, self.published_once = False, True
+            self._map_latency(self.get_clock().now().nanoseconds * 1e-9)
+
+    def _map_latency(self, now: float) -> None:
+        """
+        Keep the latency of each frame the map just published holds for the first time [s].
+
+        ``now`` less the frame's stamp, on the node's clock; a stamp more than
+        :data:`~rpm_ros.nodes.diagnostics.CLOCK_MISMATCH` away is another clock's and is not kept
+        (the SAR node says so).
+        """
+        stamps = self.occupancy.updated_stamps
+        while stamps:
+            latency = now - stamps.popleft()
+            if abs(latency) <= CLOCK_MISMATCH:
+                self.map_latencies.append(latency)
+
+    def map_latency_p95(self) -> float | None:
+        """
+        Return the 95th percentile of the map's latency over the last frames [s]; None before any.
+
+        From a frame's stamp to the first ``/map`` message that holds its update.
+        """
+        with self.map_lock:
+            if not self.map_latencies:
+                return None
+            return float(np.percentile(np.asarray(self.map_latencies), 95))
 
     def save_folder(self) -> Path:
         """Return ``save_dir``, ``~`` expanded, absolute."""

@@ -37,7 +37,7 @@ from rpm_ros.io.radar_frames import (
 )
 from rpm_ros.node_config import SarNodeParams, STATE_HOME
 from rpm_ros.nodes import qos
-from rpm_ros.nodes.diagnostics import Diagnostics
+from rpm_ros.nodes.diagnostics import CLOCK_MISMATCH, Diagnostics
 from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.messages import (
     from_time,
@@ -62,7 +62,6 @@ import torch
 
 
 TOPIC_CHECK_PERIOD = 5.0  # how often radars without raw frames are looked for [s]
-CLOCK_MISMATCH = 60.0  # a frame stamped further than this from the node's clock: another clock [s]
 
 
 class SarBackprojection(ManagedNode):
@@ -529,8 +528,9 @@ class SarBackprojection(ManagedNode):
         """
         Publish ``latency_s``, the node's clock now less the frame's stamp [s], where it is one.
 
-        A stamp more than :data:`CLOCK_MISMATCH` [s] away is another clock's (a bag replayed
-        without sim time): no latency then, but ``clock_mismatch_s`` and a warning saying so.
+        A stamp more than :data:`~rpm_ros.nodes.diagnostics.CLOCK_MISMATCH` [s] away is another
+        clock's (a bag replayed without sim time): no latency then, but ``clock_mismatch_s`` and
+        a warning saying so.
         """
         use_sim_time = self.get_parameter('use_sim_time').value
         latency = self.get_clock().now().nanoseconds * 1e-9 - stamp

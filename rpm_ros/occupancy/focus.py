@@ -44,6 +44,8 @@ class FocusDelayedOccupancy:
         self.recent: dict[str, RecentFrames] = {}  # each radar's frames waiting for their update
         self.recorder = None  # an occupancy.replay.UpdateRecorder keeps what every update reads
         self.updates = 0  # occupancy updates made
+        # the stamps [s] of the frames updated since a map last took them (the map's latency)
+        self.updated_stamps: deque[float] = deque(maxlen=4096)
         self.odometry_frame: str | None = None  # the frame the poses are in
 
     def queue(self, frame: ProjectedFrame) -> None:
@@ -88,6 +90,8 @@ class FocusDelayedOccupancy:
             if frame.cells is not None:
                 self._recent(frame.radar).remove(frame.cells)
         self.updates += 1
+        if np.isfinite(frame.stamp):
+            self.updated_stamps.append(frame.stamp)
 
     def set_occupancy(self, occupancy: OccupancyConfig) -> None:
         """

@@ -40,7 +40,8 @@ class ProjectedFrame:
     ``pose``: the radar's mid-frame pose (4x4, world_T_radar); ``min_count``: the count a cell
     needs before the update reads it [chirp-channels]; ``contributions``: the chirp-channels the
     frame added to each cell it touched; ``cells``: its own contribution, for the radar's recent
-    image (None where only the totals are known).
+    image (None where only the totals are known); ``stamp``: the frame's stamp [s] (NaN where
+    none is known), for the map's latency.
     """
 
     radar: str
@@ -48,6 +49,7 @@ class ProjectedFrame:
     min_count: float
     contributions: float = 0.0
     cells: FrameCells | None = None
+    stamp: float = float('nan')
 
 
 class SarIntegration:
