@@ -78,7 +78,8 @@ def register(sub) -> None:
 def run(args) -> int:
     from rpm_ros.cli.evaluate import read_map
 
-    base_config = with_overrides(open_input(args.input).params.config, args.set)
+    run_input = open_input(args.input)
+    base_config = with_overrides(run_input.params.config, args.set)
     base = base_config.flat()
     if args.param not in base:
         raise ConfigError(
@@ -121,7 +122,7 @@ def run(args) -> int:
             progress=progress_for('recording', args.quiet),
         )
     summary = {'param': args.param, 'rows': []}
-    own = method.own_sigma(open_input(args.input).setups) if method.uses_sigma else None
+    own = method.own_sigma(run_input.setups) if method.uses_sigma else None
     if own is not None:
         summary['sigma_a_estimate'] = {'sigma_a': own, 'rule': 'reference'}
     elif recorder is not None and recorder.updates:
