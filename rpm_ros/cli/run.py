@@ -95,25 +95,71 @@ def _processes(args, params: Path) -> int:
         params, args.namespace, args.log_level, ingest=not args.no_ingest,
         use_sim_time=args.use_sim_time, one_process=False, resume_from=args.resume_from,
     )
-    procs = [  # each in a process group of its own: a signal reaches a node once, from here
-        subprocess.Popen(
+    procs = {  # each in a process group of its own: a signal reaches a node once, from here
+        f"{spec['namespace'].rstrip('/')}/{spec['name'] or spec['executable']}": subprocess.Popen(
             command_line(spec, Path(sys.executable).parent, args.ros_args),
             start_new_session=True,
         )
         for spec in specs
-    ]
-    signal.signal(signal.SIGTERM, lambda *_: [p.send_signal(signal.SIGTERM) for p in procs])
+    }
+
+    def on_sigterm(*_) -> None:
+        raise _Stop(signal.SIGTERM)
+
+    signal.signal(signal.SIGTERM, on_sigterm)
     try:
-        codes = [p.wait() for p in procs]
+        codes = [p.wait() for p in procs.values()]
     except KeyboardInterrupt:  # Ctrl-C or kill -INT: each node stops and saves as it would alone
-        for p in procs:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        codes = []
-        for p in procs:
-            try:
-                codes.append(p.wait(60))
-            except subprocess.TimeoutExpired:
-                p.kill()
-                codes.append(p.wait())
+        codes = stop_processes(procs, signal.SIGINT)
+    except _Stop as stop:
+        codes = stop_processes(procs, stop.signal)
     return max((abs(c) for c in codes), default=0)
+
+
+class _Stop(Exception):
+    """A signal that stops the nodes (SIGTERM), raised in the main thread."""
+
+    def __init__(self, sig) -> None:
+        super().__init__(sig)
+        self.signal = sig
+
+
+STOP_GRACE_S = 60.0  # s the nodes have after SIGINT to save their maps, then SIGTERM
+TERM_GRACE_S = 5.0  # s after SIGTERM, then SIGKILL (launch's sigkill_timeout)
+
+
+def stop_processes(procs: dict, first) -> list[int]:
+    """
+    Stop the node processes ``procs`` (name: Popen) as launch does; return their exit codes.
+
+    ``first`` (SIGINT or SIGTERM) to each, then SIGTERM to those still running after
+    :data:`STOP_GRACE_S` s, then SIGKILL after :data:`TERM_GRACE_S` s more. Another Ctrl-C or
+    SIGTERM meanwhile moves to the next signal at once, so no node outlives ``rpm-ros run``.
+    """
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    steps = [(signal.SIGINT, STOP_GRACE_S), (signal.SIGTERM, TERM_GRACE_S), (signal.SIGKILL, None)]
+    steps = steps[[s for s, _ in steps].index(first):]
+    for sig, grace in steps:
+        live = {name: p for name, p in procs.items() if p.poll() is None}
+        if not live:
+            break
+        if sig != first:
+            print(
+                f'rpm-ros run: {", ".join(live)} still running; sending {sig.name}',
+                file=sys.stderr,
+            )
+        for p in live.values():
+            p.send_signal(sig)
+        deadline = None if grace is None else time.monotonic() + grace
+        try:
+            for p in live.values():
+                p.wait(None if deadline is None else max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            continue
+        except (KeyboardInterrupt, _Stop):
+            continue  # asked again: the next signal now
+    return [p.wait() for p in procs.values()]

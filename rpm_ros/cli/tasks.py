@@ -104,6 +104,7 @@ def simulate_scene(
         folder,
         duration=duration,
         loops=loops,
+        write_bag=False,  # the comparison reads the captures and odometry.csv
         progress=progress_for(f'{scene.name} simulate', not show_progress),
     )
     return sim

@@ -7,57 +7,46 @@ nodes never import this module; each node's own executable is in :mod:`rpm_ros.n
 
 from __future__ import annotations
 
-import sys
 
 import rclpy
-from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.parameter import Parameter
-from rpm_ros.errors import RpmError
 from rpm_ros.io.launch_plan import ingest_parameters
 from rpm_ros.io.params import load_params
-from rpm_ros.nodes.executor import spin
+from rpm_ros.nodes.executor import exit_within, start, TEARDOWN_LIMIT
 from rpm_ros.nodes.ingest import MmwcasIngest
 from rpm_ros.nodes.occupancy import OccupancyMapper
 from rpm_ros.nodes.pose import PoseInterpolator
 from rpm_ros.nodes.sar import SarBackprojection
 
 
-def build_graph(params_path, ingest: bool = True, namespace: str = '', resume_from: str = ''):
+def build_graph(
+    nodes: list, params_path, ingest: bool = True, namespace: str = '', resume_from: str = ''
+) -> None:
     """
-    Return the four nodes for a run parameter file (``rclpy.init`` already called with it).
+    Append the four nodes for a run parameter file to ``nodes`` (``rclpy.init`` called with it).
 
     In ``namespace`` (each ingest node in ``<namespace>/<radar>``); the SAR and occupancy nodes
-    go on from the state ``resume_from`` where given. None after an error.
+    go on from the state ``resume_from`` where given. Raises what a node's construction raises
+    (``executor.start`` reports it).
     """
     ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
-    nodes = []
-    try:
-        run = load_params(params_path)
-        if ingest:
-            for r in run.radars:
-                if r.capture is not None:
-                    nodes.append(
-                        MmwcasIngest(
-                            namespace=f'{ns}/{r.name}' if ns else r.name,
-                            parameter_overrides=[
-                                Parameter(k, value=v) for k, v in ingest_parameters(r).items()
-                            ],
-                        )
+    run = load_params(params_path)
+    if ingest:
+        for r in run.radars:
+            if r.capture is not None:
+                nodes.append(
+                    MmwcasIngest(
+                        namespace=f'{ns}/{r.name}' if ns else r.name,
+                        parameter_overrides=[
+                            Parameter(k, value=v) for k, v in ingest_parameters(r).items()
+                        ],
                     )
-        resume = [Parameter('resume_from', value=resume_from)] if resume_from else []
-        nodes += [
-            PoseInterpolator(namespace=ns or '/'),
-            SarBackprojection(namespace=ns or '/', parameter_overrides=resume),
-            OccupancyMapper(namespace=ns or '/', parameter_overrides=resume),
-        ]
-        link_in_process(nodes)
-    except (RpmError, ParameterException, NameValidationException) as exc:
-        print(f'rpm_ros: error: {exc}', file=sys.stderr)
-        for n in nodes:
-            n.destroy_node()
-        rclpy.shutdown()
-        return None
-    return nodes
+                )
+    resume = [Parameter('resume_from', value=resume_from)] if resume_from else []
+    nodes.append(PoseInterpolator(namespace=ns or '/'))
+    nodes.append(SarBackprojection(namespace=ns or '/', parameter_overrides=resume))
+    nodes.append(OccupancyMapper(namespace=ns or '/', parameter_overrides=resume))
+    link_in_process(nodes)
 
 
 def link_in_process(nodes: list) -> None:
@@ -95,8 +84,10 @@ def run_graph(
     if use_sim_time:
         args += ['-p', 'use_sim_time:=true']
     rclpy.init(args=args + list(ros_args or []))
-    nodes = build_graph(params_path, ingest=ingest, namespace=namespace, resume_from=resume_from)
-    if nodes is None:
-        return 2
-    spin(nodes)
-    return 0
+    code = start(
+        lambda nodes: build_graph(
+            nodes, params_path, ingest=ingest, namespace=namespace, resume_from=resume_from
+        )
+    )
+    exit_within(TEARDOWN_LIMIT)  # the interpreter's exit, bounded too
+    return code

@@ -200,11 +200,39 @@ def start(cmd: list[str], log: Path, cwd: Path) -> subprocess.Popen:
     )
 
 
-def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout: float = 60.0) -> int:
+def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout: float = 90.0) -> int:
+    """
+    Send ``sig`` to ``proc``'s process group, wait up to ``timeout`` [s]; its exit code.
+
+    Past the timeout the group and every process ``proc`` started (``rpm-ros run`` starts its
+    nodes in sessions of their own) are killed, so none lives on into the next test.
+    """
+    family = descendants(proc.pid)
     if proc.poll() is None:
         os.killpg(proc.pid, sig)
     try:
         return proc.wait(timeout)
     except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
+        for kill, pid in [(os.killpg, proc.pid)] + [(os.kill, p) for p in family]:
+            try:
+                kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
         return proc.wait()
+
+
+def descendants(pid: int) -> list[int]:
+    """Return the process ids ``pid`` started, and theirs (Linux ``/proc``)."""
+    children: dict[int, list[int]] = {}
+    for stat in Path('/proc').glob('[0-9]*/stat'):
+        try:
+            fields = stat.read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = [], [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.append(child)
+            todo.append(child)
+    return found
