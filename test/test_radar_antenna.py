@@ -119,3 +119,24 @@ def test_bad_subsets_are_rejected_by_name():
         antenna.AntennaLayout(chips=(0, 4))
     with pytest.raises(ConfigError, match='1..4'):
         antenna.AntennaLayout.devices(5)
+
+
+def test_channels_by_position_keeps_the_first_or_the_last_pair_visited_at_a_shared_position():
+    az, el = antenna.virtual_azimuth_index(), antenna.virtual_elevation_index()
+    order = [(s, r) for s in range(12) for r in range(16)]
+    first = antenna.channels_by_position(order, keep='first')
+    last = antenna.channels_by_position(order, keep='last')
+    for slots, rxs, a, e in (first, last):  # each pair sits at the position it stands for
+        assert np.array_equal(az[slots, rxs], a) and np.array_equal(el[slots, rxs], e)
+    assert np.array_equal(first[2], last[2]) and np.array_equal(first[3], last[3])
+    positions = {}
+    for s, r in order:  # by hand: the pairs at each position, in visiting order
+        positions.setdefault((az[s, r], el[s, r]), []).append((s, r))
+    for k, key in enumerate(zip(first[2], first[3])):
+        assert (first[0][k], first[1][k]) == positions[key][0]
+        assert (last[0][k], last[1][k]) == positions[key][-1]
+    assert any(len(v) > 1 for v in positions.values())  # the two rules differ somewhere
+    zero = antenna.channels_by_position(order, keep='first', elevation_zero=True)
+    assert len(zero[0]) == 86 and not zero[3].any()
+    with pytest.raises(ValueError, match="keep must be 'first' or 'last', found 'any'"):
+        antenna.channels_by_position(order, keep='any')

@@ -27,14 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from rpm_ros.baselines.point_cloud import PointCloud, tdm_corrected, wavelength
-from rpm_ros.baselines.ra_paper import sym_hanning
+from rpm_ros.baselines.ra_paper import reference_channel_order, sym_hanning
 from rpm_ros.errors import ConfigError
-from rpm_ros.radar.antenna import (
-    HALF_WAVELENGTH,
-    RX_PERMUTATION,
-    virtual_azimuth_index,
-    virtual_elevation_index,
-)
+from rpm_ros.radar.antenna import channels_by_position, HALF_WAVELENGTH
 from rpm_ros.radar.profile import ChirpProfile
 import scipy.fft
 
@@ -138,15 +133,7 @@ def grid_channels() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     The reference writes the channels' flat indices into its 86 x 7 grid in (permuted RX, TX
     slot) order, so the last pair at a shared position is the one kept.
     """
-    az, el = virtual_azimuth_index(), virtual_elevation_index()
-    chosen: dict[tuple[int, int], tuple[int, int]] = {}
-    for raw in RX_PERMUTATION:
-        for slot in range(az.shape[0]):
-            chosen[(int(az[slot, raw]), int(el[slot, raw]))] = (slot, raw)
-    keys = sorted(chosen)
-    slots = np.array([chosen[k][0] for k in keys])
-    rxs = np.array([chosen[k][1] for k in keys])
-    return slots, rxs, np.array([k[0] for k in keys]), np.array([k[1] for k in keys])
+    return channels_by_position(reference_channel_order(), keep='last')
 
 
 def ti_peaks(spectrum: np.ndarray, gamma: float, sidelobe_db: float) -> np.ndarray:

@@ -28,7 +28,7 @@ Per frame, on the rows from :func:`kept_rows` (about 0.12 to 10 m):
 from __future__ import annotations
 
 import numpy as np
-from rpm_ros.radar.antenna import RX_PERMUTATION, virtual_azimuth_index, virtual_elevation_index
+from rpm_ros.radar.antenna import channels_by_position, RX_PERMUTATION, TX_AZIMUTH_BY_ID
 
 ANGLE_BINS = 256  # the reference's angle FFT
 REFERENCE_CHANNELS = 86  # its unique elevation-0 azimuth positions
@@ -82,14 +82,15 @@ def reference_azimuth_channels() -> tuple[np.ndarray, np.ndarray]:
     Its ``np.unique(..., return_index=True)`` over the elevation-0 channels flattened with the
     permuted RX outer and the TX slot inner keeps the first pair at each position.
     """
-    az, el = virtual_azimuth_index(), virtual_elevation_index()  # (slot, raw rx)
-    chosen: dict[int, tuple[int, int]] = {}
-    for raw in RX_PERMUTATION:
-        for slot in range(az.shape[0]):
-            if el[slot, raw] == 0:
-                chosen.setdefault(int(az[slot, raw]), (slot, raw))
-    keys = sorted(chosen)
-    return np.array([chosen[k][0] for k in keys]), np.array([chosen[k][1] for k in keys])
+    slots, rxs, _, _ = channels_by_position(
+        reference_channel_order(), keep='first', elevation_zero=True
+    )
+    return slots, rxs
+
+
+def reference_channel_order() -> list[tuple[int, int]]:
+    """Return the (TX slot, raw RX) pairs in the reference's flat order: permuted RX outer."""
+    return [(slot, raw) for raw in RX_PERMUTATION for slot in range(len(TX_AZIMUTH_BY_ID))]
 
 
 def kept_rows(range_bin: float, range_min: float, range_max: float) -> tuple[int, int]:

@@ -178,15 +178,38 @@ def unique_azimuth_channels() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     Return the elevation-0 channels forming the 86-element uniform linear array.
 
     Returns (slots, raw rx, azimuth index), each of length 86, sorted by
-    azimuth index; where two channels share a position the first found wins.
+    azimuth index; where two channels share a position the first in (slot,
+    raw rx) order wins.
     """
+    order = [(s, r) for s in range(12) for r in range(16)]
+    slots, rxs, az, _ = channels_by_position(order, keep='first', elevation_zero=True)
+    return slots, rxs, az
+
+
+def channels_by_position(
+    order, keep: str, elevation_zero: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Return one channel per virtual-array position: (slots, raw rx, azimuth, elevation index).
+
+    Sorted by (azimuth, elevation) index. ``order``: the (TX slot, raw RX)
+    pairs in the order they are visited; where pairs share a position,
+    ``keep='first'`` keeps the first visited, ``'last'`` the last.
+    ``elevation_zero``: only the channels of elevation index 0.
+    """
+    if keep not in ('first', 'last'):
+        raise ValueError(f"keep must be 'first' or 'last', found {keep!r}")
     az, el = virtual_azimuth_index(), virtual_elevation_index()
-    chosen: dict[int, tuple[int, int]] = {}
-    for s in range(12):
-        for r in range(16):
-            if el[s, r] == 0 and int(az[s, r]) not in chosen:
-                chosen[int(az[s, r])] = (s, r)
+    chosen: dict[tuple[int, int], tuple[int, int]] = {}
+    for slot, rx in order:
+        key = (int(az[slot, rx]), int(el[slot, rx]))
+        if (elevation_zero and key[1] != 0) or (keep == 'first' and key in chosen):
+            continue
+        chosen[key] = (slot, rx)
     keys = sorted(chosen)
-    slots = np.array([chosen[k][0] for k in keys])
-    rxs = np.array([chosen[k][1] for k in keys])
-    return slots, rxs, np.array(keys)
+    return (
+        np.array([chosen[k][0] for k in keys]),
+        np.array([chosen[k][1] for k in keys]),
+        np.array([k[0] for k in keys]),
+        np.array([k[1] for k in keys]),
+    )
