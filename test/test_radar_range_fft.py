@@ -109,8 +109,9 @@ def test_the_one_pass_c_range_fft_gives_the_float64_spectrum_for_every_build(c_k
     """
     Rows of 8 to 1024 samples, a power of two, through rpm_range_fft, against float64 numpy.
 
-    105 chirps (not a multiple of the eight a block holds), a row gain, centred or not. The AVX2
-    builds take the one pass; the others say they cannot, and the three steps run apart.
+    105 chirps (not a multiple of the eight or sixteen a block holds), a row gain, centred or
+    not. The AVX2 and AVX-512 builds take the one pass; the others say they cannot, and the
+    three steps run apart.
     """
     from rpm_ros.radar.range_fft import centring_ramp, scaled_window
     from rpm_ros.radar import range_fft as range_kernels

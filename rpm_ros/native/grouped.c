@@ -276,7 +276,7 @@ int rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int6
  * nu_i = (i - n0) / n_fft (dnu = 1 / n_fft, n0 an integer), the centred DFT is
  *   X(k, nu_i) = exp(j 2 pi nu_i (len - 1) / 2) F[(i - n0) mod n_fft],   F = FFT of the group's loops, zero padded,
  * exactly (the loop index is an integer): one FFT of n_fft points per range bin instead of n_nu sums of len
- * terms. Eight range bins share a vector (fft_planes, as the range FFT's eight rows). post: (n_groups, n_nu, 2)
+ * terms. Eight range bins share a vector (fft_planes8, as the range FFT's eight rows). post: (n_groups, n_nu, 2)
  * the centring factors exp(j 2 pi nu_i (len_g - 1) / 2); first = (-n0) mod n_fft, the FFT index of grid point 0.
  * Same arguments and output as rpm_group_dft otherwise. Returns 0, or -1 where this build, n_fft or n_nu
  * cannot (n_fft a power of two, 8 <= n_fft <= FFT_MAX, len <= n_fft, n_nu % 4 == 0). */
@@ -317,7 +317,7 @@ int rpm_group_fft(const float *spec, int64_t n_virtual, int64_t n_bins, const in
                 re[rev[m]] = _mm256_shuffle_ps(v0, v1, 0x88);
                 im[rev[m]] = _mm256_shuffle_ps(v0, v1, 0xDD);
             }
-            fft_planes(re, im, n_fft, tw);
+            fft_planes8(re, im, n_fft, tw);
             for (int64_t i = 0; i < n_nu; i += 4) {   /* centred, and back to rows of Doppler points */
                 __m256 o[8];
                 for (int q = 0; q < 4; q++) {

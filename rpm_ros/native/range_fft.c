@@ -48,61 +48,130 @@ void rpm_range_prep(const float *x, int64_t r_begin, int64_t r_end, int64_t n, i
     }
 }
 
-/* rpm_range_fft: rpm_range_prep, the FFT of each row and rpm_rows_times in one pass, eight rows at a time (AVX2):
- * the rows' prepared samples are transposed into planes (one vector holds a sample of the eight rows), in
+/* rpm_range_fft: rpm_range_prep, the FFT of each row and rpm_rows_times in one pass, a block of rows at a time:
+ * the rows' prepared samples are transposed into planes (one vector holds a sample of each row of the block), in
  * bit-reversed order, and transformed by radix-2 butterflies, two stages at a time, on whole vectors (twiddles
- * tw: (m / 2, 2), exp(-j 2 pi k / m)); the spectra are centred (ramp, (m, 2)) and transposed back. m a power of
- * two, 8 <= m <= FFT_MAX.
+ * tw: (m / 2, 2), exp(-j 2 pi k / m)); the spectra are centred (ramp, (m, 2)) and transposed back. Blocks of
+ * sixteen rows with AVX-512 (two halves of eight transposed apart), else eight (AVX2). m a power of two,
+ * 8 <= m <= FFT_MAX.
  * Rows [r_begin, r_end) of x (rows, n) into out (rows, m); x complex float32, or int16 I/Q pairs where iq16 is
- * nonzero (a recorded frame as it comes, converted row by row in L1); the last rows of a block of eight that pass
- * r_end are read as zeros and not written. Returns 0, or -1 where this build or m cannot (the caller then takes
+ * nonzero (a recorded frame as it comes, converted row by row in L1); the last rows of a block that pass r_end
+ * are read as zeros and not written. Returns 0, or -1 where this build or m cannot (the caller then takes
  * rpm_range_prep, a library FFT and rpm_rows_times). */
 #include "fft8.h"
+
+#if RPM_AVX2
+#ifdef __AVX512F__
+#define BLOCK 16
+#else
+#define BLOCK 8
+#endif
+
+/* prepared[i] = row r0 + i mean-removed, windowed and scaled by its gain, for i < rows; zeros up to BLOCK. */
+static void prepare_block(const void *x, int64_t iq16, int64_t r0, int rows, int64_t n, const float *w,
+                          const float *g, int64_t p, float (*prepared)[2 * FFT_MAX]) {
+    for (int i = 0; i < BLOCK; i++) {
+        float *o = prepared[i];
+        if (i >= rows) { for (int64_t j = 0; j < 2 * n; j++) o[j] = 0.0f; continue; }
+        if (iq16) {                              /* int16 I/Q: to float in place first */
+            iq16_row((const int16_t *)x + 2 * (r0 + i) * n, n, o);
+            prepare_row(o, n, w, g[(r0 + i) % p], o);
+        } else {
+            prepare_row((const float *)x + 2 * (r0 + i) * n, n, w, g[(r0 + i) % p], o);
+        }
+    }
+}
+
+/* v[2 q] = Re of sample j + q of the eight rows prepared[0..7], v[2 q + 1] = Im (q < 4). */
+static inline void sample_planes8(float (*prepared)[2 * FFT_MAX], int64_t j, __m256 v[8]) {
+    for (int i = 0; i < 8; i++) v[i] = _mm256_loadu_ps(prepared[i] + 2 * j);
+    transpose8(v);
+}
+
+/* v[2 q], v[2 q + 1] (q < 4): the centred Re and Im planes of bins k + q; transposed in place into v[i] = row
+ * i's (re, im) of bins k..k+3. */
+static inline void centred_rows8(__m256 v[8], const float *ramp, int64_t k) {
+    for (int q = 0; q < 4; q++) {
+        const __m256 cr = _mm256_set1_ps(ramp[2 * (k + q)]), ci = _mm256_set1_ps(ramp[2 * (k + q) + 1]);
+        const __m256 r = v[2 * q], im = v[2 * q + 1];
+        v[2 * q] = _mm256_fmsub_ps(r, cr, _mm256_mul_ps(im, ci));
+        v[2 * q + 1] = _mm256_fmadd_ps(r, ci, _mm256_mul_ps(im, cr));
+    }
+    transpose8(v);
+}
+#endif
 
 int rpm_range_fft(const void *x, int64_t iq16, int64_t r_begin, int64_t r_end, int64_t n, int64_t m,
                   const float *w, const float *g, int64_t p, const float *tw, const float *ramp, float *out) {
 #if RPM_AVX2
     if (m < 8 || m > FFT_MAX || (m & (m - 1)) || n > m || n % 4) return -1;
-    static _Thread_local __m256 re[FFT_MAX], im[FFT_MAX];
-    static _Thread_local float prepared[8][2 * FFT_MAX];
+    static _Thread_local float prepared[BLOCK][2 * FFT_MAX];
     int32_t rev[FFT_MAX];                          /* bit-reversed sample order */
     bit_reversal(rev, m);
-    for (int64_t r0 = r_begin; r0 < r_end; r0 += 8) {
-        const int rows = (int)(r_end - r0 < 8 ? r_end - r0 : 8);
-        for (int i = 0; i < 8; i++) {            /* mean removed, windowed, the row's gain */
-            float *o = prepared[i];
-            if (i >= rows) { for (int64_t j = 0; j < 2 * n; j++) o[j] = 0.0f; continue; }
-            if (iq16) {                          /* int16 I/Q: to float in place first */
-                iq16_row((const int16_t *)x + 2 * (r0 + i) * n, n, o);
-                prepare_row(o, n, w, g[(r0 + i) % p], o);
-            } else {
-                prepare_row((const float *)x + 2 * (r0 + i) * n, n, w, g[(r0 + i) % p], o);
+#ifdef __AVX512F__
+    static _Thread_local __m512 re[FFT_MAX], im[FFT_MAX];
+    for (int64_t r0 = r_begin; r0 < r_end; r0 += 16) {
+        const int rows = (int)(r_end - r0 < 16 ? r_end - r0 : 16);
+        prepare_block(x, iq16, r0, rows, n, w, g, p, prepared);
+        for (int64_t j = n; j < m; j++) { re[rev[j]] = _mm512_setzero_ps(); im[rev[j]] = _mm512_setzero_ps(); }
+        for (int64_t j = 0; j < n; j += 4) {      /* four samples of the sixteen rows into planes */
+            __m256 lo[8], hi[8];
+            sample_planes8(prepared, j, lo);
+            sample_planes8(prepared + 8, j, hi);
+            for (int q = 0; q < 4; q++) {
+                re[rev[j + q]] = _mm512_insertf32x8(_mm512_castps256_ps512(lo[2 * q]), hi[2 * q], 1);
+                im[rev[j + q]] = _mm512_insertf32x8(_mm512_castps256_ps512(lo[2 * q + 1]), hi[2 * q + 1], 1);
             }
         }
+        fft_planes16(re, im, m, tw);
+        for (int64_t k = 0; k < m; k += 4) {      /* centred, and back to rows, a half at a time */
+            __m256 lo[8], hi[8];
+            for (int q = 0; q < 4; q++) {
+                lo[2 * q] = _mm512_castps512_ps256(re[k + q]);
+                lo[2 * q + 1] = _mm512_castps512_ps256(im[k + q]);
+                hi[2 * q] = _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(re[k + q]), 1));
+                hi[2 * q + 1] = _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(im[k + q]), 1));
+            }
+            centred_rows8(lo, ramp, k);
+            centred_rows8(hi, ramp, k);
+            for (int i = 0; i < rows; i++)
+                _mm256_storeu_ps(out + 2 * ((r0 + i) * m + k), i < 8 ? lo[i] : hi[i - 8]);
+        }
+    }
+#else
+    static _Thread_local __m256 re[FFT_MAX], im[FFT_MAX];
+    for (int64_t r0 = r_begin; r0 < r_end; r0 += 8) {
+        const int rows = (int)(r_end - r0 < 8 ? r_end - r0 : 8);
+        prepare_block(x, iq16, r0, rows, n, w, g, p, prepared);
         for (int64_t j = n; j < m; j++) { re[rev[j]] = _mm256_setzero_ps(); im[rev[j]] = _mm256_setzero_ps(); }
         for (int64_t j = 0; j < n; j += 4) {      /* four samples of the eight rows into planes */
             __m256 v[8];
-            for (int i = 0; i < 8; i++) v[i] = _mm256_loadu_ps(prepared[i] + 2 * j);
-            transpose8(v);                       /* v[2 q] = Re sample j + q of the eight rows, v[2 q + 1] = Im */
+            sample_planes8(prepared, j, v);
             for (int q = 0; q < 4; q++) { re[rev[j + q]] = v[2 * q]; im[rev[j + q]] = v[2 * q + 1]; }
         }
-        fft_planes(re, im, m, tw);
+        fft_planes8(re, im, m, tw);
         for (int64_t k = 0; k < m; k += 4) {      /* centred, and back to rows */
             __m256 v[8];
-            for (int q = 0; q < 4; q++) {
-                const __m256 cr = _mm256_set1_ps(ramp[2 * (k + q)]), ci = _mm256_set1_ps(ramp[2 * (k + q) + 1]);
-                v[2 * q] = _mm256_fmsub_ps(re[k + q], cr, _mm256_mul_ps(im[k + q], ci));
-                v[2 * q + 1] = _mm256_fmadd_ps(re[k + q], ci, _mm256_mul_ps(im[k + q], cr));
-            }
-            transpose8(v);                       /* v[i] = row i's (re, im) of bins k..k+3 */
+            for (int q = 0; q < 4; q++) { v[2 * q] = re[k + q]; v[2 * q + 1] = im[k + q]; }
+            centred_rows8(v, ramp, k);
             for (int i = 0; i < rows; i++) _mm256_storeu_ps(out + 2 * ((r0 + i) * m + k), v[i]);
         }
     }
+#endif
     return 0;
 #else
     (void)x; (void)iq16; (void)r_begin; (void)r_end; (void)n; (void)m; (void)w; (void)g; (void)p; (void)tw;
     (void)ramp; (void)out;
     return -1;
+#endif
+}
+
+/* The rows a block of rpm_range_fft takes: 16 with AVX-512, 8 with AVX2, 0 where it cannot run. */
+int64_t rpm_range_fft_block(void) {
+#if RPM_AVX2
+    return BLOCK;
+#else
+    return 0;
 #endif
 }
 

@@ -40,9 +40,9 @@ def range_spectrum(
     peaks at ``a``: spectrum values are in ADC counts of an equivalent tone.
     ``out``: a complex64 array of the result's shape to compute into (and
     return), saving a fresh 50 MB per full frame; otherwise a new one. Where
-    the C kernels are built the whole of it runs in C in one pass, eight
-    chirps at a time (:func:`range_fft`: radix-2
-    butterflies on vectors that hold a sample of eight chirps), for rows of a
+    the C kernels are built the whole of it runs in C in one pass, sixteen
+    chirps at a time (:func:`range_fft`: radix-2 butterflies on vectors that
+    hold a sample of sixteen chirps, eight without AVX-512), for rows of a
     power of two from 8 to 1024 samples; other lengths take the mean, window,
     padding and centring in C around scipy's FFT; without the C kernels all
     of it runs in numpy (:func:`range_spectrum_numpy`, the same arithmetic).
@@ -206,10 +206,11 @@ def range_fft(
     """
     Run :func:`range_prep`, each row's FFT and :func:`rows_times` by ``ramp`` in one C pass.
 
-    ``native/range_fft.c``, rpm_range_fft, eight rows at a time. ``chirps`` complex, or int16
-    I/Q pairs as recorded (converted row by row). Returns False, with ``out`` untouched, where
-    this build or the row length cannot (``out``'s rows a power of two from 8 to 1024 samples,
-    ``chirps``' a multiple of 4, AVX2): then take the three steps apart.
+    ``native/range_fft.c``, rpm_range_fft, sixteen rows at a time (AVX-512) or eight (AVX2).
+    ``chirps`` complex, or int16 I/Q pairs as recorded (converted row by row). Returns False,
+    with ``out`` untouched, where this build or the row length cannot (``out``'s rows a power of
+    two from 8 to 1024 samples, ``chirps``' a multiple of 4, AVX2): then take the three steps
+    apart.
     """
     dll = loaded()
     x, w, g, n, m, rows = _range_rows(chirps, window, out, row_gain, 'range_fft')
@@ -217,7 +218,7 @@ def range_fft(
     if r.size != m:
         raise ValueError(f'range_fft: a ramp of {r.size} values for rows of {m} samples')
     codes = run_parts(
-        split(rows, threads, 8),
+        split(rows, threads, max(int(dll.rpm_range_fft_block()), 1)),
         lambda a, b: dll.rpm_range_fft(
             x.ctypes.data, int(is_iq(x)), a, b, n, m, w.ctypes.data, g.ctypes.data, g.size,
             tw.ctypes.data, r.ctypes.data, out.ctypes.data,
