@@ -99,6 +99,59 @@ static inline void centred_rows8(__m256 v[8], const float *ramp, int64_t k) {
     }
     transpose8(v);
 }
+
+/* A block's planes: to_planes puts n prepared samples of the block's rows into re, im in bit-reversed order;
+ * fft_block transforms them; from_planes centres the m bins and writes the first `rows` rows of out (rows of m
+ * complex values). */
+#ifdef __AVX512F__
+typedef __m512 block_vec;
+#define fft_block fft_planes16
+static inline void to_planes(float (*prepared)[2 * FFT_MAX], int64_t n, const int32_t *rev, __m512 *re, __m512 *im) {
+    for (int64_t j = 0; j < n; j += 4) {          /* four samples of the sixteen rows, eight rows at a time */
+        __m256 lo[8], hi[8];
+        sample_planes8(prepared, j, lo);
+        sample_planes8(prepared + 8, j, hi);
+        for (int q = 0; q < 4; q++) {
+            re[rev[j + q]] = _mm512_insertf32x8(_mm512_castps256_ps512(lo[2 * q]), hi[2 * q], 1);
+            im[rev[j + q]] = _mm512_insertf32x8(_mm512_castps256_ps512(lo[2 * q + 1]), hi[2 * q + 1], 1);
+        }
+    }
+}
+static inline void from_planes(const __m512 *re, const __m512 *im, int64_t m, const float *ramp, int rows,
+                               float *out) {
+    for (int64_t k = 0; k < m; k += 4) {          /* a half of eight rows at a time */
+        __m256 lo[8], hi[8];
+        for (int q = 0; q < 4; q++) {
+            lo[2 * q] = _mm512_castps512_ps256(re[k + q]);
+            lo[2 * q + 1] = _mm512_castps512_ps256(im[k + q]);
+            hi[2 * q] = _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(re[k + q]), 1));
+            hi[2 * q + 1] = _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(im[k + q]), 1));
+        }
+        centred_rows8(lo, ramp, k);
+        centred_rows8(hi, ramp, k);
+        for (int i = 0; i < rows; i++) _mm256_storeu_ps(out + 2 * (i * m + k), i < 8 ? lo[i] : hi[i - 8]);
+    }
+}
+#else
+typedef __m256 block_vec;
+#define fft_block fft_planes8
+static inline void to_planes(float (*prepared)[2 * FFT_MAX], int64_t n, const int32_t *rev, __m256 *re, __m256 *im) {
+    for (int64_t j = 0; j < n; j += 4) {          /* four samples of the eight rows */
+        __m256 v[8];
+        sample_planes8(prepared, j, v);
+        for (int q = 0; q < 4; q++) { re[rev[j + q]] = v[2 * q]; im[rev[j + q]] = v[2 * q + 1]; }
+    }
+}
+static inline void from_planes(const __m256 *re, const __m256 *im, int64_t m, const float *ramp, int rows,
+                               float *out) {
+    for (int64_t k = 0; k < m; k += 4) {
+        __m256 v[8];
+        for (int q = 0; q < 4; q++) { v[2 * q] = re[k + q]; v[2 * q + 1] = im[k + q]; }
+        centred_rows8(v, ramp, k);
+        for (int i = 0; i < rows; i++) _mm256_storeu_ps(out + 2 * (i * m + k), v[i]);
+    }
+}
+#endif
 #endif
 
 int rpm_range_fft(const void *x, int64_t iq16, int64_t r_begin, int64_t r_end, int64_t n, int64_t m,
@@ -106,58 +159,18 @@ int rpm_range_fft(const void *x, int64_t iq16, int64_t r_begin, int64_t r_end, i
 #if RPM_AVX2
     if (m < 8 || m > FFT_MAX || (m & (m - 1)) || n > m || n % 4) return -1;
     static _Thread_local float prepared[BLOCK][2 * FFT_MAX];
+    static _Thread_local block_vec re[FFT_MAX], im[FFT_MAX];
+    const block_vec zero = {0};
     int32_t rev[FFT_MAX];                          /* bit-reversed sample order */
     bit_reversal(rev, m);
-#ifdef __AVX512F__
-    static _Thread_local __m512 re[FFT_MAX], im[FFT_MAX];
-    for (int64_t r0 = r_begin; r0 < r_end; r0 += 16) {
-        const int rows = (int)(r_end - r0 < 16 ? r_end - r0 : 16);
+    for (int64_t r0 = r_begin; r0 < r_end; r0 += BLOCK) {
+        const int rows = (int)(r_end - r0 < BLOCK ? r_end - r0 : BLOCK);
         prepare_block(x, iq16, r0, rows, n, w, g, p, prepared);
-        for (int64_t j = n; j < m; j++) { re[rev[j]] = _mm512_setzero_ps(); im[rev[j]] = _mm512_setzero_ps(); }
-        for (int64_t j = 0; j < n; j += 4) {      /* four samples of the sixteen rows into planes */
-            __m256 lo[8], hi[8];
-            sample_planes8(prepared, j, lo);
-            sample_planes8(prepared + 8, j, hi);
-            for (int q = 0; q < 4; q++) {
-                re[rev[j + q]] = _mm512_insertf32x8(_mm512_castps256_ps512(lo[2 * q]), hi[2 * q], 1);
-                im[rev[j + q]] = _mm512_insertf32x8(_mm512_castps256_ps512(lo[2 * q + 1]), hi[2 * q + 1], 1);
-            }
-        }
-        fft_planes16(re, im, m, tw);
-        for (int64_t k = 0; k < m; k += 4) {      /* centred, and back to rows, a half at a time */
-            __m256 lo[8], hi[8];
-            for (int q = 0; q < 4; q++) {
-                lo[2 * q] = _mm512_castps512_ps256(re[k + q]);
-                lo[2 * q + 1] = _mm512_castps512_ps256(im[k + q]);
-                hi[2 * q] = _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(re[k + q]), 1));
-                hi[2 * q + 1] = _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(im[k + q]), 1));
-            }
-            centred_rows8(lo, ramp, k);
-            centred_rows8(hi, ramp, k);
-            for (int i = 0; i < rows; i++)
-                _mm256_storeu_ps(out + 2 * ((r0 + i) * m + k), i < 8 ? lo[i] : hi[i - 8]);
-        }
+        for (int64_t j = n; j < m; j++) re[rev[j]] = im[rev[j]] = zero;    /* the zero padding */
+        to_planes(prepared, n, rev, re, im);
+        fft_block(re, im, m, tw);
+        from_planes(re, im, m, ramp, rows, out + 2 * r0 * m);
     }
-#else
-    static _Thread_local __m256 re[FFT_MAX], im[FFT_MAX];
-    for (int64_t r0 = r_begin; r0 < r_end; r0 += 8) {
-        const int rows = (int)(r_end - r0 < 8 ? r_end - r0 : 8);
-        prepare_block(x, iq16, r0, rows, n, w, g, p, prepared);
-        for (int64_t j = n; j < m; j++) { re[rev[j]] = _mm256_setzero_ps(); im[rev[j]] = _mm256_setzero_ps(); }
-        for (int64_t j = 0; j < n; j += 4) {      /* four samples of the eight rows into planes */
-            __m256 v[8];
-            sample_planes8(prepared, j, v);
-            for (int q = 0; q < 4; q++) { re[rev[j + q]] = v[2 * q]; im[rev[j + q]] = v[2 * q + 1]; }
-        }
-        fft_planes8(re, im, m, tw);
-        for (int64_t k = 0; k < m; k += 4) {      /* centred, and back to rows */
-            __m256 v[8];
-            for (int q = 0; q < 4; q++) { v[2 * q] = re[k + q]; v[2 * q + 1] = im[k + q]; }
-            centred_rows8(v, ramp, k);
-            for (int i = 0; i < rows; i++) _mm256_storeu_ps(out + 2 * ((r0 + i) * m + k), v[i]);
-        }
-    }
-#endif
     return 0;
 #else
     (void)x; (void)iq16; (void)r_begin; (void)r_end; (void)n; (void)m; (void)w; (void)g; (void)p; (void)tw;
