@@ -145,7 +145,14 @@ class SarNodeParams(StateParams):
 class OccupancyNodeParams(StateParams):
     """``occupancy_mapper``: SAR updates into the published and saved occupancy map."""
 
-    publish_period: float = param(1.0, 'map publishing period', 0.001, 3600.0, unit='s')
+    publish_period: float = param(
+        0.1,
+        'map publishing period: /map goes out when the map changed, at most this often, so a '
+        "frame reaches /map within the focus delay, its processing and this period",
+        0.001,
+        3600.0,
+        unit='s',
+    )
     save_dir: str = param(
         '~/.ros/rpm_ros/maps',
         'folder for ~/save_map, the autosave and the map saved on shutdown (~ is the home '
