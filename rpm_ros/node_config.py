@@ -148,7 +148,7 @@ class OccupancyNodeParams(StateParams):
     publish_period: float = param(
         0.1,
         'map publishing period: /map goes out when the map changed, at most this often, so a '
-        "frame reaches /map within the focus delay, its processing and this period",
+        'frame reaches /map within the focus delay, its processing and this period',
         0.001,
         3600.0,
         unit='s',
