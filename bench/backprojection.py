@@ -76,7 +76,7 @@ def cpu_peak_flops(threads: int, seconds: float = 0.5) -> float:
     sink = (ctypes.c_float * 16)()
     dll.rpm_fma_peak(1_000_000, sink)  # warm the core up
     start = time.perf_counter()
-    flops = dll.rpm_fma_peak(10_000_000, sink)
+    dll.rpm_fma_peak(10_000_000, sink)  # the time of 1e7 rounds sets the rounds for ``seconds``
     iterations = int(10_000_000 * seconds / max(time.perf_counter() - start, 1e-6))
     with ThreadPoolExecutor(threads) as pool:
         start = time.perf_counter()

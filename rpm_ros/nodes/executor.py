@@ -131,14 +131,23 @@ def start(build) -> int:
     return 0
 
 
+def run_process(args: list[str], build) -> int:
+    """
+    Run a node process: ``rclpy.init(args)``, then :func:`start` with ``build``; the exit code.
+
+    The interpreter's exit after it is bounded too (:func:`exit_within`).
+    """
+    rclpy.init(args=args)
+    code = start(build)
+    exit_within(TEARDOWN_LIMIT)
+    return code
+
+
 def run_nodes(args, classes: list) -> int:
-    """``rclpy.init``, construct each class, spin; errors in construction become one log line."""
-    rclpy.init(args=args if args is not None else sys.argv)
+    """Run one node process that constructs each class (a node's executable, ``ros2 run``)."""
 
     def build(nodes: list) -> None:
         for cls in classes:
             nodes.append(cls())
 
-    code = start(build)
-    exit_within(TEARDOWN_LIMIT)  # the interpreter's exit, bounded too
-    return code
+    return run_process(args if args is not None else sys.argv, build)

@@ -7,12 +7,10 @@ nodes never import this module; each node's own executable is in :mod:`rpm_ros.n
 
 from __future__ import annotations
 
-
-import rclpy
 from rclpy.parameter import Parameter
 from rpm_ros.io.launch_plan import ingest_parameters
 from rpm_ros.io.params import load_params
-from rpm_ros.nodes.executor import exit_within, start, TEARDOWN_LIMIT
+from rpm_ros.nodes.executor import run_process
 from rpm_ros.nodes.ingest import MmwcasIngest
 from rpm_ros.nodes.occupancy import OccupancyMapper
 from rpm_ros.nodes.pose import PoseInterpolator
@@ -83,11 +81,9 @@ def run_graph(
     args = ['rpm-ros', '--ros-args', '--params-file', str(params_path)]
     if use_sim_time:
         args += ['-p', 'use_sim_time:=true']
-    rclpy.init(args=args + list(ros_args or []))
-    code = start(
+    return run_process(
+        args + list(ros_args or []),
         lambda nodes: build_graph(
             nodes, params_path, ingest=ingest, namespace=namespace, resume_from=resume_from
-        )
+        ),
     )
-    exit_within(TEARDOWN_LIMIT)  # the interpreter's exit, bounded too
-    return code

@@ -204,8 +204,9 @@ def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout: float = 90.0) -> in
     """
     Send ``sig`` to ``proc``'s process group, wait up to ``timeout`` [s]; its exit code.
 
-    Past the timeout the group and every process ``proc`` started (``rpm-ros run`` starts its
-    nodes in sessions of their own) are killed, so none lives on into the next test.
+    Past the timeout the group and every process ``proc`` started are killed (``rpm-ros run``
+    starts each node in a process group of its own, out of reach of ``killpg``), so none lives
+    on into the next test.
     """
     family = descendants(proc.pid)
     if proc.poll() is None:

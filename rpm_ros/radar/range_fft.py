@@ -218,13 +218,19 @@ def range_fft(
     if r.size != m:
         raise ValueError(f'range_fft: a ramp of {r.size} values for rows of {m} samples')
     codes = run_parts(
-        split(rows, threads, max(int(dll.rpm_range_fft_block()), 1)),
+        split(rows, threads, block_rows(dll)),
         lambda a, b: dll.rpm_range_fft(
             x.ctypes.data, int(is_iq(x)), a, b, n, m, w.ctypes.data, g.ctypes.data, g.size,
             tw.ctypes.data, r.ctypes.data, out.ctypes.data,
         ),
     )
     return not any(codes)
+
+
+@functools.lru_cache(maxsize=4)
+def block_rows(dll) -> int:
+    """Return the rows a block of ``dll``'s rpm_range_fft takes: 16 (AVX-512), 8 (AVX2), or 1."""
+    return max(int(dll.rpm_range_fft_block()), 1)
 
 
 @functools.lru_cache(maxsize=8)
