@@ -285,12 +285,18 @@ def _odometry(r, node) -> Odometry:
     m = r.mapping(node, 'odometry', {'rate', 'drift', 'jitter'})
     d = r.mapping(m.get('drift', {}), 'odometry.drift', {'xy_per_m', 'yaw_deg_per_m'})
     j = r.mapping(m.get('jitter', {}), 'odometry.jitter', {'xy', 'yaw_deg'})
+    o = Odometry()
     return Odometry(
-        r.number(m.get('rate', 10.0), 'odometry.rate', 0.0, 1000.0, True),
-        r.number(d.get('xy_per_m', 0.0), 'odometry.drift.xy_per_m', 0.0, 1.0),
-        r.number(d.get('yaw_deg_per_m', 0.0), 'odometry.drift.yaw_deg_per_m', -90.0, 90.0),
-        r.number(j.get('xy', 0.0), 'odometry.jitter.xy', 0.0, 0.5),
-        r.number(j.get('yaw_deg', 0.0), 'odometry.jitter.yaw_deg', 0.0, 10.0),
+        r.number(m.get('rate', o.rate), 'odometry.rate', 0.0, 1000.0, True),
+        r.number(d.get('xy_per_m', o.drift_xy_per_m), 'odometry.drift.xy_per_m', 0.0, 1.0),
+        r.number(
+            d.get('yaw_deg_per_m', o.drift_yaw_deg_per_m),
+            'odometry.drift.yaw_deg_per_m',
+            -90.0,
+            90.0,
+        ),
+        r.number(j.get('xy', o.jitter_xy), 'odometry.jitter.xy', 0.0, 0.5),
+        r.number(j.get('yaw_deg', o.jitter_yaw_deg), 'odometry.jitter.yaw_deg', 0.0, 10.0),
     )
 
 

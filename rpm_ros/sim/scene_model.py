@@ -82,8 +82,10 @@ class RadarMount:
 @dataclass(frozen=True)
 class Odometry:
     rate: float = 10.0  # [Hz]
-    drift_xy_per_m: float = 0.0  # position error per metre travelled [m/m]
-    drift_yaw_deg_per_m: float = 0.0
+    # a FAST-LIO-class odometry's drift, under the median of an indoor LiDAR-inertial odometry
+    # benchmark (docs/simulator.md, odometry.drift)
+    drift_xy_per_m: float = 0.005  # position error per metre travelled [m/m]
+    drift_yaw_deg_per_m: float = 0.07  # heading error per metre travelled [deg/m]
     jitter_xy: float = 0.0  # white position noise of each odometry pose, per axis [m] (std)
     jitter_yaw_deg: float = 0.0  # white heading noise of each odometry pose [deg] (std)
 
