@@ -24,7 +24,8 @@ void rpm_range_prep(const float *x, int64_t r_begin, int64_t r_end, int64_t n, i
                     const float *g, int64_t p, float *out);
 void rpm_rows_times(float *x, int64_t r_begin, int64_t r_end, int64_t m, const float *ramp);
 int rpm_range_fft(const void *x, int64_t iq16, int64_t r_begin, int64_t r_end, int64_t n, int64_t m,
-                  const float *w, const float *g, int64_t p, const float *tw, const float *ramp, float *out);
+                  int64_t keep, const float *w, const float *g, int64_t p, const float *tw, const float *ramp,
+                  float *out);
 void rpm_iq_to_complex(const int16_t *src, int64_t nb, int64_t nc, int64_t nn, const int64_t *ss, float *dst,
                        const int64_t *ds, int64_t a_begin, int64_t a_end);
 int rpm_synthesize(float *out, int64_t c_begin, int64_t c_end, int64_t n, const double *tx, const double *rx,
@@ -123,7 +124,7 @@ static void range(void) {
         tw[2 * k] = (float)cos(-2 * 3.141592653589793 * k / m);
         tw[2 * k + 1] = (float)sin(-2 * 3.141592653589793 * k / m);
     }
-    const int fused = rpm_range_fft(x, 0, 0, rows, n, m, win, gain, 3, tw, ramp, out);
+    const int fused = rpm_range_fft(x, 0, 0, rows, n, m, m, win, gain, 3, tw, ramp, out);
     double code = fused;
     record("range_fft_code", fused, &code, 1);  /* 0 where AVX2 has the fused pass, else -1 */
     free(x), free(win), free(gain), free(ramp), free(out);

@@ -155,3 +155,23 @@ def test_range_fft_reads_int16_iq_as_recorded_to_the_same_spectrum(c_kernel_targ
         assert from_iq.shape == (3, 5, 7, 2 * n) and from_iq.dtype == np.complex64
         assert np.array_equal(from_iq, range_spectrum(complex_from_iq(iq), 2, row_gain=gain))
         assert np.abs(from_iq).max() > 1.0  # a spectrum, not zeros
+
+
+def test_a_spectrum_cut_to_its_first_bins_is_those_bins_of_the_whole_spectrum(c_kernel_target):
+    """
+    ``range_spectrum(..., bins=k)`` is the whole spectrum's first k bins, bit for bit.
+
+    On every build: the one C pass writes only those bins (rows of 256), the steps apart (rows of
+    96, not a power of two) cut the whole spectrum; complex and int16 input, padded and not.
+    """
+    rng = np.random.default_rng(11)
+    gain = rng.uniform(0.1, 2.0, (5, 7)).astype(np.float32)
+    for n, upsample, bins in ((256, 1, 176), (256, 2, 340), (96, 2, 100), (256, 1, 256)):
+        iq = rng.integers(-2048, 2048, (3, 5, 7, n, 2)).astype(np.int16)
+        for chirps in (iq, iq[..., 0] + 1j * iq[..., 1].astype(np.complex64)):
+            whole = range_spectrum(chirps, upsample, row_gain=gain)
+            cut = range_spectrum(chirps, upsample, row_gain=gain, bins=bins)
+            assert cut.shape == (3, 5, 7, bins)
+            assert np.array_equal(cut, whole[..., :bins])
+    with pytest.raises(ValueError, match='513 bins kept of 512'):
+        range_spectrum(iq, 2, bins=513)

@@ -469,3 +469,43 @@ def test_the_kernel_cache_tells_cpus_apart_by_what_arm_and_x86_report():
     assert cpu_tag(x86) != cpu_tag(x86.replace(' fma', '')) and cpu_tag(x86) == cpu_tag(
         x86.replace('2000', '3100')
     )
+
+
+@pytest.mark.parametrize('backend', ['exact', 'grouped'])
+def test_a_frame_maps_the_same_from_only_the_range_bins_it_can_read(backend, monkeypatch):
+    """
+    The integration keeps the range bins out to the farthest cell in view; the map is unchanged.
+
+    Bit for bit against the whole spectrum, for a moving radar with a target at the edge of the
+    map's range (3.9 of 4 m), where the last bins kept are read; the bins kept are fewer than the
+    padded FFT's.
+    """
+    from rpm_ros.config import MapperConfig, OccupancyConfig
+    from rpm_ros.radar.antenna import AntennaLayout
+    from rpm_ros.radar.setup import RadarSetup
+    from rpm_ros.sar.integration import SarIntegration
+
+    profile = ChirpProfile(num_loops=4)
+    t = profile.chirp_start_times()
+    poses = transform(
+        rot_z(np.full(t.shape, np.pi / 2)), np.stack([t, np.zeros_like(t), np.zeros_like(t)], -1)
+    )
+    tx = apply(poses, tx_positions())
+    rx = apply(poses[:, :, None], rx_positions()[AntennaLayout().recorded_rx()])
+    target = np.array([[0.3, 3.9, 0.0], [-1.0, 2.0, 0.0]])
+    frame = synthesize(profile, tx, rx, target, target, np.array([50.0, 20.0]))
+    maps, kept = [], []
+    for cut in (True, False):
+        cfg = MapperConfig(
+            _cfg(backend=backend, range_max=4.0, fov_deg=90.0, group_loops=4),
+            OccupancyConfig(range_max=4.0),
+        )
+        mapper = SarIntegration(cfg, [RadarSetup('radar0', profile, np.eye(4))])
+        if not cut:
+            monkeypatch.setattr(mapper.sar, 'bins_needed', lambda p, *_: p.num_samples * 2)
+        projected = mapper.project('radar0', frame, poses)
+        maps.append(projected.cells.values)
+        kept.append(next(iter(mapper._spectra.values())).shape[-1])
+    assert kept[0] < kept[1] == 2 * profile.num_samples
+    assert np.abs(maps[0]).max() > 0
+    assert np.array_equal(maps[0], maps[1])

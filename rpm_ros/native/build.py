@@ -173,7 +173,7 @@ def _build() -> ctypes.CDLL:
     dll.rpm_backproject_grouped.restype = ctypes.c_int
     dll.rpm_range_prep.argtypes = [ptr, i64, i64, i64, i64, ptr, ptr, i64, ptr]
     dll.rpm_range_prep.restype = None
-    dll.rpm_range_fft.argtypes = [ptr, i64, i64, i64, i64, i64, ptr, ptr, i64, ptr, ptr, ptr]
+    dll.rpm_range_fft.argtypes = [ptr, i64, i64, i64, i64, i64, i64, ptr, ptr, i64, ptr, ptr, ptr]
     dll.rpm_range_fft.restype = ctypes.c_int
     dll.rpm_range_fft_block.argtypes = []
     dll.rpm_range_fft_block.restype = i64

@@ -54,8 +54,9 @@ void rpm_range_prep(const float *x, int64_t r_begin, int64_t r_end, int64_t n, i
  * tw: (m / 2, 2), exp(-j 2 pi k / m)); the spectra are centred (ramp, (m, 2)) and transposed back. Blocks of
  * sixteen rows with AVX-512 (two halves of eight transposed apart), else eight (AVX2). m a power of two,
  * 8 <= m <= FFT_MAX.
- * Rows [r_begin, r_end) of x (rows, n) into out (rows, m); x complex float32, or int16 I/Q pairs where iq16 is
- * nonzero (a recorded frame as it comes, converted row by row in L1); the last rows of a block that pass r_end
+ * Rows [r_begin, r_end) of x (rows, n) into out (rows, keep): the first keep bins of each row's m (keep a
+ * multiple of 4: the bins a caller reads; m: the whole spectrum); x complex float32, or int16 I/Q pairs where
+ * iq16 is nonzero (a recorded frame as it comes, converted row by row in L1); the last rows of a block that pass r_end
  * are read as zeros and not written. Returns 0, or -1 where this build or m cannot (the caller then takes
  * rpm_range_prep, a library FFT and rpm_rows_times). */
 #include "fft8.h"
@@ -101,8 +102,8 @@ static inline void centred_rows8(__m256 v[8], const float *ramp, int64_t k) {
 }
 
 /* A block's planes: to_planes puts n prepared samples of the block's rows into re, im in bit-reversed order;
- * fft_block transforms them; from_planes centres the m bins and writes the first `rows` rows of out (rows of m
- * complex values). */
+ * fft_block transforms them; from_planes centres the first `keep` bins (keep % 4 == 0) and writes them as the
+ * first `rows` rows of out (rows of keep complex values). */
 #ifdef __AVX512F__
 typedef __m512 block_vec;
 #define fft_block fft_planes16
@@ -117,9 +118,9 @@ static inline void to_planes(float (*prepared)[2 * FFT_MAX], int64_t n, const in
         }
     }
 }
-static inline void from_planes(const __m512 *re, const __m512 *im, int64_t m, const float *ramp, int rows,
+static inline void from_planes(const __m512 *re, const __m512 *im, int64_t keep, const float *ramp, int rows,
                                float *out) {
-    for (int64_t k = 0; k < m; k += 4) {          /* a half of eight rows at a time */
+    for (int64_t k = 0; k < keep; k += 4) {       /* a half of eight rows at a time */
         __m256 lo[8], hi[8];
         for (int q = 0; q < 4; q++) {
             lo[2 * q] = _mm512_castps512_ps256(re[k + q]);
@@ -129,7 +130,7 @@ static inline void from_planes(const __m512 *re, const __m512 *im, int64_t m, co
         }
         centred_rows8(lo, ramp, k);
         centred_rows8(hi, ramp, k);
-        for (int i = 0; i < rows; i++) _mm256_storeu_ps(out + 2 * (i * m + k), i < 8 ? lo[i] : hi[i - 8]);
+        for (int i = 0; i < rows; i++) _mm256_storeu_ps(out + 2 * (i * keep + k), i < 8 ? lo[i] : hi[i - 8]);
     }
 }
 #else
@@ -142,22 +143,23 @@ static inline void to_planes(float (*prepared)[2 * FFT_MAX], int64_t n, const in
         for (int q = 0; q < 4; q++) { re[rev[j + q]] = v[2 * q]; im[rev[j + q]] = v[2 * q + 1]; }
     }
 }
-static inline void from_planes(const __m256 *re, const __m256 *im, int64_t m, const float *ramp, int rows,
+static inline void from_planes(const __m256 *re, const __m256 *im, int64_t keep, const float *ramp, int rows,
                                float *out) {
-    for (int64_t k = 0; k < m; k += 4) {
+    for (int64_t k = 0; k < keep; k += 4) {
         __m256 v[8];
         for (int q = 0; q < 4; q++) { v[2 * q] = re[k + q]; v[2 * q + 1] = im[k + q]; }
         centred_rows8(v, ramp, k);
-        for (int i = 0; i < rows; i++) _mm256_storeu_ps(out + 2 * (i * m + k), v[i]);
+        for (int i = 0; i < rows; i++) _mm256_storeu_ps(out + 2 * (i * keep + k), v[i]);
     }
 }
 #endif
 #endif
 
 int rpm_range_fft(const void *x, int64_t iq16, int64_t r_begin, int64_t r_end, int64_t n, int64_t m,
-                  const float *w, const float *g, int64_t p, const float *tw, const float *ramp, float *out) {
+                  int64_t keep, const float *w, const float *g, int64_t p, const float *tw, const float *ramp,
+                  float *out) {
 #if RPM_AVX2
-    if (m < 8 || m > FFT_MAX || (m & (m - 1)) || n > m || n % 4) return -1;
+    if (m < 8 || m > FFT_MAX || (m & (m - 1)) || n > m || n % 4 || keep < 4 || keep > m || keep % 4) return -1;
     static _Thread_local float prepared[BLOCK][2 * FFT_MAX];
     static _Thread_local block_vec re[FFT_MAX], im[FFT_MAX];
     const block_vec zero = {0};
@@ -169,11 +171,11 @@ int rpm_range_fft(const void *x, int64_t iq16, int64_t r_begin, int64_t r_end, i
         for (int64_t j = n; j < m; j++) re[rev[j]] = im[rev[j]] = zero;    /* the zero padding */
         to_planes(prepared, n, rev, re, im);
         fft_block(re, im, m, tw);
-        from_planes(re, im, m, ramp, rows, out + 2 * r0 * m);
+        from_planes(re, im, keep, ramp, rows, out + 2 * r0 * keep);
     }
     return 0;
 #else
-    (void)x; (void)iq16; (void)r_begin; (void)r_end; (void)n; (void)m; (void)w; (void)g; (void)p; (void)tw;
+    (void)x; (void)iq16; (void)r_begin; (void)r_end; (void)n; (void)m; (void)keep; (void)w; (void)g; (void)p; (void)tw;
     (void)ramp; (void)out;
     return -1;
 #endif

@@ -32,9 +32,14 @@ def range_spectrum(
     workers: int = 2,
     out: np.ndarray | None = None,
     row_gain: np.ndarray | None = None,
+    bins: int | None = None,
 ) -> np.ndarray:
     """
-    Range FFT over the last axis (samples); returns (..., N * upsample) complex64.
+    Range FFT over the last axis (samples); returns (..., bins) complex64.
+
+    ``bins``: the first bins of the ``N * upsample`` kept (all by default); a back-projection
+    reads none past the farthest cell in view (:meth:`rpm_ros.sar.sar_map.SarMap.bins_needed`),
+    and the ones past it are neither centred nor written.
 
     Normalised by the window's sum, so a tone of amplitude ``a`` [ADC counts]
     peaks at ``a``: spectrum values are in ADC counts of an equivalent tone.
@@ -54,7 +59,11 @@ def range_spectrum(
     """
     iq = is_iq(chirps)
     n = chirps.shape[-2 if iq else -1]
-    shape = chirps.shape[: -2 if iq else -1] + (n * upsample,)
+    m = n * upsample
+    bins = m if bins is None else int(bins)
+    if not 1 <= bins <= m:
+        raise ValueError(f'range_spectrum: {bins} bins kept of {m} (expected 1 to {m})')
+    shape = chirps.shape[: -2 if iq else -1] + (bins,)
     if (
         out is None
         or out.shape != shape
@@ -65,20 +74,23 @@ def range_spectrum(
     if not native.available():
         out[...] = range_spectrum_numpy(
             complex_from_iq(chirps) if iq else chirps, upsample, centred, workers, row_gain
-        )
+        )[..., :bins]
         return out
-    ramp = centring_ramp(n, upsample) if centred else np.ones(n * upsample, np.complex64)
+    ramp = centring_ramp(n, upsample) if centred else np.ones(m, np.complex64)
     window = scaled_window(n)
     if range_fft(chirps, window, ramp, out, threads=workers, row_gain=row_gain):
         return out
     if iq:
         chirps = complex_from_iq(chirps)
-    range_prep(chirps, window, out, threads=workers, row_gain=row_gain)
-    spec = scipy.fft.fft(out, axis=-1, workers=workers, overwrite_x=True)
-    if not np.shares_memory(spec, out):
-        out[...] = spec
+    full = out if bins == m else np.empty(shape[:-1] + (m,), np.complex64)
+    range_prep(chirps, window, full, threads=workers, row_gain=row_gain)
+    spec = scipy.fft.fft(full, axis=-1, workers=workers, overwrite_x=True)
+    if not np.shares_memory(spec, full):
+        full[...] = spec
     if centred:
-        rows_times(out, ramp, threads=workers)
+        rows_times(full, ramp, threads=workers)
+    if full is not out:
+        out[...] = full[..., :bins]
     return out
 
 
@@ -142,9 +154,9 @@ def _range_rows(chirps, window, out, row_gain, name: str):
     """
     Return ``chirps``, ``window`` and the row gains as the range kernels take them.
 
-    With the samples per row in and out and the number of rows; raises ValueError naming
-    ``name`` where ``out`` or the gains do not fit. ``chirps``: complex (..., N), or int16 I/Q
-    pairs (..., N, 2) (:func:`is_iq`).
+    With the samples per row in and out (``out``'s rows) and the number of rows; raises
+    ValueError naming ``name`` where ``out`` or the gains do not fit. ``chirps``: complex
+    (..., N), or int16 I/Q pairs (..., N, 2) (:func:`is_iq`).
     """
     x = np.ascontiguousarray(chirps, np.int16 if is_iq(chirps) else np.complex64)
     w = np.ascontiguousarray(window, np.float32)
@@ -159,12 +171,11 @@ def _range_rows(chirps, window, out, row_gain, name: str):
         out.dtype != np.complex64
         or not out.flags.c_contiguous
         or out.size != rows * m
-        or m < n
         or w.size != n
     ):
         raise ValueError(
-            f'{name}: out {out.shape} {out.dtype} does not hold {rows} rows of >= {n} '
-            'complex64'
+            f'{name}: out {out.shape} {out.dtype} does not hold {rows} rows of complex64 '
+            f'(a window of {w.size} for {n} samples)'
         )
     if g.size == 0 or rows % g.size:
         raise ValueError(f'{name}: {g.size} row gains do not divide {rows} rows')
@@ -187,6 +198,8 @@ def range_prep(
     """
     dll = loaded()
     x, w, g, n, m, rows = _range_rows(chirps, window, out, row_gain, 'range_prep')
+    if m < n:
+        raise ValueError(f'range_prep: out rows of {m} do not hold {n} samples')
     run_parts(
         split(rows, threads),
         lambda a, b: dll.rpm_range_prep(
@@ -207,21 +220,24 @@ def range_fft(
     Run :func:`range_prep`, each row's FFT and :func:`rows_times` by ``ramp`` in one C pass.
 
     ``native/range_fft.c``, rpm_range_fft, sixteen rows at a time (AVX-512) or eight (AVX2).
-    ``chirps`` complex, or int16 I/Q pairs as recorded (converted row by row). Returns False,
-    with ``out`` untouched, where this build or the row length cannot (``out``'s rows a power of
-    two from 8 to 1024 samples, ``chirps``' a multiple of 4, AVX2): then take the three steps
-    apart.
+    ``chirps`` complex, or int16 I/Q pairs as recorded (converted row by row). The FFT has
+    ``ramp``'s length; ``out``'s rows keep its first bins (all of them, or a multiple of 4).
+    Returns False, with ``out`` untouched, where this build or the row length cannot (the FFT a
+    power of two from 8 to 1024 samples, ``chirps``' a multiple of 4, AVX2): then take the three
+    steps apart.
     """
     dll = loaded()
-    x, w, g, n, m, rows = _range_rows(chirps, window, out, row_gain, 'range_fft')
-    tw, r = twiddles(m), np.ascontiguousarray(ramp, np.complex64)
-    if r.size != m:
-        raise ValueError(f'range_fft: a ramp of {r.size} values for rows of {m} samples')
+    x, w, g, n, keep, rows = _range_rows(chirps, window, out, row_gain, 'range_fft')
+    r = np.ascontiguousarray(ramp, np.complex64)
+    m = r.size
+    if keep > m:
+        raise ValueError(f'range_fft: rows of {keep} bins out of an FFT of {m} (the ramp)')
+    tw = twiddles(m)
     codes = run_parts(
         split(rows, threads, block_rows(dll)),
         lambda a, b: dll.rpm_range_fft(
-            x.ctypes.data, int(is_iq(x)), a, b, n, m, w.ctypes.data, g.ctypes.data, g.size,
-            tw.ctypes.data, r.ctypes.data, out.ctypes.data,
+            x.ctypes.data, int(is_iq(x)), a, b, n, m, keep, w.ctypes.data, g.ctypes.data,
+            g.size, tw.ctypes.data, r.ctypes.data, out.ctypes.data,
         ),
     )
     return not any(codes)

@@ -135,15 +135,6 @@ class SarIntegration:
                 and np.array_equal(rx_idx, np.arange(frame.shape[2]))
             ):
                 frame = frame[:, slots][:, :, rx_idx]  # a subset (the device ablation)
-        with self.stages.stage('range_fft'):
-            buffer = (radar, threading.get_ident())
-            spectrum = self._spectra[buffer] = range_spectrum(
-                frame,
-                upsample=self.config.sar.upsample,
-                out=self._spectra.get(buffer),  # reused: 50 MB
-                workers=threads,
-                row_gain=self._taper[radar],
-            )
         with self.stages.stage('antenna_positions'):
             poses = radar_poses[:, slots]
             rot, shift = poses[..., :3, :3], poses[..., :3, 3]
@@ -151,8 +142,23 @@ class SarIntegration:
             # (L, S, R, 3): one (3, 3) x (3, R) product per chirp
             rx = np.matmul(rot, rx_positions()[rx_raw].T).swapaxes(-1, -2) + shift[:, :, None]
             tx = np.broadcast_to(tx[:, :, None, :], rx.shape)
-        n = spectrum.shape[0] * spectrum.shape[1] * spectrum.shape[2]
         mid = mid_frame_pose(radar_poses)
+        upsample = self.config.sar.upsample
+        with self.stages.stage('range_fft'):
+            buffer = (radar, threading.get_ident())
+            last = self._spectra.get(buffer)  # reused (up to 50 MB): its bins, where they reach
+            bins = self.sar.bins_needed(setup.profile, tx, rx, mid, upsample)
+            if last is not None and bins <= last.shape[-1] <= setup.profile.num_samples * upsample:
+                bins = last.shape[-1]
+            spectrum = self._spectra[buffer] = range_spectrum(
+                frame,
+                upsample=upsample,
+                out=last,
+                workers=threads,
+                row_gain=self._taper[radar],
+                bins=bins,
+            )
+        n = spectrum.shape[0] * spectrum.shape[1] * spectrum.shape[2]
         cells = self.sar.project(
             spectrum.reshape(n, -1),
             tx.reshape(n, 3),
@@ -161,6 +167,7 @@ class SarIntegration:
             setup.profile,
             layout=spectrum.shape[1:3],
             threads=threads,
+            upsample=upsample,
         )
         return ProjectedFrame(
             radar, mid, self.config.occupancy.min_count_frames * n, float(n), cells

@@ -151,6 +151,7 @@ class SarMap(AmplitudeSource):
         profile: ChirpProfile,
         layout: tuple[int, int] | None = None,
         threads: int | None = None,
+        upsample: int | None = None,
     ) -> FrameCells:
         """
         Back-project one frame onto the cells in view, leaving the map as it is.
@@ -162,7 +163,8 @@ class SarMap(AmplitudeSource):
         each chirp's time; ``radar_pose``: world_T_radar (4, 4) at mid-frame; ``layout``: (TX
         slots, RX) per loop, which lets the exact kernel share each antenna's distances
         (:func:`rpm_ros.sar.exact.channel_layout`); ``threads``: the C kernels' threads for
-        this frame (None: torch's).
+        this frame (None: torch's); ``upsample``: the range FFT's zero-padding factor, where
+        ``spectrum`` keeps only its first bins (:meth:`bins_needed`); None: K / samples.
         """
         cfg = self.config
         origin = radar_pose[:3, 3].astype(np.float64)
@@ -184,6 +186,7 @@ class SarMap(AmplitudeSource):
             profile,
             layout,
             threads,
+            upsample,
         )
         if cfg.antenna_pattern:
             r = np.linalg.norm(local, axis=1)
@@ -191,11 +194,34 @@ class SarMap(AmplitudeSource):
             values = values * antenna_pattern(cos_az) ** 2
         return FrameCells(ix, iy, values.astype(np.complex128), float(spectrum.shape[0]), groups)
 
+    def bins_needed(self, profile: ChirpProfile, tx, rx, radar_pose, upsample: int) -> int:
+        """
+        Return how many leading range bins a frame's back-projection can read.
+
+        The farthest cell in view (``range_max`` [m] and the radar's height over the map's
+        plane) plus the antennas' reach from the frame origin (:func:`~rpm_ros.sar.exact.reach`),
+        in bins of the range FFT padded ``upsample`` times, with the interpolation's next bin and
+        a bin to spare, rounded up to a multiple of 4 (the range FFT's blocks); at most all
+        ``num_samples * upsample``. ``tx``, ``rx``: (..., 3) world antenna positions [m];
+        ``radar_pose``: world_T_radar (4, 4) at mid-frame.
+        """
+        origin = radar_pose[:3, 3]
+        far = np.hypot(self.config.range_max + self.config.resolution, origin[2])
+        far += exact.reach(np.asarray(tx) - origin, np.asarray(rx) - origin)
+        bins = int(np.ceil(far / profile.range_bin_spacing(upsample))) + 3
+        return min(-(-bins // 4) * 4, profile.num_samples * upsample)
+
     def _backproject(
-        self, spectrum, tx, rx, cells, profile: ChirpProfile, layout=None, threads=None
+        self, spectrum, tx, rx, cells, profile: ChirpProfile, layout=None, threads=None,
+        upsample=None,
     ) -> np.ndarray:
         threads = threads or torch.get_num_threads()
-        upsample = spectrum.shape[1] // profile.num_samples
+        upsample = upsample or spectrum.shape[1] // profile.num_samples
+        if spectrum.shape[1] > profile.num_samples * upsample:
+            raise ValueError(
+                f'back-projection: {spectrum.shape[1]} range bins, more than the '
+                f'{profile.num_samples} samples padded {upsample} times'
+            )
         inv_bin = float(1.0 / profile.range_bin_spacing(upsample))
         turns = float(2.0 * profile.centre_sample_freq / SPEED_OF_LIGHT)
         if self.kernel == 'native':
