@@ -356,7 +356,7 @@ def test_compare_verdict_beats_strictly_and_names_a_tie():
 
     Equal to the best is a tie, not a win.
     """
-    from rpm_ros.cli.compare import _verdict_line, _verdicts
+    from rpm_ros.evaluation.comparison import verdict_line, verdicts
 
     rows = [
         {'scene': 's', 'method': m, 'chamfer': cd, 'rol': rol, 'rol_ok': ok, 'pairs': 200}
@@ -364,25 +364,25 @@ def test_compare_verdict_beats_strictly_and_names_a_tie():
             ('sar', 0.30, 1.0, 200), ('ra', 0.25, 1.0, 200), ('cfar', 0.90, 0.1, 20)
         )
     ]
-    v = _verdicts(rows)['s']
+    v = verdicts(rows)['s']
     assert (v['chamfer'], v['rol']) == (False, False)
-    assert 'on CD: no (' in _verdict_line('s', v) and 'on RoL: no, tied (' in _verdict_line('s', v)
-    assert 'ra +0.000 (95 %: -0.019 to +0.019, not distinguishable)' in _verdict_line('s', v)
-    assert 'cfar +0.900 (95 %: +0.847 to +0.934)' in _verdict_line(
+    assert 'on CD: no (' in verdict_line('s', v) and 'on RoL: no, tied (' in verdict_line('s', v)
+    assert 'ra +0.000 (95 %: -0.019 to +0.019, not distinguishable)' in verdict_line('s', v)
+    assert 'cfar +0.900 (95 %: +0.847 to +0.934)' in verdict_line(
         's', v
     )  # by hand; far apart: no remark
     rows[1].update(chamfer=0.35, rol=0.995, rol_ok=199)
-    v = _verdicts(rows)['s']
-    assert (v['chamfer'], v['rol']) == (True, True) and 'on CD: yes' in _verdict_line('s', v)
-    assert 'ra +0.005 (95 %: -0.014 to +0.028, not distinguishable)' in _verdict_line(
+    v = verdicts(rows)['s']
+    assert (v['chamfer'], v['rol']) == (True, True) and 'on CD: yes' in verdict_line('s', v)
+    assert 'ra +0.005 (95 %: -0.014 to +0.028, not distinguishable)' in verdict_line(
         's', v
     )  # one pair in 200
     with pytest.raises(ValueError, match='a verdict needs SAR and a baseline'):
-        _verdicts(rows[:1])  # SAR alone beats nobody
+        verdicts(rows[:1])  # SAR alone beats nobody
 
 
 def test_the_mean_over_scenes_is_each_methods_average_beside_which_the_papers_table_stands():
-    from rpm_ros.cli.compare import mean_table, scene_means
+    from rpm_ros.evaluation.comparison import mean_table, scene_means
 
     def row(scene, method, cd, f, rol):
         return {'scene': scene, 'method': method, 'chamfer': cd, 'fscore': f, 'rol': rol,

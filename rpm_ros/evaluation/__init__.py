@@ -1,5 +1,6 @@
 """
 Judging maps (docs/evaluation.md).
 
-Obstacle fidelity, usefulness for planning, and how sure a share is.
+Obstacle fidelity (:mod:`.fidelity`), usefulness for planning (:mod:`.planning`), how sure a
+share is (:mod:`.shares`), and a comparison's tables (:mod:`.comparison`).
 """
