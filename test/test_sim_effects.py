@@ -74,6 +74,32 @@ def test_odometry_drift_grows_with_distance_travelled(tmp_path):
     np.testing.assert_allclose(err, 0.01 * travelled, atol=1e-3)
 
 
+def test_a_scene_without_odometry_keys_drifts_as_a_fast_lio_class_odometry(tmp_path):
+    """
+    The default drift: 0.005 m/m and 0.07 deg/m (docs/simulator.md, odometry.drift).
+
+    In a scene that leaves them out, as the realistic ones do: the heading error after s metres
+    is 0.07 s deg and the position error grows as 0.005 m/m plus the heading's lever arm.
+    """
+    from rpm_ros.poses.se3 import yaw_of
+
+    assert 'drift' not in yaml.safe_load((SCENES / 'office.yaml').read_text())['odometry']
+    doc = yaml.safe_load((SIMPLE / 'corridor.yaml').read_text())
+    del doc['odometry']['drift']
+    (tmp_path / 'corridor.yaml').write_text(yaml.safe_dump(doc))
+    scene = load_scene(tmp_path / 'corridor.yaml')
+    assert (scene.odometry.drift_xy_per_m, scene.odometry.drift_yaw_deg_per_m) == (0.005, 0.07)
+    simulate(scene, tmp_path / 'run', duration=5.0, loops=1, radars=['radar0'], write_bag=False)
+    odom = read_poses_csv(tmp_path / 'run' / 'odometry.csv')
+    truth = read_poses_csv(tmp_path / 'run' / 'gt' / 'trajectory.csv')
+    t = odom.stamps[(odom.stamps > truth.stamps[0]) & (odom.stamps < truth.stamps[-1])]
+    travelled = (t - t[0]) * 1.0 + (t[0] - scene.trajectory.start_time)  # 1 m/s
+    dyaw = np.degrees(np.angle(np.exp(1j * (yaw_of(odom.at(t)) - yaw_of(truth.at(t))))))
+    np.testing.assert_allclose(dyaw, 0.07 * travelled, atol=2e-3)
+    err = np.linalg.norm(odom.at(t)[:, :3, 3] - truth.at(t)[:, :3, 3], axis=1)
+    assert np.all(err >= 0.005 * travelled - 1e-3) and err[-1] < 0.01 * travelled[-1]
+
+
 def test_odometry_jitter_is_white_noise_of_the_asked_size_and_leaves_the_radar_data_alone(
     tmp_path,
 ):
