@@ -151,6 +151,8 @@ def test_a_simulated_turn_focuses_with_cubic_poses_and_blurs_with_straight_ones(
             {'name': 'radar1', 'extrinsic': {'xyz': [0.0, -0.12, 0.0], 'rpy': [0, 0, -90]}}
         ],
         'effects': {'multipath': False, 'floor_clutter': 0, 'clutter_objects': 0},
+        # the interpolation alone: an odometry that does not drift
+        'odometry': {'drift': {'xy_per_m': 0.0, 'yaw_deg_per_m': 0.0}},
     }
     (tmp_path / 'circle.yaml').write_text(yaml.safe_dump(scene))
     assert (
