@@ -74,6 +74,39 @@ def test_odometry_drift_grows_with_distance_travelled(tmp_path):
     np.testing.assert_allclose(err, 0.01 * travelled, atol=1e-3)
 
 
+def test_the_ground_truth_drifts_with_the_odometry_as_a_lidar_map_built_on_it_does(tmp_path):
+    """
+    A run whose odometry drifts 0.08 m/m: its LiDAR ground truth's walls move with the odometry.
+
+    Near the end of the corridor the walls (along x) come out shifted across by the odometry's
+    position error there (its y part), to a cell, against a run that does not drift. The LiDAR
+    reaches 1.6 m, so each wall cell is seen from the poses beside it only.
+    """
+    from rpm_ros.io.map_files import read_map_server
+
+    runs = {}
+    for name, xy in (('still', 0.0), ('drifting', 0.08)):
+        drift = {'xy_per_m': xy, 'yaw_deg_per_m': 0.0}
+        scene = _scene(tmp_path, 'corridor', **{'odometry.drift': drift, 'lidar.range': 1.6})
+        simulate(scene, tmp_path / name, duration=6.0, loops=1, radars=['radar0'], write_bag=False)
+        runs[name] = read_map_server(tmp_path / name / 'gt' / 'map.yaml').occupied_points()
+    odom = read_poses_csv(tmp_path / 'drifting' / 'odometry.csv')
+    truth = read_poses_csv(tmp_path / 'drifting' / 'gt' / 'trajectory.csv')
+    t_end = truth.stamps[-1] - 0.5
+    err = odom.at(np.array([t_end]))[0, :3, 3] - truth.at(np.array([t_end]))[0, :3, 3]
+    x_end = truth.at(np.array([t_end]))[0, 0, 3]
+    assert abs(err[1]) > 0.15  # a shift of cells, not of a fraction of one
+
+    def wall_y(pts, side):  # mean y of the wall cells on one side, within 0.5 m of x_end [m]
+        near = (np.abs(pts[:, 0] - x_end) <= 0.5) & (np.sign(pts[:, 1]) == side)
+        near &= np.abs(np.abs(pts[:, 1]) - 1.25) <= 0.6
+        return float(pts[near, 1].mean())
+
+    for side in (1, -1):
+        shift = wall_y(runs['drifting'], side) - wall_y(runs['still'], side)
+        assert shift == pytest.approx(err[1], abs=0.1)
+
+
 def test_a_scene_without_odometry_keys_drifts_as_a_fast_lio_class_odometry(tmp_path):
     """
     The default drift: 0.005 m/m and 0.07 deg/m (docs/simulator.md, odometry.drift).

@@ -238,6 +238,42 @@ def test_hall_ground_truth_sees_the_furniture():
     assert _value(grid, world[0], 7.0, 1.0) < 0.3
 
 
+def test_ground_truth_scans_are_placed_where_the_odometry_puts_them():
+    """
+    The paper's LiDAR ground truth shares the odometry's error: each scan at the odometry's pose.
+
+    The simple corridor's walls at y = +-1.2 m: with every pose estimated 0.35 m to the left (+y)
+    the walls come out 0.35 m to the left; with a heading 2 deg off at the start pose, the wall
+    8 m ahead comes out 8 m x tan(2 deg) = 0.28 m to the left (to a cell, 0.1 m).
+    """
+    from rpm_ros.poses.se3 import invert, rot_z, transform
+
+    scene, grid, world = _gt('simple/corridor')
+    rel = invert(world[0])[None] @ world
+    segments = scene_segments(scene)
+    shifted = build_ground_truth(
+        world, segments, 720, scene.lidar.range,
+        odometry_poses=transform(np.eye(3), np.array([0.0, 0.35, 0.0])) @ rel,
+    )
+    turned = build_ground_truth(
+        world, segments, 720, scene.lidar.range,
+        odometry_poses=transform(rot_z(np.radians(2.0)), np.zeros(3)) @ rel,
+    )
+
+    def wall_y(g, x, y0):  # mean y of the occupied cells within 0.5 m of y0, 0.5 m about x [m]
+        pts = g.occupied_points()  # odometry frame; the corridor runs along its x
+        near = (np.abs(pts[:, 0] - x) <= 0.5) & (np.abs(pts[:, 1] - y0) <= 0.5)
+        return float(pts[near, 1].mean())
+
+    for x in (2.0, 8.0):
+        for y0 in (1.25, -1.25):
+            got = wall_y(shifted, x, y0 + 0.35) - wall_y(grid, x, y0)
+            assert got == pytest.approx(0.35, abs=0.1)
+    left = wall_y(turned, 8.0, 1.25 + 0.28) - wall_y(grid, 8.0, 1.25)
+    assert left == pytest.approx(8.0 * np.tan(np.radians(2.0)), abs=0.1)
+    assert wall_y(turned, 2.0, 1.25) - wall_y(grid, 2.0, 1.25) < 0.1  # near the start: little
+
+
 def test_simulating_into_a_folder_that_holds_a_run_is_refused_before_any_work(tmp_path):
     from rpm_ros.errors import ConfigError
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from rpm_ros.errors import PoseError
-from rpm_ros.poses.se3 import apply, quaternion_to_matrix, slerp, transform
+from rpm_ros.poses.se3 import apply, matrix_to_quaternion, quaternion_to_matrix, slerp, transform
 
 
 @dataclass(frozen=True)
@@ -45,6 +45,14 @@ class PoseTrack:
                 's) '
                 f'is not after sample {bad} ({self.stamps[bad]:.6f} s)'
             )
+
+    @classmethod
+    def from_matrices(cls, stamps: np.ndarray, poses: np.ndarray) -> PoseTrack:
+        """Return the track of (n, 4, 4) poses at ``stamps`` (n,) [s]."""
+        poses = np.asarray(poses, np.float64)
+        return cls(
+            np.asarray(stamps, np.float64), poses[:, :3, 3], matrix_to_quaternion(poses[:, :3, :3])
+        )
 
     def bracket(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Index of the sample at or before each time and the fraction towards the next."""

@@ -197,7 +197,7 @@ def simulate(
     _write_params(out, scene, p)
     if write_bag:  # the bag carries its own: rpm-ros run --params BAG/params.yaml
         _write_params(out / BAG_FOLDER, scene, p, '../')
-    _write_ground_truth(out / GT_FOLDER, scene, p, segments)
+    _write_ground_truth(out / GT_FOLDER, scene, p, segments, odom)
     (out / RECORD_FILE).write_text(json.dumps(run_record(scene, duration, p), indent=1) + '\n')
     return out
 
@@ -439,10 +439,23 @@ def _write_params(out: Path, scene: Scene, p: Plan, up: str = '') -> None:
     )
 
 
-def _write_ground_truth(folder: Path, scene: Scene, p: Plan, segments: Segments) -> None:
+def _write_ground_truth(folder: Path, scene: Scene, p: Plan, segments: Segments, odom) -> None:
+    """
+    Write the LiDAR ground truth (:func:`~rpm_ros.sim.ground_truth.build_ground_truth`).
+
+    Its scans, made from the true path, placed at the odometry's poses ``odom`` (``(stamp,
+    camera_init_T_body)`` pairs, as :func:`_odometry`) at each scan's time.
+    """
+    from rpm_ros.poses.interpolation import PoseTrack
+
     t = np.arange(p.t0, p.t_end + 1e-9, 1.0 / scene.lidar.rate)
     world = body_poses(p.path, p.arc_length(t))
-    grid = build_ground_truth(world, segments, scene.lidar.beams, scene.lidar.range)
+    placed = PoseTrack.from_matrices([s for s, _ in odom], [T for _, T in odom]).at(
+        t, interpolation='linear'
+    )
+    grid = build_ground_truth(
+        world, segments, scene.lidar.beams, scene.lidar.range, odometry_poses=placed
+    )
     map_files.write_map_server(grid, folder / 'map.yaml')
     map_files.write_npz(grid, folder / 'map.npz', hit=0.7, miss=0.4, clamp=np.array([0.12, 0.97]))
     to_odom = invert(world[0])
