@@ -73,6 +73,22 @@ def test_backprojection_bench_prints_its_rates_and_ratio():
     )
 
 
+def test_range_fft_bench_prints_both_paddings_and_the_ratio_of_its_own_two_times():
+    out = _bench('range_fft.py', '--loops', '2', '--repeat', '2', '--range-max', '6')
+    keys = _last_line_keys(out)
+    for u in (1, 2):
+        every, cut = (float(keys[f'range_fft{k}_ms_upsample{u}']) for k in ('', '_cut'))
+        assert float(keys[f'range_fft_cut_ratio_upsample{u}']) == pytest.approx(
+            every / cut, rel=0.02
+        )
+    # 2x padding: 512 bins of 0.0296 m span 15.2 m; out to 6 m, the cell (0.1 m) and the array's
+    # reach (under 0.2 m), in blocks of 4: 6.1 / 0.0296 = 206 bins at least, 6.3 / 0.0296 = 213 at
+    # most, and 3 more
+    line = next(x for x in out.splitlines() if x.startswith('upsample 2:'))
+    kept = int(line.split('the ')[1].split()[0])
+    assert 'every bin (512)' in line and 206 <= kept <= 216 and kept % 4 == 0
+
+
 def test_simulate_bench_prints_its_times_against_the_clean_preset_and_the_synthesis_ratio():
     out = _bench('simulate.py', '--loops', '2', '--duration', '0.3')
     keys = _last_line_keys(out)
