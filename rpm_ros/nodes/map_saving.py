@@ -1,6 +1,8 @@
 """
 Saving what the occupancy node has mapped: the map and the whole mapper state, and resuming.
 
+With the state service's answer and the resume log's line both nodes share.
+
 :class:`MapSaving` is the part of :class:`~rpm_ros.nodes.occupancy.OccupancyMapper` that writes
 the map (YAML + PGM + npz, :func:`rpm_ros.io.map_files.save_map_folder`: atomic, keeping the maps
 it replaces) on ``~/save_map``, on shutdown and every ``autosave_period``; writes the state
@@ -24,6 +26,30 @@ from rpm_ros.node_config import STATE_HOME
 
 class NothingMapped(RpmError):
     """A save asked for before any update reached the map: the folder is left as it is."""
+
+
+def answer_save_state(response, save_state, logger):
+    """
+    Answer a ``~/save_state`` request (std_srvs/Trigger) of either node with ``save_state()``.
+
+    Success names the file written; a failure (a file error, or a state that cannot be written)
+    says why, in the response and in the log, and the node goes on.
+    """
+    try:
+        response.success, response.message = True, f'saved {save_state()}'
+    except (OSError, RpmError) as exc:
+        response.success, response.message = False, f'could not save the state: {exc}'
+        logger.error(response.message)
+    return response
+
+
+def skipped_up_to(stamps: dict) -> str:
+    """Return the resume log's end: which frames, up to each radar's stamp [s], are skipped."""
+    return (
+        'frames up to '
+        + ', '.join(f'{r} {t:.3f} s' for r, t in sorted(stamps.items()))
+        + ' are skipped'
+    )
 
 
 class MapSaving:
@@ -175,18 +201,11 @@ class MapSaving:
         self.get_logger().info(
             f'resumed from {path}: {meta["stats"]["occupancy_updates"]} occupancy updates '
             f'and {sum(len(q) for q in meta["queues"].values())} waiting for their focus; '
-            'updates of frames up to '
-            + ', '.join(f'{r} {t:.3f} s' for r, t in sorted(self.resumed_stamps.items()))
-            + ' are skipped'
+            'the updates of ' + skipped_up_to(self.resumed_stamps)
         )
 
     def _save_state_srv(self, request, response):
-        try:
-            response.success, response.message = True, f'saved {self.save_state()}'
-        except OSError as exc:
-            response.success, response.message = False, f'could not save the state: {exc}'
-            self.get_logger().error(response.message)
-        return response
+        return answer_save_state(response, self.save_state, self.get_logger())
 
     def _save_srv(self, request, response):
         try:

@@ -39,6 +39,7 @@ from rpm_ros.node_config import SarNodeParams, STATE_HOME
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import CLOCK_MISMATCH, Diagnostics
 from rpm_ros.nodes.lifecycle import ManagedNode
+from rpm_ros.nodes.map_saving import answer_save_state, skipped_up_to
 from rpm_ros.nodes.messages import (
     from_time,
     InProcessFrame,
@@ -427,17 +428,11 @@ class SarBackprojection(ManagedNode):
         self.resumed_stamps = dict(meta['last_stamps'])
         self.get_logger().info(
             f'resumed from {path}: {sum(meta["stats"]["frames"].values())} frames back-projected '
-            'before; frames up to '
-            + ', '.join(f'{r} {t:.3f} s' for r, t in sorted(self.resumed_stamps.items()))
-            + ' are skipped'
+            'before; ' + skipped_up_to(self.resumed_stamps)
         )
 
     def _save_state_srv(self, request, response):
-        try:
-            response.success, response.message = True, f'saved {self.save_state()}'
-        except (OSError, RpmError) as exc:
-            response.success, response.message = False, f'could not save the state: {exc}'
-        return response
+        return answer_save_state(response, self.save_state, self.get_logger())
 
     def _project(
         self,
