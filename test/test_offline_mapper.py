@@ -182,15 +182,20 @@ def test_cfar_baseline_maps_the_same_run_and_writes_its_point_cloud(corridor_run
     assert np.all(np.abs(points['z']) <= 0.5 + 1e-9)  # the height band
 
 
-def test_replayed_sweep_gives_exactly_the_maps_of_full_runs(corridor_run, tmp_path):
+@pytest.mark.parametrize('method', ['sar', 'sar-paper'])
+def test_replayed_sweep_gives_exactly_the_maps_of_full_runs(corridor_run, tmp_path, method):
+    """Each value's replayed map is the full run's at that value, with the method's own rules."""
     gt = str(corridor_run / 'sim' / 'gt' / 'map.yaml')
+    values = ('5', '20') if method == 'sar' else ('0.5', '2')
     assert (
         cli(
             [
                 'tune',
                 str(corridor_run / 'sim'),
+                '--method',
+                method,
                 '--values',
-                '5,20',
+                ','.join(values),
                 '--gt',
                 gt,
                 '--out',
@@ -202,12 +207,14 @@ def test_replayed_sweep_gives_exactly_the_maps_of_full_runs(corridor_run, tmp_pa
         )
         == 0
     )
-    for value in ('5', '20'):
+    for value in values:
         assert (
             cli(
                 [
                     'map',
                     str(corridor_run / 'sim'),
+                    '--method',
+                    method,
                     '--out',
                     str(tmp_path / value),
                     '--sigma-a',

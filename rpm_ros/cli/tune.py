@@ -141,7 +141,10 @@ def run(args) -> int:
     for text, config in sweep:
         folder = str(out / f'{args.param}={text}')
         if replayable:  # a replay takes a second here; the evaluations are the tasks
-            write_replayed(folder, recorder, base_config, config)
+            # with the method's own settings, as map_run recorded and maps them
+            write_replayed(
+                folder, recorder, method.configured(base_config), method.configured(config)
+            )
             mapped = {'map': folder}
         else:
             mapped = fan.submit(
