@@ -99,8 +99,9 @@ def _child(ignore: tuple[str, ...]) -> subprocess.Popen:
 def test_nodes_that_outlast_their_grace_get_sigterm_then_sigkill(monkeypatch, capsys):
     from rpm_ros.cli import run
 
-    monkeypatch.setattr(run, 'STOP_GRACE_S', 0.5)
-    monkeypatch.setattr(run, 'TERM_GRACE_S', 0.5)
+    # graces long enough for a Python on a loaded machine to exit on the signal it takes
+    monkeypatch.setattr(run, 'STOP_GRACE_S', 3.0)
+    monkeypatch.setattr(run, 'TERM_GRACE_S', 3.0)
     procs = {
         '/a': _child(()),  # stops on SIGINT
         '/b': _child(('SIGINT',)),  # stops on SIGTERM
@@ -109,7 +110,7 @@ def test_nodes_that_outlast_their_grace_get_sigterm_then_sigkill(monkeypatch, ca
     t0 = time.monotonic()
     codes = run.stop_processes(procs, signal.SIGINT)
     assert codes == [-signal.SIGINT, -signal.SIGTERM, -signal.SIGKILL]
-    assert time.monotonic() - t0 < 10
+    assert time.monotonic() - t0 < 20
     err = capsys.readouterr().err
     assert 'rpm-ros run: /b, /c still running; sending SIGTERM' in err
     assert 'rpm-ros run: /c still running; sending SIGKILL' in err
@@ -119,7 +120,7 @@ def test_nodes_that_outlast_their_grace_get_sigterm_then_sigkill(monkeypatch, ca
 def test_sigterm_to_run_starts_the_escalation_at_sigterm(monkeypatch, capsys):
     from rpm_ros.cli import run
 
-    monkeypatch.setattr(run, 'TERM_GRACE_S', 0.5)
+    monkeypatch.setattr(run, 'TERM_GRACE_S', 3.0)
     procs = {'/a': _child(('SIGINT',)), '/b': _child(('SIGINT', 'SIGTERM'))}
     codes = run.stop_processes(procs, signal.SIGTERM)
     assert codes == [-signal.SIGTERM, -signal.SIGKILL]
