@@ -86,6 +86,7 @@ def _child(ignore: tuple[str, ...]) -> subprocess.Popen:
     """Start a Python that ignores the signals named in ``ignore`` and sleeps; return it ready."""
     code = (
         'import signal, sys, time\n'
+        'signal.signal(signal.SIGINT, signal.default_int_handler)\n'  # whatever it inherited
         + ''.join(f'signal.signal(signal.{s}, signal.SIG_IGN)\n' for s in ignore)
         + 'print("ready", flush=True)\ntime.sleep(60)\n'
     )

@@ -99,6 +99,7 @@ def _processes(args, params: Path) -> int:
         f"{spec['namespace'].rstrip('/')}/{spec['name'] or spec['executable']}": subprocess.Popen(
             command_line(spec, Path(sys.executable).parent, args.ros_args),
             start_new_session=True,
+            preexec_fn=default_stop_signals,
         )
         for spec in specs
     }
@@ -126,6 +127,19 @@ class _Stop(Exception):
 
 STOP_GRACE_S = 60.0  # s the nodes have after SIGINT to save their maps, then SIGTERM
 TERM_GRACE_S = 5.0  # s after SIGTERM, then SIGKILL (launch's sigkill_timeout)
+
+
+def default_stop_signals() -> None:
+    """
+    Give a node process SIGINT and SIGTERM at their defaults (run in the child before exec).
+
+    A process started with SIGINT ignored (a script's background job) passes that on; a node
+    that inherited it would not stop on Ctrl-C.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def stop_processes(procs: dict, first) -> list[int]:
