@@ -148,7 +148,7 @@ class SarIntegration:
             buffer = (radar, threading.get_ident())
             last = self._spectra.get(buffer)  # reused (up to 50 MB): its bins, where they reach
             bins = self.sar.bins_needed(setup.profile, tx, rx, mid, upsample)
-            if last is not None and bins <= last.shape[-1] <= setup.profile.num_samples * upsample:
+            if last is not None and bins <= last.shape[-1]:
                 bins = last.shape[-1]
             spectrum = self._spectra[buffer] = range_spectrum(
                 frame,
