@@ -152,11 +152,25 @@ def test_an_overloaded_back_projection_drops_whole_frames_and_counts_them():
             'radar0',
             poses_to_msg(np.broadcast_to(np.eye(4), (12, 4, 4)), to_time(t), 'camera_init'),
         )
-    assert len(node.work) == 2 and node.diag.counts['dropped_overload'] == 3
-    assert [w[0] for w in node.work] == [
+    assert len(node.pairs) == 2 and node.diag.counts['dropped_overload'] == 3
+    assert [w[0] for w in node.pairs.work] == [
         (1, to_time(1.3).nanosec),
         (1, to_time(1.4).nanosec),
     ]  # the newest stay
+    node.destroy_node()
+
+
+def test_chirp_poses_that_arrive_before_their_frame_pair_with_it_by_stamp():
+    node = _sar_node({})
+    eye = np.broadcast_to(np.eye(4), (12, 4, 4))
+    for t in (1.0, 1.1):
+        node._on_poses('radar0', poses_to_msg(eye, to_time(t), 'camera_init'))
+    assert not node.pairs and len(node.pairs.poses['radar0']) == 2
+    frame = np.zeros((1, 12, 16, 64, 2), np.int16)
+    node._on_frame('radar0', image_from_frame(frame, 1.1, 'radar0'))
+    assert [w[0] for w in node.pairs.work] == [(1, to_time(1.1).nanosec)]
+    assert list(node.pairs.poses['radar0']) == [(1, to_time(1.0).nanosec)]
+    assert node.diag.values['queued_frames'] == 1
     node.destroy_node()
 
 
@@ -169,15 +183,15 @@ def test_a_raw_frame_whose_poses_never_come_is_dropped_after_the_timeout():
         'radar0', poses_to_msg(np.broadcast_to(np.eye(4), (12, 4, 4)), to_time(2.0), 'camera_init')
     )
     node._expire()
-    assert len(node.frames['radar0']) == 1 and len(node.poses['radar0']) == 1
+    assert len(node.pairs.frames['radar0']) == 1 and len(node.pairs.poses['radar0']) == 1
     time.sleep(0.06)
     node._expire()
     assert (
-        not node.frames['radar0']
-        and not node.poses['radar0']
+        not node.pairs.frames['radar0']
+        and not node.pairs.poses['radar0']
         and node.diag.counts['dropped_unmatched'] == 2
     )
-    assert node.work == []
+    assert not node.pairs
     node.destroy_node()
 
 

@@ -10,7 +10,8 @@ the frame touched with its new totals, lossless. ``sar_image`` is a picture
 of the amplitude for RViz. Frames wait in a bounded queue; when it is full
 the oldest whole frame is dropped and counted, so the node never falls
 behind without bound. A raw frame or chirp poses still without its partner
-after ``match_timeout`` (wall time) is dropped and logged. ``projectors``
+after ``match_timeout`` (wall time) is dropped and logged
+(:mod:`~rpm_ros.nodes.frame_pairs`). ``projectors``
 frames are back-projected at once, each in a worker thread with its share of
 the cores, and go into the SAR map in the order they were taken: the map and
 the updates are those of one frame after another.
@@ -19,7 +20,6 @@ the updates are those of one frame after another.
 from __future__ import annotations
 
 import array
-from collections import OrderedDict
 from pathlib import Path
 import threading
 import time
@@ -38,6 +38,7 @@ from rpm_ros.io.radar_frames import (
 from rpm_ros.node_config import SarNodeParams, STATE_HOME
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import CLOCK_MISMATCH, Diagnostics
+from rpm_ros.nodes.frame_pairs import FramePairs
 from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.map_saving import answer_save_state, skipped_up_to
 from rpm_ros.nodes.messages import (
@@ -76,12 +77,10 @@ class SarBackprojection(ManagedNode):
         self.integration: SarIntegration | None = None  # built once every chirp_config is in
         self.odometry_frame: str | None = None  # the frame the chirp poses are in
         self.setups: dict[str, RadarSetup] = {}
-        self.frames: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
-        self.poses: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
-        self.work: list[tuple[float, str, tuple]] = []
         self.load: float | None = None
-        self.lock = threading.Lock()
+        self.lock = threading.Lock()  # the setups, the integration, the pairs, the busy time
         self.diag = Diagnostics(self)
+        self.pairs = FramePairs(radars, self.diag, self.params['queue_seconds'])
         self.stages = StageTimes()
         self.stages.watch_on(self.diag)
         self._warm_up()  # before any subscription exists: no frame waits on a compiler
@@ -167,9 +166,7 @@ class SarBackprojection(ManagedNode):
         with self.lock, self.map_lock:
             self.integration = None
             self.setups.clear()
-            self.work.clear()
-            for table in (*self.frames.values(), *self.poses.values()):
-                table.clear()
+            self.pairs.clear()
             self.last_stamps.clear()
             self.resumed_stamps.clear()
 
@@ -246,7 +243,9 @@ class SarBackprojection(ManagedNode):
 
     def _on_frame(self, radar: str, msg: Image | InProcessFrame) -> None:
         self.heard.add(radar)
-        self._store(self.frames[radar], radar, stamp_key(msg.header.stamp), msg)
+        with self.lock:
+            self.pairs.add_frame(radar, stamp_key(msg.header.stamp), msg, self.queue_frames())
+        self._notify()
 
     def take_frames_in_process(self, radar: str):
         """
@@ -264,32 +263,8 @@ class SarBackprojection(ManagedNode):
         return lambda msg: self._on_frame(radar, msg)
 
     def _on_poses(self, radar: str, msg: PointCloud2) -> None:
-        self._store(self.poses[radar], radar, stamp_key(msg.header.stamp), msg)
-
-    def _store(self, table: OrderedDict, radar: str, key, msg) -> None:
         with self.lock:
-            self.diag.count('frames_received' if table is self.frames[radar] else 'poses_received')
-            table[key] = (msg, time.monotonic())
-            depth = self.queue_frames()
-            # raw frames (12.6 MB each) wait for their poses a queue's worth; poses (small) longer
-            while len(table) > (depth if table is self.frames[radar] else 3 * depth) + 10:
-                old, _ = table.popitem(last=False)
-                self.diag.drop(
-                    'unmatched', f'{radar} frame {old[0]}.{old[1]:09d}: no matching frame or poses'
-                )
-            if key in self.frames[radar] and key in self.poses[radar]:
-                self.work.append(
-                    (key, radar, (self.frames[radar].pop(key)[0], self.poses[radar].pop(key)[0]))
-                )
-                self.work.sort(key=lambda w: (w[0], w[1]))
-                while len(self.work) > depth:
-                    k, r, _ = self.work.pop(0)
-                    self.diag.drop(
-                        'overload',
-                        f'{r} frame {k[0]}.{k[1]:09d}: back-projection queue full ({depth} '
-                        f'frames, queue_seconds {self.params["queue_seconds"]:g})',
-                    )
-            self.diag.set('queued_frames', len(self.work))
+            self.pairs.add_poses(radar, stamp_key(msg.header.stamp), msg, self.queue_frames())
         self._notify()
 
     def queue_frames(self) -> int:
@@ -337,20 +312,8 @@ class SarBackprojection(ManagedNode):
 
     def _expire(self) -> None:
         """Drop raw frames and chirp poses that waited ``match_timeout`` [s, wall] for partners."""
-        now, limit = time.monotonic(), self.params['match_timeout']
         with self.lock:
-            for r in self.radar_names:
-                for table, have, missing in (
-                    (self.frames[r], 'raw frame', 'chirp poses'),
-                    (self.poses[r], 'chirp poses', 'raw frame'),
-                ):
-                    for key in [k for k, (_, t) in table.items() if now - t > limit]:
-                        del table[key]
-                        self.diag.drop(
-                            'unmatched',
-                            f'{r} frame {key[0]}.{key[1]:09d}: {have} received, no {missing} '
-                            f'within {limit:g} s',
-                        )
+            self.pairs.expire(self.params['match_timeout'])
 
     def _process(self) -> bool:
         """
@@ -359,9 +322,9 @@ class SarBackprojection(ManagedNode):
         Frames are projected side by side and added to the SAR map in the order they were taken.
         """
         with self.lock:
-            if not self.work or self.integration is None:
+            if not self.pairs or self.integration is None:
                 return False
-            key, radar, (frame_msg, pose_msg) = self.work.pop(0)
+            key, radar, (frame_msg, pose_msg) = self.pairs.take()
             if self.diag.in_resumed_state(  # back-projected before the state was saved
                 f'{radar} frame', from_time(frame_msg.header.stamp), self.resumed_stamps.get(radar)
             ):
@@ -514,7 +477,7 @@ class SarBackprojection(ManagedNode):
         self.stages.add('busy', busy)  # the node's busy time for this frame
         self.get_logger().debug(
             f'{radar} frame {frame_msg.header.stamp.sec}.{frame_msg.header.stamp.nanosec:09d}: '
-            f'{time.monotonic() - start:.3f} s, busy {busy:.3f} s, {len(self.work)} waiting'
+            f'{time.monotonic() - start:.3f} s, busy {busy:.3f} s, {len(self.pairs)} waiting'
         )
         self._check_rate(busy)
         self._latency(from_time(frame_msg.header.stamp))
