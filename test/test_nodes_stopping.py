@@ -154,3 +154,22 @@ def test_a_cancelled_exit_timer_leaves_the_process_running():
     )
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=20)
     assert done.returncode == 0 and done.stdout.strip() == 'still here'
+
+
+def test_what_a_job_that_ignores_sigint_starts_still_stops_on_sigint(tmp_path):
+    from rpm_ros.nodes.probe import start, stop
+
+    log = tmp_path / 'child.log'
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)  # as in a script's background job
+    try:
+        proc = start(
+            [sys.executable, '-c', 'import time; print("up", flush=True); time.sleep(60)'],
+            log,
+            tmp_path,
+        )
+    finally:
+        signal.signal(signal.SIGINT, before)
+    deadline = time.monotonic() + 30
+    while 'up' not in log.read_text() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert stop(proc, signal.SIGINT, timeout=10) == -signal.SIGINT  # not killed at the timeout

@@ -189,6 +189,14 @@ class GraphProbe:
 
 
 def start(cmd: list[str], log: Path, cwd: Path) -> subprocess.Popen:
+    """
+    Start ``cmd`` in ``cwd``, its output into ``log``, in a process group of its own.
+
+    SIGINT and SIGTERM start at their defaults whatever this process inherited (a script's
+    background job ignores SIGINT), so :func:`stop` reaches it.
+    """
+    from rpm_ros.cli.run import default_stop_signals
+
     env = dict(os.environ, PYTHONUNBUFFERED='1')
     return subprocess.Popen(
         cmd,
@@ -197,6 +205,7 @@ def start(cmd: list[str], log: Path, cwd: Path) -> subprocess.Popen:
         stderr=subprocess.STDOUT,
         env=env,
         start_new_session=True,
+        preexec_fn=default_stop_signals,
     )
 
 
