@@ -182,13 +182,23 @@ def test_c_kernel_matches_float64_back_projection_over_every_phase_and_bin(c_ker
 
     Odd cell counts (the kernel's scalar tail holds the farthest cells), with and without cells
     past the last bin pair (they contribute nothing), against float64 numpy; for each of the
-    kernel's code paths (AVX-512, AVX2, scalar).
+    kernel's code paths (AVX-512, AVX2, scalar). Antennas near the cells' origin give 16 cells
+    sorted by range bin pairs within one window of the row (AVX-512 loads it whole); antennas
+    1.5 m away spread them wider, and each pair is loaded on its own.
     """
+    for offset in (0.0, 1.5):
+        _c_kernel_against_float64(c_kernel_target, offset)
+
+
+def _c_kernel_against_float64(c_kernel_target: str, offset: float) -> None:
     from rpm_ros.sar import exact
 
     rng = np.random.default_rng(3)
     n_c, n_q = 37, 1031
-    tx, rx = (rng.uniform(-0.1, 0.1, (n_c, 3)).astype(np.float32) for _ in range(2))
+    tx, rx = (
+        (rng.uniform(-0.1, 0.1, (n_c, 3)) + [offset, 0.0, 0.0]).astype(np.float32)
+        for _ in range(2)
+    )
     cells = np.c_[rng.uniform(-2.5, 2.5, (n_q, 2)), rng.uniform(-0.3, 0.3, n_q)].astype(np.float32)
     inv_bin, turns = 1 / 0.04, 2 * 77.0e9 / 299_792_458.0
     d = 0.5 * (
@@ -215,8 +225,8 @@ def test_c_kernel_matches_float64_back_projection_over_every_phase_and_bin(c_ker
                 np.sum(np.abs(reference) ** 2) / np.sum(np.abs(got - reference) ** 2)
             )
             assert err < 1e-3 and ser > 60, (
-                f'{c_kernel_target}, {n_k} bins, threads {threads}: relative error {err:.2e}, SER '
-                f'{ser:.1f} dB'
+                f'{c_kernel_target}, antennas {offset} m off, {n_k} bins, threads {threads}: '
+                f'relative error {err:.2e}, SER {ser:.1f} dB'
             )
 
 

@@ -10,8 +10,10 @@
  * Cells are processed in tiles; inside a tile the chirp-channels are the outer loop. Pass 1 is pure
  * arithmetic over the tile, VW cells per vector: the bin, and the rotation exp(-j 2 pi u) as the product
  * of the TX leg's and the RX leg's (each leg's square root and polynomial sine/cosine shared between the
- * channels it serves, see rpm_backproject); pass 2 loads each cell's bin pair (16 bytes), transposes
- * eight cells' pairs into planes and accumulates. A tile's accumulators and one spectrum row stay in L1.
+ * channels it serves, see rpm_backproject); pass 2 takes sixteen cells' bin pairs from one window of the row
+ * (two loads, four permutes; AVX-512) or each pair with a 16-byte load and transposes, and accumulates. The
+ * cells come sorted by range, so a tile reads a narrow band of each row: the band of the row two RX ahead is
+ * asked for before it is needed (prefetch_band). A tile's accumulators stay in L1.
  * Each loop's float sums are added to double accumulators, so the error does not grow with the number
  * of chirp-channels.
  */
@@ -83,8 +85,11 @@ int rpm_backproject(const float *spec, int64_t n_loops, int64_t n_slots, int64_t
                         frac[j] = k - k0;
                         both_legs(valid, tc[j], ts[j], rcs + j, rsn + j, ucs[j], usn[j], s + 1 < S, cs + j, sn + j);
                     }
+                    const int64_t ahead = (l * S + s) * R + r + AHEAD;
+                    if (ahead < n_loops * S * R && n > 0)   /* that row's band, AHEAD rows on */
+                        prefetch_band(spec + 2 * n_bins * ahead, idx[0], idx[n - 1], (int)n_bins, 1);
                     /* pass 2: load, interpolate, rotate by exp(-j 2 pi u), accumulate */
-                    accumulate(spec + 2 * n_bins * ((l * S + s) * R + r), idx, frac, cs, sn, ar, ai, n);
+                    accumulate(spec + 2 * n_bins * ((l * S + s) * R + r), n_bins, idx, frac, cs, sn, ar, ai, n);
                 }
             }
             add_tile(out + 2 * q0, ar, ai, n);    /* each loop's float sums into the double accumulators */

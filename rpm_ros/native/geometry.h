@@ -29,6 +29,32 @@ static inline void rotate_add8(__m256 sr, __m256 si, const float *cs, const floa
 }
 #endif
 
+/* A cache hint for the line at p. As asm: gcc deletes a loop of __builtin_prefetch, which it counts free of
+ * side effects. */
+#if defined(__x86_64__) || defined(__i386__)
+#define PREFETCH(p) __asm__ volatile("prefetcht0 (%0)" : : "r"(p))
+#elif defined(__aarch64__)
+#define PREFETCH(p) __asm__ volatile("prfm pldl1keep, [%0]" : : "r"(p))
+#else
+#define PREFETCH(p) __builtin_prefetch(p)
+#endif
+
+/* Ask for the band of a chirp-channel's spectrum row (or slow-time table) that a tile's cells will read:
+ * the bins between those of its first and last cell (sorted by range, they bound it to a few bins), with a
+ * margin, each bin `width` complex values (1 in a row; the Doppler points in a table), at most 96 lines. A
+ * tile reads a few lines of each of the channels' rows in turn, and without the hint each is a miss to
+ * memory. */
+#define AHEAD 2  /* rows ahead: the next RX but one at this slot, 2 S chirp-channels later (nearer is too late) */
+static inline void prefetch_band(const float *row, int first, int last, int n_bins, int width) {
+    int lo = first < last ? first : last, hi = first < last ? last : first;
+    lo = lo > 4 ? lo - 4 : 0;
+    hi = hi + 6 < n_bins ? hi + 6 : n_bins - 1;
+    int lines = (2 * (hi + 1 - lo) * width + 15) / 16;  /* 16 floats a line */
+    lines = lines < 96 ? lines : 96;
+    const float *p = row + ((2 * (int64_t)lo * width) & ~(int64_t)15);
+    for (int k = 0; k < lines; k++) PREFETCH(p + 16 * k);
+}
+
 /* out[2j], out[2j + 1] += ar[j], ai[j] (a tile's float sums into its double accumulators); ar, ai := 0. */
 static inline void add_tile(double *out, float *ar, float *ai, int n) {
     for (int j = 0; j < n; j++) {
@@ -37,11 +63,53 @@ static inline void add_tile(double *out, float *ar, float *ai, int n) {
     }
 }
 
+#if defined(__AVX512F__)
+/* Sixteen cells' bin pairs from one window of the row, the 16 bins from 7 below the first cell's: where every
+ * pair lies in it (cells sorted by range mostly do), two loads of the interleaved row and four permutes give
+ * the planes; returns 0 (nothing loaded) where the pairs spread wider or the window would pass the row's end. */
+static inline int window_pairs16(const float *row, const int32_t *q, int64_t n_bins, __m512 *re0, __m512 *im0,
+                                 __m512 *re1, __m512 *im1) {
+    const __m512i k = _mm512_loadu_si512((const void *)q);
+    const int base = q[0] > 7 ? q[0] - 7 : 0;       /* the first cell's bin, centred in the window */
+    const __m512i off = _mm512_slli_epi32(_mm512_sub_epi32(k, _mm512_set1_epi32(base)), 1);
+    if (base > n_bins - 16 || _mm512_cmpgt_epu32_mask(off, _mm512_set1_epi32(28))) return 0;  /* below: huge */
+    const __m512 w0 = _mm512_loadu_ps(row + 2 * base), w1 = _mm512_loadu_ps(row + 2 * base + 16);
+    const __m512i one = _mm512_set1_epi32(1);
+    const __m512i off1 = _mm512_add_epi32(off, one), off2 = _mm512_add_epi32(off1, one);
+    *re0 = _mm512_permutex2var_ps(w0, off, w1);
+    *im0 = _mm512_permutex2var_ps(w0, off1, w1);
+    *re1 = _mm512_permutex2var_ps(w0, off2, w1);
+    *im1 = _mm512_permutex2var_ps(w0, _mm512_add_epi32(off2, one), w1);
+    return 1;
+}
+#endif
+
 /* Pass 2 for one chirp-channel: (ar[j], ai[j]) += S(idx[j] + frac[j]) (cs[j] - i sn[j]); each cell's bin
- * pair is one 16-byte load. */
-static inline void accumulate(const float *row, const int32_t *idx, const float *frac, const float *cs,
-                              const float *sn, float *ar, float *ai, int n) {
+ * pair from a window of the row (window_pairs16) or one 16-byte load. */
+static inline void accumulate(const float *row, int64_t n_bins, const int32_t *idx, const float *frac,
+                              const float *cs, const float *sn, float *ar, float *ai, int n) {
     int j = 0;
+#if defined(__AVX512F__)
+    for (; j + 16 <= n; j += 16) {
+        __m512 r0, i0, r1, i1;
+        if (!window_pairs16(row, idx + j, n_bins, &r0, &i0, &r1, &i1)) {
+            for (int h = 0; h < 16; h += 8) {
+                __m256 a0, b0, a1, b1;
+                load_pairs8(row, idx + j + h, &a0, &b0, &a1, &b1);
+                const __m256 f = _mm256_loadu_ps(frac + j + h);
+                rotate_add8(_mm256_fmadd_ps(f, _mm256_sub_ps(a1, a0), a0),
+                            _mm256_fmadd_ps(f, _mm256_sub_ps(b1, b0), b0), cs + j + h, sn + j + h, ar + j + h,
+                            ai + j + h);
+            }
+            continue;
+        }
+        const __m512 f = _mm512_loadu_ps(frac + j), c = _mm512_loadu_ps(cs + j), s = _mm512_loadu_ps(sn + j);
+        const __m512 sr = _mm512_fmadd_ps(f, _mm512_sub_ps(r1, r0), r0);
+        const __m512 si = _mm512_fmadd_ps(f, _mm512_sub_ps(i1, i0), i0);
+        _mm512_storeu_ps(ar + j, _mm512_fmadd_ps(si, s, _mm512_fmadd_ps(sr, c, _mm512_loadu_ps(ar + j))));
+        _mm512_storeu_ps(ai + j, _mm512_fnmadd_ps(sr, s, _mm512_fmadd_ps(si, c, _mm512_loadu_ps(ai + j))));
+    }
+#endif
 #if RPM_AVX2
     for (; j + 8 <= n; j += 8) {
         __m256 r0, i0, r1, i1;

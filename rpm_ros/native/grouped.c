@@ -260,7 +260,10 @@ int rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int6
                             fn[j] = nu - n0;
                             both_legs(valid, tc[j], ts[j], rcs + j, rsn + j, ucs[j], usn[j], s + 1 < S, cs + j, sn + j);
                         }
-                        const int64_t vg = (v0 + s * R + r) * n_groups + g;
+                        const int64_t vg = (v0 + s * R + r) * n_groups + g, ahead = vg + AHEAD * n_groups;
+                        if (ahead < n_vg && n > 0)    /* that table's rows of this tile's bins, AHEAD on */
+                            prefetch_band(x + 2 * ahead * n_kb * n_nu, (int)(idx[0] / n_nu), (int)(idx[n - 1] / n_nu),
+                                          (int)n_kb, (int)n_nu);
                         lookup(x + 2 * vg * n_kb * n_nu, n_nu, idx, fk, fn, cs, sn, ar, ai, n);
                     }
                 }
