@@ -27,6 +27,16 @@ static inline void rotate_add8(__m256 sr, __m256 si, const float *cs, const floa
     _mm256_storeu_ps(ar, _mm256_fmadd_ps(si, s, _mm256_fmadd_ps(sr, c, _mm256_loadu_ps(ar))));
     _mm256_storeu_ps(ai, _mm256_fnmadd_ps(sr, s, _mm256_fmadd_ps(si, c, _mm256_loadu_ps(ai))));
 }
+
+/* Pass 2 for eight cells at j, each cell's bin pair one 16-byte load (accumulate). */
+static inline void accumulate8(const float *row, const int32_t *idx, const float *frac, const float *cs,
+                               const float *sn, float *ar, float *ai, int j) {
+    __m256 r0, i0, r1, i1;
+    load_pairs8(row, idx + j, &r0, &i0, &r1, &i1);
+    const __m256 f = _mm256_loadu_ps(frac + j);
+    rotate_add8(_mm256_fmadd_ps(f, _mm256_sub_ps(r1, r0), r0), _mm256_fmadd_ps(f, _mm256_sub_ps(i1, i0), i0),
+                cs + j, sn + j, ar + j, ai + j);
+}
 #endif
 
 /* A cache hint for the line at p. As asm: gcc deletes a loop of __builtin_prefetch, which it counts free of
@@ -93,14 +103,8 @@ static inline void accumulate(const float *row, int64_t n_bins, const int32_t *i
     for (; j + 16 <= n; j += 16) {
         __m512 r0, i0, r1, i1;
         if (!window_pairs16(row, idx + j, n_bins, &r0, &i0, &r1, &i1)) {
-            for (int h = 0; h < 16; h += 8) {
-                __m256 a0, b0, a1, b1;
-                load_pairs8(row, idx + j + h, &a0, &b0, &a1, &b1);
-                const __m256 f = _mm256_loadu_ps(frac + j + h);
-                rotate_add8(_mm256_fmadd_ps(f, _mm256_sub_ps(a1, a0), a0),
-                            _mm256_fmadd_ps(f, _mm256_sub_ps(b1, b0), b0), cs + j + h, sn + j + h, ar + j + h,
-                            ai + j + h);
-            }
+            accumulate8(row, idx, frac, cs, sn, ar, ai, j);
+            accumulate8(row, idx, frac, cs, sn, ar, ai, j + 8);
             continue;
         }
         const __m512 f = _mm512_loadu_ps(frac + j), c = _mm512_loadu_ps(cs + j), s = _mm512_loadu_ps(sn + j);
@@ -111,13 +115,7 @@ static inline void accumulate(const float *row, int64_t n_bins, const int32_t *i
     }
 #endif
 #if RPM_AVX2
-    for (; j + 8 <= n; j += 8) {
-        __m256 r0, i0, r1, i1;
-        load_pairs8(row, idx + j, &r0, &i0, &r1, &i1);
-        const __m256 f = _mm256_loadu_ps(frac + j);
-        rotate_add8(_mm256_fmadd_ps(f, _mm256_sub_ps(r1, r0), r0), _mm256_fmadd_ps(f, _mm256_sub_ps(i1, i0), i0),
-                    cs + j, sn + j, ar + j, ai + j);
-    }
+    for (; j + 8 <= n; j += 8) accumulate8(row, idx, frac, cs, sn, ar, ai, j);
 #endif
     for (; j < n; j++) {
         const float *p = row + 2 * idx[j];
