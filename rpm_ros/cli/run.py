@@ -90,6 +90,7 @@ def _processes(args, params: Path) -> int:
     import sys
 
     from rpm_ros.io.launch_plan import command_line, node_specs
+    from rpm_ros.nodes.executor import default_stop_signals
 
     specs = node_specs(
         params, args.namespace, args.log_level, ingest=not args.no_ingest,
@@ -127,19 +128,6 @@ class _Stop(Exception):
 
 STOP_GRACE_S = 60.0  # s the nodes have after SIGINT to save their maps, then SIGTERM
 TERM_GRACE_S = 5.0  # s after SIGTERM, then SIGKILL (launch's sigkill_timeout)
-
-
-def default_stop_signals() -> None:
-    """
-    Give a node process SIGINT and SIGTERM at their defaults (run in the child before exec).
-
-    A process started with SIGINT ignored (a script's background job) passes that on; a node
-    that inherited it would not stop on Ctrl-C.
-    """
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def stop_processes(procs: dict, first) -> list[int]:

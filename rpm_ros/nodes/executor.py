@@ -67,6 +67,19 @@ def close(nodes: list, executor=None) -> None:
     guard.cancel()
 
 
+def default_stop_signals() -> None:
+    """
+    Give a node process SIGINT and SIGTERM at their defaults (run in the child before exec).
+
+    A process started with SIGINT ignored (a script's background job) passes that on; a node
+    that inherited it would not stop on Ctrl-C.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 TEARDOWN_LIMIT = 20.0  # s for rclpy's teardown, and for the interpreter's exit after it
 
 

@@ -195,7 +195,7 @@ def start(cmd: list[str], log: Path, cwd: Path) -> subprocess.Popen:
     SIGINT and SIGTERM start at their defaults whatever this process inherited (a script's
     background job ignores SIGINT), so :func:`stop` reaches it.
     """
-    from rpm_ros.cli.run import default_stop_signals
+    from rpm_ros.nodes.executor import default_stop_signals
 
     env = dict(os.environ, PYTHONUNBUFFERED='1')
     return subprocess.Popen(
