@@ -275,11 +275,50 @@ int rpm_backproject_grouped(const float *x, int64_t n_vg, int64_t n_groups, int6
 }
 
 
+#ifdef __AVX512F__
+/* rpm_group_fft's table for the sixteen range bins kk..kk+15 of one band (col, stride: group_band), a bin a
+ * lane: the loops' samples de-interleaved by two permutes, one FFT of sixteen sequences (fft_planes16), the
+ * centring, and each half of eight bins transposed back to rows of Doppler points. */
+static void group_fft16(const float *col, int64_t stride, int len, int64_t n_fft, const int32_t *rev,
+                        const float *tw, int64_t first, const float *pg, int64_t n_nu, int64_t kk, float *xp) {
+    static _Thread_local __m512 re[FFT_MAX], im[FFT_MAX];
+    const __m512i even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+    const __m512i odd = _mm512_add_epi32(even, _mm512_set1_epi32(1));
+    for (int64_t j = 0; j < n_fft; j++) { re[j] = _mm512_setzero_ps(); im[j] = _mm512_setzero_ps(); }
+    for (int m = 0; m < len; m++) {                   /* sixteen bins of loop m, real and imaginary parts apart */
+        const float *p = col + m * stride + 2 * kk;
+        const __m512 v0 = _mm512_loadu_ps(p), v1 = _mm512_loadu_ps(p + 16);
+        re[rev[m]] = _mm512_permutex2var_ps(v0, even, v1);
+        im[rev[m]] = _mm512_permutex2var_ps(v0, odd, v1);
+    }
+    fft_planes16(re, im, n_fft, tw);
+    for (int64_t i = 0; i < n_nu; i += 4) {          /* centred, and back to rows of Doppler points */
+        __m256 lo[8], hi[8];
+        for (int q = 0; q < 4; q++) {
+            const int64_t f = (first + i + q) & (n_fft - 1);
+            const __m512 cr = _mm512_set1_ps(pg[2 * (i + q)]), ci = _mm512_set1_ps(pg[2 * (i + q) + 1]);
+            const __m512 r = _mm512_fmsub_ps(re[f], cr, _mm512_mul_ps(im[f], ci));
+            const __m512 m_ = _mm512_fmadd_ps(re[f], ci, _mm512_mul_ps(im[f], cr));
+            lo[2 * q] = _mm512_castps512_ps256(r);
+            lo[2 * q + 1] = _mm512_castps512_ps256(m_);
+            hi[2 * q] = _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(r), 1));
+            hi[2 * q + 1] = _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(m_), 1));
+        }
+        transpose8(lo);                              /* lo[l] = bin kk + l's (re, im) at points i..i+3 */
+        transpose8(hi);
+        for (int l = 0; l < 8; l++) {
+            _mm256_storeu_ps(xp + 2 * ((kk + l) * n_nu + i), lo[l]);
+            _mm256_storeu_ps(xp + 2 * ((kk + 8 + l) * n_nu + i), hi[l]);
+        }
+    }
+}
+#endif
+
 /* rpm_group_fft: the table of rpm_group_dft by an FFT over the group's loops, for long groups. With the grid
  * nu_i = (i - n0) / n_fft (dnu = 1 / n_fft, n0 an integer), the centred DFT is
  *   X(k, nu_i) = exp(j 2 pi nu_i (len - 1) / 2) F[(i - n0) mod n_fft],   F = FFT of the group's loops, zero padded,
  * exactly (the loop index is an integer): one FFT of n_fft points per range bin instead of n_nu sums of len
- * terms. Eight range bins share a vector (fft_planes8, as the range FFT's eight rows). post: (n_groups, n_nu, 2)
+ * terms. Eight range bins share a vector (fft_planes8), sixteen with AVX-512 (group_fft16). post: (n_groups, n_nu, 2)
  * the centring factors exp(j 2 pi nu_i (len_g - 1) / 2); first = (-n0) mod n_fft, the FFT index of grid point 0.
  * Same arguments and output as rpm_group_dft otherwise. Returns 0, or -1 where this build, n_fft or n_nu
  * cannot (n_fft a power of two, 8 <= n_fft <= FFT_MAX, len <= n_fft, n_nu % 4 == 0). */
@@ -302,7 +341,11 @@ int rpm_group_fft(const float *spec, int64_t n_virtual, int64_t n_bins, const in
         const float *col = group_band(spec, n_virtual, n_bins, group_start[g], v, len, k_lo, n_kb, &stride);
         const float *pg = post + 2 * g * n_nu;
         float *xp = x + 2 * vg * n_kb * n_nu;
-        for (int64_t kk = 0; kk < n_kb; kk += 8) {
+        int64_t kk = 0;
+#ifdef __AVX512F__
+        for (; kk + 16 <= n_kb; kk += 16) group_fft16(col, stride, len, n_fft, rev, tw, first, pg, n_nu, kk, xp);
+#endif
+        for (; kk < n_kb; kk += 8) {
             const int bins = (int)(n_kb - kk < 8 ? n_kb - kk : 8);
             for (int64_t j = 0; j < n_fft; j++) { re[j] = _mm256_setzero_ps(); im[j] = _mm256_setzero_ps(); }
             for (int m = 0; m < len; m++) {           /* eight bins of loop m, real and imaginary parts apart */
