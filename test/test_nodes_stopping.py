@@ -84,14 +84,19 @@ def test_any_other_error_while_the_nodes_are_built_is_raised():
 
 def _child(ignore: tuple[str, ...]) -> subprocess.Popen:
     """Start a Python that ignores the signals named in ``ignore`` and sleeps; return it ready."""
+    from rpm_ros.nodes.executor import default_stop_signals
+
     code = (
         'import signal, sys, time\n'
-        'signal.signal(signal.SIGINT, signal.default_int_handler)\n'  # whatever it inherited
         + ''.join(f'signal.signal(signal.{s}, signal.SIG_IGN)\n' for s in ignore)
         + 'print("ready", flush=True)\ntime.sleep(60)\n'
     )
     proc = subprocess.Popen(
-        [sys.executable, '-c', code], stdout=subprocess.PIPE, text=True, start_new_session=True
+        [sys.executable, '-c', code],
+        stdout=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=default_stop_signals,  # whatever this process inherited, as rpm-ros run does
     )
     assert proc.stdout.readline().strip() == 'ready'
     return proc
