@@ -65,7 +65,7 @@
     projectors: 2
     image_period: 1.0
     match_timeout: 30.0
-    publish_period: 0.1
+    publish_period: 0.05
     save_dir: ~/.ros/rpm_ros/maps
     save_on_shutdown: true
     autosave_period: 60.0

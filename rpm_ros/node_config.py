@@ -146,9 +146,9 @@ class OccupancyNodeParams(StateParams):
     """``occupancy_mapper``: SAR updates into the published and saved occupancy map."""
 
     publish_period: float = param(
-        0.1,
-        'map publishing period: /map goes out when the map changed, at most this often, so a '
-        'frame reaches /map within the focus delay, its processing and this period',
+        0.05,
+        'the shortest time between two /map messages: an update that changes the map publishes '
+        'it at once, or, within this period of the last, the next tick of a timer of this period',
         0.001,
         3600.0,
         unit='s',

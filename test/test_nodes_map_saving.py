@@ -7,70 +7,11 @@ save says so, and an autosaved state resumes to the map of an unbroken run.
 
 import numpy as np
 import pytest
-from rclpy.parameter import Parameter
-from ros_helpers import EXTRINSIC, PROFILE, published, ros  # noqa: F401 (ros: rclpy context)
+from ros_helpers import (  # noqa: F401 (ros: rclpy context)
+    map_frames, noise_frames, ros, sar_and_occupancy,
+)
 from rpm_ros.io import map_files
-from rpm_ros.io.radar_frames import chirp_config_json
-from rpm_ros.nodes.messages import image_from_frame, poses_to_msg, to_time
-from std_msgs.msg import String
 from std_srvs.srv import Trigger
-
-
-CONFIG = String(data=chirp_config_json(PROFILE, (0, 1, 2, 3)))
-
-
-def _nodes(occupancy_params: dict, sar_params: dict | None = None):
-    """Return a SAR and an occupancy node of one radar; the test hands their messages over."""
-    from rpm_ros.nodes.occupancy import OccupancyMapper
-    from rpm_ros.nodes.sar import SarBackprojection
-
-    sar = SarBackprojection(
-        parameter_overrides=EXTRINSIC
-        + [
-            Parameter(k, value=v)
-            for k, v in {
-                'sar.backend': 'eager', 'sar.range_max': 3.0, **(sar_params or {})
-            }.items()
-        ]
-    )
-    sar.stop_workers()
-    sar._on_config('radar0', CONFIG)
-    occ = OccupancyMapper(  # the SAR node's settings, as from one parameter file
-        parameter_overrides=EXTRINSIC
-        + [
-            Parameter(k, value=v)
-            for k, v in {
-                'sar.backend': 'eager', 'sar.range_max': 3.0, **occupancy_params
-            }.items()
-        ]
-    )
-    occ.worker.stop()  # the test applies the updates itself
-    occ._on_config('radar0', CONFIG)
-    return sar, occ
-
-
-def _frames(count: int, first: int = 0):
-    """Frames ``first`` .. ``first + count - 1``: seeded noise, the radar moving 5 cm a frame."""
-    for k in range(first, first + count):
-        rng = np.random.default_rng(k)
-        raw = rng.integers(-200, 200, (1, 12, 16, 64, 2)).astype(np.int16)
-        pose = np.eye(4)
-        pose[0, 3] = 0.05 * k
-        yield 1.0 + 0.1 * k, raw, np.broadcast_to(pose, (12, 4, 4))
-
-
-def _map(sar, occ, frames) -> None:
-    """Back-project ``frames`` in ``sar`` and apply their updates in ``occ``, one by one."""
-    sent = published(sar.pubs['radar0'])
-    for t, raw, poses in frames:
-        poses_msg = poses_to_msg(poses, to_time(t), 'camera_init')
-        sar._on_frame('radar0', image_from_frame(raw, t, 'radar0'))
-        sar._on_poses('radar0', poses_msg)
-        sar._process()
-        occ._on_poses('radar0', poses_msg)
-        while sent:
-            occ._on_update('radar0', sent.pop(0))
-            occ._process()
 
 
 def _save(occ) -> Trigger.Response:
@@ -78,11 +19,11 @@ def _save(occ) -> Trigger.Response:
 
 
 def test_a_save_with_nothing_mapped_leaves_the_saved_map_as_it_was(tmp_path):
-    sar, occ = _nodes({'save_dir': str(tmp_path / 'maps')})
-    _map(sar, occ, _frames(4))
+    sar, occ = sar_and_occupancy({'save_dir': str(tmp_path / 'maps')})
+    map_frames(sar, occ, noise_frames(4))
     assert _save(occ).success
     before = {f.name: f.read_bytes() for f in (tmp_path / 'maps').iterdir() if f.is_file()}
-    _, fresh = _nodes({'save_dir': str(tmp_path / 'maps')})  # a restart that maps nothing
+    _, fresh = sar_and_occupancy({'save_dir': str(tmp_path / 'maps')})  # a restart that maps nothing
     reply = _save(fresh)
     assert not reply.success and 'nothing mapped' in reply.message
     assert 'left as it is' in reply.message
@@ -94,10 +35,10 @@ def test_a_save_with_nothing_mapped_leaves_the_saved_map_as_it_was(tmp_path):
 
 
 def test_each_save_keeps_the_maps_it_replaces(tmp_path):
-    sar, occ = _nodes({'save_dir': str(tmp_path), 'keep_maps': 2})
+    sar, occ = sar_and_occupancy({'save_dir': str(tmp_path), 'keep_maps': 2})
     saved = []
     for first in (0, 3, 6, 9):
-        _map(sar, occ, _frames(3, first))
+        map_frames(sar, occ, noise_frames(3, first))
         assert _save(occ).success
         saved.append(map_files.read_npz(tmp_path / 'map.npz'))
     newest, *older = saved[::-1]
@@ -118,11 +59,11 @@ def test_each_save_keeps_the_maps_it_replaces(tmp_path):
 
 
 def test_a_failed_save_says_so_and_leaves_the_previous_map_whole(tmp_path, monkeypatch):
-    sar, occ = _nodes({'save_dir': str(tmp_path)})
-    _map(sar, occ, _frames(3))
+    sar, occ = sar_and_occupancy({'save_dir': str(tmp_path)})
+    map_frames(sar, occ, noise_frames(3))
     assert _save(occ).success
     before = {f.name: f.read_bytes() for f in tmp_path.iterdir() if f.is_file()}
-    _map(sar, occ, _frames(3, 3))
+    map_frames(sar, occ, noise_frames(3, 3))
 
     def disk_full(*args, **kwargs):
         raise OSError(28, 'No space left on device')
@@ -144,8 +85,8 @@ def test_save_state_without_a_state_dir_replies_the_absolute_path_it_wrote(
 ):
     monkeypatch.setenv('HOME', str(tmp_path / 'home'))
     monkeypatch.chdir(tmp_path)
-    sar, occ = _nodes({})
-    _map(sar, occ, _frames(3))
+    sar, occ = sar_and_occupancy({})
+    map_frames(sar, occ, noise_frames(3))
     for node, name in ((occ, 'occupancy_state.npz'), (sar, 'sar_state.npz')):
         reply = node._save_state_srv(None, Trigger.Response())
         path = tmp_path / 'home' / '.ros' / 'rpm_ros' / 'state' / name
@@ -158,8 +99,8 @@ def test_save_state_without_a_state_dir_replies_the_absolute_path_it_wrote(
 def test_the_default_save_dir_is_in_ros_home_not_the_working_directory(tmp_path, monkeypatch):
     monkeypatch.setenv('HOME', str(tmp_path / 'home'))
     monkeypatch.chdir(tmp_path)
-    sar, occ = _nodes({})
-    _map(sar, occ, _frames(3))
+    sar, occ = sar_and_occupancy({})
+    map_frames(sar, occ, noise_frames(3))
     assert _save(occ).message == f'saved {tmp_path}/home/.ros/rpm_ros/maps/map.yaml'
     for n in (sar, occ):
         n.destroy_node()
@@ -167,24 +108,24 @@ def test_the_default_save_dir_is_in_ros_home_not_the_working_directory(tmp_path,
 
 def test_an_autosaved_state_resumes_to_the_map_of_an_unbroken_run(tmp_path):
     # the unbroken run: 12 frames
-    sar, occ = _nodes({'save_dir': str(tmp_path / 'whole')})
-    _map(sar, occ, _frames(12))
+    sar, occ = sar_and_occupancy({'save_dir': str(tmp_path / 'whole')})
+    map_frames(sar, occ, noise_frames(12))
     whole = occ.occupancy.grid_flushed()
     # the broken one: the autosave after frame 7, then two more frames lost with the process
-    sar1, occ1 = _nodes({'save_dir': str(tmp_path / 'broken')})
-    _map(sar1, occ1, _frames(7))
+    sar1, occ1 = sar_and_occupancy({'save_dir': str(tmp_path / 'broken')})
+    map_frames(sar1, occ1, noise_frames(7))
     occ1.autosave()
     occ1.autosaving.join()  # the autosave writes in a thread of its own
-    _map(sar1, occ1, _frames(2, 7))
+    map_frames(sar1, occ1, noise_frames(2, 7))
     state = tmp_path / 'broken' / 'state'
     assert {p.name for p in state.iterdir()} == {'sar_state.npz', 'occupancy_state.npz'}
     assert (tmp_path / 'broken' / 'map.yaml').is_file()
     # the restart replays every frame: those in the state are skipped
-    sar2, occ2 = _nodes({'resume_from': str(state)}, {'resume_from': str(state)})
+    sar2, occ2 = sar_and_occupancy({'resume_from': str(state)}, {'resume_from': str(state)})
     np.testing.assert_array_equal(  # the occupancy node's M is the SAR node's, bit for bit
         sar2.integration.sar.sum.get(*_cells(sar1)), _sar_after(7).sum.get(*_cells(sar1))
     )
-    _map(sar2, occ2, _frames(12))
+    map_frames(sar2, occ2, noise_frames(12))
     assert sar2.diag.counts['skipped_in_state'] == 7
     resumed = occ2.occupancy.grid_flushed()
     assert resumed.shape == whole.shape and resumed.origin == whole.origin
@@ -206,8 +147,8 @@ def _cells(sar):
 
 def _sar_after(frames: int):
     """Return the SAR map of a SAR node that back-projected the first ``frames`` frames."""
-    sar, occ = _nodes({})
-    _map(sar, occ, _frames(frames))
+    sar, occ = sar_and_occupancy({})
+    map_frames(sar, occ, noise_frames(frames))
     sar_map = sar.integration.sar
     sar.destroy_node()
     occ.destroy_node()
@@ -221,4 +162,4 @@ def test_a_negative_autosave_period_is_refused_by_name(period):
     with pytest.raises(
         ConfigError, match=r'autosave_period: expected a value in \[0.0, 86400.0\] s, found -1'
     ):
-        _nodes({'autosave_period': period})
+        sar_and_occupancy({'autosave_period': period})

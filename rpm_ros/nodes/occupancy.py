@@ -6,8 +6,9 @@ frame's mid pose from ``<radar>/chirp_poses``, queues it for the two-frame
 focus delay and runs the core's occupancy update
 (:class:`~rpm_ros.occupancy.focus.FocusDelayedOccupancy`). Publishes ``map``
 (reliable, transient local, depth 1; trinary by default) and
-``map_metadata`` every ``publish_period`` when the map changed, whether or not
-anyone listens, so the latched map a late subscriber gets is the current one.
+``map_metadata`` as soon as an update has changed the map, at most once every
+``publish_period`` (a timer publishes what waited), whether or not anyone
+listens, so the latched map a late subscriber gets is the current one.
 Services ``~/save_map`` and ``~/reset`` (std_srvs/Trigger): a saved map has
 the focus queue's pending updates applied to a copy, and so has the map
 saved on shutdown. Every save is atomic and keeps the map it replaces
@@ -32,6 +33,7 @@ from collections import deque, OrderedDict
 from dataclasses import replace
 from pathlib import Path
 import threading
+import time
 
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 import numpy as np
@@ -102,6 +104,7 @@ class OccupancyMapper(MapSaving, ManagedNode):
         self.frames: dict[str, int] = {}  # frames in the replica, per radar
         self.mid_poses: dict[str, OrderedDict] = {r: OrderedDict() for r in radars}
         self.changed, self.published_once, self.saved = False, False, False
+        self.published_at = -np.inf  # when /map last went out [s, monotonic]
         self.diag = Diagnostics(self)
         self.stages.watch_on(self.diag)
         self.diag.watch('sigma_a_estimate', self.sigma_a_estimate)
@@ -284,6 +287,12 @@ class OccupancyMapper(MapSaving, ManagedNode):
             return False
         with self.map_lock, self.stages.stage('update'):  # one update, all of it
             self._apply(*item)
+            due = (
+                bool(self.occupancy.updated_stamps)
+                and time.monotonic() - self.published_at >= self.params['publish_period']
+            )
+        if due:  # the map holds a new frame: out now, not at the timer's next tick
+            self._publish()
         return True
 
     def _sar_half(self, radar: str, msg: PointCloud2):
@@ -369,9 +378,9 @@ class OccupancyMapper(MapSaving, ManagedNode):
         The latched message is what a late subscriber gets first. ``grid``: publish this one (the
         map just saved) instead of the live one.
         """
-        if not force and not self.changed and self.published_once:
-            return
         with self.map_lock, self.stages.stage('map_message'):
+            if not force and not self.changed and self.published_once:
+                return
             _, msg, info = self.grid_message(grid)
             window = (info.width, info.height, info.origin.position.x, info.origin.position.y)
             data = np.frombuffer(msg.data, np.int8).reshape(info.height, info.width)
@@ -398,6 +407,7 @@ class OccupancyMapper(MapSaving, ManagedNode):
             self.map_pub.publish(msg)  # latched: what a subscriber that joins later gets first
             self.meta_pub.publish(info)
             self.changed, self.published_once = False, True
+            self.published_at = time.monotonic()
             self._map_latency(self.get_clock().now().nanoseconds * 1e-9)
 
     def _map_latency(self, now: float) -> None:
