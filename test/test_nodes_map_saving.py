@@ -23,7 +23,7 @@ def test_a_save_with_nothing_mapped_leaves_the_saved_map_as_it_was(tmp_path):
     map_frames(sar, occ, noise_frames(4))
     assert _save(occ).success
     before = {f.name: f.read_bytes() for f in (tmp_path / 'maps').iterdir() if f.is_file()}
-    _, fresh = sar_and_occupancy({'save_dir': str(tmp_path / 'maps')})  # a restart that maps nothing
+    _, fresh = sar_and_occupancy({'save_dir': str(tmp_path / 'maps')})  # a restart: nothing mapped
     reply = _save(fresh)
     assert not reply.success and 'nothing mapped' in reply.message
     assert 'left as it is' in reply.message

@@ -175,3 +175,36 @@ def test_a_spectrum_cut_to_its_first_bins_is_those_bins_of_the_whole_spectrum(c_
             assert np.array_equal(cut, whole[..., :bins])
     with pytest.raises(ValueError, match='513 bins kept of 512'):
         range_spectrum(iq, 2, bins=513)
+
+
+def test_a_frame_read_where_the_chips_recorded_it_gives_the_spectrum_of_its_copy(
+    tmp_path, small_profile, c_kernel_target
+):
+    """
+    ``Capture.frame_chips`` (no copy) gives ``frame_iq``'s spectrum bit for bit, on every build.
+
+    A capture of seeded noise written by the writer (each chip's four RX interleaved per sample);
+    with AVX-512 the range FFT reads the four chips in place, the other builds copy the frame out.
+    Padded and not, cut to the bins read or not, with a row gain; and a capture of two chips (the
+    copy) as well.
+    """
+    rng = np.random.default_rng(12)
+    gain = rng.uniform(0.1, 2.0, (12, 16)).astype(np.float32)
+    frame = rng.normal(0, 500, (2, 12, 16, 256)) + 1j * rng.normal(0, 500, (2, 12, 16, 256))
+    with CaptureWriter(tmp_path / 'four', small_profile) as w:
+        w.write(frame.astype(np.complex64))
+    capture = Capture(tmp_path / 'four')
+    chips, iq = capture.frame_chips(0), capture.frame_iq(0)
+    assert chips.shape == iq.shape == (2, 12, 16, 256, 2)
+    assert np.array_equal(np.asarray(chips), iq)
+    for upsample, bins in ((1, 176), (2, 348), (2, None)):
+        from_iq = range_spectrum(iq, upsample, row_gain=gain, bins=bins)
+        assert np.array_equal(range_spectrum(chips, upsample, row_gain=gain, bins=bins), from_iq)
+        assert np.abs(from_iq).max() > 10.0  # a spectrum, not zeros
+    with CaptureWriter(tmp_path / 'two', small_profile, n_chips=2) as w:
+        w.write(frame[:, :, :8].astype(np.complex64))
+    two = Capture(tmp_path / 'two', allow_missing_chips=True)
+    assert np.array_equal(
+        range_spectrum(two.frame_chips(0), 2), range_spectrum(two.frame_iq(0), 2)
+    )
+    assert np.array_equal(two.frame_iq(0), iq[:, :, :8])  # chips 0 and 1: RX 0 to 7

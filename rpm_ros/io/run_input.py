@@ -39,7 +39,8 @@ class FrameRef:
     A frame to map: its radar, stamp [s] and loaders for its samples.
 
     ``load``: complex64 (loops, slots, rx, samples); ``load_iq``: the int16 I/Q pairs as recorded
-    (loops, slots, rx, samples, 2), which the SAR mapper's range FFT reads directly.
+    (loops, slots, rx, samples, 2), or a :class:`~rpm_ros.radar.chip_frame.ChipFrame` standing
+    for them, which the SAR mapper's range FFT reads directly.
     """
 
     stamp: float
@@ -134,7 +135,7 @@ def _merged(captures: dict) -> Callable[[], Iterator[FrameRef]]:
                     name,
                     i,
                     (lambda c=c, i=i: c.frame(i)),
-                    (lambda c=c, i=i: c.frame_iq(i)),
+                    (lambda c=c, i=i: c.frame_chips(i)),
                 )
                 for i in range(len(c))
             ]

@@ -175,6 +175,10 @@ def _build() -> ctypes.CDLL:
     dll.rpm_range_prep.restype = None
     dll.rpm_range_fft.argtypes = [ptr, i64, i64, i64, i64, i64, i64, ptr, ptr, i64, ptr, ptr, ptr]
     dll.rpm_range_fft.restype = ctypes.c_int
+    dll.rpm_range_fft_chips.argtypes = [
+        ptr, i64, i64, i64, i64, i64, i64, ptr, ptr, i64, ptr, ptr, ptr
+    ]
+    dll.rpm_range_fft_chips.restype = ctypes.c_int
     dll.rpm_range_fft_block.argtypes = []
     dll.rpm_range_fft_block.restype = i64
     dll.rpm_rows_times.argtypes = [ptr, i64, i64, i64, ptr]

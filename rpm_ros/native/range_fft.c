@@ -181,6 +181,77 @@ int rpm_range_fft(const void *x, int64_t iq16, int64_t r_begin, int64_t r_end, i
 #endif
 }
 
+/* rpm_range_fft_chips: rpm_range_fft reading a frame where its chips recorded it (rpm_ros/radar/chip_frame.py): chip
+ * k's samples (loops, slots, samples, 4 RX, I/Q) int16 at chips[k], row (loop, slot, rx) being chip rx / 4's RX
+ * rx % 4. A block of sixteen rows is then one (loop, slot)'s sixteen RX, and sample j of all of them is four
+ * 16-byte runs, one per chip: their I and Q are the block's planes of sample j as they are loaded, without a
+ * copy of the frame or a transpose. The same arithmetic as rpm_range_fft on the int16, lane for lane (the same
+ * spectrum bit for bit). Needs AVX-512 (BW) and four chips; rows [r_begin, r_end) in whole blocks. Returns 0, or
+ * -1 where it cannot (the caller then copies the frame out and takes rpm_range_fft). */
+#if defined(__AVX512F__) && defined(__AVX512BW__)
+/* re[rev[j]], im[rev[j]] (j < n): sample j of the sixteen RX of (loop, slot) ls, mean-removed, windowed and
+ * scaled by the rows' gains g16, as prepare_row does each row. */
+static void chip_planes(const int16_t *const *chips, int64_t ls, int64_t n, const float *w, const float *g16,
+                        const int32_t *rev, __m512 *re, __m512 *im) {
+    const __m512i split = _mm512_set_epi16(31, 29, 27, 25, 23, 21, 19, 17, 15, 13, 11, 9, 7, 5, 3, 1,
+                                           30, 28, 26, 24, 22, 20, 18, 16, 14, 12, 10, 8, 6, 4, 2, 0);
+    const int16_t *c0 = chips[0] + 8 * ls * n, *c1 = chips[1] + 8 * ls * n;
+    const int16_t *c2 = chips[2] + 8 * ls * n, *c3 = chips[3] + 8 * ls * n;
+    __m512i si = _mm512_setzero_si512(), sq = _mm512_setzero_si512();   /* exact: |sum| < 2^31 */
+    for (int64_t j = 0; j < n; j++) {
+        __m512i v = _mm512_castsi128_si512(_mm_loadu_si128((const __m128i *)(c0 + 8 * j)));
+        v = _mm512_inserti32x4(v, _mm_loadu_si128((const __m128i *)(c1 + 8 * j)), 1);
+        v = _mm512_inserti32x4(v, _mm_loadu_si128((const __m128i *)(c2 + 8 * j)), 2);
+        v = _mm512_inserti32x4(v, _mm_loadu_si128((const __m128i *)(c3 + 8 * j)), 3);
+        v = _mm512_permutexvar_epi16(split, v);   /* the sixteen I, then the sixteen Q */
+        const __m512i i32 = _mm512_cvtepi16_epi32(_mm512_castsi512_si256(v));
+        const __m512i q32 = _mm512_cvtepi16_epi32(_mm512_extracti64x4_epi64(v, 1));
+        si = _mm512_add_epi32(si, i32);
+        sq = _mm512_add_epi32(sq, q32);
+        re[rev[j]] = _mm512_cvtepi32_ps(i32);
+        im[rev[j]] = _mm512_cvtepi32_ps(q32);
+    }
+    const __m512d nd = _mm512_set1_pd((double)n);  /* the mean as prepare_row rounds it: (float)(sum / n) */
+#define MEAN16(s) _mm512_insertf32x8(                                                                          \
+        _mm512_castps256_ps512(_mm512_cvtpd_ps(_mm512_div_pd(_mm512_cvtepi32_pd(_mm512_castsi512_si256(s)), nd))), \
+        _mm512_cvtpd_ps(_mm512_div_pd(_mm512_cvtepi32_pd(_mm512_extracti64x4_epi64(s, 1)), nd)), 1)
+    const __m512 mr = MEAN16(si), mi = MEAN16(sq), g = _mm512_loadu_ps(g16);
+#undef MEAN16
+    for (int64_t j = 0; j < n; j++) {
+        const __m512 ww = _mm512_mul_ps(_mm512_set1_ps(w[j]), g);
+        re[rev[j]] = _mm512_mul_ps(_mm512_sub_ps(re[rev[j]], mr), ww);
+        im[rev[j]] = _mm512_mul_ps(_mm512_sub_ps(im[rev[j]], mi), ww);
+    }
+}
+#endif
+
+int rpm_range_fft_chips(const int16_t *const *chips, int64_t n_chips, int64_t r_begin, int64_t r_end, int64_t n,
+                        int64_t m, int64_t keep, const float *w, const float *g, int64_t p, const float *tw,
+                        const float *ramp, float *out) {
+#if defined(__AVX512F__) && defined(__AVX512BW__)
+    if (n_chips != 4 || r_begin % 16 || r_end % 16 || m < 8 || m > FFT_MAX || (m & (m - 1)) || n > m || n % 4 ||
+        keep < 4 || keep > m || keep % 4)
+        return -1;
+    static _Thread_local __m512 re[FFT_MAX], im[FFT_MAX];
+    const __m512 zero = _mm512_setzero_ps();
+    int32_t rev[FFT_MAX];
+    bit_reversal(rev, m);
+    for (int64_t r0 = r_begin; r0 < r_end; r0 += 16) {
+        float g16[16];
+        for (int i = 0; i < 16; i++) g16[i] = g[(r0 + i) % p];
+        for (int64_t j = n; j < m; j++) re[rev[j]] = im[rev[j]] = zero;    /* the zero padding */
+        chip_planes(chips, r0 / 16, n, w, g16, rev, re, im);
+        fft_planes16(re, im, m, tw);
+        from_planes(re, im, keep, ramp, 16, out + 2 * r0 * keep);
+    }
+    return 0;
+#else
+    (void)chips; (void)n_chips; (void)r_begin; (void)r_end; (void)n; (void)m; (void)keep; (void)w; (void)g; (void)p;
+    (void)tw; (void)ramp; (void)out;
+    return -1;
+#endif
+}
+
 /* The rows a block of rpm_range_fft takes: 16 with AVX-512, 8 with AVX2, 0 where it cannot run. */
 int64_t rpm_range_fft_block(void) {
 #if RPM_AVX2

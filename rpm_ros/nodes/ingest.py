@@ -230,7 +230,10 @@ class MmwcasIngest(ManagedNode):
     def _publish(self, i: int, stamp: float) -> None:
         try:
             with self.stages.stage('capture_read'):
-                frame = self.capture.frame_iq(i)
+                # in process, the frame where the chips recorded it: the SAR node reads it there
+                frame = (
+                    self.capture.frame_chips(i) if self.in_process else self.capture.frame_iq(i)
+                )
                 if self.calibration is not None:
                     z = self.capture.frame(i)
                     frame = to_iq_int16(
@@ -243,7 +246,8 @@ class MmwcasIngest(ManagedNode):
             return
         header = Header(stamp=to_time(stamp), frame_id=self.frame_id)
         if self.in_process:
-            frame.setflags(write=False)  # shared by every sink
+            if isinstance(frame, np.ndarray):
+                frame.setflags(write=False)  # shared by every sink (a ChipFrame is read-only)
             handed = InProcessFrame(header, frame)
             for sink in self.in_process:
                 sink(handed)

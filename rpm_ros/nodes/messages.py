@@ -16,6 +16,7 @@ from rpm_ros.errors import MessageError
 from rpm_ros.io import radar_frames
 from rpm_ros.occupancy.grid_map import GridMap
 from rpm_ros.poses.se3 import matrix_to_quaternion, quaternion_to_matrix, transform
+from rpm_ros.radar.chip_frame import ChipFrame
 from rpm_ros.topics import POSES_TOPIC, UPDATE_TOPIC
 from sensor_msgs.msg import Image, PointCloud2, PointField
 from std_msgs.msg import Header
@@ -56,11 +57,12 @@ class InProcessFrame:
     A raw frame handed from the ingest to the SAR node in one process (``link_in_process``).
 
     The header and the int16 I/Q array (loops, slots, rx, samples, 2) an ``adc_raw`` Image would
-    carry, without building the Image (12.6 MB at 64 loops).
+    carry, without building the Image (12.6 MB at 64 loops); or a
+    :class:`~rpm_ros.radar.chip_frame.ChipFrame` standing for it, the capture's own memory.
     """
 
     header: Header
-    iq: np.ndarray
+    iq: np.ndarray | ChipFrame
 
 
 def image_from_frame(frame_iq: np.ndarray, stamp: float, frame_id: str) -> Image:

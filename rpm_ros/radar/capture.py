@@ -9,7 +9,8 @@ capture of any size opens at once and frames are read on demand.
 Frames come out as complex64 arrays of shape ``(loops, tx slots, rx, samples)``:
 chirps in firing order (loop-major, then TX slot), RX in raw order
 ``4 * chip + local RX`` over the chips present, samples fastest. The int16
-I/Q form :meth:`Capture.frame_iq` has shape ``(loops, slots, rx, samples, 2)``.
+I/Q form :meth:`Capture.frame_iq` has shape ``(loops, slots, rx, samples, 2)``;
+:meth:`Capture.frame_chips` stands for it without a copy (:mod:`rpm_ros.radar.chip_frame`).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from rpm_ros import native
 from rpm_ros.errors import CaptureError
 from rpm_ros.native import loaded, run_parts, split
 from rpm_ros.radar.antenna import CHIP_NAMES
+from rpm_ros.radar.chip_frame import ChipFrame
 from rpm_ros.radar.idx_file import FrameIndex, read_idx
 from rpm_ros.radar.profile import ChirpProfile
 
@@ -153,17 +155,16 @@ class Capture:
         return (p.num_loops, p.n_tx_slots, self.num_rx, p.num_samples)
 
     def frame_iq(self, i: int) -> np.ndarray:
-        """
-        Return frame ``i`` as C-contiguous int16 I/Q, shape (loops, slots, rx, samples, 2).
+        """Return frame ``i`` as C-contiguous int16 I/Q, shape (loops, slots, rx, samples, 2)."""
+        return self.frame_chips(i).iq()
 
-        One copy per chip out of the memory map, each I/Q pair moved as one 32-bit unit.
+    def frame_chips(self, i: int) -> ChipFrame:
         """
-        loops, slots, rx, samples = self.frame_shape
-        out = np.empty((loops, slots, rx, samples, 2), dtype='<i2')
-        pairs = out.view('<i4')[..., 0]  # (loops, slots, rx, samples)
-        for k, words in enumerate(self._chip_words(i)):
-            pairs[:, :, 4 * k: 4 * k + 4] = words.view('<i4')[..., 0].transpose(0, 1, 3, 2)
-        return out
+        Return frame ``i`` where the chips recorded it: memory-mapped, no copy.
+
+        The range FFT reads it in place; it stands for :meth:`frame_iq` elsewhere.
+        """
+        return ChipFrame(tuple(self._chip_words(i)))
 
     def _chip_words(self, i: int) -> list[np.ndarray]:
         """

@@ -15,12 +15,14 @@ This module owns the range FFT: :func:`range_spectrum` runs it in C where the ke
 
 from __future__ import annotations
 
+import ctypes
 import functools
 
 import numpy as np
 from rpm_ros import native
 from rpm_ros.native import loaded, run_parts, split
 from rpm_ros.radar.capture import complex_from_iq, is_iq
+from rpm_ros.radar.chip_frame import ChipFrame
 from rpm_ros.radar.profile import ChirpProfile
 import scipy.fft
 
@@ -55,7 +57,8 @@ def range_spectrum(
     just before the samples (slots, rx for the aperture taper), the same for
     every loop. ``chirps`` may also be int16 I/Q pairs (..., N, 2) as
     recorded: the one C pass converts each row as it reads it (half the
-    memory a complex64 copy takes).
+    memory a complex64 copy takes), or a :class:`ChipFrame`, read where the
+    chips recorded it (:func:`range_fft_chips`; elsewhere its copy).
     """
     iq = is_iq(chirps)
     n = chirps.shape[-2 if iq else -1]
@@ -71,13 +74,19 @@ def range_spectrum(
         or not out.flags.c_contiguous
     ):
         out = np.empty(shape, np.complex64)
+    ramp = centring_ramp(n, upsample) if centred else np.ones(m, np.complex64)
+    window = scaled_window(n)
+    if isinstance(chirps, ChipFrame):
+        if native.available() and range_fft_chips(
+            chirps, window, ramp, out, threads=workers, row_gain=row_gain
+        ):
+            return out
+        chirps = chirps.iq()
     if not native.available():
         out[...] = range_spectrum_numpy(
             complex_from_iq(chirps) if iq else chirps, upsample, centred, workers, row_gain
         )[..., :bins]
         return out
-    ramp = centring_ramp(n, upsample) if centred else np.ones(m, np.complex64)
-    window = scaled_window(n)
     if range_fft(chirps, window, ramp, out, threads=workers, row_gain=row_gain):
         return out
     if iq:
@@ -159,18 +168,23 @@ def _range_rows(chirps, window, out, row_gain, name: str):
     (..., N), or int16 I/Q pairs (..., N, 2) (:func:`is_iq`).
     """
     x = np.ascontiguousarray(chirps, np.int16 if is_iq(chirps) else np.complex64)
+    n = x.shape[-2 if is_iq(x) else -1]
+    rows = x.size // (2 * n if is_iq(x) else n)
+    return (x, *_window_and_gains(window, row_gain, n, rows, out, name), n, out.shape[-1], rows)
+
+
+def _window_and_gains(window, row_gain, n: int, rows: int, out, name: str):
+    """Return the window and the row gains as float32 arrays, checked against ``rows`` x ``n``."""
     w = np.ascontiguousarray(window, np.float32)
     g = (
         np.ones(1, np.float32)
         if row_gain is None
         else np.ascontiguousarray(row_gain, np.float32).ravel()
     )
-    n, m = x.shape[-2 if is_iq(x) else -1], out.shape[-1]
-    rows = x.size // (2 * n if is_iq(x) else n)
     if (
         out.dtype != np.complex64
         or not out.flags.c_contiguous
-        or out.size != rows * m
+        or out.size != rows * out.shape[-1]
         or w.size != n
     ):
         raise ValueError(
@@ -179,7 +193,7 @@ def _range_rows(chirps, window, out, row_gain, name: str):
         )
     if g.size == 0 or rows % g.size:
         raise ValueError(f'{name}: {g.size} row gains do not divide {rows} rows')
-    return x, w, g, n, m, rows
+    return w, g
 
 
 def range_prep(
@@ -238,6 +252,46 @@ def range_fft(
         lambda a, b: dll.rpm_range_fft(
             x.ctypes.data, int(is_iq(x)), a, b, n, m, keep, w.ctypes.data, g.ctypes.data,
             g.size, tw.ctypes.data, r.ctypes.data, out.ctypes.data,
+        ),
+    )
+    return not any(codes)
+
+
+def range_fft_chips(
+    frame: ChipFrame,
+    window: np.ndarray,
+    ramp: np.ndarray,
+    out: np.ndarray,
+    threads: int = 1,
+    row_gain: np.ndarray | None = None,
+) -> bool:
+    """
+    Run :func:`range_fft` on a frame where its chips recorded it, without copying it out.
+
+    ``native/range_fft.c``, rpm_range_fft_chips: a block of sixteen rows is one chirp's sixteen
+    RX, whose samples the four chips hold side by side, so each sample of the block is four
+    16-byte loads; the spectrum is :func:`range_fft`'s of :meth:`ChipFrame.iq`, bit for bit.
+    Returns False, ``out`` untouched, where it cannot (AVX-512 and four chips): then take
+    :func:`range_fft` of the copy.
+    """
+    dll = loaded()
+    chips = frame.chips
+    if len(chips) != 4 or not all(c.flags.c_contiguous for c in chips):
+        return False
+    loops, slots, rx, n, _ = frame.shape
+    rows = loops * slots * rx
+    w, g = _window_and_gains(window, row_gain, n, rows, out, 'range_fft_chips')
+    r = np.ascontiguousarray(ramp, np.complex64)
+    keep, m = out.shape[-1], r.size
+    if keep > m:
+        raise ValueError(f'range_fft_chips: rows of {keep} bins out of an FFT of {m} (the ramp)')
+    tw = twiddles(m)
+    ptrs = (ctypes.c_void_p * 4)(*(c.ctypes.data for c in chips))
+    codes = run_parts(
+        split(rows, threads, 16),
+        lambda a, b: dll.rpm_range_fft_chips(
+            ptrs, 4, a, b, n, m, keep, w.ctypes.data, g.ctypes.data, g.size, tw.ctypes.data,
+            r.ctypes.data, out.ctypes.data,
         ),
     )
     return not any(codes)

@@ -25,6 +25,7 @@ from rpm_ros.radar.antenna import (
     virtual_azimuth_index,
 )
 from rpm_ros.radar.capture import complex_from_iq, is_iq
+from rpm_ros.radar.chip_frame import ChipFrame
 from rpm_ros.radar.range_fft import range_spectrum
 from rpm_ros.radar.setup import RadarSetup
 from rpm_ros.sar.sar_map import FrameCells, SarMap
@@ -127,13 +128,16 @@ class SarIntegration:
         setup = self.radars[radar]
         slots, rx_idx, rx_raw = self._selection[radar]
         with self.stages.stage('calibration'):
+            subset = not (
+                np.array_equal(slots, np.arange(frame.shape[1]))
+                and np.array_equal(rx_idx, np.arange(frame.shape[2]))
+            )
+            if isinstance(frame, ChipFrame) and (subset or setup.calibration is not None):
+                frame = frame.iq()  # otherwise the range FFT reads it where the chips put it
             if is_iq(frame) and setup.calibration is not None:
                 frame = complex_from_iq(frame)  # otherwise the range FFT reads the int16 itself
             frame = setup.calibrated(frame)
-            if not (
-                np.array_equal(slots, np.arange(frame.shape[1]))
-                and np.array_equal(rx_idx, np.arange(frame.shape[2]))
-            ):
+            if subset:
                 frame = frame[:, slots][:, :, rx_idx]  # a subset (the device ablation)
         with self.stages.stage('antenna_positions'):
             poses = radar_poses[:, slots]
