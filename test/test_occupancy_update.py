@@ -369,3 +369,27 @@ def test_a_wall_keeps_its_cell_when_the_cell_in_front_holds_its_range_shoulder()
     assert tie[3] == pytest.approx(occupied, rel=1e-6) and np.all(
         np.isnan(tie[4:])
     )  # the nearer one is seen
+
+
+def test_a_cell_window_gives_the_sorted_cells_means_and_first_values_of_repeated_cells():
+    """
+    Against np.unique: each distinct cell once, in (ix, iy) order, with the mean of its values.
+
+    And a lookup reads each cell's first value in input order, 0 off the cells given.
+    """
+    from rpm_ros.occupancy.log_odds import CellWindow
+
+    rng = np.random.default_rng(3)
+    ix, iy = rng.integers(-40, 40, 3000), rng.integers(-7, 90, 3000)  # many repeats
+    values = rng.normal(size=3000)
+    window = CellWindow(ix, iy, margin=2)
+    cx, cy, mean = window.means(ix, iy, values)
+    cells, inverse = np.unique(np.stack([ix, iy], axis=1), axis=0, return_inverse=True)
+    np.testing.assert_array_equal(np.stack([cx, cy], axis=1), cells)
+    expected = np.array([values[inverse.ravel() == k].mean() for k in range(len(cells))])
+    np.testing.assert_allclose(mean, expected, rtol=1e-12)
+    known = window.first_of(ix, iy, values)
+    _, first = np.unique((ix.astype(np.int64) << 32) + (iy & 0xFFFFFFFF), return_index=True)
+    np.testing.assert_array_equal(window.read(known, ix[first], iy[first]), values[first])
+    assert np.all(window.read(known, np.array([-43, 100]), np.array([0, 0])) == 0.0)  # outside
+    assert np.all(window.read(known, np.array([-40, 39]), np.array([-9, 91])) == 0.0)  # margin

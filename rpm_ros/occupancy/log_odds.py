@@ -59,16 +59,11 @@ def widened(
     ray nothing is widened, so the cell in front of a wall stays as
     transparent as it was.
     """
-    key = _cell_key(ix[read], iy[read])
-    cells, first = np.unique(key, return_index=True)
-    known = r[read][first]
+    window = CellWindow(ix[read], iy[read], margin=cells_across)
+    known = window.first_of(ix[read], iy[read], r[read])  # R of each cell read, 0 elsewhere
 
     def r_at(jx: np.ndarray, jy: np.ndarray) -> np.ndarray:
-        if len(cells) == 0:
-            return np.zeros(jx.shape)
-        k = _cell_key(jx, jy)
-        pos = np.minimum(np.searchsorted(cells, k), len(cells) - 1)
-        return np.where(cells[pos] == k, known[pos], 0.0)
+        return window.read(known, jx, jy)
 
     out = r.copy()
     for step in range(1, cells_across + 1):
@@ -129,9 +124,50 @@ def backed_by_a_return(r: np.ndarray, t: np.ndarray, read: np.ndarray, cut: floa
     return np.arange(m)[None, :] <= limit[:, None]
 
 
-def _cell_key(ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
-    """One int64 per cell index pair (|index| < 2**31)."""
-    return (np.asarray(ix, np.int64) << 32) + (np.asarray(iy, np.int64) & 0xFFFFFFFF)
+class CellWindow:
+    """
+    The cells' bounding box (and ``margin`` more cells about it) as one flat array.
+
+    Cells (ix, iy) as offsets into it, in (ix, iy) order: lookups and sums over an update's
+    cells without sorting them.
+    """
+
+    def __init__(self, ix: np.ndarray, iy: np.ndarray, margin: int = 0) -> None:
+        empty = len(ix) == 0
+        self.x0 = (0 if empty else int(ix.min())) - margin
+        self.y0 = (0 if empty else int(iy.min())) - margin
+        self.width = (1 if empty else int(ix.max()) - self.x0 + 1) + margin
+        self.height = (1 if empty else int(iy.max()) - self.y0 + 1) + margin
+
+    def index(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+        """Return each cell's offset in the window; -1 for a cell outside it."""
+        x, y = np.asarray(ix, np.int64) - self.x0, np.asarray(iy, np.int64) - self.y0
+        inside = (x >= 0) & (x < self.width) & (y >= 0) & (y < self.height)
+        return np.where(inside, x * self.height + y, -1)
+
+    def first_of(self, ix: np.ndarray, iy: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """Return the window holding each cell's first value in ``values``' order, 0 elsewhere."""
+        out = np.zeros(self.width * self.height)
+        out[self.index(ix, iy)[::-1]] = values[::-1]  # the first one written last
+        return out
+
+    def read(self, window: np.ndarray, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+        """Return ``window`` at the cells; 0 for a cell outside it."""
+        k = self.index(ix, iy)
+        return np.where(k >= 0, window[np.maximum(k, 0)], 0.0)
+
+    def means(self, ix: np.ndarray, iy: np.ndarray, values: np.ndarray):
+        """Return the distinct cells (ix, iy order) and the mean of each one's ``values``."""
+        k = self.index(ix, iy)
+        size = self.width * self.height
+        count = np.bincount(k, minlength=size)
+        total = np.bincount(k, weights=values, minlength=size)
+        cells = np.flatnonzero(count)
+        return (
+            cells // self.height + self.x0,
+            cells % self.height + self.y0,
+            total[cells] / count[cells],
+        )
 
 
 class LogOddsMap:
@@ -196,14 +232,11 @@ class LogOddsMap:
     def _add_mean(self, ix: np.ndarray, iy: np.ndarray, logit: np.ndarray) -> int:
         if ix.size == 0:
             return 0
-        key = np.stack([ix, iy], axis=1)
-        cells, inverse = np.unique(key, axis=0, return_inverse=True)
-        inverse = inverse.reshape(-1)
-        mean = np.bincount(inverse, weights=logit) / np.bincount(inverse)
-        old = np.nan_to_num(self.layer.get(cells[:, 0], cells[:, 1]), nan=0.0)
+        cx, cy, mean = CellWindow(ix, iy).means(ix, iy, logit)
+        old = np.nan_to_num(self.layer.get(cx, cy), nan=0.0)
         new = np.clip(old + self.config.update_weight * mean, self.config.l_min, self.config.l_max)
-        self.layer.set(cells[:, 0], cells[:, 1], new)
-        return len(cells)
+        self.layer.set(cx, cy, new)
+        return len(cx)
 
     def _set_near_free(self, origin: np.ndarray) -> int:
         radius, res = self.config.near_free, self.resolution
