@@ -185,9 +185,12 @@ def test_a_frame_read_where_the_chips_recorded_it_gives_the_spectrum_of_its_copy
 
     A capture of seeded noise written by the writer (each chip's four RX interleaved per sample);
     with AVX-512 the range FFT reads the four chips in place, the other builds copy the frame out.
-    Padded and not, cut to the bins read or not, with a row gain; and a capture of two chips (the
-    copy) as well.
+    Padded and not, cut to the bins read or not, with a row gain; and a capture of two chips (in
+    place with AVX2's blocks of eight rows, a copy with AVX-512's sixteen) as well.
     """
+    from rpm_ros.radar import range_fft as range_kernels
+    from rpm_ros.radar.range_fft import centring_ramp, scaled_window
+
     rng = np.random.default_rng(12)
     gain = rng.uniform(0.1, 2.0, (12, 16)).astype(np.float32)
     frame = rng.normal(0, 500, (2, 12, 16, 256)) + 1j * rng.normal(0, 500, (2, 12, 16, 256))
@@ -201,6 +204,11 @@ def test_a_frame_read_where_the_chips_recorded_it_gives_the_spectrum_of_its_copy
         from_iq = range_spectrum(iq, upsample, row_gain=gain, bins=bins)
         assert np.array_equal(range_spectrum(chips, upsample, row_gain=gain, bins=bins), from_iq)
         assert np.abs(from_iq).max() > 10.0  # a spectrum, not zeros
+    out = np.empty((2, 12, 16, 256), np.complex64)
+    in_place = range_kernels.range_fft_chips(
+        chips, scaled_window(256), centring_ramp(256), out, row_gain=gain
+    )
+    assert in_place == (c_kernel_target in ('native', 'avx2')), c_kernel_target
     with CaptureWriter(tmp_path / 'two', small_profile, n_chips=2) as w:
         w.write(frame[:, :, :8].astype(np.complex64))
     two = Capture(tmp_path / 'two', allow_missing_chips=True)

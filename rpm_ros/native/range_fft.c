@@ -183,15 +183,23 @@ int rpm_range_fft(const void *x, int64_t iq16, int64_t r_begin, int64_t r_end, i
 
 /* rpm_range_fft_chips: rpm_range_fft reading a frame where its chips recorded it (rpm_ros/radar/chip_frame.py): chip
  * k's samples (loops, slots, samples, 4 RX, I/Q) int16 at chips[k], row (loop, slot, rx) being chip rx / 4's RX
- * rx % 4. A block of sixteen rows is then one (loop, slot)'s sixteen RX, and sample j of all of them is four
- * 16-byte runs, one per chip: their I and Q are the block's planes of sample j as they are loaded, without a
- * copy of the frame or a transpose. The same arithmetic as rpm_range_fft on the int16, lane for lane (the same
- * spectrum bit for bit). Needs AVX-512 (BW) and four chips; rows [r_begin, r_end) in whole blocks. Returns 0, or
- * -1 where it cannot (the caller then copies the frame out and takes rpm_range_fft). */
-#if defined(__AVX512F__) && defined(__AVX512BW__)
-/* re[rev[j]], im[rev[j]] (j < n): sample j of the sixteen RX of (loop, slot) ls, mean-removed, windowed and
- * scaled by the rows' gains g16, as prepare_row does each row. */
-static void chip_planes(const int16_t *const *chips, int64_t ls, int64_t n, const float *w, const float *g16,
+ * rx % 4. A block of rows is then the RX of CHIPS chips for one (loop, slot) (sixteen rows, four chips, with
+ * AVX-512; eight, two chips, with AVX2), and sample j of all of them is one 16-byte run per chip: their I and Q
+ * are the block's planes of sample j as they are loaded, without a copy of the frame or a transpose. The same
+ * arithmetic as rpm_range_fft on the int16, lane for lane (the same spectrum bit for bit). Needs a whole number of
+ * blocks per chirp (n_chips a multiple of CHIPS); rows [r_begin, r_end) in whole blocks. Returns 0, or -1 where it
+ * cannot (the caller then copies the frame out and takes rpm_range_fft). */
+#if RPM_AVX2 && defined(__AVX512F__) && defined(__AVX512BW__)
+#define CHIPS 4
+/* The means (float)(sum / n) of sixteen rows' int32 sums, as prepare_row rounds them. */
+static inline __m512 row_means(__m512i s, __m512d nd) {
+    const __m256 lo = _mm512_cvtpd_ps(_mm512_div_pd(_mm512_cvtepi32_pd(_mm512_castsi512_si256(s)), nd));
+    const __m256 hi = _mm512_cvtpd_ps(_mm512_div_pd(_mm512_cvtepi32_pd(_mm512_extracti64x4_epi64(s, 1)), nd));
+    return _mm512_insertf32x8(_mm512_castps256_ps512(lo), hi, 1);
+}
+/* re[rev[j]], im[rev[j]] (j < n): sample j of the sixteen RX of chips[0..3] at (loop, slot) ls, mean-removed,
+ * windowed and scaled by the rows' gains g, as prepare_row does each row. */
+static void chip_planes(const int16_t *const *chips, int64_t ls, int64_t n, const float *w, const float *g,
                         const int32_t *rev, __m512 *re, __m512 *im) {
     const __m512i split = _mm512_set_epi16(31, 29, 27, 25, 23, 21, 19, 17, 15, 13, 11, 9, 7, 5, 3, 1,
                                            30, 28, 26, 24, 22, 20, 18, 16, 14, 12, 10, 8, 6, 4, 2, 0);
@@ -211,16 +219,46 @@ static void chip_planes(const int16_t *const *chips, int64_t ls, int64_t n, cons
         re[rev[j]] = _mm512_cvtepi32_ps(i32);
         im[rev[j]] = _mm512_cvtepi32_ps(q32);
     }
-    const __m512d nd = _mm512_set1_pd((double)n);  /* the mean as prepare_row rounds it: (float)(sum / n) */
-#define MEAN16(s) _mm512_insertf32x8(                                                                          \
-        _mm512_castps256_ps512(_mm512_cvtpd_ps(_mm512_div_pd(_mm512_cvtepi32_pd(_mm512_castsi512_si256(s)), nd))), \
-        _mm512_cvtpd_ps(_mm512_div_pd(_mm512_cvtepi32_pd(_mm512_extracti64x4_epi64(s, 1)), nd)), 1)
-    const __m512 mr = MEAN16(si), mi = MEAN16(sq), g = _mm512_loadu_ps(g16);
-#undef MEAN16
+    const __m512d nd = _mm512_set1_pd((double)n);
+    const __m512 mr = row_means(si, nd), mi = row_means(sq, nd), gv = _mm512_loadu_ps(g);
     for (int64_t j = 0; j < n; j++) {
-        const __m512 ww = _mm512_mul_ps(_mm512_set1_ps(w[j]), g);
+        const __m512 ww = _mm512_mul_ps(_mm512_set1_ps(w[j]), gv);
         re[rev[j]] = _mm512_mul_ps(_mm512_sub_ps(re[rev[j]], mr), ww);
         im[rev[j]] = _mm512_mul_ps(_mm512_sub_ps(im[rev[j]], mi), ww);
+    }
+}
+#elif RPM_AVX2 && !defined(__AVX512F__)
+#define CHIPS 2
+static inline __m256 row_means(__m256i s, __m256d nd) {
+    const __m128 lo = _mm256_cvtpd_ps(_mm256_div_pd(_mm256_cvtepi32_pd(_mm256_castsi256_si128(s)), nd));
+    const __m128 hi = _mm256_cvtpd_ps(_mm256_div_pd(_mm256_cvtepi32_pd(_mm256_extracti128_si256(s, 1)), nd));
+    return _mm256_set_m128(hi, lo);
+}
+/* chip_planes for eight rows: the RX of chips[0] and chips[1]. */
+static void chip_planes(const int16_t *const *chips, int64_t ls, int64_t n, const float *w, const float *g,
+                        const int32_t *rev, __m256 *re, __m256 *im) {
+    /* in each 16-byte lane: the four I, then the four Q */
+    const __m256i split = _mm256_setr_epi8(0, 1, 4, 5, 8, 9, 12, 13, 2, 3, 6, 7, 10, 11, 14, 15,
+                                           0, 1, 4, 5, 8, 9, 12, 13, 2, 3, 6, 7, 10, 11, 14, 15);
+    const int16_t *c0 = chips[0] + 8 * ls * n, *c1 = chips[1] + 8 * ls * n;
+    __m256i si = _mm256_setzero_si256(), sq = _mm256_setzero_si256();
+    for (int64_t j = 0; j < n; j++) {
+        __m256i v = _mm256_set_m128i(_mm_loadu_si128((const __m128i *)(c1 + 8 * j)),
+                                     _mm_loadu_si128((const __m128i *)(c0 + 8 * j)));
+        v = _mm256_permute4x64_epi64(_mm256_shuffle_epi8(v, split), 0xD8);   /* I0..7, then Q0..7 */
+        const __m256i i32 = _mm256_cvtepi16_epi32(_mm256_castsi256_si128(v));
+        const __m256i q32 = _mm256_cvtepi16_epi32(_mm256_extracti128_si256(v, 1));
+        si = _mm256_add_epi32(si, i32);
+        sq = _mm256_add_epi32(sq, q32);
+        re[rev[j]] = _mm256_cvtepi32_ps(i32);
+        im[rev[j]] = _mm256_cvtepi32_ps(q32);
+    }
+    const __m256d nd = _mm256_set1_pd((double)n);
+    const __m256 mr = row_means(si, nd), mi = row_means(sq, nd), gv = _mm256_loadu_ps(g);
+    for (int64_t j = 0; j < n; j++) {
+        const __m256 ww = _mm256_mul_ps(_mm256_set1_ps(w[j]), gv);
+        re[rev[j]] = _mm256_mul_ps(_mm256_sub_ps(re[rev[j]], mr), ww);
+        im[rev[j]] = _mm256_mul_ps(_mm256_sub_ps(im[rev[j]], mi), ww);
     }
 }
 #endif
@@ -228,21 +266,23 @@ static void chip_planes(const int16_t *const *chips, int64_t ls, int64_t n, cons
 int rpm_range_fft_chips(const int16_t *const *chips, int64_t n_chips, int64_t r_begin, int64_t r_end, int64_t n,
                         int64_t m, int64_t keep, const float *w, const float *g, int64_t p, const float *tw,
                         const float *ramp, float *out) {
-#if defined(__AVX512F__) && defined(__AVX512BW__)
-    if (n_chips != 4 || r_begin % 16 || r_end % 16 || m < 8 || m > FFT_MAX || (m & (m - 1)) || n > m || n % 4 ||
-        keep < 4 || keep > m || keep % 4)
+#ifdef CHIPS
+    if (n_chips < CHIPS || n_chips % CHIPS || r_begin % BLOCK || r_end % BLOCK || m < 8 || m > FFT_MAX ||
+        (m & (m - 1)) || n > m || n % 4 || keep < 4 || keep > m || keep % 4)
         return -1;
-    static _Thread_local __m512 re[FFT_MAX], im[FFT_MAX];
-    const __m512 zero = _mm512_setzero_ps();
+    static _Thread_local block_vec re[FFT_MAX], im[FFT_MAX];
+    const block_vec zero = {0};
+    const int64_t per_chirp = n_chips / CHIPS;     /* blocks per (loop, slot) */
     int32_t rev[FFT_MAX];
     bit_reversal(rev, m);
-    for (int64_t r0 = r_begin; r0 < r_end; r0 += 16) {
-        float g16[16];
-        for (int i = 0; i < 16; i++) g16[i] = g[(r0 + i) % p];
+    for (int64_t r0 = r_begin; r0 < r_end; r0 += BLOCK) {
+        const int64_t block = r0 / BLOCK;
+        float gains[BLOCK];
+        for (int i = 0; i < BLOCK; i++) gains[i] = g[(r0 + i) % p];
         for (int64_t j = n; j < m; j++) re[rev[j]] = im[rev[j]] = zero;    /* the zero padding */
-        chip_planes(chips, r0 / 16, n, w, g16, rev, re, im);
-        fft_planes16(re, im, m, tw);
-        from_planes(re, im, keep, ramp, 16, out + 2 * r0 * keep);
+        chip_planes(chips + CHIPS * (block % per_chirp), block / per_chirp, n, w, gains, rev, re, im);
+        fft_block(re, im, m, tw);
+        from_planes(re, im, keep, ramp, BLOCK, out + 2 * r0 * keep);
     }
     return 0;
 #else

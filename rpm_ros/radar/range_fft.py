@@ -268,15 +268,16 @@ def range_fft_chips(
     """
     Run :func:`range_fft` on a frame where its chips recorded it, without copying it out.
 
-    ``native/range_fft.c``, rpm_range_fft_chips: a block of sixteen rows is one chirp's sixteen
-    RX, whose samples the four chips hold side by side, so each sample of the block is four
-    16-byte loads; the spectrum is :func:`range_fft`'s of :meth:`ChipFrame.iq`, bit for bit.
-    Returns False, ``out`` untouched, where it cannot (AVX-512 and four chips): then take
+    ``native/range_fft.c``, rpm_range_fft_chips: a block of sixteen rows (AVX-512; eight with
+    AVX2) is one chirp's RX of four chips (two), whose samples each chip holds side by side, so
+    each sample of the block is one 16-byte load per chip; the spectrum is :func:`range_fft`'s
+    of :meth:`ChipFrame.iq`, bit for bit. Returns False, ``out`` untouched, where it cannot
+    (AVX2, and a whole number of blocks per chirp: four chips, or two with AVX2): then take
     :func:`range_fft` of the copy.
     """
     dll = loaded()
     chips = frame.chips
-    if len(chips) != 4 or not all(c.flags.c_contiguous for c in chips):
+    if not all(c.flags.c_contiguous for c in chips):
         return False
     loops, slots, rx, n, _ = frame.shape
     rows = loops * slots * rx
@@ -286,12 +287,12 @@ def range_fft_chips(
     if keep > m:
         raise ValueError(f'range_fft_chips: rows of {keep} bins out of an FFT of {m} (the ramp)')
     tw = twiddles(m)
-    ptrs = (ctypes.c_void_p * 4)(*(c.ctypes.data for c in chips))
+    ptrs = (ctypes.c_void_p * len(chips))(*(c.ctypes.data for c in chips))
     codes = run_parts(
-        split(rows, threads, 16),
+        split(rows, threads, block_rows(dll)),
         lambda a, b: dll.rpm_range_fft_chips(
-            ptrs, 4, a, b, n, m, keep, w.ctypes.data, g.ctypes.data, g.size, tw.ctypes.data,
-            r.ctypes.data, out.ctypes.data,
+            ptrs, len(chips), a, b, n, m, keep, w.ctypes.data, g.ctypes.data, g.size,
+            tw.ctypes.data, r.ctypes.data, out.ctypes.data,
         ),
     )
     return not any(codes)
