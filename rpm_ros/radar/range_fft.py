@@ -240,21 +240,11 @@ def range_fft(
     power of two from 8 to 1024 samples, ``chirps``' a multiple of 4, AVX2): then take the three
     steps apart.
     """
-    dll = loaded()
-    x, w, g, n, keep, rows = _range_rows(chirps, window, out, row_gain, 'range_fft')
-    r = np.ascontiguousarray(ramp, np.complex64)
-    m = r.size
-    if keep > m:
-        raise ValueError(f'range_fft: rows of {keep} bins out of an FFT of {m} (the ramp)')
-    tw = twiddles(m)
-    codes = run_parts(
-        split(rows, threads, block_rows(dll)),
-        lambda a, b: dll.rpm_range_fft(
-            x.ctypes.data, int(is_iq(x)), a, b, n, m, keep, w.ctypes.data, g.ctypes.data,
-            g.size, tw.ctypes.data, r.ctypes.data, out.ctypes.data,
-        ),
+    x, w, g, n, _, rows = _range_rows(chirps, window, out, row_gain, 'range_fft')
+    return _one_pass(
+        loaded().rpm_range_fft, (x.ctypes.data, int(is_iq(x))), rows, n, w, g, ramp, out, threads,
+        'range_fft',
     )
-    return not any(codes)
 
 
 def range_fft_chips(
@@ -275,24 +265,36 @@ def range_fft_chips(
     (AVX2, and a whole number of blocks per chirp: four chips, or two with AVX2): then take
     :func:`range_fft` of the copy.
     """
-    dll = loaded()
     chips = frame.chips
     if not all(c.flags.c_contiguous for c in chips):
         return False
     loops, slots, rx, n, _ = frame.shape
     rows = loops * slots * rx
     w, g = _window_and_gains(window, row_gain, n, rows, out, 'range_fft_chips')
+    ptrs = (ctypes.c_void_p * len(chips))(*(c.ctypes.data for c in chips))
+    return _one_pass(
+        loaded().rpm_range_fft_chips, (ptrs, len(chips)), rows, n, w, g, ramp, out, threads,
+        'range_fft_chips',
+    )
+
+
+def _one_pass(kernel, source: tuple, rows: int, n: int, w, g, ramp, out, threads: int, name: str):
+    """
+    Run a one-pass range FFT ``kernel`` over ``rows`` rows of ``n`` samples; False where it cannot.
+
+    ``source``: the kernel's first two arguments (what it reads); the FFT has ``ramp``'s length,
+    ``out``'s rows keep its first bins; the rows split over ``threads`` in whole blocks.
+    """
     r = np.ascontiguousarray(ramp, np.complex64)
     keep, m = out.shape[-1], r.size
     if keep > m:
-        raise ValueError(f'range_fft_chips: rows of {keep} bins out of an FFT of {m} (the ramp)')
+        raise ValueError(f'{name}: rows of {keep} bins out of an FFT of {m} (the ramp)')
     tw = twiddles(m)
-    ptrs = (ctypes.c_void_p * len(chips))(*(c.ctypes.data for c in chips))
     codes = run_parts(
-        split(rows, threads, block_rows(dll)),
-        lambda a, b: dll.rpm_range_fft_chips(
-            ptrs, len(chips), a, b, n, m, keep, w.ctypes.data, g.ctypes.data, g.size,
-            tw.ctypes.data, r.ctypes.data, out.ctypes.data,
+        split(rows, threads, block_rows(loaded())),
+        lambda a, b: kernel(
+            *source, a, b, n, m, keep, w.ctypes.data, g.ctypes.data, g.size, tw.ctypes.data,
+            r.ctypes.data, out.ctypes.data,
         ),
     )
     return not any(codes)
