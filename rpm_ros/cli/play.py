@@ -14,6 +14,13 @@ def register(sub) -> None:
         action='store_true',
         help="publish /clock from the bag's time (for use_sim_time)",
     )
+    p.add_argument(
+        '--clock-hz',
+        type=float,
+        default=40.0,
+        help='with --clock, also publish /clock at this rate between messages [Hz] (default 40; '
+        '0: only with each message)',
+    )
     p.add_argument('--topics', help='comma-separated topics to play (default: all)')
     p.add_argument(
         '--wait-subscribers',
@@ -40,6 +47,7 @@ def run(args) -> int:
         args.clock,
         args.topics.split(',') if args.topics else None,
         wait_subscribers=0.0 if args.no_wait else args.wait_subscribers,
+        clock_hz=args.clock_hz,
     )
     print(f'played {n} messages from {args.bag}')
     return 0

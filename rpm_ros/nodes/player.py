@@ -50,6 +50,26 @@ def _qos(conn, rate: float) -> QoSProfile:
     )
 
 
+def _wait_until(
+    due: float, clock_pub, clock_hz: float, t_wall0: float, t_bag0: float, rate: float
+) -> None:
+    """
+    Sleep until ``due`` (monotonic [s]), publishing /clock every ``1 / clock_hz`` s meanwhile.
+
+    The clock published is the bag's time at that instant (``t_bag0`` at ``t_wall0``, advancing
+    ``rate`` bag seconds per second), so it never passes the time of the message that is due.
+    """
+    period = 1.0 / clock_hz if clock_pub is not None and clock_hz > 0 else None
+    while (left := due - time.monotonic()) > 0:
+        if period is None:
+            time.sleep(left)
+            return
+        time.sleep(min(left, period))
+        now = time.monotonic()
+        if now < due:
+            clock_pub.publish(Clock(clock=to_time(t_bag0 + (now - t_wall0) * rate)))
+
+
 def play(
     bag: str,
     rate: float = 1.0,
@@ -59,6 +79,7 @@ def play(
     node=None,
     wait_subscribers: float = 30.0,
     log=None,
+    clock_hz: float = 40.0,
 ) -> int:
     """
     Publish the bag.
@@ -67,7 +88,9 @@ def play(
 
     ``wait_subscribers`` [s]: first wait up to this long until every topic has a subscriber
     (volatile messages sent before discovery completes are lost); 0: play at once. ``log``: where
-    the topics still unread when playing starts are named (default: stderr).
+    the topics still unread when playing starts are named (default: stderr). ``clock_hz`` [Hz of
+    wall time]: with ``clock``, /clock goes out at this rate between messages as well as with
+    each one, so that sim time runs on between them as ``ros2 bag play --clock`` has it.
     """
     import sys
 
@@ -128,9 +151,9 @@ def play(
                 t = t_ns * 1e-9
                 if t_bag0 is None:
                     t_bag0 = t
-                wait = (t - t_bag0) / rate - (time.monotonic() - t_wall0)
-                if wait > 0:
-                    time.sleep(wait)
+                _wait_until(
+                    t_wall0 + (t - t_bag0) / rate, clock_pub, clock_hz, t_wall0, t_bag0, rate
+                )
                 if clock_pub is not None:
                     clock_pub.publish(Clock(clock=to_time(t)))
                 pubs[conn.topic].publish(bytes(raw))
