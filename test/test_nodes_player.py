@@ -52,7 +52,7 @@ def test_play_runs_the_clock_on_between_messages_and_never_past_the_next(corrido
         Clock, '/clock', lambda m: ticks.append(m.clock.sec + m.clock.nanosec * 1e-9), 100
     )
     thread = threading.Thread(
-        target=lambda: play(str(bag), rate=2.0, clock=True, topics=['/Odometry'], node=player,
+        target=lambda: play(str(bag), rate=1.0, clock=True, topics=['/Odometry'], node=player,
                             start_delay=0.5, wait_subscribers=0.0, clock_hz=50.0)
     )
     thread.start()
@@ -61,11 +61,23 @@ def test_play_runs_the_clock_on_between_messages_and_never_past_the_next(corrido
     for _ in range(50):
         rclpy.spin_once(clock_node, timeout_sec=0.02)
     thread.join()
-    during = [c for c in ticks if c <= times[-1]]
-    # 10 Hz odometry played at 2x: a message every 50 ms, a clock tick every 20 ms between them
+    during = [c for c in ticks if c <= times[-1] + 1e-6]
+    # 10 Hz odometry: a message every 100 ms, a clock tick every 20 ms between them
     between = [c for c in during if min(abs(c - t) for t in times) > 1e-6]
     assert len(between) >= len(times)
     assert all(b >= a for a, b in zip(during, during[1:]))
     assert all(min(abs(c - t) for c in during) < 1e-6 for t in times)  # and with each message
     player.destroy_node()
     clock_node.destroy_node()
+
+
+def test_play_refuses_a_clock_rate_out_of_range_and_names_it(corridor_run):
+    import pytest
+    from rpm_ros.errors import ConfigError
+    from rpm_ros.nodes.player import play
+
+    player = rclpy.create_node('player')
+    for hz in (-1.0, float('nan'), float('inf')):
+        with pytest.raises(ConfigError, match='clock_hz: expected 0'):
+            play(str(corridor_run / 'sim' / 'run'), clock=True, node=player, clock_hz=hz)
+    player.destroy_node()

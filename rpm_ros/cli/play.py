@@ -18,8 +18,8 @@ def register(sub) -> None:
         '--clock-hz',
         type=float,
         default=40.0,
-        help='with --clock, also publish /clock at this rate between messages [Hz] (default 40; '
-        '0: only with each message)',
+        help='with --clock, also publish /clock at this rate between messages [Hz, 0 to 1000] '
+        '(default 40; 0: only with each message)',
     )
     p.add_argument('--topics', help='comma-separated topics to play (default: all)')
     p.add_argument(

@@ -13,6 +13,7 @@ seconds, naming the topics nobody reads.
 from __future__ import annotations
 
 import importlib
+import math
 import time
 
 import rclpy
@@ -20,7 +21,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability
 from rosgraph_msgs.msg import Clock
-from rpm_ros.errors import BagError
+from rpm_ros.errors import BagError, ConfigError
 from rpm_ros.nodes.messages import to_time
 
 
@@ -28,6 +29,7 @@ from rpm_ros.nodes.messages import to_time
 # message lost on the way (a fragment of a 12.6 MB raw frame) is sent again after the writer's
 # next heartbeat, 3 s later in Fast DDS, and must still be in the history then [s]
 HISTORY_SECONDS = 5.0
+MAX_CLOCK_HZ = 1000.0  # /clock between messages at most this often [Hz of wall time]
 
 
 def _msg_class(msgtype: str):
@@ -37,8 +39,6 @@ def _msg_class(msgtype: str):
 
 def _qos(conn, rate: float) -> QoSProfile:
     """Return the QoS to replay ``conn`` with; ``rate``: its messages per second in the bag."""
-    import math
-
     latched = any(
         getattr(q, 'durability', None) == QosDurability.TRANSIENT_LOCAL
         for q in conn.ext.offered_qos_profiles
@@ -54,19 +54,23 @@ def _wait_until(
     due: float, clock_pub, clock_hz: float, t_wall0: float, t_bag0: float, rate: float
 ) -> None:
     """
-    Sleep until ``due`` (monotonic [s]), publishing /clock every ``1 / clock_hz`` s meanwhile.
+    Sleep until ``due`` (monotonic [s]), publishing /clock on a ``1 / clock_hz`` s grid meanwhile.
 
-    The clock published is the bag's time at that instant (``t_bag0`` at ``t_wall0``, advancing
+    The ticks fall at ``t_wall0 + k / clock_hz``, whatever the messages between them; the clock
+    each publishes is the bag's time at that instant (``t_bag0`` at ``t_wall0``, advancing
     ``rate`` bag seconds per second), so it never passes the time of the message that is due.
     """
-    period = 1.0 / clock_hz if clock_pub is not None and clock_hz > 0 else None
-    while (left := due - time.monotonic()) > 0:
-        if period is None:
-            time.sleep(left)
+    if clock_pub is None or clock_hz <= 0:
+        time.sleep(max(due - time.monotonic(), 0.0))
+        return
+    period = 1.0 / clock_hz
+    while (now := time.monotonic()) < due:
+        tick = t_wall0 + math.ceil((now - t_wall0) / period) * period
+        if tick >= due:
+            time.sleep(due - now)
             return
-        time.sleep(min(left, period))
-        now = time.monotonic()
-        if now < due:
+        time.sleep(max(tick - now, 0.0))
+        if (now := time.monotonic()) < due:
             clock_pub.publish(Clock(clock=to_time(t_bag0 + (now - t_wall0) * rate)))
 
 
@@ -102,6 +106,10 @@ def play(
     if not Path(bag).exists():
         raise BagError(
             f'{bag}: no such bag (a rosbag2 folder with metadata.yaml, or an .mcap or .db3 file)'
+        )
+    if not 0.0 <= clock_hz <= MAX_CLOCK_HZ:  # also NaN
+        raise ConfigError(
+            f'clock_hz: expected 0 (only with each message) to {MAX_CLOCK_HZ:g} Hz, got {clock_hz}'
         )
     own = node is None
     if own:
