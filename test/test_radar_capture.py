@@ -254,3 +254,29 @@ def test_a_capture_missing_a_chips_files_is_refused_or_read_with_the_chips_prese
     assert cli_main(['capture-info', str(tmp_path)]) == 0
     problems = json.loads(capsys.readouterr().out)['problems']
     assert any('no slave3_*_data.bin' in p for p in problems), problems
+
+
+def _mapped_data_files(folder) -> set[str]:
+    """The capture's data files this process has mapped (/proc/self/maps)."""
+    lines = open('/proc/self/maps').read().splitlines()
+    return {line.split()[-1] for line in lines if str(folder) in line and '_data.bin' in line}
+
+
+@pytest.mark.skipif(not __import__('os').path.exists('/proc/self/maps'), reason='needs Linux')
+def test_reading_a_capture_holds_no_mapping_of_its_files_once_the_frames_are_dropped(
+    tmp_path, small_profile
+):
+    import gc
+
+    frames = _frames(small_profile, 4, 6)
+    _write(tmp_path, small_profile, frames, frames_per_file=3)
+    cap = Capture(tmp_path)
+    held = cap.frame_chips(4)
+    assert len(_mapped_data_files(tmp_path)) == 4  # the frame's four chips, mapped while held
+    for i, f in enumerate(frames):
+        np.testing.assert_array_equal(cap.frame_chips(i).iq(), f)
+        np.testing.assert_array_equal(cap.frame_iq(i), f)
+        cap.frame(i)
+    del held
+    gc.collect()
+    assert _mapped_data_files(tmp_path) == set()  # a long run's pages are not kept resident

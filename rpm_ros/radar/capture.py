@@ -15,7 +15,7 @@ I/Q form :meth:`Capture.frame_iq` has shape ``(loops, slots, rx, samples, 2)``;
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import json
 from pathlib import Path
 import re
@@ -44,7 +44,6 @@ class _Segment:
     index: FrameIndex
     frames: int
     truncated: bool = False
-    mmap: np.memmap | None = field(default=None, repr=False)
 
 
 def find_profile(folder: Path, problems: list[str] | None = None) -> ChirpProfile | None:
@@ -170,7 +169,9 @@ class Capture:
         """
         Return frame ``i`` of each recorded chip, memory-mapped.
 
-        Each is (loops, slots, samples, 4 rx, 2) int16.
+        Each is (loops, slots, samples, 4 rx, 2) int16, a mapping of that frame's bytes alone:
+        once the frame is dropped nothing of the file stays mapped, so a process that reads a
+        long capture does not hold its pages (its resident memory does not grow with the run).
         """
         if not -len(self) <= i < len(self):
             raise IndexError(
@@ -181,10 +182,13 @@ class Capture:
         per_chip = []
         for chip in self.chips:
             seg = self._segments[chip][k]
-            if seg.mmap is None:
-                seg.mmap = np.memmap(seg.data_path, dtype='<i2', mode='r')
-            start = int(seg.index.offsets[j]) // 2
-            words = seg.mmap[start: start + p.frame_bytes_per_chip // 2]
+            words = np.memmap(
+                seg.data_path,
+                dtype='<i2',
+                mode='r',
+                offset=int(seg.index.offsets[j]),
+                shape=(p.frame_bytes_per_chip // 2,),
+            )
             per_chip.append(words.reshape(p.num_loops, p.n_tx_slots, p.num_samples, 4, 2))
         return per_chip
 
