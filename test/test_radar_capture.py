@@ -257,7 +257,7 @@ def test_a_capture_missing_a_chips_files_is_refused_or_read_with_the_chips_prese
 
 
 def _mapped_data_files(folder) -> set[str]:
-    """The capture's data files this process has mapped (/proc/self/maps)."""
+    """Return the capture's data files this process has mapped (/proc/self/maps)."""
     lines = open('/proc/self/maps').read().splitlines()
     return {line.split()[-1] for line in lines if str(folder) in line and '_data.bin' in line}
 

@@ -17,9 +17,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import json
+import mmap
+import os
 from pathlib import Path
 import re
 import warnings
+import weakref
 
 import numpy as np
 from rpm_ros import native
@@ -44,6 +47,11 @@ class _Segment:
     index: FrameIndex
     frames: int
     truncated: bool = False
+
+
+def _close_all(fds: dict) -> None:
+    for fd in fds.values():
+        os.close(fd)
 
 
 def find_profile(folder: Path, problems: list[str] | None = None) -> ChirpProfile | None:
@@ -99,6 +107,8 @@ class Capture:
     ) -> None:
         self.folder = Path(folder)
         self._growing = growing
+        self._fds: dict[Path, int] = {}  # each data file opened once, closed with the capture
+        weakref.finalize(self, _close_all, self._fds)
         if not self.folder.is_dir():
             raise CaptureError(f'{self.folder}: capture folder not found')
         self.problems: list[str] = []
@@ -182,15 +192,18 @@ class Capture:
         per_chip = []
         for chip in self.chips:
             seg = self._segments[chip][k]
-            words = np.memmap(
-                seg.data_path,
-                dtype='<i2',
-                mode='r',
-                offset=int(seg.index.offsets[j]),
-                shape=(p.frame_bytes_per_chip // 2,),
-            )
+            words = self._map(seg.data_path, int(seg.index.offsets[j]), p.frame_bytes_per_chip)
             per_chip.append(words.reshape(p.num_loops, p.n_tx_slots, p.num_samples, 4, 2))
         return per_chip
+
+    def _map(self, path: Path, offset: int, size: int) -> np.ndarray:
+        """Return ``size`` bytes of ``path`` from ``offset`` as read-only int16, mapped alone."""
+        fd = self._fds.get(path)
+        if fd is None:
+            fd = self._fds[path] = os.open(path, os.O_RDONLY)
+        start = offset - offset % mmap.ALLOCATIONGRANULARITY
+        view = mmap.mmap(fd, offset - start + size, access=mmap.ACCESS_READ, offset=start)
+        return np.frombuffer(view, '<i2', size // 2, offset - start)
 
     def frame(self, i: int) -> np.ndarray:
         """
