@@ -230,10 +230,6 @@ class MmwcasIngest(ManagedNode):
     def _publish(self, i: int, stamp: float) -> None:
         try:
             with self.stages.stage('capture_read'):
-                # in process, the frame where the chips recorded it: the SAR node reads it there
-                frame = (
-                    self.capture.frame_chips(i) if self.in_process else self.capture.frame_iq(i)
-                )
                 if self.calibration is not None:
                     z = self.capture.frame(i)
                     frame = to_iq_int16(
@@ -241,6 +237,10 @@ class MmwcasIngest(ManagedNode):
                             z, self.capture.profile, rx=np.arange(self.capture.num_rx)
                         )
                     )
+                elif self.in_process:  # the frame where the chips recorded it, read there
+                    frame = self.capture.frame_chips(i)
+                else:
+                    frame = self.capture.frame_iq(i)
         except (RpmError, OSError, ValueError) as exc:
             self.diag.drop('read', f'{self.folder} frame {i}: {exc}')
             return
