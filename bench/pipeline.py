@@ -30,11 +30,13 @@ graph_two_radar_cpu_cores=... graph_latency_p95_s=... offline_two_radar_rtf=... 
 map_delta_cd_m=...``; ``graph_two_radar_cpu_cores`` is the graph processes' user + system CPU
 time per recorded second after the warm-up (the player's not counted); ``graph_latency_p95_s``
 the 95th percentile, over the run, of the time from a frame's stamp to the first ``/map`` that
-holds its update (the occupancy node's ``map_latency_p95_s``, sim time).
+holds its update (the occupancy node's ``map_latency_p95_s``, sim time);
+``offline_two_radar_system_ms`` and ``_faults`` the offline mapper's system time and minor page
+faults per frame (``--glibc-defaults``: without :mod:`rpm_ros.native.allocator`).
 
     .venv/bin/python bench/pipeline.py [--duration 4] [--loops 64]
         [--backends exact,realtime] [--realtime realtime]
-        [--kinds offline,graph,processes] [--out DIR] [--no-graph]
+        [--kinds offline,graph,processes] [--out DIR] [--no-graph] [--glibc-defaults]
 """
 
 from __future__ import annotations
@@ -79,29 +81,39 @@ def sar_settings(spec: str) -> dict:
     return {**settings, **{k: getattr(tuned.sar, k) for k in (i.partition('=')[0] for i in extra)}}
 
 
-def _offline_child(sim: str, out: str, radars: list[str], backend: str, queue) -> None:
+def _offline_child(
+    sim: str, out: str, radars: list[str], backend: str, keep_memory: bool, queue
+) -> None:
     from dataclasses import replace
 
     from rpm_ros.io.run_input import open_input
+    from rpm_ros.native.allocator import keep_freed_memory
     from rpm_ros.offline import map_run
 
+    if keep_memory:
+        keep_freed_memory()  # as `rpm-ros map` does
     start = time.monotonic()
-    marks = {}
+    marks, use = {}, {}
 
     def progress(done: int, total: int) -> None:
         marks.setdefault(done, time.monotonic())
+        use.setdefault(done, resource.getrusage(resource.RUSAGE_SELF))
 
     config = open_input(sim, None, radars).params.config
     config = replace(config, sar=replace(config.sar, **sar_settings(backend)))
     stats = map_run(sim, out, config=config, radars=radars, progress=progress)
     end = time.monotonic()
     frames = sum(stats['frames_used'].values())
+    a, b = use[WARM], use[frames]
     queue.put(
         {
             'seconds': end - start,
             'frames': frames,
             # from the end of frame WARM to the end of the last: the frames, not the pictures
             'steady_per_frame': (marks[frames] - marks[WARM]) / (frames - WARM),
+            'cpu_per_frame': (b.ru_utime + b.ru_stime - a.ru_utime - a.ru_stime) / (frames - WARM),
+            'system_per_frame': (b.ru_stime - a.ru_stime) / (frames - WARM),
+            'faults_per_frame': (b.ru_minflt - a.ru_minflt) / (frames - WARM),
             'peak_rss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
             'stages': {
                 k: (v, stats['stage_calls'][k]) for k, v in stats['stage_seconds'].items()
@@ -110,15 +122,21 @@ def _offline_child(sim: str, out: str, radars: list[str], backend: str, queue) -
     )
 
 
-def offline(sim: Path, out: Path, radars: list[str], backend: str) -> dict:
+def offline(
+    sim: Path, out: Path, radars: list[str], backend: str, keep_memory: bool = True
+) -> dict:
     """
     Run the offline mapper on ``radars`` in a fresh process; return its figures.
 
-    Seconds, frames and peak RSS [MB].
+    Seconds, frames, peak RSS [MB], CPU and system time [s] and minor page faults per frame
+    after the warm-up. ``keep_memory``: the C allocator keeps freed memory, as in ``rpm-ros``
+    (:func:`rpm_ros.native.allocator.keep_freed_memory`); False: glibc's defaults.
     """
     ctx = multiprocessing.get_context('spawn')
     queue = ctx.Queue()
-    proc = ctx.Process(target=_offline_child, args=(str(sim), str(out), radars, backend, queue))
+    proc = ctx.Process(
+        target=_offline_child, args=(str(sim), str(out), radars, backend, keep_memory, queue)
+    )
     proc.start()
     result = queue.get()
     proc.join()
@@ -155,6 +173,12 @@ def main() -> int:
         help='the --backends value whose two-radar figures end the last line (the real-time '
         'setting); its map is compared with that of the first backend (exact, 2x padding)',
     )
+    ap.add_argument(
+        '--glibc-defaults',
+        action='store_true',
+        help="offline: glibc's allocator defaults, which return a frame's freed memory to the "
+        'kernel (rpm-ros keeps it for the next frame)',
+    )
     args = ap.parse_args()
 
     from rpm_ros.sim.run import simulate
@@ -185,7 +209,7 @@ def main() -> int:
                 folder = work / f'{backend}_{kind}_{len(radars)}'
                 shutil.rmtree(folder, ignore_errors=True)
                 if kind == 'offline':
-                    res = offline(sim, folder, radars, backend)
+                    res = offline(sim, folder, radars, backend, not args.glibc_defaults)
                 else:
                     res = graph(
                         sim, folder, radars, sar_settings(backend),
@@ -214,6 +238,12 @@ def main() -> int:
                     f'{recorded:.1f} s recorded: '
                     f'real-time factor {res["rtf"]:.2f}, peak RSS {res["peak_rss_mb"]:.0f} MB'
                     + (f', {res["cpu_cores"]:.2f} cores' if 'cpu_cores' in res else '')
+                    + (
+                        f', CPU {1e3 * res["cpu_per_frame"]:.1f} ms/frame (system '
+                        f'{1e3 * res["system_per_frame"]:.1f}), '
+                        f'{res["faults_per_frame"]:.0f} page faults/frame'
+                        if 'cpu_per_frame' in res else ''
+                    )
                     + (f', {res["dropped"]} frames dropped' if res.get('dropped') else ''),
                     flush=True,
                 )
@@ -247,6 +277,8 @@ def main() -> int:
         f'graph_two_radar_cpu_cores={graph2.get("cpu_cores", float("nan")):.3f} '
         f'graph_latency_p95_s={graph2.get("map_latency_p95_s", float("nan")):.3f} '
         f'offline_two_radar_rtf={offline2.get("rtf", float("nan")):.3f} '
+        f'offline_two_radar_system_ms={1e3 * offline2.get("system_per_frame", float("nan")):.2f} '
+        f'offline_two_radar_faults={offline2.get("faults_per_frame", float("nan")):.0f} '
         f'map_delta_f={delta_f:.4f} map_delta_cd_m={delta_cd:.4f}'
     )
     return 0

@@ -276,3 +276,56 @@ def test_whole_frame_groups_keep_cells_near_the_radar_in_focus():
     )
     assert len(set(sizes.tolist())) > 1
     assert {k: c for k, (_, c) in stages.snapshot().items()} == {'group_dft': 1, 'kernel': 1}
+
+
+def test_cells_needing_shorter_groups_share_one_table_at_the_shortest_length_they_need():
+    """
+    A frame at 1 m/s: 247 cells near the radar need 8, 16 or 32 loops, the rest whole frames.
+
+    Three tables for those few cells cost more than one at 8 loops (their lookups are few), so
+    they share one: no cell's group is longer than its own bound, and their image against exact
+    back-projection is no worse than through a table per length.
+    """
+    from rpm_ros.radar.profile import SPEED_OF_LIGHT
+    from rpm_ros.sar import exact as exact_kernel, grouped
+
+    targets = np.array([[0.1, 0.3, 0.0], [-0.25, 0.45, 0.0], [0.4, 1.0, 0.0], [-1.0, 2.0, 0.0]])
+    profile, spec, tx, rx, cells = _moving_frame(1.0, 64, targets, grid=(-2.5, 2.5, 0.2, 6.5, 0.1))
+    inv_bin = 1 / profile.range_bin_spacing(2)
+    turns = 2 * profile.centre_sample_freq / SPEED_OF_LIGHT
+    txv, rxv = (a.reshape(64, -1, 3).astype(np.float64) for a in (tx, rx))
+    r, bound = exact_kernel.cell_ranges(cells), exact_kernel.reach(txv, rxv)
+    sizes = grouped.group_sizes(txv, rxv, 64, r - bound, turns)
+
+    def plan(size, sel):
+        return grouped._plan(txv, rxv, r[sel], bound, inv_bin, turns, size, 2, spec.shape[1])
+
+    merged = grouped.merge_short_groups(sizes, plan, 192, 'auto')
+    assert sorted(set(sizes.tolist())) == [8, 16, 32, 64]
+    assert sorted(set(merged.tolist())) == [8, 64] and (merged <= sizes).all()
+    assert (merged[sizes == 64] == 64).all()
+    apart = sum(
+        grouped.work(plan(s, np.flatnonzero(sizes == s)), int((sizes == s).sum()), 192, 'auto')
+        for s in (8, 16, 32)
+    )
+    short = np.flatnonzero(sizes < 64)
+    assert grouped.work(plan(8, short), len(short), 192, 'auto') < apart
+
+    exact = exact_kernel.backproject(
+        spec, tx, rx, cells, inv_bin, turns, threads=2, layout=(12, 16)
+    )
+
+    def near_ser(merge):  # [dB] over the cells that need shorter groups
+        kept, grouped.merge_short_groups = grouped.merge_short_groups, merge
+        try:
+            got = grouped.backproject_grouped(
+                spec, tx, rx, cells, inv_bin, turns, 64, 64, 2, threads=2, layout=(12, 16)
+            )[short]
+        finally:
+            grouped.merge_short_groups = kept
+        return 10 * np.log10(
+            np.sum(np.abs(exact[short]) ** 2) / np.sum(np.abs(got - exact[short]) ** 2)
+        )
+
+    shared, per_length = near_ser(grouped.merge_short_groups), near_ser(lambda s, *_: s)
+    assert shared >= per_length - 0.1, (shared, per_length)

@@ -43,6 +43,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``rpm-ros``."""
+    from rpm_ros.native.allocator import keep_freed_memory
+
+    keep_freed_memory()  # frame after frame, the same arrays reuse the same memory
     args = build_parser().parse_args(argv)
     try:
         return int(args.run(args) or 0)

@@ -148,8 +148,13 @@ def run_process(args: list[str], build) -> int:
     """
     Run a node process: ``rclpy.init(args)``, then :func:`start` with ``build``; the exit code.
 
-    The interpreter's exit after it is bounded too (:func:`exit_within`).
+    The interpreter's exit after it is bounded too (:func:`exit_within`). The C allocator keeps
+    the frames' freed memory for the next frames
+    (:func:`~rpm_ros.native.allocator.keep_freed_memory`).
     """
+    from rpm_ros.native.allocator import keep_freed_memory
+
+    keep_freed_memory()
     rclpy.init(args=args)
     code = start(build)
     exit_within(TEARDOWN_LIMIT)

@@ -1,8 +1,9 @@
 """
 The four nodes in one process (``rpm-ros run``), built from one parameter file.
 
-The ingest nodes hand their raw frames to the SAR node in process (:func:`link_in_process`). The
-nodes never import this module; each node's own executable is in :mod:`rpm_ros.nodes.executor`.
+The ingest nodes hand their raw frames to the SAR node in process (:func:`link_in_process`), and
+the nodes on sim time read one ``/clock`` subscription (:func:`share_clock`). The nodes never
+import this module; each node's own executable is in :mod:`rpm_ros.nodes.executor`.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ def build_graph(
     nodes.append(SarBackprojection(namespace=ns or '/', parameter_overrides=resume))
     nodes.append(OccupancyMapper(namespace=ns or '/', parameter_overrides=resume))
     link_in_process(nodes)
+    share_clock(nodes)
 
 
 def link_in_process(nodes: list) -> None:
@@ -67,6 +69,29 @@ def link_in_process(nodes: list) -> None:
                     f'{radar}: raw frames from {ingest.get_fully_qualified_name()} taken in '
                     f'process ({topic} is still published to any other subscriber)'
                 )
+
+
+def share_clock(nodes: list) -> int:
+    """
+    Let one ``/clock`` subscription set every sim-time node's clock; return how many share it.
+
+    Each rclpy node on ``use_sim_time`` subscribes to ``/clock`` itself, and in one process each
+    tick then wakes the executor once per node (at ``rpm-ros play``'s 40 Hz, 160 callbacks a
+    second for four nodes). The first such node's time source sets the others' clocks; theirs
+    keep only their ``use_sim_time`` parameter, which still switches their clock to wall time
+    and back. Nodes on wall time are left as they are.
+    """
+    sources = [
+        (n, getattr(n, '_time_source', None)) for n in nodes
+    ]  # rclpy keeps a node's TimeSource there; no public accessor
+    on_sim = [(n, s) for n, s in sources if s is not None and s.ros_time_is_active]
+    if len(on_sim) < 2:
+        return len(on_sim)
+    lead = on_sim[0][1]
+    for node, source in on_sim[1:]:
+        source.detach_node()  # its /clock subscription destroyed
+        lead.attach_clock(node.get_clock())
+    return len(on_sim)
 
 
 def run_graph(
