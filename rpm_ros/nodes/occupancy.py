@@ -378,6 +378,8 @@ class OccupancyMapper(MapSaving, ManagedNode):
         The latched message is what a late subscriber gets first. ``grid``: publish this one (the
         map just saved) instead of the live one.
         """
+        if not force and not self.changed and self.published_once:
+            return  # the timer's tick with nothing new: no wait for the map's lock
         with self.map_lock, self.stages.stage('map_message'):
             if not force and not self.changed and self.published_once:
                 return

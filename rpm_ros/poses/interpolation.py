@@ -102,11 +102,16 @@ class PoseTrack:
         elif interpolation == 'cubic':
             h = (self.stamps[i + 1] - self.stamps[i])[..., None]
             u3 = u[..., None]
+            # the velocities at the few samples bracketing the times, each computed once
+            samples, which = np.unique(i, return_inverse=True)
+            v = self.velocity(np.concatenate([samples, samples + 1]))
+            v0 = v[: len(samples)][which].reshape(p0.shape)
+            v1 = v[len(samples):][which].reshape(p0.shape)
             p = (
                 (2 * u3**3 - 3 * u3**2 + 1) * p0
-                + (u3**3 - 2 * u3**2 + u3) * h * self.velocity(i)
+                + (u3**3 - 2 * u3**2 + u3) * h * v0
                 + (-2 * u3**3 + 3 * u3**2) * p1
-                + (u3**3 - u3**2) * h * self.velocity(i + 1)
+                + (u3**3 - u3**2) * h * v1
             )
         else:
             raise PoseError(f"interpolation must be 'cubic' or 'linear', found {interpolation!r}")
