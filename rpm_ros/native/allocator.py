@@ -4,9 +4,10 @@ The C allocator kept from handing a frame's memory back to the kernel between fr
 Each frame allocates and frees the same large temporaries (spectra, cells, messages: 0.1-30 MB).
 glibc returns freed memory at the top of its heap once more than 128 KB is free and maps arrays
 over its adaptive threshold on their own, so the next frame's arrays come back as fresh pages that
-the kernel faults in and zeroes: 700 faults and 3-4 ms of system time a frame at the paper's
-configuration (``bench/pipeline.py``). :func:`keep_freed_memory` raises those limits once per
-process, so the temporaries reuse the heap; the processes ``rpm-ros`` starts call it.
+the kernel faults in and zeroes: about 570 of a frame's 750 page faults and 2-3 ms of its system
+time, two radars in the real-time setting (``bench/pipeline.py --glibc-defaults``).
+:func:`keep_freed_memory` raises those limits once per process, so the temporaries reuse the
+heap; the processes ``rpm-ros`` starts call it.
 """
 
 from __future__ import annotations
