@@ -298,7 +298,9 @@ def test_cells_needing_shorter_groups_share_one_table_at_the_shortest_length_the
     sizes = grouped.group_sizes(txv, rxv, 64, r - bound, turns)
 
     def plan(size, sel):
-        return grouped._plan(txv, rxv, r[sel], bound, inv_bin, turns, size, 2, spec.shape[1])
+        return grouped._plan(
+            txv, rxv, r[sel].min(), r[sel].max(), bound, inv_bin, turns, size, 2, spec.shape[1]
+        )
 
     merged = grouped.merge_short_groups(sizes, plan, 192, 'auto')
     assert sorted(set(sizes.tolist())) == [8, 16, 32, 64]

@@ -13,7 +13,7 @@ heap; the processes ``rpm-ros`` starts call it.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
+import functools
 
 # mallopt(3) parameters (malloc.h)
 M_TRIM_THRESHOLD = -1
@@ -25,18 +25,18 @@ TOP_PAD = 64 << 20  # extra heap asked for at each growth [bytes]
 MMAP_THRESHOLD = 32 << 20  # allocations mapped on their own from this size, glibc's largest [B]
 
 
+@functools.cache
 def keep_freed_memory() -> bool:
     """
     Let glibc keep freed memory for the next frame's arrays; False where the C library is not.
 
     Arrays under :data:`MMAP_THRESHOLD` come from the heap, which keeps up to
     :data:`TRIM_THRESHOLD` free at its top. Peak memory is unchanged; between frames the
-    process holds the memory its largest frame needed.
+    process holds the memory its largest frame needed. Once per process: later calls return
+    the first one's answer.
     """
-    name = ctypes.util.find_library('c')
-    try:
-        libc = ctypes.CDLL(name or 'libc.so.6')
-        mallopt = libc.mallopt
+    try:  # the C library the process already runs on, no search for it
+        mallopt = ctypes.CDLL(None).mallopt
     except (OSError, AttributeError):  # musl, macOS: no mallopt
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int

@@ -75,9 +75,7 @@ def image_from_frame(frame_iq: np.ndarray, stamp: float, frame_id: str) -> Image
         step=f['step'],
     )
     msg.header.stamp, msg.header.frame_id = to_time(stamp), frame_id
-    data = array.array('B')
-    data.frombytes(f['data'])  # one copy, straight from the contiguous array
-    msg.data = data
+    msg.data = byte_array('B', f['data'])  # one copy, straight from the contiguous array
     return msg
 
 
@@ -149,16 +147,15 @@ def records_to_cloud(rec: np.ndarray, stamp: Time, frame_id: str) -> PointCloud2
         for n in dtype.names
     ]
     msg.header.stamp, msg.header.frame_id = stamp, frame_id
-    msg.data = _byte_array('B', rec)
+    msg.data = byte_array('B', rec)
     return msg
 
 
-def _byte_array(typecode: str, values: np.ndarray) -> array.array:
+def byte_array(typecode: str, values: np.ndarray) -> array.array:
     """
     Return ``values``' bytes as the array.array a message's byte sequence takes: one copy.
 
-    Straight from the array's memory (a bytes object in between costs a fresh allocation, 1 ms
-    for an update of 15,000 cells).
+    Straight from the array's memory: no bytes object in between, which would be a second copy.
     """
     out = array.array(typecode)
     out.frombytes(memoryview(np.ascontiguousarray(values)).cast('B'))
@@ -199,5 +196,5 @@ def occupancy_grid(
     info.origin.orientation.w = 1.0
     msg = OccupancyGrid(info=info)
     msg.header.stamp, msg.header.frame_id = stamp, grid.frame_id
-    msg.data = _byte_array('b', np.asarray(data, np.int8))
+    msg.data = byte_array('b', np.asarray(data, np.int8))
     return msg, info

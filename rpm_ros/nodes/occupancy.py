@@ -28,7 +28,6 @@ counted.
 
 from __future__ import annotations
 
-import array
 from collections import deque, OrderedDict
 from dataclasses import replace
 from pathlib import Path
@@ -46,6 +45,7 @@ from rpm_ros.nodes.diagnostics import CLOCK_MISMATCH, Diagnostics
 from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.map_saving import MapSaving, NothingMapped
 from rpm_ros.nodes.messages import (
+    byte_array,
     from_time,
     occupancy_grid,
     poses_from_msg,
@@ -394,7 +394,6 @@ class OccupancyMapper(MapSaving, ManagedNode):
                 changed = changed_window(self._published, data)  # only the cells that changed
                 if changed is not None:
                     x, y, w, h = changed
-                    part = np.ascontiguousarray(data[y: y + h, x: x + w])
                     self.update_pub.publish(
                         OccupancyGridUpdate(
                             header=msg.header,
@@ -402,7 +401,7 @@ class OccupancyMapper(MapSaving, ManagedNode):
                             y=y,
                             width=w,
                             height=h,
-                            data=array.array('b', part.tobytes()),
+                            data=byte_array('b', data[y: y + h, x: x + w]),
                         )
                     )
             self._window, self._published = window, data.copy()

@@ -19,7 +19,6 @@ the updates are those of one frame after another.
 
 from __future__ import annotations
 
-import array
 from pathlib import Path
 import threading
 import time
@@ -43,6 +42,7 @@ from rpm_ros.nodes.keeping_up import KeepingUp
 from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.map_saving import answer_save_state, skipped_up_to
 from rpm_ros.nodes.messages import (
+    byte_array,
     from_time,
     InProcessFrame,
     poses_from_msg,
@@ -477,7 +477,7 @@ class SarBackprojection(KeepingUp, ManagedNode):
         msg = Image(height=h, width=w, encoding='mono8', is_bigendian=0, step=w)
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = map_frame(self.config.export, self.odometry_frame)
-        msg.data = array.array('B', img.tobytes())
+        msg.data = byte_array('B', img)
         self.image_pub.publish(msg)
 
 

@@ -76,9 +76,14 @@ def backproject_grouped(
     r = cell_ranges(cells)
     bound = reach(txv, rxv)
     sizes = group_sizes(txv, rxv, max(1, min(group, loops)), r - bound, turns_per_m)
+    plans: dict[tuple, Plan] = {}  # each made once: merge_short_groups weighs those it keeps
 
     def plan(size: int, sel: np.ndarray) -> Plan:  # the groups of ``size`` loops for cells sel
-        return _plan(txv, rxv, r[sel], bound, inv_bin, turns_per_m, size, oversample, n_k)
+        key = (size, r[sel].min(), r[sel].max())  # the band: the nearest and farthest cells
+        if key not in plans:
+            plans[key] = _plan(txv, rxv, *key[1:], bound, inv_bin, turns_per_m, size, oversample,
+                               n_k)
+        return plans[key]
 
     sizes = merge_short_groups(sizes, plan, n_v, dft)
     out = np.empty(len(cells), np.complex128)
@@ -143,9 +148,9 @@ class Plan(NamedTuple):
     turns_per_m: float  # phase turns per metre of bistatic range
 
 
-def _plan(txv, rxv, r, bound, inv_bin, turns_per_m, group, oversample, n_k) -> Plan:
+def _plan(txv, rxv, r_min, r_max, bound, inv_bin, turns_per_m, group, oversample, n_k) -> Plan:
     """
-    Return the groups of ``group`` loops for the cells at ranges ``r`` [m].
+    Return the groups of ``group`` loops for cells from ``r_min`` to ``r_max`` [m] away.
 
     The Doppler grid spans the antennas' largest displacement per loop; the range band, the bins
     the cells can read. Raises ValueError where the grid would pass :data:`MAX_NU` points.
@@ -165,7 +170,8 @@ def _plan(txv, rxv, r, bound, inv_bin, turns_per_m, group, oversample, n_k) -> P
     # (not reduced modulo one turn: the centred DFT changes sign over one turn when the group is
     # even)
     n_fft = oversample * group
-    n0 = int(np.ceil(nu_max / (1.0 / n_fft))) + 2  # the grid: nu_i = (i - n0) / n_fft
+    dnu = 1.0 / n_fft
+    n0 = int(np.ceil(nu_max / dnu)) + 2  # the grid: nu_i = (i - n0) dnu, whole steps of dnu
     n_nu = -(-(2 * n0 + 2) // 8) * 8  # a multiple of 8: the DFT's vector blocks
     if n_nu > MAX_NU:
         raise ValueError(
@@ -173,8 +179,8 @@ def _plan(txv, rxv, r, bound, inv_bin, turns_per_m, group, oversample, n_k) -> P
             'lower doppler_oversample or group_loops'
         )
     # range band of the bins any cell can read
-    k_lo = int(max(0, np.floor((r.min() - bound) * inv_bin) - 1))
-    k_hi = int(min(n_k - 1, np.ceil((r.max() + bound) * inv_bin) + 2))
+    k_lo = int(max(0, np.floor((r_min - bound) * inv_bin) - 1))
+    k_hi = int(min(n_k - 1, np.ceil((r_max + bound) * inv_bin) + 2))
     return Plan(
         group, starts, lens, inv_span,
         np.ascontiguousarray(ends.transpose(1, 0, 2, 3), np.float32),  # (V, G, 4, 3)
@@ -182,10 +188,14 @@ def _plan(txv, rxv, r, bound, inv_bin, turns_per_m, group, oversample, n_k) -> P
     )
 
 
+def _fft_length_fits(n_fft: int) -> bool:
+    """Return whether the slow-time FFT takes ``n_fft`` points: a power of two, 8 to 1024."""
+    return 8 <= n_fft <= 1024 and not n_fft & (n_fft - 1)
+
+
 def _uses_fft(plan: Plan, dft: str) -> bool:
     """Return whether ``plan``'s table is asked of the slow-time FFT (:func:`_group_fft`)."""
-    n = plan.n_fft
-    fits = 8 <= n <= 1024 and not n & (n - 1)
+    fits = _fft_length_fits(plan.n_fft)
     return dft == 'fft' or (dft == 'auto' and plan.group >= FFT_MIN_GROUP and fits)
 
 
@@ -317,7 +327,7 @@ def _group_fft(
     The grid ``nus`` lies on whole FFT bins, ``n0`` of them below zero. Returns False where this
     build or the FFT's length cannot (the caller then sums directly).
     """
-    if n_fft < 8 or n_fft & (n_fft - 1) or n_fft > 1024:
+    if not _fft_length_fits(n_fft):
         return False
     # (G, n_nu) centring factors
     post = np.exp(1j * np.pi * (lens[:, None] - 1) * nus[None, :]).astype(np.complex64)
