@@ -31,9 +31,18 @@ def ros():
 
 
 def published(pub) -> list:
-    """Return the list that collects what ``pub`` publishes from now on (instead of sending)."""
+    """
+    Return the list that collects what ``pub`` publishes from now on (instead of sending).
+
+    Of an :class:`~rpm_ros.nodes.in_process.Outlet`, the message a DDS reader gets.
+    """
+    from rpm_ros.nodes.in_process import Outlet
+
     sent = []
-    pub.publish = sent.append
+    if isinstance(pub, Outlet) and pub.to_message is not None:
+        pub.publish = lambda handed: sent.append(pub.to_message(handed))
+    else:
+        pub.publish = sent.append
     return sent
 
 

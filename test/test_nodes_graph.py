@@ -13,6 +13,7 @@ import pytest
 from ros_helpers import BIN, GraphProbe, nav2_checks, start, stop
 from rpm_ros.cli import main as cli
 from rpm_ros.io.map_files import read_map_server, read_npz
+from rpm_ros.nodes.messages import sar_update_from_msg
 from rpm_ros.nodes.probe import another_domain
 
 
@@ -164,6 +165,11 @@ def test_four_nodes_in_one_process_build_the_offline_map(run):
     )
     pictures = []  # the SAR amplitude for RViz, published while someone listens
     probe.node.create_subscription(Image, '/sar_image', pictures.append, qos.LATCHED)
+    from sensor_msgs.msg import PointCloud2
+
+    clouds = {'/radar0/chirp_poses': [], '/radar0/sar_update': []}  # handed in process, too
+    for topic, got in clouds.items():
+        probe.node.create_subscription(PointCloud2, topic, got.append, qos.UPDATES)
     graph = None
     try:
         graph = start(
@@ -191,7 +197,13 @@ def test_four_nodes_in_one_process_build_the_offline_map(run):
             pic.encoding == 'mono8' and img.max() == 255
         )  # 40 dB below the brightest cell, and up
         assert np.mean(img == 0) > 0.5, 'most of the SAR window should be 40 dB below the walls'
-        assert 'taken in process' in (run / 'one.log').read_text()
+        log = (run / 'one.log').read_text()
+        for topic in ('adc_raw', 'frame_info', 'chirp_poses', 'sar_update'):
+            assert f'/radar0/{topic} from ' in log and 'taken in process' in log, topic
+        for topic, got in clouds.items():  # a subscriber outside still gets them, as messages
+            assert got and got[-1].width > 0, f'nothing on {topic} outside the process'
+        update = sar_update_from_msg(clouds['/radar0/sar_update'][-1])
+        assert (update['count'] > 0).all()
     finally:
         if (
             graph is not None
@@ -295,11 +307,13 @@ def test_one_process_in_a_namespace_keeps_each_radars_ingest_in_its_own(run):
             return (
                 n.count_publishers('/robot1/radar0/adc_raw') == 1
                 and n.count_publishers('/robot1/map') == 1
-                and n.count_subscribers('/robot1/radar0/chirp_poses') == 2
+                and n.count_publishers('/robot1/radar0/chirp_poses') == 1
                 and wanted <= set(n.get_node_names_and_namespaces())  # among any others
             )
 
         assert probe.spin_until(ready, 120), (run / 'ns.log').read_text()[-3000:]
+        log = (run / 'ns.log').read_text()  # the namespaced topics are the ones linked
+        assert '/robot1/radar0/chirp_poses from /robot1/pose_interpolator taken in process' in log
     finally:
         probe.close()
         stop(graph, signal.SIGINT)

@@ -120,11 +120,11 @@ def test_a_looped_replay_in_sim_time_starts_again_when_the_clock_jumps_back_not_
     node.destroy_node()
 
 
-def test_a_replay_sleeps_until_its_next_frame_is_due_at_the_pace_its_clock_keeps(
-    tmp_path, monkeypatch
+def test_a_replay_on_a_played_clock_is_woken_by_the_clock_update_that_makes_a_frame_due(
+    tmp_path,
 ):
-    from types import SimpleNamespace
-
+    import rclpy
+    from rclpy.time import Time
     from rpm_ros.nodes import ingest
     from rpm_ros.radar.capture_writer import CaptureWriter
 
@@ -139,19 +139,15 @@ def test_a_replay_sleeps_until_its_next_frame_is_due_at_the_pace_its_clock_keeps
             Parameter('use_sim_time', value=True),
         ]
     )
-    sent, clock = published(node.pub), SimpleNamespace(t=50.0, wall=10.0)
-    node.get_clock = lambda: SimpleNamespace(
-        now=lambda: SimpleNamespace(nanoseconds=int(round(clock.t * 1e9)))
-    )
-    monkeypatch.setattr(ingest, 'time', SimpleNamespace(monotonic=lambda: clock.wall))
-    periods = []
-    # frame 0 due; then the clock at 1x (no pace known yet), at 2x since frame 0, the next due
-    for clock.t, clock.wall in ((50.0, 10.0), (50.05, 10.025), (50.1, 10.05)):
-        node._tick()
-        periods.append(node.timer.timer_period_ns * 1e-9)
-    # 0.1 s to frame 1 at 1x (MAX_SLEEP); 0.05 s of the clock at 2x: 0.025 s; frame 1 sent, the
-    # last frame 0.1 s away, its pace not known yet: 0.1 s
-    assert len(sent) == 2 and periods == pytest.approx([0.1, 0.025, 0.1])
+    sent, clock = published(node.pub), node.get_clock()
+    node.timer.cancel()  # no polling: only the clock's updates can wake the replay
+    counts = []
+    for t in (50.0, 50.05, 50.1, 50.15, 50.2):  # as a played /clock sets it
+        clock.set_ros_time_override(Time(nanoseconds=int(round(t * 1e9))))
+        rclpy.spin_once(node, timeout_sec=0.5 if t in (50.0, 50.1, 50.2) else 0.0)
+        counts.append(len(sent))
+    assert counts == [1, 1, 2, 2, 3]  # each frame at the update that makes it due, not before
+    assert node.timer.timer_period_ns == ingest.CLOCK_DRIVEN_SLEEP * 1e9  # a safety net only
     node.destroy_node()
 
 

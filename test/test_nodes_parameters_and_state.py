@@ -4,7 +4,10 @@ The nodes' parameters, refused by name or applied while running, and their saved
 A restarted graph starts from what was saved; no map is lost.
 """
 
+import time
+
 import numpy as np
+
 import pytest
 from rclpy.parameter import Parameter
 from ros_helpers import EXTRINSIC, PROFILE, ros  # noqa: F401 (ros: rclpy context)
@@ -59,7 +62,8 @@ def test_ros2_param_set_is_refused_with_its_reason_or_applied_while_the_node_run
         0
     ].successful  # its range still holds
     assert node.set_parameters([P('publish_period', value=0.25)])[0].successful
-    assert node.publish_timer.timer_period_ns == 250_000_000
+    node.changed, node.published_at = True, time.monotonic()
+    assert 0.2 < node.publish_wait() <= 0.25  # a changed map waits the new period
     assert not node.set_parameters([P('publish_period', value=0.0)])[0].successful
     assert node.set_parameters([P('save_dir', value=str(tmp_path / 'maps'))])[0].successful
     reply = node._save_srv(None, Trigger.Response())  # nothing mapped: the new folder is named

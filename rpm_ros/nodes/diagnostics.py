@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rpm_ros.nodes.qos import steady_clock
+from rpm_ros.nodes.qos import publisher, steady_clock
 
 
 QUIET_PERIOD = 10.0  # seconds without a drop after which the level is OK again [s]
@@ -33,7 +33,7 @@ class Diagnostics:
         self.watched: dict = {}
         self.watched_many: list = []  # callables returning {key: value} at publish time
         self.last_drop: float | None = None  # when the last input was dropped [s, steady]
-        self.pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.pub = publisher(node, DiagnosticArray, '/diagnostics', 10)
         self.timer = node.create_timer(period, self.publish, clock=steady_clock())
 
     def count(self, key: str, n: int = 1) -> None:

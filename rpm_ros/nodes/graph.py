@@ -1,8 +1,8 @@
 """
 The four nodes in one process (``rpm-ros run``), built from one parameter file.
 
-The ingest nodes hand their raw frames to the SAR node in process (:func:`link_in_process`), and
-the nodes on sim time read one ``/clock`` subscription (:func:`share_clock`). The nodes never
+The nodes hand their messages to each other in process (:func:`link_in_process`), and the nodes
+on sim time read one ``/clock`` subscription (:func:`share_clock`). The nodes never
 import this module; each node's own executable is in :mod:`rpm_ros.nodes.executor`.
 """
 
@@ -49,26 +49,30 @@ def build_graph(
     share_clock(nodes)
 
 
-def link_in_process(nodes: list) -> None:
+def link_in_process(nodes: list) -> int:
     """
-    Hand each ingest node's raw frames straight to the SAR node where both name the same topic.
+    Hand each topic a node publishes straight to the nodes that subscribe to it; return how many.
 
-    Topics are compared by their resolved names, so remapping keeps working: a frame goes in
-    process only where DDS would have delivered it. The ingest node still publishes when anything
-    else subscribes.
+    Raw frames, frame_info, chirp poses and SAR updates (each node's ``outlets()`` and
+    ``inlets``, :mod:`~rpm_ros.nodes.in_process`). Topics are compared by their resolved names,
+    so remapping keeps working: a message goes in process only where DDS would have delivered
+    it, and is still published by DDS for any other subscriber.
     """
-    sar = next((n for n in nodes if isinstance(n, SarBackprojection)), None)
-    if sar is None:
-        return
-    for ingest in (n for n in nodes if isinstance(n, MmwcasIngest)):
-        for radar, sub in list(sar.frame_subs.items()):
-            topic = sub.topic_name
-            if topic == ingest.pub.topic_name:
-                ingest.in_process.append(sar.take_frames_in_process(radar))
-                sar.get_logger().info(
-                    f'{radar}: raw frames from {ingest.get_fully_qualified_name()} taken in '
-                    f'process ({topic} is still published to any other subscriber)'
+    linked = 0
+    for source in nodes:
+        for outlet in source.outlets() if hasattr(source, 'outlets') else []:
+            for sink in nodes:
+                inlets = getattr(sink, 'inlets', None)
+                feed = inlets.take(outlet.topic_name) if sink is not source and inlets else None
+                if feed is None:
+                    continue
+                outlet.sinks.append(feed)
+                linked += 1
+                sink.get_logger().info(
+                    f'{outlet.topic_name} from {source.get_fully_qualified_name()} taken in '
+                    'process (still published to any other subscriber)'
                 )
+    return linked
 
 
 def share_clock(nodes: list) -> int:

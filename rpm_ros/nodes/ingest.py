@@ -3,9 +3,11 @@
 
 Replays a finished capture at its recorded pace (``rate``, ``start_offset``,
 ``loop``) or follows a capture that is still being written (``follow``),
-publishing each frame once complete. A replay sleeps until its next frame is
-due (on a played clock, at the pace that clock has kept since the last frame),
-then polls every ``poll_period``; following polls throughout. Stamps are the
+publishing each frame once complete. A replay on the wall clock sleeps until its
+next frame is due, then polls every ``poll_period``; on a played clock
+(``use_sim_time``) each of the clock's updates that makes a frame due wakes it
+(a jump callback), with no timer polling in between; following polls
+throughout. Stamps are the
 capture's ROS times plus ``time_offset``. Pacing follows the node's clock, so
 with ``use_sim_time`` it keeps step with a played bag's ``/clock`` (and a
 ``loop`` starts again when that clock jumps back, as a looped bag's does).
@@ -15,15 +17,17 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-import time
 import warnings
 
 import numpy as np
+from rclpy.clock import ClockChange, JumpThreshold
+from rclpy.duration import Duration
 from rpm_ros.errors import RpmError
 from rpm_ros.io.radar_frames import chirp_config_json
 from rpm_ros.node_config import IngestParams, RADAR, radar_defaults
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
+from rpm_ros.nodes.in_process import Outlet
 from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.messages import image_from_frame, InProcessFrame, to_time
 from rpm_ros.nodes.parameters import _descriptor, check_unknown, declare_own, declare_shared
@@ -37,7 +41,8 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import Header, String
 
 
-MAX_SLEEP = 0.1  # a replay's longest sleep between looks at the clock [s]
+MAX_SLEEP = 0.1  # a replay's longest sleep between looks at the wall clock [s]
+CLOCK_DRIVEN_SLEEP = 1.0  # on a played clock, whose updates wake the replay: a safety net [s]
 
 
 class MmwcasIngest(ManagedNode):
@@ -62,25 +67,31 @@ class MmwcasIngest(ManagedNode):
             self.params['calibration'] or self.get_parameter(f'{self.radar}.calibration').value
         )
         self.calibration = load_calibration(calibration) if calibration else None
-        self.pub = self.create_publisher(Image, ADC_TOPIC, qos.RAW_FRAMES)
-        # consumers in this process that take frames without DDS (graph.link_in_process)
-        self.in_process = []
-        self.info_pub = self.create_publisher(Header, INFO_TOPIC, qos.UPDATES)
-        self.config_pub = self.create_publisher(String, CONFIG_TOPIC, qos.LATCHED)
+        self.pub = qos.publisher(self, Image, ADC_TOPIC, qos.RAW_FRAMES)
+        # the nodes of this process that take the frames without DDS (graph.link_in_process):
+        # an InProcessFrame each, the Image built only for DDS readers (_publish)
+        self.frames = Outlet(self.pub)
+        self.info = Outlet(qos.publisher(self, Header, INFO_TOPIC, qos.UPDATES))
+        self.config_pub = qos.publisher(self, String, CONFIG_TOPIC, qos.LATCHED)
         self.diag = Diagnostics(self)
         self.stages = StageTimes()
         self.stages.watch_on(self.diag)
         # who reads the raw frames: DDS subscriptions matched to adc_raw, and consumers in this
         # process
-        self.diag.watch(
-            'raw_readers', lambda: self.pub.get_subscription_count() + len(self.in_process)
-        )
+        self.diag.watch('raw_readers', self.frames.readers)
         self.capture = self._open(report=True)
         self.files_seen = self._file_sizes()
         self.next = self._first_index()
         self.t_clock0 = None
-        self.paced_from = None  # (steady s, clock s) at the last frame: the clock's pace since
         self.timer = None
+        # a played clock's update that makes a frame due, or jumps back (a loop), ticks at once
+        self.clock_moved = self.create_guard_condition(self._tick_if_active)
+        self.clock_jumps = self.get_clock().create_jump_callback(
+            JumpThreshold(
+                min_forward=Duration(nanoseconds=1), min_backward=Duration(nanoseconds=-1)
+            ),
+            post_callback=self._on_clock_jump,
+        )
         self.while_active(self._start_publishing)
         self.get_logger().info(
             f'{self.radar}: {len(self.capture)} frames in {self.folder} '
@@ -88,12 +99,16 @@ class MmwcasIngest(ManagedNode):
         )
         self.autostart()
 
+    def outlets(self) -> list[Outlet]:
+        """Return the topics this node hands to the nodes of its process: frames, frame_info."""
+        return [self.frames, self.info]
+
     def _start_publishing(self):
         """Publish the chirp configuration (latched) and start the frames' timer; return it."""
         self.config_pub.publish(
             String(data=chirp_config_json(self.capture.profile, self.capture.chips))
         )
-        self.t_clock0, self.paced_from = None, None  # a replay's pace starts again
+        self.t_clock0 = None  # a replay's pace starts again
         self.timer = self.create_timer(
             self.params['poll_period'], self._tick, clock=steady_clock()
         )
@@ -146,13 +161,16 @@ class MmwcasIngest(ManagedNode):
         while self.next < len(self.capture):
             stamp = float(self.capture.timestamps[self.next]) + self.params['time_offset']
             if not self.params['follow'] and not self._due(stamp, now):
-                self._sleep(self._until_due(stamp, now))
+                wall = not self._clock_driven()
+                self._sleep(self._until_due(stamp, now) if wall else CLOCK_DRIVEN_SLEEP)
                 return
             self._publish(self.next, stamp)
             self.next += 1
-            self.paced_from = (time.monotonic(), now)
         # following: look for the next frame; a finished replay: for a loop's new lap
-        self._sleep(self.params['poll_period'] if self.params['follow'] else MAX_SLEEP)
+        self._sleep(
+            self.params['poll_period'] if self.params['follow']
+            else CLOCK_DRIVEN_SLEEP if self._clock_driven() else MAX_SLEEP
+        )
         if (
             self.next >= len(self.capture)
             and self.params['loop']
@@ -161,31 +179,52 @@ class MmwcasIngest(ManagedNode):
         ):
             self.next, self.t_clock0 = self._first_index(), None
 
+    def _clock_driven(self) -> bool:
+        """Return whether the played clock's updates wake the replay (sim time, not following)."""
+        return not self.params['follow'] and self.get_parameter('use_sim_time').value
+
+    def _on_clock_jump(self, jump) -> None:
+        """
+        Wake the replay where a played clock's update made its next frame due, or jumped back.
+
+        Called inside the clock's update (rclpy's jump callback): it only looks and signals, and
+        an error is logged, never raised into the clock.
+        """
+        try:
+            if not self._clock_driven() or self.lifecycle_state != 'active':
+                return
+            if jump.delta.nanoseconds < 0 or jump.clock_change != ClockChange.ROS_TIME_NO_CHANGE:
+                self.clock_moved.trigger()  # back (a looped bag's lap may start), or switched
+                return
+            if self.next >= len(self.capture):  # finished: only a jump back starts again
+                return
+            stamp = float(self.capture.timestamps[self.next]) + self.params['time_offset']
+            if self._due(stamp, self.get_clock().now().nanoseconds * 1e-9):
+                self.clock_moved.trigger()
+        except Exception as exc:
+            self.get_logger().error(f'clock update not followed: {exc!r}', throttle_duration_sec=5)
+
+    def _tick_if_active(self) -> None:
+        if self.lifecycle_state == 'active' and self.timer is not None:
+            self._tick()
+
     def _sleep(self, seconds: float) -> None:
         """Next tick in ``seconds`` [s] of steady time: ``poll_period`` to :data:`MAX_SLEEP`."""
-        period = int(1e9 * min(max(seconds, self.params['poll_period']), MAX_SLEEP))
+        longest = CLOCK_DRIVEN_SLEEP if self._clock_driven() else MAX_SLEEP
+        period = int(1e9 * min(max(seconds, self.params['poll_period']), longest))
         if period != self.timer.timer_period_ns:
             self.timer.timer_period_ns = period
             self.timer.reset()
 
     def _until_due(self, stamp: float, now: float) -> float:
         """
-        Steady seconds until a replayed frame stamped ``stamp`` is due (the clock reads ``now``).
+        Seconds until a frame replayed on the wall clock, stamped ``stamp``, is due.
 
-        On the wall clock from the replay rate; on a played clock from the pace it kept since the
-        last frame (1 where that is not known yet).
+        From the replay rate; the clock reads ``now``.
         """
-        if not self.get_parameter('use_sim_time').value:
-            first = float(self.capture.timestamps[self._first_index()])
-            first += self.params['time_offset']
-            elapsed = now - (self.t_clock0 if self.t_clock0 is not None else now)
-            return (stamp - first) / max(self.params['rate'], 1e-6) - elapsed
-        pace = 1.0
-        if self.paced_from is not None:
-            wall, clock = time.monotonic() - self.paced_from[0], now - self.paced_from[1]
-            if wall > self.params['poll_period'] and clock > 0:
-                pace = min(max(clock / wall, 0.1), 10.0)
-        return (stamp - now) / pace
+        first = float(self.capture.timestamps[self._first_index()]) + self.params['time_offset']
+        elapsed = now - (self.t_clock0 if self.t_clock0 is not None else now)
+        return (stamp - first) / max(self.params['rate'], 1e-6) - elapsed
 
     def _lap_over(self, now: float) -> bool:
         """
@@ -237,7 +276,7 @@ class MmwcasIngest(ManagedNode):
                             z, self.capture.profile, rx=np.arange(self.capture.num_rx)
                         )
                     )
-                elif self.in_process:  # the frame where the chips recorded it, read there
+                elif self.frames.sinks:  # the frame where the chips recorded it, read there
                     frame = self.capture.frame_chips(i)
                 else:
                     frame = self.capture.frame_iq(i)
@@ -245,14 +284,15 @@ class MmwcasIngest(ManagedNode):
             self.diag.drop('read', f'{self.folder} frame {i}: {exc}')
             return
         header = Header(stamp=to_time(stamp), frame_id=self.frame_id)
-        if self.in_process:
+        in_process = bool(self.frames.sinks)
+        if in_process:
             if isinstance(frame, np.ndarray):
                 frame.setflags(write=False)  # shared by every sink (a ChipFrame is read-only)
             handed = InProcessFrame(header, frame)
-            for sink in self.in_process:
+            for sink in self.frames.sinks:
                 sink(handed)
-        readers = self.pub.get_subscription_count()
-        if not self.in_process and readers == 0:
+        readers = self.frames.dds_readers()
+        if not in_process and readers == 0:
             self.diag.count(
                 'published_unread'
             )  # volatile: a reader that matches later never gets it
@@ -261,10 +301,10 @@ class MmwcasIngest(ManagedNode):
                 f'{self.pub.topic_name}: is sar_backprojection running?',
                 throttle_duration_sec=5.0,
             )
-        if not self.in_process or readers > 0:  # in process: DDS only for others (a recorder)
+        if not in_process or readers > 0:  # in process: DDS only for others (a recorder)
             with self.stages.stage('frame_message'):
                 self.pub.publish(image_from_frame(frame, stamp, self.frame_id))
-        self.info_pub.publish(header)
+        self.info.publish(header)
         self.diag.count('published')
 
 

@@ -38,6 +38,9 @@ class ManagedNode(LifecycleNode):
         super().__init__(node_name, **kwargs)
         from rpm_ros.node_config import LIFECYCLE
         from rpm_ros.nodes.parameters import _descriptor
+        from rpm_ros.nodes.qos import without_publisher_events
+
+        without_publisher_events(self)  # as qos.publisher makes the node's own
 
         for key, (default, text) in LIFECYCLE.items():
             self.declare_parameter(key, default, _descriptor(text))

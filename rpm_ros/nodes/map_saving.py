@@ -197,7 +197,7 @@ class MapSaving:
         own = meta.get('part_stamps', {}).get('occupancy', meta['last_stamps'])
         self.last_stamps.update(own)
         self.resumed_stamps = dict(own)
-        self.changed = True
+        self.mark_changed()
         self.get_logger().info(
             f'resumed from {path}: {meta["stats"]["occupancy_updates"]} occupancy updates '
             f'and {sum(len(q) for q in meta["queues"].values())} waiting for their focus; '

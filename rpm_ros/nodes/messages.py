@@ -65,6 +65,49 @@ class InProcessFrame:
     iq: np.ndarray | ChipFrame
 
 
+@dataclass(frozen=True)
+class InProcessPoses:
+    """
+    Chirp poses handed to the nodes of this process (``in_process.Outlet``), no cloud built.
+
+    The header a ``chirp_poses`` cloud would carry and its (n, 4, 4) transforms, read-only.
+    """
+
+    header: Header
+    poses: np.ndarray
+
+
+@dataclass(frozen=True)
+class InProcessCloud:
+    """A PointCloud2 handed to the nodes of this process: its header and records, read-only."""
+
+    header: Header
+    records: np.ndarray
+
+
+def handed_poses(poses: np.ndarray, stamp: Time, frame_id: str) -> InProcessPoses:
+    """Return (n, 4, 4) ``poses`` with their header, to hand in process (read-only)."""
+    poses = np.array(poses, np.float64)  # the nodes that take it share it
+    poses.setflags(write=False)
+    return InProcessPoses(Header(stamp=stamp, frame_id=frame_id), poses)
+
+
+def poses_message(handed: InProcessPoses) -> PointCloud2:
+    """Return the ``chirp_poses`` cloud of poses handed in process."""
+    return poses_to_msg(handed.poses, handed.header.stamp, handed.header.frame_id)
+
+
+def handed_records(rec: np.ndarray, stamp: Time, frame_id: str) -> InProcessCloud:
+    """Return a structured array with its header, to hand in process (read-only)."""
+    rec.setflags(write=False)
+    return InProcessCloud(Header(stamp=stamp, frame_id=frame_id), rec)
+
+
+def cloud_message(handed: InProcessCloud) -> PointCloud2:
+    """Return the PointCloud2 of records handed in process."""
+    return records_to_cloud(handed.records, handed.header.stamp, handed.header.frame_id)
+
+
 def image_from_frame(frame_iq: np.ndarray, stamp: float, frame_id: str) -> Image:
     f = radar_frames.image_fields(frame_iq)
     msg = Image(
@@ -93,8 +136,10 @@ def poses_to_msg(poses: np.ndarray, stamp: Time, frame_id: str) -> PointCloud2:
     return records_to_cloud(rec, stamp, frame_id)
 
 
-def poses_from_msg(msg: PointCloud2, topic: str = POSES_TOPIC) -> np.ndarray:
-    """Return the (n, 4, 4) transforms of a :func:`poses_to_msg` cloud."""
+def poses_from_msg(msg: PointCloud2 | InProcessPoses, topic: str = POSES_TOPIC) -> np.ndarray:
+    """Return the (n, 4, 4) transforms of a :func:`poses_to_msg` cloud, or of poses handed."""
+    if isinstance(msg, InProcessPoses):
+        return msg.poses
     rec = records_from_cloud(msg, POSE_DTYPE, topic)
     q = np.stack([rec['qx'], rec['qy'], rec['qz'], rec['qw']], axis=1)
     return transform(quaternion_to_matrix(q), np.stack([rec['x'], rec['y'], rec['z']], axis=1))
@@ -109,6 +154,13 @@ def sar_update_msg(
     ``|M|`` and ``Mn`` after the frame, and the frame's own complex contribution ``frame_values``
     (for the radar's recent image).
     """
+    return records_to_cloud(
+        sar_update_records(ix, iy, magnitude, count, frame_count, frame_values), stamp, frame_id
+    )
+
+
+def sar_update_records(ix, iy, magnitude, count, frame_count: float, frame_values) -> np.ndarray:
+    """Return the records (``UPDATE_DTYPE``) of :func:`sar_update_msg`."""
     rec = np.zeros(len(ix), UPDATE_DTYPE)
     rec['ix'], rec['iy'], rec['magnitude'], rec['count'], rec['frame_count'] = (
         ix,
@@ -118,11 +170,13 @@ def sar_update_msg(
         frame_count,
     )
     rec['frame_re'], rec['frame_im'] = np.real(frame_values), np.imag(frame_values)
-    return records_to_cloud(rec, stamp, frame_id)
+    return rec
 
 
-def sar_update_from_msg(msg: PointCloud2, topic: str = UPDATE_TOPIC) -> np.ndarray:
-    """Return the records of a :func:`sar_update_msg` cloud (read-only)."""
+def sar_update_from_msg(
+    msg: PointCloud2 | InProcessCloud, topic: str = UPDATE_TOPIC
+) -> np.ndarray:
+    """Return the records of a :func:`sar_update_msg` cloud, or of records handed (read-only)."""
     return records_from_cloud(msg, UPDATE_DTYPE, topic)
 
 
@@ -167,8 +221,12 @@ def records_from_cloud(msg: PointCloud2, dtype: np.dtype, topic: str) -> np.ndar
     Return the records of ``msg`` as a read-only structured array of ``dtype``.
 
     Raises :class:`MessageError`, naming ``topic``, unless its fields, point step and data size
-    are those of ``dtype``.
+    are those of ``dtype``. Records handed in process are returned as they are (of ``dtype``).
     """
+    if isinstance(msg, InProcessCloud):
+        if msg.records.dtype != dtype:
+            raise MessageError(f'{topic}: records {msg.records.dtype}, expected {dtype}')
+        return msg.records
     names = [f.name for f in msg.fields]
     if names != list(dtype.names) or msg.point_step != dtype.itemsize:
         raise MessageError(

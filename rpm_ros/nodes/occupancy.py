@@ -7,8 +7,9 @@ focus delay and runs the core's occupancy update
 (:class:`~rpm_ros.occupancy.focus.FocusDelayedOccupancy`). Publishes ``map``
 (reliable, transient local, depth 1; trinary by default) and
 ``map_metadata`` as soon as an update has changed the map, at most once every
-``publish_period`` (a timer publishes what waited), whether or not anyone
-listens, so the latched map a late subscriber gets is the current one.
+``publish_period`` (the worker publishes what waited when the period ends:
+no timer wakes the executor), whether or not anyone listens, so the latched
+map a late subscriber gets is the current one.
 Services ``~/save_map`` and ``~/reset`` (std_srvs/Trigger): a saved map has
 the focus queue's pending updates applied to a copy, and so has the map
 saved on shutdown. Every save is atomic and keeps the map it replaces
@@ -21,7 +22,8 @@ in the state are skipped. ``map_updates`` is published only where map_msgs is
 importable.
 
 Each subscription has its own callback group (in order, never starved by the work) and only queues;
-the occupancy updates, publishing and the services run in one mutually exclusive group. When more
+the occupancy updates and publishing run in the node's worker thread, the services in one
+mutually exclusive group. When more
 than ``update_queue_seconds`` of the radars' frames wait, the oldest update is dropped and
 counted.
 """
@@ -42,6 +44,7 @@ from rpm_ros.io.radar_frames import parse_chirp_config
 from rpm_ros.node_config import OccupancyNodeParams
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import CLOCK_MISMATCH, Diagnostics
+from rpm_ros.nodes.in_process import Inlets
 from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.map_saving import MapSaving, NothingMapped
 from rpm_ros.nodes.messages import (
@@ -113,16 +116,17 @@ class OccupancyMapper(MapSaving, ManagedNode):
         self.lock = threading.Lock()
         self.work: deque = deque()
         group = Serial()
-        self.map_pub = self.create_publisher(OccupancyGrid, MAP_TOPIC, qos.LATCHED)
-        self.meta_pub = self.create_publisher(MapMetaData, MAP_METADATA_TOPIC, qos.LATCHED)
+        self.map_pub = qos.publisher(self, OccupancyGrid, MAP_TOPIC, qos.LATCHED)
+        self.meta_pub = qos.publisher(self, MapMetaData, MAP_METADATA_TOPIC, qos.LATCHED)
         self.update_pub = (
-            self.create_publisher(OccupancyGridUpdate, MAP_UPDATES_TOPIC, 10)
+            qos.publisher(self, OccupancyGridUpdate, MAP_UPDATES_TOPIC, 10)
             if OccupancyGridUpdate
             else None
         )
         self.slots: dict[str, int] = {}
         self.profiles: dict = {}
         self.radar_names = radars
+        self.inlets = Inlets(self)  # chirp poses and SAR updates by DDS, or handed in process
         self.map_lock = (
             threading.RLock()
         )  # the worker applies updates; publishing, saving and resetting read them
@@ -130,6 +134,7 @@ class OccupancyMapper(MapSaving, ManagedNode):
             'occupancy_mapper',
             self._process,
             lambda exc: self.get_logger().error(f'occupancy update failed: {exc!r}'),
+            wake_in=self.publish_wait,
         )
         self.create_service(Trigger, '~/save_map', self._save_srv, callback_group=group)
         self.create_service(Trigger, '~/reset', self._reset_srv, callback_group=group)
@@ -142,7 +147,6 @@ class OccupancyMapper(MapSaving, ManagedNode):
         self.autosaved_into: Path | None = None  # the folder of this run's last autosave
         if self.params['resume_from']:
             self._resume(self.params['resume_from'])
-        self.publish_timer = None
         self.while_active(lambda: self._subscribe(group))
         on_runtime_change(self, self._set_runtime)
         self.get_logger().info(
@@ -159,29 +163,19 @@ class OccupancyMapper(MapSaving, ManagedNode):
         self.autostart()
 
     def _subscribe(self, group) -> list:
-        """Return an active node's subscriptions and its publishing and autosave timers."""
+        """Return an active node's subscriptions and its autosave timer."""
         made = []
         for r in self.radar_names:
             made.append(
                 qos.radar_subscription(self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED)
             )
-            made.append(
-                qos.radar_subscription(
-                    self, r, PointCloud2, POSES_TOPIC, self._on_poses, qos.UPDATES
-                )
+            made += self.inlets.subscribe(
+                r, PointCloud2, POSES_TOPIC, self._on_poses, qos.UPDATES
             )
-            made.append(
-                qos.radar_subscription(
-                    self, r, PointCloud2, UPDATE_TOPIC, self._on_update, qos.UPDATES
-                )
+            made += self.inlets.subscribe(
+                r, PointCloud2, UPDATE_TOPIC, self._on_update, qos.UPDATES
             )
-        self.publish_timer = self.create_timer(
-            self.params['publish_period'],
-            self._publish,
-            callback_group=group,
-            clock=steady_clock(),
-        )
-        made.append(self.publish_timer)
+        self.worker.notify()  # what changed while inactive goes out
         if self.params['autosave_period'] > 0:
             made.append(
                 self.create_timer(
@@ -204,7 +198,7 @@ class OccupancyMapper(MapSaving, ManagedNode):
             self.resumed_stamps.clear()
             self.sar_part = True
             self.revision += 1
-        self.changed = True
+        self.mark_changed()
 
     def _set_runtime(self, name: str, value) -> None:
         """Apply a runtime parameter (:data:`RUNTIME`) that ``ros2 param set`` changed."""
@@ -217,13 +211,12 @@ class OccupancyMapper(MapSaving, ManagedNode):
         elif name == 'publish_period':
             if value <= 0:
                 raise ConfigError(f'publish_period must be positive [s], found {value}')
-            if self.lifecycle_state == 'active':  # inactive: the next activation takes it
-                self.publish_timer.timer_period_ns = int(value * 1e9)
         elif name in ('save_dir', 'save_on_shutdown'):
             pass
         else:
             return
         self.params[name] = value
+        self.worker.notify()  # a shorter period may have ended already
         self.get_logger().info(f'{name} set to {value!r}')
 
     def _on_config(self, radar: str, msg: String) -> None:
@@ -281,19 +274,47 @@ class OccupancyMapper(MapSaving, ManagedNode):
             )
 
     def _process(self) -> bool:
-        """Apply the oldest waiting update (in the worker thread); False when none waits."""
+        """
+        Apply the oldest waiting update (in the worker thread); False when none waits.
+
+        The map goes out as soon as it holds a new frame, at most once a ``publish_period``;
+        what waited goes out when the period ends (:meth:`publish_wait`).
+        """
         item = self._take()
         if item is None:
+            if self.publish_wait() == 0.0:
+                self.published_at = time.monotonic()  # where it fails: again a period later
+                self._publish()
             return False
         with self.map_lock, self.stages.stage('update'):  # one update, all of it
             self._apply(*item)
-            due = (
-                bool(self.occupancy.updated_stamps)
-                and time.monotonic() - self.published_at >= self.params['publish_period']
-            )
-        if due:  # the map holds a new frame: out now, not at the timer's next tick
+            due = bool(self.occupancy.updated_stamps) and self._period_over()
+        if due:  # the map holds a new frame: out now
             self._publish()
         return True
+
+    def _period_over(self) -> bool:
+        return time.monotonic() - self.published_at >= self.params['publish_period']
+
+    def destroy_node(self) -> None:
+        """Stop the worker (its step may publish), then destroy the node."""
+        self.worker.stop()
+        super().destroy_node()
+
+    def publish_wait(self) -> float | None:
+        """
+        Return how long the map that changed waits to go out [s]; None where nothing waits.
+
+        Nothing goes out while the node is not active.
+        """
+        if not self.changed or self.lifecycle_state != 'active':
+            return None
+        return max(0.0, self.published_at + self.params['publish_period'] - time.monotonic())
+
+    def mark_changed(self) -> None:
+        """Say the map changed outside an update (reset, resume): out at the period's end."""
+        self.changed = True
+        self.worker.notify()
 
     def _sar_half(self, radar: str, msg: PointCloud2):
         """
@@ -379,7 +400,7 @@ class OccupancyMapper(MapSaving, ManagedNode):
         map just saved) instead of the live one.
         """
         if not force and not self.changed and self.published_once:
-            return  # the timer's tick with nothing new: no wait for the map's lock
+            return  # nothing new: no wait for the map's lock
         with self.map_lock, self.stages.stage('map_message'):
             if not force and not self.changed and self.published_once:
                 return
@@ -441,7 +462,7 @@ class OccupancyMapper(MapSaving, ManagedNode):
             self.occupancy.clear()
             self.amplitudes.clear()
             self.revision += 1
-        self.changed = True
+        self.mark_changed()
         response.success, response.message = True, 'map cleared'
         return response
 

@@ -22,6 +22,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability
 from rosgraph_msgs.msg import Clock
 from rpm_ros.errors import BagError, ConfigError
+from rpm_ros.nodes import qos
 from rpm_ros.nodes.messages import to_time
 
 
@@ -135,10 +136,10 @@ def play(
                 counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
             for c in conns:
                 if c.topic not in pubs:
-                    pubs[c.topic] = node.create_publisher(
-                        _msg_class(c.msgtype), c.topic, _qos(c, counts[c.topic] / seconds)
+                    pubs[c.topic] = qos.publisher(
+                        node, _msg_class(c.msgtype), c.topic, _qos(c, counts[c.topic] / seconds)
                     )
-            clock_pub = node.create_publisher(Clock, '/clock', 10) if clock else None
+            clock_pub = qos.publisher(node, Clock, '/clock', 10) if clock else None
             deadline = time.monotonic() + wait_subscribers
             while time.monotonic() < deadline and any(
                 p.get_subscription_count() == 0 for p in pubs.values()

@@ -33,8 +33,9 @@ from rpm_ros.io.radar_frames import parse_chirp_config
 from rpm_ros.node_config import PoseNodeParams
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
+from rpm_ros.nodes.in_process import Inlets, Outlet
 from rpm_ros.nodes.lifecycle import ManagedNode
-from rpm_ros.nodes.messages import from_time, poses_to_msg
+from rpm_ros.nodes.messages import from_time, handed_poses, poses_message
 from rpm_ros.nodes.parameters import declare_node, declare_radar
 from rpm_ros.poses.chirp_poses import chirp_radar_poses
 from rpm_ros.poses.interpolation import PoseTrack
@@ -62,15 +63,23 @@ class PoseInterpolator(ManagedNode):
         self.stages = StageTimes()
         self.stages.watch_on(self.diag)
         self.pubs = {
-            r: self.create_publisher(PointCloud2, f'{r}/{POSES_TOPIC}', qos.UPDATES)
+            r: Outlet(
+                qos.publisher(self, PointCloud2, f'{r}/{POSES_TOPIC}', qos.UPDATES),
+                poses_message,
+            )
             for r in radars
         }
+        self.inlets = Inlets(self)  # frame_info from an ingest node of this process, handed
         self.odom_topic = odom_topic
         self.radar_names = radars
         self.config_topics = {}  # each radar's resolved chirp_config topic, for the log
         self.while_active(self._subscribe)
         self.get_logger().info(f'interpolating {odom_topic} for radars {radars}')
         self.autostart()
+
+    def outlets(self) -> list[Outlet]:
+        """Return the topics this node hands to the nodes of its process (its chirp poses)."""
+        return list(self.pubs.values())
 
     def _subscribe(self) -> list:
         """Return the subscriptions and timer of an active node (odometry, frames, timeouts)."""
@@ -91,11 +100,7 @@ class PoseInterpolator(ManagedNode):
                 qos.radar_subscription(self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED)
             )
             self.config_topics[r] = made[-1].topic_name
-            made.append(
-                qos.radar_subscription(
-                    self, r, Header, INFO_TOPIC, self._on_frame, qos.UPDATES
-                )
-            )
+            made += self.inlets.subscribe(r, Header, INFO_TOPIC, self._on_frame, qos.UPDATES)
         made.append(
             self.create_timer(1.0, self._expire, callback_group=Serial(), clock=qos.steady_clock())
         )
@@ -271,9 +276,9 @@ class PoseInterpolator(ManagedNode):
             except PoseError as exc:
                 self.diag.drop('pose', f'{radar} frame {t:.6f}: {exc}')
                 continue
-            with self.stages.stage('poses_message'):
+            with self.stages.stage('poses_message'):  # handed in process, built for DDS readers
                 self.pubs[radar].publish(
-                    poses_to_msg(poses.reshape(-1, 4, 4), header.stamp, self.frame_id)
+                    handed_poses(poses.reshape(-1, 4, 4), header.stamp, self.frame_id)
                 )
             self.diag.count('published')
 

@@ -106,22 +106,33 @@ class GraphProbe:
 
         Discovery is slow under load.
 
-        Raw frames need only their publisher: in one process the SAR node takes them without DDS
-        (it is there when ``chirp_poses`` has its two subscribers, SAR and occupancy). With
-        ``raw_over_dds`` (the nodes in separate processes) also until each ingest node reports a
-        reader of its raw frames on /diagnostics (``raw_readers``): its writer has matched the SAR
-        node's subscription, which this probe's own view of the graph cannot tell, and a volatile
-        frame published before that is lost.
+        In one process the nodes hand each other their messages without DDS
+        (``graph.link_in_process``), linked before they spin: the graph is there when its
+        publishers are (raw frames, chirp poses, SAR updates, the map). With ``raw_over_dds``
+        (the nodes in separate processes) also until chirp poses have their two subscribers (SAR
+        and occupancy), SAR updates theirs, and each ingest node reports a reader of its raw
+        frames on /diagnostics (``raw_readers``): its writer has matched the SAR node's
+        subscription, which this probe's own view of the graph cannot tell, and a volatile frame
+        published before that is lost.
         """
 
         def ready() -> bool:
             n = self.node
-            return n.count_subscribers(DEFAULT_ODOMETRY_TOPIC) >= 1 and all(
-                n.count_publishers(f'/{r}/{ADC_TOPIC}') >= 1
-                and n.count_subscribers(f'/{r}/{POSES_TOPIC}') >= 2
-                and n.count_subscribers(f'/{r}/{UPDATE_TOPIC}') >= 1
-                and (not raw_over_dds or self.count(f'/{r}/mmwcas_ingest', 'raw_readers') >= 1)
-                for r in radars
+            return (
+                n.count_subscribers(DEFAULT_ODOMETRY_TOPIC) >= 1
+                and n.count_publishers('/map') >= 1
+                and all(
+                    n.count_publishers(f'/{r}/{ADC_TOPIC}') >= 1
+                    and n.count_publishers(f'/{r}/{POSES_TOPIC}') >= 1
+                    and n.count_publishers(f'/{r}/{UPDATE_TOPIC}') >= 1
+                    and (
+                        not raw_over_dds
+                        or n.count_subscribers(f'/{r}/{POSES_TOPIC}') >= 2
+                        and n.count_subscribers(f'/{r}/{UPDATE_TOPIC}') >= 1
+                        and self.count(f'/{r}/mmwcas_ingest', 'raw_readers') >= 1
+                    )
+                    for r in radars
+                )
             )
 
         return self.spin_until(ready, timeout)

@@ -41,6 +41,32 @@ UPDATES = QoSProfile(
 )
 
 
+def publisher(node, msg_type, topic: str, profile):
+    """
+    Return ``node``'s publisher on ``topic``, without rclpy's default event handlers.
+
+    rclpy gives every publisher two (a reader with incompatible QoS or type), and the executor
+    polls each at every wake-up: with the graph's 20 publishers in one process that was half of
+    its cost. A reader whose QoS or type does not match reports it on its own side (rclpy, rclcpp
+    and RViz log it there); the subscriptions keep theirs.
+    """
+    from rclpy.event_handler import PublisherEventCallbacks
+
+    return node.create_publisher(
+        msg_type, topic, profile,
+        event_callbacks=PublisherEventCallbacks(use_default_callbacks=False),
+    )
+
+
+def without_publisher_events(node) -> None:
+    """Remove the default event handlers of ``node``'s publishers (rclpy's /parameter_events)."""
+    for pub in node.publishers:
+        for handler in pub.event_handlers:
+            node.remove_waitable(handler)
+            handler.destroy()
+        pub.event_handlers = []
+
+
 def steady_clock():
     """
     Return a steady-time clock for the nodes' timers.

@@ -6,7 +6,8 @@ with the core's :class:`~rpm_ros.sar.integration.SarIntegration` (CPU or CUDA by
 ``sar.device``), and publishes
 ``<radar>/sar_update`` (sensor_msgs/PointCloud2: ix, iy int32; ``|M|``, ``Mn``,
 the frame's contribution count and its own complex contribution, float64): every cell
-the frame touched with its new totals, lossless. ``sar_image`` is a picture
+the frame touched with its new totals, lossless (in one process the records themselves are
+handed to the occupancy node, :mod:`~rpm_ros.nodes.in_process`). ``sar_image`` is a picture
 of the amplitude for RViz. Frames wait in a bounded queue; when it is full
 the oldest whole frame is dropped and counted, so the node never falls
 behind without bound. A raw frame or chirp poses still without its partner
@@ -38,15 +39,19 @@ from rpm_ros.node_config import SarNodeParams, STATE_HOME
 from rpm_ros.nodes import qos
 from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.frame_pairs import FramePairs
+from rpm_ros.nodes.in_process import Inlets, Outlet
 from rpm_ros.nodes.keeping_up import KeepingUp
 from rpm_ros.nodes.lifecycle import ManagedNode
 from rpm_ros.nodes.map_saving import answer_save_state, skipped_up_to
 from rpm_ros.nodes.messages import (
     byte_array,
+    cloud_message,
     from_time,
+    handed_records,
     InProcessFrame,
+    InProcessPoses,
     poses_from_msg,
-    sar_update_msg,
+    sar_update_records,
     stamp_key,
 )
 from rpm_ros.nodes.parameters import declare_node, declare_radar, on_runtime_change
@@ -85,11 +90,14 @@ class SarBackprojection(KeepingUp, ManagedNode):
         self.stages.watch_on(self.diag)
         self._warm_up()  # before any subscription exists: no frame waits on a compiler
         self.pubs = {
-            r: self.create_publisher(PointCloud2, f'{r}/{UPDATE_TOPIC}', qos.UPDATES)
+            r: Outlet(
+                qos.publisher(self, PointCloud2, f'{r}/{UPDATE_TOPIC}', qos.UPDATES),
+                cloud_message,
+            )
             for r in radars
         }
-        self.frame_subs = {}
-        self.in_process: set[str] = set()  # radars whose raw frames come in process, not by DDS
+        # raw frames and chirp poses by DDS, or handed by nodes of this process
+        self.inlets = Inlets(self)
         self.heard: set[str] = set()  # radars whose raw frames have arrived
         self.while_active(self._subscribe)
         self.work_group = Serial()
@@ -110,7 +118,7 @@ class SarBackprojection(KeepingUp, ManagedNode):
         self.create_service(
             Trigger, '~/save_state', self._save_state_srv, callback_group=self.work_group
         )
-        self.image_pub = self.create_publisher(Image, SAR_IMAGE_TOPIC, qos.LATCHED)
+        self.image_pub = qos.publisher(self, Image, SAR_IMAGE_TOPIC, qos.LATCHED)
         self.image_timer = None
         self.while_active(lambda: self._image_every(self.params['image_period']))
         on_runtime_change(self, self._set_runtime)
@@ -140,15 +148,9 @@ class SarBackprojection(KeepingUp, ManagedNode):
             made.append(
                 qos.radar_subscription(self, r, String, CONFIG_TOPIC, self._on_config, qos.LATCHED)
             )
-            if r not in self.in_process:
-                self.frame_subs[r] = qos.radar_subscription(
-                    self, r, Image, ADC_TOPIC, self._on_frame, qos.RAW_FRAMES
-                )
-                made.append(self.frame_subs[r])
-            made.append(
-                qos.radar_subscription(
-                    self, r, PointCloud2, POSES_TOPIC, self._on_poses, qos.UPDATES
-                )
+            made += self.inlets.subscribe(r, Image, ADC_TOPIC, self._on_frame, qos.RAW_FRAMES)
+            made += self.inlets.subscribe(
+                r, PointCloud2, POSES_TOPIC, self._on_poses, qos.UPDATES
             )
         made.append(
             self.create_timer(1.0, self._expire, callback_group=Serial(), clock=steady_clock())
@@ -247,22 +249,16 @@ class SarBackprojection(KeepingUp, ManagedNode):
             self.pairs.add_frame(radar, stamp_key(msg.header.stamp), msg, self.queue_frames())
         self._notify()
 
-    def take_frames_in_process(self, radar: str):
-        """
-        Stop subscribing to ``radar``'s raw frames.
+    @property
+    def frame_subs(self) -> dict:
+        """Return ``{radar: subscription}`` of the raw frames that come by DDS."""
+        return self.inlets.of_topic(ADC_TOPIC)
 
-        Return the callable a node in this process hands them to.
+    def outlets(self) -> list[Outlet]:
+        """Return the topics this node hands to the nodes of its process (its SAR updates)."""
+        return list(self.pubs.values())
 
-        A 12.6 MB frame through DDS costs a serialisation, a copy per fragment and a
-        deserialisation: in one process (``rpm-ros run``) the ingest node calls this directly
-        instead (:func:`link_in_process`), with an :class:`InProcessFrame` (the Image's header and
-        int16 samples, no message built).
-        """
-        self.in_process.add(radar)
-        self.destroy_subscription(self.frame_subs.pop(radar))
-        return lambda msg: self._on_frame(radar, msg)
-
-    def _on_poses(self, radar: str, msg: PointCloud2) -> None:
+    def _on_poses(self, radar: str, msg: PointCloud2 | InProcessPoses) -> None:
         with self.lock:
             self.pairs.add_poses(radar, stamp_key(msg.header.stamp), msg, self.queue_frames())
         self._notify()
@@ -367,7 +363,7 @@ class SarBackprojection(KeepingUp, ManagedNode):
         radar: str,
         setup: RadarSetup,
         frame_msg: Image | InProcessFrame,
-        pose_msg: PointCloud2,
+        pose_msg: PointCloud2 | InProcessPoses,
         threads: int | None = None,
     ):
         """
@@ -419,21 +415,15 @@ class SarBackprojection(KeepingUp, ManagedNode):
         self.last_stamps[radar] = max(
             from_time(frame_msg.header.stamp), self.last_stamps.get(radar, -np.inf)
         )
-        with self.stages.stage('sar_update_message'):
+        with self.stages.stage('sar_update_message'):  # handed in process, built for DDS readers
             cells = projected.cells
             mag = self.integration.sar.magnitude_of(cells.ix, cells.iy)
             cnt = self.integration.sar.count.get(cells.ix, cells.iy)
+            rec = sar_update_records(
+                cells.ix, cells.iy, mag, cnt, projected.contributions, cells.values
+            )
             self.pubs[radar].publish(
-                sar_update_msg(
-                    cells.ix,
-                    cells.iy,
-                    mag,
-                    cnt,
-                    projected.contributions,
-                    cells.values,
-                    frame_msg.header.stamp,
-                    pose_msg.header.frame_id,
-                )
+                handed_records(rec, frame_msg.header.stamp, pose_msg.header.frame_id)
             )
         self.diag.count('processed')
         self.stages.add('frame', time.monotonic() - start)  # one mapped frame, all of it

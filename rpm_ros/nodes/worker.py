@@ -17,11 +17,14 @@ class Worker:
     """
     A thread that calls ``step()`` until it returns False, on each :meth:`notify`.
 
-    Also every ``period`` [s].
+    Also every ``period`` [s], and after ``wake_in()`` [s] where that returns a number: the
+    time until the node wants its step again without new work (a map due to go out), None for
+    none.
     """
 
-    def __init__(self, name: str, step, on_error, period: float = 0.5) -> None:
+    def __init__(self, name: str, step, on_error, period: float = 0.5, wake_in=None) -> None:
         self._step, self._on_error, self._period = step, on_error, period
+        self._wake_in = wake_in
         self._cond = threading.Condition()
         self._pending, self._stopping = False, False
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
@@ -45,9 +48,7 @@ class Worker:
         while True:
             with self._cond:
                 if not self._pending and not self._stopping:
-                    self._cond.wait(
-                        self._period
-                    )  # the period is a safety net: work always notifies
+                    self._cond.wait(self._timeout())  # the period: a safety net, work notifies
                 if self._stopping:
                     return
                 self._pending = False
@@ -56,3 +57,12 @@ class Worker:
                     pass
             except Exception as exc:  # a bug in one step must not end the node's work silently
                 self._on_error(exc)
+
+    def _timeout(self) -> float:
+        """Return how long the thread sleeps without a notify [s]: the period, or less."""
+        try:
+            due = self._wake_in() if self._wake_in is not None else None
+        except Exception as exc:  # as a failed step: said, and the period still holds
+            self._on_error(exc)
+            due = None
+        return self._period if due is None else min(self._period, max(due, 0.0))
