@@ -332,9 +332,12 @@ class OccupancyMapper(MapSaving, ManagedNode):
             return None
         with self.stages.stage('sar_update_read'):  # the SAR totals, with or without an update
             ix, iy = rec['ix'].astype(np.int64), rec['iy'].astype(np.int64)
-            self.amplitudes.apply(ix, iy, rec['magnitude'], rec['count'])
+            groups = self.replica.sum.groups(ix, iy)  # the cells' tiles, for every layer
+            self.amplitudes.apply(ix, iy, rec['magnitude'], rec['count'], groups)
         contributions = float(rec['frame_count'][0]) if len(rec) else 0.0
-        frame = FrameCells(ix, iy, rec['frame_re'] + 1j * rec['frame_im'], contributions)
+        frame = FrameCells(
+            ix, iy, rec['frame_re'] + 1j * rec['frame_im'], contributions, groups
+        )
         with self.stages.stage('sar_replica'):  # M and Mn as the SAR node has them: the state
             self.replica.add(frame)
         self.frames[radar] = self.frames.get(radar, 0) + 1

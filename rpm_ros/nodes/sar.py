@@ -417,8 +417,8 @@ class SarBackprojection(KeepingUp, ManagedNode):
         )
         with self.stages.stage('sar_update_message'):  # handed in process, built for DDS readers
             cells = projected.cells
-            mag = self.integration.sar.magnitude_of(cells.ix, cells.iy)
-            cnt = self.integration.sar.count.get(cells.ix, cells.iy)
+            mag = self.integration.sar.magnitude_of(cells.ix, cells.iy, cells.groups)
+            cnt = self.integration.sar.count.get(cells.ix, cells.iy, cells.groups)
             rec = sar_update_records(
                 cells.ix, cells.iy, mag, cnt, projected.contributions, cells.values
             )

@@ -393,9 +393,15 @@ class AmplitudeCopy(AmplitudeSource):
         self.count = TiledLayer(tile_cells, np.float64, 0.0)
 
     def apply(
-        self, ix: np.ndarray, iy: np.ndarray, magnitude: np.ndarray, count: np.ndarray
+        self,
+        ix: np.ndarray,
+        iy: np.ndarray,
+        magnitude: np.ndarray,
+        count: np.ndarray,
+        groups: TileGroups | None = None,
     ) -> None:
-        newer = count > self.count.get(ix, iy)
+        """Take the cells' totals where newer (``Mn`` larger); ``groups``: the cells' tiles."""
+        newer = count > self.count.get(ix, iy, groups)
         self.magnitude.set(ix[newer], iy[newer], magnitude[newer])
         self.count.set(ix[newer], iy[newer], count[newer])
 
