@@ -109,14 +109,20 @@ def graph(
         while processed() + dropped() < frames or updated() < processed():
             probe.spin_until(busy.sample, 0.25)
             if cpu_from is None and processed() >= WARM * len(radars):
-                cpu_from = (sum(cpu_seconds(p.pid) for p in procs), processed())
+                cpu_from = (
+                    sum(cpu_seconds(p.pid) for p in procs), processed(),
+                    sum(cpu_seconds(p.pid, p.pid) for p in procs),
+                )
             if (processed() + dropped(), updated()) != last:
                 last, since = (processed() + dropped(), updated()), time.monotonic()
             elif time.monotonic() - since > 120:
                 raise RuntimeError(f'the graph stopped at {processed()} mapped and {dropped()} '
                                    f'dropped of {frames} frames; see the logs in {out}')
         seconds = time.monotonic() - started
-        cpu_to = (sum(cpu_seconds(p.pid) for p in procs), processed())
+        cpu_to = (
+            sum(cpu_seconds(p.pid) for p in procs), processed(),
+            sum(cpu_seconds(p.pid, p.pid) for p in procs),
+        )
         probe.spin_until(lambda: False, 2.5)  # one more /diagnostics: the last frames' latency
         cpu_from = cpu_from or cpu_to  # no /diagnostics past the warm-up: no steady state
         player.wait(60)
@@ -130,6 +136,7 @@ def graph(
             'stages': graph_stages(probe.counts),
             'cpu_s': cpu_to[0] - cpu_from[0],
             'cpu_frames': cpu_to[1] - cpu_from[1],
+            'executor_cpu_s': cpu_to[2] - cpu_from[2],
             'map_latency_p95_s': float(
                 probe.counts.get('/occupancy_mapper', {}).get('map_latency_p95_s', 'nan')
             ),
@@ -140,11 +147,16 @@ def graph(
             stop(p, signal.SIGINT)
 
 
-def cpu_seconds(pid: int) -> float:
-    """Return the user + system CPU seconds process ``pid`` has used, all its threads [s]."""
+def cpu_seconds(pid: int, thread: int | None = None) -> float:
+    """
+    Return the user + system CPU seconds process ``pid`` has used, all its threads [s].
+
+    Of one ``thread`` where given (the process's id: its main thread, the nodes' executor).
+    """
     import os
 
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    stat = f'/proc/{pid}/stat' if thread is None else f'/proc/{pid}/task/{thread}/stat'
+    fields = Path(stat).read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')  # utime, stime
 
 

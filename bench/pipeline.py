@@ -28,7 +28,9 @@ runs every kind; a value may add other ``sar`` settings after ``+``
 (``rpm_ros.config.REAL_TIME_SAR``). Last line: key=value figures, ending ``graph_two_radar_rtf=...
 graph_two_radar_cpu_cores=... graph_latency_p95_s=... offline_two_radar_rtf=... map_delta_f=...
 map_delta_cd_m=...``; ``graph_two_radar_cpu_cores`` is the graph processes' user + system CPU
-time per recorded second after the warm-up (the player's not counted); ``graph_latency_p95_s``
+time per recorded second after the warm-up (the player's not counted),
+``graph_two_radar_executor_cores`` that of the thread spinning the nodes' executor (each
+process's main thread); ``graph_latency_p95_s``
 the 95th percentile, over the run, of the time from a frame's stamp to the first ``/map`` that
 holds its update (the occupancy node's ``map_latency_p95_s``, sim time);
 ``offline_two_radar_system_ms`` and ``_faults`` the offline mapper's system time and minor page
@@ -229,6 +231,9 @@ def main() -> int:
                 if 'cpu_s' in res:  # cores of CPU time per recorded second, steady state
                     span = res['cpu_frames'] / len(radars) * scene_frame_period(sim, radars[0])
                     res['cpu_cores'] = res['cpu_s'] / span if span > 0 else float('nan')
+                    res['executor_cores'] = (
+                        res['executor_cpu_s'] / span if span > 0 else float('nan')
+                    )
                 res['folder'] = folder
                 rows.append(res)
                 print(
@@ -237,7 +242,10 @@ def main() -> int:
                     f'({res["steady_per_frame"]:.3f} s/frame after the first {WARM}) for '
                     f'{recorded:.1f} s recorded: '
                     f'real-time factor {res["rtf"]:.2f}, peak RSS {res["peak_rss_mb"]:.0f} MB'
-                    + (f', {res["cpu_cores"]:.2f} cores' if 'cpu_cores' in res else '')
+                    + (
+                        f', {res["cpu_cores"]:.2f} cores ({res["executor_cores"]:.2f} in the '
+                        'executor thread)' if 'cpu_cores' in res else ''
+                    )
                     + (
                         f', CPU {1e3 * res["cpu_per_frame"]:.1f} ms/frame (system '
                         f'{1e3 * res["system_per_frame"]:.1f}), '
@@ -275,6 +283,7 @@ def main() -> int:
         f'graph_two_radar_peak_mb={graph2.get("peak_rss_mb", float("nan")):.0f} '
         f'graph_two_radar_rtf={graph2.get("rtf", float("nan")):.3f} '
         f'graph_two_radar_cpu_cores={graph2.get("cpu_cores", float("nan")):.3f} '
+        f'graph_two_radar_executor_cores={graph2.get("executor_cores", float("nan")):.3f} '
         f'graph_latency_p95_s={graph2.get("map_latency_p95_s", float("nan")):.3f} '
         f'offline_two_radar_rtf={offline2.get("rtf", float("nan")):.3f} '
         f'offline_two_radar_system_ms={1e3 * offline2.get("system_per_frame", float("nan")):.2f} '

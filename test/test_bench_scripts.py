@@ -133,6 +133,8 @@ def test_pipeline_bench_runs_the_real_time_setting_offline_in_one_process_and_in
     keys = _last_line_keys(longer)
     cores = float(keys['graph_two_radar_cpu_cores'])
     assert 0.05 < cores < os.cpu_count() * max(1.0, float(keys['graph_two_radar_rtf'])) * 1.5
+    # the executor's thread is one of the process's: some of its CPU time, not more
+    assert 0.0 < float(keys['graph_two_radar_executor_cores']) < cores
     # the map's latency: no less than the focus delay (two frames of 0.1 s) it waits for
     latency = float(keys['graph_latency_p95_s'])
     assert 0.2 <= latency < 30.0, latency
