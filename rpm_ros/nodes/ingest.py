@@ -114,6 +114,11 @@ class MmwcasIngest(ManagedNode):
         )
         return self.timer
 
+    def destroy_node(self) -> None:
+        """Stop following the clock's updates, then destroy the node."""
+        self.clock_jumps.unregister()
+        super().destroy_node()
+
     def cleanup(self) -> None:
         """Start the replay again from its first frame at the next activation."""
         self.next = self._first_index()
