@@ -88,10 +88,12 @@ class TiledLayer:
             else:
                 np.add.at(flat, at, v)
 
-    def set(self, ix: np.ndarray, iy: np.ndarray, values) -> None:  # noqa: A003 (get / set)
-        """Write ``values`` at cells (ix, iy)."""
+    def set(  # noqa: A003 (get / set)
+        self, ix: np.ndarray, iy: np.ndarray, values, groups: TileGroups | None = None
+    ) -> None:
+        """Write ``values`` at cells (ix, iy). ``groups``: theirs."""
         values = np.broadcast_to(np.asarray(values, self.dtype), np.shape(ix)).reshape(-1)
-        for key, sel, at in self._parts(ix, iy, None):
+        for key, sel, at in self._parts(ix, iy, groups):
             self._tile(key).reshape(-1)[at] = values[sel]
 
     def get(self, ix: np.ndarray, iy: np.ndarray, groups: TileGroups | None = None) -> np.ndarray:

@@ -46,9 +46,9 @@ def publisher(node, msg_type, topic: str, profile):
     Return ``node``'s publisher on ``topic``, without rclpy's default event handlers.
 
     rclpy gives every publisher two (a reader with incompatible QoS or type), and the executor
-    polls each at every wake-up: with the graph's 20 publishers in one process that was half of
-    its cost. A reader whose QoS or type does not match reports it on its own side (rclpy, rclcpp
-    and RViz log it there); the subscriptions keep theirs.
+    polls each in Python at every wake-up: for the graph's 20 publishers in one process, over a
+    third of a wake-up's cost. A reader whose QoS or type does not match reports it on its own
+    side (rclpy, rclcpp and RViz log it there); the subscriptions keep theirs.
     """
     from rclpy.event_handler import PublisherEventCallbacks
 

@@ -402,6 +402,10 @@ class AmplitudeCopy(AmplitudeSource):
     ) -> None:
         """Take the cells' totals where newer (``Mn`` larger); ``groups``: the cells' tiles."""
         newer = count > self.count.get(ix, iy, groups)
+        if newer.all():  # as each frame's own update is: every cell gained contributions
+            self.magnitude.set(ix, iy, magnitude, groups)
+            self.count.set(ix, iy, count, groups)
+            return
         self.magnitude.set(ix[newer], iy[newer], magnitude[newer])
         self.count.set(ix[newer], iy[newer], count[newer])
 
