@@ -164,18 +164,14 @@ class MmwcasIngest(ManagedNode):
             self._refresh()
         now = self.get_clock().now().nanoseconds * 1e-9
         while self.next < len(self.capture):
-            stamp = float(self.capture.timestamps[self.next]) + self.params['time_offset']
+            stamp = self._stamp(self.next)
             if not self.params['follow'] and not self._due(stamp, now):
-                wall = not self._clock_driven()
-                self._sleep(self._until_due(stamp, now) if wall else CLOCK_DRIVEN_SLEEP)
+                self._sleep(self._until_due(stamp, now))
                 return
             self._publish(self.next, stamp)
             self.next += 1
         # following: look for the next frame; a finished replay: for a loop's new lap
-        self._sleep(
-            self.params['poll_period'] if self.params['follow']
-            else CLOCK_DRIVEN_SLEEP if self._clock_driven() else MAX_SLEEP
-        )
+        self._sleep(self.params['poll_period'] if self.params['follow'] else MAX_SLEEP)
         if (
             self.next >= len(self.capture)
             and self.params['loop']
@@ -183,6 +179,10 @@ class MmwcasIngest(ManagedNode):
             and self._lap_over(now)
         ):
             self.next, self.t_clock0 = self._first_index(), None
+
+    def _stamp(self, i: int) -> float:
+        """Return frame ``i``'s stamp [s]: its capture time plus ``time_offset``."""
+        return float(self.capture.timestamps[i]) + self.params['time_offset']
 
     def _clock_driven(self) -> bool:
         """Return whether the played clock's updates wake the replay (sim time, not following)."""
@@ -203,8 +203,7 @@ class MmwcasIngest(ManagedNode):
                 return
             if self.next >= len(self.capture):  # finished: only a jump back starts again
                 return
-            stamp = float(self.capture.timestamps[self.next]) + self.params['time_offset']
-            if self._due(stamp, self.get_clock().now().nanoseconds * 1e-9):
+            if self._due(self._stamp(self.next), self.get_clock().now().nanoseconds * 1e-9):
                 self.clock_moved.trigger()
         except Exception as exc:
             self.get_logger().error(f'clock update not followed: {exc!r}', throttle_duration_sec=5)
@@ -214,9 +213,17 @@ class MmwcasIngest(ManagedNode):
             self._tick()
 
     def _sleep(self, seconds: float) -> None:
-        """Next tick in ``seconds`` [s] of steady time: ``poll_period`` to :data:`MAX_SLEEP`."""
-        longest = CLOCK_DRIVEN_SLEEP if self._clock_driven() else MAX_SLEEP
-        period = int(1e9 * min(max(seconds, self.params['poll_period']), longest))
+        """
+        Next tick in ``seconds`` [s] of steady time: ``poll_period`` to :data:`MAX_SLEEP`.
+
+        On a played clock, whose updates wake the replay, :data:`CLOCK_DRIVEN_SLEEP` whatever
+        ``seconds`` says.
+        """
+        if self._clock_driven():
+            seconds = CLOCK_DRIVEN_SLEEP
+        else:
+            seconds = min(max(seconds, self.params['poll_period']), MAX_SLEEP)
+        period = int(1e9 * seconds)
         if period != self.timer.timer_period_ns:
             self.timer.timer_period_ns = period
             self.timer.reset()
@@ -227,7 +234,7 @@ class MmwcasIngest(ManagedNode):
 
         From the replay rate; the clock reads ``now``.
         """
-        first = float(self.capture.timestamps[self._first_index()]) + self.params['time_offset']
+        first = self._stamp(self._first_index())
         elapsed = now - (self.t_clock0 if self.t_clock0 is not None else now)
         return (stamp - first) / max(self.params['rate'], 1e-6) - elapsed
 
@@ -240,17 +247,13 @@ class MmwcasIngest(ManagedNode):
         """
         if not self.get_parameter('use_sim_time').value:
             return True
-        last = (
-            float(self.capture.timestamps[-1]) + self.params['time_offset']
-            if len(self.capture)
-            else 0.0
-        )
+        last = self._stamp(len(self.capture) - 1) if len(self.capture) else 0.0
         return now < last
 
     def _due(self, stamp: float, now: float) -> bool:
         if self.get_parameter('use_sim_time').value:
             return now >= stamp
-        first = float(self.capture.timestamps[self._first_index()]) + self.params['time_offset']
+        first = self._stamp(self._first_index())
         if self.t_clock0 is None:
             self.t_clock0 = now
         return now - self.t_clock0 >= (stamp - first) / max(self.params['rate'], 1e-6)
