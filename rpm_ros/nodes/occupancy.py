@@ -8,8 +8,9 @@ focus delay and runs the core's occupancy update
 (reliable, transient local, depth 1; trinary by default) and
 ``map_metadata`` as soon as an update has changed the map, at most once every
 ``publish_period`` (the worker publishes what waited when the period ends:
-no timer wakes the executor), whether or not anyone listens, so the latched
-map a late subscriber gets is the current one.
+no timer wakes the executor; :mod:`~rpm_ros.nodes.map_publishing`), whether
+or not anyone listens, so the latched map a late subscriber gets is the
+current one.
 Services ``~/save_map`` and ``~/reset`` (std_srvs/Trigger): a saved map has
 the focus queue's pending updates applied to a copy, and so has the map
 saved on shutdown. Every save is atomic and keeps the map it replaces
@@ -43,14 +44,13 @@ from rpm_ros.errors import ConfigError, MessageError, RpmError
 from rpm_ros.io.radar_frames import parse_chirp_config
 from rpm_ros.node_config import OccupancyNodeParams
 from rpm_ros.nodes import qos
-from rpm_ros.nodes.diagnostics import CLOCK_MISMATCH, Diagnostics
+from rpm_ros.nodes.diagnostics import Diagnostics
 from rpm_ros.nodes.in_process import Inlets
 from rpm_ros.nodes.lifecycle import ManagedNode
+from rpm_ros.nodes.map_publishing import MAP_LATENCY_FRAMES, MapPublishing, OccupancyGridUpdate
 from rpm_ros.nodes.map_saving import MapSaving, NothingMapped
 from rpm_ros.nodes.messages import (
-    byte_array,
     from_time,
-    occupancy_grid,
     poses_from_msg,
     sar_update_from_msg,
     stamp_key,
@@ -58,7 +58,6 @@ from rpm_ros.nodes.messages import (
 from rpm_ros.nodes.parameters import declare_node, on_runtime_change
 from rpm_ros.nodes.qos import steady_clock
 from rpm_ros.nodes.worker import Worker
-from rpm_ros.occupancy.export import changed_window, occupancy_grid_data
 from rpm_ros.occupancy.focus import FocusDelayedOccupancy
 from rpm_ros.occupancy.sigma_estimate import RayEchoTracker
 from rpm_ros.poses.chirp_poses import mid_frame_pose
@@ -78,18 +77,11 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 
-try:  # map_msgs is not part of the pip-installed ROS 2; a full install has it
-    from map_msgs.msg import OccupancyGridUpdate
-except ImportError:
-    OccupancyGridUpdate = None
-
-
-MAP_LATENCY_FRAMES = 1000  # the map's latency: its 95th percentile over this many frames
 # what this node applies while it runs (ros2 param set); every other parameter is read-only
 RUNTIME = frozenset({'occupancy.sigma_a', 'publish_period', 'save_dir', 'save_on_shutdown'})
 
 
-class OccupancyMapper(MapSaving, ManagedNode):
+class OccupancyMapper(MapPublishing, MapSaving, ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__('occupancy_mapper', **kwargs)
         self.params, radars, _, self.config = declare_node(
@@ -293,28 +285,10 @@ class OccupancyMapper(MapSaving, ManagedNode):
             self._publish()
         return True
 
-    def _period_over(self) -> bool:
-        return time.monotonic() - self.published_at >= self.params['publish_period']
-
     def destroy_node(self) -> None:
         """Stop the worker (its step may publish), then destroy the node."""
         self.worker.stop()
         super().destroy_node()
-
-    def publish_wait(self) -> float | None:
-        """
-        Return how long the map that changed waits to go out [s]; None where nothing waits.
-
-        Nothing goes out while the node is not active.
-        """
-        if not self.changed or self.lifecycle_state != 'active':
-            return None
-        return max(0.0, self.published_at + self.params['publish_period'] - time.monotonic())
-
-    def mark_changed(self) -> None:
-        """Say the map changed outside an update (reset, resume): out at the period's end."""
-        self.changed = True
-        self.worker.notify()
 
     def _sar_half(self, radar: str, msg: PointCloud2):
         """
@@ -388,77 +362,6 @@ class OccupancyMapper(MapSaving, ManagedNode):
         with self.map_lock:
             est = self.occupancy.recorder.estimate()
         return None if est is None else est['sigma_a']
-
-    def grid_message(self, grid=None):
-        grid = self.occupancy.grid() if grid is None else grid
-        return grid, *occupancy_grid(
-            grid, occupancy_grid_data(grid, self.config.export), self.get_clock().now().to_msg()
-        )
-
-    def _publish(self, force: bool = False, grid=None) -> None:
-        """
-        Publish the map when it changed, whether or not anyone subscribes.
-
-        The latched message is what a late subscriber gets first. ``grid``: publish this one (the
-        map just saved) instead of the live one.
-        """
-        if not force and not self.changed and self.published_once:
-            return  # nothing new: no wait for the map's lock
-        with self.map_lock, self.stages.stage('map_message'):
-            if not force and not self.changed and self.published_once:
-                return
-            _, msg, info = self.grid_message(grid)
-            window = (info.width, info.height, info.origin.position.x, info.origin.position.y)
-            data = np.frombuffer(msg.data, np.int8).reshape(info.height, info.width)
-            if (
-                self.update_pub is not None
-                and self.published_once
-                and window == getattr(self, '_window', None)
-            ):
-                changed = changed_window(self._published, data)  # only the cells that changed
-                if changed is not None:
-                    x, y, w, h = changed
-                    self.update_pub.publish(
-                        OccupancyGridUpdate(
-                            header=msg.header,
-                            x=x,
-                            y=y,
-                            width=w,
-                            height=h,
-                            data=byte_array('b', data[y: y + h, x: x + w]),
-                        )
-                    )
-            self._window, self._published = window, data.copy()
-            self.map_pub.publish(msg)  # latched: what a subscriber that joins later gets first
-            self.meta_pub.publish(info)
-            self.changed, self.published_once = False, True
-            self.published_at = time.monotonic()
-            self._map_latency(self.get_clock().now().nanoseconds * 1e-9)
-
-    def _map_latency(self, now: float) -> None:
-        """
-        Keep the latency of each frame the map just published holds for the first time [s].
-
-        ``now`` less the frame's stamp, on the node's clock; a stamp more than
-        :data:`~rpm_ros.nodes.diagnostics.CLOCK_MISMATCH` away is another clock's and is not kept
-        (the SAR node says so).
-        """
-        stamps = self.occupancy.updated_stamps
-        while stamps:
-            latency = now - stamps.popleft()
-            if abs(latency) <= CLOCK_MISMATCH:
-                self.map_latencies.append(latency)
-
-    def map_latency_p95(self) -> float | None:
-        """
-        Return the 95th percentile of the map's latency over the last frames [s]; None before any.
-
-        From a frame's stamp to the first ``/map`` message that holds its update.
-        """
-        with self.map_lock:
-            if not self.map_latencies:
-                return None
-            return float(np.percentile(np.asarray(self.map_latencies), 95))
 
     def _reset_srv(self, request, response):
         with self.map_lock:  # the occupancy only: M stays the SAR node's
