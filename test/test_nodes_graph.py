@@ -311,7 +311,14 @@ def test_one_process_in_a_namespace_keeps_each_radars_ingest_in_its_own(run):
                 and wanted <= set(n.get_node_names_and_namespaces())  # among any others
             )
 
-        assert probe.spin_until(ready, 120), (run / 'ns.log').read_text()[-3000:]
+        def seen() -> str:  # which of ready()'s conditions held, for the message
+            topics = ('/robot1/radar0/adc_raw', '/robot1/map', '/robot1/radar0/chirp_poses')
+            return (
+                f'publishers {({t: n.count_publishers(t) for t in topics})}, '
+                f'nodes {sorted(n.get_node_names_and_namespaces())}\n'
+            )
+
+        assert probe.spin_until(ready, 120), seen() + (run / 'ns.log').read_text()[-3000:]
         log = (run / 'ns.log').read_text()  # the namespaced topics are the ones linked
         assert '/robot1/radar0/chirp_poses from /robot1/pose_interpolator taken in process' in log
     finally:
